@@ -1,0 +1,1 @@
+"""Bring-up, experiment and plotting: composes the simulator with the robot nodes."""

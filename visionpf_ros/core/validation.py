@@ -1,0 +1,30 @@
+"""Argument checks shared by the core: a clear ValueError instead of a NaN later."""
+from __future__ import annotations
+
+import math
+
+
+def require_finite(**values: float) -> None:
+    """Raise ValueError naming the first argument that is not a finite number."""
+    for name, value in values.items():
+        try:
+            ok = math.isfinite(value)
+        except TypeError:
+            raise ValueError(f"{name} must be a number, got {value!r}") from None
+        if not ok:
+            raise ValueError(f"{name} must be finite, got {value!r}")
+
+
+def require_positive(**values: float) -> None:
+    """Raise ValueError unless every value is finite and > 0."""
+    require_finite(**values)
+    for name, value in values.items():
+        if value <= 0.0:
+            raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def require_non_negative(**values: float) -> None:
+    require_finite(**values)
+    for name, value in values.items():
+        if value < 0.0:
+            raise ValueError(f"{name} must be >= 0, got {value!r}")
