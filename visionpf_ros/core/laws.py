@@ -1,0 +1,255 @@
+"""The paper's control laws, each in one place: Theorem 1 (eq. 8), eq. 11, Theorem 2
+(eq. 10) and the adaptive dynamic law (eq. 12-14), with their Lyapunov functions.
+
+Inputs are the features (rho, theta) of a virtual camera at the robot's centre, aligned
+with the body (``interaction.to_virtual_centred``), and the body twist (v, w), with
+
+    rho_dot = gamma v sin(theta),  theta_dot = -w                      (eq. 3-4)
+    e = theta - delta(rho)                                             (tracking error)
+    z2 = w - w_r,  z3 = v - v_d                                        (backstepping errors)
+
+Derivations and every deviation from the paper: docs/conventions.md.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .approach import ApproachAngle
+from .robot import RobotParams
+from .validation import require_finite, require_positive
+
+
+@dataclass(frozen=True)
+class Gains:
+    k_theta: float = 1.0        # K_theta [1/s]
+    k_w: float = 1.0            # K_w [1/s] (the paper's K_c in Theorem 2)
+    k_v: float = 1.0            # K_v [1/s]
+    lambda_gamma: float = 10.0  # adaptation gain of gamma
+    lambda_q: tuple[float, float, float, float] = (10.0, 10.0, 10.0, 10.0)
+    approach: ApproachAngle = ApproachAngle()
+
+    def __post_init__(self) -> None:
+        require_positive(k_theta=self.k_theta, k_w=self.k_w, k_v=self.k_v,
+                         lambda_gamma=self.lambda_gamma)
+        if len(self.lambda_q) != 4:
+            raise ValueError(f"lambda_q needs 4 gains, got {len(self.lambda_q)}")
+        require_positive(**{f"lambda_q[{i}]": g for i, g in enumerate(self.lambda_q)})
+
+
+@dataclass(frozen=True)
+class Measurement:
+    rho: float    # virtual centred camera, image-plane units
+    theta: float  # [rad]
+    v: float      # [m/s]
+    w: float      # [rad/s]
+
+    def __post_init__(self) -> None:
+        require_finite(rho=self.rho, theta=self.theta, v=self.v, w=self.w)
+
+
+@dataclass(frozen=True)
+class Reference:
+    v_d: float          # desired forward speed [m/s]
+    v_d_dot: float = 0.0  # its derivative [m/s^2]
+
+    def __post_init__(self) -> None:
+        require_finite(v_d=self.v_d, v_d_dot=self.v_d_dot)
+
+    @property
+    def travel_sign(self) -> int:
+        return -1 if self.v_d < 0.0 else 1
+
+
+@dataclass(frozen=True)
+class Estimates:
+    """Estimated parameters: gamma and q1 = p1, q2 = p1 gamma, q3 = p1 / p2, q4 = p2.
+
+    (The paper's q2 = p1 / gamma does not match its own regressor f2, which multiplies
+    rho_dot = gamma v sin theta.) All are physically positive.
+    """
+
+    gamma: float
+    q1: float
+    q2: float
+    q3: float
+    q4: float
+
+    def __post_init__(self) -> None:
+        require_positive(**self.as_dict())
+
+    @classmethod
+    def from_model(cls, robot: RobotParams, gamma: float) -> "Estimates":
+        return cls(gamma, robot.p1, robot.p1 * gamma, robot.p1 / robot.p2, robot.p2)
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def as_tuple(self) -> tuple[float, float, float, float, float]:
+        return (self.gamma, self.q1, self.q2, self.q3, self.q4)
+
+
+@dataclass(frozen=True)
+class PathError:
+    e: float       # theta - delta [rad]
+    delta: float   # approach angle [rad]
+    d1: float      # d delta / d rho
+    d2: float      # d^2 delta / d rho^2
+
+
+def path_error(meas: Measurement, ref: Reference, approach: ApproachAngle) -> PathError:
+    delta, d1, d2 = approach.evaluate(meas.rho, ref.travel_sign)
+    return PathError(meas.theta - delta, delta, d1, d2)
+
+
+def kinematic_turn_rate(err: PathError, meas: Measurement, gamma: float, k_theta: float) -> float:
+    """w = K_theta (theta - delta) - delta' gamma v sin(theta): eq. 8 with
+    delta_dot = delta' rho_dot expanded (eq. 11's form, gamma estimated there)."""
+    return k_theta * err.e - err.d1 * gamma * meas.v * math.sin(meas.theta)
+
+
+# --- Theorem 1 (eq. 8) and eq. 11 -------------------------------------------------------
+
+@dataclass(frozen=True)
+class KinematicResult:
+    w: float            # commanded turn rate [rad/s]
+    gamma_dot: float    # adaptation rate of gamma (0 for Theorem 1)
+    error: PathError
+
+
+def kinematic_law(meas: Measurement, ref: Reference, gamma: float, gains: Gains) -> KinematicResult:
+    """Theorem 1: w = K_theta (theta - delta) - delta_dot, gamma known."""
+    require_positive(gamma=gamma)
+    err = path_error(meas, ref, gains.approach)
+    return KinematicResult(kinematic_turn_rate(err, meas, gamma, gains.k_theta), 0.0, err)
+
+
+def gamma_update_rate(err: PathError, meas: Measurement, lambda_gamma: float) -> float:
+    """gamma_hat_dot = -lambda_gamma (theta - delta) delta' sin(theta) v (eq. 11 and 14)."""
+    return -lambda_gamma * err.e * err.d1 * math.sin(meas.theta) * meas.v
+
+
+def adaptive_kinematic_law(meas: Measurement, ref: Reference, gamma_hat: float,
+                           gains: Gains) -> KinematicResult:
+    """Eq. 11: Theorem 1 with gamma replaced by an estimate adapted on-line."""
+    require_positive(gamma_hat=gamma_hat)
+    err = path_error(meas, ref, gains.approach)
+    return KinematicResult(kinematic_turn_rate(err, meas, gamma_hat, gains.k_theta),
+                           gamma_update_rate(err, meas, gains.lambda_gamma), err)
+
+
+# --- Theorem 2 (eq. 10) ------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DynamicResult:
+    force: float    # F [N]
+    moment: float   # Gamma [N m]
+    w_r: float      # desired turn rate [rad/s]
+    z2: float       # w - w_r
+    z3: float       # v - v_d
+    error: PathError
+
+
+def dynamic_law(meas: Measurement, ref: Reference, robot: RobotParams, gamma: float,
+                gains: Gains) -> DynamicResult:
+    """Theorem 2 (backstepping on Theorem 1 with known, or nominal, m, I, gamma):
+
+        Gamma = I [-delta_ddot + (K_theta + K_w)(theta_dot - delta_dot)
+                   + (1 + K_theta K_w)(theta - delta)]
+        F     = m (v_d_dot - K_v (v - v_d))
+
+    theta_dot = -w is measured through odometry; rho_dot = gamma v sin(theta);
+    delta_ddot uses v_dot = F / m. The paper's F = m v_d_dot - K_v (v - v_d) scales K_v
+    by 1/m; we use section 3.3's u_com form so that one K_v means the same in every mode.
+    """
+    require_positive(gamma=gamma)
+    err = path_error(meas, ref, gains.approach)
+    s, c = math.sin(meas.theta), math.cos(meas.theta)
+    z3 = meas.v - ref.v_d
+    v_dot = ref.v_d_dot - gains.k_v * z3
+    rho_dot = gamma * meas.v * s
+    theta_dot = -meas.w
+    delta_dot = err.d1 * rho_dot
+    delta_ddot = err.d2 * rho_dot ** 2 + err.d1 * gamma * (v_dot * s + meas.v * c * theta_dot)
+    e_dot = theta_dot - delta_dot
+    w_dot = (-delta_ddot + (gains.k_theta + gains.k_w) * e_dot
+             + (1.0 + gains.k_theta * gains.k_w) * err.e)
+    w_r = gains.k_theta * err.e - delta_dot
+    return DynamicResult(robot.mass * v_dot, robot.inertia * w_dot, w_r, meas.w - w_r, z3, err)
+
+
+# --- Adaptive dynamic law (eq. 12-14) ----------------------------------------------------
+
+@dataclass(frozen=True)
+class AdaptiveResult:
+    u_com: float                 # tau_L + tau_R [N m]
+    u_dif: float                 # tau_R - tau_L [N m]
+    rates: tuple[float, float, float, float, float]  # d/dt (gamma, q1, q2, q3, q4)
+    regressor: tuple[float, float, float, float]          # f1..f4
+    w_r: float
+    z2: float
+    z3: float
+    error: PathError
+
+
+def adaptive_dynamic_law(meas: Measurement, ref: Reference, est: Estimates,
+                         gains: Gains) -> AdaptiveResult:
+    """Eq. 14 with the regressor derived from w_r of eq. 14 (docs/conventions.md):
+
+        w_r  = K_theta e - delta' sin(theta) v gamma_hat
+        f4   = v_d_dot - K_v z3,                      u_com = q4 f4
+        f1   = -K_theta w + delta' w cos(theta) v gamma_hat - delta' sin(theta) v gamma_hat_dot
+               - K_w z2 + e
+        f2   = -K_theta delta' sin(theta) v - delta'' (sin(theta) v)^2 gamma_hat
+        f3   = -delta' sin(theta) gamma_hat u_com,    u_dif = q1 f1 + q2 f2 + q3 f3
+        q_i_dot = -lambda_i z2 f_i (i = 1..3),  q4_dot = -lambda_4 z3 f4
+
+    The ``+ e`` in f1 is Theorem 2's backstepping cross term, which section 3.3 drops;
+    without it V4 is not non-increasing.
+    """
+    err = path_error(meas, ref, gains.approach)
+    s, c = math.sin(meas.theta), math.cos(meas.theta)
+    gamma_dot = gamma_update_rate(err, meas, gains.lambda_gamma)
+    w_r = kinematic_turn_rate(err, meas, est.gamma, gains.k_theta)
+    z2 = meas.w - w_r
+    z3 = meas.v - ref.v_d
+    f4 = ref.v_d_dot - gains.k_v * z3
+    u_com = est.q4 * f4
+    f1 = (-gains.k_theta * meas.w + err.d1 * meas.w * c * meas.v * est.gamma
+          - err.d1 * s * meas.v * gamma_dot - gains.k_w * z2 + err.e)
+    f2 = -gains.k_theta * err.d1 * s * meas.v - err.d2 * (s * meas.v) ** 2 * est.gamma
+    f3 = -err.d1 * s * est.gamma * u_com
+    u_dif = est.q1 * f1 + est.q2 * f2 + est.q3 * f3
+    l1, l2, l3, l4 = gains.lambda_q
+    rates = (gamma_dot, -l1 * z2 * f1, -l2 * z2 * f2, -l3 * z2 * f3, -l4 * z3 * f4)
+    return AdaptiveResult(u_com, u_dif, rates, (f1, f2, f3, f4), w_r, z2, z3, err)
+
+
+# --- Lyapunov functions ------------------------------------------------------------------
+
+def lyapunov_v1(e: float) -> float:
+    """V1 = (theta - delta)^2 / 2 (eq. 9)."""
+    return 0.5 * e * e
+
+
+def lyapunov_v2(e: float, gamma_hat: float, gamma_true: float, lambda_gamma: float) -> float:
+    """V2 = V1 + (gamma_hat - gamma)^2 / (2 lambda_gamma)."""
+    return lyapunov_v1(e) + (gamma_hat - gamma_true) ** 2 / (2.0 * lambda_gamma)
+
+
+def lyapunov_tracking(e: float, z2: float, z3: float) -> float:
+    """Theorem 2's function V = (e^2 + z2^2 + z3^2) / 2; also the part of V3 and V4
+    the controller can evaluate without the true parameters."""
+    return 0.5 * (e * e + z2 * z2 + z3 * z3)
+
+
+def lyapunov_v4(e: float, z2: float, z3: float, est: Estimates, true: Estimates,
+                robot_true: RobotParams, gains: Gains) -> float:
+    """V4 = V3 + sum_i dq_i^2 / (2 p1 lambda_i) + dq4^2 / (2 p2 lambda_4), with
+    V3 = (z2^2 + z3^2) / 2 + V2 (eq. 12 with the missing square restored)."""
+    v = lyapunov_tracking(e, z2, z3) + (est.gamma - true.gamma) ** 2 / (2.0 * gains.lambda_gamma)
+    dq = [a - b for a, b in zip(est.as_tuple()[1:], true.as_tuple()[1:])]
+    l1, l2, l3, l4 = gains.lambda_q
+    v += (dq[0] ** 2 / l1 + dq[1] ** 2 / l2 + dq[2] ** 2 / l3) / (2.0 * robot_true.p1)
+    v += dq[3] ** 2 / (2.0 * robot_true.p2 * l4)
+    return v
