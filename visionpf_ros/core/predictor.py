@@ -1,0 +1,146 @@
+"""Feature predictor: propagates (rho, theta) of the virtual centred camera between camera
+frames from the measured twist, with the interaction matrix (eq. 3-4).
+
+Odometry is a zero-order hold: the twist of a sample holds from its stamp until the next
+sample. Over one such segment of length dt at constant (v, w) the features evolve exactly:
+
+    theta(t + dt) = theta - w dt
+    rho(t + dt)   = rho + gamma v (cos(theta - w dt) - cos(theta)) / w    (w != 0)
+                  = rho + gamma v dt sin(theta)                           (w == 0)
+
+A new frame re-anchors the prediction at its capture time (the image stamp), and the
+odometry received since then is replayed, so a frame that arrives late is used correctly.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+from .validation import require_finite, require_positive
+
+
+def propagate(rho: float, theta: float, v: float, w: float, dt: float,
+              gamma: float) -> tuple[float, float]:
+    """Exact features after dt [s] at constant twist (v, w); dt may be negative."""
+    wdt = w * dt
+    if abs(wdt) < 1e-6:
+        # series of (cos(theta - w dt) - cos theta) / w, accurate where the quotient is not
+        drho = gamma * v * dt * (math.sin(theta) - 0.5 * wdt * math.cos(theta)
+                                 - wdt * wdt / 6.0 * math.sin(theta))
+    else:
+        drho = gamma * v * (math.cos(theta - wdt) - math.cos(theta)) / w
+    return rho + drho, theta - wdt
+
+
+@dataclass(frozen=True)
+class Anchor:
+    stamp: float  # [s], capture time of the frame
+    rho: float
+    theta: float
+
+
+class FeaturePredictor:
+    """Latency-compensating feature predictor.
+
+    ``history`` [s] is how much odometry is kept before the newest anchor, so that a frame
+    up to that much older than the newest odometry can still be replayed.
+    """
+
+    def __init__(self, gamma: float, history: float = 2.0) -> None:
+        require_positive(gamma=gamma, history=history)
+        self._gamma = gamma
+        self.history = history
+        self._stamps: list[float] = []
+        self._twists: list[tuple[float, float]] = []
+        self._anchor: Anchor | None = None
+
+    @property
+    def gamma(self) -> float:
+        return self._gamma
+
+    @gamma.setter
+    def gamma(self, value: float) -> None:
+        require_positive(gamma=value)
+        self._gamma = value
+
+    @property
+    def anchor(self) -> Anchor | None:
+        return self._anchor
+
+    @property
+    def latest_odometry_stamp(self) -> float | None:
+        return self._stamps[-1] if self._stamps else None
+
+    def reset(self) -> None:
+        self._stamps.clear()
+        self._twists.clear()
+        self._anchor = None
+
+    def clear_anchor(self) -> None:
+        """Forget the last frame (line lost) but keep the odometry."""
+        self._anchor = None
+
+    def add_odometry(self, stamp: float, v: float, w: float) -> None:
+        """Record a twist sample; out-of-order samples are inserted in time order and a
+        repeated stamp replaces the earlier sample."""
+        require_finite(stamp=stamp, v=v, w=w)
+        i = bisect.bisect_left(self._stamps, stamp)
+        if i < len(self._stamps) and self._stamps[i] == stamp:
+            self._twists[i] = (v, w)
+        else:
+            self._stamps.insert(i, stamp)
+            self._twists.insert(i, (v, w))
+        self._prune()
+
+    def add_frame(self, stamp: float, rho: float, theta: float) -> bool:
+        """Re-anchor on a frame captured at ``stamp``. A frame older than the current
+        anchor is ignored (returns False): the newer frame already holds more information."""
+        require_finite(stamp=stamp, rho=rho, theta=theta)
+        if self._anchor is not None and stamp < self._anchor.stamp:
+            return False
+        self._anchor = Anchor(stamp, rho, theta)
+        self._prune()
+        return True
+
+    def predict(self, stamp: float) -> tuple[float, float] | None:
+        """(rho, theta) at ``stamp``, or None before the first frame."""
+        require_finite(stamp=stamp)
+        if self._anchor is None:
+            return None
+        rho, theta = self._anchor.rho, self._anchor.theta
+        t = self._anchor.stamp
+        if stamp < t:  # asked for the past: run the twist at the anchor backwards
+            v, w = self._twist_at(t)
+            return propagate(rho, theta, v, w, stamp - t, self._gamma)
+        i = bisect.bisect_right(self._stamps, t)  # first sample after the anchor
+        v, w = self._twist_at(t)
+        while t < stamp:
+            t_next = self._stamps[i] if i < len(self._stamps) else stamp
+            t_next = min(t_next, stamp)
+            rho, theta = propagate(rho, theta, v, w, t_next - t, self._gamma)
+            t = t_next
+            if i < len(self._stamps) and self._stamps[i] <= t:
+                v, w = self._twists[i]
+                i += 1
+        return rho, theta
+
+    def _twist_at(self, stamp: float) -> tuple[float, float]:
+        """Zero-order hold: the last sample at or before ``stamp``; before the first
+        sample, the first one (the best guess available); no odometry: at rest."""
+        if not self._stamps:
+            return 0.0, 0.0
+        i = bisect.bisect_right(self._stamps, stamp) - 1
+        return self._twists[max(i, 0)]
+
+    def _prune(self) -> None:
+        if not self._stamps:
+            return
+        horizon = self._stamps[-1] - self.history
+        if self._anchor is not None:
+            horizon = min(horizon, self._anchor.stamp)
+        # keep the last sample at or before the horizon: it holds the twist there
+        k = bisect.bisect_right(self._stamps, horizon) - 1
+        if k > 0:
+            del self._stamps[:k]
+            del self._twists[:k]
