@@ -184,8 +184,11 @@ class CameraIntrinsics:
         if self.has_distortion:
             import cv2  # only needed for distorted cameras
 
+            # the default 5 iterations leave ~1e-4 px errors at the corners
+            criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
             pts = cv2.undistortPoints(uv.reshape(-1, 1, 2), self.k_matrix,
-                                      np.asarray(self.distortion, dtype=float))
+                                      np.asarray(self.distortion, dtype=float),
+                                      None, None, None, criteria)
             return pts.reshape(-1, 2)
         return np.column_stack(((uv[:, 0] - self.cx) / self.fx, (uv[:, 1] - self.cy) / self.fy))
 
