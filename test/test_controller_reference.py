@@ -1,0 +1,60 @@
+"""Speed profile of the controller (visionpf_ros.core.reference)."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from visionpf_ros.core.reference import ProfileKind, SpeedProfile
+
+
+def test_constant_profile_is_constant_with_zero_derivative() -> None:
+    prof = SpeedProfile(0.5)
+    for t in (0.0, 0.3, 100.0):
+        ref = prof.reference(t, v_start=1.7)
+        assert ref.v_d == 0.5 and ref.v_d_dot == 0.0
+    assert prof.ramp_duration() == 0.0
+
+
+def test_ramp_rises_at_the_limit_then_holds() -> None:
+    prof = SpeedProfile(2.0, "ramp", accel_limit=0.5)
+    assert prof.kind is ProfileKind.RAMP
+    assert prof.reference(0.0).v_d == 0.0
+    mid = prof.reference(1.0)
+    assert mid.v_d == pytest.approx(0.5) and mid.v_d_dot == pytest.approx(0.5)
+    assert prof.ramp_duration() == pytest.approx(4.0)
+    end = prof.reference(4.0 + 1e-9)
+    assert end.v_d == 2.0 and end.v_d_dot == 0.0
+    # the integral of v_d_dot matches v_d
+    dt, v = 1e-3, 0.0
+    for k in range(6000):
+        v += dt * prof.reference(k * dt).v_d_dot
+    assert v == pytest.approx(2.0, abs=2e-3)
+
+
+def test_ramp_from_a_start_speed_goes_down_too() -> None:
+    prof = SpeedProfile(0.5, ProfileKind.RAMP, accel_limit=1.0)
+    ref = prof.reference(0.5, v_start=1.5)
+    assert ref.v_d == pytest.approx(1.0) and ref.v_d_dot == pytest.approx(-1.0)
+    assert prof.reference(2.0, v_start=1.5).v_d == 0.5
+
+
+def test_negative_speed_ramp() -> None:
+    prof = SpeedProfile(-1.0, "ramp", accel_limit=0.5)
+    ref = prof.reference(1.0)
+    assert ref.v_d == pytest.approx(-0.5) and ref.v_d_dot == pytest.approx(-0.5)
+    assert ref.travel_sign == -1
+
+
+@pytest.mark.parametrize("kwargs", [dict(v_d=math.nan), dict(v_d=0.5, accel_limit=0.0),
+                                    dict(v_d=0.5, accel_limit=-1.0), dict(v_d=0.5, kind="sine")])
+def test_invalid_profiles_raise_value_error(kwargs) -> None:
+    with pytest.raises(ValueError):
+        SpeedProfile(**kwargs)
+
+
+def test_invalid_arguments_raise_value_error() -> None:
+    with pytest.raises(ValueError):
+        SpeedProfile(0.5).reference(-1.0)
+    with pytest.raises(ValueError):
+        SpeedProfile(0.5, "ramp").reference(1.0, v_start=math.inf)
