@@ -1,0 +1,162 @@
+#!/usr/bin/env bash
+# Single entry point: creates/refreshes .venv from requirements.txt, then dispatches.
+#   ./run.sh experiment [args]     the paper's experiment (visionpf_bringup.experiment)
+#   ./run.sh test [pytest args]    the whole test suite, DDS-isolated per run
+#   ./run.sh <executable> [args]   sim_node, line_detector, controller, recorder, bringup, plot
+#   ./run.sh python [args]         the venv's python with the repo importable
+#   ./run.sh shell                 an interactive shell inside that environment
+#   ./run.sh setup                 only create/refresh the venv
+set -euo pipefail
+
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd -P)"
+VENV="${VISIONPF_VENV:-$REPO/.venv}"
+REQUIREMENTS="$REPO/requirements.txt"
+STAMP="$VENV/.requirements.sha256"
+PY="$VENV/bin/python"
+
+usage() {
+    sed -n '2,8p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+}
+
+log() { printf 'run.sh: %s\n' "$*" >&2; }
+
+# The ROS 2 Jazzy wheels are cp311: the venv must be Python 3.11.
+find_python311() {
+    local candidate
+    for candidate in "${VISIONPF_PYTHON:-}" python3.11 python3 python; do
+        [[ -n "$candidate" ]] || continue
+        command -v "$candidate" >/dev/null 2>&1 || continue
+        if "$candidate" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
+            command -v "$candidate"
+            return 0
+        fi
+    done
+    return 1
+}
+
+venv_is_current() {
+    [[ -x "$PY" && -f "$STAMP" ]] || return 1
+    [[ "$(cat "$STAMP")" == "$(sha256sum "$REQUIREMENTS" | cut -d' ' -f1)" ]]
+}
+
+venv_is_healthy() {
+    [[ -x "$PY" ]] && "$PY" -c 'import sys, pip; sys.exit(sys.version_info[:2] != (3, 11))' >/dev/null 2>&1
+}
+
+install_venv() {
+    local want base_python started
+    want="$(sha256sum "$REQUIREMENTS" | cut -d' ' -f1)"
+    started=$SECONDS
+    if ! venv_is_healthy; then
+        base_python="$(find_python311)" || {
+            log "error: Python 3.11 not found (set VISIONPF_PYTHON=/path/to/python3.11)"
+            exit 1
+        }
+        log "creating $VENV with $base_python"
+        rm -rf "$VENV"
+        "$base_python" -m venv "$VENV"
+    fi
+    # The stamp is written only after a complete install, so an interrupted one is redone.
+    rm -f "$STAMP"
+    log "installing requirements.txt into $VENV (sha256 ${want:0:12})"
+    "$PY" -m pip install --quiet --disable-pip-version-check -r "$REQUIREMENTS"
+    # rclpy needs its C libraries and an RMW: check that the result actually loads.
+    "$PY" -c 'import numpy, cv2, pymunk, yaml, mcap, matplotlib, rclpy
+context = rclpy.Context(); rclpy.init(context=context); rclpy.shutdown(context=context)'
+    printf '%s\n' "$want" >"$STAMP.tmp"
+    mv "$STAMP.tmp" "$STAMP"
+    log "environment ready in $((SECONDS - started)) s"
+}
+
+ensure_venv() {
+    venv_is_current && return 0
+    local lock
+    lock="${TMPDIR:-/tmp}/visionpf-venv-$(printf '%s' "$VENV" | sha256sum | cut -c1-16).lock"
+    exec 9>"$lock"
+    flock 9
+    # Another run may have finished the install while we waited for the lock.
+    venv_is_current || install_venv
+    flock -u 9
+    exec 9>&-
+}
+
+# A source-tree ament prefix (symlinks into the repo) so that ament_index finds
+# visionpf_ros's share/ (config, launch, package.xml) and lib/ executables without a build.
+ensure_dev_prefix() {
+    local prefix="$VENV/visionpf_dev_prefix"
+    local marker="$prefix/share/ament_index/resource_index/packages/visionpf_ros"
+    if [[ ! -f "$marker" || "$(readlink "$prefix/share/visionpf_ros/config" || true)" != "$REPO/config" ]]; then
+        rm -rf "$prefix"
+        mkdir -p "$(dirname "$marker")" "$prefix/share/visionpf_ros" "$prefix/lib"
+        : >"$marker"
+        ln -s "$REPO/package.xml" "$prefix/share/visionpf_ros/package.xml"
+        ln -s "$REPO/config" "$prefix/share/visionpf_ros/config"
+        ln -s "$REPO/launch" "$prefix/share/visionpf_ros/launch"
+        ln -s "$REPO/scripts" "$prefix/lib/visionpf_ros"
+    fi
+    AMENT_PREFIX_PATH="$prefix:$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+}
+
+activate_env() {
+    export VIRTUAL_ENV="$VENV"
+    export PATH="$VENV/bin:$PATH"
+    export PYTHONPATH="$REPO${PYTHONPATH:+:$PYTHONPATH}"
+    ensure_dev_prefix
+    export AMENT_PREFIX_PATH
+}
+
+# Per-run DDS isolation: a random domain (unless given) and localhost-only discovery.
+isolate_dds() {
+    if [[ -z "${ROS_DOMAIN_ID:-}" ]]; then
+        ROS_DOMAIN_ID=$((RANDOM % 100 + 1))   # 1..100: inside the 0..101 safe range, avoiding 0
+    fi
+    export ROS_DOMAIN_ID
+    export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+}
+
+cmd="${1:-help}"
+[[ $# -gt 0 ]] && shift
+
+case "$cmd" in
+    help | -h | --help)
+        usage
+        exit 0
+        ;;
+esac
+
+ensure_venv
+activate_env
+
+case "$cmd" in
+    setup)
+        log "venv $VENV is up to date with requirements.txt"
+        ;;
+    test)
+        isolate_dds
+        log "ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
+        cd "$REPO"
+        # No path given: setup.cfg testpaths = test/, i.e. the whole suite.
+        exec "$PY" -m pytest -ra --durations=10 "$@"
+        ;;
+    python)
+        exec "$PY" "$@"
+        ;;
+    shell)
+        log "shell in $VENV (exit to leave)"
+        exec "${SHELL:-/bin/bash}" -i
+        ;;
+    experiment)
+        # Self-contained on this machine: keep its DDS traffic local unless told otherwise.
+        export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+        exec "$PY" -m visionpf_bringup.experiment "$@"
+        ;;
+    *)
+        # scripts/<name> is the same wrapper that is installed as lib/visionpf_ros/<name>.
+        if [[ "$cmd" != */* && -f "$REPO/scripts/$cmd" ]]; then
+            exec "$PY" "$REPO/scripts/$cmd" "$@"
+        fi
+        log "unknown command: $cmd"
+        usage >&2
+        exit 2
+        ;;
+esac

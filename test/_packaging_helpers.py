@@ -1,0 +1,89 @@
+"""Helpers for the packaging tests: source scanning and copying the package source."""
+from __future__ import annotations
+
+import ast
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = "visionpf_ros"
+FIRST_PARTY = frozenset({"visionpf_ros", "sim_node", "visionpf_bringup"})
+
+# Never copied into a temporary build: environments, build outputs, caches.
+_IGNORED = shutil.ignore_patterns(
+    ".git", ".venv", "build", "install", "log", "results", "__pycache__", "*.pyc",
+    "*.egg-info", ".pytest_cache", ".hypothesis", "*.mcap",
+)
+
+
+@dataclass(frozen=True)
+class ImportSite:
+    path: Path
+    line: int
+    module: str  # full dotted name, e.g. "rclpy.node"
+
+    @property
+    def top(self) -> str:
+        return self.module.split(".")[0]
+
+    def __str__(self) -> str:
+        return f"{self.path.relative_to(REPO_ROOT)}:{self.line}: {self.module}"
+
+
+def imports_in_source(source: str, path: Path) -> list[ImportSite]:
+    """Every absolute import in ``source``, at any depth (also inside functions), plus
+    ``importlib.import_module("x")`` / ``__import__("x")`` with a literal name."""
+    sites: list[ImportSite] = []
+    for node in ast.walk(ast.parse(source, filename=str(path))):
+        if isinstance(node, ast.Import):
+            sites += [ImportSite(path, node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level == 0 and node.module:
+                sites.append(ImportSite(path, node.lineno, node.module))
+        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
+            func = node.func
+            name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+            if name in {"import_module", "__import__"} and isinstance(node.args[0].value, str):
+                sites.append(ImportSite(path, node.lineno, node.args[0].value))
+    return sites
+
+
+def python_files(*relative: str) -> Iterator[Path]:
+    """The .py files under the given repo-relative directories or files (missing ones skipped)."""
+    for rel in relative:
+        target = REPO_ROOT / rel
+        if target.is_file():
+            yield target
+        elif target.is_dir():
+            yield from sorted(p for p in target.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def imports_under(*relative: str) -> list[ImportSite]:
+    sites: list[ImportSite] = []
+    for path in python_files(*relative):
+        sites += imports_in_source(path.read_text(encoding="utf-8"), path)
+    return sites
+
+
+def setup_executables() -> dict[str, str]:
+    """``EXECUTABLES`` from setup.py (name -> "module:function"), read without running setup()."""
+    tree = ast.parse((REPO_ROOT / "setup.py").read_text(encoding="utf-8"))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "EXECUTABLES" for t in node.targets
+        ):
+            return ast.literal_eval(node.value)
+    raise AssertionError("setup.py defines no EXECUTABLES dict")
+
+
+def copy_package_source(destination: Path) -> Path:
+    """Copy the package source tree (without venv, git or build outputs) to ``destination``."""
+    shutil.copytree(REPO_ROOT, destination, ignore=_IGNORED, symlinks=True)
+    return destination
+
+
+def module_source_exists(module: str) -> bool:
+    base = REPO_ROOT.joinpath(*module.split("."))
+    return base.with_suffix(".py").is_file() or (base / "__init__.py").is_file()
