@@ -1,0 +1,229 @@
+"""Rendering of the floor seen by the robot's downward pin-hole camera (no rclpy).
+
+Geometry (written here from the frame definitions, independently of
+``visionpf_ros.core.camera``'s pixel functions, so that comparing the two is a check):
+
+* Pixel (u, v) -> normalised optical coordinates (x_n, y_n) with K^-1 (and the inverse
+  plumb_bob distortion). The ray (x_n, y_n, 1) in the REP-103 optical frame (x right in the
+  image, y down, z along the optical axis = down at the floor) meets the floor at depth h.
+* Optical frame -> camera mounting frame (x forward, y left, z up): optical x = -y_mount,
+  optical y = -x_mount, optical z = -z_mount. So the floor point is
+  ``X_m = -h y_n, Y_m = -h x_n``: image row 0 is the far-forward edge, column 0 the left.
+* Mounting frame -> body: rotate by beta, translate to (d cos phi, d sin phi). Body ->
+  world: rotate by yaw, translate to (x, y).
+
+The per-pixel floor points in the mounting frame are computed once; a frame costs two
+affine maps of them (floor texture coordinates and signed distance to the tape centre
+line), one ``cv2.remap`` of a periodic texture and a few vectorised blends.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine
+from visionpf_ros.core.validation import require_finite, require_non_negative, require_positive
+
+ENCODINGS = ("mono8", "bgr8", "rgb8")
+
+
+@dataclass(frozen=True)
+class FloorAppearance:
+    """What the floor and the tape look like; intensities on 8 bits."""
+
+    tape_width: float = 0.05  # [m]
+    tape_intensity: float = 40.0  # grey level of the tape (mono8)
+    tape_color_rgb: tuple[float, float, float] = ()  # colour encodings; () = grey tape_intensity
+    floor_intensity: float = 170.0  # mean grey level of the floor
+    floor_color_rgb: tuple[float, float, float] = ()  # colour tint of the floor; () = grey
+    floor_contrast: float = 25.0  # standard deviation of the floor texture [grey levels]
+    texture_scale: float = 0.05  # [m] typical size of the texture's blotches
+    tile_size: float = 0.0  # [m] floor tiles with darker joints; 0 = no tiles
+    noise_sigma: float = 3.0  # sensor noise standard deviation [grey levels]
+    blur_sigma: float = 0.0  # Gaussian optical blur [px]; 0 = sharp
+    brightness_gradient: float = 0.0  # relative gain change from left to right edge
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        require_positive(tape_width=self.tape_width, texture_scale=self.texture_scale)
+        require_non_negative(floor_contrast=self.floor_contrast, tile_size=self.tile_size,
+                             noise_sigma=self.noise_sigma, blur_sigma=self.blur_sigma)
+        for name in ("tape_intensity", "floor_intensity"):
+            value = getattr(self, name)
+            require_finite(**{name: value})
+            if not 0.0 <= value <= 255.0:
+                raise ValueError(f"{name} must be in [0, 255], got {value}")
+        for name in ("tape_color_rgb", "floor_color_rgb"):
+            value = tuple(getattr(self, name))
+            if value and (len(value) != 3 or not all(0.0 <= c <= 255.0 for c in value)):
+                raise ValueError(f"{name} must be empty or 3 values in [0, 255], got {value}")
+        require_finite(brightness_gradient=self.brightness_gradient)
+        if abs(self.brightness_gradient) >= 2.0:
+            raise ValueError(f"brightness_gradient must be in (-2, 2), got {self.brightness_gradient}")
+
+
+def floor_points_in_mount_frame(intrinsics: CameraIntrinsics, height: float) -> tuple[np.ndarray, np.ndarray]:
+    """Floor point [m] under the centre of every pixel, in the camera mounting frame
+    (x forward, y left): two H x W float64 arrays (X_m, Y_m)."""
+    w, h = int(intrinsics.width), int(intrinsics.height)
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    if any(c != 0.0 for c in intrinsics.distortion):
+        k = np.array([[intrinsics.fx, 0.0, intrinsics.cx], [0.0, intrinsics.fy, intrinsics.cy],
+                      [0.0, 0.0, 1.0]])
+        dist = np.asarray(tuple(intrinsics.distortion) + (0.0,) * max(0, 5 - len(intrinsics.distortion)))
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
+        pts = np.stack((u.ravel(), v.ravel()), axis=1).reshape(-1, 1, 2)
+        n = cv2.undistortPointsIter(pts, k, dist, None, None, criteria).reshape(h, w, 2)
+        x_n, y_n = n[..., 0], n[..., 1]
+    else:
+        x_n = (u - intrinsics.cx) / intrinsics.fx
+        y_n = (v - intrinsics.cy) / intrinsics.fy
+    return -height * y_n, -height * x_n
+
+
+def periodic_texture(size: int, texel: float, scale: float, contrast: float, mean: float,
+                     tile_size: float, seed: int) -> np.ndarray:
+    """A seamless (periodic) smooth noise floor, size x size texels of ``texel`` metres,
+    mean ``mean`` and standard deviation ``contrast``; optional tile joints. float32."""
+    rng = np.random.default_rng(seed)
+    white = rng.standard_normal((size, size))
+    freq = np.fft.fftfreq(size, d=texel)  # [1/m]
+    fx, fy = np.meshgrid(freq, freq)
+    # Gaussian low-pass at 1/scale plus a weaker finer octave: blotches of ~scale metres.
+    radius2 = fx ** 2 + fy ** 2
+    spectrum = np.exp(-radius2 * (scale ** 2) * 2.0) + 0.35 * np.exp(-radius2 * (scale * 0.3) ** 2 * 2.0)
+    noise = np.real(np.fft.ifft2(np.fft.fft2(white) * spectrum))
+    noise -= noise.mean()
+    std = noise.std()
+    tex = mean + (contrast / std if std > 0 else 0.0) * noise
+    if tile_size > 0.0:
+        coords = (np.arange(size) + 0.5) * texel
+        joint = 0.01  # [m] joint width
+        near = np.minimum(coords % tile_size, tile_size - coords % tile_size) < joint / 2
+        tex[near, :] *= 0.6
+        tex[:, near] *= 0.6
+    return tex.astype(np.float32)
+
+
+class FloorRenderer:
+    """Renders the camera image for a robot pose. ``render(x, y, yaw)`` returns an
+    H x W uint8 (mono8) or H x W x 3 uint8 (bgr8 / rgb8) array."""
+
+    TEXTURE_SIZE = 2048  # texels per side of the periodic floor texture
+
+    def __init__(self, intrinsics: CameraIntrinsics, mount: CameraMount, line: GroundLine,
+                 appearance: FloorAppearance = FloorAppearance(), encoding: str = "mono8") -> None:
+        if encoding not in ENCODINGS:
+            raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
+        self.intrinsics = intrinsics
+        self.mount = mount
+        self.line = line
+        self.appearance = appearance
+        self.encoding = encoding
+        a = appearance
+        self.shape = (int(intrinsics.height), int(intrinsics.width))
+        x_m, y_m = floor_points_in_mount_frame(intrinsics, mount.height)
+        self._x_m = x_m.astype(np.float32)
+        self._y_m = y_m.astype(np.float32)
+        # Ground footprint of each pixel [m] for anti-aliasing the tape edges.
+        footprint = np.sqrt(np.abs(np.gradient(x_m, axis=0) * np.gradient(y_m, axis=1)
+                                   - np.gradient(x_m, axis=1) * np.gradient(y_m, axis=0)))
+        self._inv_footprint = (1.0 / np.maximum(footprint, 1e-9)).astype(np.float32)
+        # Texel no coarser than the finest pixel footprint (6.25 mm for the paper's camera,
+        # so the 2048-texel texture repeats every 12.8 m, beyond the 4 m x 3 m view).
+        self.texel = float(min(0.01, np.min(footprint)))
+        # Stored relative to the floor level (mean 1) and scaled per channel when rendering.
+        relative_contrast = a.floor_contrast / a.floor_intensity if a.floor_intensity > 0 else 0.0
+        self._texture = periodic_texture(self.TEXTURE_SIZE, self.texel, a.texture_scale,
+                                         relative_contrast, 1.0, a.tile_size, a.seed)
+        cols = np.arange(self.shape[1], dtype=np.float32)
+        gain_row = 1.0 + a.brightness_gradient * ((cols - intrinsics.cx) / intrinsics.width)
+        self._gain = None if a.brightness_gradient == 0.0 else np.broadcast_to(
+            gain_row, self.shape).astype(np.float32)
+        self._rng = np.random.default_rng(a.seed + 1)
+        n_pix = self.shape[0] * self.shape[1] * (1 if encoding == "mono8" else 3)
+        # A bank of Gaussian noise read at a random offset per frame: fresh normal
+        # samples for 0.3 M pixels would cost several ms per frame.
+        self._noise_bank = (self._rng.standard_normal(2 * n_pix, dtype=np.float32) * np.float32(a.noise_sigma)
+                            + np.float32(0.5)) if a.noise_sigma > 0 else None
+        self._n_pix = n_pix
+        if encoding == "mono8":
+            self._floor_levels = (a.floor_intensity,)
+            self._tape_levels = (a.tape_intensity,)
+        else:
+            floor_rgb = tuple(a.floor_color_rgb) or (a.floor_intensity,) * 3
+            tape_rgb = tuple(a.tape_color_rgb) or (a.tape_intensity,) * 3
+            order = (0, 1, 2) if encoding == "rgb8" else (2, 1, 0)
+            self._floor_levels = tuple(float(floor_rgb[i]) for i in order)
+            self._tape_levels = tuple(float(tape_rgb[i]) for i in order)
+        self._buf = np.empty(self.shape, np.float32)
+
+    # ---- geometry ---------------------------------------------------------------------
+    def camera_pose(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+        """World position of the optical centre and the yaw of the mounting frame."""
+        m = self.mount
+        return (x + m.d * math.cos(yaw + m.phi), y + m.d * math.sin(yaw + m.phi), yaw + m.beta)
+
+    def tape_signed_distance(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """Signed distance [m] of every pixel's floor point to the tape centre line
+        (positive on the line's left), H x W float32."""
+        cx, cy, psi = self.camera_pose(x, y, yaw)
+        c, s = math.cos(psi), math.sin(psi)
+        nx, ny = -math.sin(self.line.heading), math.cos(self.line.heading)
+        # n . (cam + R(psi) [X_m, Y_m] - q)
+        coef_x = nx * c + ny * s
+        coef_y = -nx * s + ny * c
+        offset = nx * (cx - self.line.x0) + ny * (cy - self.line.y0)
+        return cv2.addWeighted(self._x_m, coef_x, self._y_m, coef_y, offset, dtype=cv2.CV_32F)
+
+    def tape_coverage(self, x: float, y: float, yaw: float) -> np.ndarray:
+        """Fraction of each pixel covered by the tape (linear ramp over one pixel
+        footprint at the edges), H x W float32 in [0, 1]."""
+        dist = self.tape_signed_distance(x, y, yaw)
+        np.abs(dist, out=dist)
+        # 0.5 + (w/2 - |dist|) / footprint, clipped to [0, 1]
+        np.subtract(np.float32(0.5 * self.appearance.tape_width), dist, out=dist)
+        np.multiply(dist, self._inv_footprint, out=dist)
+        np.add(dist, np.float32(0.5), out=dist)
+        np.clip(dist, 0.0, 1.0, out=dist)
+        return dist
+
+    # ---- image ----------------------------------------------------------------------
+    def render(self, x: float, y: float, yaw: float) -> np.ndarray:
+        require_finite(x=x, y=y, yaw=yaw)
+        a = self.appearance
+        cx, cy, psi = self.camera_pose(x, y, yaw)
+        c, s = math.cos(psi), math.sin(psi)
+        inv_texel = 1.0 / self.texel
+        # World floor coordinates in texels (the texture wraps around).
+        map_x = cv2.addWeighted(self._x_m, c * inv_texel, self._y_m, -s * inv_texel,
+                                cx * inv_texel, dtype=cv2.CV_32F)
+        map_y = cv2.addWeighted(self._x_m, s * inv_texel, self._y_m, c * inv_texel,
+                                cy * inv_texel, dtype=cv2.CV_32F)
+        floor = cv2.remap(self._texture, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+        cov = self.tape_coverage(x, y, yaw)
+        channels = []
+        for floor_level, tape_level in zip(self._floor_levels, self._tape_levels):
+            # floor_level * tex * (1 - cov) + tape_level * cov
+            img = floor * np.float32(floor_level) if len(self._floor_levels) > 1 else \
+                np.multiply(floor, np.float32(floor_level), out=floor)
+            img += cov * (np.float32(tape_level) - img)
+            channels.append(img)
+        img = channels[0] if len(channels) == 1 else cv2.merge(channels)
+        if a.blur_sigma > 0.0:
+            img = cv2.GaussianBlur(img, (0, 0), a.blur_sigma)
+        if self._gain is not None:
+            if img.ndim == 3:
+                img *= self._gain[..., None]
+            else:
+                img *= self._gain
+        if self._noise_bank is not None:
+            start = int(self._rng.integers(0, self._n_pix))
+            img += self._noise_bank[start:start + self._n_pix].reshape(img.shape)
+        else:
+            img += np.float32(0.5)  # round to nearest on conversion
+        np.clip(img, 0.0, 255.0, out=img)
+        return img.astype(np.uint8)
