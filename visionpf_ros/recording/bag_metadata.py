@@ -1,0 +1,111 @@
+"""rosbag2 ``metadata.yaml`` (version 9, as ``ros2 bag record -s mcap`` writes it on Jazzy) and QoS dicts."""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROSBAG2_VERSION = 9
+STORAGE_IDENTIFIER = "mcap"
+SERIALIZATION_FORMAT = "cdr"
+METADATA_FILE = "metadata.yaml"
+INFINITE_DURATION = {"sec": 9223372036, "nsec": 854775807}  # rmw's "unspecified/infinite"
+
+
+def qos_dict(history: str = "keep_last", depth: int = 10, reliability: str = "reliable",
+             durability: str = "volatile", deadline_ns: int | None = None,
+             lifespan_ns: int | None = None, liveliness: str = "automatic",
+             liveliness_lease_duration_ns: int | None = None,
+             avoid_ros_namespace_conventions: bool = False) -> dict[str, Any]:
+    """One offered QoS profile in the v9 layout (lowercase policy names, durations sec/nsec)."""
+    def duration(ns: int | None) -> dict[str, int]:
+        if ns is None or ns <= 0 or ns >= 2**63 - 1:
+            return dict(INFINITE_DURATION)
+        return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+    return {
+        "history": history, "depth": int(depth), "reliability": reliability,
+        "durability": durability, "deadline": duration(deadline_ns),
+        "lifespan": duration(lifespan_ns), "liveliness": liveliness,
+        "liveliness_lease_duration": duration(liveliness_lease_duration_ns),
+        "avoid_ros_namespace_conventions": bool(avoid_ros_namespace_conventions),
+    }
+
+
+def qos_profiles_yaml(profiles: list[dict[str, Any]]) -> str:
+    """The string rosbag2 stores in an MCAP channel's ``offered_qos_profiles`` metadata."""
+    return yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False).strip() if profiles else ""
+
+
+@dataclass
+class TopicInfo:
+    name: str
+    type_name: str  # pkg/msg/Type
+    offered_qos_profiles: list[dict[str, Any]] = field(default_factory=list)
+    type_description_hash: str = ""
+    message_count: int = 0
+
+
+def build_metadata(file_name: str, topics: list[TopicInfo], start_ns: int | None,
+                   end_ns: int | None, custom_data: dict[str, str] | None = None,
+                   compression_format: str = "", compression_mode: str = "") -> dict[str, Any]:
+    """``rosbag2_bagfile_information`` for a single-file MCAP bag.
+
+    Compression here means rosbag2's file/message compression; MCAP chunk compression is
+    internal to the storage file and is reported as none, exactly as rosbag2 does.
+    """
+    count = sum(t.message_count for t in topics)
+    start = int(start_ns) if start_ns is not None and count else 0
+    duration = max(0, int(end_ns) - start) if end_ns is not None and count else 0
+    return {"rosbag2_bagfile_information": {
+        "version": ROSBAG2_VERSION,
+        "storage_identifier": STORAGE_IDENTIFIER,
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
+        "topics_with_message_count": [
+            {"topic_metadata": {
+                "name": t.name, "type": t.type_name,
+                "serialization_format": SERIALIZATION_FORMAT,
+                "offered_qos_profiles": t.offered_qos_profiles,
+                "type_description_hash": t.type_description_hash,
+            }, "message_count": t.message_count}
+            for t in topics
+        ],
+        "compression_format": compression_format,
+        "compression_mode": compression_mode,
+        "relative_file_paths": [file_name],
+        "files": [{
+            "path": file_name,
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "duration": {"nanoseconds": duration},
+            "message_count": count,
+        }],
+        "custom_data": dict(custom_data) if custom_data else None,
+        "ros_distro": "jazzy",
+    }}
+
+
+def dump_metadata(metadata: dict[str, Any]) -> str:
+    return yaml.safe_dump(metadata, default_flow_style=False, sort_keys=False)
+
+
+def write_metadata_file(bag_dir: str | os.PathLike[str], metadata: dict[str, Any]) -> Path:
+    """Write metadata.yaml atomically (tmp + rename): a crash leaves the old or the new file."""
+    path = Path(bag_dir) / METADATA_FILE
+    tmp = path.with_suffix(".yaml.tmp")
+    tmp.write_text(dump_metadata(metadata), encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def load_metadata_file(bag_dir: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of a bag's metadata.yaml."""
+    path = Path(bag_dir) / METADATA_FILE
+    data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    if not isinstance(data, dict) or "rosbag2_bagfile_information" not in data:
+        raise ValueError(f"{path} is not a rosbag2 metadata file")
+    return data["rosbag2_bagfile_information"]

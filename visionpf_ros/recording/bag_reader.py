@@ -1,0 +1,255 @@
+"""Read rosbag2 MCAP bags without ROS: messages, run metadata, and recovery of killed runs.
+
+Everything here reads the MCAP file as a *stream* (record after record from the start), so a
+file whose writer was killed (no summary, no footer, a torn last chunk) reads up to its last
+complete record. Messages come out in file order, which for bags written by ``BagWriter`` is
+arrival order (log_time non-decreasing per topic).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, NamedTuple
+
+from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+from mcap_ros2.decoder import DecoderFactory
+
+from . import bag_metadata
+from .bag_metadata import TopicInfo
+from .bag_writer import RUN_METADATA_NAME, mcap_file_name
+
+
+class BagMessage(NamedTuple):
+    topic: str
+    type_name: str  # pkg/msg/Type
+    log_time_ns: int
+    msg: Any  # decoded message (attribute access like the rclpy class; uint8[] -> bytes)
+
+
+class RawBagMessage(NamedTuple):
+    topic: str
+    type_name: str
+    log_time_ns: int
+    data: bytes  # serialized CDR, as published (rclpy.serialization.deserialize_message takes it)
+    publish_time_ns: int
+
+
+@dataclass
+class ScanResult:
+    """What a stream scan of an MCAP file found."""
+    path: Path
+    complete: bool  # footer reached
+    error: str = ""  # why reading stopped early (truncation), '' when complete
+    header: Header | None = None
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    metadata: list[Metadata] = field(default_factory=list)
+    counts: dict[str, int] = field(default_factory=dict)  # topic -> messages
+    start_ns: int | None = None
+    end_ns: int | None = None
+
+    @property
+    def message_count(self) -> int:
+        return sum(self.counts.values())
+
+
+def find_mcap(bag: str | os.PathLike[str]) -> Path:
+    """The MCAP file of a bag directory (or the path itself if it is a file)."""
+    path = Path(bag)
+    if path.is_file():
+        return path
+    if not path.is_dir():
+        raise FileNotFoundError(f"no bag at {path}")
+    meta_file = path / bag_metadata.METADATA_FILE
+    if meta_file.is_file():
+        try:
+            files = bag_metadata.load_metadata_file(path).get("relative_file_paths") or []
+            for name in files:
+                if (path / name).is_file():
+                    return path / name
+        except (ValueError, OSError):
+            pass  # damaged metadata.yaml: fall back to the file name convention
+    expected = path / mcap_file_name(path)
+    if expected.is_file():
+        return expected
+    found = sorted(path.glob("*.mcap"))
+    if not found:
+        raise FileNotFoundError(f"no .mcap file in {path}")
+    return found[0]
+
+
+def _iter_records(path: Path, result: ScanResult, emit_chunks: bool = False) -> Iterator[Any]:
+    """Records in file order; stops quietly at a truncated tail and notes why in ``result``.
+
+    With ``emit_chunks`` chunks come out whole (not decompressed): a fast pass for top-level
+    records such as Metadata.
+    """
+    with open(path, "rb") as stream:
+        reader = StreamReader(stream, emit_chunks=emit_chunks, validate_crcs=True)
+        try:
+            for record in reader.records:
+                if isinstance(record, Header):
+                    result.header = record
+                elif isinstance(record, Schema):
+                    result.schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    result.channels[record.id] = record
+                elif isinstance(record, Metadata):
+                    result.metadata.append(record)
+                elif isinstance(record, Footer):
+                    result.complete = True
+                yield record
+        except Exception as exc:  # noqa: BLE001 - any torn record ends the readable part
+            result.error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+    if not result.complete and not result.error:
+        result.error = "no footer"
+
+
+def _iter_messages(bag: str | os.PathLike[str], topics: Iterable[str] | None,
+                   result: ScanResult) -> Iterator[tuple[Channel, Schema | None, Message]]:
+    wanted = set(topics) if topics is not None else None
+    for record in _iter_records(find_mcap(bag), result):
+        if not isinstance(record, Message):
+            continue
+        channel = result.channels.get(record.channel_id)
+        if channel is None or (wanted is not None and channel.topic not in wanted):
+            continue
+        yield channel, result.schemas.get(channel.schema_id), record
+
+
+def read_bag(bag: str | os.PathLike[str], topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+    """Yield ``(topic, type_name, log_time_ns, msg)`` for every message (optionally of ``topics``).
+
+    Works on complete bags and on bags of killed runs (reads up to the last complete chunk).
+    """
+    factory = DecoderFactory()
+    decoders: dict[int, Callable[[bytes], Any]] = {}
+    result = ScanResult(Path(bag), complete=False)
+    for channel, schema, message in _iter_messages(bag, topics, result):
+        decoder = decoders.get(channel.id)
+        if decoder is None:
+            found = factory.decoder_for(channel.message_encoding, schema)
+            if found is None:
+                raise ValueError(f"cannot decode topic {channel.topic}: encoding "
+                                 f"{channel.message_encoding!r}, schema {schema.encoding if schema else None!r}")
+            decoder = decoders[channel.id] = found
+        yield BagMessage(channel.topic, schema.name if schema else "", message.log_time,
+                         decoder(message.data))
+
+
+def read_bag_raw(bag: str | os.PathLike[str], topics: Iterable[str] | None = None) -> Iterator[RawBagMessage]:
+    """Like ``read_bag`` but yields the serialized CDR bytes (no decoding)."""
+    result = ScanResult(Path(bag), complete=False)
+    for channel, schema, message in _iter_messages(bag, topics, result):
+        yield RawBagMessage(channel.topic, schema.name if schema else "", message.log_time,
+                            bytes(message.data), message.publish_time)
+
+
+def scan_bag(bag: str | os.PathLike[str]) -> ScanResult:
+    """Read the whole file once: schemas, channels, metadata records, per-topic counts, times."""
+    path = find_mcap(bag)
+    result = ScanResult(path, complete=False)
+    for record in _iter_records(path, result):
+        if isinstance(record, Message):
+            channel = result.channels.get(record.channel_id)
+            if channel is None:
+                continue
+            result.counts[channel.topic] = result.counts.get(channel.topic, 0) + 1
+            t = record.log_time
+            result.start_ns = t if result.start_ns is None else min(result.start_ns, t)
+            result.end_ns = t if result.end_ns is None else max(result.end_ns, t)
+    return result
+
+
+def read_mcap_metadata(bag: str | os.PathLike[str]) -> dict[str, dict[str, str]]:
+    """All MCAP Metadata records by name (a later record of the same name updates the earlier)."""
+    out: dict[str, dict[str, str]] = {}
+    result = ScanResult(Path(bag), complete=False)
+    for record in _iter_records(find_mcap(bag), result, emit_chunks=True):
+        if isinstance(record, Metadata):
+            out.setdefault(record.name, {}).update(record.metadata)
+    return out
+
+
+def read_run_metadata(bag: str | os.PathLike[str]) -> dict[str, str]:
+    """The ``visionpf_ros.run`` record: parameters_yaml, seed, package_version, git_revision, ..."""
+    return read_mcap_metadata(bag).get(RUN_METADATA_NAME, {})
+
+
+def _topics_from_scan(scan: ScanResult) -> list[TopicInfo]:
+    import yaml  # local: only needed here
+
+    topics = []
+    for channel in scan.channels.values():
+        schema = scan.schemas.get(channel.schema_id)
+        qos_text = channel.metadata.get("offered_qos_profiles", "")
+        try:
+            qos = yaml.safe_load(qos_text) if qos_text else []
+        except yaml.YAMLError:
+            qos = []
+        topics.append(TopicInfo(channel.topic, schema.name if schema else "",
+                                qos if isinstance(qos, list) else [],
+                                channel.metadata.get("topic_type_hash", ""),
+                                scan.counts.get(channel.topic, 0)))
+    return topics
+
+
+def metadata_from_scan(scan: ScanResult) -> dict[str, Any]:
+    """``metadata.yaml`` content rebuilt from the MCAP file (what ``ros2 bag reindex`` does)."""
+    return bag_metadata.build_metadata(scan.path.name, _topics_from_scan(scan), scan.start_ns, scan.end_ns)
+
+
+def recover_bag(bag_dir: str | os.PathLike[str], rewrite_mcap: bool = True) -> ScanResult:
+    """Make a killed run's bag whole again; return the scan of what survived.
+
+    Rewrites the MCAP file from its readable records with a proper summary and footer (so
+    indexed readers, ``ros2 bag play`` and Foxglove open it), keeping the original as
+    ``<name>.mcap.truncated``, and regenerates ``metadata.yaml`` from the messages actually
+    present. A bag that is already complete only gets its metadata.yaml regenerated.
+    """
+    bag_dir = Path(bag_dir)
+    path = find_mcap(bag_dir)
+    scan = scan_bag(path)
+    if not scan.complete and rewrite_mcap:
+        backup = path.with_name(path.name + ".truncated")
+        os.replace(path, backup)
+        _rewrite(backup, path)
+        scan = scan_bag(path)
+    bag_metadata.write_metadata_file(bag_dir, metadata_from_scan(scan))
+    return scan
+
+
+def _rewrite(src: Path, dst: Path) -> None:
+    """Copy every readable record of ``src`` into a new, complete MCAP file ``dst``."""
+    result = ScanResult(src, complete=False)
+    schema_ids: dict[int, int] = {}
+    channel_ids: dict[int, int] = {}
+    with open(dst, "wb") as out:
+        writer: Writer | None = None
+        for record in _iter_records(src, result):
+            if isinstance(record, Header):
+                writer = Writer(out, compression=CompressionType.ZSTD)
+                writer.start(profile=record.profile, library=record.library)
+                continue
+            if writer is None:
+                raise ValueError(f"{src} does not start with an MCAP header")
+            if isinstance(record, Schema):
+                if record.id not in schema_ids:  # other writers repeat schemas per chunk
+                    schema_ids[record.id] = writer.register_schema(record.name, record.encoding, record.data)
+            elif isinstance(record, Channel):
+                if record.id in channel_ids:
+                    continue
+                channel_ids[record.id] = writer.register_channel(
+                    record.topic, record.message_encoding, schema_ids.get(record.schema_id, 0),
+                    dict(record.metadata))
+            elif isinstance(record, Message) and record.channel_id in channel_ids:
+                writer.add_message(channel_ids[record.channel_id], record.log_time, record.data,
+                                   record.publish_time, record.sequence)
+            elif isinstance(record, Metadata):
+                writer.add_metadata(record.name, dict(record.metadata))
+        if writer is None:
+            raise ValueError(f"{src} holds no readable MCAP header")
+        writer.finish()
