@@ -1,0 +1,129 @@
+"""Time series of one recorded run, read back from its bag (visionpf_ros.recording's reader).
+
+Only the recorded messages are used: metrics and figures never see the live system.
+Times are sim seconds from the first ground-truth pose of the run (header stamps where the
+message has one, the bag's log time for ``/wheel_torques``, which has no header).
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from visionpf_ros.recording import read_bag, read_run_metadata
+
+POSE_TOPIC = "/sim/ground_truth/pose"
+TRUE_FEATURES_TOPIC = "/sim/ground_truth/line_features"
+FEATURES_TOPIC = "/line_features"
+STATE_TOPIC = "/controller/state"
+TORQUES_TOPIC = "/wheel_torques"
+TOPICS = (POSE_TOPIC, TRUE_FEATURES_TOPIC, FEATURES_TOPIC, STATE_TOPIC, TORQUES_TOPIC)
+
+
+@dataclass
+class Series:
+    """Samples of named scalars at times ``t`` [s]."""
+
+    t: np.ndarray
+    values: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.values[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.values
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    @classmethod
+    def empty(cls, names: tuple[str, ...] = ()) -> "Series":
+        return cls(np.zeros(0), {n: np.zeros(0) for n in names})
+
+
+@dataclass
+class RunData:
+    name: str                  # case name (run metadata "case"), else the bag folder's name
+    bag: Path
+    metadata: dict[str, str]
+    pose: Series               # x, y [m], yaw [rad] (ground truth)
+    true_features: Series      # rho [-], theta [rad] (ground truth, physical camera)
+    features: Series           # rho, theta, confidence as measured by the line detector
+    state: Series              # /controller/state fields (visionpf_ros.core.controller.STATE_FIELDS)
+    torques: Series            # tau_left, tau_right [N m] (/wheel_torques)
+    t0_ns: int                 # sim time of t = 0
+
+    @property
+    def duration(self) -> float:
+        ends = [s.t[-1] for s in (self.pose, self.true_features, self.state, self.torques) if len(s)]
+        return float(max(ends)) if ends else 0.0
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def _yaw(q: Any) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def load_run(bag: str | os.PathLike[str], name: str | None = None) -> RunData:
+    """Read the topics used by metrics and plots from a bag directory (or .mcap file)."""
+    bag = Path(bag)
+    pose: list[tuple[int, float, float, float]] = []
+    true_features: list[tuple[int, float, float]] = []
+    features: list[tuple[int, float, float, float]] = []
+    state_t: list[int] = []
+    state_rows: list[dict[str, float]] = []
+    torques: list[tuple[int, float, float]] = []
+    for item in read_bag(bag, topics=TOPICS):
+        msg = item.msg
+        if item.topic == POSE_TOPIC:
+            p = msg.pose.position
+            pose.append((_stamp_ns(msg.header), p.x, p.y, _yaw(msg.pose.orientation)))
+        elif item.topic == TRUE_FEATURES_TOPIC:
+            true_features.append((_stamp_ns(msg.header), msg.point.x, msg.point.y))
+        elif item.topic == FEATURES_TOPIC:
+            features.append((_stamp_ns(msg.header), msg.point.x, msg.point.y, msg.point.z))
+        elif item.topic == STATE_TOPIC:
+            state_t.append(_stamp_ns(msg.header))
+            state_rows.append(dict(zip(msg.name, (float(v) for v in msg.position))))
+        elif item.topic == TORQUES_TOPIC:
+            data = list(msg.data)
+            if len(data) >= 2:
+                torques.append((item.log_time_ns, float(data[0]), float(data[1])))
+    try:
+        metadata = read_run_metadata(bag)
+    except Exception:  # noqa: BLE001 - a bag without run metadata still plots
+        metadata = {}
+    starts = [rows[0][0] for rows in (pose, true_features) if rows]
+    starts += [state_t[0]] if state_t else []
+    t0 = min(starts) if starts else 0
+
+    def series(rows: list[tuple], names: tuple[str, ...]) -> Series:
+        if not rows:
+            return Series.empty(names)
+        rows = sorted(rows, key=lambda r: r[0])
+        arr = np.asarray(rows, dtype=float)
+        t = (np.asarray([r[0] for r in rows], dtype=np.int64) - t0) * 1e-9
+        return Series(t, {n: arr[:, i + 1] for i, n in enumerate(names)})
+
+    state = Series.empty()
+    if state_rows:
+        fields_seen = list(dict.fromkeys(k for row in state_rows for k in row))
+        order = np.argsort(np.asarray(state_t, dtype=np.int64), kind="stable")
+        state = Series((np.asarray(state_t, dtype=np.int64)[order] - t0) * 1e-9,
+                       {f: np.asarray([state_rows[i].get(f, math.nan) for i in order])
+                        for f in fields_seen})
+    run_name = name or metadata.get("case") or (bag.name if bag.is_dir() else bag.parent.name)
+    return RunData(run_name, bag, metadata,
+                   series(pose, ("x", "y", "yaw")),
+                   series(true_features, ("rho", "theta")),
+                   series(features, ("rho", "theta", "confidence")),
+                   state,
+                   series(torques, ("tau_left", "tau_right")),
+                   t0)

@@ -1,0 +1,227 @@
+"""The paper's figures 4-7 from recorded bags, and the ``plot`` command.
+
+fig 4: paths in the plane against the desired line; fig 5: rho and theta vs time;
+fig 6: parameter estimates vs time with their true values; fig 7: wheel torques vs time.
+Everything is drawn from what the bags hold (see bagdata.py).
+
+    plot BAG [BAG ...] [--output DIR]     # BAG: a bag folder or its .mcap file
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; no display needed
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from visionpf_ros.core.controller import ESTIMATE_NAMES  # noqa: E402
+from visionpf_ros.core.laws import Estimates  # noqa: E402
+from visionpf_ros.core.robot import RobotParams  # noqa: E402
+
+from .bagdata import RunData, load_run  # noqa: E402
+from .metrics import compute_metrics, csv_table, markdown_table  # noqa: E402
+
+FIGURES = {
+    4: "fig4_paths.png",
+    5: "fig5_errors.png",
+    6: "fig6_estimates.png",
+    7: "fig7_torques.png",
+}
+# The desired path of the paper's scenario: the line y = x in the world frame.
+DESIRED_LINE = ((0.0, 0.0), (1.0, 1.0))  # two points on it
+ESTIMATE_LABELS = {
+    "gamma": r"$\hat\gamma$ [1/m]",
+    "q1": r"$\hat q_1$ [kg m$^2$]",
+    "q2": r"$\hat q_2$ [kg m]",
+    "q3": r"$\hat q_3$ [m]",
+    "q4": r"$\hat q_4$ [kg m]",
+}
+DPI = 120
+
+
+def true_estimates(run: RunData) -> dict[str, float]:
+    """The true gamma, q1..q4: from the run metadata (``true_<name>``) when the experiment
+    recorded them, else the paper's robot (m = 10 kg, I = 1 kg m^2, gamma = 1/m)."""
+    default = Estimates.from_model(RobotParams(), 1.0).as_dict()
+    out = {}
+    for name in ESTIMATE_NAMES:
+        try:
+            out[name] = float(run.metadata[f"true_{name}"])
+        except (KeyError, ValueError):
+            out[name] = default[name]
+    return out
+
+
+def _colors(n: int) -> list:
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return [cycle[i % len(cycle)] for i in range(n)]
+
+
+def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    xs, ys = [], []
+    for run, color in zip(runs, _colors(len(runs))):
+        if not len(run.pose):
+            continue
+        x, y = run.pose["x"], run.pose["y"]
+        ax.plot(x, y, color=color, label=run.name)
+        ax.plot(x[:1], y[:1], "o", color=color, markersize=5)
+        xs.append(x)
+        ys.append(y)
+    if xs:
+        lo = float(min(np.min(np.concatenate(xs)), np.min(np.concatenate(ys)))) - 0.5
+        hi = float(max(np.max(np.concatenate(xs)), np.max(np.concatenate(ys)))) + 0.5
+    else:
+        lo, hi = -2.0, 2.0
+    (x0, y0), (x1, y1) = DESIRED_LINE
+    s = np.array([lo, hi])
+    ax.plot(x0 + (x1 - x0) * s, y0 + (y1 - y0) * s, "k--", linewidth=1.0, label="desired path y = x")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("Fig. 4: robot paths (ground truth); o = start")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    return _save(fig, path)
+
+
+def plot_errors(runs: Sequence[RunData], path: Path) -> Path:
+    fig, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
+    for run, color in zip(runs, _colors(len(runs))):
+        f = run.true_features
+        axes[0].plot(f.t, f["rho"], color=color, label=run.name)
+        axes[1].plot(f.t, f["theta"], color=color, label=run.name)
+    axes[0].set_ylabel(r"$\rho$ [-] (image plane, f = 1)")
+    axes[1].set_ylabel(r"$\theta$ [rad]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].set_title(r"Fig. 5: image features $\rho$, $\theta$ (ground truth) vs time")
+    for ax in axes:
+        ax.axhline(0.0, color="k", linewidth=0.8, linestyle="--")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+    return _save(fig, path)
+
+
+def plot_estimates(runs: Sequence[RunData], path: Path) -> Path:
+    fig, axes = plt.subplots(len(ESTIMATE_NAMES), 1, figsize=(7.0, 9.5), sharex=True)
+    truth = true_estimates(runs[0]) if runs else Estimates.from_model(RobotParams(), 1.0).as_dict()
+    for run, color in zip(runs, _colors(len(runs))):
+        for ax, name in zip(axes, ESTIMATE_NAMES):
+            if name in run.state:
+                ax.plot(run.state.t, run.state[name], color=color, label=run.name)
+    for ax, name in zip(axes, ESTIMATE_NAMES):
+        ax.axhline(truth[name], color="k", linestyle="--", linewidth=1.0,
+                   label=f"true {name} = {truth[name]:.3g}")
+        ax.set_ylabel(ESTIMATE_LABELS[name])
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="x-small")
+    axes[0].set_title("Fig. 6: parameter estimates vs time (dashed: true values)")
+    axes[-1].set_xlabel("time [s]")
+    return _save(fig, path)
+
+
+def plot_torques(runs: Sequence[RunData], path: Path) -> Path:
+    fig, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
+    for run, color in zip(runs, _colors(len(runs))):
+        tq = run.torques
+        axes[0].plot(tq.t, tq["tau_left"], color=color, label=run.name)
+        axes[1].plot(tq.t, tq["tau_right"], color=color, label=run.name)
+    axes[0].set_ylabel(r"$\tau_{left}$ [N m]")
+    axes[1].set_ylabel(r"$\tau_{right}$ [N m]")
+    axes[1].set_xlabel("time [s]")
+    axes[0].set_title("Fig. 7: wheel torques (/wheel_torques) vs time")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+    return _save(fig, path)
+
+
+def _save(fig: "plt.Figure", path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+PLOTTERS = {4: plot_paths, 5: plot_errors, 6: plot_estimates, 7: plot_torques}
+
+
+def plot_all(runs: Sequence[RunData], output_dir: Path,
+             figures: Sequence[int] = tuple(FIGURES)) -> dict[int, Path]:
+    if not runs:
+        raise ValueError("no runs to plot")
+    return {n: PLOTTERS[n](runs, output_dir / FIGURES[n]) for n in figures}
+
+
+def write_metrics(runs: Sequence[RunData], output_dir: Path) -> tuple[str, Path, Path]:
+    """metrics.md and metrics.csv in ``output_dir``; returns (markdown, md path, csv path)."""
+    rows = [compute_metrics(run) for run in runs]
+    md = markdown_table(rows)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    md_path, csv_path = output_dir / "metrics.md", output_dir / "metrics.csv"
+    md_path.write_text(md, encoding="utf-8")
+    csv_path.write_text(csv_table(rows), encoding="utf-8")
+    return md, md_path, csv_path
+
+
+def unique_names(runs: Sequence[RunData]) -> None:
+    """Disambiguate equal legend names (e.g. two bags of the same case)."""
+    seen: dict[str, int] = {}
+    for run in runs:
+        seen[run.name] = seen.get(run.name, 0) + 1
+    for run in runs:
+        if seen[run.name] > 1:
+            run.name = f"{run.name} ({run.bag.name})"
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="plot", description="Draw the paper's figures 4-7 (and the metrics table) from "
+        "one or more bags written by the recorder.")
+    parser.add_argument("bags", nargs="+", type=Path, help="bag folders or .mcap files")
+    parser.add_argument("--output", "-o", type=Path, default=Path("plots"),
+                        help="folder for the PNG files and metrics (default: ./plots)")
+    parser.add_argument("--figures", type=int, nargs="+", choices=sorted(FIGURES),
+                        default=sorted(FIGURES), help="which figures (default: all)")
+    parser.add_argument("--names", nargs="+", default=None,
+                        help="legend names, one per bag (default: the recorded case or folder name)")
+    parser.add_argument("--no-metrics", action="store_true", help="skip metrics.md/metrics.csv")
+    opts = parser.parse_args(args)
+    if opts.names is not None and len(opts.names) != len(opts.bags):
+        parser.error("--names needs one name per bag")
+    runs = []
+    for i, bag in enumerate(opts.bags):
+        if not bag.exists():
+            parser.error(f"no such bag: {bag}")
+        try:
+            runs.append(load_run(bag, opts.names[i] if opts.names else None))
+        except (OSError, ValueError, LookupError) as exc:
+            print(f"plot: cannot read {bag}: {exc}", file=sys.stderr)
+            return 1
+    empty = [r.bag for r in runs if not (len(r.pose) or len(r.state) or len(r.torques))]
+    if empty:
+        print(f"plot: warning: no pose, state or torque messages in {', '.join(map(str, empty))}",
+              file=sys.stderr)
+    unique_names(runs)
+    written = plot_all(runs, opts.output, opts.figures)
+    for n, path in written.items():
+        print(f"fig {n}: {path}")
+    if not opts.no_metrics:
+        md, md_path, csv_path = write_metrics(runs, opts.output)
+        print(f"metrics: {md_path}, {csv_path}")
+        print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,374 @@
+"""Bring-up of the whole system: sim_node, line_detector, controller and recorder.
+
+Two ways without launch_ros (which is not on PyPI):
+
+- ``bringup --in-process``: the four node classes in one process, one SingleThreadedExecutor,
+  each constructed with its parameters from one YAML file (the same file
+  ``ros2 launch visionpf_ros paper.launch.py`` uses).
+- ``bringup --processes``: one process per node (``python -c 'from <module> import main' --ros-args
+  --params-file <file>``); SIGINT/SIGTERM are forwarded, stragglers are terminated.
+
+Both stop when interrupted, when ``--duration`` wall seconds have passed, or when a node
+ends (in-process: the simulator's ``finished`` flag; processes: any child exiting).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+from . import params as paramfile
+
+PACKAGE = "visionpf_ros"
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    name: str       # node name = executable name = parameter-file section
+    module: str
+    class_name: str
+
+
+NODES: dict[str, NodeSpec] = {spec.name: spec for spec in (
+    NodeSpec("sim_node", "sim_node.node", "SimNode"),
+    NodeSpec("line_detector", "visionpf_ros.nodes.line_detector", "LineDetectorNode"),
+    NodeSpec("controller", "visionpf_ros.nodes.controller", "ControllerNode"),
+    NodeSpec("recorder", "visionpf_ros.nodes.recorder", "RecorderNode"),
+)}
+ALL_NODES: tuple[str, ...] = tuple(NODES)
+
+
+def default_params_file() -> Path:
+    """config/paper.yaml from the installed share directory, else from the source tree."""
+    try:
+        from ament_index_python.packages import (PackageNotFoundError,
+                                                 get_package_share_directory)
+        try:
+            candidate = Path(get_package_share_directory(PACKAGE)) / "config" / "paper.yaml"
+            if candidate.is_file():
+                return candidate
+        except PackageNotFoundError:
+            pass
+    except ImportError:
+        pass
+    return REPO_ROOT / "config" / "paper.yaml"
+
+
+def node_class(name: str) -> type:
+    spec = NODES[name]
+    return getattr(importlib.import_module(spec.module), spec.class_name)
+
+
+def create_nodes(context: Any, tree: paramfile.ParameterTree,
+                 names: Iterable[str] = ALL_NODES) -> dict[str, Any]:
+    """Construct the node classes on ``context`` with their sections of ``tree``.
+
+    On a failure the nodes made so far are destroyed before the error propagates.
+    """
+    nodes: dict[str, Any] = {}
+    try:
+        for name in names:
+            if name not in NODES:
+                raise ValueError(f"unknown node {name!r}; known: {list(NODES)}")
+            overrides = paramfile.to_parameters(paramfile.node_parameters(tree, name))
+            nodes[name] = node_class(name)(context=context, parameter_overrides=overrides)
+    except BaseException:
+        for node in nodes.values():
+            node.destroy_node()
+        raise
+    return nodes
+
+
+class InProcessSystem:
+    """The nodes in one process on their own rclpy Context and one SingleThreadedExecutor.
+
+    Use as a context manager; ``spin_until`` drives the executor.
+    """
+
+    def __init__(self, tree: paramfile.ParameterTree, names: Iterable[str] = ALL_NODES,
+                 context: Any = None, install_signal_handlers: bool = False) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._owns_context = context is None
+        self.context = Context() if context is None else context
+        if self._owns_context:
+            rclpy.init(context=self.context,
+                       signal_handler_options=(None if install_signal_handlers
+                                               else rclpy.signals.SignalHandlerOptions.NO))
+        try:
+            self.nodes = create_nodes(self.context, tree, names)
+            self.executor = SingleThreadedExecutor(context=self.context)
+            for node in self.nodes.values():
+                self.executor.add_node(node)
+        except BaseException:
+            if self._owns_context:
+                rclpy.try_shutdown(context=self.context)
+            raise
+
+    def add_node(self, node: Any) -> None:
+        self.executor.add_node(node)
+
+    def spin_until(self, done: Callable[[], bool], timeout: float | None = None,
+                   on_spin: Callable[[], None] | None = None) -> bool:
+        """Spin until ``done()`` (True), the context shuts down or ``timeout`` wall s (False)."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while self.context.ok():
+            if done():
+                return True
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.05)
+            if on_spin is not None:
+                on_spin()
+        return done()
+
+    def close(self) -> None:
+        import rclpy
+
+        nodes = list(self.executor.get_nodes())
+        for node in nodes:
+            self.executor.remove_node(node)
+        self.executor.shutdown(timeout_sec=2.0)
+        # Destroy in reverse start order: the recorder first closes its bag cleanly.
+        for node in reversed(nodes):
+            node.destroy_node()
+        if self._owns_context:
+            rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self) -> "InProcessSystem":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]],
+                   names: Sequence[str], duration: float | None) -> int:
+    tree = paramfile.merge_trees(paramfile.load_parameter_file(params_file), overrides)
+    stop = {"signal": None}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop["signal"] = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with InProcessSystem(tree, names) as system:
+            sim = system.nodes.get("sim_node")
+            print(f"bringup: {', '.join(system.nodes)} running in one process "
+                  f"(parameters {params_file}); Ctrl-C stops", file=sys.stderr, flush=True)
+            system.spin_until(lambda: stop["signal"] is not None
+                              or bool(getattr(sim, "finished", False)), timeout=duration)
+        print("bringup: stopped", file=sys.stderr, flush=True)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return 0
+
+
+# ---- one process per node ------------------------------------------------------------------
+@dataclass
+class ManagedProcess:
+    name: str
+    popen: subprocess.Popen
+    log: Any = None
+    returncode: int | None = field(default=None)
+
+
+def node_command(name: str, params_file: Path, python: str = sys.executable) -> list[str]:
+    """``python -c 'from <module> import main; ...' --ros-args --params-file <file>``.
+
+    ``-c`` keeps the ROS arguments in sys.argv for rclpy and needs no __main__ guard in the
+    node module; the installed equivalent is ``ros2 run visionpf_ros <name>``.
+    """
+    module = NODES[name].module
+    code = f"import sys; from {module} import main; sys.exit(main())"
+    return [python, "-c", code, "--ros-args", "-r", f"__node:={name}",
+            "--params-file", str(params_file)]
+
+
+def child_environment() -> dict[str, str]:
+    env = dict(os.environ)
+    # The children import the same source tree as this process.
+    roots = [str(REPO_ROOT)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(roots))
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+class ProcessSystem:
+    """The nodes as child processes, each in its own session so that only this process
+    decides when they get SIGINT (a terminal's Ctrl-C reaches this process only)."""
+
+    def __init__(self, params_file: Path, names: Sequence[str] = ALL_NODES,
+                 log_dir: Path | None = None) -> None:
+        self.params_file = params_file
+        self.processes: list[ManagedProcess] = []
+        env = child_environment()
+        try:
+            for name in names:
+                log = None
+                if log_dir is not None:
+                    log_dir.mkdir(parents=True, exist_ok=True)
+                    log = open(log_dir / f"{name}.log", "wb")
+                popen = subprocess.Popen(node_command(name, params_file), env=env,
+                                         stdout=log, stderr=subprocess.STDOUT if log else None,
+                                         start_new_session=True)
+                self.processes.append(ManagedProcess(name, popen, log))
+        except BaseException:
+            self.stop()
+            raise
+
+    def poll(self) -> list[ManagedProcess]:
+        """Children that have exited."""
+        ended = []
+        for proc in self.processes:
+            if proc.returncode is None:
+                proc.returncode = proc.popen.poll()
+            if proc.returncode is not None:
+                ended.append(proc)
+        return ended
+
+    def send(self, signum: int) -> None:
+        for proc in self.processes:
+            if proc.popen.poll() is None:
+                try:
+                    proc.popen.send_signal(signum)
+                except ProcessLookupError:
+                    pass
+
+    def stop(self, grace: float = 10.0) -> dict[str, int]:
+        """SIGINT, then SIGTERM after ``grace`` s, then SIGKILL; returns exit codes by name."""
+        for signum, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            self.send(signum)
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(p.popen.poll() is None for p in self.processes):
+                time.sleep(0.05)
+            if all(p.popen.poll() is not None for p in self.processes):
+                break
+        codes = {}
+        for proc in self.processes:
+            proc.returncode = proc.popen.poll()
+            codes[proc.name] = proc.returncode
+            if proc.log is not None:
+                proc.log.close()
+        return codes
+
+
+def run_processes(params_file: Path, overrides: Mapping[str, Mapping[str, Any]],
+                  names: Sequence[str], duration: float | None,
+                  log_dir: Path | None = None) -> int:
+    tmp = None
+    if overrides:
+        # The children read one file: write the merged parameters to a temporary copy.
+        tree = paramfile.merge_trees(paramfile.load_parameter_file(params_file), overrides)
+        tmp = tempfile.NamedTemporaryFile("w", suffix=".yaml", prefix="visionpf_params_",
+                                          delete=False)
+        tmp.write(paramfile.dump_parameter_file(tree))
+        tmp.close()
+        params_file = Path(tmp.name)
+    stop = {"signal": None}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop["signal"] = signum
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    system = None
+    try:
+        system = ProcessSystem(params_file, names, log_dir)
+        pids = ", ".join(f"{p.name} (pid {p.popen.pid})" for p in system.processes)
+        print(f"bringup: started {pids}; Ctrl-C stops", file=sys.stderr, flush=True)
+        deadline = None if duration is None else time.monotonic() + duration
+        ended: list[ManagedProcess] = []
+        while stop["signal"] is None and not ended:
+            if deadline is not None and time.monotonic() >= deadline:
+                break
+            time.sleep(0.1)
+            ended = system.poll()
+        for proc in ended:
+            print(f"bringup: {proc.name} exited with {proc.returncode}; stopping the rest",
+                  file=sys.stderr, flush=True)
+        codes = system.stop()
+        system = None
+        print("bringup: stopped " + ", ".join(f"{n} ({c})" for n, c in codes.items()),
+              file=sys.stderr, flush=True)
+        # A child ended by our SIGINT exits 0 (or -SIGINT / 130): a clean stop.
+        clean = {0, -signal.SIGINT, 128 + signal.SIGINT}
+        return 0 if all(c in clean for c in codes.values()) else 1
+    finally:
+        if system is not None:
+            system.stop()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if tmp is not None:
+            os.unlink(tmp.name)
+
+
+def parse_set(values: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``node.param=value`` (value parsed as YAML) -> ``{node: {param: value}}``."""
+    import yaml
+
+    overrides: dict[str, dict[str, Any]] = {}
+    for item in values:
+        key, sep, raw = item.partition("=")
+        node, dot, name = key.partition(".")
+        if not sep or not dot or not node or not name:
+            raise ValueError(f"--set expects node.parameter=value, got {item!r}")
+        overrides.setdefault(node, {})[name] = yaml.safe_load(raw)
+    return overrides
+
+
+def build_arg_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bringup", description="Start sim_node, line_detector, controller and recorder "
+        "with one parameter file (what launch/paper.launch.py does on a ROS install).")
+    how = parser.add_mutually_exclusive_group()
+    how.add_argument("--in-process", dest="mode", action="store_const", const="in-process",
+                     help="all nodes in this process, one single-threaded executor (default)")
+    how.add_argument("--processes", dest="mode", action="store_const", const="processes",
+                     help="one process per node; SIGINT is forwarded to each")
+    parser.set_defaults(mode="in-process")
+    parser.add_argument("--params-file", type=Path, default=None,
+                        help="ROS 2 parameter YAML (default: config/paper.yaml)")
+    parser.add_argument("--bag-dir", type=Path, default=None,
+                        help="where the recorder writes its bag (recorder.bag_dir)")
+    parser.add_argument("--nodes", nargs="+", choices=ALL_NODES, default=list(ALL_NODES),
+                        help="start only these nodes")
+    parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        help="override one parameter (YAML value), repeatable")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop after this many wall seconds")
+    parser.add_argument("--log-dir", type=Path, default=None,
+                        help="--processes: write each node's output to <dir>/<node>.log")
+    return parser
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    parser = build_arg_parser()
+    opts = parser.parse_args(args)
+    params_file = (opts.params_file or default_params_file()).resolve()
+    try:
+        overrides = parse_set(opts.set)
+    except ValueError as exc:
+        parser.error(str(exc))
+    if not params_file.is_file():
+        parser.error(f"parameter file not found: {params_file}")
+    if opts.bag_dir is not None:
+        overrides.setdefault("recorder", {})["bag_dir"] = str(opts.bag_dir.resolve())
+    if opts.mode == "processes":
+        return run_processes(params_file, overrides, opts.nodes, opts.duration, opts.log_dir)
+    return run_in_process(params_file, overrides, opts.nodes, opts.duration)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
