@@ -5,11 +5,17 @@ colcon honours setup.cfg's ``install_scripts`` for that; plain ``pip install .``
 ignores setup.cfg and puts console scripts in ``bin/``, so small wrapper scripts
 from ``scripts/`` are also installed there as data_files.
 """
-from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "visionpf_ros"
+
+
+def files(directory: str, pattern: str = "*") -> list[str]:
+    """Regular files only (a sub-directory in data_files would break the install), sorted."""
+    return sorted(str(p) for p in Path(directory).glob(pattern) if p.is_file())
+
 
 # executable name -> "module:function"; scripts/<name> wraps the same entry point.
 EXECUTABLES = {
@@ -29,8 +35,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", sorted(glob("config/*"))),
-        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.py"))),
+        (f"share/{PACKAGE}/config", files("config")),
+        (f"share/{PACKAGE}/launch", files("launch")),
         (f"lib/{PACKAGE}", [f"scripts/{name}" for name in EXECUTABLES]),
     ],
     install_requires=["setuptools"],

@@ -39,7 +39,7 @@ def _site_packages(prefix: Path) -> Path:
 def _expected_share_files() -> list[str]:
     files = ["package.xml"]
     files += [f"config/{p.name}" for p in sorted((REPO_ROOT / "config").glob("*")) if p.is_file()]
-    files += [f"launch/{p.name}" for p in sorted((REPO_ROOT / "launch").glob("*.py"))]
+    files += [f"launch/{p.name}" for p in sorted((REPO_ROOT / "launch").glob("*")) if p.is_file()]
     return files
 
 
@@ -66,7 +66,7 @@ def _check_entry_points_import(site_packages: Path, lib: Path) -> None:
     """Each installed executable's file loads and its entry point resolves from the prefix alone."""
     landed = {n: t for n, t in EXECUTABLES.items() if module_source_exists(t.split(":")[0])}
     probe = (
-        "import importlib, runpy, sys\n"
+        "import importlib, importlib.metadata, runpy, sys\n"
         "site, lib = sys.argv[1], sys.argv[2]\n"
         "sys.path.insert(0, site)\n"
         "for spec in sys.argv[3:]:\n"
@@ -77,6 +77,11 @@ def _check_entry_points_import(site_packages: Path, lib: Path) -> None:
         "    assert callable(getattr(mod, func)), target\n"
         # Runs the wrapper's imports without calling main() (that would start a node).
         "    runpy.run_path(f'{lib}/{name}', run_name='visionpf_probe')\n"
+        # The installed metadata's console_scripts (what colcon's lib/ scripts load) resolve too.
+        "    dist, = [d for d in importlib.metadata.distributions(path=[site])\n"
+        "             if d.metadata['Name'].replace('-', '_') == 'visionpf_ros']\n"
+        "    ep, = [e for e in dist.entry_points if e.group == 'console_scripts' and e.name == name]\n"
+        "    assert ep.value == target and callable(ep.load()), (ep, target)\n"
         "print('ok', len(sys.argv) - 3)\n"
     )
     result = subprocess.run(
