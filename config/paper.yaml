@@ -6,7 +6,58 @@
 # Each section is owned by its node; edit only your node's section.
 sim_node:
   ros__parameters:
-    use_sim_time: false
+    use_sim_time: false          # the sim owns /clock
+    # timing (docs/simulator.md)
+    timing_mode: realtime        # realtime | lockstep
+    rate_factor: 1.0             # realtime: sim s per wall s
+    lockstep_wait_for_features: true
+    lockstep_timeout: 1.0        # wall s
+    duration: 0.0                # sim s; 0 = forever
+    control_period: 0.01         # T_control [s]
+    odom_period: 0.02            # T_s [s]
+    image_period: 0.1            # T_im [s]
+    physics_dt: 0.001            # pymunk step [s]
+    # robot (paper, section 4)
+    mass: 10.0                   # m [kg]
+    inertia: 1.0                 # I [kg m^2]
+    half_track: 0.5              # l [m]
+    wheel_radius: 0.25           # r [m]
+    torque_limit: 20.0           # [N m] per wheel
+    torque_timeout: 0.2          # sim s without torques -> zero torque
+    lateral_force_limit: 0.0     # [N] side friction; 0 = ideal no-slip
+    odom_wheel_speed_noise: 0.0  # [rad/s] std per wheel
+    seed: 0
+    # scenario: the line y = x travelled towards +x, start (0, -2), yaw 0, at rest
+    line_a: 1.0
+    line_b: 0.0
+    line_direction: 1
+    start_x: 0.0
+    start_y: -2.0
+    start_yaw: 0.0
+    start_speed: 0.0
+    # camera: 640 x 480, fx = fy = 160 px, 1 m above the floor (gamma = 1), centred
+    image_width: 640
+    image_height: 480
+    fx: 160.0
+    fy: 160.0
+    cx: 319.5
+    cy: 239.5
+    distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
+    encoding: mono8
+    camera_height: 1.0
+    camera_d: 0.0
+    camera_phi: 0.0
+    camera_beta: 0.0
+    # floor: dark 5 cm tape on a lighter textured floor, moderate noise
+    tape_width: 0.05
+    tape_color_rgb: [40.0, 40.0, 40.0]
+    floor_color_rgb: [170.0, 170.0, 170.0]
+    floor_contrast: 25.0
+    texture_scale: 0.05
+    tile_size: 0.0
+    noise_sigma: 3.0
+    blur_sigma: 0.0
+    brightness_gradient: 0.0
 
 line_detector:
   ros__parameters:
@@ -15,6 +66,39 @@ line_detector:
 controller:
   ros__parameters:
     use_sim_time: true
+    mode: adaptive               # kinematic | kinematic_adaptive | dynamic | adaptive (eq. 14)
+    control_period: 0.01         # T_control [s]
+    # gains (section 4: K = 1, lambda = 10, theta_a = pi/4, k_delta = 1); write floats (1.0, not 1)
+    k_theta: 1.0
+    k_w: 1.0
+    k_v: 1.0
+    lambda_gamma: 10.0
+    lambda_q1: 10.0
+    lambda_q2: 10.0
+    lambda_q3: 10.0
+    lambda_q4: 10.0
+    theta_a: 0.7853981633974483
+    k_delta: 1.0
+    v_d: 0.5                     # [m/s]
+    profile: constant            # constant | ramp
+    accel_limit: 0.5             # ramp slope [m/s^2]
+    # nominal model = initial estimates, 50 % off the truth (m 10 kg, I 1 kg m^2, gamma 1 1/m)
+    mass: 5.0
+    inertia: 0.5
+    gamma: 0.5
+    half_track: 0.5              # l [m]
+    wheel_radius: 0.25           # r [m]
+    camera_d: 0.0                # camera at the robot's centre, aligned with the body
+    camera_phi: 0.0
+    camera_beta: 0.0
+    torque_limit: 20.0           # per wheel [N m]
+    estimate_min_ratio: 0.05     # projection bounds relative to the nominal values
+    estimate_max_ratio: 20.0
+    feature_timeout: 0.5         # [s] of the node's clock
+    odometry_timeout: 0.1
+    confidence_threshold: 0.5
+    future_stamp_tolerance: 0.05
+    odometry_history: 2.0
 
 recorder:
   ros__parameters:

@@ -65,22 +65,31 @@ class FloorAppearance:
             raise ValueError(f"brightness_gradient must be in (-2, 2), got {self.brightness_gradient}")
 
 
+def undistort_plumb_bob(x_d: np.ndarray, y_d: np.ndarray, coeffs: tuple[float, ...],
+                        iterations: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Invert the plumb_bob model (k1, k2, p1, p2, k3) on distorted normalised coordinates
+    by fixed-point iteration; converges for the mild distortion of real lenses."""
+    k1, k2, p1, p2, k3 = (tuple(coeffs) + (0.0,) * 5)[:5]
+    x, y = x_d.copy(), y_d.copy()
+    for _ in range(iterations):
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        dx = 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        dy = p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        x = (x_d - dx) / radial
+        y = (y_d - dy) / radial
+    return x, y
+
+
 def floor_points_in_mount_frame(intrinsics: CameraIntrinsics, height: float) -> tuple[np.ndarray, np.ndarray]:
     """Floor point [m] under the centre of every pixel, in the camera mounting frame
     (x forward, y left): two H x W float64 arrays (X_m, Y_m)."""
     w, h = int(intrinsics.width), int(intrinsics.height)
     u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    x_n = (u - intrinsics.cx) / intrinsics.fx
+    y_n = (v - intrinsics.cy) / intrinsics.fy
     if any(c != 0.0 for c in intrinsics.distortion):
-        k = np.array([[intrinsics.fx, 0.0, intrinsics.cx], [0.0, intrinsics.fy, intrinsics.cy],
-                      [0.0, 0.0, 1.0]])
-        dist = np.asarray(tuple(intrinsics.distortion) + (0.0,) * max(0, 5 - len(intrinsics.distortion)))
-        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
-        pts = np.stack((u.ravel(), v.ravel()), axis=1).reshape(-1, 1, 2)
-        n = cv2.undistortPointsIter(pts, k, dist, None, None, criteria).reshape(h, w, 2)
-        x_n, y_n = n[..., 0], n[..., 1]
-    else:
-        x_n = (u - intrinsics.cx) / intrinsics.fx
-        y_n = (v - intrinsics.cy) / intrinsics.fy
+        x_n, y_n = undistort_plumb_bob(x_n, y_n, tuple(intrinsics.distortion))
     return -height * y_n, -height * x_n
 
 
@@ -89,13 +98,15 @@ def periodic_texture(size: int, texel: float, scale: float, contrast: float, mea
     """A seamless (periodic) smooth noise floor, size x size texels of ``texel`` metres,
     mean ``mean`` and standard deviation ``contrast``; optional tile joints. float32."""
     rng = np.random.default_rng(seed)
-    white = rng.standard_normal((size, size))
-    freq = np.fft.fftfreq(size, d=texel)  # [1/m]
-    fx, fy = np.meshgrid(freq, freq)
+    white = rng.standard_normal((size, size), dtype=np.float32)
+    fy = np.fft.fftfreq(size, d=texel).astype(np.float32)[:, None]  # [1/m]
+    fx = np.fft.rfftfreq(size, d=texel).astype(np.float32)[None, :]
     # Gaussian low-pass at 1/scale plus a weaker finer octave: blotches of ~scale metres.
+    # Filtering in the Fourier domain makes the texture seamless across its wrap-around.
     radius2 = fx ** 2 + fy ** 2
-    spectrum = np.exp(-radius2 * (scale ** 2) * 2.0) + 0.35 * np.exp(-radius2 * (scale * 0.3) ** 2 * 2.0)
-    noise = np.real(np.fft.ifft2(np.fft.fft2(white) * spectrum))
+    spectrum = np.exp(-radius2 * np.float32(2.0 * scale ** 2)) \
+        + np.float32(0.35) * np.exp(-radius2 * np.float32(2.0 * (0.3 * scale) ** 2))
+    noise = np.fft.irfft2(np.fft.rfft2(white) * spectrum, s=white.shape)
     noise -= noise.mean()
     std = noise.std()
     tex = mean + (contrast / std if std > 0 else 0.0) * noise

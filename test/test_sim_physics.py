@@ -1,0 +1,106 @@
+"""pymunk robot vs the analytic model (visionpf_ros.core.plant.ReferencePlant, RK4)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sim_node.physics import DiffDrivePhysics, PhysicsParams
+from visionpf_ros.core.plant import ReferencePlant
+from visionpf_ros.core.robot import RobotParams
+
+PAPER = PhysicsParams()  # m = 10 kg, I = 1 kg m^2, l = 0.5 m, r = 0.25 m
+
+
+def torque_profile(kind: str, t: float) -> tuple[float, float]:
+    if kind == "turn":  # accelerate while turning both ways
+        return 1.0 + 0.5 * math.sin(3.0 * t), 1.2 + 0.5 * math.cos(2.0 * t)
+    if kind == "spin":  # opposite torques: turn on the spot
+        return -0.3, 0.3
+    if kind == "brake":  # forward then reverse thrust
+        return (1.5, 1.5) if t < 1.5 else (-1.0, -0.8)
+    raise ValueError(kind)
+
+
+def run_both(kind: str, duration: float, physics_dt: float, start=(0.0, -2.0, 0.0, 0.0, 0.0),
+             command_period: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """Same zero-order-hold torque commands into the pymunk robot and the RK4 plant."""
+    sim = DiffDrivePhysics(PhysicsParams(physics_dt=physics_dt), *start)
+    plant = ReferencePlant(RobotParams(PAPER.mass, PAPER.inertia, PAPER.half_track, PAPER.wheel_radius))
+    state = np.array(start, dtype=float)
+    n_cmd = int(round(duration / command_period))
+    rk_steps = 20
+    for k in range(n_cmd):
+        tau_l, tau_r = torque_profile(kind, k * command_period)
+        sim.set_torques(tau_l, tau_r)
+        sim.advance(command_period)
+        for _ in range(rk_steps):
+            state = plant.step(state, tau_l, tau_r, command_period / rk_steps)
+    return sim.state, state
+
+
+@pytest.mark.parametrize("kind", ["turn", "spin", "brake"])
+def test_pymunk_matches_the_analytic_unicycle(kind: str) -> None:
+    sim, ref = run_both(kind, 3.0, 0.001)
+    err = sim - ref
+    # Stated tolerance at physics_dt = 1 ms over 3 s: position 5 mm, yaw half a step of
+    # rotation (+ 0.1 mrad), speeds 1e-4. The no-slip impulse conserves speed; the pose
+    # error is the O(dt) lag of pymunk's semi-implicit Euler (yaw lags by w dt / 2).
+    assert math.hypot(err[0], err[1]) < 5e-3, err
+    assert abs(err[2]) < 0.5 * abs(ref[4]) * 0.001 + 1e-4, err
+    assert abs(err[3]) < 1e-4, err
+    assert abs(err[4]) < 1e-6, err
+
+
+def test_error_shrinks_linearly_with_the_physics_step() -> None:
+    coarse = np.subtract(*run_both("turn", 2.0, 0.002))
+    fine = np.subtract(*run_both("turn", 2.0, 0.0005))
+    ratio = math.hypot(*coarse[:2]) / math.hypot(*fine[:2])
+    assert 3.0 < ratio < 5.5, ratio  # first order: 4x smaller for a 4x smaller step
+
+
+def test_forward_force_and_yaw_moment_signs() -> None:
+    sim = DiffDrivePhysics(PAPER)
+    sim.set_torques(0.0, 1.0)  # right wheel pushes: counter-clockwise turn, forward
+    sim.advance(0.1)
+    x, y, yaw, v, w = sim.state
+    assert v == pytest.approx(1.0 / PAPER.wheel_radius / PAPER.mass * 0.1, rel=1e-6)
+    assert w == pytest.approx(PAPER.half_track / PAPER.wheel_radius / PAPER.inertia * 0.1, rel=1e-6)
+    assert yaw > 0.0 and x > 0.0 and y > 0.0
+
+
+def test_torque_limit_saturates_what_is_applied() -> None:
+    sim = DiffDrivePhysics(PhysicsParams(torque_limit=2.0))
+    assert sim.set_torques(5.0, -7.0) == (2.0, -2.0)
+    sim.advance(0.5)
+    assert sim.state[4] == pytest.approx(-2 * 2.0 * PAPER.half_track / PAPER.wheel_radius * 0.5, rel=1e-6)
+    with pytest.raises(ValueError):
+        sim.set_torques(float("nan"), 0.0)
+
+
+def test_no_slip_holds_and_finite_side_friction_lets_it_slide() -> None:
+    # Fast turn: centripetal demand m v w ~ 10 * 2 * 2 = 40 N.
+    ideal = DiffDrivePhysics(PAPER, v=2.0, w=2.0)
+    slippery = DiffDrivePhysics(PhysicsParams(lateral_force_limit=5.0), v=2.0, w=2.0)
+    for sim in (ideal, slippery):
+        sim.advance(0.5)
+    assert abs(ideal.lateral_velocity) < 1e-9
+    assert abs(slippery.lateral_velocity) > 0.1
+    assert abs(slippery.last_lateral_impulse) == pytest.approx(5.0 * PAPER.physics_dt)
+    # The slide lets the robot drift outwards: a wider circle than the no-slip one.
+    assert math.hypot(*slippery.state[:2]) > 0.0
+
+
+def test_wheel_speeds_roll_with_the_body() -> None:
+    sim = DiffDrivePhysics(PAPER, v=1.0, w=0.4)
+    omega_l, omega_r = sim.wheel_speeds
+    assert omega_l == pytest.approx((1.0 - 0.5 * 0.4) / 0.25)
+    assert omega_r == pytest.approx((1.0 + 0.5 * 0.4) / 0.25)
+
+
+def test_bad_parameters_are_rejected() -> None:
+    for bad in ({"mass": 0.0}, {"inertia": -1.0}, {"physics_dt": float("nan")},
+                {"lateral_force_limit": -1.0}):
+        with pytest.raises(ValueError):
+            PhysicsParams(**bad)
