@@ -102,4 +102,17 @@ controller:
 
 recorder:
   ros__parameters:
-    use_sim_time: true
+    use_sim_time: true           # log_time = sim time (the /clock of sim_node)
+    bag_dir: ""                  # '' = bags/visionpf_<date>_<time> under the working directory
+    overwrite: false             # refuse to write into a folder that already holds a bag
+    topics: [/camera/image_raw, /camera/camera_info, /line_features, /odom, /wheel_torques, /cmd_vel, /controller/state, /sim/ground_truth/pose, /sim/ground_truth/line_features, /clock]
+    all_topics: false            # true: also every other topic in the graph, minus exclude_topics
+    exclude_topics: [/rosout, /parameter_events]
+    discovery_period: 1.0        # wall s between graph polls
+    compression: zstd            # MCAP chunk compression: zstd | lz4 | none
+    chunk_size: 1048576          # uncompressed bytes per chunk
+    flush_period: 1.0            # wall s; SIGKILL loses at most this much (one open chunk)
+    qos_depth: 1000              # subscription KEEP_LAST depth
+    run_metadata_yaml: ""        # parameter YAML text or file stored in the bag's metadata
+    seed: -1                     # -1 = unknown
+    fsync: false                 # fsync every chunk (power-loss safety, slower)
