@@ -14,13 +14,14 @@ from typing import Any
 
 import numpy as np
 
-from visionpf_ros.recording import read_bag, read_run_metadata
+from visionpf_ros.recording import RUN_METADATA_NAME, read_bag, read_mcap_metadata
 
 POSE_TOPIC = "/sim/ground_truth/pose"
 TRUE_FEATURES_TOPIC = "/sim/ground_truth/line_features"
 FEATURES_TOPIC = "/line_features"
 STATE_TOPIC = "/controller/state"
 TORQUES_TOPIC = "/wheel_torques"
+EXPERIMENT_METADATA_NAME = "visionpf_ros.experiment"  # written by experiment.py
 TOPICS = (POSE_TOPIC, TRUE_FEATURES_TOPIC, FEATURES_TOPIC, STATE_TOPIC, TORQUES_TOPIC)
 
 
@@ -47,15 +48,21 @@ class Series:
 
 @dataclass
 class RunData:
-    name: str                  # case name (run metadata "case"), else the bag folder's name
+    name: str                  # case name (metadata "case"), else the bag folder's name
     bag: Path
-    metadata: dict[str, str]
+    metadata: dict[str, str]   # run metadata, updated with the experiment's case record
     pose: Series               # x, y [m], yaw [rad] (ground truth)
     true_features: Series      # rho [-], theta [rad] (ground truth, physical camera)
     features: Series           # rho, theta, confidence as measured by the line detector
     state: Series              # /controller/state fields (visionpf_ros.core.controller.STATE_FIELDS)
     torques: Series            # tau_left, tau_right [N m] (/wheel_torques)
     t0_ns: int                 # sim time of t = 0
+
+    @property
+    def label(self) -> str:
+        """Legend text: the experiment's case description, else the name."""
+        label = self.metadata.get("case_label")
+        return f"{self.name}: {label}" if label else self.name
 
     @property
     def duration(self) -> float:
@@ -97,9 +104,10 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None) -> RunData:
             if len(data) >= 2:
                 torques.append((item.log_time_ns, float(data[0]), float(data[1])))
     try:
-        metadata = read_run_metadata(bag)
-    except Exception:  # noqa: BLE001 - a bag without run metadata still plots
-        metadata = {}
+        records = read_mcap_metadata(bag)
+    except Exception:  # noqa: BLE001 - a bag without metadata still plots
+        records = {}
+    metadata = {**records.get(RUN_METADATA_NAME, {}), **records.get(EXPERIMENT_METADATA_NAME, {})}
     starts = [rows[0][0] for rows in (pose, true_features) if rows]
     starts += [state_t[0]] if state_t else []
     t0 = min(starts) if starts else 0

@@ -71,7 +71,7 @@ def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
         if not len(run.pose):
             continue
         x, y = run.pose["x"], run.pose["y"]
-        ax.plot(x, y, color=color, label=run.name)
+        ax.plot(x, y, color=color, label=run.label)
         ax.plot(x[:1], y[:1], "o", color=color, markersize=5)
         xs.append(x)
         ys.append(y)
@@ -98,8 +98,8 @@ def plot_errors(runs: Sequence[RunData], path: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
     for run, color in zip(runs, _colors(len(runs))):
         f = run.true_features
-        axes[0].plot(f.t, f["rho"], color=color, label=run.name)
-        axes[1].plot(f.t, f["theta"], color=color, label=run.name)
+        axes[0].plot(f.t, f["rho"], color=color, label=run.label)
+        axes[1].plot(f.t, f["theta"], color=color, label=run.label)
     axes[0].set_ylabel(r"$\rho$ [-] (image plane, f = 1)")
     axes[1].set_ylabel(r"$\theta$ [rad]")
     axes[1].set_xlabel("time [s]")
@@ -117,7 +117,7 @@ def plot_estimates(runs: Sequence[RunData], path: Path) -> Path:
     for run, color in zip(runs, _colors(len(runs))):
         for ax, name in zip(axes, ESTIMATE_NAMES):
             if name in run.state:
-                ax.plot(run.state.t, run.state[name], color=color, label=run.name)
+                ax.plot(run.state.t, run.state[name], color=color, label=run.label)
     for ax, name in zip(axes, ESTIMATE_NAMES):
         ax.axhline(truth[name], color="k", linestyle="--", linewidth=1.0,
                    label=f"true {name} = {truth[name]:.3g}")
@@ -133,8 +133,8 @@ def plot_torques(runs: Sequence[RunData], path: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
     for run, color in zip(runs, _colors(len(runs))):
         tq = run.torques
-        axes[0].plot(tq.t, tq["tau_left"], color=color, label=run.name)
-        axes[1].plot(tq.t, tq["tau_right"], color=color, label=run.name)
+        axes[0].plot(tq.t, tq["tau_left"], color=color, label=run.label)
+        axes[1].plot(tq.t, tq["tau_right"], color=color, label=run.label)
     axes[0].set_ylabel(r"$\tau_{left}$ [N m]")
     axes[1].set_ylabel(r"$\tau_{right}$ [N m]")
     axes[1].set_xlabel("time [s]")

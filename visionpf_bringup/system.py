@@ -56,7 +56,7 @@ def default_params_file() -> Path:
             candidate = Path(get_package_share_directory(PACKAGE)) / "config" / "paper.yaml"
             if candidate.is_file():
                 return candidate
-        except PackageNotFoundError:
+        except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH unset
             pass
     except ImportError:
         pass

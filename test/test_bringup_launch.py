@@ -1,0 +1,49 @@
+"""launch/paper.launch.py: compiles, imports without launch_ros, and names real things."""
+from __future__ import annotations
+
+import ast
+import importlib.util
+import py_compile
+from pathlib import Path
+
+import pytest
+
+from visionpf_bringup.system import ALL_NODES
+
+REPO = Path(__file__).resolve().parent.parent
+LAUNCH_FILE = REPO / "launch" / "paper.launch.py"
+
+
+def load_module():
+    spec = importlib.util.spec_from_file_location("paper_launch", LAUNCH_FILE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_compiles(tmp_path: Path) -> None:
+    py_compile.compile(str(LAUNCH_FILE), cfile=str(tmp_path / "paper.launch.pyc"), doraise=True)
+
+
+def test_importable_without_launch_ros_and_names_real_executables() -> None:
+    module = load_module()  # launch / launch_ros are imported inside generate_launch_description only
+    assert callable(module.generate_launch_description)
+    assert tuple(module.NODES) == ALL_NODES
+    assert module.PACKAGE == "visionpf_ros"
+    setup_text = (REPO / "setup.py").read_text()
+    for name in module.NODES:
+        assert (REPO / "scripts" / name).is_file(), f"no scripts/{name} wrapper"
+        assert f'"{name}":' in setup_text, f"setup.py does not map the executable {name}"
+
+
+def test_default_params_file_is_the_shipped_config() -> None:
+    tree = ast.parse(LAUNCH_FILE.read_text())
+    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+    assert {"config", "paper.yaml", "params_file", "bag_dir"} <= strings
+    assert (REPO / "config" / "paper.yaml").is_file()
+
+
+def test_generate_launch_description_when_launch_ros_is_installed() -> None:
+    pytest.importorskip("launch_ros")
+    description = load_module().generate_launch_description()
+    assert description.entities

@@ -1,0 +1,222 @@
+"""The paper's experiment (Lapierre, Soetanto & Pascoal, ECC 2003, section 4) with the whole
+ROS system, recorded to MCAP and plotted, from one command.
+
+For each case, sim_node (lockstep sim time), line_detector, controller and recorder run in this
+process on one SingleThreadedExecutor, exchanging real messages; the recorder writes
+``<output>/bags/<case>/``. Afterwards the figures 4-7 and the metrics table are built from
+the bags alone. See docs/experiment.md.
+
+    ./run.sh experiment [--duration 30] [--cases adaptive ...] [--output results/<run>]
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from visionpf_ros.core.camera import CameraMount
+from visionpf_ros.core.laws import Estimates
+from visionpf_ros.core.robot import RobotParams
+
+from . import params as paramfile
+from .bagdata import EXPERIMENT_METADATA_NAME
+from .system import InProcessSystem, default_params_file
+
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str                       # folder name and metadata "case"
+    label: str                      # legend text
+    controller: Mapping[str, Any] = field(default_factory=dict)
+
+
+# The paper's three cases: every estimate 50 % off without and with adaptation, and exact.
+CASES: dict[str, Case] = {c.name: c for c in (
+    Case("nonadaptive", "non-adaptive, estimates 50% off",
+         {"mode": "dynamic", "mass": 5.0, "inertia": 0.5, "gamma": 0.5}),
+    Case("adaptive", "adaptive, initial estimates 50% off",
+         {"mode": "adaptive", "mass": 5.0, "inertia": 0.5, "gamma": 0.5}),
+    Case("exact", "non-adaptive, exact parameters",
+         {"mode": "dynamic", "mass": 10.0, "inertia": 1.0, "gamma": 1.0}),
+)}
+
+
+@dataclass
+class CaseResult:
+    case: Case
+    bag_dir: Path
+    params_file: Path
+    sim_time: float     # [s] simulated
+    wall_time: float    # [s]
+    completed: bool     # the simulator reached the duration
+
+
+def true_estimates(sim: Mapping[str, Any]) -> dict[str, float]:
+    """gamma and q1..q4 of the simulated robot and camera (what fig 6 compares against)."""
+    robot = RobotParams(float(sim.get("mass", 10.0)), float(sim.get("inertia", 1.0)),
+                        float(sim.get("half_track", 0.5)), float(sim.get("wheel_radius", 0.25)))
+    gamma = CameraMount(height=float(sim.get("camera_height", 1.0))).gamma
+    return Estimates.from_model(robot, gamma).as_dict()
+
+
+def case_tree(base: paramfile.ParameterTree, case: Case, bag_dir: Path, duration: float,
+              seed: int, v_d: float | None) -> paramfile.ParameterTree:
+    """The parameters of one case: the base file with lockstep timing, the case's controller
+    settings and the recorder's output."""
+    controller = dict(case.controller)
+    if v_d is not None:
+        controller["v_d"] = float(v_d)
+    return paramfile.merge_trees(base, {
+        "sim_node": {"timing_mode": "lockstep", "duration": float(duration), "seed": int(seed)},
+        "line_detector": {},
+        "controller": controller,
+        "recorder": {"bag_dir": str(bag_dir), "overwrite": True, "seed": int(seed)},
+    })
+
+
+class Progress:
+    """tqdm over sim time on stderr (silent when tqdm is missing or disabled)."""
+
+    def __init__(self, total: float, enabled: bool) -> None:
+        self._bar = None
+        self._shown = 0.0
+        if enabled:
+            try:
+                from tqdm import tqdm
+                self._bar = tqdm(total=round(total, 2), unit="sim s", file=sys.stderr,
+                                 dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} "
+                                 "sim s [{elapsed}<{remaining}, {rate_fmt}]")
+            except ImportError:
+                pass
+
+    def describe(self, text: str) -> None:
+        if self._bar is not None:
+            self._bar.set_description(text)
+
+    def advance_to(self, done: float) -> None:
+        if self._bar is not None and done > self._shown:
+            self._bar.update(round(done - self._shown, 2))
+            self._shown = done
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: float,
+             seed: int, v_d: float | None, progress: Progress, progress_offset: float,
+             wall_timeout: float) -> CaseResult:
+    bag_dir = output / "bags" / case.name
+    tree = case_tree(base, case, bag_dir, duration, seed, v_d)
+    params_dir = output / "params"
+    params_dir.mkdir(parents=True, exist_ok=True)
+    params_file = params_dir / f"{case.name}.yaml"
+    params_yaml = paramfile.dump_parameter_file(tree)
+    params_file.write_text(params_yaml, encoding="utf-8")
+    # The recorder stores the exact parameter file (and the seed) in the bag's run metadata.
+    tree["recorder"]["run_metadata_yaml"] = str(params_file.resolve())
+
+    progress.describe(case.name)
+    started = time.monotonic()
+    with InProcessSystem(tree) as system:
+        sim, recorder = system.nodes["sim_node"], system.nodes["recorder"]
+        truth = true_estimates(paramfile.node_parameters(tree, "sim_node"))
+        recorder.writer.add_metadata(EXPERIMENT_METADATA_NAME, {
+            "case": case.name, "case_label": case.label, "seed": str(seed),
+            "duration": repr(float(duration)),
+            **{f"controller.{k}": str(v) for k, v in case.controller.items()},
+            **{f"true_{k}": repr(v) for k, v in truth.items()},
+        })
+        completed = system.spin_until(
+            lambda: sim.finished, timeout=wall_timeout,
+            on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9))
+        # Let the last messages of the run reach the recorder before the bag is closed.
+        system.spin_until(lambda: False, timeout=0.3)
+        sim_time = sim.sim_time_ns * 1e-9
+    progress.advance_to(progress_offset + duration)
+    return CaseResult(case, bag_dir, params_file, sim_time, time.monotonic() - started, completed)
+
+
+def default_output() -> Path:
+    return Path("results") / datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
+
+
+def build_arg_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="experiment", description="Run the paper's three cases with the whole ROS system in "
+        "lockstep sim time, record each to an MCAP bag, and draw figures 4-7 and a metrics "
+        "table from the bags.")
+    parser.add_argument("--duration", type=float, default=30.0, help="sim seconds per case (default 30)")
+    parser.add_argument("--vd", type=float, default=None,
+                        help="desired speed v_d [m/s] (default: the parameter file's, 0.5)")
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES),
+                        help="which cases (default: all three)")
+    parser.add_argument("--output", type=Path, default=None,
+                        help="run folder (default: results/<date>_<time>)")
+    parser.add_argument("--seed", type=int, default=0, help="simulator noise seed (default 0)")
+    parser.add_argument("--params-file", type=Path, default=None,
+                        help="base parameter YAML (default: config/paper.yaml)")
+    parser.add_argument("--wall-timeout", type=float, default=None,
+                        help="give up on a case after this many wall seconds (default 30 + 20 x duration)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return parser
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    parser = build_arg_parser()
+    opts = parser.parse_args(args)
+    if not (opts.duration > 0.0 and math.isfinite(opts.duration)):
+        parser.error("--duration must be a positive number of sim seconds")
+    if opts.vd is not None and not (opts.vd > 0.0 and math.isfinite(opts.vd)):
+        parser.error("--vd must be a positive speed [m/s]")
+    if opts.seed < 0:
+        parser.error("--seed must be >= 0")
+    params_file = (opts.params_file or default_params_file()).resolve()
+    if not params_file.is_file():
+        parser.error(f"parameter file not found: {params_file}")
+    output = (opts.output or default_output()).resolve()
+    output.mkdir(parents=True, exist_ok=True)
+    base = paramfile.load_parameter_file(params_file)
+    cases = [CASES[name] for name in dict.fromkeys(opts.cases)]
+    wall_timeout = opts.wall_timeout or 30.0 + 20.0 * opts.duration
+
+    print(f"experiment: {len(cases)} case(s) x {opts.duration:g} sim s, parameters {params_file}, "
+          f"output {output}", file=sys.stderr, flush=True)
+    progress = Progress(opts.duration * len(cases), enabled=not opts.no_progress)
+    results: list[CaseResult] = []
+    try:
+        for i, case in enumerate(cases):
+            results.append(run_case(case, base, output, opts.duration, opts.seed, opts.vd,
+                                    progress, i * opts.duration, wall_timeout))
+    finally:
+        progress.close()
+    for r in results:
+        state = "" if r.completed else "  (INCOMPLETE: wall timeout)"
+        print(f"experiment: {r.case.name}: {r.sim_time:.2f} sim s in {r.wall_time:.1f} wall s "
+              f"({r.sim_time / max(r.wall_time, 1e-9):.1f}x real time) -> {r.bag_dir}{state}",
+              file=sys.stderr, flush=True)
+
+    # Everything below reads the bags only.
+    from .bagdata import load_run
+    from .plots import plot_all, write_metrics
+
+    runs = [load_run(r.bag_dir) for r in results]
+    figures = plot_all(runs, output)
+    md, md_path, csv_path = write_metrics(runs, output)
+    print(f"\nResults in {output}")
+    print(f"  bags:    {output / 'bags'}/<case>/  (open the .mcap in Foxglove)")
+    for n, path in figures.items():
+        print(f"  fig {n}:   {path}")
+    print(f"  metrics: {md_path}, {csv_path}\n")
+    print(md)
+    return 0 if all(r.completed for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
