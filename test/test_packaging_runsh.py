@@ -1,0 +1,73 @@
+"""./run.sh on an existing venv: fast path, environment, dispatch, per-run DDS isolation."""
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from _packaging_helpers import REPO_ROOT
+
+RUN_SH = REPO_ROOT / "run.sh"
+VENV = REPO_ROOT / ".venv"
+
+pytestmark = pytest.mark.skipif(
+    Path(sys.prefix).resolve() != VENV.resolve(),
+    reason="run.sh manages <repo>/.venv; this interpreter is another environment "
+    "(running run.sh here would build a second venv)",
+)
+
+
+def run(*args: str, env_drop: tuple[str, ...] = (), **env_set: str) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in env_drop}
+    env.update(env_set)
+    return subprocess.run([str(RUN_SH), *args], cwd="/", env=env, capture_output=True,
+                          text=True, timeout=120, stdin=subprocess.DEVNULL)
+
+
+def test_python_runs_in_the_venv_with_the_source_tree_and_a_dev_ament_prefix() -> None:
+    probe = (
+        "import sys, visionpf_ros\n"
+        "from ament_index_python.packages import get_package_share_directory, get_package_prefix\n"
+        "print(sys.prefix)\n"
+        "print(visionpf_ros.__file__)\n"
+        "print(get_package_share_directory('visionpf_ros'))\n"
+        "print(get_package_prefix('rclpy'))\n"
+    )
+    result = run("python", "-c", probe)
+    assert result.returncode == 0, result.stderr
+    prefix, module, share, rclpy_prefix = result.stdout.split()
+    assert Path(prefix).resolve() == VENV.resolve()
+    assert Path(module).resolve().is_relative_to(REPO_ROOT)
+    assert (Path(share) / "config").resolve() == (REPO_ROOT / "config").resolve()
+    assert Path(rclpy_prefix).resolve() == VENV.resolve()
+    assert "installing" not in result.stderr, "an up-to-date venv must not be reinstalled"
+    stamp = (VENV / ".requirements.sha256").read_text().strip()
+    assert stamp == hashlib.sha256((REPO_ROOT / "requirements.txt").read_bytes()).hexdigest()
+
+
+def _announced_domain(result: subprocess.CompletedProcess) -> tuple[int, str]:
+    match = re.search(r"ROS_DOMAIN_ID=(\d+) ROS_AUTOMATIC_DISCOVERY_RANGE=(\w+)", result.stderr)
+    assert match, result.stderr
+    return int(match.group(1)), match.group(2)
+
+
+def test_test_command_picks_an_isolated_domain_unless_given() -> None:
+    selection = ("test", "-q", "--collect-only", "-p", "no:cacheprovider",
+                 "test/test_packaging_fixtures.py")
+    chosen = run(*selection, env_drop=("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"))
+    assert chosen.returncode == 0, chosen.stdout + chosen.stderr
+    domain, discovery = _announced_domain(chosen)
+    assert 1 <= domain <= 100 and discovery == "LOCALHOST"
+    given = run(*selection, ROS_DOMAIN_ID="42", ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+    assert _announced_domain(given) == (42, "SUBNET")
+
+
+def test_unknown_command_is_an_error_with_usage() -> None:
+    result = run("no_such_command")
+    assert result.returncode == 2
+    assert "unknown command" in result.stderr and "./run.sh test" in result.stderr
