@@ -73,8 +73,8 @@ def test_rendered_tape_has_the_true_features(mount: CameraMount) -> None:
         if abs(rho_true) > 1.2 * mount.gamma * 1.0:
             continue
         rho, theta = fitted_features(renderer.render(x, y, yaw), PAPER_CAMERA, theta_true)
-        assert rho == pytest.approx(rho_true, abs=1e-3), (x, y, yaw)
-        assert wrap_angle(theta - theta_true) == pytest.approx(0.0, abs=1e-3), (x, y, yaw)
+        assert rho == pytest.approx(rho_true, abs=1e-4), (x, y, yaw)
+        assert wrap_angle(theta - theta_true) == pytest.approx(0.0, abs=1e-4), (x, y, yaw)
         checked += 1
     assert checked >= 4
 

@@ -1,0 +1,99 @@
+"""Stand-in nodes that drive the simulator in tests and the benchmark."""
+from __future__ import annotations
+
+import time
+from typing import Callable, Optional
+
+from geometry_msgs.msg import PointStamped, PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import CameraInfo, Image
+from std_msgs.msg import Float64MultiArray
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+NS = 1_000_000_000
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * NS + stamp.nanosec
+
+
+class TorqueSource(Node):
+    """Like the controller: a 100 Hz timer on sim time publishes /wheel_torques.
+    ``schedule(t_seconds)`` returns the data list to send, or None to stay silent."""
+
+    def __init__(self, schedule: Callable[[float], Optional[list]], period: float = 0.01,
+                 **kwargs) -> None:
+        super().__init__("torque_source", parameter_overrides=[Parameter("use_sim_time", value=True)], **kwargs)
+        self.schedule = schedule
+        self.pub = self.create_publisher(Float64MultiArray, "/wheel_torques", RELIABLE)
+        self.sent: list[tuple[int, list]] = []
+        self.create_timer(period, self._tick)
+
+    def _tick(self) -> None:
+        t_ns = self.get_clock().now().nanoseconds
+        data = self.schedule(t_ns / NS)
+        if data is None:
+            return
+        self.pub.publish(Float64MultiArray(data=[float(x) for x in data]))
+        self.sent.append((t_ns, list(data)))
+
+
+class FeatureEcho(Node):
+    """Stands in for the line detector: answers every image with /line_features carrying
+    the image's header (and the true features when they have arrived)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("feature_echo", parameter_overrides=[Parameter("use_sim_time", value=True)], **kwargs)
+        self.pub = self.create_publisher(PointStamped, "/line_features", RELIABLE)
+        self.create_subscription(Image, "/camera/image_raw", self._on_image, RELIABLE)
+        self.images = 0
+
+    def _on_image(self, msg: Image) -> None:
+        self.images += 1
+        out = PointStamped()
+        out.header = msg.header
+        out.point.z = 1.0
+        self.pub.publish(out)
+
+
+class TopicLog(Node):
+    """Records the stamps (and some values) of everything the simulator publishes."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("topic_log", **kwargs)
+        self.odom: list[tuple[int, float, float, float, float, float]] = []
+        self.pose: list[int] = []
+        self.image: list[int] = []
+        self.info: list[int] = []
+        self.truth: list[tuple[int, float, float]] = []
+        self.clock: list[int] = []
+        self.image_msgs: list[Image] = []
+        self.create_subscription(Odometry, "/odom", self._on_odom, RELIABLE)
+        self.create_subscription(PoseStamped, "/sim/ground_truth/pose", lambda m: self.pose.append(stamp_ns(m.header.stamp)), RELIABLE)
+        self.create_subscription(Image, "/camera/image_raw", self._on_image, RELIABLE)
+        self.create_subscription(CameraInfo, "/camera/camera_info", lambda m: self.info.append(stamp_ns(m.header.stamp)), RELIABLE)
+        self.create_subscription(PointStamped, "/sim/ground_truth/line_features",
+                                 lambda m: self.truth.append((stamp_ns(m.header.stamp), m.point.x, m.point.y)), RELIABLE)
+        self.create_subscription(ClockMsg, "/clock", lambda m: self.clock.append(stamp_ns(m.clock)), RELIABLE)
+
+    def _on_odom(self, m: Odometry) -> None:
+        self.odom.append((stamp_ns(m.header.stamp), m.twist.twist.linear.x, m.twist.twist.angular.z,
+                          m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.orientation.z))
+
+    def _on_image(self, m: Image) -> None:
+        self.image.append(stamp_ns(m.header.stamp))
+        if len(self.image_msgs) < 2:
+            self.image_msgs.append(m)
+
+
+def spin_until(executor, condition: Callable[[], bool], timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
