@@ -25,7 +25,9 @@ from visionpf_ros.core.robot import RobotParams
 
 from . import params as paramfile
 from .bagdata import EXPERIMENT_METADATA_NAME
-from .system import InProcessSystem, default_params_file
+from .system import LOG_LEVELS, InProcessSystem, default_params_file
+
+IMAGE_TOPIC = "/camera/image_raw"
 
 
 
@@ -86,10 +88,11 @@ class Progress:
     def __init__(self, total: float, enabled: bool) -> None:
         self._bar = None
         self._shown = 0.0
+        self._total = round(total, 2)
         if enabled:
             try:
                 from tqdm import tqdm
-                self._bar = tqdm(total=round(total, 2), unit="sim s", file=sys.stderr,
+                self._bar = tqdm(total=self._total, unit="sim s", file=sys.stderr,
                                  dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} "
                                  "sim s [{elapsed}<{remaining}, {rate_fmt}]")
             except ImportError:
@@ -100,8 +103,9 @@ class Progress:
             self._bar.set_description(text)
 
     def advance_to(self, done: float) -> None:
+        done = min(round(done, 2), self._total)
         if self._bar is not None and done > self._shown:
-            self._bar.update(round(done - self._shown, 2))
+            self._bar.update(done - self._shown)
             self._shown = done
 
     def close(self) -> None:
@@ -111,7 +115,8 @@ class Progress:
 
 def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: float,
              seed: int, v_d: float | None, progress: Progress, progress_offset: float,
-             wall_timeout: float) -> CaseResult:
+             wall_timeout: float, log_level: str = "warn",
+             record_images: bool = True) -> CaseResult:
     bag_dir = output / "bags" / case.name
     tree = case_tree(base, case, bag_dir, duration, seed, v_d)
     params_dir = output / "params"
@@ -121,10 +126,14 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
     params_file.write_text(params_yaml, encoding="utf-8")
     # The recorder stores the exact parameter file (and the seed) in the bag's run metadata.
     tree["recorder"]["run_metadata_yaml"] = str(params_file.resolve())
+    if not record_images:
+        from visionpf_ros.nodes.recorder import PACKAGE_TOPICS  # what it records by default
+
+        tree["recorder"]["topics"] = [t for t in PACKAGE_TOPICS if t != IMAGE_TOPIC]
 
     progress.describe(case.name)
     started = time.monotonic()
-    with InProcessSystem(tree) as system:
+    with InProcessSystem(tree, log_level=log_level) as system:
         sim, recorder = system.nodes["sim_node"], system.nodes["recorder"]
         truth = true_estimates(paramfile.node_parameters(tree, "sim_node"))
         recorder.writer.add_metadata(EXPERIMENT_METADATA_NAME, {
@@ -164,6 +173,10 @@ def build_arg_parser() -> argparse.ArgumentParser:
                         help="base parameter YAML (default: config/paper.yaml)")
     parser.add_argument("--wall-timeout", type=float, default=None,
                         help="give up on a case after this many wall seconds (default 30 + 20 x duration)")
+    parser.add_argument("--no-images", action="store_true",
+                        help="do not record /camera/image_raw (bags ~25 times smaller)")
+    parser.add_argument("--log-level", choices=LOG_LEVELS, default="warn",
+                        help="log level of the nodes (default warn, so the progress bar stays readable)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -193,7 +206,8 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         for i, case in enumerate(cases):
             results.append(run_case(case, base, output, opts.duration, opts.seed, opts.vd,
-                                    progress, i * opts.duration, wall_timeout))
+                                    progress, i * opts.duration, wall_timeout,
+                                    opts.log_level, not opts.no_images))
     finally:
         progress.close()
     for r in results:

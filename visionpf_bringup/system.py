@@ -88,6 +88,20 @@ def create_nodes(context: Any, tree: paramfile.ParameterTree,
     return nodes
 
 
+LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
+
+
+def set_log_level(names: Iterable[str], level: str) -> None:
+    """Set the rcutils log level of the named nodes' loggers (before they are created)."""
+    from rclpy.logging import LoggingSeverity, set_logger_level
+
+    severity = {"debug": LoggingSeverity.DEBUG, "info": LoggingSeverity.INFO,
+                "warn": LoggingSeverity.WARN, "error": LoggingSeverity.ERROR,
+                "fatal": LoggingSeverity.FATAL}[level]
+    for name in names:
+        set_logger_level(name, severity)
+
+
 class InProcessSystem:
     """The nodes in one process on their own rclpy Context and one SingleThreadedExecutor.
 
@@ -95,7 +109,8 @@ class InProcessSystem:
     """
 
     def __init__(self, tree: paramfile.ParameterTree, names: Iterable[str] = ALL_NODES,
-                 context: Any = None, install_signal_handlers: bool = False) -> None:
+                 context: Any = None, install_signal_handlers: bool = False,
+                 log_level: str | None = None) -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -106,6 +121,9 @@ class InProcessSystem:
             rclpy.init(context=self.context,
                        signal_handler_options=(None if install_signal_handlers
                                                else rclpy.signals.SignalHandlerOptions.NO))
+        names = list(names)
+        if log_level is not None:
+            set_log_level(names, log_level)
         try:
             self.nodes = create_nodes(self.context, tree, names)
             self.executor = SingleThreadedExecutor(context=self.context)
