@@ -62,6 +62,33 @@ sim_node:
 line_detector:
   ros__parameters:
     use_sim_time: true
+    # Tape: 0.05 m wide, dark on a light floor, seen from 1 m with f = 160 px -> 8 px.
+    polarity: dark
+    tape_width_px: 8.0
+    # Processing: half resolution (pyrDown), then a Gaussian against sensor noise.
+    downsample: 1
+    smoothing_sigma: 1.0
+    background_kernel_factor: 3.0
+    normalize_illumination: true
+    threshold: 0.0             # 0 = automatic: max(Otsu, median + noise_factor * sigma, min_contrast)
+    noise_factor: 4.0
+    min_contrast: 8.0
+    min_length_px: 40.0
+    min_confidence: 0.3
+    roi_x: 0
+    roi_y: 0
+    roi_width: 0               # 0 = whole image
+    roi_height: 0
+    # Direction of travel: first frame within +-90 deg of the camera's forward axis (image up),
+    # then continuous with the previous frame.
+    forward_direction: 0.0
+    continuity_timeout: 1.0
+    max_jump_theta: 0.5
+    max_jump_rho: 0.3
+    unwrap_theta: false
+    publish_debug_image: false
+    image_qos_reliability: reliable
+    image_qos_depth: 5
 
 controller:
   ros__parameters:
