@@ -83,18 +83,19 @@ def case_tree(base: paramfile.ParameterTree, case: Case, bag_dir: Path, duration
 
 
 class Progress:
-    """tqdm over sim time on stderr (silent when tqdm is missing or disabled)."""
+    """tqdm over sim time on stderr, counted in integer centiseconds (no float drift past
+    the total); silent when disabled or tqdm is missing."""
 
     def __init__(self, total: float, enabled: bool) -> None:
         self._bar = None
-        self._shown = 0.0
-        self._total = round(total, 2)
+        self._shown = 0
+        self._total = int(round(total * 100))
         if enabled:
             try:
                 from tqdm import tqdm
-                self._bar = tqdm(total=self._total, unit="sim s", file=sys.stderr,
+                self._bar = tqdm(total=self._total, unit="sim s", unit_scale=0.01, file=sys.stderr,
                                  dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} "
-                                 "sim s [{elapsed}<{remaining}, {rate_fmt}]")
+                                 "sim s [{elapsed}<{remaining}]")
             except ImportError:
                 pass
 
@@ -103,10 +104,11 @@ class Progress:
             self._bar.set_description(text)
 
     def advance_to(self, done: float) -> None:
-        done = min(round(done, 2), self._total)
-        if self._bar is not None and done > self._shown:
-            self._bar.update(done - self._shown)
-            self._shown = done
+        """Show ``done`` sim seconds as completed."""
+        done_cs = min(int(done * 100), self._total)
+        if self._bar is not None and done_cs > self._shown:
+            self._bar.update(done_cs - self._shown)
+            self._shown = done_cs
 
     def close(self) -> None:
         if self._bar is not None:

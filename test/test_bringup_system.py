@@ -1,0 +1,108 @@
+"""Bring-up of the whole system: in one process (one executor) and as one process per node."""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from visionpf_bringup import params as paramfile
+from visionpf_bringup.system import ALL_NODES, InProcessSystem, default_params_file
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def bag_counts(bag_dir: Path) -> dict[str, int]:
+    """Per-topic message counts from the bag's metadata.yaml (rosbag2 layout)."""
+    try:
+        info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, TypeError, KeyError, yaml.YAMLError):
+        return {}
+    return {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+
+
+def test_in_process_runs_the_loop_and_stops_cleanly(tmp_path: Path) -> None:
+    bag_dir = tmp_path / "bag"
+    tree = paramfile.merge_trees(paramfile.load_parameter_file(default_params_file()), {
+        "sim_node": {"timing_mode": "lockstep", "duration": 0.5},
+        "recorder": {"bag_dir": str(bag_dir)},
+    })
+    with InProcessSystem(tree, log_level="warn") as system:
+        assert set(system.nodes) == set(ALL_NODES)
+        assert len(system.executor.get_nodes()) == 4
+        sim = system.nodes["sim_node"]
+        assert system.spin_until(lambda: sim.finished, timeout=60.0)
+        assert sim.sim_time_ns == 500_000_000
+        assert sim.torque_messages >= 45  # the controller closed the loop every period
+        context = system.context
+    assert not context.ok()  # the context is shut down on exit
+    counts = bag_counts(bag_dir)  # the recorder finished its bag when it was destroyed
+    assert counts["/wheel_torques"] >= 45 and counts["/line_features"] >= 5
+    assert counts["/sim/ground_truth/pose"] >= 25
+
+
+def test_in_process_failure_destroys_what_was_built(tmp_path: Path) -> None:
+    bag_dir = tmp_path / "bag"
+    tree = paramfile.merge_trees(paramfile.load_parameter_file(default_params_file()), {
+        "sim_node": {"use_sim_time": True},  # the sim refuses this: it owns /clock
+        "recorder": {"bag_dir": str(bag_dir)},
+    })
+    with pytest.raises(ValueError, match="use_sim_time"):
+        InProcessSystem(tree, names=["recorder", "sim_node"])
+    # The recorder made before the failure was destroyed, which finished its bag.
+    assert (bag_dir / "bag_0.mcap").read_bytes()[-8:] == b"\x89MCAP0\r\n"
+
+
+def wait_for(predicate, timeout: float, proc: subprocess.Popen | None = None) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if proc is not None and proc.poll() is not None:
+            return False
+        time.sleep(0.2)
+    return predicate()
+
+
+def bringup(args: list[str], tmp_path: Path) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    return subprocess.Popen([sys.executable, "-m", "visionpf_bringup.system", *args],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+@pytest.mark.parametrize("mode", ["--processes", "--in-process"])
+def test_bringup_command_stops_on_sigint(mode: str, tmp_path: Path) -> None:
+    bag_dir = tmp_path / "bag"
+    args = [mode, "--bag-dir", str(bag_dir), "--set", "sim_node.timing_mode=lockstep"]
+    if mode == "--processes":
+        args += ["--log-dir", str(tmp_path / "logs")]
+    proc = bringup(args, tmp_path)
+    try:
+        # Messages crossing between the nodes reach the recorder's bag: the system runs.
+        running = wait_for(lambda: bag_counts(bag_dir).get("/wheel_torques", 0) > 20, 90.0, proc)
+        assert running, f"no torques recorded; output:\n{proc.communicate(timeout=30)[0] if proc.poll() is not None else ''}"
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=45)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, out
+    assert "bringup: stopped" in out
+    counts = bag_counts(bag_dir)
+    assert counts["/wheel_torques"] > 20 and counts["/controller/state"] > 20
+    assert (bag_dir / "bag_0.mcap").read_bytes()[-8:] == b"\x89MCAP0\r\n"  # finished file
+    if mode == "--processes":
+        assert {p.name for p in (tmp_path / "logs").iterdir()} == {f"{n}.log" for n in ALL_NODES}
+        pids = [int(m) for m in re.findall(r"\(pid (\d+)\)", out)]
+        assert len(pids) == 4
+        for pid in pids:  # no child outlives the bring-up
+            with pytest.raises(ProcessLookupError):
+                os.kill(pid, 0)
