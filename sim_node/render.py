@@ -81,11 +81,15 @@ def undistort_plumb_bob(x_d: np.ndarray, y_d: np.ndarray, coeffs: tuple[float, .
     return x, y
 
 
-def floor_points_in_mount_frame(intrinsics: CameraIntrinsics, height: float) -> tuple[np.ndarray, np.ndarray]:
+def floor_points_in_mount_frame(intrinsics: CameraIntrinsics, height: float,
+                                subsample: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Floor point [m] under the centre of every pixel, in the camera mounting frame
-    (x forward, y left): two H x W float64 arrays (X_m, Y_m)."""
-    w, h = int(intrinsics.width), int(intrinsics.height)
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    (x forward, y left): two H x W float64 arrays (X_m, Y_m). With ``subsample`` = k,
+    the points under the centres of k x k pixel blocks (H/k x W/k arrays)."""
+    w, h = int(intrinsics.width) // subsample, int(intrinsics.height) // subsample
+    offset = (subsample - 1) / 2.0  # centre of a k x k block in full-resolution pixels
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64) * subsample + offset,
+                       np.arange(h, dtype=np.float64) * subsample + offset)
     x_n = (u - intrinsics.cx) / intrinsics.fx
     y_n = (v - intrinsics.cy) / intrinsics.fy
     if any(c != 0.0 for c in intrinsics.distortion):
@@ -139,6 +143,12 @@ class FloorRenderer:
         x_m, y_m = floor_points_in_mount_frame(intrinsics, mount.height)
         self._x_m = x_m.astype(np.float32)
         self._y_m = y_m.astype(np.float32)
+        # The floor texture is band-limited (blotches >= 0.3 texture_scale), so it is
+        # sampled on 2 x 2 pixel blocks and upscaled; the tape edges stay per pixel.
+        self._floor_subsample = 2 if self.shape[0] % 2 == 0 and self.shape[1] % 2 == 0 else 1
+        xs, ys = floor_points_in_mount_frame(intrinsics, mount.height, self._floor_subsample)
+        self._x_floor = xs.astype(np.float32)
+        self._y_floor = ys.astype(np.float32)
         # Ground footprint of each pixel [m] for anti-aliasing the tape edges.
         footprint = np.sqrt(np.abs(np.gradient(x_m, axis=0) * np.gradient(y_m, axis=1)
                                    - np.gradient(x_m, axis=1) * np.gradient(y_m, axis=0)))
@@ -210,11 +220,13 @@ class FloorRenderer:
         c, s = math.cos(psi), math.sin(psi)
         inv_texel = 1.0 / self.texel
         # World floor coordinates in texels (the texture wraps around).
-        map_x = cv2.addWeighted(self._x_m, c * inv_texel, self._y_m, -s * inv_texel,
+        map_x = cv2.addWeighted(self._x_floor, c * inv_texel, self._y_floor, -s * inv_texel,
                                 cx * inv_texel, dtype=cv2.CV_32F)
-        map_y = cv2.addWeighted(self._x_m, s * inv_texel, self._y_m, c * inv_texel,
+        map_y = cv2.addWeighted(self._x_floor, s * inv_texel, self._y_floor, c * inv_texel,
                                 cy * inv_texel, dtype=cv2.CV_32F)
         floor = cv2.remap(self._texture, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+        if self._floor_subsample > 1:
+            floor = cv2.resize(floor, (self.shape[1], self.shape[0]), interpolation=cv2.INTER_LINEAR)
         cov = self.tape_coverage(x, y, yaw)
         channels = []
         for floor_level, tape_level in zip(self._floor_levels, self._tape_levels):
