@@ -1,0 +1,132 @@
+"""The experiment end to end on a short horizon: the whole ROS system in lockstep, one bag per
+case, figures and a metrics table whose numbers are recomputed here from the bags."""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _experiment_helpers import peak_torque_from_bag, read_topic_independently  # noqa: E402
+
+from visionpf_bringup import experiment  # noqa: E402
+from visionpf_bringup.plots import FIGURES  # noqa: E402
+
+DURATION = 2.5
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str, str]:
+    out = tmp_path_factory.mktemp("experiment") / "run"
+    capture = pytest.MonkeyPatch()
+    stdout, stderr = io.StringIO(), io.StringIO()
+    capture.setattr(sys, "stdout", stdout)
+    capture.setattr(sys, "stderr", stderr)
+    try:
+        code = experiment.main(["--duration", str(DURATION), "--output", str(out), "--seed", "3"])
+    finally:
+        capture.undo()
+    assert code == 0, stderr.getvalue()[-3000:]
+    return out, stdout.getvalue(), stderr.getvalue()
+
+
+def mcap_metadata(bag: Path) -> dict[str, dict[str, str]]:
+    from mcap.reader import make_reader
+
+    (path,) = bag.glob("*.mcap")
+    with open(path, "rb") as f:
+        return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+
+
+def metrics_rows(out: Path) -> dict[str, dict[str, str]]:
+    return {r["case"]: r for r in csv.DictReader((out / "metrics.csv").open())}
+
+
+def test_outputs_exist(run: tuple[Path, str, str]) -> None:
+    out, stdout, stderr = run
+    for name in FIGURES.values():
+        assert (out / name).stat().st_size > 10_000
+    for case in experiment.CASES:
+        assert (out / "bags" / case / "metadata.yaml").is_file()
+        assert (out / "params" / f"{case}.yaml").is_file()
+    assert (out / "metrics.md").read_text().startswith("| case |")
+    assert f"Results in {out}" in stdout and "| adaptive |" in stdout
+    assert "sim s" in stderr  # the progress bar
+
+
+def test_each_case_ran_the_whole_system_for_the_duration(run: tuple[Path, str, str]) -> None:
+    out, _, _ = run
+    for case in experiment.CASES:
+        bag = out / "bags" / case
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        counts = {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}
+        periods = int(DURATION / 0.01)
+        assert counts["/wheel_torques"] >= periods - 3  # lockstep: one torque per control period
+        assert counts["/line_features"] >= int(DURATION / 0.1)  # the detector answered every image
+        assert counts["/camera/image_raw"] >= int(DURATION / 0.1)
+        assert counts["/sim/ground_truth/pose"] >= periods // 2
+        # sim time in the bag spans the requested duration
+        assert info["duration"]["nanoseconds"] == pytest.approx(DURATION * 1e9, abs=0.05e9)
+
+
+def test_metrics_are_the_bags_numbers(run: tuple[Path, str, str]) -> None:
+    out, _, _ = run
+    rows = metrics_rows(out)
+    assert set(rows) == set(experiment.CASES)
+    for case, row in rows.items():
+        bag = out / "bags" / case
+        assert float(row["peak_torque_nm"]) == pytest.approx(peak_torque_from_bag(bag))
+        assert float(row["peak_torque_nm"]) > 0.0
+        feats = read_topic_independently(bag, "/sim/ground_truth/line_features")
+        t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in feats])
+        rho = np.abs([m.point.x for _, m in feats])
+        iae = float(np.sum(0.5 * (rho[1:] + rho[:-1]) * np.diff(t)))
+        assert float(row["iae_rho_s"]) == pytest.approx(iae, rel=1e-9)
+        last_state = read_topic_independently(bag, "/controller/state")[-1][1]
+        last = dict(zip(last_state.name, last_state.position))
+        for name in ("gamma", "q1", "q2", "q3", "q4"):
+            assert float(row[name]) == pytest.approx(last[name])
+
+
+def test_cases_use_their_estimates(run: tuple[Path, str, str]) -> None:
+    rows = metrics_rows(run[0])
+    exact = {n: float(rows["exact"][n]) for n in ("gamma", "q1", "q2", "q3", "q4")}
+    assert exact == pytest.approx({"gamma": 1.0, "q1": 0.5, "q2": 0.5, "q3": 0.2, "q4": 2.5})
+    off = {n: float(rows["nonadaptive"][n]) for n in exact}  # 50 % off, never adapted
+    assert off == pytest.approx({"gamma": 0.5, "q1": 0.25, "q2": 0.125, "q3": 0.2, "q4": 1.25})
+    adaptive = {n: float(rows["adaptive"][n]) for n in exact}
+    assert any(not math.isclose(adaptive[n], off[n], rel_tol=1e-3) for n in exact)  # it adapted
+
+
+def test_run_metadata_in_the_bags(run: tuple[Path, str, str]) -> None:
+    out, _, _ = run
+    for case, spec in experiment.CASES.items():
+        meta = mcap_metadata(out / "bags" / case)
+        runmeta = meta["visionpf_ros.run"]
+        assert runmeta["seed"] == "3"
+        params = yaml.safe_load(runmeta["parameters_yaml"])
+        assert params["controller"]["ros__parameters"]["mode"] == spec.controller["mode"]
+        assert params["controller"]["ros__parameters"]["mass"] == spec.controller["mass"]
+        assert params["sim_node"]["ros__parameters"]["timing_mode"] == "lockstep"
+        assert params["sim_node"]["ros__parameters"]["seed"] == 3
+        assert meta["visionpf_ros.experiment"]["case"] == case
+        assert float(meta["visionpf_ros.experiment"]["true_q4"]) == pytest.approx(2.5)
+
+
+def test_plot_command_on_an_experiment_bag(run: tuple[Path, str, str], tmp_path: Path) -> None:
+    from visionpf_bringup import plots
+
+    assert plots.main([str(run[0] / "bags" / "adaptive"), "-o", str(tmp_path), "--no-metrics"]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(FIGURES.values())
+
+
+def test_bad_options() -> None:
+    for bad in (["--duration", "0"], ["--vd", "-1"], ["--cases", "nope"], ["--seed", "-2"]):
+        with pytest.raises(SystemExit):
+            experiment.main(bad)
