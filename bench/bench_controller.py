@@ -1,0 +1,325 @@
+#!/usr/bin/env python3
+"""Controller benchmarks (figures printed, nothing asserted).
+
+1. Step cost [us]: the node's timer body without DDS (ControllerNode.compute: safety
+   checks, prediction, law, state dict), the same plus message construction and publish
+   with no subscriber, and the core alone (FeaturePredictor.predict + PathFollowingController.step),
+   side by side in one run.
+2. 100 Hz timer period error in wall-clock mode while a 640x480 mono8 camera stream flows
+   (camera 10 Hz + odometry 50 Hz from one process, line_detector in another, the
+   controller in this one), SingleThreadedExecutor vs rclpy.experimental.EventsExecutor;
+   also everything in one executor. CPU of this process.
+3. End-to-end latency, image stamp -> first torque computed with that frame, across the
+   three processes (from /controller/state's frame_stamp), and its part up to the arrival
+   of /line_features.
+
+    ROS_DOMAIN_ID=<id> ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python bench/bench_controller.py
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import resource
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+import rclpy  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+WIDTH, HEIGHT, FOCAL = 640, 480, 160.0
+
+
+def pct(values, q: float) -> float:
+    return float(np.percentile(np.asarray(values, dtype=float), q))
+
+
+def fmt_us(values) -> str:
+    v = np.asarray(values) * 1e6
+    return f"median {np.median(v):7.1f}  p99 {np.percentile(v, 99):7.1f}  max {v.max():7.1f}"
+
+
+def fmt_ms(values) -> str:
+    v = np.asarray(values) * 1e3
+    return f"median {np.median(v):6.3f}  p99 {np.percentile(v, 99):6.3f}  max {v.max():6.3f} ms"
+
+
+# --- 1. step cost --------------------------------------------------------------------------
+
+def bench_step(n: int) -> None:
+    from geometry_msgs.msg import PointStamped
+    from nav_msgs.msg import Odometry
+
+    from visionpf_ros.core.controller import PathFollowingController
+    from visionpf_ros.core.laws import Reference
+    from visionpf_ros.core.predictor import FeaturePredictor
+    from visionpf_ros.nodes.controller import ControllerNode
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = ControllerNode(context=ctx, parameter_overrides=[
+            Parameter("use_sim_time", value=False), Parameter("future_stamp_tolerance", value=10.0),
+            Parameter("mass", value=5.0), Parameter("inertia", value=0.5), Parameter("gamma", value=0.5)])
+        dt = 0.001  # [s] of "time" per step; every stamp stays in the past of the wall clock
+        t0 = node.get_clock().now().nanoseconds * 1e-9 - n * dt - 1.0
+        core = PathFollowingController(node.controller.config)
+        pred = FeaturePredictor(core.estimates.gamma)
+        odom, feat = Odometry(), PointStamped()
+        t_node, t_pub, t_core = [], [], []
+        rho, theta = 1.0, 0.5
+        for i in range(n):
+            now = t0 + i * dt
+            v, w = 0.5 + 0.1 * math.sin(0.01 * i), 0.2 * math.cos(0.01 * i)
+            sec = math.floor(now)
+            if i % 2 == 0:
+                odom.header.stamp.sec, odom.header.stamp.nanosec = sec, int((now - sec) * 1e9)
+                odom.twist.twist.linear.x, odom.twist.twist.angular.z = v, w
+                node._on_odometry(odom)
+                pred.add_odometry(now, v, w)
+            if i % 10 == 0:
+                rho, theta = 0.9 * rho, 0.9 * theta
+                feat.header.stamp.sec, feat.header.stamp.nanosec = sec, int((now - sec) * 1e9)
+                feat.point.x, feat.point.y, feat.point.z = rho, theta, 1.0
+                node._on_features(feat)
+                pred.gamma = core.estimates.gamma
+                pred.add_frame(now, *core.centred_features(rho, theta))
+            a = time.perf_counter()
+            torques, cmd, state = node.compute(now)
+            b = time.perf_counter()
+            node._publish(node.get_clock().now().to_msg(), torques, cmd, state)
+            c = time.perf_counter()
+            r, th = pred.predict(now)
+            core.step(r, th, v, w, Reference(0.5), 0.01)
+            pred.gamma = core.estimates.gamma
+            d = time.perf_counter()
+            t_node.append(b - a)
+            t_pub.append(c - a)
+            t_core.append(d - c)
+        assert state["active"] == 1.0, "the benchmark must time the active path"
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    skip = n // 10  # warm-up
+    print(f"\n[1] controller step cost over {n - skip} steps [us]")
+    print(f"  node timer body, no DDS (compute)  {fmt_us(t_node[skip:])}")
+    print(f"  node timer body + 3 publishes      {fmt_us(t_pub[skip:])}")
+    print(f"  core alone (predict + step)        {fmt_us(t_core[skip:])}")
+
+
+# --- helper processes ----------------------------------------------------------------------
+
+def camera_process(rate_image: float, rate_odom: float) -> int:
+    """Publishes a 640x480 mono8 stream with a dark line, CameraInfo and odometry (wall time)."""
+    import cv2
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+    from sensor_msgs.msg import CameraInfo, Image
+
+    rclpy.init()
+    node = Node("bench_camera")
+    qos = 5
+    img_pub = node.create_publisher(Image, "/camera/image_raw", qos)
+    info_pub = node.create_publisher(CameraInfo, "/camera/camera_info", qos)
+    odom_pub = node.create_publisher(Odometry, "/odom", 10)
+    frames = []
+    for k in range(8):  # a line swinging a little, 8 px wide
+        img = np.full((HEIGHT, WIDTH), 170, np.uint8)
+        shift = int(40 * math.sin(k))
+        cv2.line(img, (WIDTH // 2 + shift - 60, HEIGHT - 1), (WIDTH // 2 + shift + 60, 0), 40, 8)
+        img = np.clip(img.astype(np.int16) + np.random.default_rng(k).normal(0, 3, img.shape), 0, 255)
+        frames.append(img.astype(np.uint8).tobytes())
+    info = CameraInfo(width=WIDTH, height=HEIGHT, distortion_model="plumb_bob",
+                      d=[0.0] * 5, k=[FOCAL, 0.0, (WIDTH - 1) / 2, 0.0, FOCAL, (HEIGHT - 1) / 2, 0.0, 0.0, 1.0],
+                      p=[FOCAL, 0.0, (WIDTH - 1) / 2, 0.0, 0.0, FOCAL, (HEIGHT - 1) / 2, 0.0, 0.0, 0.0, 1.0, 0.0],
+                      r=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+    count = [0]
+
+    def on_image() -> None:
+        stamp = node.get_clock().now().to_msg()
+        img = Image(height=HEIGHT, width=WIDTH, encoding="mono8", step=WIDTH,
+                    data=frames[count[0] % len(frames)])
+        img.header.stamp = info.header.stamp = stamp
+        img.header.frame_id = info.header.frame_id = "camera_optical_frame"
+        img_pub.publish(img)
+        info_pub.publish(info)
+        count[0] += 1
+
+    def on_odom() -> None:
+        msg = Odometry()
+        msg.header.stamp = node.get_clock().now().to_msg()
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = 0.5, 0.05
+        odom_pub.publish(msg)
+
+    node.create_timer(1.0 / rate_image, on_image)
+    node.create_timer(1.0 / rate_odom, on_odom)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    try:
+        rclpy.spin(node)
+    except Exception:  # shutdown by signal
+        pass
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+def spawn(args: list[str]) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, *args], cwd=REPO, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def detector_args() -> list[str]:
+    return ["-m", "visionpf_ros.nodes.line_detector", "--ros-args", "--params-file",
+            str(REPO / "config" / "paper.yaml"), "-p", "use_sim_time:=false"]
+
+
+def stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+
+
+# --- 2 + 3. timer period error, end-to-end latency -----------------------------------------
+
+def make_executor(kind: str, ctx: Context):
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=ctx)
+    return SingleThreadedExecutor(context=ctx)
+
+
+def run_loop(kind: str, in_process: bool, seconds: float, bare: bool = False) -> dict:
+    """``bare``: a Node with an empty 100 Hz timer instead of the controller (the baseline)."""
+    from rclpy.node import Node
+
+    from visionpf_ros.nodes.controller import ControllerNode
+
+    class BareTimer(Node):
+        def __init__(self, **kw) -> None:
+            super().__init__("bench_bare_timer", **kw)
+            self.ticks: list[float] = []
+            self.arrivals: list[float] = []
+            self.latencies: list[float] = [math.nan] * 5
+            self.create_timer(0.01, lambda: self.ticks.append(time.monotonic()))
+
+    class TimedController(ControllerNode):
+        def __init__(self, **kw) -> None:
+            self.ticks: list[float] = []
+            self.arrivals: list[float] = []  # /line_features arrival - image stamp [s]
+            self.latencies: list[float] = []  # image stamp -> first torque with that frame [s]
+            self._seen_frame = None
+            super().__init__(**kw)
+
+        def _on_timer(self) -> None:
+            self.ticks.append(time.monotonic())
+            super()._on_timer()
+            anchor = self.predictor.anchor
+            if anchor is not None and anchor.stamp != self._seen_frame and self._unsafe_reason is None:
+                self._seen_frame = anchor.stamp
+                self.latencies.append(time.time() - anchor.stamp)
+
+        def _on_features(self, msg) -> None:
+            self.arrivals.append(time.time() - (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec))
+            super()._on_features(msg)
+
+    procs: list[subprocess.Popen] = []
+    ctx = Context()
+    rclpy.init(context=ctx)
+    nodes = []
+    try:
+        executor = make_executor(kind, ctx)
+        if in_process:
+            from visionpf_ros.nodes.line_detector import LineDetectorNode
+
+            procs.append(spawn([__file__, "--role", "camera"]))  # the camera stays a camera
+            det = LineDetectorNode(context=ctx, cli_args=detector_args()[2:])
+            nodes.append(det)
+            executor.add_node(det)
+        else:
+            procs.append(spawn([__file__, "--role", "camera"]))
+            procs.append(spawn(detector_args()))
+        if bare:
+            ctrl = BareTimer(context=ctx)
+        else:
+            ctrl = TimedController(context=ctx, parameter_overrides=[Parameter("use_sim_time", value=False)])
+        nodes.append(ctrl)
+        executor.add_node(ctrl)
+        # warm up until frames flow, then measure
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and len(ctrl.latencies) < 5:
+            executor.spin_once(timeout_sec=0.05)
+        if bare:  # give the stream time to flow
+            end = time.monotonic() + 2.0
+            while time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.05)
+        ctrl.ticks.clear(), ctrl.latencies.clear(), ctrl.arrivals.clear()
+        cpu0, wall0 = time.process_time(), time.monotonic()
+        end = wall0 + seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        cpu = (time.process_time() - cpu0) / (time.monotonic() - wall0)
+        executor.shutdown(timeout_sec=1.0)
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        stop(procs)
+    periods = np.diff(ctrl.ticks)
+    return {"period_err": np.abs(periods - 0.01), "n": len(periods), "cpu": cpu,
+            "latency": ctrl.latencies, "arrival": ctrl.arrivals}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--role", default="bench")
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--seconds", type=float, default=10.0)
+    args = ap.parse_args()
+    if args.role == "camera":
+        return camera_process(10.0, 50.0)
+    print(f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')}  cores={os.cpu_count()}  "
+          f"load={os.getloadavg()[0]:.2f}")
+    bench_step(args.steps)
+    print(f"\n[2] 100 Hz timer period error, wall clock, 640x480 mono8 at 10 Hz flowing, "
+          f"{args.seconds:.0f} s each")
+    results = {}
+    for in_process, bare in ((False, True), (False, False), (True, False)):
+        for kind in ("single", "events"):
+            r = run_loop(kind, in_process, args.seconds, bare)
+            results[(kind, in_process, bare)] = r
+            where = ("bare 100 Hz timer (baseline)" if bare else
+                     "controller, detector in this executor" if in_process else
+                     "controller, detector in own process")
+            print(f"  {kind:6s} {where:38s}: {fmt_ms(r['period_err'])}  "
+                  f"({r['n']} periods, CPU {100 * r['cpu']:.1f} %)")
+    print("\n[3] image stamp -> first torque computed with that frame "
+          "(camera, detector, controller in 3 processes)")
+    for kind in ("single", "events"):
+        r = results[(kind, False, False)]
+        if r["latency"]:
+            print(f"  {kind:6s}: features arrive {fmt_ms(r['arrival'])}; "
+                  f"first torque {fmt_ms(r['latency'])}  ({len(r['latency'])} frames)")
+        else:
+            print(f"  {kind:6s}: no frame reached the controller (is the detector running?)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
