@@ -250,6 +250,7 @@ class SimNode(Node):
         self._sub_torque = self.create_subscription(Float64MultiArray, "/wheel_torques", self._on_torque, reliable)
         self._sub_features = self.create_subscription(PointStamped, "/line_features", self._on_features, reliable)
         self._camera_info = self._make_camera_info()
+        self._make_messages()
         self._image_msg = Image(height=self._intrinsics.height, width=self._intrinsics.width,
                                 encoding=v["encoding"], is_bigendian=0,
                                 step=self._intrinsics.width * (1 if v["encoding"] == "mono8" else 3))
@@ -306,6 +307,7 @@ class SimNode(Node):
         old = self._cfg.values
         self._cfg = cfg
         self.physics.set_params(cfg.physics_params())
+        self._set_odometry_covariance()
         if cfg.values["timing_mode"] == "realtime" and cfg.values["rate_factor"] != old["rate_factor"]:
             self._make_realtime_timer()
         if cfg.values["lockstep_timeout"] != old["lockstep_timeout"] and self._wait_timer is not None:
@@ -449,7 +451,30 @@ class SimNode(Node):
         self._t_ns += self._ctrl_ns
 
     def _publish_clock(self, t_ns: int) -> None:
-        self._pub_clock.publish(ClockMsg(clock=_stamp(t_ns)))
+        self._clock_msg.clock = _stamp(t_ns)
+        self._pub_clock.publish(self._clock_msg)
+
+    def _make_messages(self) -> None:
+        """Messages reused every period: building an Odometry (two 36-element covariance
+        arrays) costs more than publishing it."""
+        self._clock_msg = ClockMsg()
+        self._odom_msg = Odometry()
+        self._odom_msg.header.frame_id = "odom"
+        self._odom_msg.child_frame_id = "base_link"
+        self._set_odometry_covariance()
+        self._pose_msg = PoseStamped()
+        self._pose_msg.header.frame_id = "world"
+        self._true_msg = PointStamped()
+        self._true_msg.header.frame_id = "camera_optical_frame"
+        self._true_msg.point.z = 1.0
+
+    def _set_odometry_covariance(self) -> None:
+        p = self.physics.params
+        sigma = self._cfg.values["odom_wheel_speed_noise"]
+        cov = np.zeros(36)
+        cov[0] = (p.wheel_radius * sigma) ** 2 / 2.0  # var(v)
+        cov[35] = (p.wheel_radius * sigma) ** 2 / (2.0 * p.half_track ** 2)  # var(w)
+        self._odom_msg.twist.covariance = cov
 
     def _publish_sensors(self, t_ns: int) -> bool:
         """Publish what is due at t_ns; True if an image was published."""
@@ -465,10 +490,9 @@ class SimNode(Node):
         self._image_msg.data = img.tobytes()
         self._camera_info.header.stamp = stamp
         rho, theta = line_features(x, y, yaw, self._line, self._mount)
-        true = PointStamped()
+        true = self._true_msg
         true.header.stamp = stamp
-        true.header.frame_id = "camera_optical_frame"
-        true.point.x, true.point.y, true.point.z = rho, theta, 1.0
+        true.point.x, true.point.y = rho, theta
         self._pub_true.publish(true)
         self._pub_info.publish(self._camera_info)
         self._pub_image.publish(self._image_msg)
@@ -480,8 +504,8 @@ class SimNode(Node):
         sigma = self._cfg.values["odom_wheel_speed_noise"]
         if sigma > 0.0:
             noise = self._rng.normal(0.0, sigma, 2)
-            omega_l += noise[0]
-            omega_r += noise[1]
+            omega_l += float(noise[0])
+            omega_r += float(noise[1])
         v = p.wheel_radius * (omega_r + omega_l) / 2.0
         w = p.wheel_radius * (omega_r - omega_l) / (2.0 * p.half_track)
         # Dead reckoning over the last odometry interval (midpoint heading).
@@ -492,26 +516,19 @@ class SimNode(Node):
             self._odom_pose[1] += v * dt * math.sin(heading)
             self._odom_pose[2] += w * dt
         self._odom_last_ns = t_ns
-        msg = Odometry()
+        msg = self._odom_msg
         msg.header.stamp = stamp
-        msg.header.frame_id = "odom"
-        msg.child_frame_id = "base_link"
         ox, oy, oyaw = self._odom_pose
-        msg.pose.pose.position.x, msg.pose.pose.position.y = ox, oy
-        msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(oyaw / 2), math.cos(oyaw / 2)
+        pose = msg.pose.pose
+        pose.position.x, pose.position.y = ox, oy
+        pose.orientation.z, pose.orientation.w = math.sin(oyaw / 2), math.cos(oyaw / 2)
         msg.twist.twist.linear.x = v
         msg.twist.twist.angular.z = w
-        var_v = (p.wheel_radius * sigma) ** 2 / 2.0
-        var_w = (p.wheel_radius * sigma) ** 2 / (2.0 * p.half_track ** 2)
-        cov = [0.0] * 36
-        cov[0], cov[35] = var_v, var_w
-        msg.twist.covariance = cov
         self._pub_odom.publish(msg)
 
     def _publish_true_pose(self, stamp: TimeMsg, x: float, y: float, yaw: float) -> None:
-        msg = PoseStamped()
+        msg = self._pose_msg
         msg.header.stamp = stamp
-        msg.header.frame_id = "world"
         msg.pose.position.x, msg.pose.position.y = x, y
         msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
         self._pub_pose.publish(msg)

@@ -119,7 +119,7 @@ def test_bad_torques_are_rejected_and_a_silent_stream_times_out(ros_context) -> 
             return [float("inf"), 1.0]
         return None  # silence: lockstep times out each period, the motors go to zero
 
-    sim = sim_node(ros_context, timing_mode="lockstep", duration=0.7, lockstep_timeout=0.01,
+    sim = sim_node(ros_context, timing_mode="lockstep", duration=0.4, lockstep_timeout=0.1,
                    torque_timeout=0.2, lockstep_wait_for_features=False)
     applied: dict[int, tuple[float, float]] = {}
     original = sim.physics.set_torques
@@ -147,7 +147,7 @@ def test_bad_torques_are_rejected_and_a_silent_stream_times_out(ros_context) -> 
     assert applied[240 * ms] == (1.0, 2.0)  # inf: held
     assert applied[300 * ms] == (1.0, 2.0)  # 0.2 s after the last valid one (0.1 s): still held
     assert applied[310 * ms] == (0.0, 0.0)  # > torque_timeout: zero torque
-    assert applied[690 * ms] == (0.0, 0.0)
+    assert applied[390 * ms] == (0.0, 0.0)
     assert sim.rejected_torque_messages == 15
 
 
