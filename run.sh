@@ -59,7 +59,9 @@ install_venv() {
     # The stamp is written only after a complete install, so an interrupted one is redone.
     rm -f "$STAMP"
     log "installing requirements.txt into $VENV (sha256 ${want:0:12})"
-    "$PY" -m pip install --quiet --disable-pip-version-check -r "$REQUIREMENTS"
+    # The machine's pip config lists local index folders that may not exist: drop that noise only.
+    "$PY" -m pip install --quiet --disable-pip-version-check -r "$REQUIREMENTS" \
+        2> >(grep -v "is ignored: it is neither a file nor a directory" >&2)
     # rclpy needs its C libraries and an RMW: check that the result actually loads.
     "$PY" -c 'import numpy, cv2, pymunk, yaml, mcap, matplotlib, rclpy
 context = rclpy.Context(); rclpy.init(context=context); rclpy.shutdown(context=context)'
