@@ -38,28 +38,32 @@ def true_features(x: float, y: float, yaw: float, line: GroundLine = PAPER_LINE)
 
 
 @lru_cache(maxsize=32)
-def _renderer(line: GroundLine, encoding: str, items: tuple) -> FloorRenderer:
-    return FloorRenderer(PAPER_INTRINSICS, PAPER_MOUNT, line, FloorAppearance(**dict(items)), encoding)
+def _renderer(line: GroundLine, encoding: str, intrinsics: CameraIntrinsics, items: tuple) -> FloorRenderer:
+    return FloorRenderer(intrinsics, PAPER_MOUNT, line, FloorAppearance(**dict(items)), encoding)
 
 
 def renderer(condition: str = "default", line: GroundLine = PAPER_LINE, encoding: str = "mono8",
-             **overrides) -> FloorRenderer:
+             intrinsics: CameraIntrinsics = PAPER_INTRINSICS, **overrides) -> FloorRenderer:
     """A cached FloorRenderer of the paper camera for a named condition (plus overrides)."""
     items = dict(CONDITIONS[condition])
     items.update(overrides)
-    return _renderer(line, encoding, tuple(sorted(items.items())))
+    return _renderer(line, encoding, intrinsics, tuple(sorted(items.items())))
 
 
 def render(x: float, y: float, yaw: float, condition: str = "default", *,
            lines: Sequence[GroundLine] = (PAPER_LINE,), occluders: Sequence[tuple[int, int, int]] = (),
-           encoding: str = "mono8", **overrides) -> np.ndarray:
+           encoding: str = "mono8", intrinsics: CameraIntrinsics = PAPER_INTRINSICS,
+           **overrides) -> np.ndarray:
     """Frame of the paper camera at pose (x, y, yaw); several lines are composited
-    (darkest wins); occluders are (u, v, radius) [px] discs of the floor level."""
-    frames = [renderer(condition, line, encoding, **overrides).render(x, y, yaw) for line in lines]
-    img = frames[0] if len(frames) == 1 else np.minimum.reduce(frames)
+    (darkest wins; lighter wins when the tape is lighter than the floor); occluders are
+    (u, v, radius) [px] discs of the floor level."""
+    frames = [renderer(condition, line, encoding, intrinsics, **overrides).render(x, y, yaw) for line in lines]
+    appearance = FloorAppearance(**{**CONDITIONS[condition], **overrides})
+    combine = np.minimum if appearance.tape_intensity <= appearance.floor_intensity else np.maximum
+    img = frames[0] if len(frames) == 1 else combine.reduce(frames)
     if occluders:
         img = img.copy()
-        level = FloorAppearance(**{**CONDITIONS[condition], **overrides}).floor_intensity
+        level = appearance.floor_intensity
         for u, v, r in occluders:
             cv2.circle(img, (int(u), int(v)), int(r), (level,) * (1 if img.ndim == 2 else 3), -1)
     return img

@@ -349,10 +349,10 @@ class LineDetector:
         ideal = CameraIntrinsics(intr.width, intr.height, intr.fx, intr.fy, intr.cx, intr.cy)
         candidates = []
         for lab in order:
-            cand = self._fit_candidate(pts[point_labels == lab], half_band, scale)
-            if cand is not None and cand.support >= cfg.min_length_px:
-                cand.rho, cand.theta = self._features(cand.centre, cand.direction, ideal)
-                candidates.append(cand)
+            for cand in self._fit_candidates(pts[point_labels == lab], half_band, scale, int(min_area)):
+                if cand.support >= cfg.min_length_px:
+                    cand.rho, cand.theta = self._features(cand.centre, cand.direction, ideal)
+                    candidates.append(cand)
         diag["candidates"] = len(candidates)
         if not candidates:
             return LineMeasurement.none("no elongated component", **diag)
@@ -434,36 +434,44 @@ class LineDetector:
         p = ideal.pixels_to_image_plane(np.array([centre, centre + 100.0 * direction]))
         return features_from_points(p[0], p[1])
 
-    def _fit_candidate(self, pts: np.ndarray, half_band: float, scale: int) -> _Candidate | None:
-        if len(pts) < 3:
+    def _fit_candidates(self, pts: np.ndarray, half_band: float, scale: int, min_points: int) -> list[_Candidate]:
+        """Lines in one connected component: one for a clean strip; for crossing tapes (or a
+        blob on the tape) sequential RANSAC gives the best line and then the best of the rest."""
+        found: list[_Candidate] = []
+        while len(pts) >= max(3, min_points) and len(found) < 2:
+            centre, direction, _ = _weighted_axis(pts)
+            normal = np.array([-direction[1], direction[0]])
+            inl = np.abs((pts - centre) @ normal) <= half_band
+            if inl.mean() < 0.9 and len(pts) >= 10:
+                best = self._ransac(pts, half_band)
+                if best is not None:
+                    nrm = np.array([-best[1][1], best[1][0]])
+                    inl = np.abs((pts - best[0]) @ nrm) <= half_band
+                    if inl.sum() >= 3:
+                        centre, direction, _ = _weighted_axis(pts[inl])
+                        inl = np.abs((pts - centre) @ np.array([-direction[1], direction[0]])) <= half_band
+            if inl.sum() < 3:
+                break
+            support, _, _ = _support_and_extent((pts[inl] - centre) @ direction, bin_px=float(scale))
+            found.append(_Candidate(centre, direction, support))
+            pts = pts[~inl]
+        return found
+
+    def _ransac(self, pts: np.ndarray, half_band: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(point, unit direction) of the 2-point hypothesis with the most points within half_band."""
+        sample = pts if len(pts) <= 400 else pts[self._rng.choice(len(pts), 400, replace=False)]
+        a = sample[self._rng.integers(0, len(sample), 128)]
+        t = sample[self._rng.integers(0, len(sample), 128)] - a
+        norm = np.hypot(t[:, 0], t[:, 1])
+        ok = norm >= 4.0 * half_band
+        if not ok.any():
             return None
-        centre, direction, _ = _weighted_axis(pts)
-        normal = np.array([-direction[1], direction[0]])
-        inl = np.abs((pts - centre) @ normal) <= half_band
-        if inl.mean() < 0.9 and len(pts) >= 10:
-            # Not a clean strip (crossing tapes, a blob on the tape): RANSAC for the best line.
-            sample = pts if len(pts) <= 400 else pts[self._rng.choice(len(pts), 400, replace=False)]
-            i, j = self._rng.integers(0, len(sample), (2, 96))
-            best_count, best = -1, None
-            for a, b in zip(sample[i], sample[j]):
-                t = b - a
-                norm = math.hypot(t[0], t[1])
-                if norm < 4.0 * half_band:
-                    continue
-                nrm = np.array([-t[1], t[0]]) / norm
-                count = int((np.abs((sample - a) @ nrm) <= half_band).sum())
-                if count > best_count:
-                    best_count, best = count, (a, t / norm)
-            if best is not None:
-                nrm = np.array([-best[1][1], best[1][0]])
-                inl = np.abs((pts - best[0]) @ nrm) <= half_band
-                if inl.sum() >= 3:
-                    centre, direction, _ = _weighted_axis(pts[inl])
-        proj = (pts[inl] - centre) @ direction
-        if len(proj) == 0:
-            return None
-        support, _, _ = _support_and_extent(proj, bin_px=float(scale))
-        return _Candidate(centre, direction, support)
+        a, t = a[ok], t[ok] / norm[ok, None]
+        # |n . (p - a)| for every hypothesis x sample point, n = (-t_y, t_x)
+        dist = np.abs(np.outer(-t[:, 1], sample[:, 0]) + np.outer(t[:, 0], sample[:, 1])
+                      - (-t[:, 1] * a[:, 0] + t[:, 0] * a[:, 1])[:, None])
+        k = int(np.argmax((dist <= half_band).sum(axis=1)))
+        return a[k], t[k]
 
     def _continuity_distance(self, rho: float, theta: float) -> float:
         """Normalised distance of a candidate (either direction) to the previous line."""
