@@ -290,6 +290,8 @@ class SimNode(Node):
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         proposed = dict(self._cfg.values)
         for p in params:
+            if p.name == "use_sim_time" and p.value:
+                return SetParametersResult(successful=False, reason="sim_node owns /clock: use_sim_time must stay false")
             if p.name not in PARAMETERS:
                 continue
             if PARAMETERS[p.name].read_only:

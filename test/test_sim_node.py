@@ -184,7 +184,8 @@ def test_parameters_are_validated(ros_context) -> None:
         for name, value, words in [("mass", 5.0, "read-only"), ("torque_limit", -1.0, "range"),
                                    ("rate_factor", 0.0, "range"), ("duration", float("nan"), ""),
                                    ("lockstep_wait_for_features", "yes", "type"),
-                                   ("timing_mode", "lockstep", "read-only")]:
+                                   ("timing_mode", "lockstep", "read-only"),
+                                   ("use_sim_time", True, "use_sim_time")]:
             result = sim.set_parameters([Parameter(name, value=value)])[0]
             assert not result.successful, name
             assert result.reason and words.lower() in result.reason.lower(), (name, result.reason)
