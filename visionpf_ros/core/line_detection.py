@@ -56,7 +56,11 @@ SUPPORTED_ENCODINGS = tuple(_ENCODINGS)
 
 
 class ImageFormatError(ValueError):
-    """The image buffer cannot be interpreted (encoding, size or length)."""
+    """The image buffer cannot be interpreted; ``kind`` names the problem (size, encoding, step, length)."""
+
+    def __init__(self, message: str, kind: str) -> None:
+        super().__init__(message)
+        self.kind = kind
 
 
 def image_to_gray(data, width: int, height: int, step: int, encoding: str,
@@ -66,18 +70,20 @@ def image_to_gray(data, width: int, height: int, step: int, encoding: str,
     Raises ImageFormatError with the reason when the buffer does not describe an image.
     """
     if width <= 0 or height <= 0:
-        raise ImageFormatError(f"zero-sized image ({width}x{height})")
+        raise ImageFormatError(f"zero-sized image ({width}x{height})", "size")
     if encoding not in _ENCODINGS:
-        raise ImageFormatError(f"unsupported encoding '{encoding}' (supported: {', '.join(SUPPORTED_ENCODINGS)})")
+        raise ImageFormatError(f"unsupported encoding '{encoding}' (supported: {', '.join(SUPPORTED_ENCODINGS)})",
+                               "encoding")
     bpp, channels = _ENCODINGS[encoding]
     if step < width * bpp:
-        raise ImageFormatError(f"step {step} < width {width} x {bpp} bytes per pixel for {encoding}")
+        raise ImageFormatError(f"step {step} < width {width} x {bpp} bytes per pixel for {encoding}", "step")
     buf = np.frombuffer(data, dtype=np.uint8)
     if buf.size != height * step:
-        raise ImageFormatError(f"data length {buf.size} != height {height} x step {step} = {height * step}")
+        raise ImageFormatError(f"data length {buf.size} != height {height} x step {step} = {height * step}",
+                               "length")
     if bpp == 2:
         if step % 2:
-            raise ImageFormatError(f"odd step {step} for 16-bit encoding {encoding}")
+            raise ImageFormatError(f"odd step {step} for 16-bit encoding {encoding}", "step")
         rows = np.frombuffer(data, dtype=">u2" if is_bigendian else "<u2").reshape(height, step // 2)
         img16 = rows[:, :width]
         peak = int(img16.max())

@@ -228,7 +228,7 @@ class LineDetectorNode(Node):
         try:
             gray = image_to_gray(msg.data, msg.width, msg.height, msg.step, msg.encoding, bool(msg.is_bigendian))
         except ImageFormatError as exc:
-            self._warn("image", f"{IMAGE_TOPIC}: unusable image: {exc}")
+            self._warn(f"image:{exc.kind}", f"{IMAGE_TOPIC}: unusable image: {exc}")
             return LineMeasurement.none(str(exc))
         if (msg.width, msg.height) != (intr.width, intr.height):
             reason = f"image {msg.width}x{msg.height} does not match CameraInfo {intr.width}x{intr.height}"

@@ -1,0 +1,294 @@
+"""LineDetectorNode spun in an executor with real Image / CameraInfo messages: features and
+header, encodings, no line / two lines / border frames, every bad-input case, parameters,
+the debug image, QoS and the paper.yaml section."""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import CameraInfo, Image
+
+from _detector_helpers import PAPER_LINE, PX_PER_UNIT, angle_error, pose_for_features, render, true_features
+from conftest import make_executor
+from visionpf_ros.core.camera import GroundLine
+from visionpf_ros.nodes.line_detector import LineDetectorNode
+
+PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
+
+
+def camera_info(width: int = 640, height: int = 480, k=(160.0, 0.0, 319.5, 0.0, 160.0, 239.5, 0.0, 0.0, 1.0)) -> CameraInfo:
+    return CameraInfo(width=width, height=height, k=list(k), d=[0.0] * 5, distortion_model="plumb_bob")
+
+
+def image_msg(img: np.ndarray, encoding: str = "mono8", stamp: int = 1, pad: int = 0) -> Image:
+    h, w = img.shape[:2]
+    row = img.reshape(h, -1)
+    if pad:
+        row = np.hstack((row, np.zeros((h, pad), np.uint8)))
+    msg = Image(height=h, width=w, encoding=encoding, step=row.shape[1])
+    msg.header.stamp.sec = stamp
+    msg.header.frame_id = "camera_optical_frame"
+    msg.data = row.tobytes()
+    return msg
+
+
+class Rig:
+    """The node under test, a driver node publishing camera topics, and their executor."""
+
+    def __init__(self, context, overrides=(), image_reliability=ReliabilityPolicy.RELIABLE, **node_kwargs) -> None:
+        self.node = LineDetectorNode(context=context, parameter_overrides=list(overrides), **node_kwargs)
+        self.warnings: list[str] = []
+        real_warning = self.node.get_logger().warning
+
+        def record(message: str, **kw):
+            self.warnings.append(message)
+            return real_warning(message, **kw)
+
+        self.node.get_logger().warning = record
+        self.driver = Node("detector_test_driver", context=context)
+        qos = QoSProfile(depth=5, reliability=image_reliability)
+        self.pub_image = self.driver.create_publisher(Image, "/camera/image_raw", qos)
+        self.pub_info = self.driver.create_publisher(CameraInfo, "/camera/camera_info", qos)
+        self.features: list[PointStamped] = []
+        self.debug: list[Image] = []
+        self.driver.create_subscription(PointStamped, "/line_features", self.features.append, 10)
+        self.driver.create_subscription(Image, "/line_detector/debug_image", self.debug.append, 10)
+        self.executor = make_executor(context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.driver)
+        self.spin_until(lambda: self.pub_image.get_subscription_count() > 0
+                        and self.pub_info.get_subscription_count() > 0)
+
+    def spin_until(self, done, timeout: float = 5.0) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if done():
+                return True
+            self.executor.spin_once(timeout_sec=0.02)
+        return done()
+
+    def send(self, image: Image, info: CameraInfo | None = camera_info(), expect: bool = True) -> PointStamped | None:
+        """Publish (CameraInfo and) an image; return the /line_features message for it."""
+        before = len(self.features)
+        if info is not None:
+            info.header = image.header
+            self.pub_info.publish(info)
+            key = (info.width, info.height, tuple(info.k), tuple(info.d))
+            self.spin_until(lambda: self.node._info_key is not None and self.node._info_key[:4] == key, 2.0)
+        self.pub_image.publish(image)
+        got = self.spin_until(lambda: len(self.features) > before, 5.0 if expect else 0.5)
+        assert got == expect, "a /line_features message was expected" if expect else "unexpected output"
+        return self.features[-1] if got else None
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.driver.destroy_node()
+
+
+@pytest.fixture
+def rig(ros_module_context):
+    r = Rig(ros_module_context)
+    yield r
+    r.close()
+
+
+def assert_no_line(msg: PointStamped) -> None:
+    assert math.isnan(msg.point.x) and math.isnan(msg.point.y) and msg.point.z == 0.0
+
+
+# ------------------------------------------------------------------------------------- frames
+def test_features_and_header_from_a_rendered_frame(rig: Rig) -> None:
+    pose = pose_for_features(0.3, 0.4)
+    out = rig.send(image_msg(render(*pose, "moderate"), stamp=7))
+    rho, theta = true_features(*pose)
+    assert out.header.stamp.sec == 7 and out.header.frame_id == "camera_optical_frame"
+    assert abs(out.point.x - rho) * PX_PER_UNIT < 0.5 and math.degrees(angle_error(out.point.y, theta)) < 0.1
+    assert 0.5 < out.point.z <= 1.0
+    assert not rig.warnings
+
+
+@pytest.mark.parametrize("encoding, pad", [("bgr8", 0), ("rgb8", 0), ("bgr8", 64), ("mono8", 32)])
+def test_colour_encodings_and_padded_rows(rig: Rig, encoding: str, pad: int) -> None:
+    pose = pose_for_features(-0.5, -0.8)
+    img = render(*pose, "moderate", encoding="mono8" if encoding == "mono8" else encoding)
+    out = rig.send(image_msg(img, encoding, pad=pad))
+    rho, theta = true_features(*pose)
+    assert abs(out.point.x - rho) * PX_PER_UNIT < 0.5 and math.degrees(angle_error(out.point.y, theta)) < 0.1
+
+
+def test_no_line_two_lines_and_border_frames(rig: Rig) -> None:
+    far = GroundLine(0.0, 50.0, 0.0)
+    assert_no_line(rig.send(image_msg(render(0.0, 0.0, 0.2, "moderate", lines=(far,)), stamp=1)))
+    rig.node._detector.reset()
+    pose = pose_for_features(0.0, 0.3)
+    second = GroundLine(pose[0] + 1.7, pose[1] + 1.2, 2.0)
+    out = rig.send(image_msg(render(*pose, "moderate", lines=(PAPER_LINE, second)), stamp=2))
+    assert math.degrees(angle_error(out.point.y, 0.3)) < 0.1 and abs(out.point.x) * PX_PER_UNIT < 0.5
+    pose = pose_for_features(1.95, 0.0)
+    out = rig.send(image_msg(render(*pose, "default"), stamp=3))
+    assert abs(out.point.x - 1.95) * PX_PER_UNIT < 1.0 and math.degrees(abs(out.point.y)) < 0.2
+
+
+def test_every_image_gets_exactly_one_output_and_no_stale_numbers(rig: Rig) -> None:
+    good = image_msg(render(*pose_for_features(0.2, 0.1)), stamp=1)
+    blank = image_msg(np.full((480, 640), 170, np.uint8), stamp=2)
+    assert not math.isnan(rig.send(good).point.x)
+    assert_no_line(rig.send(blank))
+    rig.spin_until(lambda: False, 0.2)
+    assert [m.header.stamp.sec for m in rig.features] == [1, 2]
+
+
+# ------------------------------------------------------------------------------------- bad input
+def bad_frames():
+    ok = np.full((480, 640), 170, np.uint8)
+    yuv = image_msg(ok)
+    yuv.encoding = "yuv422"
+    short = image_msg(ok)
+    short.data = bytes(640 * 480 - 1)
+    wrong_step = image_msg(ok)
+    wrong_step.step = 600
+    zero = Image(height=0, width=0, encoding="mono8", step=0)
+    zero.header.stamp.sec = 1
+    small = image_msg(np.full((240, 320), 170, np.uint8))
+    return {"unsupported encoding": (yuv, "unsupported encoding"), "short data": (short, "data length"),
+            "step": (wrong_step, "step"), "zero-sized": (zero, "zero-sized"),
+            "size mismatch": (small, "does not match CameraInfo")}
+
+
+@pytest.mark.parametrize("case", list(bad_frames()))
+def test_bad_images_give_no_line_and_a_warning(rig: Rig, case: str) -> None:
+    msg, text = bad_frames()[case]
+    assert_no_line(rig.send(msg))
+    assert any(text in w for w in rig.warnings), rig.warnings
+    # The node keeps working on the next good frame.
+    assert not math.isnan(rig.send(image_msg(render(*pose_for_features(0.1, 0.2)), stamp=5)).point.x)
+
+
+def test_warnings_are_rate_limited(rig: Rig) -> None:
+    msg, _ = bad_frames()["unsupported encoding"]
+    for _ in range(4):
+        assert_no_line(rig.send(msg))
+    assert sum("unsupported encoding" in w for w in rig.warnings) == 1
+    msg, _ = bad_frames()["short data"]
+    assert_no_line(rig.send(msg))  # another kind of problem is reported at once
+    assert any("data length" in w for w in rig.warnings)
+
+
+def test_missing_camera_info(rig: Rig) -> None:
+    frame = render(*pose_for_features(0.2, 0.3))
+    # The first image is held for a CameraInfo that may be just behind it ...
+    rig.send(image_msg(frame, stamp=1), info=None, expect=False)
+    # ... a second one without CameraInfo releases it as "no line", with a warning.
+    out = rig.send(image_msg(frame, stamp=2), info=None)
+    assert out.header.stamp.sec == 1
+    assert_no_line(out)
+    assert any("CameraInfo" in w for w in rig.warnings)
+    # The first CameraInfo processes the held frame.
+    before = len(rig.features)
+    rig.pub_info.publish(camera_info())
+    assert rig.spin_until(lambda: len(rig.features) > before)
+    assert rig.features[-1].header.stamp.sec == 2 and not math.isnan(rig.features[-1].point.x)
+
+
+def test_camera_info_held_frame_is_processed_when_info_follows(rig: Rig) -> None:
+    frame = image_msg(render(*pose_for_features(0.2, 0.3)), stamp=4)
+    rig.send(frame, info=None, expect=False)
+    rig.pub_info.publish(camera_info())
+    assert rig.spin_until(lambda: len(rig.features) == 1)
+    assert rig.features[0].header.stamp.sec == 4 and abs(rig.features[0].point.x - 0.2) * PX_PER_UNIT < 0.5
+
+
+@pytest.mark.parametrize("info, text", [
+    (camera_info(k=(0.0,) * 9), "invalid CameraInfo"),
+    (CameraInfo(width=640, height=480, k=[160.0, 0, 319.5, 0, 160.0, 239.5, 0, 0, 1], d=[0.1, 0.0, 0.0, 0.0],
+                distortion_model="equidistant"), "unsupported distortion model"),
+])
+def test_invalid_camera_info_gives_no_line_and_a_warning(rig: Rig, info: CameraInfo, text: str) -> None:
+    assert_no_line(rig.send(image_msg(render(*pose_for_features(0.2, 0.3))), info=info))
+    assert any(text in w for w in rig.warnings), rig.warnings
+    out = rig.send(image_msg(render(*pose_for_features(0.2, 0.3)), stamp=2))  # a valid one again
+    assert abs(out.point.x - 0.2) * PX_PER_UNIT < 0.5
+
+
+# ------------------------------------------------------------------------------------- parameters
+def set_params(node: Node, **values):
+    return node.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+
+
+def test_parameter_validation_rejects_with_a_reason(rig: Rig) -> None:
+    cases = {"polarity": "grey", "min_confidence": 1.5, "downsample": 7, "tape_width_px": 0.0,
+             "image_qos_reliability": "best_effort", "image_qos_depth": 3}
+    for name, value in cases.items():
+        before = rig.node.get_parameter(name).value
+        (result,) = set_params(rig.node, **{name: value})
+        assert not result.successful and result.reason, name
+        assert rig.node.get_parameter(name).value == before
+    (result,) = set_params(rig.node, min_confidence="high")  # wrong type
+    assert not result.successful
+
+
+def test_valid_parameter_changes_take_effect_without_restart(rig: Rig) -> None:
+    pose = pose_for_features(0.0, 0.0)  # vertical line at u = 319.5
+    img = image_msg(render(*pose), stamp=1)
+    assert not math.isnan(rig.send(img).point.x)
+    assert all(r.successful for r in set_params(rig.node, roi_x=400))
+    assert_no_line(rig.send(img))
+    assert all(r.successful for r in set_params(rig.node, roi_x=0, polarity="light"))
+    assert_no_line(rig.send(img))
+    assert all(r.successful for r in set_params(rig.node, polarity="dark", forward_direction=math.pi))
+    out = rig.send(img)
+    assert angle_error(out.point.y, math.pi) < 0.01
+
+
+def test_debug_image_is_off_by_default_and_switchable(rig: Rig) -> None:
+    img = image_msg(render(*pose_for_features(0.1, 0.2)), stamp=3)
+    rig.send(img)
+    rig.spin_until(lambda: False, 0.2)
+    assert not rig.debug
+    assert all(r.successful for r in set_params(rig.node, publish_debug_image=True))
+    rig.spin_until(lambda: rig.node._debug_pub.get_subscription_count() > 0, 2.0)
+    rig.send(img)
+    assert rig.spin_until(lambda: bool(rig.debug))
+    dbg = rig.debug[-1]
+    assert dbg.encoding == "bgr8" and (dbg.width, dbg.height, dbg.step) == (640, 480, 1920)
+    assert dbg.header.stamp.sec == 3 and len(dbg.data) == 640 * 480 * 3
+
+
+def test_best_effort_image_subscription(ros_module_context) -> None:
+    r = Rig(ros_module_context, overrides=[Parameter("image_qos_reliability", value="best_effort")],
+            image_reliability=ReliabilityPolicy.BEST_EFFORT)
+    try:
+        out = r.send(image_msg(render(*pose_for_features(0.2, 0.3), encoding="rgb8"), "rgb8"))
+        assert abs(out.point.x - 0.2) * PX_PER_UNIT < 0.5
+    finally:
+        r.close()
+
+
+def test_paper_yaml_section_loads(ros_module_context) -> None:
+    node = LineDetectorNode(context=ros_module_context,
+                            cli_args=["--ros-args", "--params-file", str(PAPER_YAML)])
+    try:
+        assert node.get_name() == "line_detector"
+        assert node.get_parameter("use_sim_time").value is True
+        assert node.get_parameter("polarity").value == "dark"
+        assert node.get_parameter("tape_width_px").value == 8.0
+        assert node.get_parameter("image_qos_reliability").value == "reliable"
+        descriptor = node.describe_parameter("min_confidence")
+        assert descriptor.description and descriptor.floating_point_range[0].to_value == 1.0
+    finally:
+        node.destroy_node()
+
+
+def test_invalid_startup_parameter_is_a_clear_error(ros_module_context) -> None:
+    with pytest.raises(Exception, match="image_qos_reliability"):
+        LineDetectorNode(context=ros_module_context,
+                         parameter_overrides=[Parameter("image_qos_reliability", value="sometimes")])
