@@ -94,7 +94,10 @@ def test_bringup_command_stops_on_sigint(mode: str, tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == 0, out
+    logs = ""
+    if mode == "--processes":
+        logs = "\n".join(f"--- {p.name}\n{p.read_text()[-2000:]}" for p in (tmp_path / "logs").iterdir())
+    assert proc.returncode == 0, out + logs
     assert "bringup: stopped" in out
     counts = bag_counts(bag_dir)
     assert counts["/wheel_torques"] > 20 and counts["/controller/state"] > 20

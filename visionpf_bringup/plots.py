@@ -44,6 +44,8 @@ ESTIMATE_LABELS = {
     "q4": r"$\hat q_4$ [kg m]",
 }
 DPI = 120
+# As in the paper's fig. 4, the non-adaptive run is dotted; other runs are solid.
+CASE_LINESTYLES = {"nonadaptive": ":", "adaptive": "-", "exact": "-."}
 
 
 def true_estimates(run: RunData) -> dict[str, float]:
@@ -64,15 +66,21 @@ def _colors(n: int) -> list:
     return [cycle[i % len(cycle)] for i in range(n)]
 
 
+def _style(runs: Sequence[RunData]) -> list[dict]:
+    """Line style per run: colour from the cycle, dash pattern by experiment case."""
+    return [{"color": c, "linestyle": CASE_LINESTYLES.get(run.metadata.get("case", ""), "-"),
+             "label": run.label} for run, c in zip(runs, _colors(len(runs)))]
+
+
 def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
     xs, ys = [], []
-    for run, color in zip(runs, _colors(len(runs))):
+    for run, style in zip(runs, _style(runs)):
         if not len(run.pose):
             continue
         x, y = run.pose["x"], run.pose["y"]
-        ax.plot(x, y, color=color, label=run.label)
-        ax.plot(x[:1], y[:1], "o", color=color, markersize=5)
+        ax.plot(x, y, linewidth=1.8, **style)
+        ax.plot(x[:1], y[:1], "o", color=style["color"], markersize=5)
         xs.append(x)
         ys.append(y)
     if xs:
@@ -82,7 +90,8 @@ def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
         lo, hi = -2.0, 2.0
     (x0, y0), (x1, y1) = DESIRED_LINE
     s = np.array([lo, hi])
-    ax.plot(x0 + (x1 - x0) * s, y0 + (y1 - y0) * s, "k--", linewidth=1.0, label="desired path y = x")
+    ax.plot(x0 + (x1 - x0) * s, y0 + (y1 - y0) * s, "k--", linewidth=0.8, alpha=0.7,
+            label="desired path y = x")
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_aspect("equal")
@@ -96,10 +105,10 @@ def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
 
 def plot_errors(runs: Sequence[RunData], path: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
-    for run, color in zip(runs, _colors(len(runs))):
+    for run, style in zip(runs, _style(runs)):
         f = run.true_features
-        axes[0].plot(f.t, f["rho"], color=color, label=run.label)
-        axes[1].plot(f.t, f["theta"], color=color, label=run.label)
+        axes[0].plot(f.t, f["rho"], **style)
+        axes[1].plot(f.t, f["theta"], **style)
     axes[0].set_ylabel(r"$\rho$ [-] (image plane, f = 1)")
     axes[1].set_ylabel(r"$\theta$ [rad]")
     axes[1].set_xlabel("time [s]")
@@ -114,12 +123,12 @@ def plot_errors(runs: Sequence[RunData], path: Path) -> Path:
 def plot_estimates(runs: Sequence[RunData], path: Path) -> Path:
     fig, axes = plt.subplots(len(ESTIMATE_NAMES), 1, figsize=(7.0, 9.5), sharex=True)
     truth = true_estimates(runs[0]) if runs else Estimates.from_model(RobotParams(), 1.0).as_dict()
-    for run, color in zip(runs, _colors(len(runs))):
+    for run, style in zip(runs, _style(runs)):
         for ax, name in zip(axes, ESTIMATE_NAMES):
             if name in run.state:
-                ax.plot(run.state.t, run.state[name], color=color, label=run.label)
+                ax.plot(run.state.t, run.state[name], **style)
     for ax, name in zip(axes, ESTIMATE_NAMES):
-        ax.axhline(truth[name], color="k", linestyle="--", linewidth=1.0,
+        ax.axhline(truth[name], color="k", linestyle="--", linewidth=0.8, alpha=0.7,
                    label=f"true {name} = {truth[name]:.3g}")
         ax.set_ylabel(ESTIMATE_LABELS[name])
         ax.grid(True, alpha=0.3)
@@ -131,10 +140,10 @@ def plot_estimates(runs: Sequence[RunData], path: Path) -> Path:
 
 def plot_torques(runs: Sequence[RunData], path: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(7.0, 6.0), sharex=True)
-    for run, color in zip(runs, _colors(len(runs))):
+    for run, style in zip(runs, _style(runs)):
         tq = run.torques
-        axes[0].plot(tq.t, tq["tau_left"], color=color, label=run.label)
-        axes[1].plot(tq.t, tq["tau_right"], color=color, label=run.label)
+        axes[0].plot(tq.t, tq["tau_left"], **style)
+        axes[1].plot(tq.t, tq["tau_right"], **style)
     axes[0].set_ylabel(r"$\tau_{left}$ [N m]")
     axes[1].set_ylabel(r"$\tau_{right}$ [N m]")
     axes[1].set_xlabel("time [s]")

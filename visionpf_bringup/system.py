@@ -215,8 +215,20 @@ def node_command(name: str, params_file: Path, python: str = sys.executable) -> 
             "--params-file", str(params_file)]
 
 
+def fastdds_profile() -> Path | None:
+    """config/fastdds_shm.xml (8 MB shared-memory segments for camera frames), if shipped."""
+    candidate = default_params_file().parent / "fastdds_shm.xml"
+    return candidate if candidate.is_file() else None
+
+
 def child_environment() -> dict[str, str]:
     env = dict(os.environ)
+    # Colour frames exceed Fast DDS's default 512 kB shared-memory segment (docs/line_detector.md);
+    # the user's own profile, if any, wins.
+    profile = fastdds_profile()
+    if profile is not None and not env.get("FASTRTPS_DEFAULT_PROFILES_FILE") \
+            and not env.get("FASTDDS_DEFAULT_PROFILES_FILE"):
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
     # The children import the same source tree as this process.
     roots = [str(REPO_ROOT)] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
     env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(roots))
@@ -268,12 +280,16 @@ class ProcessSystem:
     def stop(self, grace: float = 10.0) -> dict[str, int]:
         """SIGINT, then SIGTERM after ``grace`` s, then SIGKILL; returns exit codes by name."""
         for signum, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [p for p in self.processes if p.popen.poll() is None]
+            if not alive:
+                break
+            if signum != signal.SIGINT:
+                print(f"bringup: {', '.join(p.name for p in alive)} still running: "
+                      f"{signal.Signals(signum).name}", file=sys.stderr, flush=True)
             self.send(signum)
             deadline = time.monotonic() + wait
             while time.monotonic() < deadline and any(p.popen.poll() is None for p in self.processes):
                 time.sleep(0.05)
-            if all(p.popen.poll() is not None for p in self.processes):
-                break
         codes = {}
         for proc in self.processes:
             proc.returncode = proc.popen.poll()
