@@ -100,7 +100,7 @@ def bench_lockstep(sim_seconds: float, peers: str | None, executor_name: str) ->
     nodes = []
     try:
         sim = SimNode(context=context, cli_args=PARAMS_FILE, parameter_overrides=[
-            Parameter("timing_mode", value="lockstep"), Parameter("duration", value=sim_seconds),
+            Parameter("timing_mode", value="lockstep"), Parameter("duration", value=float(sim_seconds)),
             Parameter("lockstep_timeout", value=2.0)])
         nodes.append(sim)
         if peers is None:

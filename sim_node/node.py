@@ -21,6 +21,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -140,8 +141,9 @@ class SimConfig:
             if _period_ns(v[name]) % ctrl:
                 raise ValueError(f"{name} ({v[name]} s) must be a whole multiple of control_period "
                                  f"({v['control_period']} s)")
-        if len(v["distortion"]) not in (0, 4, 5, 8):
-            raise ValueError(f"distortion must have 0, 4, 5 or 8 coefficients, got {len(v['distortion'])}")
+        if len(v["distortion"]) not in (0, 4, 5):
+            raise ValueError(f"distortion must be plumb_bob: 0, 4 or 5 coefficients (k1 k2 p1 p2 [k3]), "
+                             f"got {len(v['distortion'])}")
         for name in ("tape_color_rgb", "floor_color_rgb"):
             if len(v[name]) != 3 or not all(0.0 <= c <= 255.0 for c in v[name]):
                 raise ValueError(f"{name} must be 3 values in [0, 255], got {list(v[name])}")
@@ -241,12 +243,16 @@ class SimNode(Node):
         self._odom_last_ns: Optional[int] = None
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._pub_odom = self.create_publisher(Odometry, "/odom", reliable)
-        self._pub_pose = self.create_publisher(PoseStamped, "/sim/ground_truth/pose", reliable)
-        self._pub_true = self.create_publisher(PointStamped, "/sim/ground_truth/line_features", reliable)
-        self._pub_image = self.create_publisher(Image, "/camera/image_raw", reliable)
-        self._pub_info = self.create_publisher(CameraInfo, "/camera/camera_info", reliable)
-        self._pub_clock = self.create_publisher(ClockMsg, "/clock", reliable)
+        # A reliable, volatile publisher matches every subscriber but a transient-local one,
+        # so the publishers go without QoS-event handlers: each is one more entity in every
+        # executor wait, which lockstep pays several times per control period.
+        pub_args = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+        self._pub_odom = self.create_publisher(Odometry, "/odom", reliable, **pub_args)
+        self._pub_pose = self.create_publisher(PoseStamped, "/sim/ground_truth/pose", reliable, **pub_args)
+        self._pub_true = self.create_publisher(PointStamped, "/sim/ground_truth/line_features", reliable, **pub_args)
+        self._pub_image = self.create_publisher(Image, "/camera/image_raw", reliable, **pub_args)
+        self._pub_info = self.create_publisher(CameraInfo, "/camera/camera_info", reliable, **pub_args)
+        self._pub_clock = self.create_publisher(ClockMsg, "/clock", reliable, **pub_args)
         self._sub_torque = self.create_subscription(Float64MultiArray, "/wheel_torques", self._on_torque, reliable)
         self._sub_features = self.create_subscription(PointStamped, "/line_features", self._on_features, reliable)
         self._camera_info = self._make_camera_info()
@@ -262,6 +268,7 @@ class SimNode(Node):
         self._wait_timer = None
         self._realtime_timer = None
         self._startup_timer = None
+        self._ready_since: Optional[float] = None
         if v["timing_mode"] == "lockstep":
             self._make_wait_timer()
             self._startup_timer = self.create_timer(0.05, self._on_startup_tick, clock=self._steady)
@@ -369,6 +376,10 @@ class SimNode(Node):
             self._phase = "idle"
             self._complete_period()
 
+    # Peers must have been visible this long before the first period: discovery is not
+    # symmetric, and a peer that has not matched /clock yet would miss the first ticks.
+    STARTUP_SETTLE_S = 0.25
+
     def _on_startup_tick(self) -> None:
         self._publish_clock(0)
         v = self._cfg.values
@@ -377,12 +388,19 @@ class SimNode(Node):
         if v["lockstep_wait_for_features"]:
             ready = ready and self.count_publishers(self._sub_features.topic_name) > 0 \
                 and self._pub_image.get_subscription_count() > 0
-        if ready:
-            self.destroy_timer(self._startup_timer)
-            self._startup_timer = None
-            self.get_logger().info("lockstep: torque publisher found, starting")
-            self._phase = "idle"
-            self._begin_period()
+        if not ready:
+            self._ready_since = None
+            return
+        now = time.monotonic()
+        if self._ready_since is None:
+            self._ready_since = now
+        if now - self._ready_since < self.STARTUP_SETTLE_S:
+            return
+        self.destroy_timer(self._startup_timer)
+        self._startup_timer = None
+        self.get_logger().info("lockstep: peers found, starting")
+        self._phase = "idle"
+        self._begin_period()
 
     def _begin_period(self) -> None:
         """Step 1-2 of the protocol for the period starting at self._t_ns."""
@@ -539,10 +557,7 @@ class SimNode(Node):
         k = self._intrinsics
         info = CameraInfo(width=k.width, height=k.height, distortion_model="plumb_bob")
         info.header.frame_id = "camera_optical_frame"
-        d = list(k.distortion) + [0.0] * (5 - len(k.distortion)) if len(k.distortion) <= 5 else list(k.distortion)
-        info.d = [float(c) for c in d]
-        if len(d) == 8:
-            info.distortion_model = "rational_polynomial"
+        info.d = [float(c) for c in k.distortion] + [0.0] * (5 - len(k.distortion))
         info.k = [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0]
         info.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
         info.p = [k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0]

@@ -75,7 +75,8 @@ class TopicLog(Node):
         self.create_subscription(Odometry, "/odom", self._on_odom, RELIABLE)
         self.create_subscription(PoseStamped, "/sim/ground_truth/pose", lambda m: self.pose.append(stamp_ns(m.header.stamp)), RELIABLE)
         self.create_subscription(Image, "/camera/image_raw", self._on_image, RELIABLE)
-        self.create_subscription(CameraInfo, "/camera/camera_info", lambda m: self.info.append(stamp_ns(m.header.stamp)), RELIABLE)
+        self.info_msgs: list[CameraInfo] = []
+        self.create_subscription(CameraInfo, "/camera/camera_info", self._on_info, RELIABLE)
         self.create_subscription(PointStamped, "/sim/ground_truth/line_features",
                                  lambda m: self.truth.append((stamp_ns(m.header.stamp), m.point.x, m.point.y)), RELIABLE)
         self.create_subscription(ClockMsg, "/clock", lambda m: self.clock.append(stamp_ns(m.clock)), RELIABLE)
@@ -83,6 +84,11 @@ class TopicLog(Node):
     def _on_odom(self, m: Odometry) -> None:
         self.odom.append((stamp_ns(m.header.stamp), m.twist.twist.linear.x, m.twist.twist.angular.z,
                           m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.orientation.z))
+
+    def _on_info(self, m: CameraInfo) -> None:
+        self.info.append(stamp_ns(m.header.stamp))
+        if not self.info_msgs:
+            self.info_msgs.append(m)
 
     def _on_image(self, m: Image) -> None:
         self.image.append(stamp_ns(m.header.stamp))
@@ -97,3 +103,32 @@ def spin_until(executor, condition: Callable[[], bool], timeout: float) -> bool:
             return False
         executor.spin_once(timeout_sec=0.05)
     return True
+
+
+def run_stand_ins() -> None:
+    """Child-process entry point: TorqueSource (smooth torques) + FeatureEcho until SIGTERM."""
+    import math
+    import signal
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    rclpy.init()
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    nodes = [TorqueSource(lambda t: [1.0 + 0.6 * math.sin(2.0 * t), 1.1 + 0.6 * math.cos(3.0 * t)]),
+             FeatureEcho()]
+    executor = SingleThreadedExecutor()
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while rclpy.ok() and not stop:
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    run_stand_ins()

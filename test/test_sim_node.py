@@ -66,6 +66,33 @@ def test_lockstep_rates_stamps_and_protocol(ros_context) -> None:
     assert (img.width, img.height, img.encoding, img.step) == (640, 480, "mono8", 640)
     assert img.header.frame_id == "camera_optical_frame"
     assert len(img.data) == 640 * 480
+    info = log.info_msgs[0]
+    assert (info.width, info.height, info.distortion_model) == (640, 480, "plumb_bob")
+    assert list(info.k) == [160.0, 0.0, 319.5, 0.0, 160.0, 239.5, 0.0, 0.0, 1.0]
+    assert list(info.d) == [0.0] * 5 and info.header.frame_id == "camera_optical_frame"
+
+
+def test_lockstep_across_processes(ros_context) -> None:
+    """Torque source and feature echo in a child process; no period may time out."""
+    env = dict(os.environ, PYTHONPATH=f"{REPO}{os.pathsep}{REPO / 'test'}")
+    child = subprocess.Popen([sys.executable, str(REPO / "test" / "_sim_helpers.py")], env=env)
+    sim = sim_node(ros_context, timing_mode="lockstep", duration=0.5, lockstep_timeout=5.0)
+    log = TopicLog(context=ros_context)
+    executor = make_executor(ros_context)
+    executor.add_node(sim)
+    executor.add_node(log)
+    try:
+        assert spin_until(executor, lambda: sim.finished, 40.0), f"stuck at t = {sim.sim_time_ns / NS}"
+        spin_until(executor, lambda: False, 0.2)
+    finally:
+        child.terminate()
+        child.wait(timeout=10)
+        executor.shutdown(timeout_sec=1.0)
+        sim.destroy_node()
+        log.destroy_node()
+    assert sim.torque_messages == 49  # one per clock tick 0.01 .. 0.49
+    assert [t for t, *_ in log.odom] == [k * 20_000_000 for k in range(26)]
+    assert sim.physics.state[3] > 0.1  # driven by the other process's torques
 
 
 def test_lockstep_applies_each_torque_over_its_own_period(ros_context) -> None:
@@ -201,6 +228,7 @@ def test_parameters_are_validated(ros_context) -> None:
     ({"encoding": "yuv"}, "encoding"),
     ({"use_sim_time": True}, "use_sim_time"),
     ({"tape_color_rgb": [1.0, 2.0]}, "tape_color_rgb"),
+    ({"distortion": [0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]}, "plumb_bob"),
 ])
 def test_bad_start_up_parameters_raise_with_a_reason(ros_context, params, message) -> None:
     with pytest.raises(ValueError, match=message):
