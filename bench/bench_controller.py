@@ -286,9 +286,88 @@ def run_loop(kind: str, in_process: bool, seconds: float, bare: bool = False) ->
             "latency": ctrl.latencies, "arrival": ctrl.arrivals}
 
 
+# --- 4. the paper scenario's closed-loop figures ---------------------------------------------
+
+SCENARIO_CASES = {
+    "adaptive, 50% off": {"mode": "adaptive", "mass": 5.0, "inertia": 0.5, "gamma": 0.5},
+    "dynamic, 50% off": {"mode": "dynamic", "mass": 5.0, "inertia": 0.5, "gamma": 0.5},
+    "dynamic, exact": {"mode": "dynamic", "mass": 10.0, "inertia": 1.0, "gamma": 1.0},
+}
+
+
+def run_scenario(controller_params: dict, v_d: float, duration: float, tol: float = 0.05) -> dict:
+    """sim (lockstep) + line_detector + controller in one SingleThreadedExecutor with
+    config/paper.yaml; figures from the ground-truth features and the applied torques."""
+    from geometry_msgs.msg import PointStamped
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+
+    from sim_node.node import SimNode
+    from visionpf_ros.nodes.controller import ControllerNode
+    from visionpf_ros.nodes.line_detector import LineDetectorNode
+
+    cli = ["--ros-args", "--params-file", str(REPO / "config" / "paper.yaml")]
+    ctx = Context()
+    rclpy.init(context=ctx)
+    nodes = []
+    try:
+        obs = Node("bench_observer", context=ctx)
+        truth, torques = [], []
+        obs.create_subscription(PointStamped, "/sim/ground_truth/line_features", lambda m: truth.append(
+            (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.point.x, m.point.y)), 50)
+        obs.create_subscription(Float64MultiArray, "/wheel_torques", lambda m: torques.append(tuple(m.data)), 50)
+        nodes.append(obs)
+        nodes.append(LineDetectorNode(context=ctx, cli_args=cli))
+        ctrl = ControllerNode(context=ctx, cli_args=cli, parameter_overrides=[
+            Parameter(k, value=v) for k, v in {**controller_params, "v_d": float(v_d)}.items()])
+        nodes.append(ctrl)
+        sim = SimNode(context=ctx, cli_args=cli, parameter_overrides=[
+            Parameter("timing_mode", value="lockstep"), Parameter("duration", value=float(duration)),
+            Parameter("lockstep_timeout", value=2.0)])
+        nodes.append(sim)
+        executor = SingleThreadedExecutor(context=ctx)
+        for n in nodes:
+            executor.add_node(n)
+        wall0 = time.monotonic()
+        while not sim.finished and time.monotonic() - wall0 < 10 * duration + 60:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+        wall = time.monotonic() - wall0
+        est = ctrl.controller.estimates.as_dict()
+        executor.shutdown(timeout_sec=1.0)
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    a = np.array(truth)
+    bad = np.flatnonzero((np.abs(a[:, 1]) >= tol) | (np.abs(a[:, 2]) >= tol))
+    settle = a[0, 0] if bad.size == 0 else (a[bad[-1] + 1, 0] if bad[-1] + 1 < len(a) else math.inf)
+    tau = np.array(torques)
+    return {"settle": settle, "iae_rho": float(np.sum(np.abs(a[:, 1])) * 0.1),
+            "tau_peak": float(np.max(np.abs(tau))), "tau_rms": float(np.sqrt(np.mean(tau ** 2))),
+            "final": (a[-1, 1], a[-1, 2]), "est": est, "wall": wall, "t_end": a[-1, 0]}
+
+
+def scenario(duration: float) -> None:
+    print(f"\n[4] paper scenario, sim + detector + controller (lockstep, one executor), {duration:.0f} s; "
+          "settling = |rho|, |theta| < 0.05 for good; true gamma, q1..q4 = 1, 0.5, 0.5, 0.2, 2.5")
+    print(f"  {'case':20s} {'v_d':>4s} {'settle s':>8s} {'IAE rho':>8s} {'peak tau':>8s} {'RMS tau':>8s}"
+          f"  final estimates (gamma q1 q2 q3 q4)")
+    for v_d in (0.5, 2.0):
+        for name, params in SCENARIO_CASES.items():
+            r = run_scenario(params, v_d, duration)
+            e = r["est"]
+            print(f"  {name:20s} {v_d:4.1f} {r['settle']:8.2f} {r['iae_rho']:8.3f} {r['tau_peak']:8.2f} "
+                  f"{r['tau_rms']:8.3f}  {e['gamma']:.3f} {e['q1']:.3f} {e['q2']:.3f} {e['q3']:.3f} "
+                  f"{e['q4']:.3f}   (wall {r['wall']:.0f} s)", flush=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--role", default="bench")
+    ap.add_argument("--scenario", action="store_true", help="only the closed-loop scenario figures")
+    ap.add_argument("--duration", type=float, default=30.0, help="scenario sim seconds")
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--seconds", type=float, default=10.0)
     args = ap.parse_args()
@@ -296,6 +375,9 @@ def main() -> int:
         return camera_process(10.0, 50.0)
     print(f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')}  cores={os.cpu_count()}  "
           f"load={os.getloadavg()[0]:.2f}")
+    if args.scenario:
+        scenario(args.duration)
+        return 0
     bench_step(args.steps)
     print(f"\n[2] 100 Hz timer period error, wall clock, 640x480 mono8 at 10 Hz flowing, "
           f"{args.seconds:.0f} s each")
