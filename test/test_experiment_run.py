@@ -130,3 +130,28 @@ def test_bad_options() -> None:
     for bad in (["--duration", "0"], ["--vd", "-1"], ["--cases", "nope"], ["--seed", "-2"]):
         with pytest.raises(SystemExit):
             experiment.main(bad)
+
+
+def test_cases_file(tmp_path: Path) -> None:
+    assert list(experiment.CASES) == ["nonadaptive", "adaptive", "exact"]
+    assert experiment.CASES["nonadaptive"].controller == {"mode": "dynamic", "mass": 5.0,
+                                                          "inertia": 0.5, "gamma": 0.5}
+    assert experiment.CASES["adaptive"].controller["mode"] == "adaptive"
+    assert experiment.CASES["exact"].controller == {"mode": "dynamic", "mass": 10.0,
+                                                    "inertia": 1.0, "gamma": 1.0}
+    good = tmp_path / "cases.yaml"
+    good.write_text("cases:\n  slow:\n    overrides:\n      controller: {v_d: 0.2}\n"
+                    "      sim_node: {noise_sigma: 0.0}\n")
+    (case,) = experiment.load_cases(good).values()
+    tree = experiment.case_tree({"controller": {"v_d": 0.5, "mode": "adaptive"}}, case,
+                                tmp_path / "bag", 2.0, 4, None)
+    assert tree["controller"] == {"v_d": 0.2, "mode": "adaptive"}
+    assert tree["sim_node"] == {"noise_sigma": 0.0, "timing_mode": "lockstep", "duration": 2.0, "seed": 4}
+    assert tree["recorder"]["bag_dir"] == str(tmp_path / "bag")
+    for text in ("cases: {}\n", "cases:\n  a:\n    overrides: {controller: 3}\n",
+                 "cases:\n  a/b: {}\n", "nothing: 1\n"):
+        good.write_text(text)
+        with pytest.raises(ValueError):
+            experiment.load_cases(good)
+    with pytest.raises(SystemExit):
+        experiment.main(["--cases-file", str(good)])

@@ -19,13 +19,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+import yaml
+
 from visionpf_ros.core.camera import CameraMount
 from visionpf_ros.core.laws import Estimates
 from visionpf_ros.core.robot import RobotParams
 
 from . import params as paramfile
 from .bagdata import EXPERIMENT_METADATA_NAME
-from .system import LOG_LEVELS, InProcessSystem, default_params_file
+from .system import LOG_LEVELS, REPO_ROOT, InProcessSystem, default_params_file
 
 IMAGE_TOPIC = "/camera/image_raw"
 
@@ -35,18 +37,49 @@ IMAGE_TOPIC = "/camera/image_raw"
 class Case:
     name: str                       # folder name and metadata "case"
     label: str                      # legend text
-    controller: Mapping[str, Any] = field(default_factory=dict)
+    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)  # node -> params
+
+    @property
+    def controller(self) -> Mapping[str, Any]:
+        return self.overrides.get("controller", {})
 
 
-# The paper's three cases: every estimate 50 % off without and with adaptation, and exact.
-CASES: dict[str, Case] = {c.name: c for c in (
-    Case("nonadaptive", "non-adaptive, estimates 50% off",
-         {"mode": "dynamic", "mass": 5.0, "inertia": 0.5, "gamma": 0.5}),
-    Case("adaptive", "adaptive, initial estimates 50% off",
-         {"mode": "adaptive", "mass": 5.0, "inertia": 0.5, "gamma": 0.5}),
-    Case("exact", "non-adaptive, exact parameters",
-         {"mode": "dynamic", "mass": 10.0, "inertia": 1.0, "gamma": 1.0}),
-)}
+def load_cases(path: str | Path) -> dict[str, Case]:
+    """Cases from a YAML file: ``cases: {<name>: {label: ..., overrides: {<node>: {...}}}}``."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileNotFoundError(f"cases file not found: {path}") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"cases file {path} is not valid YAML: {exc}") from exc
+    entries = document.get("cases") if isinstance(document, dict) else None
+    if not isinstance(entries, dict) or not entries:
+        raise ValueError(f"{path}: expected a non-empty 'cases:' mapping")
+    cases = {}
+    for name, entry in entries.items():
+        name = str(name)
+        if not name or "/" in name or name.startswith("."):
+            raise ValueError(f"{path}: case name {name!r} is not a folder name")
+        entry = entry or {}
+        overrides = entry.get("overrides", {}) or {}
+        if not isinstance(overrides, dict) or not all(isinstance(v, dict) for v in overrides.values()):
+            raise ValueError(f"{path}: case {name}: overrides must map node names to parameter mappings")
+        for node, values in overrides.items():
+            paramfile.parse_parameter_document({node: {paramfile.ROS_PARAMETERS: values}},
+                                               source=f"{path}: case {name}")
+        cases[name] = Case(name, str(entry.get("label", name)), overrides)
+    return cases
+
+
+def default_cases_file() -> Path:
+    """config/experiment.yaml beside the default parameter file, else from the source tree."""
+    candidate = default_params_file().parent / "experiment.yaml"
+    return candidate if candidate.is_file() else REPO_ROOT / "config" / "experiment.yaml"
+
+
+# The paper's three cases (config/experiment.yaml).
+CASES: dict[str, Case] = load_cases(default_cases_file())
 
 
 @dataclass
@@ -71,15 +104,14 @@ def case_tree(base: paramfile.ParameterTree, case: Case, bag_dir: Path, duration
               seed: int, v_d: float | None) -> paramfile.ParameterTree:
     """The parameters of one case: the base file with lockstep timing, the case's controller
     settings and the recorder's output."""
-    controller = dict(case.controller)
-    if v_d is not None:
-        controller["v_d"] = float(v_d)
-    return paramfile.merge_trees(base, {
+    tree = paramfile.merge_trees(base, case.overrides)
+    fixed: dict[str, dict[str, Any]] = {
         "sim_node": {"timing_mode": "lockstep", "duration": float(duration), "seed": int(seed)},
-        "line_detector": {},
-        "controller": controller,
         "recorder": {"bag_dir": str(bag_dir), "overwrite": True, "seed": int(seed)},
-    })
+    }
+    if v_d is not None:
+        fixed["controller"] = {"v_d": float(v_d)}
+    return paramfile.merge_trees(tree, fixed)
 
 
 class Progress:
@@ -141,7 +173,8 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
         recorder.writer.add_metadata(EXPERIMENT_METADATA_NAME, {
             "case": case.name, "case_label": case.label, "seed": str(seed),
             "duration": repr(float(duration)),
-            **{f"controller.{k}": str(v) for k, v in case.controller.items()},
+            **{f"{node}.{k}": str(v) for node, values in case.overrides.items()
+               for k, v in values.items()},
             **{f"true_{k}": repr(v) for k, v in truth.items()},
         })
         completed = system.spin_until(
@@ -166,8 +199,10 @@ def build_arg_parser() -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=float, default=30.0, help="sim seconds per case (default 30)")
     parser.add_argument("--vd", type=float, default=None,
                         help="desired speed v_d [m/s] (default: the parameter file's, 0.5)")
-    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES),
-                        help="which cases (default: all three)")
+    parser.add_argument("--cases", nargs="+", default=None, metavar="CASE",
+                        help=f"which cases (default: all of the cases file: {' '.join(CASES)})")
+    parser.add_argument("--cases-file", type=Path, default=None,
+                        help="YAML with the cases (default: config/experiment.yaml)")
     parser.add_argument("--output", type=Path, default=None,
                         help="run folder (default: results/<date>_<time>)")
     parser.add_argument("--seed", type=int, default=0, help="simulator noise seed (default 0)")
@@ -198,7 +233,14 @@ def main(args: Sequence[str] | None = None) -> int:
     output = (opts.output or default_output()).resolve()
     output.mkdir(parents=True, exist_ok=True)
     base = paramfile.load_parameter_file(params_file)
-    cases = [CASES[name] for name in dict.fromkeys(opts.cases)]
+    try:
+        known = load_cases(opts.cases_file) if opts.cases_file else CASES
+    except (OSError, ValueError) as exc:
+        parser.error(str(exc))
+    unknown = [c for c in (opts.cases or []) if c not in known]
+    if unknown:
+        parser.error(f"unknown case(s) {unknown}; known: {list(known)}")
+    cases = [known[name] for name in dict.fromkeys(opts.cases or known)]
     wall_timeout = opts.wall_timeout or 30.0 + 20.0 * opts.duration
 
     print(f"experiment: {len(cases)} case(s) x {opts.duration:g} sim s, parameters {params_file}, "
