@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import datetime
 import importlib
+import signal
 import sys
 from pathlib import Path
 from typing import Any, Callable
@@ -116,7 +117,7 @@ class RecorderNode(Node):
                                                   clock=self._wall_clock)
         self.context.on_shutdown(self.close)
         self._sync_subscriptions()
-        self.get_logger().info(f"recording into {self.writer.mcap_path} "
+        self.get_logger().info(f"recording into {self.writer.mcap_path.resolve()} "
                                f"({p['compression']}, chunks of {p['chunk_size']} B)")
 
     # ---- parameters ----------------------------------------------------------------------
@@ -351,6 +352,10 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
+    # A shell without job control starts background jobs with SIGINT ignored, and rclpy then
+    # leaves it ignored; the recorder must still close its bag on Ctrl-C / kill -INT.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     rclpy.init(args=args)
     node: RecorderNode | None = None
     try:

@@ -1,0 +1,44 @@
+"""Helpers for the recorder tests: a fresh rclpy context and spinning until a condition holds."""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import rclpy
+from rclpy.executors import Executor
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return condition()
+
+
+def new_context() -> rclpy.context.Context:
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    return context
+
+
+def subprocess_env() -> dict[str, str]:
+    """The test's environment (domain id included) with the repo importable."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def recorder_command(*params: str) -> list[str]:
+    cmd = [sys.executable, "-m", "visionpf_ros.nodes.recorder", "--ros-args"]
+    for p in params:
+        cmd += ["-p", p]
+    return cmd
