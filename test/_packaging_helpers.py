@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import ast
 import shutil
+import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -14,7 +15,7 @@ FIRST_PARTY = frozenset({"visionpf_ros", "sim_node", "visionpf_bringup"})
 # Never copied into a temporary build: environments, build outputs, caches.
 _IGNORED = shutil.ignore_patterns(
     ".git", ".venv", "build", "install", "log", "results", "__pycache__", "*.pyc",
-    "*.egg-info", ".pytest_cache", ".hypothesis", "*.mcap",
+    "*.egg-info", ".pytest_cache", ".hypothesis", "*.mcap", "bags",
 )
 
 
@@ -78,9 +79,28 @@ def setup_executables() -> dict[str, str]:
     raise AssertionError("setup.py defines no EXECUTABLES dict")
 
 
+def _git_visible_files() -> list[str] | None:
+    """Tracked and untracked-but-not-ignored files (the working tree as git sees it)."""
+    try:
+        out = subprocess.run(
+            ["git", "-C", str(REPO_ROOT), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+            capture_output=True, check=True, timeout=30,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return [f for f in out.decode().split("\0") if f and (REPO_ROOT / f).is_file()]
+
+
 def copy_package_source(destination: Path) -> Path:
-    """Copy the package source tree (without venv, git or build outputs) to ``destination``."""
-    shutil.copytree(REPO_ROOT, destination, ignore=_IGNORED, symlinks=True)
+    """Copy the package source tree (without venv, git-ignored or build outputs) to ``destination``."""
+    files = _git_visible_files() if (REPO_ROOT / ".git").exists() else None
+    if files is None:
+        shutil.copytree(REPO_ROOT, destination, ignore=_IGNORED, symlinks=True)
+        return destination
+    for rel in files:
+        target = destination / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO_ROOT / rel, target)
     return destination
 
 

@@ -62,8 +62,10 @@ def _check_executables(prefix: Path) -> None:
         assert exe.read_text(encoding="utf-8").startswith("#!"), f"no shebang: {exe}"
 
 
-def _check_entry_points_import(site_packages: Path, lib: Path) -> None:
-    """Each installed executable's file loads and its entry point resolves from the prefix alone."""
+def _check_entry_points_import(prefix: Path) -> None:
+    """Each installed executable's file loads and its entry point resolves from the prefix alone
+    (with AMENT_PREFIX_PATH = the prefix, as after sourcing a colcon install)."""
+    site_packages, lib = _site_packages(prefix), prefix / "lib" / PACKAGE
     landed = {n: t for n, t in EXECUTABLES.items() if module_source_exists(t.split(":")[0])}
     probe = (
         "import importlib, importlib.metadata, runpy, sys\n"
@@ -87,7 +89,8 @@ def _check_entry_points_import(site_packages: Path, lib: Path) -> None:
     result = subprocess.run(
         [sys.executable, "-c", probe, str(site_packages), str(lib)]
         + [f"{n}={t}" for n, t in landed.items()],
-        cwd=site_packages.parent, env=_clean_env(), capture_output=True, text=True,
+        cwd=site_packages.parent, env=_clean_env(AMENT_PREFIX_PATH=str(prefix)),
+        capture_output=True, text=True,
         timeout=SUBPROCESS_TIMEOUT_S,
     )
     assert result.returncode == 0, result.stderr[-3000:]
@@ -152,7 +155,7 @@ def test_pip_install_is_found_by_ament_index(pip_prefix: Path, monkeypatch: pyte
 
 
 def test_pip_installed_executables_import(pip_prefix: Path) -> None:
-    _check_entry_points_import(_site_packages(pip_prefix), pip_prefix / "lib" / PACKAGE)
+    _check_entry_points_import(pip_prefix)
 
 
 def _colcon_command() -> list[str] | None:
@@ -186,4 +189,4 @@ def test_colcon_build_layout(tmp_path: Path) -> None:
     shebang = (prefix / "lib" / PACKAGE / next(iter(EXECUTABLES))).read_text().splitlines()[0]
     assert Path(shebang[2:].strip()).name.startswith("python"), shebang
     assert (prefix / "share" / PACKAGE / "local_setup.sh").is_file() or (prefix / "share" / PACKAGE / "package.sh").is_file()
-    _check_entry_points_import(_site_packages(prefix), prefix / "lib" / PACKAGE)
+    _check_entry_points_import(prefix)
