@@ -27,7 +27,7 @@ from visionpf_ros.core.robot import RobotParams
 
 from . import params as paramfile
 from .bagdata import EXPERIMENT_METADATA_NAME
-from .system import LOG_LEVELS, REPO_ROOT, InProcessSystem, default_params_file
+from .system import LOG_LEVELS, InProcessSystem, config_file, default_params_file
 
 IMAGE_TOPIC = "/camera/image_raw"
 
@@ -73,13 +73,20 @@ def load_cases(path: str | Path) -> dict[str, Case]:
 
 
 def default_cases_file() -> Path:
-    """config/experiment.yaml beside the default parameter file, else from the source tree."""
-    candidate = default_params_file().parent / "experiment.yaml"
-    return candidate if candidate.is_file() else REPO_ROOT / "config" / "experiment.yaml"
+    """config/experiment.yaml (installed share folder first, else the source tree)."""
+    return config_file("experiment.yaml")
+
+
+def _default_cases() -> dict[str, Case]:
+    # Importing must not fail on a broken install; main() reports the missing file.
+    try:
+        return load_cases(default_cases_file())
+    except (OSError, ValueError):
+        return {}
 
 
 # The paper's three cases (config/experiment.yaml).
-CASES: dict[str, Case] = load_cases(default_cases_file())
+CASES: dict[str, Case] = _default_cases()
 
 
 @dataclass
@@ -234,9 +241,9 @@ def main(args: Sequence[str] | None = None) -> int:
     output.mkdir(parents=True, exist_ok=True)
     base = paramfile.load_parameter_file(params_file)
     try:
-        known = load_cases(opts.cases_file) if opts.cases_file else CASES
+        known = load_cases(opts.cases_file or default_cases_file())
     except (OSError, ValueError) as exc:
-        parser.error(str(exc))
+        parser.error(f"{exc} (give one with --cases-file)")
     unknown = [c for c in (opts.cases or []) if c not in known]
     if unknown:
         parser.error(f"unknown case(s) {unknown}; known: {list(known)}")

@@ -47,20 +47,36 @@ NODES: dict[str, NodeSpec] = {spec.name: spec for spec in (
 ALL_NODES: tuple[str, ...] = tuple(NODES)
 
 
-def default_params_file() -> Path:
-    """config/paper.yaml from the installed share directory, else from the source tree."""
+def share_dirs() -> list[Path]:
+    """Candidate ``share/visionpf_ros`` folders: the ament index (ROS install, colcon, or
+    run.sh's dev prefix), then the Python prefix (pip installs data_files there)."""
+    found: list[Path] = []
     try:
         from ament_index_python.packages import (PackageNotFoundError,
                                                  get_package_share_directory)
         try:
-            candidate = Path(get_package_share_directory(PACKAGE)) / "config" / "paper.yaml"
-            if candidate.is_file():
-                return candidate
+            found.append(Path(get_package_share_directory(PACKAGE)))
         except (PackageNotFoundError, OSError):  # OSError: AMENT_PREFIX_PATH unset
             pass
     except ImportError:
         pass
-    return REPO_ROOT / "config" / "paper.yaml"
+    for prefix in dict.fromkeys((sys.prefix, sys.base_prefix)):
+        found.append(Path(prefix) / "share" / PACKAGE)
+    return found
+
+
+def config_file(name: str) -> Path:
+    """config/<name> from the first share folder that has it, else from the source tree."""
+    for share in share_dirs():
+        candidate = share / "config" / name
+        if candidate.is_file():
+            return candidate
+    return REPO_ROOT / "config" / name
+
+
+def default_params_file() -> Path:
+    """config/paper.yaml (installed share folder first, else the source tree)."""
+    return config_file("paper.yaml")
 
 
 def node_class(name: str) -> type:
@@ -217,7 +233,7 @@ def node_command(name: str, params_file: Path, python: str = sys.executable) -> 
 
 def fastdds_profile() -> Path | None:
     """config/fastdds_shm.xml (8 MB shared-memory segments for camera frames), if shipped."""
-    candidate = default_params_file().parent / "fastdds_shm.xml"
+    candidate = config_file("fastdds_shm.xml")
     return candidate if candidate.is_file() else None
 
 
