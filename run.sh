@@ -20,13 +20,15 @@ usage() {
 
 log() { printf 'run.sh: %s\n' "$*" >&2; }
 
-# The ROS 2 Jazzy wheels are cp311: the venv must be Python 3.11.
+# The ROS 2 Jazzy wheels are cp311: the venv must be Python 3.11, one that can make venvs
+# (Debian's python3.11 needs python3.11-venv for ensurepip).
 find_python311() {
     local candidate
-    for candidate in "${VISIONPF_PYTHON:-}" python3.11 python3 python; do
+    for candidate in "${VISIONPF_PYTHON:-}" python3.11 python3 python \
+        "$HOME"/.pyenv/versions/3.11*/bin/python3.11 /usr/local/bin/python3.11 /usr/bin/python3.11; do
         [[ -n "$candidate" ]] || continue
         command -v "$candidate" >/dev/null 2>&1 || continue
-        if "$candidate" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
+        if "$candidate" -c 'import sys, venv, ensurepip; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
             command -v "$candidate"
             return 0
         fi
