@@ -110,9 +110,22 @@ activate_env() {
 }
 
 # Per-run DDS isolation: a random domain (unless given) and localhost-only discovery.
+# Domains 1..100 (inside the 0..101 safe range, avoiding the default 0). The run keeps a lock on
+# its domain (fd 8 survives the exec into pytest), so concurrent ./run.sh test runs never share one.
 isolate_dds() {
     if [[ -z "${ROS_DOMAIN_ID:-}" ]]; then
-        ROS_DOMAIN_ID=$((RANDOM % 100 + 1))   # 1..100: inside the 0..101 safe range, avoiding 0
+        local start offset domain
+        start=$((RANDOM % 100))
+        for ((offset = 0; offset < 100; offset++)); do
+            domain=$(((start + offset) % 100 + 1))
+            exec 8>"${TMPDIR:-/tmp}/visionpf-ros-domain-$domain.lock"
+            if flock -n 8; then
+                ROS_DOMAIN_ID=$domain
+                break
+            fi
+            exec 8>&-
+        done
+        ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((RANDOM % 100 + 1))}"
     fi
     export ROS_DOMAIN_ID
     export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

@@ -67,6 +67,30 @@ def test_test_command_picks_an_isolated_domain_unless_given() -> None:
     assert _announced_domain(given) == (42, "SUBNET")
 
 
+def test_concurrent_runs_get_different_domains(tmp_path: Path) -> None:
+    """run.sh holds a lock per domain for the whole run: with all but one domain taken by
+    other runs, the next run must get the free one."""
+    import fcntl
+
+    free = 37
+    held = []
+    try:
+        for domain in range(1, 101):
+            if domain == free:
+                continue
+            handle = open(tmp_path / f"visionpf-ros-domain-{domain}.lock", "w")
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            held.append(handle)
+        result = run("test", "-q", "--collect-only", "-p", "no:cacheprovider",
+                     "test/test_packaging_fixtures.py",
+                     env_drop=("ROS_DOMAIN_ID",), TMPDIR=str(tmp_path))
+        assert result.returncode == 0, result.stdout + result.stderr
+        assert _announced_domain(result)[0] == free
+    finally:
+        for handle in held:
+            handle.close()
+
+
 def test_unknown_command_is_an_error_with_usage() -> None:
     result = run("no_such_command")
     assert result.returncode == 2
