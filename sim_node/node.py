@@ -36,6 +36,7 @@ from .render import ENCODINGS, FloorAppearance, FloorRenderer
 
 NS_PER_S = 1_000_000_000
 TIMING_MODES = ("realtime", "lockstep")
+FINAL_DRAIN_S = 0.5  # [s] wall time main() keeps spinning after the run finished
 
 
 @dataclass(frozen=True)
@@ -565,18 +566,30 @@ class SimNode(Node):
 
 
 def main(args: Optional[list[str]] = None) -> int:
+    """``ros2 run visionpf_ros sim_node``: spins until shut down or, with ``duration`` > 0,
+    until the run is finished (then the process exits 0, so a launch file can end the
+    system on the simulator's exit)."""
     rclpy.init(args=args)
     try:
         try:
             node = SimNode()
-        except (ValueError, rclpy.exceptions.InvalidParameterValueException) as exc:
+        except (ValueError, rclpy.exceptions.InvalidParameterValueException,
+                rclpy.exceptions.InvalidParameterTypeException) as exc:
             rclpy.logging.get_logger("sim_node").error(f"bad parameters: {exc}")
             return 1
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
         try:
-            rclpy.spin(node)
+            while rclpy.ok() and not node.finished:
+                executor.spin_once(timeout_sec=0.1)
+            # Let the final messages reach late subscribers before exiting.
+            drain_until = time.monotonic() + FINAL_DRAIN_S
+            while rclpy.ok() and time.monotonic() < drain_until:
+                executor.spin_once(timeout_sec=0.05)
         except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
             pass
         finally:
+            executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
     finally:
         rclpy.try_shutdown()

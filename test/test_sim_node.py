@@ -247,3 +247,12 @@ def test_main_exits_with_an_error_on_bad_parameters() -> None:
                           env=env, capture_output=True, text=True, timeout=30)
     assert proc.returncode == 1
     assert "multiple of control_period" in proc.stderr + proc.stdout
+
+
+def test_main_exits_after_the_run_duration() -> None:
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.run([sys.executable, "-c", "import sys; from sim_node.node import main; sys.exit(main())",
+                           "--ros-args", "--params-file", PAPER_YAML, "-p", "duration:=0.3", "-p", "rate_factor:=5.0"],
+                          env=env, capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0, proc.stderr
+    assert "sim finished at t = 0.300 s" in proc.stderr + proc.stdout
