@@ -88,8 +88,15 @@ def test_no_slip_holds_and_finite_side_friction_lets_it_slide() -> None:
     assert abs(ideal.lateral_velocity) < 1e-9
     assert abs(slippery.lateral_velocity) > 0.1
     assert abs(slippery.last_lateral_impulse) == pytest.approx(5.0 * PAPER.physics_dt)
-    # The slide lets the robot drift outwards: a wider circle than the no-slip one.
-    assert math.hypot(*slippery.state[:2]) > 0.0
+    # No-slip: on the circle of radius v / w = 1 m about (0, 1), at constant speed.
+    x, y = ideal.state[:2]
+    assert math.hypot(x, y - 1.0) == pytest.approx(1.0, abs=2e-3)
+    assert ideal.state[3] == pytest.approx(2.0, abs=1e-9)
+    # Sliding: it drifts out of that circle, and the body's forward speed drops as the
+    # velocity lags behind the heading.
+    x, y = slippery.state[:2]
+    assert math.hypot(x, y - 1.0) > 1.2
+    assert slippery.state[3] < 1.5
 
 
 def test_wheel_speeds_roll_with_the_body() -> None:
