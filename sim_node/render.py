@@ -19,7 +19,7 @@ line), one ``cv2.remap`` of a periodic texture and a few vectorised blends.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np

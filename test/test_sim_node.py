@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from _sim_helpers import NS, FeatureEcho, TopicLog, TorqueSource, spin_until
@@ -120,7 +121,7 @@ def test_lockstep_is_deterministic_with_noise() -> None:
     """Two runs, each in its own context, with odometry and image noise on."""
     results = []
     for _ in range(2):
-        context = rclpy.context.Context()
+        context = Context()
         rclpy.init(context=context)
         try:
             _, _, _, log = run_lockstep(context, 1.0, odom_wheel_speed_noise=0.05, seed=7)
