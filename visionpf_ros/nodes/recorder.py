@@ -21,6 +21,7 @@ import yaml
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -92,6 +93,7 @@ class RecorderNode(Node):
         self._subs: dict[str, tuple[Any, str, ReliabilityPolicy]] = {}
         self._waiting_logged: set[str] = set()
         self._closed = False
+        self.messages_lost: dict[str, int] = {}  # topic -> samples the middleware reported lost
 
         bag_dir = p["bag_dir"] or default_bag_dir()
         parameters_yaml, params_file = self._run_parameters_text(p["run_metadata_yaml"])
@@ -295,7 +297,9 @@ class RecorderNode(Node):
         try:
             msg_type = message_class(type_name)
             qos = self._subscription_qos(topic)
-            sub = self.create_subscription(msg_type, topic, self._make_callback(topic, type_name), qos, raw=True)
+            events = SubscriptionEventCallbacks(message_lost=self._make_lost_callback(topic))
+            sub = self.create_subscription(msg_type, topic, self._make_callback(topic, type_name), qos,
+                                           raw=True, event_callbacks=events)
         except Exception as exc:  # noqa: BLE001 - a missing message package must not stop the others
             self.get_logger().error(f"cannot record {topic} ({type_name}): {exc}", throttle_duration_sec=10.0)
             return
@@ -307,6 +311,14 @@ class RecorderNode(Node):
         def on_message(data: bytes) -> None:
             self._on_message(topic, type_name, data)
         return on_message
+
+    def _make_lost_callback(self, topic: str) -> Callable[[Any], None]:
+        def on_lost(info: Any) -> None:
+            # The middleware dropped samples before they reached us (not the writer: it never drops).
+            self.messages_lost[topic] = int(info.total_count)
+            self.get_logger().warning(f"{topic}: {info.total_count} messages lost before reaching the "
+                                      f"recorder (raise qos_depth or reduce load)", throttle_duration_sec=2.0)
+        return on_lost
 
     def _on_message(self, topic: str, type_name: str, data: bytes) -> None:
         if self._closed:
@@ -337,6 +349,8 @@ class RecorderNode(Node):
         self._log("info", f"closed {self.writer.mcap_path}: {summary}")
         if silent:
             self._log("warning", f"no messages on {silent}")
+        if self.messages_lost:
+            self._log("warning", f"middleware reported lost messages: {self.messages_lost}")
 
     def _log(self, level: str, text: str) -> None:
         try:
