@@ -8,11 +8,13 @@ import numpy as np
 
 
 def write_synthetic_bag(bag_dir: Path, case: str, duration: float = 4.0, settle_rate: float = 1.5,
-                        torque_amplitude: float = 3.0, metadata: dict | None = None) -> None:
+                        torque_amplitude: float = 3.0, metadata: dict | None = None,
+                        torque_log_offset_ns: int = 0) -> None:
     """A bag with the topics metrics and plots read, from an analytic trajectory.
 
     rho, theta decay as exp(-settle_rate t) from (0.6, 0.8); torques are sinusoids; the
-    estimates move linearly from half to the paper's true values. Stamps are sim times.
+    estimates move linearly from half to the paper's true values. Stamps are sim times;
+    ``torque_log_offset_ns`` puts /wheel_torques' log times on another clock.
     """
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import PointStamped, PoseStamped
@@ -67,7 +69,7 @@ def write_synthetic_bag(bag_dir: Path, case: str, duration: float = 4.0, settle_
             state.position = [float(v) for v in values.values()]
             writer.write("/controller/state", serialize_message(state), t_ns)
             torques = Float64MultiArray(data=[tau_l, tau_r])
-            writer.write("/wheel_torques", serialize_message(torques), t_ns)
+            writer.write("/wheel_torques", serialize_message(torques), t_ns + torque_log_offset_ns)
 
 
 def read_topic_independently(bag_dir: Path, topic: str) -> list[tuple[int, object]]:

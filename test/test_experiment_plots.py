@@ -108,3 +108,10 @@ def test_figures_have_titles_labels_and_legends(bags: dict[str, Path], tmp_path:
 def test_plot_command_rejects_missing_bag(tmp_path: Path) -> None:
     with pytest.raises(SystemExit):
         plots.main([str(tmp_path / "nope")])
+
+
+def test_torques_logged_on_a_wall_clock_are_realigned(tmp_path: Path) -> None:
+    bag = tmp_path / "wall"
+    write_synthetic_bag(bag, "wall", duration=1.0, torque_log_offset_ns=1_797_000_000 * 10**9)
+    run = load_run(bag)
+    assert run.torques.t[0] == pytest.approx(0.0) and run.torques.t[-1] == pytest.approx(1.0)

@@ -155,3 +155,41 @@ def test_cases_file(tmp_path: Path) -> None:
             experiment.load_cases(good)
     with pytest.raises(SystemExit):
         experiment.main(["--cases-file", str(good)])
+
+
+def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "run"
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent.parent))
+    proc = subprocess.Popen([sys.executable, "-m", "visionpf_bringup.experiment", "--duration", "60",
+                             "--cases", "adaptive", "--no-images", "--output", str(out)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        mcap = out / "bags" / "adaptive" / "adaptive_0.mcap"
+
+        def torques_on_disk() -> int:  # the recorder rewrites metadata.yaml as chunks land
+            try:
+                info = yaml.safe_load((mcap.parent / "metadata.yaml").read_text())
+                topics = info["rosbag2_bagfile_information"]["topics_with_message_count"]
+            except (OSError, TypeError, KeyError, yaml.YAMLError):
+                return 0
+            return sum(t["message_count"] for t in topics if t["topic_metadata"]["name"] == "/wheel_torques")
+
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and torques_on_disk() < 100 and proc.poll() is None:
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err[-2000:]
+    assert "interrupted" in err
+    assert mcap.read_bytes()[-8:] == b"\x89MCAP0\r\n"  # the recorder finished the file
+    from visionpf_bringup.bagdata import load_run
+    assert len(load_run(mcap.parent).torques) > 100

@@ -1,8 +1,9 @@
 """Time series of one recorded run, read back from its bag (visionpf_ros.recording's reader).
 
 Only the recorded messages are used: metrics and figures never see the live system.
-Times are sim seconds from the first ground-truth pose of the run (header stamps where the
-message has one, the bag's log time for ``/wheel_torques``, which has no header).
+Times are sim seconds from the first stamped message of the run (header stamps where the
+message has one, the bag's log time for ``/wheel_torques``, which has no header; that is sim
+time when the recorder runs with ``use_sim_time``, and is re-aligned otherwise).
 """
 from __future__ import annotations
 
@@ -111,6 +112,13 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None) -> RunData:
     starts = [rows[0][0] for rows in (pose, true_features) if rows]
     starts += [state_t[0]] if state_t else []
     t0 = min(starts) if starts else 0
+
+    if torques and starts and abs(min(r[0] for r in torques) - t0) > 3600 * 1_000_000_000:
+        # Log times on another clock (a recorder without use_sim_time): align the first
+        # torque with the first controller state, which the controller publishes alongside.
+        anchor = state_t[0] if state_t else t0
+        shift = min(r[0] for r in torques) - anchor
+        torques = [(t - shift, left, right) for t, left, right in torques]
 
     def series(rows: list[tuple], names: tuple[str, ...]) -> Series:
         if not rows:

@@ -259,6 +259,12 @@ def main(args: Sequence[str] | None = None) -> int:
             results.append(run_case(case, base, output, opts.duration, opts.seed, opts.vd,
                                     progress, i * opts.duration, wall_timeout,
                                     opts.log_level, not opts.no_images))
+    except KeyboardInterrupt:
+        progress.close()
+        # The nodes were destroyed on the way out, so the recorder finished its bag.
+        print(f"\nexperiment: interrupted; bags so far in {output / 'bags'} "
+              f"(draw them with: plot {output / 'bags'}/*)", file=sys.stderr)
+        return 130
     finally:
         progress.close()
     for r in results:
