@@ -80,7 +80,7 @@ def bringup(args: list[str], tmp_path: Path) -> subprocess.Popen:
 @pytest.mark.parametrize("mode", ["--processes", "--in-process"])
 def test_bringup_command_stops_on_sigint(mode: str, tmp_path: Path) -> None:
     bag_dir = tmp_path / "bag"
-    args = [mode, "--bag-dir", str(bag_dir), "--set", "sim_node.timing_mode=lockstep"]
+    args = [mode, "--bag-dir", str(bag_dir), "--set", "sim_node.timing_mode=lockstep", "--log-level", "warn"]
     if mode == "--processes":
         args += ["--log-dir", str(tmp_path / "logs")]
     proc = bringup(args, tmp_path)

@@ -188,7 +188,8 @@ class InProcessSystem:
 
 
 def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]],
-                   names: Sequence[str], duration: float | None) -> int:
+                   names: Sequence[str], duration: float | None,
+                   log_level: str | None = None) -> int:
     tree = paramfile.merge_trees(paramfile.load_parameter_file(params_file), overrides)
     stop = {"signal": None}
 
@@ -197,7 +198,7 @@ def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]]
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with InProcessSystem(tree, names) as system:
+        with InProcessSystem(tree, names, log_level=log_level) as system:
             sim = system.nodes.get("sim_node")
             print(f"bringup: {', '.join(system.nodes)} running in one process "
                   f"(parameters {params_file}); Ctrl-C stops", file=sys.stderr, flush=True)
@@ -219,7 +220,8 @@ class ManagedProcess:
     returncode: int | None = field(default=None)
 
 
-def node_command(name: str, params_file: Path, python: str = sys.executable) -> list[str]:
+def node_command(name: str, params_file: Path, python: str = sys.executable,
+                 log_level: str | None = None) -> list[str]:
     """``python -c 'from <module> import main; ...' --ros-args --params-file <file>``.
 
     ``-c`` keeps the ROS arguments in sys.argv for rclpy and needs no __main__ guard in the
@@ -227,8 +229,11 @@ def node_command(name: str, params_file: Path, python: str = sys.executable) -> 
     """
     module = NODES[name].module
     code = f"import sys; from {module} import main; sys.exit(main())"
-    return [python, "-c", code, "--ros-args", "-r", f"__node:={name}",
-            "--params-file", str(params_file)]
+    command = [python, "-c", code, "--ros-args", "-r", f"__node:={name}",
+               "--params-file", str(params_file)]
+    if log_level is not None:
+        command += ["--log-level", log_level]
+    return command
 
 
 def fastdds_profile() -> Path | None:
@@ -257,7 +262,7 @@ class ProcessSystem:
     decides when they get SIGINT (a terminal's Ctrl-C reaches this process only)."""
 
     def __init__(self, params_file: Path, names: Sequence[str] = ALL_NODES,
-                 log_dir: Path | None = None) -> None:
+                 log_dir: Path | None = None, log_level: str | None = None) -> None:
         self.params_file = params_file
         self.processes: list[ManagedProcess] = []
         env = child_environment()
@@ -267,7 +272,7 @@ class ProcessSystem:
                 if log_dir is not None:
                     log_dir.mkdir(parents=True, exist_ok=True)
                     log = open(log_dir / f"{name}.log", "wb")
-                popen = subprocess.Popen(node_command(name, params_file), env=env,
+                popen = subprocess.Popen(node_command(name, params_file, log_level=log_level), env=env,
                                          stdout=log, stderr=subprocess.STDOUT if log else None,
                                          start_new_session=True)
                 self.processes.append(ManagedProcess(name, popen, log))
@@ -317,7 +322,7 @@ class ProcessSystem:
 
 def run_processes(params_file: Path, overrides: Mapping[str, Mapping[str, Any]],
                   names: Sequence[str], duration: float | None,
-                  log_dir: Path | None = None) -> int:
+                  log_dir: Path | None = None, log_level: str | None = None) -> int:
     tmp = None
     if overrides:
         # The children read one file: write the merged parameters to a temporary copy.
@@ -335,7 +340,7 @@ def run_processes(params_file: Path, overrides: Mapping[str, Mapping[str, Any]],
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     system = None
     try:
-        system = ProcessSystem(params_file, names, log_dir)
+        system = ProcessSystem(params_file, names, log_dir, log_level)
         pids = ", ".join(f"{p.name} (pid {p.popen.pid})" for p in system.processes)
         print(f"bringup: started {pids}; Ctrl-C stops", file=sys.stderr, flush=True)
         deadline = None if duration is None else time.monotonic() + duration
@@ -398,6 +403,8 @@ def build_arg_parser() -> argparse.ArgumentParser:
                         help="override one parameter (YAML value), repeatable")
     parser.add_argument("--duration", type=float, default=None,
                         help="stop after this many wall seconds")
+    parser.add_argument("--log-level", choices=LOG_LEVELS, default=None,
+                        help="log level of the nodes (default: info)")
     parser.add_argument("--log-dir", type=Path, default=None,
                         help="--processes: write each node's output to <dir>/<node>.log")
     return parser
@@ -416,8 +423,9 @@ def main(args: Sequence[str] | None = None) -> int:
     if opts.bag_dir is not None:
         overrides.setdefault("recorder", {})["bag_dir"] = str(opts.bag_dir.resolve())
     if opts.mode == "processes":
-        return run_processes(params_file, overrides, opts.nodes, opts.duration, opts.log_dir)
-    return run_in_process(params_file, overrides, opts.nodes, opts.duration)
+        return run_processes(params_file, overrides, opts.nodes, opts.duration, opts.log_dir,
+                             opts.log_level)
+    return run_in_process(params_file, overrides, opts.nodes, opts.duration, opts.log_level)
 
 
 if __name__ == "__main__":
