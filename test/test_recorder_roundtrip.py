@@ -115,10 +115,11 @@ def recorded(tmp_path_factory):
             f"only {recorder.writer.messages_received} of {total} messages reached the recorder"
         rejected = recorder.set_parameters([Parameter("compression", value="lz4")])[0]
         bad_topic = recorder.set_parameters([Parameter("topics", value=["/ok", "not a topic!"])])[0]
+        wrong_type = recorder.set_parameters([Parameter("topics", value=5)])[0]
         live = recorder.set_parameters([Parameter("flush_period", value=0.5)])[0]
         recorder.close()
         yield {"bag_dir": bag_dir, "messages": messages, "rejected": rejected, "bad_topic": bad_topic,
-               "live": live, "recorder": recorder}
+               "live": live, "wrong_type": wrong_type, "recorder": recorder}
     finally:
         executor.shutdown()
         recorder.destroy_node()
@@ -240,6 +241,7 @@ def test_run_metadata_record(recorded):
 def test_parameter_validation(recorded):
     assert not recorded["rejected"].successful and "start only" in recorded["rejected"].reason
     assert not recorded["bad_topic"].successful and "not a topic!" in recorded["bad_topic"].reason
+    assert not recorded["wrong_type"].successful and "list of topic names" in recorded["wrong_type"].reason
     assert recorded["live"].successful
     assert recorded["recorder"].writer.flush_period == 0.5
 
@@ -252,3 +254,42 @@ def test_invalid_compression_is_a_clear_error(tmp_path):
                 Parameter("bag_dir", value=str(tmp_path / "x")), Parameter("compression", value="gzip")])
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_all_topics_discovers_and_live_topic_changes(tmp_path):
+    """all_topics picks up a topic of unknown type from the graph; a live change drops it again."""
+    from std_msgs.msg import String
+
+    context = new_context()
+    executor = SingleThreadedExecutor(context=context)
+    recorder = RecorderNode(context=context, parameter_overrides=[
+        Parameter("bag_dir", value=str(tmp_path / "discovered")),
+        Parameter("topics", Parameter.Type.STRING_ARRAY, []),
+        Parameter("all_topics", value=True),
+        Parameter("discovery_period", value=0.1),
+    ])
+    talker = rclpy.create_node("recorder_discovery_talker", context=context)
+    pub = talker.create_publisher(String, "/recorder_test/discovered", 10)
+    executor.add_node(recorder)
+    executor.add_node(talker)
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() >= 1, timeout=10.0)
+        for i in range(5):
+            pub.publish(String(data=f"hello {i}"))
+        assert spin_until(executor, lambda: recorder.writer.messages_received >= 5, timeout=10.0)
+        result = recorder.set_parameters([Parameter("all_topics", value=False),
+                                          Parameter("topics", value=["/odom"])])
+        assert all(r.successful for r in result)
+        assert spin_until(executor, lambda: pub.get_subscription_count() == 0, timeout=10.0)
+        pub.publish(String(data="not recorded"))
+        spin_until(executor, lambda: False, timeout=0.3)
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        talker.destroy_node()
+        rclpy.try_shutdown(context=context)
+    got = [(m.topic, m.type_name, m.msg.data) for m in read_bag(tmp_path / "discovered")]
+    assert got == [("/recorder_test/discovered", "std_msgs/msg/String", f"hello {i}") for i in range(5)]
+    names = {t["topic_metadata"]["name"] for t in load_metadata_file(tmp_path / "discovered")["topics_with_message_count"]}
+    assert "/rosout" not in names and "/parameter_events" not in names

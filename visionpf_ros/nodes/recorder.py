@@ -21,6 +21,7 @@ import yaml
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -47,6 +48,7 @@ PACKAGE_TOPICS: dict[str, str] = {
 }
 DEFAULT_EXCLUDE = ["/rosout", "/parameter_events"]
 # Changing these after start would need a new bag.
+ARRAY_PARAMETERS = {"topics", "exclude_topics"}
 START_ONLY = {"bag_dir", "overwrite", "compression", "run_metadata_yaml", "seed", "fsync"}
 
 
@@ -82,13 +84,13 @@ class RecorderNode(Node):
     def __init__(self, node_name: str = "recorder", **node_kwargs: Any):
         super().__init__(node_name, **node_kwargs)
         self._declare_parameters()
-        p = {name: self.get_parameter(name).value for name in self._descriptors}
+        p = {name: self._param_value(name) for name in self._descriptors}
         problems = [reason for name, value in p.items() if (reason := self._check(name, value))]
         if problems:
             raise ValueError("recorder: invalid parameters: " + "; ".join(problems))
         self._topics_param: list[str] = list(p["topics"])
         self._all_topics: bool = bool(p["all_topics"])
-        self._exclude: set[str] = {self._resolve(t) for t in p["exclude_topics"]}
+        self._exclude: set[str] = {self._resolve(t) for t in p["exclude_topics"] if t}
         self._qos_depth: int = int(p["qos_depth"])
         self._subs: dict[str, tuple[Any, str, ReliabilityPolicy]] = {}
         self._waiting_logged: set[str] = set()
@@ -126,6 +128,10 @@ class RecorderNode(Node):
     def _declare_parameters(self) -> None:
         def desc(text: str, ptype: int, fr: tuple[float, float] | None = None,
                  ir: tuple[int, int] | None = None, read_only: bool = False) -> ParameterDescriptor:
+            if ptype == ParameterType.PARAMETER_STRING_ARRAY:
+                # Dynamically typed: an empty list override arrives as BYTE_ARRAY or unset and
+                # must not crash the node; _check enforces a list of strings instead.
+                return ParameterDescriptor(description=text + " (string array)", dynamic_typing=True)
             d = ParameterDescriptor(description=text, type=ptype, read_only=read_only)
             if fr is not None:
                 d.floating_point_range = [FloatingPointRange(from_value=fr[0], to_value=fr[1], step=0.0)]
@@ -160,12 +166,32 @@ class RecorderNode(Node):
         for name, (default, descriptor) in self._descriptors.items():
             self.declare_parameter(name, default, descriptor)
 
+    def _param_value(self, name: str) -> Any:
+        """The value; an empty array override (``topics:=[]``) leaves it unset and means []."""
+        try:
+            value = self.get_parameter(name).value
+        except ParameterUninitializedException:
+            return []
+        return self._as_topic_list(value) if name in ARRAY_PARAMETERS else value
+
+    @staticmethod
+    def _as_topic_list(value: Any) -> Any:
+        """[] for an empty/unset array of whatever type, else the value unchanged."""
+        if value is None or (isinstance(value, (bytes, list, tuple)) and len(value) == 0):
+            return []
+        return list(value) if isinstance(value, (list, tuple)) else value
+
     def _check(self, name: str, value: Any) -> str:
         """'' if the value is acceptable, else the reason."""
         if name == "compression" and value not in COMPRESSIONS:
             return f"compression must be one of {sorted(COMPRESSIONS)}, got {value!r}"
-        if name in ("topics", "exclude_topics"):
-            for topic in value or []:
+        if name in ARRAY_PARAMETERS:
+            value = self._as_topic_list(value)
+            if not isinstance(value, list) or not all(isinstance(t, str) for t in value):
+                return f"{name} must be a list of topic names, got {value!r}"
+            for topic in value:
+                if not topic:
+                    continue
                 try:
                     validate_full_topic_name(self._resolve(topic))
                 except Exception as exc:  # noqa: BLE001 - rclpy raises several types
@@ -194,13 +220,13 @@ class RecorderNode(Node):
         resync = False
         for param in params:
             if param.name == "topics":
-                self._topics_param = list(param.value or [])
+                self._topics_param = self._as_topic_list(param.value)
                 resync = True
             elif param.name == "all_topics":
                 self._all_topics = bool(param.value)
                 resync = True
             elif param.name == "exclude_topics":
-                self._exclude = {self._resolve(t) for t in param.value or []}
+                self._exclude = {self._resolve(t) for t in self._as_topic_list(param.value) if t}
                 resync = True
             elif param.name == "qos_depth":
                 self._qos_depth = int(param.value)  # for subscriptions created from now on
@@ -217,7 +243,7 @@ class RecorderNode(Node):
             self._sync_subscriptions()
 
     def _own_parameters(self) -> dict[str, Any]:
-        return {name: self.get_parameter(name).value for name in self._descriptors}
+        return {name: self._param_value(name) for name in self._descriptors}
 
     @staticmethod
     def _run_parameters_text(value: str) -> tuple[str, str]:
@@ -234,6 +260,8 @@ class RecorderNode(Node):
         """topic -> type name (None while unknown)."""
         wanted: dict[str, str | None] = {}
         for topic in self._topics_param:
+            if not topic:
+                continue
             name = self._resolve(topic)
             types = graph.get(name)
             wanted[name] = types[0] if types else PACKAGE_TOPICS.get(name)
