@@ -193,25 +193,28 @@ class _Candidate:
 
 
 def _weighted_axis(pts: np.ndarray, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
-    """Weighted total least squares line: centroid, unit direction, rms perpendicular distance."""
+    """Weighted total least squares line: centroid, unit direction, rms perpendicular distance
+    (principal axis of the 2x2 scatter matrix, in closed form)."""
     if w is None:
         c = pts.mean(axis=0)
         d = pts - c
-        cov = d.T @ d / len(pts)
+        sxx, syy, sxy = (d[:, 0] @ d[:, 0]) / len(pts), (d[:, 1] @ d[:, 1]) / len(pts), (d[:, 0] @ d[:, 1]) / len(pts)
     else:
         sw = w.sum()
-        c = (pts * w[:, None]).sum(axis=0) / sw
+        c = (w @ pts) / sw
         d = pts - c
-        cov = (d * w[:, None]).T @ d / sw
-    evals, evecs = np.linalg.eigh(cov)
-    return c, evecs[:, 1], math.sqrt(max(evals[0], 0.0))
+        wd0, wd1 = w * d[:, 0], w * d[:, 1]
+        sxx, syy, sxy = (wd0 @ d[:, 0]) / sw, (wd1 @ d[:, 1]) / sw, (wd0 @ d[:, 1]) / sw
+    angle = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    half_trace, root = 0.5 * (sxx + syy), math.hypot(0.5 * (sxx - syy), sxy)
+    return c, np.array([math.cos(angle), math.sin(angle)]), math.sqrt(max(half_trace - root, 0.0))
 
 
 def _support_and_extent(proj: np.ndarray, bin_px: float) -> tuple[float, float, float]:
-    """Length covered by points (distinct bins x bin size) and the extreme projections."""
+    """Length covered by points (occupied bins x bin size) and the extreme projections."""
     lo, hi = float(proj.min()), float(proj.max())
-    bins = np.unique(np.floor((proj - lo) / bin_px).astype(np.int64))
-    return len(bins) * bin_px, lo, hi
+    occupied = np.count_nonzero(np.bincount(((proj - lo) * (1.0 / bin_px)).astype(np.int64)))
+    return occupied * bin_px, lo, hi
 
 
 def _chord_length(centre: np.ndarray, direction: np.ndarray, box: tuple[float, float, float, float]) -> float:
@@ -349,8 +352,9 @@ class LineDetector:
 
         sizes = np.bincount(point_labels)
         min_area = cfg.min_length_px / scale  # a 1 px wide strip of the minimum length
-        order = [int(k) for k in np.argsort(-sizes) if k > 0 and sizes[k] >= min_area]
-        order = order[:cfg.max_candidates]
+        big = np.flatnonzero(sizes >= min_area)
+        big = big[big > 0]  # label 0 is the background
+        order = big[np.argsort(-sizes[big], kind="stable")][:cfg.max_candidates]
         half_band = 0.5 * cfg.tape_width_px + 1.0 * scale
         ideal = CameraIntrinsics(intr.width, intr.height, intr.fx, intr.fy, intr.cx, intr.cy)
         candidates = []
