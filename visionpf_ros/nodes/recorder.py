@@ -408,6 +408,11 @@ def main(args: list[str] | None = None) -> int:
     except (ValueError, FileExistsError) as exc:
         print(f"recorder: {exc}", file=sys.stderr)
         return 1
+    except Exception:  # noqa: BLE001
+        if rclpy.ok():
+            raise
+        # SIGINT shut the context down while the executor was building its wait set
+        # (rclpy raises RCLError then): still a requested, clean stop.
     finally:
         if node is not None:
             node.close()
