@@ -9,11 +9,9 @@ Everything is drawn from what the bags hold (see bagdata.py).
 from __future__ import annotations
 
 import argparse
-import math
-import os
 import sys
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Sequence
 
 import matplotlib
 
