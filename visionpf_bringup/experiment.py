@@ -32,7 +32,6 @@ from .system import LOG_LEVELS, InProcessSystem, config_file, default_params_fil
 IMAGE_TOPIC = "/camera/image_raw"
 
 
-
 @dataclass(frozen=True)
 class Case:
     name: str                       # folder name and metadata "case"
@@ -100,11 +99,12 @@ class CaseResult:
 
 
 def true_estimates(sim: Mapping[str, Any]) -> dict[str, float]:
-    """gamma and q1..q4 of the simulated robot and camera (what fig 6 compares against)."""
-    robot = RobotParams(float(sim.get("mass", 10.0)), float(sim.get("inertia", 1.0)),
-                        float(sim.get("half_track", 0.5)), float(sim.get("wheel_radius", 0.25)))
-    gamma = CameraMount(height=float(sim.get("camera_height", 1.0))).gamma
-    return Estimates.from_model(robot, gamma).as_dict()
+    """gamma and q1..q4 of the simulated robot and camera (what fig 6 compares against);
+    parameters the sim section leaves out take the core's (the paper's) defaults."""
+    robot = RobotParams(**{name: float(sim[name]) for name in
+                           ("mass", "inertia", "half_track", "wheel_radius") if name in sim})
+    mount = CameraMount(**({"height": float(sim["camera_height"])} if "camera_height" in sim else {}))
+    return Estimates.from_model(robot, mount.gamma).as_dict()
 
 
 def case_tree(base: paramfile.ParameterTree, case: Case, bag_dir: Path, duration: float,
