@@ -115,3 +115,15 @@ def test_torques_logged_on_a_wall_clock_are_realigned(tmp_path: Path) -> None:
     write_synthetic_bag(bag, "wall", duration=1.0, torque_log_offset_ns=1_797_000_000 * 10**9)
     run = load_run(bag)
     assert run.torques.t[0] == pytest.approx(0.0) and run.torques.t[-1] == pytest.approx(1.0)
+
+
+def test_plot_command_takes_a_results_folder(bags: dict[str, Path], tmp_path: Path) -> None:
+    import shutil
+
+    results = tmp_path / "results"
+    for name, bag in bags.items():
+        shutil.copytree(bag, results / "bags" / name)
+    assert plots.expand_bags([results]) == [results / "bags" / "fast", results / "bags" / "slow"]
+    assert plots.main([str(results), "-o", str(tmp_path / "out"), "--figures", "4"]) == 0
+    assert [p.name for p in (tmp_path / "out").glob("*.png")] == ["fig4_paths.png"]
+    assert "| slow |" in (tmp_path / "out" / "metrics.md").read_text()

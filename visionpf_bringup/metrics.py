@@ -129,6 +129,9 @@ def markdown_table(rows: Iterable[RunMetrics]) -> str:
             else:
                 cells.append(_format(v))
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", f"Settling: |rho| and |theta| below {SETTLING_TOLERANCE:g} from then to the end "
+              "(ground truth). IAE: integral of |rho| dt. Torques: both wheels' samples of "
+              "/wheel_torques. gamma, q1..q4: last estimates on /controller/state."]
     return "\n".join(lines) + "\n"
 
 

@@ -191,11 +191,24 @@ def unique_names(runs: Sequence[RunData]) -> None:
             run.name = f"{run.name} ({run.bag.name})"
 
 
+def expand_bags(paths: Sequence[Path]) -> list[Path]:
+    """A results folder of ``experiment`` (holding ``bags/<case>/``) stands for its bags."""
+    out: list[Path] = []
+    for path in paths:
+        nested = path / "bags"
+        if path.is_dir() and not any(path.glob("*.mcap")) and nested.is_dir():
+            out.extend(sorted(p for p in nested.iterdir() if p.is_dir() and any(p.glob("*.mcap"))))
+        else:
+            out.append(path)
+    return out
+
+
 def main(args: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="plot", description="Draw the paper's figures 4-7 (and the metrics table) from "
         "one or more bags written by the recorder.")
-    parser.add_argument("bags", nargs="+", type=Path, help="bag folders or .mcap files")
+    parser.add_argument("bags", nargs="+", type=Path,
+                        help="bag folders, .mcap files, or an experiment's results folder")
     parser.add_argument("--output", "-o", type=Path, default=Path("plots"),
                         help="folder for the PNG files and metrics (default: ./plots)")
     parser.add_argument("--figures", type=int, nargs="+", choices=sorted(FIGURES),
@@ -204,10 +217,11 @@ def main(args: Sequence[str] | None = None) -> int:
                         help="legend names, one per bag (default: the recorded case or folder name)")
     parser.add_argument("--no-metrics", action="store_true", help="skip metrics.md/metrics.csv")
     opts = parser.parse_args(args)
-    if opts.names is not None and len(opts.names) != len(opts.bags):
-        parser.error("--names needs one name per bag")
+    bags = expand_bags(opts.bags)
+    if opts.names is not None and len(opts.names) != len(bags):
+        parser.error(f"--names needs one name per bag ({len(bags)})")
     runs = []
-    for i, bag in enumerate(opts.bags):
+    for i, bag in enumerate(bags):
         if not bag.exists():
             parser.error(f"no such bag: {bag}")
         try:
