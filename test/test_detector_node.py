@@ -263,12 +263,17 @@ def test_debug_image_is_off_by_default_and_switchable(rig: Rig) -> None:
     assert dbg.header.stamp.sec == 3 and len(dbg.data) == 640 * 480 * 3
 
 
-def test_best_effort_image_subscription(ros_module_context) -> None:
+def test_best_effort_image_subscription(ros_module_context, monkeypatch) -> None:
+    monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
     r = Rig(ros_module_context, overrides=[Parameter("image_qos_reliability", value="best_effort")],
             image_reliability=ReliabilityPolicy.BEST_EFFORT)
     try:
-        out = r.send(image_msg(render(*pose_for_features(0.2, 0.3), encoding="rgb8"), "rgb8"))
-        assert abs(out.point.x - 0.2) * PX_PER_UNIT < 0.5
+        frame = image_msg(render(*pose_for_features(0.2, 0.3), encoding="rgb8"), "rgb8")
+        for _ in range(2):
+            out = r.send(frame)
+            assert abs(out.point.x - 0.2) * PX_PER_UNIT < 0.5
+        # 921.6 kB best-effort frames without the shared-memory profile: one hint, once.
+        assert sum("without a Fast DDS profile" in w for w in r.warnings) == 1
     finally:
         r.close()
 

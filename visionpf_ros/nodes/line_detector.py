@@ -9,6 +9,7 @@ Optional ``/line_detector/debug_image`` (bgr8). Detection lives in
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import fields
 from typing import Any
@@ -97,6 +98,8 @@ class LineDetectorNode(Node):
         self._info_key: tuple | None = None
         self._info_problem = f"no CameraInfo received on {INFO_TOPIC}"
         self._pending: Image | None = None  # an image that came before the first CameraInfo
+        self._reliability = reliability
+        self._transport_hint_given = False
         self._frames = 0
         self._found = 0
         self._busy_s = 0.0
@@ -230,6 +233,7 @@ class LineDetectorNode(Node):
         except ImageFormatError as exc:
             self._warn(f"image:{exc.kind}", f"{IMAGE_TOPIC}: unusable image: {exc}")
             return LineMeasurement.none(str(exc))
+        self._transport_hint(len(msg.data))
         if (msg.width, msg.height) != (intr.width, intr.height):
             reason = f"image {msg.width}x{msg.height} does not match CameraInfo {intr.width}x{intr.height}"
             self._warn("size", f"{IMAGE_TOPIC}: {reason}")
@@ -243,6 +247,18 @@ class LineDetectorNode(Node):
         if self._debug_pub is not None:
             self._publish_debug(msg, gray, result)
         return result
+
+    def _transport_hint(self, frame_bytes: int) -> None:
+        """Once: frames above Fast DDS's default 512 kB shared-memory segment, received best-effort
+        without a larger segment, are mostly lost across processes (docs/line_detector.md)."""
+        if self._transport_hint_given or frame_bytes <= 512 * 1024 or self._reliability != "best_effort":
+            return
+        self._transport_hint_given = True
+        if not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
+            self.get_logger().warning(
+                f"{frame_bytes / 1e3:.0f} kB frames received best-effort without a Fast DDS profile: across "
+                "processes most are lost; use image_qos_reliability:=reliable or "
+                "FASTRTPS_DEFAULT_PROFILES_FILE=<share>/visionpf_ros/config/fastdds_shm.xml")
 
     def _publish_debug(self, msg: Image, gray, result: LineMeasurement) -> None:
         x0, y0, x1, y1 = self._detector.config.roi_in(msg.width, msg.height)
