@@ -4,7 +4,8 @@ with and without config/fastdds_shm.xml (FASTRTPS_DEFAULT_PROFILES_FILE).
 
     ROS_DOMAIN_ID=12 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST .venv/bin/python bench/bench_image_transport.py
 
-Each case runs a publisher and a subscriber in two fresh processes (same QoS on both ends),
+Each case runs a publisher and a subscriber in two fresh processes (same QoS on both ends;
+"mixed": reliable publisher as sim_node's, best-effort subscriber),
 sends --frames 640x480 frames at --rate Hz stamped with the wall clock, and reports the
 fraction received and the one-way latency (receive time - stamp).
 """
@@ -22,8 +23,12 @@ REPO = Path(__file__).resolve().parent.parent
 PROFILE = REPO / "config" / "fastdds_shm.xml"
 
 
-def _qos(reliability: str, depth: int):
+def _qos(reliability: str, depth: int, role: str = "sub"):
+    """'mixed' = a reliable publisher (like sim_node) and a best-effort subscriber."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    if reliability == "mixed":
+        reliability = "reliable" if role == "pub" else "best_effort"
 
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliability == "reliable"
@@ -38,7 +43,7 @@ def run_publisher(args: argparse.Namespace) -> None:
     rclpy.init()
     try:
         node = rclpy.create_node("bench_image_pub")
-        pub = node.create_publisher(Image, "/bench/image_raw", _qos(args.qos, args.depth))
+        pub = node.create_publisher(Image, "/bench/image_raw", _qos(args.qos, args.depth, "pub"))
         channels = 1 if args.encoding == "mono8" else 3
         rng = np.random.default_rng(0)
         frame = rng.integers(0, 256, (480, 640 * channels), dtype=np.uint8).tobytes()
@@ -134,7 +139,7 @@ def main() -> int:
     print(f"{'encoding':8} {'qos':11} {'profile':8} {'received':>9} {'complete':>9} {'median ms':>10} {'p99 ms':>8}")
     for profile in (False, True):
         for encoding in ("mono8", "rgb8"):
-            for qos in ("best_effort", "reliable"):
+            for qos in ("best_effort", "mixed", "reliable"):
                 r = run_case(encoding, qos, profile, args.frames, args.rate, args.depth)
                 med = f"{r['median_ms']:.2f}" if r["median_ms"] is not None else "-"
                 p99 = f"{r['p99_ms']:.2f}" if r["p99_ms"] is not None else "-"
