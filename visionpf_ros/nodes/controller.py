@@ -13,12 +13,16 @@ Topics and parameters: docs/controller.md.
 """
 from __future__ import annotations
 
+import argparse
 import math
+import sys
 from dataclasses import dataclass
 from typing import Any, Sequence
 
 import rclpy
+import rclpy.exceptions
 import rclpy.executors
+import rclpy.logging
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, TwistStamped
 from nav_msgs.msg import Odometry
@@ -26,6 +30,7 @@ from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, Paramet
                                 SetParametersResult)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -434,11 +439,34 @@ class ControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
+    """``controller [--executor single|events] --ros-args ...``: events selects
+    rclpy.experimental.EventsExecutor (lower timer jitter and CPU, bench/bench_controller.py)."""
+    argv = list(sys.argv if args is None else args)
+    parser = argparse.ArgumentParser(prog="controller", description=__doc__.splitlines()[0])
+    parser.add_argument("--executor", choices=("single", "events"), default="single",
+                        help="executor to spin the node in (default: SingleThreadedExecutor)")
+    options = parser.parse_args(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
     node = None
     try:
-        node = ControllerNode()
-        rclpy.spin(node)
+        try:
+            node = ControllerNode()
+        except (ValueError, rclpy.exceptions.InvalidParameterValueException,
+                rclpy.exceptions.InvalidParameterTypeException) as exc:
+            rclpy.logging.get_logger(NODE_NAME).error(f"bad parameters: {exc}")
+            return 1
+        if options.executor == "events":
+            if node.get_parameter("use_sim_time").value:
+                # seen with rclpy 7.1.6: on sim time it spins a core at 100 % and ignores SIGINT
+                node.get_logger().error("--executor events needs use_sim_time false")
+                return 1
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor()
+        else:
+            executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
