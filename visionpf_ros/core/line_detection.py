@@ -29,7 +29,7 @@ No rclpy here: the node converts messages and calls :class:`LineDetector`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import Sequence
 
 import cv2
