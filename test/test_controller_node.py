@@ -298,3 +298,13 @@ def test_paper_yaml_loads(rig) -> None:
     assert cfg.gains.approach.theta_a == pytest.approx(math.pi / 4)
     assert node.profile.v_d == 0.5 and cfg.torque_limit == 20.0
     assert node.settings.control_period == 0.01
+
+
+def test_saturated_torques_freeze_adaptation(rig) -> None:
+    executor, driver, make = rig
+    node = make(torque_limit=0.01)
+    run_ticks(executor, driver, node, 10, 20, rho=1.0, theta=0.7)
+    s = driver.states[-1]
+    assert s["active"] == 1.0 and s["saturated"] == 1.0 and s["adapting"] == 0.0
+    assert max(abs(x) for x in driver.torques[-1]) == pytest.approx(0.01)
+    assert node.controller.estimates == node.controller.config.initial_estimates
