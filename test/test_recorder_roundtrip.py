@@ -293,3 +293,26 @@ def test_all_topics_discovers_and_live_topic_changes(tmp_path):
     assert got == [("/recorder_test/discovered", "std_msgs/msg/String", f"hello {i}") for i in range(5)]
     names = {t["topic_metadata"]["name"] for t in load_metadata_file(tmp_path / "discovered")["topics_with_message_count"]}
     assert "/rosout" not in names and "/parameter_events" not in names
+
+
+def test_rclpy_shutdown_closes_the_bag(tmp_path):
+    """Shutting the context down (what a composed system does last) finishes the bag."""
+    context = new_context()
+    executor = SingleThreadedExecutor(context=context)
+    recorder = RecorderNode(context=context, parameter_overrides=[
+        Parameter("bag_dir", value=str(tmp_path / "shutdown")), Parameter("topics", value=["/wheel_torques"])])
+    talker = rclpy.create_node("recorder_shutdown_talker", context=context)
+    pub = talker.create_publisher(Float64MultiArray, "/wheel_torques", 10)
+    executor.add_node(recorder)
+    executor.add_node(talker)
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() >= 1, timeout=10.0)
+        for i in range(3):
+            pub.publish(Float64MultiArray(data=[float(i)]))
+        assert spin_until(executor, lambda: recorder.writer.messages_received >= 3, timeout=10.0)
+    finally:
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)  # no explicit close() or destroy_node()
+    scan = scan_bag(tmp_path / "shutdown")
+    assert scan.complete and scan.counts == {"/wheel_torques": 3}
+    assert load_metadata_file(tmp_path / "shutdown")["message_count"] == 3

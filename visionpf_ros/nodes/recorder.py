@@ -119,7 +119,8 @@ class RecorderNode(Node):
         self._wall_clock = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(p["discovery_period"], self._sync_subscriptions,
                                                   clock=self._wall_clock)
-        self.context.on_shutdown(self.close)
+        self._context_down = False
+        self.context.on_shutdown(self._on_context_shutdown)
         self._sync_subscriptions()
         self.get_logger().info(f"recording into {self.writer.mcap_path.resolve()} "
                                f"({p['compression']}, chunks of {p['chunk_size']} B)")
@@ -380,9 +381,14 @@ class RecorderNode(Node):
         if self.messages_lost:
             self._log("warning", f"middleware reported lost messages: {self.messages_lost}")
 
+    def _on_context_shutdown(self) -> None:
+        # Runs inside Context.shutdown() with the context's lock held: no context.ok() here.
+        self._context_down = True
+        self.close()
+
     def _log(self, level: str, text: str) -> None:
         try:
-            if not self.context.ok():  # rosout is gone after shutdown: stderr instead
+            if self._context_down or not self.context.ok():  # rosout is gone: stderr instead
                 raise RuntimeError("context shut down")
             getattr(self.get_logger(), level)(text)
         except Exception:  # noqa: BLE001 - logging may be gone after shutdown
