@@ -111,7 +111,10 @@ def test_sigkill_loses_at_most_the_last_chunk(tmp_path, talker):
         assert reader.message_count == len(values)
         assert [c.msgtype for c in reader.connections] == ["std_msgs/msg/Float64MultiArray"]
     with open(bag_dir / "killed_0.mcap", "rb") as f:
-        assert make_reader(f).get_summary().statistics.message_count == len(values)
+        reader = make_reader(f)
+        assert reader.get_summary().statistics.message_count == len(values)
+        names = [m.name for m in reader.iter_metadata()]
+    assert names.count("visionpf_ros.run") == 1 and names.count("rosbag2") == 1
 
 
 def test_sigint_closes_the_bag_cleanly(tmp_path, talker):

@@ -216,13 +216,16 @@ def recover_bag(bag_dir: str | os.PathLike[str], rewrite_mcap: bool = True) -> S
     if not scan.complete and rewrite_mcap:
         backup = path.with_name(path.name + ".truncated")
         os.replace(path, backup)
-        _rewrite(backup, path)
+        # Like a cleanly closed bag, the file carries its rosbag2 metadata (ros2 bag reads the
+        # QoS format version from it).
+        info = metadata_from_scan(scan)["rosbag2_bagfile_information"]
+        _rewrite(backup, path, {"serialized_metadata": bag_metadata.dump_metadata(info)})
         scan = scan_bag(path)
     bag_metadata.write_metadata_file(bag_dir, metadata_from_scan(scan))
     return scan
 
 
-def _rewrite(src: Path, dst: Path) -> None:
+def _rewrite(src: Path, dst: Path, rosbag2_record: dict[str, str] | None = None) -> None:
     """Copy every readable record of ``src`` into a new, complete MCAP file ``dst``."""
     result = ScanResult(src, complete=False)
     schema_ids: dict[int, int] = {}
@@ -252,4 +255,6 @@ def _rewrite(src: Path, dst: Path) -> None:
                 writer.add_metadata(record.name, dict(record.metadata))
         if writer is None:
             raise ValueError(f"{src} holds no readable MCAP header")
+        if rosbag2_record is not None and not any(m.name == "rosbag2" for m in result.metadata):
+            writer.add_metadata("rosbag2", rosbag2_record)
         writer.finish()
