@@ -256,12 +256,17 @@ def test_invalid_compression_is_a_clear_error(tmp_path):
         rclpy.try_shutdown(context=context)
 
 
-def test_all_topics_discovers_and_live_topic_changes(tmp_path):
-    """all_topics picks up a topic of unknown type from the graph; a live change drops it again."""
+@pytest.mark.parametrize("executor_kind", ["single", "events"])
+def test_all_topics_discovers_and_live_topic_changes(tmp_path, executor_kind):
+    """all_topics picks up a topic of unknown type from the graph; a live change drops it again.
+
+    Also under rclpy's EventsExecutor, which the bring-up uses by default.
+    """
+    from rclpy.experimental.events_executor import EventsExecutor
     from std_msgs.msg import String
 
     context = new_context()
-    executor = SingleThreadedExecutor(context=context)
+    executor = (EventsExecutor if executor_kind == "events" else SingleThreadedExecutor)(context=context)
     recorder = RecorderNode(context=context, parameter_overrides=[
         Parameter("bag_dir", value=str(tmp_path / "discovered")),
         Parameter("topics", Parameter.Type.STRING_ARRAY, []),

@@ -21,7 +21,8 @@ import yaml
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterUninitializedException
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterUninitializedException)
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -87,7 +88,7 @@ class RecorderNode(Node):
         p = {name: self._param_value(name) for name in self._descriptors}
         problems = [reason for name, value in p.items() if (reason := self._check(name, value))]
         if problems:
-            raise ValueError("recorder: invalid parameters: " + "; ".join(problems))
+            raise ValueError("invalid parameters: " + "; ".join(problems))
         self._topics_param: list[str] = list(p["topics"])
         self._all_topics: bool = bool(p["all_topics"])
         self._exclude: set[str] = {self._resolve(t) for t in p["exclude_topics"] if t}
@@ -411,8 +412,8 @@ def main(args: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, FileExistsError) as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
+    except (ValueError, FileExistsError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
+        print(f"recorder: {exc}", file=sys.stderr)  # bad configuration: say why, no traceback
         return 1
     except Exception:  # noqa: BLE001
         if rclpy.ok():

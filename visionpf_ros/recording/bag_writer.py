@@ -418,8 +418,9 @@ class BagWriter:
     def _finish(self) -> None:
         meta = self._metadata(self._counts, self._start_ns, self._end_ns)
         # rosbag2_storage_mcap stores the bag metadata in the file too, so it stands alone.
-        self._mcap.add_metadata("rosbag2", {"serialized_metadata": bag_metadata.dump_metadata(
-            meta["rosbag2_bagfile_information"])})
+        self._mcap.add_metadata("rosbag2", {
+            "serialized_metadata": bag_metadata.dump_metadata(meta["rosbag2_bagfile_information"]),
+            "ROS_DISTRO": "jazzy"})
         self._mcap.finish()
         if self._fsync:
             self._stream.fsync()
