@@ -321,3 +321,37 @@ def test_rclpy_shutdown_closes_the_bag(tmp_path):
     scan = scan_bag(tmp_path / "shutdown")
     assert scan.complete and scan.counts == {"/wheel_torques": 3}
     assert load_metadata_file(tmp_path / "shutdown")["message_count"] == 3
+
+
+def test_best_effort_publisher_is_recorded(tmp_path):
+    """A package topic is subscribed reliable up front; a best-effort publisher makes the
+    recorder re-subscribe best effort (a reliable reader never matches it)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo
+
+    context = new_context()
+    executor = SingleThreadedExecutor(context=context)
+    recorder = RecorderNode(context=context, parameter_overrides=[
+        Parameter("bag_dir", value=str(tmp_path / "be")), Parameter("topics", value=["/camera/camera_info"]),
+        Parameter("discovery_period", value=0.1)])
+    talker = rclpy.create_node("recorder_be_talker", context=context)
+    pub = talker.create_publisher(CameraInfo, "/camera/camera_info",
+                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    executor.add_node(recorder)
+    executor.add_node(talker)
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() >= 1, timeout=10.0)
+        spin_until(executor, lambda: False, timeout=0.3)  # let the match settle on both sides
+        for i in range(5):
+            pub.publish(CameraInfo(width=640 + i, height=480))
+            spin_until(executor, lambda: False, timeout=0.02)
+        assert spin_until(executor, lambda: recorder.writer.messages_received >= 5, timeout=10.0)
+        recorder.close()
+    finally:
+        executor.shutdown()
+        recorder.destroy_node()
+        talker.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert [m.msg.width for m in read_bag(tmp_path / "be")] == [640, 641, 642, 643, 644]
+    topic = load_metadata_file(tmp_path / "be")["topics_with_message_count"][0]["topic_metadata"]
+    assert topic["offered_qos_profiles"][0]["reliability"] == "best_effort"
