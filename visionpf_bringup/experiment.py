@@ -2,7 +2,7 @@
 ROS system, recorded to MCAP and plotted, from one command.
 
 For each case, sim_node (lockstep sim time), line_detector, controller and recorder run in this
-process on one SingleThreadedExecutor, exchanging real messages; the recorder writes
+process on one EventsExecutor, exchanging real messages; the recorder writes
 ``<output>/bags/<case>/``. Afterwards the figures 4-7 and the metrics table are built from
 the bags alone. See docs/experiment.md.
 

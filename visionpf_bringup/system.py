@@ -2,7 +2,8 @@
 
 Two ways without launch_ros (which is not on PyPI):
 
-- ``bringup --in-process``: the four node classes in one process, one SingleThreadedExecutor,
+- ``bringup --in-process``: the four node classes in one process, one executor (rclpy's
+  EventsExecutor by default, ``--executor single`` for the SingleThreadedExecutor),
   each constructed with its parameters from one YAML file (the same file
   ``ros2 launch visionpf_ros paper.launch.py`` uses).
 - ``bringup --processes``: one process per node (``python -c 'from <module> import main' --ros-args
@@ -14,6 +15,7 @@ ends (in-process: the simulator's ``finished`` flag; processes: any child exitin
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import signal
@@ -118,18 +120,39 @@ def set_log_level(names: Iterable[str], level: str) -> None:
         set_logger_level(name, severity)
 
 
+EXECUTORS = ("events", "single")
+# rclpy's EventsExecutor dispatches callbacks without rebuilding a wait set each time: about
+# 2-6x faster lockstep than the SingleThreadedExecutor here (bench/bench_sim.py, experiment).
+DEFAULT_EXECUTOR = "events"
+
+
+def make_executor(kind: str, context: Any) -> Any:
+    """An executor on ``context``: "events" (rclpy.experimental.EventsExecutor) or "single"."""
+    if kind == "events":
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        # it calls faulthandler.enable() on sys.stderr, which fails where stderr is
+        # captured without a file descriptor (pytest, some IDEs)
+        with contextlib.redirect_stderr(sys.__stderr__):
+            return EventsExecutor(context=context)
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
+
+
 class InProcessSystem:
-    """The nodes in one process on their own rclpy Context and one SingleThreadedExecutor.
+    """The nodes in one process on their own rclpy Context and one executor.
 
     Use as a context manager; ``spin_until`` drives the executor.
     """
 
     def __init__(self, tree: paramfile.ParameterTree, names: Iterable[str] = ALL_NODES,
                  context: Any = None, install_signal_handlers: bool = False,
-                 log_level: str | None = None) -> None:
+                 log_level: str | None = None, executor: str = DEFAULT_EXECUTOR) -> None:
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
 
         self._owns_context = context is None
         self.context = Context() if context is None else context
@@ -142,7 +165,7 @@ class InProcessSystem:
             set_log_level(names, log_level)
         try:
             self.nodes = create_nodes(self.context, tree, names)
-            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor = make_executor(executor, self.context)
             for node in self.nodes.values():
                 self.executor.add_node(node)
         except BaseException:
@@ -189,7 +212,7 @@ class InProcessSystem:
 
 def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]],
                    names: Sequence[str], duration: float | None,
-                   log_level: str | None = None) -> int:
+                   log_level: str | None = None, executor: str = DEFAULT_EXECUTOR) -> int:
     tree = paramfile.merge_trees(paramfile.load_parameter_file(params_file), overrides)
     stop = {"signal": None}
 
@@ -198,7 +221,7 @@ def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]]
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with InProcessSystem(tree, names, log_level=log_level) as system:
+        with InProcessSystem(tree, names, log_level=log_level, executor=executor) as system:
             sim = system.nodes.get("sim_node")
             print(f"bringup: {', '.join(system.nodes)} running in one process "
                   f"(parameters {params_file}); Ctrl-C stops", file=sys.stderr, flush=True)
@@ -389,7 +412,7 @@ def build_arg_parser() -> argparse.ArgumentParser:
         "with one parameter file (what launch/paper.launch.py does on a ROS install).")
     how = parser.add_mutually_exclusive_group()
     how.add_argument("--in-process", dest="mode", action="store_const", const="in-process",
-                     help="all nodes in this process, one single-threaded executor (default)")
+                     help="all nodes in this process, one executor (default)")
     how.add_argument("--processes", dest="mode", action="store_const", const="processes",
                      help="one process per node; SIGINT is forwarded to each")
     parser.set_defaults(mode="in-process")
@@ -405,6 +428,8 @@ def build_arg_parser() -> argparse.ArgumentParser:
                         help="stop after this many wall seconds")
     parser.add_argument("--log-level", choices=LOG_LEVELS, default=None,
                         help="log level of the nodes (default: info)")
+    parser.add_argument("--executor", choices=EXECUTORS, default=DEFAULT_EXECUTOR,
+                        help="--in-process: rclpy executor (default events: EventsExecutor)")
     parser.add_argument("--log-dir", type=Path, default=None,
                         help="--processes: write each node's output to <dir>/<node>.log")
     return parser
@@ -425,7 +450,8 @@ def main(args: Sequence[str] | None = None) -> int:
     if opts.mode == "processes":
         return run_processes(params_file, overrides, opts.nodes, opts.duration, opts.log_dir,
                              opts.log_level)
-    return run_in_process(params_file, overrides, opts.nodes, opts.duration, opts.log_level)
+    return run_in_process(params_file, overrides, opts.nodes, opts.duration, opts.log_level,
+                          opts.executor)
 
 
 if __name__ == "__main__":
