@@ -594,3 +594,7 @@ def main(args: Optional[list[str]] = None) -> int:
     finally:
         rclpy.try_shutdown()
     return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
