@@ -107,3 +107,9 @@ def test_non_finite_inputs_raise_value_error(bad):
 def test_invalid_parameters_raise_value_error(make):
     with pytest.raises(ValueError):
         make()
+
+
+def test_huge_finite_inputs_raise_value_error_not_overflow():
+    ctl = PathFollowingController(ControllerConfig())
+    with pytest.raises(ValueError):
+        ctl.step(0.5, 0.5, 1e200, 1e200, REF, 0.01)

@@ -134,9 +134,29 @@ class PathFollowingController:
         onto the bounds). Adaptation is frozen when ``adapt`` is False or torques saturate."""
         require_positive(dt=dt)
         meas = Measurement(rho, theta, v, w)
+        try:
+            err, w_cmd, z2, z3, u_com, u_dif, rates = self._apply_law(meas, ref)
+        except ArithmeticError as exc:  # overflow on huge but finite inputs
+            raise ValueError(f"control law failed for {meas}: {exc}") from exc
         cfg = self._config
-        est = self._estimates
-        mode = cfg.mode
+        tau_left, tau_right, saturated = saturate_torques(u_com, u_dif, cfg.torque_limit)
+        adapted = adapt and not saturated and any(r != 0.0 for r in rates)
+        if adapted:
+            self._estimates = self._integrate(self._estimates, rates, dt)
+        state = {
+            "rho": rho, "theta": theta, "v": v, "w": w, "v_d": ref.v_d,
+            "delta": err.delta, "e": err.e, "z2": z2, "z3": z3, "w_cmd": w_cmd,
+            "u_com": u_com, "u_dif": u_dif, "tau_left": tau_left, "tau_right": tau_right,
+            "lyapunov": lyapunov_tracking(err.e, z2, z3),
+            **self._estimates.as_dict(),
+            "saturated": float(saturated), "adapting": float(adapted),
+        }
+        return ControlOutput(tau_left, tau_right, w_cmd, saturated, adapted, state)
+
+    def _apply_law(self, meas: Measurement, ref: Reference):
+        """(path error, w_cmd, z2, z3, u_com, u_dif, estimate rates) of the configured mode."""
+        v, w = meas.v, meas.w
+        cfg, est, mode = self._config, self._estimates, self._config.mode
         rates = (0.0,) * 5
         if mode in (Mode.KINEMATIC, Mode.KINEMATIC_ADAPTIVE):
             if mode is Mode.KINEMATIC:
@@ -159,19 +179,7 @@ class PathFollowingController:
             err, w_cmd, z2, z3 = ada.error, ada.w_r, ada.z2, ada.z3
             u_com, u_dif = ada.u_com, ada.u_dif
             rates = ada.rates
-        tau_left, tau_right, saturated = saturate_torques(u_com, u_dif, cfg.torque_limit)
-        adapted = adapt and not saturated and any(r != 0.0 for r in rates)
-        if adapted:
-            self._estimates = self._integrate(est, rates, dt)
-        state = {
-            "rho": rho, "theta": theta, "v": v, "w": w, "v_d": ref.v_d,
-            "delta": err.delta, "e": err.e, "z2": z2, "z3": z3, "w_cmd": w_cmd,
-            "u_com": u_com, "u_dif": u_dif, "tau_left": tau_left, "tau_right": tau_right,
-            "lyapunov": lyapunov_tracking(err.e, z2, z3),
-            **self._estimates.as_dict(),
-            "saturated": float(saturated), "adapting": float(adapted),
-        }
-        return ControlOutput(tau_left, tau_right, w_cmd, saturated, adapted, state)
+        return err, w_cmd, z2, z3, u_com, u_dif, rates
 
     def _integrate(self, est: Estimates, rates: tuple[float, ...], dt: float) -> Estimates:
         values = []
