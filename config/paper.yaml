@@ -65,6 +65,7 @@ line_detector:
     # Tape: 0.05 m wide, dark on a light floor, seen from 1 m with f = 160 px -> 8 px.
     polarity: dark
     tape_width_px: 8.0
+    color_channel: gray        # colour images: gray (luma), red, green or blue
     # Processing: half resolution (pyrDown), then a Gaussian against sensor noise.
     downsample: 1
     smoothing_sigma: 1.0

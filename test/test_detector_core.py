@@ -67,6 +67,24 @@ def test_colour_frames_give_the_same_line_as_mono() -> None:
     assert abs(colour.rho - mono.rho) * PX_PER_UNIT < 0.3 and math.degrees(abs(colour.theta - mono.theta)) < 0.1
 
 
+def test_coloured_tape_stands_out_in_its_channel() -> None:
+    # Orange tape on a grey floor: luma 153 vs 170 (too faint), blue channel 40 vs 170.
+    pose = pose_for_features(0.4, -0.6)
+    look = dict(tape_color_rgb=(220.0, 140.0, 40.0), floor_color_rgb=(170.0, 170.0, 170.0))
+    frame = render(*pose, "default", encoding="rgb8", **look)
+    det = LineDetector(DetectorConfig(forward_direction=-0.6))
+    blue = det.process(image_to_gray(frame.tobytes(), 640, 480, 1920, "rgb8", channel="blue"), PAPER_INTRINSICS)
+    assert blue.found
+    rho_px, theta_deg = errors(blue, *pose)
+    assert rho_px < 0.5 and theta_deg < 0.1
+    luma = det.process(image_to_gray(frame.tobytes(), 640, 480, 1920, "rgb8"), PAPER_INTRINSICS)
+    assert not luma.found or luma.confidence < blue.confidence
+    bgr = frame[..., ::-1].copy()
+    assert np.array_equal(image_to_gray(bgr.tobytes(), 640, 480, 1920, "bgr8", channel="blue"), frame[..., 2])
+    with pytest.raises(ValueError, match="channel"):
+        image_to_gray(frame.tobytes(), 640, 480, 1920, "rgb8", channel="hue")
+
+
 # ---------------------------------------------------------------------------------- no line
 def test_floor_without_tape_is_no_line() -> None:
     far = GroundLine(0.0, 50.0, 0.0)  # 50 m away: out of view

@@ -224,7 +224,7 @@ def set_params(node: Node, **values):
 
 
 def test_parameter_validation_rejects_with_a_reason(rig: Rig) -> None:
-    cases = {"polarity": "grey", "min_confidence": 1.5, "downsample": 7, "tape_width_px": 0.0,
+    cases = {"polarity": "grey", "color_channel": "hue", "min_confidence": 1.5, "downsample": 7, "tape_width_px": 0.0,
              "image_qos_reliability": "best_effort", "image_qos_depth": 3}
     for name, value in cases.items():
         before = rig.node.get_parameter(name).value
@@ -246,6 +246,15 @@ def test_valid_parameter_changes_take_effect_without_restart(rig: Rig) -> None:
     assert all(r.successful for r in set_params(rig.node, polarity="dark", forward_direction=math.pi))
     out = rig.send(img)
     assert angle_error(out.point.y, math.pi) < 0.01
+
+
+def test_color_channel_parameter_selects_the_channel(rig: Rig) -> None:
+    pose = pose_for_features(0.4, -0.6)
+    look = dict(tape_color_rgb=(220.0, 140.0, 40.0), floor_color_rgb=(170.0, 170.0, 170.0))
+    frame = image_msg(render(*pose, "default", encoding="bgr8", **look), "bgr8")
+    assert all(r.successful for r in set_params(rig.node, color_channel="blue"))
+    out = rig.send(frame)
+    assert abs(out.point.x - 0.4) * PX_PER_UNIT < 0.5 and math.degrees(angle_error(out.point.y, -0.6)) < 0.1
 
 
 def test_debug_image_is_off_by_default_and_switchable(rig: Rig) -> None:

@@ -53,6 +53,7 @@ _BAYER_TO_GRAY = {
     "bayer_gbrg8": cv2.COLOR_BayerGR2GRAY, "bayer_grbg8": cv2.COLOR_BayerGB2GRAY,
 }
 SUPPORTED_ENCODINGS = tuple(_ENCODINGS)
+CHANNELS = ("gray", "red", "green", "blue")
 
 
 class ImageFormatError(ValueError):
@@ -64,11 +65,15 @@ class ImageFormatError(ValueError):
 
 
 def image_to_gray(data, width: int, height: int, step: int, encoding: str,
-                  is_bigendian: bool = False) -> np.ndarray:
+                  is_bigendian: bool = False, channel: str = "gray") -> np.ndarray:
     """8-bit grey H x W view/copy of a sensor_msgs/Image-like buffer, honouring ``step``.
 
+    ``channel`` (colour encodings only): "gray" = luma, or one of "red", "green", "blue" (a
+    coloured tape whose luma is close to the floor's stands out in one channel).
     Raises ImageFormatError with the reason when the buffer does not describe an image.
     """
+    if channel not in CHANNELS:
+        raise ValueError(f"channel must be one of {CHANNELS}, got {channel!r}")
     if width <= 0 or height <= 0:
         raise ImageFormatError(f"zero-sized image ({width}x{height})", "size")
     if encoding not in _ENCODINGS:
@@ -95,6 +100,9 @@ def image_to_gray(data, width: int, height: int, step: int, encoding: str,
             return cv2.cvtColor(np.ascontiguousarray(rows), _BAYER_TO_GRAY[encoding])
         return rows
     img = rows.reshape(height, width, channels)
+    if channel != "gray":
+        order = "rgb" if encoding.startswith("rgb") else "bgr"
+        return cv2.extractChannel(img, order.index(channel[0]))
     code = {"bgr8": cv2.COLOR_BGR2GRAY, "8UC3": cv2.COLOR_BGR2GRAY, "rgb8": cv2.COLOR_RGB2GRAY,
             "bgra8": cv2.COLOR_BGRA2GRAY, "rgba8": cv2.COLOR_RGBA2GRAY}[encoding]
     return cv2.cvtColor(img, code)

@@ -25,7 +25,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 
 from visionpf_ros.core.camera import CameraIntrinsics
-from visionpf_ros.core.line_detection import (POLARITIES, DetectorConfig,
+from visionpf_ros.core.line_detection import (CHANNELS, POLARITIES, DetectorConfig,
                                               ImageFormatError, LineDetector, LineMeasurement,
                                               draw_detection, image_to_gray)
 
@@ -81,6 +81,8 @@ class LineDetectorNode(Node):
         self._last_warn: dict[str, float] = {}
         for name, (default, description, rng) in _DETECTOR_PARAMS.items():
             self._declare(name, default, description, rng)
+        self._declare("color_channel", "gray", "colour images: 'gray' (luma) or the 'red', 'green' or 'blue' "
+                      "channel, for a coloured tape whose luma is close to the floor's", None)
         self._declare("publish_debug_image", False, f"publish {DEBUG_TOPIC} (bgr8, line drawn on the frame)", None)
         self._declare("image_qos_reliability", "reliable",
                       "image subscription reliability: 'reliable' or 'best_effort' (read-only; best_effort also "
@@ -88,6 +90,9 @@ class LineDetectorNode(Node):
                       None, read_only=True)
         self._declare("image_qos_depth", 5, "image subscription queue depth (read-only)", (1, 100), read_only=True)
 
+        if self.get_parameter("color_channel").value not in CHANNELS:
+            raise ValueError(f"color_channel must be one of {CHANNELS}, got {self.get_parameter('color_channel').value!r}")
+        self._channel: str = self.get_parameter("color_channel").value
         reliability = self.get_parameter("image_qos_reliability").value
         if reliability not in ("reliable", "best_effort"):
             raise ValueError(f"image_qos_reliability must be 'reliable' or 'best_effort', got {reliability!r}")
@@ -148,11 +153,14 @@ class LineDetectorNode(Node):
         changes = {p.name: p.value for p in params}
         if "polarity" in changes and changes["polarity"] not in POLARITIES:
             return SetParametersResult(successful=False, reason=f"polarity must be one of {POLARITIES}")
+        if "color_channel" in changes and changes["color_channel"] not in CHANNELS:
+            return SetParametersResult(successful=False, reason=f"color_channel must be one of {CHANNELS}")
         try:
             config = self._config_from({k: v for k, v in changes.items() if k in _DETECTOR_PARAMS})
         except (ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self._detector.config = config
+        self._channel = changes.get("color_channel", self._channel)
         if "publish_debug_image" in changes:
             if changes["publish_debug_image"] and self._debug_pub is None:
                 self._debug_pub = self.create_publisher(Image, DEBUG_TOPIC, QoSProfile(depth=2))
@@ -229,7 +237,8 @@ class LineDetectorNode(Node):
             self._warn("info", f"dropping frame: {self._info_problem}")
             return LineMeasurement.none(self._info_problem)
         try:
-            gray = image_to_gray(msg.data, msg.width, msg.height, msg.step, msg.encoding, bool(msg.is_bigendian))
+            gray = image_to_gray(msg.data, msg.width, msg.height, msg.step, msg.encoding, bool(msg.is_bigendian),
+                                 self._channel)
         except ImageFormatError as exc:
             self._warn(f"image:{exc.kind}", f"{IMAGE_TOPIC}: unusable image: {exc}")
             return LineMeasurement.none(str(exc))
