@@ -109,14 +109,25 @@ def create_nodes(context: Any, tree: paramfile.ParameterTree,
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
 
 
-def set_log_level(names: Iterable[str], level: str) -> None:
-    """Set the rcutils log level of the named nodes' loggers (before they are created)."""
-    from rclpy.logging import LoggingSeverity, set_logger_level
+def set_log_level(names: Iterable[str], level: str) -> dict[str, Any]:
+    """Set the rcutils log level of the named nodes' loggers (before they are created).
+    Levels are process-global: returns the previous ones for :func:`restore_log_levels`."""
+    from rclpy.logging import LoggingSeverity, get_logger_level, set_logger_level
 
     severity = {"debug": LoggingSeverity.DEBUG, "info": LoggingSeverity.INFO,
                 "warn": LoggingSeverity.WARN, "error": LoggingSeverity.ERROR,
                 "fatal": LoggingSeverity.FATAL}[level]
+    previous = {}
     for name in names:
+        previous[name] = get_logger_level(name)
+        set_logger_level(name, severity)
+    return previous
+
+
+def restore_log_levels(previous: Mapping[str, Any]) -> None:
+    from rclpy.logging import set_logger_level
+
+    for name, severity in previous.items():
         set_logger_level(name, severity)
 
 
@@ -161,8 +172,7 @@ class InProcessSystem:
                        signal_handler_options=(None if install_signal_handlers
                                                else rclpy.signals.SignalHandlerOptions.NO))
         names = list(names)
-        if log_level is not None:
-            set_log_level(names, log_level)
+        self._previous_log_levels = {} if log_level is None else set_log_level(names, log_level)
         try:
             self.nodes = create_nodes(self.context, tree, names)
             self.executor = make_executor(executor, self.context)
@@ -171,6 +181,7 @@ class InProcessSystem:
         except BaseException:
             if self._owns_context:
                 rclpy.try_shutdown(context=self.context)
+            restore_log_levels(self._previous_log_levels)
             raise
 
     def add_node(self, node: Any) -> None:
@@ -202,6 +213,7 @@ class InProcessSystem:
             node.destroy_node()
         if self._owns_context:
             rclpy.try_shutdown(context=self.context)
+        restore_log_levels(self._previous_log_levels)
 
     def __enter__(self) -> "InProcessSystem":
         return self
