@@ -71,6 +71,7 @@ line_detector:
     smoothing_sigma: 1.0
     background_kernel_factor: 3.0
     normalize_illumination: true
+    line_filter: false         # true: oriented line filters for heavily textured floors (+1.2 ms)
     threshold: 0.0             # 0 = automatic: max(Otsu, median + noise_factor * sigma, min_contrast)
     noise_factor: 4.0
     min_contrast: 8.0

@@ -85,6 +85,22 @@ def test_coloured_tape_stands_out_in_its_channel() -> None:
         image_to_gray(frame.tobytes(), 640, 480, 1920, "rgb8", channel="hue")
 
 
+def test_line_filter_finds_the_tape_on_a_heavily_textured_floor() -> None:
+    rng = np.random.default_rng(21)
+    for _ in range(4):
+        pose = pose_with_features(rng)
+        img = render(*pose, "default", floor_contrast=70.0)
+        theta = true_features(*pose)[1]
+        assert not LineDetector(DetectorConfig(forward_direction=theta)).process(img, PAPER_INTRINSICS).found
+        result = LineDetector(DetectorConfig(line_filter=True, forward_direction=theta)).process(img, PAPER_INTRINSICS)
+        assert result.found, result.reason
+        rho_px, theta_deg = errors(result, *pose)
+        assert rho_px < 0.5 and theta_deg < 0.1
+    far = GroundLine(0.0, 50.0, 0.0)
+    blank = render(0.0, 0.0, 0.0, "default", lines=(far,), floor_contrast=70.0)
+    assert not LineDetector(DetectorConfig(line_filter=True)).process(blank, PAPER_INTRINSICS).found
+
+
 # ---------------------------------------------------------------------------------- no line
 def test_floor_without_tape_is_no_line() -> None:
     far = GroundLine(0.0, 50.0, 0.0)  # 50 m away: out of view

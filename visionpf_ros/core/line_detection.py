@@ -119,6 +119,7 @@ class DetectorConfig:
     smoothing_sigma: float = 1.0       # Gaussian sigma [px at the processing resolution]; 0 = off
     background_kernel_factor: float = 3.0  # flattening square = this x tape width
     normalize_illumination: bool = True    # divide the flattened contrast by the local floor level
+    line_filter: bool = False          # oriented line filters before thresholding (heavy floor texture; +0.5 ms)
     threshold: float = 0.0             # > 0: fixed threshold on the flattened contrast [0..255]; 0 = automatic
     noise_factor: float = 4.0          # automatic threshold >= background median + this x noise sigma
     min_contrast: float = 8.0          # automatic threshold never below this [levels]
@@ -246,6 +247,7 @@ class LineDetector:
         self._rng = np.random.default_rng(0)  # RANSAC sampling, deterministic
         self._lut_key: tuple | None = None
         self._lut: np.ndarray | None = None   # H x W x 2 undistorted pixel coordinates (distorted cameras)
+        self._line_kernels: list[np.ndarray] | None = None
         self.reset()
 
     @property
@@ -314,6 +316,23 @@ class LineDetector:
             resp = cv2.divide(resp, cv2.max(floor, 16), scale=128.0)
         return resp, scale
 
+    def _line_filtered(self, resp: np.ndarray) -> np.ndarray:
+        """Max over 8 orientations of a 9 px line average: the tape (long) keeps its contrast,
+        floor texture blotches (short) are averaged down."""
+        if self._line_kernels is None:
+            kernels = []
+            for i in range(8):
+                k = np.zeros((9, 9), np.float32)
+                a = math.pi * i / 8
+                for t in np.linspace(-4.0, 4.0, 36):
+                    k[int(round(4 + t * math.sin(a))), int(round(4 + t * math.cos(a)))] = 1.0
+                kernels.append(k / k.sum())
+            self._line_kernels = kernels
+        out = cv2.filter2D(resp, -1, self._line_kernels[0])
+        for k in self._line_kernels[1:]:
+            out = cv2.max(out, cv2.filter2D(resp, -1, k))
+        return out
+
     @staticmethod
     def _auto_threshold(hist: np.ndarray) -> tuple[float, float, float]:
         """(Otsu threshold, background median, noise sigma from the MAD) of a 256-bin histogram."""
@@ -339,13 +358,15 @@ class LineDetector:
         if x1 - x0 < 8 or y1 - y0 < 8:
             return LineMeasurement.none(f"region of interest {cfg.roi} leaves {max(x1 - x0, 0)}x{max(y1 - y0, 0)} px")
         resp, scale = self._flatten(gray[y0:y1, x0:x1])
-        hist = cv2.calcHist([resp], [0], None, [256], [0, 256]).ravel()
+        # The mask may come from a line-filtered copy; the fit's weights always come from `resp`.
+        detect = self._line_filtered(resp) if cfg.line_filter else resp
+        hist = cv2.calcHist([detect], [0], None, [256], [0, 256]).ravel()
         otsu, median, noise = self._auto_threshold(hist)
         if cfg.threshold > 0:
             thr = cfg.threshold
         else:
             thr = max(otsu, median + cfg.noise_factor * noise, cfg.min_contrast)
-        mask = cv2.threshold(resp, thr, 1, cv2.THRESH_BINARY)[1]
+        mask = cv2.threshold(detect, thr, 1, cv2.THRESH_BINARY)[1]
         nz = cv2.findNonZero(mask)
         diag = dict(threshold=thr)
         if nz is None:
@@ -355,7 +376,8 @@ class LineDetector:
         # Labels only (the stats variant costs 4x more); areas come from the mask pixels.
         _, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
         point_labels = labels[ys, xs]
-        weights = resp[ys, xs].astype(np.float64) - 0.5 * thr  # > 0 on the mask
+        # > 0 on the mask (without the line filter); the floor keeps line-filtered pixels in
+        weights = np.maximum(resp[ys, xs].astype(np.float64) - 0.5 * thr, 1.0)
         pts = self._to_undistorted(xs, ys, scale, x0, y0, intr)
 
         sizes = np.bincount(point_labels)
@@ -395,7 +417,7 @@ class LineDetector:
         box = (x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5)
         chord = max(_chord_length(centre, direction, box), support)
         coverage = min(1.0, support / max(chord, 1e-9))
-        contrast = float(np.median(resp[ys[sel], xs[sel]]) - median)
+        contrast = float(np.median(detect[ys[sel], xs[sel]]) - median)
         cnr = contrast / noise
         cnr_term = float(np.clip((cnr - 2.0) / 4.0, 0.0, 1.0))
         confidence = float(np.clip(coverage * cnr_term, 0.0, 1.0))

@@ -54,6 +54,8 @@ _DETECTOR_PARAMS: dict[str, tuple[Any, str, tuple | None]] = {
     "smoothing_sigma": (_DEFAULTS.smoothing_sigma, "Gaussian smoothing sigma [px at the processing resolution]; 0 = off", (0.0, 10.0)),
     "background_kernel_factor": (_DEFAULTS.background_kernel_factor, "background flattening square = this x tape width", (1.5, 20.0)),
     "normalize_illumination": (_DEFAULTS.normalize_illumination, "divide the tape contrast by the local floor level (uneven lighting)", None),
+    "line_filter": (_DEFAULTS.line_filter, "oriented line filters before thresholding: finds the tape on heavily textured "
+                    "floors (texture blotches as dark as the tape), ~1.2 ms more per frame", None),
     "threshold": (_DEFAULTS.threshold, "fixed threshold on the flattened contrast [0..255]; 0 = automatic (Otsu with a noise floor)", (0.0, 255.0)),
     "noise_factor": (_DEFAULTS.noise_factor, "automatic threshold >= background median + this x noise sigma", (0.0, 20.0)),
     "min_contrast": (_DEFAULTS.min_contrast, "automatic threshold never below this [grey levels]", (0.0, 255.0)),
