@@ -9,6 +9,7 @@ gross failures (no line, or theta error > 2 deg), median / p99 time per frame [m
 Errors are measured for the line itself (direction of travel matched to the truth for all
 methods). Methods:
   detector      visionpf_ros.core.line_detection.LineDetector (paper.yaml defaults)
+  detector+lf   the same with line_filter: true
   hough         GaussianBlur 5x5 + Canny(50, 150) + cv2.HoughLines(1 px, 1 deg), strongest line
                 (the textbook use: it finds one edge of the tape, not its centre)
   thr+fitLine   GaussianBlur 5x5 + a fixed threshold half way between the known tape and floor
@@ -47,6 +48,7 @@ CONDITIONS = {  # FloorAppearance overrides (tape 40 on floor 170, texture blotc
     "tiles": dict(noise_sigma=8.0, floor_contrast=30.0, tile_size=0.3),
     "noise 30": dict(noise_sigma=30.0, blur_sigma=1.0, floor_contrast=25.0),
     "strong 50": dict(noise_sigma=50.0, blur_sigma=1.0, floor_contrast=25.0, brightness_gradient=0.5),
+    "texture 70": dict(noise_sigma=3.0, floor_contrast=70.0),
 }
 
 
@@ -109,17 +111,20 @@ def main() -> int:
         for _ in range(args.frames):
             pose = random_pose(rng)
             frames.append((renderer.render(*pose), line_features(*pose, LINE, MOUNT)))
-        detector = LineDetector(DetectorConfig())
+        def make_ours(config: DetectorConfig):
+            detector = LineDetector(config)
 
-        def ours(gray: np.ndarray) -> tuple[float, float] | None:
-            detector.reset()  # independent frames: no tracking help
-            m = detector.process(gray, INTR)
-            return (m.rho, m.theta) if m.found else None
+            def ours(gray: np.ndarray) -> tuple[float, float] | None:
+                detector.reset()  # independent frames: no tracking help
+                m = detector.process(gray, INTR)
+                return (m.rho, m.theta) if m.found else None
+            return ours
 
         medians = {}
         appearance = FloorAppearance(**look)
         level = 0.5 * (appearance.tape_intensity + appearance.floor_intensity)
-        methods = (("detector", ours), ("hough", hough), ("thr+fitLine", lambda g: threshold_fitline(g, level)))
+        methods = (("detector", make_ours(DetectorConfig())), ("detector+lf", make_ours(DetectorConfig(line_filter=True))),
+                   ("hough", hough), ("thr+fitLine", lambda g: threshold_fitline(g, level)))
         for method, fn in methods:
             fn(frames[0][0])  # warm-up
             errs, times, fails = [], [], 0
@@ -140,11 +145,15 @@ def main() -> int:
             print(f"{name:13} {method:12} {rho_med:8.5f} {rho_p99:8.5f} {rho_med * INTR.fx:7.3f} "
                   f"{rho_p99 * INTR.fx:7.3f} {th_med:10.4f} {th_p99:10.4f} {fails:5d} "
                   f"{np.median(times):7.2f} {np.percentile(times, 99):7.2f}", flush=True)
-        ours_m, hough_m = medians["detector"], medians["hough"]
-        summary.append((name, hough_m[0] / ours_m[0], hough_m[1] / ours_m[1], hough_m[2] / ours_m[2]))
-    print("\nHough / detector (same frames): median rho error, median theta error, median time")
-    for name, r_rho, r_theta, r_time in summary:
-        print(f"  {name:13} rho x{r_rho:7.1f}   theta x{r_theta:7.1f}   time x{r_time:5.1f}")
+        hough_m = medians["hough"]
+        summary.append((name, [(hough_m[0] / medians[m][0], hough_m[1] / medians[m][1], hough_m[2] / medians[m][2])
+                               for m in ("detector", "detector+lf")]))
+    print("\nHough / detector on the same frames (median rho error, median theta error, median time); "
+          "nan = the detector found no line")
+    print(f"  {'condition':13} {'detector':>32}   {'detector+lf':>32}")
+    for name, ratios in summary:
+        cells = [f"rho x{r:7.1f} theta x{t:7.1f} time x{m:4.1f}" for r, t, m in ratios]
+        print(f"  {name:13} " + "   ".join(cells))
     return 0
 
 
