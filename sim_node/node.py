@@ -30,6 +30,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray
 
 from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine, line_features
+from visionpf_ros.nodes.runner import run_node
 
 from .physics import DiffDrivePhysics, PhysicsParams
 from .render import ENCODINGS, FloorAppearance, FloorRenderer
@@ -565,35 +566,25 @@ class SimNode(Node):
         return info
 
 
-def main(args: Optional[list[str]] = None) -> int:
-    """``ros2 run visionpf_ros sim_node``: spins until shut down or, with ``duration`` > 0,
-    until the run is finished (then the process exits 0, so a launch file can end the
-    system on the simulator's exit)."""
-    rclpy.init(args=args)
+def spin_until_finished(node: SimNode) -> None:
+    """Spin until shut down or, with ``duration`` > 0, until the run is finished."""
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        try:
-            node = SimNode()
-        except (ValueError, rclpy.exceptions.InvalidParameterValueException,
-                rclpy.exceptions.InvalidParameterTypeException) as exc:
-            rclpy.logging.get_logger("sim_node").error(f"bad parameters: {exc}")
-            return 1
-        executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            while rclpy.ok() and not node.finished:
-                executor.spin_once(timeout_sec=0.1)
-            # Let the final messages reach late subscribers before exiting.
-            drain_until = time.monotonic() + FINAL_DRAIN_S
-            while rclpy.ok() and time.monotonic() < drain_until:
-                executor.spin_once(timeout_sec=0.05)
-        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-            pass
-        finally:
-            executor.shutdown(timeout_sec=1.0)
-            node.destroy_node()
+        while rclpy.ok() and not node.finished:
+            executor.spin_once(timeout_sec=0.1)
+        # Let the final messages reach late subscribers before exiting.
+        drain_until = time.monotonic() + FINAL_DRAIN_S
+        while rclpy.ok() and time.monotonic() < drain_until:
+            executor.spin_once(timeout_sec=0.05)
     finally:
-        rclpy.try_shutdown()
-    return 0
+        executor.shutdown(timeout_sec=1.0)
+
+
+def main(args: Optional[list[str]] = None) -> int:
+    """``ros2 run visionpf_ros sim_node``: exits 0 when a run of finite ``duration`` is
+    finished, so a launch file can end the system on the simulator's exit."""
+    return run_node(SimNode, "sim_node", args, spin_until_finished)
 
 
 if __name__ == "__main__":

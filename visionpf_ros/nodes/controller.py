@@ -43,6 +43,7 @@ from visionpf_ros.core.predictor import FeaturePredictor
 from visionpf_ros.core.reference import ProfileKind, SpeedProfile
 from visionpf_ros.core.robot import RobotParams
 from visionpf_ros.core.validation import require_positive
+from visionpf_ros.nodes.runner import run_node
 
 NODE_NAME = "controller"
 # appended to STATE_FIELDS in /controller/state (flags are 0/1)
@@ -446,15 +447,8 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument("--executor", choices=("single", "events"), default="single",
                         help="executor to spin the node in (default: SingleThreadedExecutor)")
     options = parser.parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
-    node = None
-    try:
-        try:
-            node = ControllerNode()
-        except (ValueError, rclpy.exceptions.InvalidParameterValueException,
-                rclpy.exceptions.InvalidParameterTypeException) as exc:
-            rclpy.logging.get_logger(NODE_NAME).error(f"bad parameters: {exc}")
-            return 1
+
+    def spin(node: ControllerNode) -> int:
         if options.executor == "events":
             if node.get_parameter("use_sim_time").value:
                 # seen with rclpy 7.1.6: on sim time it spins a core at 100 % and ignores SIGINT
@@ -467,13 +461,9 @@ def main(args: list[str] | None = None) -> int:
             executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        return 0
+
+    return run_node(ControllerNode, NODE_NAME, argv, spin)
 
 
 if __name__ == "__main__":

@@ -14,12 +14,10 @@ import time
 from dataclasses import fields
 from typing import Any
 
-import rclpy
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
@@ -28,6 +26,7 @@ from visionpf_ros.core.camera import CameraIntrinsics
 from visionpf_ros.core.line_detection import (CHANNELS, POLARITIES, DetectorConfig,
                                               ImageFormatError, LineDetector, LineMeasurement,
                                               draw_detection, image_to_gray)
+from visionpf_ros.nodes.runner import run_node
 
 IMAGE_TOPIC = "/camera/image_raw"
 INFO_TOPIC = "/camera/camera_info"
@@ -290,18 +289,7 @@ class LineDetectorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = LineDetectorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(LineDetectorNode, "line_detector", args)
 
 
 if __name__ == "__main__":

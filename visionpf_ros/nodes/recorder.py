@@ -11,20 +11,16 @@ from __future__ import annotations
 
 import datetime
 import importlib
-import signal
 import sys
 from pathlib import Path
 from typing import Any, Callable
 
-import rclpy
 import yaml
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterUninitializedException)
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
@@ -32,6 +28,7 @@ from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from visionpf_ros.recording import BagWriter, COMPRESSIONS, default_run_metadata, qos_dict
 from visionpf_ros.recording.msgdefs import full_type_name
+from visionpf_ros.nodes.runner import run_node
 
 # Every topic of docs/interfaces.md with its type: these are subscribed before any publisher
 # shows up, so the first messages of a run are not missed.
@@ -401,31 +398,8 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    # A shell without job control starts background jobs with SIGINT ignored, and rclpy then
-    # leaves it ignored; the recorder must still close its bag on Ctrl-C / kill -INT.
-    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    rclpy.init(args=args)
-    node: RecorderNode | None = None
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ValueError, FileExistsError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        print(f"recorder: {exc}", file=sys.stderr)  # bad configuration: say why, no traceback
-        return 1
-    except Exception:  # noqa: BLE001
-        if rclpy.ok():
-            raise
-        # SIGINT shut the context down while the executor was building its wait set
-        # (rclpy raises RCLError then): still a requested, clean stop.
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    # destroy_node() closes the bag: Ctrl-C and SIGTERM leave a complete file
+    return run_node(RecorderNode, "recorder", args, configuration_errors=(FileExistsError,))
 
 
 if __name__ == "__main__":
