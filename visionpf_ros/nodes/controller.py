@@ -450,17 +450,16 @@ def main(args: list[str] | None = None) -> int:
 
     def spin(node: ControllerNode) -> int:
         if options.executor == "events":
-            if node.get_parameter("use_sim_time").value:
-                # seen with rclpy 7.1.6: on sim time it spins a core at 100 % and ignores SIGINT
-                node.get_logger().error("--executor events needs use_sim_time false")
-                return 1
             from rclpy.experimental import EventsExecutor
 
             executor = EventsExecutor()
         else:
             executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        # EventsExecutor.spin() busy-waits on a core and never sees SIGINT (rclpy 7.1.6);
+        # bounded spin_once calls do neither, for both executors
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
         return 0
 
     return run_node(ControllerNode, NODE_NAME, argv, spin)
