@@ -238,7 +238,6 @@ def main(args: Sequence[str] | None = None) -> int:
     if not params_file.is_file():
         parser.error(f"parameter file not found: {params_file}")
     output = (opts.output or default_output()).resolve()
-    output.mkdir(parents=True, exist_ok=True)
     base = paramfile.load_parameter_file(params_file)
     try:
         known = load_cases(opts.cases_file or default_cases_file())
@@ -248,6 +247,7 @@ def main(args: Sequence[str] | None = None) -> int:
     if unknown:
         parser.error(f"unknown case(s) {unknown}; known: {list(known)}")
     cases = [known[name] for name in dict.fromkeys(opts.cases or known)]
+    output.mkdir(parents=True, exist_ok=True)  # only once the options are valid
     wall_timeout = opts.wall_timeout or 30.0 + 20.0 * opts.duration
 
     print(f"experiment: {len(cases)} case(s) x {opts.duration:g} sim s, parameters {params_file}, "
