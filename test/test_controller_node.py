@@ -97,12 +97,14 @@ def test_prediction_between_frames_uses_odometry(rig) -> None:
 
 
 def test_line_lost_gives_zero_torque_frozen_estimates_and_resumes(rig, capfd) -> None:
+    """An explicit "no line" freezes the adaptation at once; the law runs on the prediction
+    until the last valid frame (0.3 s) is feature_timeout (0.5 s) old, then zero torque."""
     executor, driver, make = rig
-    node = make()
+    node = make(feature_timeout=0.5)
     run_ticks(executor, driver, node, 10, 30)
     assert driver.states[-1]["active"] == 1.0
     frozen = None
-    for k in range(31, 61):
+    for k in range(31, 91):
         ns = k * TICK_NS
         if k % 2 == 0:
             driver.publish_odom(ns, 0.3, 0.0)
@@ -110,14 +112,19 @@ def test_line_lost_gives_zero_torque_frozen_estimates_and_resumes(rig, capfd) ->
             driver.publish_features(ns, math.nan, math.nan, 0.0)  # the explicit "no line"
         settle(executor, 0.0)
         tick(executor, driver, node, ns)
-        if frozen is None and k >= 40:
+        if k == 41:
             frozen = node.controller.estimates
+        if k == 60:  # within the timeout: still steering on the prediction, not adapting
+            s = driver.states[-1]
+            assert s["line_lost"] == 1.0 and s["active"] == 1.0 and s["adapting"] == 0.0
+            assert driver.torques[-1] != (0.0, 0.0)
+            assert node.controller.estimates == frozen
     s = driver.states[-1]
     assert driver.torques[-1] == (0.0, 0.0)
     assert s["line_lost"] == 1.0 and s["active"] == 0.0 and s["adapting"] == 0.0
     assert node.controller.estimates == frozen
-    assert node.predictor.anchor is None
-    run_ticks(executor, driver, node, 61, 80)
+    assert node.predictor.anchor.stamp == pytest.approx(0.3)  # no-line frames never anchor
+    run_ticks(executor, driver, node, 91, 110)
     assert driver.states[-1]["active"] == 1.0 and driver.states[-1]["line_lost"] == 0.0
     settle(executor, 0.05)
     err = capfd.readouterr().err
@@ -132,8 +139,12 @@ def test_low_confidence_counts_as_no_line(rig) -> None:
     driver.publish_odom(30 * TICK_NS, 0.3, 0.0)
     driver.publish_features(30 * TICK_NS, 0.2, 0.1, 0.3)
     wait_for(executor, lambda: node._frame_stamp == pytest.approx(0.3))
-    assert tick(executor, driver, node, 30 * TICK_NS) == (0.0, 0.0)
-    assert driver.states[-1]["line_lost"] == 1.0
+    before = node.controller.estimates
+    tick(executor, driver, node, 30 * TICK_NS)
+    s = driver.states[-1]
+    assert s["line_lost"] == 1.0 and s["adapting"] == 0.0
+    assert node.controller.estimates == before
+    assert node.predictor.anchor.stamp == pytest.approx(0.2)  # the low-confidence frame was not used
 
 
 def test_stale_odometry_and_stale_features_stop_and_recover(rig) -> None:

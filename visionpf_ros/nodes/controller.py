@@ -311,8 +311,9 @@ class ControllerNode(Node):
             return
         self._frame_stamp = stamp
         if no_line:
+            # not a valid feature: the law goes on with the prediction from the last valid
+            # frame (adaptation frozen) until that is feature_timeout old, then zero torque
             self._line_lost = True
-            self._predictor.clear_anchor()
             return
         try:
             rho0, theta0 = self._controller.centred_features(rho_c, theta_c)
@@ -358,7 +359,8 @@ class ControllerNode(Node):
             self._profile_start = (now, v)
         t0, v0 = self._profile_start
         ref = self._profile.reference(max(now - t0, 0.0), v0)
-        out = self._controller.step(rho, theta, v, w, ref, dt=self._settings.control_period)
+        out = self._controller.step(rho, theta, v, w, ref, dt=self._settings.control_period,
+                                    adapt=not self._line_lost)
         # keep the predictor's gamma on the estimate the law just used
         self._predictor.gamma = self._controller.estimates.gamma
         state = dict(out.state)
@@ -376,12 +378,12 @@ class ControllerNode(Node):
         elif now - self._odom_stamp > self._settings.odometry_timeout:
             reasons.append(f"odometry older than {self._settings.odometry_timeout} s")
         anchor = self._predictor.anchor
-        if self._line_lost:
-            reasons.append("no line in view")
-        elif anchor is None:
-            reasons.append("no line features yet")
+        if anchor is None:
+            reasons.append("no line in view" if self._line_lost else "no line features yet")
         elif now - anchor.stamp > self._settings.feature_timeout:
-            reasons.append(f"line features older than {self._settings.feature_timeout} s")
+            reasons.append(f"no line in view for {self._settings.feature_timeout} s"
+                           if self._line_lost else
+                           f"line features older than {self._settings.feature_timeout} s")
         return ", ".join(reasons) if reasons else None
 
     def _log_transition(self, reason: str | None) -> None:
