@@ -13,11 +13,12 @@ from __future__ import annotations
 import argparse
 import datetime
 import math
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 
@@ -157,7 +158,8 @@ class Progress:
 def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: float,
              seed: int, v_d: float | None, progress: Progress, progress_offset: float,
              wall_timeout: float, log_level: str = "warn",
-             record_images: bool = True) -> CaseResult:
+             record_images: bool = True,
+             stop_requested: Callable[[], bool] = lambda: False) -> CaseResult:
     bag_dir = output / "bags" / case.name
     tree = case_tree(base, case, bag_dir, duration, seed, v_d)
     params_dir = output / "params"
@@ -185,7 +187,7 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
             **{f"true_{k}": repr(v) for k, v in truth.items()},
         })
         completed = system.spin_until(
-            lambda: sim.finished, timeout=wall_timeout,
+            lambda: sim.finished or stop_requested(), timeout=wall_timeout,
             on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9))
         # Let the last messages of the run reach the recorder before the bag is closed.
         system.spin_until(lambda: False, timeout=0.3)
@@ -254,19 +256,27 @@ def main(args: Sequence[str] | None = None) -> int:
           f"output {output}", file=sys.stderr, flush=True)
     progress = Progress(opts.duration * len(cases), enabled=not opts.no_progress)
     results: list[CaseResult] = []
+    # Ctrl-C / SIGTERM only set a flag that ends the spin: a KeyboardInterrupt raised inside
+    # an executor callback surfaces from rclpy's C++ as an unrelated RuntimeError.
+    stop: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, _frame: stop.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         for i, case in enumerate(cases):
             results.append(run_case(case, base, output, opts.duration, opts.seed, opts.vd,
                                     progress, i * opts.duration, wall_timeout,
-                                    opts.log_level, not opts.no_images))
-    except KeyboardInterrupt:
+                                    opts.log_level, not opts.no_images, lambda: bool(stop)))
+            if stop:
+                break
+    finally:
         progress.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if stop:
         # The nodes were destroyed on the way out, so the recorder finished its bag.
         print(f"\nexperiment: interrupted; bags so far in {output / 'bags'} "
               f"(draw them with: plot {output / 'bags'}/*)", file=sys.stderr)
         return 130
-    finally:
-        progress.close()
     for r in results:
         state = "" if r.completed else "  (INCOMPLETE: wall timeout)"
         print(f"experiment: {r.case.name}: {r.sim_time:.2f} sim s in {r.wall_time:.1f} wall s "
