@@ -36,6 +36,7 @@ class GroundTruth(Node):
         super().__init__("closed_loop_observer", context=context)
         self.samples: list[tuple[float, float, float]] = []  # (t, rho, theta)
         self.state: dict[str, float] = {}
+        self.active_since: float | None = None  # sim time of the controller's first active tick
         self.create_subscription(PointStamped, "/sim/ground_truth/line_features", self._on_truth, 50)
         self.create_subscription(JointState, "/controller/state", self._on_state, 50)
 
@@ -45,6 +46,8 @@ class GroundTruth(Node):
 
     def _on_state(self, msg: JointState) -> None:
         self.state = dict(zip(msg.name, msg.position))
+        if self.active_since is None and self.state.get("active") == 1.0:
+            self.active_since = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
     @property
     def last_time(self) -> float:
@@ -132,8 +135,14 @@ def _spawn(module: str, params: Path, log: Path) -> subprocess.Popen:
 def test_three_processes_converge_over_dds(ros_context, tmp_path) -> None:
     import yaml
 
+    # Across processes, discovery can take a few wall seconds one way (seen: the sim already
+    # advanced while the controller had not matched /odom yet, so it held zero torque with
+    # the robot at rest). The loop is judged over DURATION from the controller's first
+    # active tick; the sim runs long enough for that.
+    startup_slack = 15.0
     tree = yaml.safe_load(PAPER_YAML.read_text())
-    tree["sim_node"]["ros__parameters"].update(timing_mode="lockstep", duration=DURATION,
+    tree["sim_node"]["ros__parameters"].update(timing_mode="lockstep",
+                                               duration=DURATION + startup_slack,
                                                lockstep_timeout=2.0)
     tree["controller"]["ros__parameters"]["mode"] = "adaptive"
     params = tmp_path / "closed_loop.yaml"
@@ -156,13 +165,21 @@ def test_three_processes_converge_over_dds(ros_context, tmp_path) -> None:
         ctrl = "visionpf_ros.nodes.controller"
         procs[ctrl] = _spawn(ctrl, params, tmp_path / f"{ctrl}.log")
         end = time.monotonic() + 120.0
-        while observer.last_time < DURATION - 0.1 - 1e-9 and time.monotonic() < end:
+
+        def judged_until() -> float:
+            return (observer.active_since if observer.active_since is not None
+                    else startup_slack) + DURATION
+
+        while observer.last_time < judged_until() - 0.1 - 1e-9 and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
             dead = [m for m, p in procs.items() if p.poll() is not None]
             assert not dead, f"{dead} exited: " + "".join(
                 (tmp_path / f"{m}.log").read_text()[-2000:] for m in dead)
-        t_settle = check_converged(observer.samples, full=False)
-        print(f"3 processes: settled at {t_settle:.2f} s")
+        t0 = observer.active_since
+        assert t0 is not None and t0 < startup_slack, f"controller active only at {t0} s"
+        samples = [(t - t0, rho, theta) for t, rho, theta in observer.samples if t >= t0]
+        t_settle = check_converged(samples, full=False)
+        print(f"3 processes: controller active at {t0:.2f} s, settled {t_settle:.2f} s later")
     finally:
         for p in procs.values():
             if p.poll() is None:
