@@ -22,6 +22,14 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
+# Property tests on a shared, loaded machine: no per-example deadline; in CI the examples
+# are derived from the test names (derandomize), so a red CI run can be repeated exactly.
+from hypothesis import settings as _hypothesis_settings  # noqa: E402
+
+_hypothesis_settings.register_profile("visionpf", deadline=None)
+_hypothesis_settings.register_profile("visionpf-ci", deadline=None, derandomize=True)
+_hypothesis_settings.load_profile("visionpf-ci" if os.environ.get("CI") else "visionpf")
+
 # Must happen before rclpy is imported: rmw reads these when a context is initialised.
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 1))  # 1..100, never 0

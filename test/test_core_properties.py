@@ -133,7 +133,15 @@ def test_predictor_accepts_out_of_order_odometry_and_prunes_history():
     assert pred._stamps[0] >= 3.9 - 0.5 - 0.02 - 1e-9
 
 
-def test_propagate_small_turn_rate_branch_is_continuous():
-    a = propagate(0.3, 0.7, 1.2, 1e-7, 0.5, 1.3)
-    b = propagate(0.3, 0.7, 1.2, 1e-4, 0.5, 1.3)
-    assert a[0] == pytest.approx(b[0], abs=1e-4)
+def test_propagate_matches_the_closed_form_and_is_continuous_at_the_series_switch():
+    rho, theta, v, dt, gamma = 0.3, 0.7, 1.2, 0.5, 1.3
+    w = 0.3
+    closed = rho + gamma * v * (math.cos(theta - w * dt) - math.cos(theta)) / w
+    assert propagate(rho, theta, v, w, dt, gamma) == pytest.approx((closed, theta - w * dt),
+                                                                   abs=1e-14)
+    w_switch = 2e-4 / dt  # |w dt / 2| = 1e-4: series below, sin(x)/x above
+    for w in (w_switch * (1 - 1e-6), w_switch * (1 + 1e-6)):
+        closed = rho + gamma * v * (math.cos(theta - w * dt) - math.cos(theta)) / w
+        assert propagate(rho, theta, v, w, dt, gamma)[0] == pytest.approx(closed, abs=1e-11)
+    assert propagate(rho, theta, v, 0.0, dt, gamma)[0] == pytest.approx(
+        rho + gamma * v * dt * math.sin(theta), abs=1e-15)

@@ -39,11 +39,9 @@ class ReferencePlant:
 
 def unicycle_step(x: float, y: float, yaw: float, v: float, w: float,
                   dt: float) -> tuple[float, float, float]:
-    """Exact pose after dt [s] at constant twist (v, w): arc of a circle."""
-    if abs(w * dt) < 1e-9:
-        c = dt * (1.0 - (w * dt) ** 2 / 6.0)
-        return (x + v * c * math.cos(yaw + 0.5 * w * dt),
-                y + v * c * math.sin(yaw + 0.5 * w * dt), yaw + w * dt)
-    yaw1 = yaw + w * dt
-    return (x + v / w * (math.sin(yaw1) - math.sin(yaw)),
-            y - v / w * (math.cos(yaw1) - math.cos(yaw)), yaw1)
+    """Exact pose after dt [s] at constant twist (v, w): the chord of the arc, of length
+    v dt sinc(w dt / 2), along the mid-way heading (no cancellation for small w)."""
+    half = 0.5 * w * dt
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    chord = v * dt * sinc
+    return (x + chord * math.cos(yaw + half), y + chord * math.sin(yaw + half), yaw + w * dt)

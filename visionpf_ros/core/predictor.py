@@ -5,8 +5,9 @@ Odometry is a zero-order hold: the twist of a sample holds from its stamp until 
 sample. Over one such segment of length dt at constant (v, w) the features evolve exactly:
 
     theta(t + dt) = theta - w dt
-    rho(t + dt)   = rho + gamma v (cos(theta - w dt) - cos(theta)) / w    (w != 0)
-                  = rho + gamma v dt sin(theta)                           (w == 0)
+    rho(t + dt)   = rho + gamma v (cos(theta - w dt) - cos(theta)) / w
+                  = rho + gamma v dt sin(theta - w dt / 2) sinc(w dt / 2)
+(the second form has no cancellation for small w, and is rho + gamma v dt sin(theta) at w = 0).
 
 A new frame re-anchors the prediction at its capture time (the image stamp), and the
 odometry received since then is replayed, so a frame that arrives late is used correctly.
@@ -23,14 +24,9 @@ from .validation import require_finite, require_positive
 def propagate(rho: float, theta: float, v: float, w: float, dt: float,
               gamma: float) -> tuple[float, float]:
     """Exact features after dt [s] at constant twist (v, w); dt may be negative."""
-    wdt = w * dt
-    if abs(wdt) < 1e-6:
-        # series of (cos(theta - w dt) - cos theta) / w, accurate where the quotient is not
-        drho = gamma * v * dt * (math.sin(theta) - 0.5 * wdt * math.cos(theta)
-                                 - wdt * wdt / 6.0 * math.sin(theta))
-    else:
-        drho = gamma * v * (math.cos(theta - wdt) - math.cos(theta)) / w
-    return rho + drho, theta - wdt
+    half = 0.5 * w * dt
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    return rho + gamma * v * dt * math.sin(theta - half) * sinc, theta - 2.0 * half
 
 
 @dataclass(frozen=True)
