@@ -53,20 +53,16 @@ def ros_context() -> Iterator["rclpy.context.Context"]:
     Create nodes with ``Node(name, context=ros_context)`` and spin them with
     ``make_executor(ros_context)``; nothing touches the global default context.
     """
-    import rclpy
-    from rclpy.context import Context
-
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
+    yield from _initialised_context()
 
 
 @pytest.fixture(scope="module")
 def ros_module_context() -> Iterator["rclpy.context.Context"]:
     """Like ``ros_context`` but shared by every test of one module (cheaper node start-up)."""
+    yield from _initialised_context()
+
+
+def _initialised_context() -> Iterator["rclpy.context.Context"]:
     import rclpy
     from rclpy.context import Context
 

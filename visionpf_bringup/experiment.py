@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-import yaml
 
 from visionpf_ros.core.camera import CameraMount
 from visionpf_ros.core.laws import Estimates
@@ -47,12 +46,7 @@ class Case:
 def load_cases(path: str | Path) -> dict[str, Case]:
     """Cases from a YAML file: ``cases: {<name>: {label: ..., overrides: {<node>: {...}}}}``."""
     path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileNotFoundError(f"cases file not found: {path}") from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"cases file {path} is not valid YAML: {exc}") from exc
+    document = paramfile.read_yaml(path, "cases file")
     entries = document.get("cases") if isinstance(document, dict) else None
     if not isinstance(entries, dict) or not entries:
         raise ValueError(f"{path}: expected a non-empty 'cases:' mapping")

@@ -21,16 +21,20 @@ WILDCARD_SECTIONS = ("/**", "**")
 ParameterTree = dict[str, dict[str, Any]]  # node name -> {parameter name: value}
 
 
-def load_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
-    """Every node section of a parameter file, flattened to ``{node: {name: value}}``."""
+def read_yaml(path: str | os.PathLike[str], what: str) -> Any:
+    """A YAML document; a missing file or bad YAML is an error naming ``what`` it should be."""
     path = Path(path)
     try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise FileNotFoundError(f"parameter file not found: {path}") from None
+        raise FileNotFoundError(f"{what} not found: {path}") from None
     except yaml.YAMLError as exc:
-        raise ValueError(f"parameter file {path} is not valid YAML: {exc}") from exc
-    return parse_parameter_document(document, source=str(path))
+        raise ValueError(f"{what} {path} is not valid YAML: {exc}") from exc
+
+
+def load_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
+    """Every node section of a parameter file, flattened to ``{node: {name: value}}``."""
+    return parse_parameter_document(read_yaml(path, "parameter file"), source=str(path))
 
 
 def parse_parameter_document(document: Any, source: str = "<yaml>") -> ParameterTree:
