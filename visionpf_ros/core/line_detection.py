@@ -628,6 +628,7 @@ class LineDetector:
         self._last_stamp: float | None = None
         self._hyp: _Hypothesis | None = None     # channel / polarity of the tracked tape
         self._learned_width: float | None = None  # tape_width_search: the tracked tape's [px]
+        self._best_hyp: _Hypothesis | None = None  # of the last pass's most confident line
 
     def prepare(self, intrinsics: CameraIntrinsics) -> None:
         """
@@ -795,7 +796,8 @@ class LineDetector:
         plan = self._width_plan(width)
         if plan is primary:
             return first
-        second = self._detect_at(plan, image, order, intr, True)
+        # only the hypothesis whose line measured that width: the tape's own channel/polarity
+        second = self._detect_at(plan, image, order, intr, True, self._best_hyp)
         hypotheses = first.hypotheses + second.hypotheses
         if not second.found or second.confidence < max(self._config.min_confidence,
                                                        _WIDTH_MIN_CONFIDENCE) \
@@ -821,20 +823,27 @@ class LineDetector:
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   own_rng: bool) -> LineMeasurement:
+                   own_rng: bool, only: _Hypothesis | None = None) -> LineMeasurement:
         """:meth:`_detect` with another plan (and the width search's own RANSAC sequence)."""
         saved = self._plan, self._rng, self._rng_other
         self._plan = plan
         if own_rng:
             self._rng = self._rng_other = self._rng_width
         try:
-            return self._detect(image, order, intr)
+            return self._detect(image, order, intr, only)
         finally:
             self._plan, self._rng, self._rng_other = saved
 
-    def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics) -> LineMeasurement:
+    def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics,
+                only: _Hypothesis | None = None) -> LineMeasurement:
+        """
+        Find the line of the frame: the hypotheses in turn (or ``only`` that one).
+
+        Sets ``_best_hyp`` to the hypothesis of the most confident line examined (None if none).
+        """
         cfg = self._config
         plan = self._plan
+        self._best_hyp = None
         x0, y0, x1, y1 = plan.roi
         if x1 - x0 < 8 or y1 - y0 < 8:
             return LineMeasurement.none(f"region of interest {cfg.roi} leaves "
@@ -843,7 +852,7 @@ class LineDetector:
         best: _Found | None = None
         first_failure: LineMeasurement | None = None
         tried = 0
-        for i, hyp in enumerate(self._hypotheses(frame)):
+        for i, hyp in enumerate(self._hypotheses(frame) if only is None else [only]):
             tried += 1
             found = self._detect_in(frame, hyp, intr, self._rng if i == 0 else self._rng_other)
             if isinstance(found, LineMeasurement):
@@ -853,7 +862,7 @@ class LineDetector:
                 best = found
             if best.confidence >= _GOOD_ENOUGH:
                 break
-        if frame.colour and cfg.color_channel == "auto" and best is not None \
+        if frame.colour and cfg.color_channel == "auto" and best is not None and only is None \
                 and best.confidence < _GOOD_ENOUGH and best.profile_colours is not None:
             # the direction of the largest tape/floor separation in colour space, as one channel
             tape, floor = best.profile_colours
@@ -870,6 +879,7 @@ class LineDetector:
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
             return replace(failure, hypotheses=tried)
+        self._best_hyp = best.hyp
         diag = dict(best.diag, hypotheses=tried)
         rho, theta = self._features(best.centre, best.direction, plan.ideal)
         rho, theta, sign = self._resolve(rho, theta)
