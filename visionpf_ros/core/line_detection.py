@@ -74,6 +74,7 @@ CHANNELS = ("auto", "gray", "red", "green", "blue")
 _FEATURES = ("edge_pairs", "log_cnr", "width_dev", "wander", "log_length", "coverage")
 _CALIBRATION = (-4.693, 3.705, 0.113, -10.194, -33.725, 1.419, 2.349)
 _GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto polarity / channel)
+_RUNNERS_UP = 2          # candidates after the hypotheses' choices finished per frame, longest first
 _AUTO_WIDTH_LEVELS = 4.0  # auto downsample: the tape stays >= this many processing pixels wide
 # tape_width_search: widths tried within this factor of the expected one, when the measured width
 # is at least _WIDTH_OFF away from the pass's; plans for other widths in 1/_WIDTH_BUCKETS octaves
@@ -852,9 +853,13 @@ class LineDetector:
         best: _Found | None = None
         first_failure: LineMeasurement | None = None
         tried = 0
+        # each hypothesis finishes its usual choice; the runners-up of all of them wait, and only
+        # the longest _RUNNERS_UP are finished when no choice was convincing
+        runners_up: list[tuple[float, Callable[[], _Found | LineMeasurement]]] = []
         for i, hyp in enumerate(self._hypotheses(frame) if only is None else [only]):
             tried += 1
-            found = self._detect_in(frame, hyp, intr, self._rng if i == 0 else self._rng_other)
+            found = self._detect_in(frame, hyp, intr, self._rng if i == 0 else self._rng_other,
+                                    runners_up)
             if isinstance(found, LineMeasurement):
                 first_failure = first_failure or found
                 continue
@@ -862,6 +867,17 @@ class LineDetector:
                 best = found
             if best.confidence >= _GOOD_ENOUGH:
                 break
+        if best is None or best.confidence < _GOOD_ENOUGH:
+            runners_up.sort(key=lambda sr: -sr[0])
+            for _, finish in runners_up[:_RUNNERS_UP]:
+                found = finish()
+                if isinstance(found, LineMeasurement):
+                    first_failure = first_failure or found
+                    continue
+                if best is None or found.confidence > best.confidence:
+                    best = found
+                if best.confidence >= _GOOD_ENOUGH:
+                    break
         if frame.colour and cfg.color_channel == "auto" and best is not None and only is None \
                 and best.confidence < _GOOD_ENOUGH and best.profile_colours is not None:
             # the direction of the largest tape/floor separation in colour space, as one channel
@@ -873,7 +889,7 @@ class LineDetector:
                 hyp = _Hypothesis("colour", "dark",
                                   tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
                 tried += 1
-                found = self._detect_in(frame, hyp, intr, self._rng_other)
+                found = self._detect_in(frame, hyp, intr, self._rng_other, [])
                 if not isinstance(found, LineMeasurement) and found.confidence > best.confidence:
                     best = found
         if best is None:
@@ -953,8 +969,14 @@ class LineDetector:
         return otsu, median, sigma
 
     def _detect_in(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
-                   rng: np.random.Generator) -> _Found | LineMeasurement:
-        """Find the line of one hypothesis (or why there is none), with a calibrated confidence."""
+                   rng: np.random.Generator,
+                   runners_up: list) -> _Found | LineMeasurement:
+        """
+        Find the line of one hypothesis (or why there is none), with a calibrated confidence.
+
+        Its next longest candidates are appended to ``runners_up`` as (support, finish): the
+        caller finishes the longest of them when no hypothesis gave a convincing line.
+        """
         cfg = self._config
         plan = self._plan
         x0, y0, x1, y1 = plan.roi
@@ -1001,22 +1023,17 @@ class LineDetector:
         if not candidates:
             return LineMeasurement.none("no elongated component", **diag)
         chosen = self._choose(candidates)
-        # The usual choice first; when it is not convincing, the next longest ones too.
-        others = sorted((c for c in candidates if c is not chosen), key=lambda c: -c.support)[:2]
-        best: _Found | LineMeasurement | None = None
-        for cand in [chosen] + others:
-            found = self._refine(cand, pts, weights, half_band, detect, xs, ys, median, noise,
-                                 frame, hyp,
-                                 img, intr, dict(diag))
-            if best is None \
-                    or (isinstance(best, LineMeasurement)
-                        and not isinstance(found, LineMeasurement)) \
-                    or (not isinstance(found, LineMeasurement)
-                        and found.confidence > best.confidence):
-                best = found
-            if not isinstance(best, LineMeasurement) and best.confidence >= _GOOD_ENOUGH:
-                break
-        return best
+
+        def finish(cand: _Candidate) -> _Found | LineMeasurement:
+            return self._refine(cand, pts, weights, half_band, detect, xs, ys, median, noise,
+                                frame, hyp, img, intr, dict(diag))
+
+        found = finish(chosen)
+        if isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH:
+            others = sorted((c for c in candidates if c is not chosen),
+                            key=lambda c: -c.support)[:_RUNNERS_UP]
+            runners_up.extend((c.support, lambda c=c: finish(c)) for c in others)
+        return found
 
     def _refine(self, chosen: _Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
                 detect: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float, noise: float,
