@@ -74,6 +74,10 @@ CHANNELS = ("auto", "gray", "red", "green", "blue")
 _FEATURES = ("edge_pairs", "log_cnr", "width_dev", "wander", "log_length", "coverage")
 _CALIBRATION = (-4.693, 3.705, 0.113, -10.194, -33.725, 1.419, 2.349)
 _GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto polarity / channel)
+# RANSAC: points sampled from a large component, pairs of sample points drawn (fractions of the
+# count; drawn once, so that every frame is detected the same way whatever came before it)
+_RANSAC_SAMPLE = np.sort(np.random.default_rng(0).random(400))
+_RANSAC_PAIRS = np.random.default_rng(1).random((2, 128))
 _RUNNERS_UP = 2          # candidates after the hypotheses' choices finished per frame, longest first
 _AUTO_WIDTH_LEVELS = 4.0  # auto downsample: the tape stays >= this many processing pixels wide
 # tape_width_search: widths tried within this factor of the expected one, when the measured width
@@ -589,16 +593,10 @@ class LineDetector:
 
     def __init__(self, config: DetectorConfig = DetectorConfig()) -> None:
         self._config = config
-        # RANSAC sampling of the first hypothesis, deterministic
-        self._rng = np.random.default_rng(0)
-        # the others' (the first one's sequence stays as it was)
-        self._rng_other = np.random.default_rng(1)
         self._plan: _Plan | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self._luts: dict[tuple, np.ndarray] = {}
         self._width_plans: dict[int, _Plan] = {}  # tape_width_search: per width bucket
-        # RANSAC of the width search's pass (the others' sequences stay as they were)
-        self._rng_width = np.random.default_rng(2)
         self._line_kernels: list[np.ndarray] | None = None
         # calibration (bench): called with (centre, direction [undistorted px], features) of every
         # line examined
@@ -786,7 +784,7 @@ class LineDetector:
         """
         base = self._plan
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
-        first = self._detect_at(primary, image, order, intr, False)
+        first = self._detect_at(primary, image, order, intr)
         if first.found or not self._config.tape_width_search:
             return first
         width = first.width_px
@@ -798,7 +796,7 @@ class LineDetector:
         if plan is primary:
             return first
         # only the hypothesis whose line measured that width: the tape's own channel/polarity
-        second = self._detect_at(plan, image, order, intr, True, self._best_hyp)
+        second = self._detect_at(plan, image, order, intr, self._best_hyp)
         hypotheses = first.hypotheses + second.hypotheses
         if not second.found or second.confidence < max(self._config.min_confidence,
                                                        _WIDTH_MIN_CONFIDENCE) \
@@ -824,16 +822,14 @@ class LineDetector:
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   own_rng: bool, only: _Hypothesis | None = None) -> LineMeasurement:
-        """:meth:`_detect` with another plan (and the width search's own RANSAC sequence)."""
-        saved = self._plan, self._rng, self._rng_other
+                   only: _Hypothesis | None = None) -> LineMeasurement:
+        """:meth:`_detect` with another plan."""
+        saved = self._plan
         self._plan = plan
-        if own_rng:
-            self._rng = self._rng_other = self._rng_width
         try:
             return self._detect(image, order, intr, only)
         finally:
-            self._plan, self._rng, self._rng_other = saved
+            self._plan = saved
 
     def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics,
                 only: _Hypothesis | None = None) -> LineMeasurement:
@@ -858,8 +854,7 @@ class LineDetector:
         runners_up: list[tuple[float, Callable[[], _Found | LineMeasurement]]] = []
         for i, hyp in enumerate(self._hypotheses(frame) if only is None else [only]):
             tried += 1
-            found = self._detect_in(frame, hyp, intr, self._rng if i == 0 else self._rng_other,
-                                    runners_up)
+            found = self._detect_in(frame, hyp, intr, runners_up)
             if isinstance(found, LineMeasurement):
                 first_failure = first_failure or found
                 continue
@@ -889,7 +884,7 @@ class LineDetector:
                 hyp = _Hypothesis("colour", "dark",
                                   tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
                 tried += 1
-                found = self._detect_in(frame, hyp, intr, self._rng_other, [])
+                found = self._detect_in(frame, hyp, intr, [])
                 if not isinstance(found, LineMeasurement) and found.confidence > best.confidence:
                     best = found
         if best is None:
@@ -969,7 +964,6 @@ class LineDetector:
         return otsu, median, sigma
 
     def _detect_in(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
-                   rng: np.random.Generator,
                    runners_up: list) -> _Found | LineMeasurement:
         """
         Find the line of one hypothesis (or why there is none), with a calibrated confidence.
@@ -981,7 +975,6 @@ class LineDetector:
         plan = self._plan
         x0, y0, x1, y1 = plan.roi
         scale = plan.scale
-        self._active_rng = rng
         img = frame.get(hyp)
         resp = self._flatten(img, hyp.polarity)
         # The mask may come from a line-filtered copy; the fit's weights always come from `resp`.
@@ -1014,8 +1007,13 @@ class LineDetector:
         half_band = 0.5 * plan.width_px + 1.0 * scale
         candidates = []
         for lab in order:
-            for cand in self._fit_candidates(pts[point_labels == lab], half_band, scale,
-                                             int(min_area)):
+            comp = pts[point_labels == lab]
+            # a candidate's support is at most the component's extent (+ one bin): one that
+            # cannot reach min_length_px needs no fit (blobs, texture)
+            extent = math.hypot(*(comp.max(axis=0) - comp.min(axis=0)))
+            if extent + scale < plan.min_length_px:
+                continue
+            for cand in self._fit_candidates(comp, half_band, scale, int(min_area)):
                 if cand.support >= plan.min_length_px:
                     cand.rho, cand.theta = self._features(cand.centre, cand.direction, plan.ideal)
                     candidates.append(cand)
@@ -1245,10 +1243,12 @@ class LineDetector:
 
         The best has the most points within half_band.
         """
-        rng = self._active_rng
-        sample = pts if len(pts) <= 400 else pts[rng.choice(len(pts), 400, replace=False)]
-        a = sample[rng.integers(0, len(sample), 128)]
-        t = sample[rng.integers(0, len(sample), 128)] - a
+        # fixed draws: the same image gives the same line, whatever the frames before it
+        sample = pts if len(pts) <= len(_RANSAC_SAMPLE) else pts[
+            (_RANSAC_SAMPLE * len(pts)).astype(np.intp)]
+        n = len(sample)
+        a = sample[(_RANSAC_PAIRS[0] * n).astype(np.intp)]
+        t = sample[(_RANSAC_PAIRS[1] * n).astype(np.intp)] - a
         norm = np.hypot(t[:, 0], t[:, 1])
         ok = norm >= 4.0 * half_band
         if not ok.any():
