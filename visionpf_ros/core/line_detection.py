@@ -1006,17 +1006,24 @@ class LineDetector:
         order = big[np.argsort(-sizes[big], kind="stable")][:cfg.max_candidates]
         half_band = 0.5 * plan.width_px + 1.0 * scale
         candidates = []
+        # Without a tracked line only the 3 longest candidates are used (the choice and the
+        # runners-up), so a component that cannot beat the third longest needs no fit.
+        untracked = self._prev_theta is None
+        longest = [plan.min_length_px] * 3   # the 3 longest supports so far, ascending
         for lab in order:
             comp = pts[point_labels == lab]
-            # a candidate's support is at most the component's extent (+ one bin): one that
-            # cannot reach min_length_px needs no fit (blobs, texture)
-            extent = math.hypot(*(comp.max(axis=0) - comp.min(axis=0)))
-            if extent + scale < plan.min_length_px:
+            # a candidate's support is at most the component's extent plus one bin, and at most
+            # one bin per point
+            bound = min(math.hypot(*(comp.max(axis=0) - comp.min(axis=0))) + scale,
+                        len(comp) * scale)
+            if bound < (longest[0] if untracked else plan.min_length_px):
                 continue
             for cand in self._fit_candidates(comp, half_band, scale, int(min_area)):
                 if cand.support >= plan.min_length_px:
                     cand.rho, cand.theta = self._features(cand.centre, cand.direction, plan.ideal)
                     candidates.append(cand)
+                    if cand.support > longest[0]:
+                        longest = sorted(longest[1:] + [cand.support])
         diag["candidates"] = len(candidates)
         if not candidates:
             return LineMeasurement.none("no elongated component", **diag)
