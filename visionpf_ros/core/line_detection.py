@@ -526,44 +526,62 @@ class _Found:
 
 
 class _FrameImages:
-    """The frame's processing-resolution contrast channels, computed on demand."""
+    """
+    The frame's processing-resolution contrast channels, computed on demand.
+
+    ``pyramid`` (shared by the plans of one frame: the width search's second pass) keeps the
+    reduced, unsmoothed images per pyramid level, so a coarser plan continues from them.
+    """
 
     # in RGB order
     _CHROMA = {"chroma1": (0.5, -0.5, 0.0, 128.0), "chroma2": (0.25, 0.25, -0.5, 128.0)}
 
-    def __init__(self, image: np.ndarray, order: str, plan: _Plan, sigma: float) -> None:
+    def __init__(self, image: np.ndarray, order: str, plan: _Plan, sigma: float,
+                 pyramid: dict | None = None) -> None:
         self.image = image
         self.order = order
         self.plan = plan
         self.sigma = sigma
         self.colour = image.ndim == 3
         self._cache: dict = {}
+        self._pyramid: dict = {} if pyramid is None else pyramid
 
-    def _reduce(self, img: np.ndarray) -> np.ndarray:
-        x0, y0, x1, y1 = self.plan.roi
-        img = img[y0:y1, x0:x1]
-        for _ in range(self.plan.levels):
-            img = cv2.pyrDown(img)
-        return img
+    def _reduce(self, name: str, img: np.ndarray) -> np.ndarray:
+        """``img`` (the full-resolution image called ``name``) cropped and reduced for the plan."""
+        levels = self.plan.levels
+        pyramid = self._pyramid
+        key = (name, self.plan.roi)
+        level = max((k for k in range(levels + 1) if (key, k) in pyramid), default=-1)
+        if level < 0:
+            x0, y0, x1, y1 = self.plan.roi
+            level, pyramid[key, 0] = 0, img[y0:y1, x0:x1]
+        out = pyramid[key, level]
+        while level < levels:
+            level += 1
+            if out.ndim == 3:
+                # OpenCV's 3-channel pyrDown is ~2x slower than three 1-channel ones (same values)
+                out = cv2.merge([cv2.pyrDown(c) for c in cv2.split(out)])
+            else:
+                out = cv2.pyrDown(out)
+            pyramid[key, level] = out
+        return out
 
     def _smooth(self, img: np.ndarray) -> np.ndarray:
         return cv2.GaussianBlur(img, (0, 0), self.sigma) if self.sigma > 0 else img
 
     def rgb(self) -> np.ndarray:
         """Colour frame at the processing resolution, unsmoothed, channels in image order."""
-        if "rgb" not in self._cache:
-            self._cache["rgb"] = self._reduce(self.image)
-        return self._cache["rgb"]
+        return self._reduce("rgb", self.image)
 
     def full(self, hyp: _Hypothesis) -> np.ndarray | None:
         """Full-resolution single channel (grey or one colour), None for the derived ones."""
         if not self.colour:
             return self.image
         if hyp.channel == "gray":
-            if "full_gray" not in self._cache:
+            if "full_gray" not in self._pyramid:
                 code = cv2.COLOR_RGB2GRAY if self.order == "rgb" else cv2.COLOR_BGR2GRAY
-                self._cache["full_gray"] = cv2.cvtColor(self.image, code)
-            return self._cache["full_gray"]
+                self._pyramid["full_gray"] = cv2.cvtColor(self.image, code)
+            return self._pyramid["full_gray"]
         if hyp.channel in ("red", "green", "blue"):
             return cv2.extractChannel(self.image, self.order.index(hyp.channel[0]))
         return None
@@ -576,7 +594,7 @@ class _FrameImages:
         if not self.colour or hyp.channel in ("gray", "red", "green", "blue"):
             if self.colour:
                 img = self.full(hyp)
-            out = self._smooth(self._reduce(img))
+            out = self._smooth(self._reduce(hyp.channel, img))
         else:
             weights = self._CHROMA[hyp.channel] if hyp.channel in self._CHROMA else hyp.projection
             w = np.array(weights[:3], np.float32)
@@ -784,7 +802,8 @@ class LineDetector:
         """
         base = self._plan
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
-        first = self._detect_at(primary, image, order, intr)
+        pyramid: dict = {}  # the frame's reduced images, shared by both passes
+        first = self._detect_at(primary, image, order, intr, pyramid)
         if first.found or not self._config.tape_width_search:
             return first
         width = first.width_px
@@ -796,7 +815,7 @@ class LineDetector:
         if plan is primary:
             return first
         # only the hypothesis whose line measured that width: the tape's own channel/polarity
-        second = self._detect_at(plan, image, order, intr, self._best_hyp)
+        second = self._detect_at(plan, image, order, intr, pyramid, self._best_hyp)
         hypotheses = first.hypotheses + second.hypotheses
         if not second.found or second.confidence < max(self._config.min_confidence,
                                                        _WIDTH_MIN_CONFIDENCE) \
@@ -822,16 +841,16 @@ class LineDetector:
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   only: _Hypothesis | None = None) -> LineMeasurement:
+                   pyramid: dict, only: _Hypothesis | None = None) -> LineMeasurement:
         """:meth:`_detect` with another plan."""
         saved = self._plan
         self._plan = plan
         try:
-            return self._detect(image, order, intr, only)
+            return self._detect(image, order, intr, pyramid, only)
         finally:
             self._plan = saved
 
-    def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics,
+    def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
                 only: _Hypothesis | None = None) -> LineMeasurement:
         """
         Find the line of the frame: the hypotheses in turn (or ``only`` that one).
@@ -845,7 +864,7 @@ class LineDetector:
         if x1 - x0 < 8 or y1 - y0 < 8:
             return LineMeasurement.none(f"region of interest {cfg.roi} leaves "
                                         f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px")
-        frame = _FrameImages(image, order, plan, cfg.smoothing_sigma)
+        frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
         best: _Found | None = None
         first_failure: LineMeasurement | None = None
         tried = 0
