@@ -78,6 +78,9 @@ _GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto pol
 # count; drawn once, so that every frame is detected the same way whatever came before it)
 _RANSAC_SAMPLE = np.sort(np.random.default_rng(0).random(400))
 _RANSAC_PAIRS = np.random.default_rng(1).random((2, 128))
+# colour frames: the chroma hypotheses are ranked by their cheap stages, the best few finished
+_SCREENED = ("chroma1", "chroma2")
+_SCREENED_KEEP = 2
 _RUNNERS_UP = 2          # candidates after the hypotheses' choices finished per frame, longest first
 _AUTO_WIDTH_LEVELS = 4.0  # auto downsample: the tape stays >= this many processing pixels wide
 # tape_width_search: widths tried within this factor of the expected one, when the measured width
@@ -334,8 +337,6 @@ class _Candidate:
     centre: np.ndarray                 # point on the line, undistorted full-res px
     direction: np.ndarray              # unit vector (sign arbitrary)
     support: float                     # px
-    rho: float = 0.0                   # features for `direction`
-    theta: float = 0.0
 
 
 def _weighted_axis(pts: np.ndarray,
@@ -503,6 +504,14 @@ class _Hypothesis:
     channel: str
     polarity: str                      # dark / light
     projection: tuple[float, ...] = ()  # colour: weights of the channels (image order) and offset
+
+
+@dataclass
+class _Front:
+    """A hypothesis after its cheap stages."""
+
+    score: float   # the longest support its components could give [px] (ranks hypotheses)
+    back: Callable[[list], "_Found | LineMeasurement"]  # its expensive stages (runners_up list)
 
 
 @dataclass
@@ -871,9 +880,19 @@ class LineDetector:
         # each hypothesis finishes its usual choice; the runners-up of all of them wait, and only
         # the longest _RUNNERS_UP are finished when no choice was convincing
         runners_up: list[tuple[float, Callable[[], _Found | LineMeasurement]]] = []
-        for i, hyp in enumerate(self._hypotheses(frame) if only is None else [only]):
+        # The grey channel's hypotheses (and the tracked one) are finished in turn; the chroma
+        # ones only after their cheap stages ranked them, and only the _SCREENED_KEEP best.
+        screened: list[tuple[float, int, _Front]] = []
+        for hyp in self._hypotheses(frame) if only is None else [only]:
             tried += 1
-            found = self._detect_in(frame, hyp, intr, runners_up)
+            front = self._front(frame, hyp, intr)
+            if isinstance(front, LineMeasurement):
+                first_failure = first_failure or front
+                continue
+            if hyp.channel in _SCREENED and hyp != self._hyp:
+                screened.append((-front.score, len(screened), front))
+                continue
+            found = front.back(runners_up)
             if isinstance(found, LineMeasurement):
                 first_failure = first_failure or found
                 continue
@@ -881,6 +900,16 @@ class LineDetector:
                 best = found
             if best.confidence >= _GOOD_ENOUGH:
                 break
+        if best is None or best.confidence < _GOOD_ENOUGH:
+            for _, _, front in sorted(screened)[:_SCREENED_KEEP]:
+                found = front.back(runners_up)
+                if isinstance(found, LineMeasurement):
+                    first_failure = first_failure or found
+                    continue
+                if best is None or found.confidence > best.confidence:
+                    best = found
+                if best.confidence >= _GOOD_ENOUGH:
+                    break
         if best is None or best.confidence < _GOOD_ENOUGH:
             runners_up.sort(key=lambda sr: -sr[0])
             for _, finish in runners_up[:_RUNNERS_UP]:
@@ -990,6 +1019,12 @@ class LineDetector:
         Its next longest candidates are appended to ``runners_up`` as (support, finish): the
         caller finishes the longest of them when no hypothesis gave a convincing line.
         """
+        front = self._front(frame, hyp, intr)
+        return front if isinstance(front, LineMeasurement) else front.back(runners_up)
+
+    def _front(self, frame: _FrameImages, hyp: _Hypothesis,
+               intr: CameraIntrinsics) -> _Front | LineMeasurement:
+        """One hypothesis's cheap stages (contrast image, threshold, components), or why none."""
         cfg = self._config
         plan = self._plan
         x0, y0, x1, y1 = plan.roi
@@ -1023,27 +1058,42 @@ class LineDetector:
         big = np.flatnonzero(sizes >= min_area)
         big = big[big > 0]  # label 0 is the background
         order = big[np.argsort(-sizes[big], kind="stable")][:cfg.max_candidates]
-        half_band = 0.5 * plan.width_px + 1.0 * scale
-        candidates = []
-        # Without a tracked line only the 3 longest candidates are used (the choice and the
-        # runners-up), so a component that cannot beat the third longest needs no fit.
-        untracked = self._prev_theta is None
-        longest = [plan.min_length_px] * 3   # the 3 longest supports so far, ascending
+        comps = []
         for lab in order:
             comp = pts[point_labels == lab]
             # a candidate's support is at most the component's extent plus one bin, and at most
             # one bin per point
             bound = min(math.hypot(*(comp.max(axis=0) - comp.min(axis=0))) + scale,
                         len(comp) * scale)
-            if bound < (longest[0] if untracked else plan.min_length_px):
+            if bound >= plan.min_length_px:
+                comps.append((comp, bound))
+        return _Front(max((b for _, b in comps), default=0.0),
+                      lambda runners_up: self._back(frame, hyp, intr, runners_up, comps, pts,
+                                                    weights, detect, img, xs, ys, median, noise,
+                                                    min_area, diag))
+
+    def _back(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
+              runners_up: list, comps: list, pts: np.ndarray, weights: np.ndarray,
+              detect: np.ndarray, img: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float,
+              noise: float, min_area: float, diag: dict) -> _Found | LineMeasurement:
+        """One hypothesis's expensive stages: candidate lines, the choice refined and judged."""
+        plan = self._plan
+        scale = plan.scale
+        half_band = 0.5 * plan.width_px + 1.0 * scale
+        candidates = []
+        # Without a tracked line only the 3 longest candidates are used (the choice and the
+        # runners-up), so a component that cannot beat the third longest needs no fit.
+        untracked = self._prev_theta is None
+        longest = [plan.min_length_px] * 3   # the 3 longest supports so far, ascending
+        for comp, bound in comps:
+            if untracked and bound < longest[0]:
                 continue
             for cand in self._fit_candidates(comp, half_band, scale, int(min_area)):
                 if cand.support >= plan.min_length_px:
-                    cand.rho, cand.theta = self._features(cand.centre, cand.direction, plan.ideal)
                     candidates.append(cand)
                     if cand.support > longest[0]:
                         longest = sorted(longest[1:] + [cand.support])
-        diag["candidates"] = len(candidates)
+        diag = dict(diag, candidates=len(candidates))
         if not candidates:
             return LineMeasurement.none("no elongated component", **diag)
         chosen = self._choose(candidates)
@@ -1303,7 +1353,9 @@ class LineDetector:
         dominant = max(candidates, key=lambda c: c.support)
         if self._prev_theta is None:
             return dominant
-        dists = [self._continuity_distance(c.rho, c.theta) for c in candidates]
+        ideal = self._plan.ideal
+        dists = [self._continuity_distance(*self._features(c.centre, c.direction, ideal))
+                 for c in candidates]
         k = int(np.argmin(dists))
         return candidates[k] if dists[k] <= 1.0 else dominant
 
