@@ -44,7 +44,7 @@ No rclpy here: the node converts messages and calls :class:`LineDetector`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import cv2
@@ -81,7 +81,7 @@ _RANSAC_PAIRS = np.random.default_rng(1).random((2, 128))
 # colour frames: the chroma hypotheses are ranked by their cheap stages, the best few finished
 _SCREENED = ("chroma1", "chroma2")
 _SCREENED_KEEP = 2
-_RUNNERS_UP = 2          # candidates after the hypotheses' choices finished per frame, longest first
+_RUNNERS_UP = 2          # candidates after the choices, finished per frame (longest first)
 _AUTO_WIDTH_LEVELS = 4.0  # auto downsample: the tape stays >= this many processing pixels wide
 # tape_width_search: widths tried within this factor of the expected one, when the measured width
 # is at least _WIDTH_OFF away from the pass's; plans for other widths in 1/_WIDTH_BUCKETS octaves
@@ -615,6 +615,30 @@ class _FrameImages:
         return out
 
 
+@dataclass
+class _Search:
+    """One pass's search over the hypotheses: the best line so far and what is left to try."""
+
+    best: _Found | None = None
+    first_failure: LineMeasurement | None = None
+    tried: int = 0
+    # (support, finish) of the candidates after each hypothesis's choice
+    runners_up: list = field(default_factory=list)
+
+    @property
+    def done(self) -> bool:
+        """Whether a convincing line ends the search."""
+        return self.best is not None and self.best.confidence >= _GOOD_ENOUGH
+
+    def consider(self, found: _Found | LineMeasurement) -> bool:
+        """Keep ``found`` if it is the best line so far (or the first failure); return done."""
+        if isinstance(found, LineMeasurement):
+            self.first_failure = self.first_failure or found
+        elif self.best is None or found.confidence > self.best.confidence:
+            self.best = found
+        return self.done
+
+
 class LineDetector:
     """Detects the dominant tape line and tracks its direction of travel frame to frame."""
 
@@ -874,67 +898,32 @@ class LineDetector:
             return LineMeasurement.none(f"region of interest {cfg.roi} leaves "
                                         f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px")
         frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
-        best: _Found | None = None
-        first_failure: LineMeasurement | None = None
-        tried = 0
-        # each hypothesis finishes its usual choice; the runners-up of all of them wait, and only
-        # the longest _RUNNERS_UP are finished when no choice was convincing
-        runners_up: list[tuple[float, Callable[[], _Found | LineMeasurement]]] = []
-        # The grey channel's hypotheses (and the tracked one) are finished in turn; the chroma
-        # ones only after their cheap stages ranked them, and only the _SCREENED_KEEP best.
+        search = _Search()
+        # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
+        #    ranked by their cheap stages
         screened: list[tuple[float, int, _Front]] = []
         for hyp in self._hypotheses(frame) if only is None else [only]:
-            tried += 1
+            search.tried += 1
             front = self._front(frame, hyp, intr)
             if isinstance(front, LineMeasurement):
-                first_failure = first_failure or front
-                continue
-            if hyp.channel in _SCREENED and hyp != self._hyp:
+                search.consider(front)
+            elif hyp.channel in _SCREENED and hyp != self._hyp:
                 screened.append((-front.score, len(screened), front))
-                continue
-            found = front.back(runners_up)
-            if isinstance(found, LineMeasurement):
-                first_failure = first_failure or found
-                continue
-            if best is None or found.confidence > best.confidence:
-                best = found
-            if best.confidence >= _GOOD_ENOUGH:
+            elif search.consider(front.back(search.runners_up)):
                 break
-        if best is None or best.confidence < _GOOD_ENOUGH:
+        # 2. the best chroma hypotheses; 3. the runners-up of all; 4. the colour of the best line
+        if not search.done:
             for _, _, front in sorted(screened)[:_SCREENED_KEEP]:
-                found = front.back(runners_up)
-                if isinstance(found, LineMeasurement):
-                    first_failure = first_failure or found
-                    continue
-                if best is None or found.confidence > best.confidence:
-                    best = found
-                if best.confidence >= _GOOD_ENOUGH:
+                if search.consider(front.back(search.runners_up)):
                     break
-        if best is None or best.confidence < _GOOD_ENOUGH:
-            runners_up.sort(key=lambda sr: -sr[0])
-            for _, finish in runners_up[:_RUNNERS_UP]:
-                found = finish()
-                if isinstance(found, LineMeasurement):
-                    first_failure = first_failure or found
-                    continue
-                if best is None or found.confidence > best.confidence:
-                    best = found
-                if best.confidence >= _GOOD_ENOUGH:
+        if not search.done:
+            search.runners_up.sort(key=lambda sr: -sr[0])
+            for _, finish in search.runners_up[:_RUNNERS_UP]:
+                if search.consider(finish()):
                     break
-        if frame.colour and cfg.color_channel == "auto" and best is not None and only is None \
-                and best.confidence < _GOOD_ENOUGH and best.profile_colours is not None:
-            # the direction of the largest tape/floor separation in colour space, as one channel
-            tape, floor = best.profile_colours
-            u = floor - tape
-            norm = float(np.linalg.norm(u))
-            if norm >= 4.0:
-                u = u / norm
-                hyp = _Hypothesis("colour", "dark",
-                                  tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
-                tried += 1
-                found = self._detect_in(frame, hyp, intr, [])
-                if not isinstance(found, LineMeasurement) and found.confidence > best.confidence:
-                    best = found
+        if not search.done and only is None:
+            self._project(frame, search, intr)
+        best, first_failure, tried = search.best, search.first_failure, search.tried
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
             return replace(failure, hypotheses=tried)
@@ -1010,6 +999,30 @@ class LineDetector:
         between[~np.isfinite(between)] = 0.0
         otsu = float(np.argmax(between))
         return otsu, median, sigma
+
+    def _project(self, frame: _FrameImages, search: "_Search",
+                 intr: CameraIntrinsics) -> None:
+        """
+        Try the colour direction of the largest tape/floor separation of the best line so far.
+
+        Colour frames with color_channel auto only.
+        """
+        best = search.best
+        if not (frame.colour and self._config.color_channel == "auto" and best is not None
+                and best.profile_colours is not None):
+            return
+        tape, floor = best.profile_colours
+        u = floor - tape
+        norm = float(np.linalg.norm(u))
+        if norm < 4.0:
+            return
+        u = u / norm
+        hyp = _Hypothesis("colour", "dark",
+                          tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
+        search.tried += 1
+        found = self._detect_in(frame, hyp, intr, [])
+        if not isinstance(found, LineMeasurement):
+            search.consider(found)
 
     def _detect_in(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
                    runners_up: list) -> _Found | LineMeasurement:
