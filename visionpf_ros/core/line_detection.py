@@ -82,10 +82,7 @@ _RANSAC_PAIRS = np.random.default_rng(1).random((2, 128))
 _SCREENED = ("chroma1", "chroma2")
 _SCREENED_KEEP = 2
 _RUNNERS_UP = 2          # candidates after the choices, finished per frame (longest first)
-# auto downsample: the tape stays >= _AUTO_WIDTH_LEVELS processing pixels wide, the region of
-# interest's shorter side >= _AUTO_MIN_SIDE processing pixels
-_AUTO_WIDTH_LEVELS = 3.0
-_AUTO_MIN_SIDE = 90.0
+_AUTO_WIDTH_LEVELS = 4.0  # auto downsample: the tape stays >= this many processing pixels wide
 # tape_width_search: widths tried within this factor of the expected one, when the measured width
 # is at least _WIDTH_OFF away from the pass's; plans for other widths in 1/_WIDTH_BUCKETS octaves
 _WIDTH_RANGE = 3.0
@@ -712,19 +709,17 @@ class LineDetector:
         undistortion table it subsamples (exactly: the coarser grid is every other point).
         """
         cfg = self._config
-        roi = cfg.roi_in(intrinsics.width, intrinsics.height)
         if cfg.downsample >= 0:
             levels = cfg.downsample
         else:
-            short_side = max(min(roi[2] - roi[0], roi[3] - roi[1]), 1)
-            most = min(3, math.floor(math.log2(max(short_side / _AUTO_MIN_SIDE, 1.0))))
             levels = int(np.clip(math.floor(math.log2(max(width / _AUTO_WIDTH_LEVELS, 1.0))), 0,
-                                 most))
+                                 3))
             if base is not None:
                 levels = max(levels, base.levels)
         scale = 2 ** levels
         k = int(round(cfg.background_kernel_factor * width / scale)) | 1
         kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (max(k, 3), max(k, 3)))
+        roi = cfg.roi_in(intrinsics.width, intrinsics.height)
         lut = None
         if base is not None:
             step = scale // base.scale
