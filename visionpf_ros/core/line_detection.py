@@ -73,6 +73,8 @@ CHANNELS = ("auto", "gray", "red", "green", "blue")
 # intercept, then the weights of _evidence's features in _FEATURES order.
 _FEATURES = ("edge_pairs", "log_cnr", "width_dev", "wander", "log_length", "coverage")
 _CALIBRATION = (-4.693, 3.705, 0.113, -10.194, -33.725, 1.419, 2.349)
+_LEVELS = np.arange(256, dtype=np.float64)   # grey levels of a histogram's bins
+_QUARTILES = np.array([0.25, 0.5, 0.75])
 _GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto polarity / channel)
 # RANSAC: points sampled from a large component, pairs of sample points drawn (fractions of the
 # count; drawn once, so that every frame is detected the same way whatever came before it)
@@ -984,21 +986,19 @@ class LineDetector:
     @staticmethod
     def _auto_threshold(hist: np.ndarray) -> tuple[float, float, float]:
         """(Otsu threshold, background median, noise sigma from the MAD) of a 256-bin histogram."""
-        total = hist.sum()
-        levels = np.arange(256, dtype=np.float64)
         cdf = np.cumsum(hist)
-        median = float(np.searchsorted(cdf, 0.5 * total))
-        lo = np.searchsorted(cdf, 0.25 * total)
-        hi = np.searchsorted(cdf, 0.75 * total)
+        total = cdf[-1]
+        lo, median, hi = np.searchsorted(cdf, total * _QUARTILES)
         sigma = max(float(hi - lo) / 1.349, 0.5)    # IQR of a normal distribution
         w0 = cdf
-        m0 = np.cumsum(hist * levels)
+        m0 = np.cumsum(hist * _LEVELS)
         w1 = total - w0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            between = (m0[-1] * w0 - m0 * total) ** 2 / (w0 * w1)
-        between[~np.isfinite(between)] = 0.0
+        # between-class variance; 0 where a class is empty (the division is skipped there)
+        den = w0 * w1
+        between = np.divide((m0[-1] * w0 - m0 * total) ** 2, den, out=np.zeros(256),
+                            where=den != 0.0)
         otsu = float(np.argmax(between))
-        return otsu, median, sigma
+        return otsu, float(median), sigma
 
     def _project(self, frame: _FrameImages, search: "_Search",
                  intr: CameraIntrinsics) -> None:
@@ -1076,7 +1076,8 @@ class LineDetector:
             comp = pts[point_labels == lab]
             # a candidate's support is at most the component's extent plus one bin, and at most
             # one bin per point
-            bound = min(math.hypot(*(comp.max(axis=0) - comp.min(axis=0))) + scale,
+            cx, cy = comp[:, 0], comp[:, 1]
+            bound = min(math.hypot(cx.max() - cx.min(), cy.max() - cy.min()) + scale,
                         len(comp) * scale)
             if bound >= plan.min_length_px:
                 comps.append((comp, bound))
