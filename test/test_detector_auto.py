@@ -151,6 +151,28 @@ def test_no_false_line_on_textured_floors_without_tape() -> None:
     assert not false
 
 
+def test_a_frame_is_detected_the_same_way_whatever_came_before() -> None:
+    # Hard floor frames seen without the camera height (RANSAC on cluttered components, the width
+    # search): a bag replayed from any point, or a frame seen after others, gives the measurement
+    # of a fresh detector. (With a random generator carried from frame to frame, several of these
+    # came out differently depending on the frames before them.)
+    gen = floors.FloorFrames(7)
+    frames = [gen.frame(i) for i in (114, 138, 192, 214, 219, 240)]
+    inputs = [(f.image.tobytes(), f.width, f.height, f.step, f.encoding,
+               CameraIntrinsics.from_camera_info(f.width, f.height, f.k, f.d)) for f in frames]
+    fresh = [LineDetector().process_image(*args) for args in inputs]
+    seasoned = LineDetector()
+    for args in inputs[::-1] + inputs[::2]:
+        seasoned.reset()
+        seasoned.process_image(*args)
+    again = []
+    for args in inputs:
+        seasoned.reset()
+        again.append(seasoned.process_image(*args))
+    assert any(m.found for m in fresh)
+    assert again == fresh
+
+
 def test_short_but_clear_segment_keeps_a_high_confidence() -> None:
     rng = np.random.default_rng(3)
     img = np.clip(rng.normal(170.0, 3.0, (480, 640)), 0, 255).astype(np.uint8)
