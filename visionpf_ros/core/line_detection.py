@@ -44,7 +44,7 @@ No rclpy here: the node converts messages and calls :class:`LineDetector`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable, Sequence
 
 import cv2
@@ -73,7 +73,17 @@ CHANNELS = ("auto", "gray", "red", "green", "blue")
 # intercept, then the weights of _evidence's features in _FEATURES order.
 _FEATURES = ("edge_pairs", "log_cnr", "width_dev", "wander", "log_length", "coverage")
 _CALIBRATION = (-4.693, 3.705, 0.113, -10.194, -33.725, 1.419, 2.349)
+_LEVELS = np.arange(256, dtype=np.float64)   # grey levels of a histogram's bins
+_QUARTILES = np.array([0.25, 0.5, 0.75])
 _GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto polarity / channel)
+# RANSAC: points sampled from a large component, pairs of sample points drawn (fractions of the
+# count; drawn once, so that every frame is detected the same way whatever came before it)
+_RANSAC_SAMPLE = np.sort(np.random.default_rng(0).random(400))
+_RANSAC_PAIRS = np.random.default_rng(1).random((2, 128))
+# colour frames: the chroma hypotheses are ranked by their cheap stages, the best few finished
+_SCREENED = ("chroma1", "chroma2")
+_SCREENED_KEEP = 2
+_RUNNERS_UP = 2          # candidates after the choices, finished per frame (longest first)
 _AUTO_WIDTH_LEVELS = 4.0  # auto downsample: the tape stays >= this many processing pixels wide
 # tape_width_search: widths tried within this factor of the expected one, when the measured width
 # is at least _WIDTH_OFF away from the pass's; plans for other widths in 1/_WIDTH_BUCKETS octaves
@@ -329,8 +339,6 @@ class _Candidate:
     centre: np.ndarray                 # point on the line, undistorted full-res px
     direction: np.ndarray              # unit vector (sign arbitrary)
     support: float                     # px
-    rho: float = 0.0                   # features for `direction`
-    theta: float = 0.0
 
 
 def _weighted_axis(pts: np.ndarray,
@@ -501,6 +509,14 @@ class _Hypothesis:
 
 
 @dataclass
+class _Front:
+    """A hypothesis after its cheap stages."""
+
+    score: float   # the longest support its components could give [px] (ranks hypotheses)
+    back: Callable[[list], "_Found | LineMeasurement"]  # its expensive stages (runners_up list)
+
+
+@dataclass
 class _Found:
     """One hypothesis's line, before the direction of travel is resolved."""
 
@@ -521,44 +537,62 @@ class _Found:
 
 
 class _FrameImages:
-    """The frame's processing-resolution contrast channels, computed on demand."""
+    """
+    The frame's processing-resolution contrast channels, computed on demand.
+
+    ``pyramid`` (shared by the plans of one frame: the width search's second pass) keeps the
+    reduced, unsmoothed images per pyramid level, so a coarser plan continues from them.
+    """
 
     # in RGB order
     _CHROMA = {"chroma1": (0.5, -0.5, 0.0, 128.0), "chroma2": (0.25, 0.25, -0.5, 128.0)}
 
-    def __init__(self, image: np.ndarray, order: str, plan: _Plan, sigma: float) -> None:
+    def __init__(self, image: np.ndarray, order: str, plan: _Plan, sigma: float,
+                 pyramid: dict | None = None) -> None:
         self.image = image
         self.order = order
         self.plan = plan
         self.sigma = sigma
         self.colour = image.ndim == 3
         self._cache: dict = {}
+        self._pyramid: dict = {} if pyramid is None else pyramid
 
-    def _reduce(self, img: np.ndarray) -> np.ndarray:
-        x0, y0, x1, y1 = self.plan.roi
-        img = img[y0:y1, x0:x1]
-        for _ in range(self.plan.levels):
-            img = cv2.pyrDown(img)
-        return img
+    def _reduce(self, name: str, img: np.ndarray) -> np.ndarray:
+        """``img`` (the full-resolution image called ``name``) cropped and reduced for the plan."""
+        levels = self.plan.levels
+        pyramid = self._pyramid
+        key = (name, self.plan.roi)
+        level = max((k for k in range(levels + 1) if (key, k) in pyramid), default=-1)
+        if level < 0:
+            x0, y0, x1, y1 = self.plan.roi
+            level, pyramid[key, 0] = 0, img[y0:y1, x0:x1]
+        out = pyramid[key, level]
+        while level < levels:
+            level += 1
+            if out.ndim == 3:
+                # OpenCV's 3-channel pyrDown is ~2x slower than three 1-channel ones (same values)
+                out = cv2.merge([cv2.pyrDown(c) for c in cv2.split(out)])
+            else:
+                out = cv2.pyrDown(out)
+            pyramid[key, level] = out
+        return out
 
     def _smooth(self, img: np.ndarray) -> np.ndarray:
         return cv2.GaussianBlur(img, (0, 0), self.sigma) if self.sigma > 0 else img
 
     def rgb(self) -> np.ndarray:
         """Colour frame at the processing resolution, unsmoothed, channels in image order."""
-        if "rgb" not in self._cache:
-            self._cache["rgb"] = self._reduce(self.image)
-        return self._cache["rgb"]
+        return self._reduce("rgb", self.image)
 
     def full(self, hyp: _Hypothesis) -> np.ndarray | None:
         """Full-resolution single channel (grey or one colour), None for the derived ones."""
         if not self.colour:
             return self.image
         if hyp.channel == "gray":
-            if "full_gray" not in self._cache:
+            if "full_gray" not in self._pyramid:
                 code = cv2.COLOR_RGB2GRAY if self.order == "rgb" else cv2.COLOR_BGR2GRAY
-                self._cache["full_gray"] = cv2.cvtColor(self.image, code)
-            return self._cache["full_gray"]
+                self._pyramid["full_gray"] = cv2.cvtColor(self.image, code)
+            return self._pyramid["full_gray"]
         if hyp.channel in ("red", "green", "blue"):
             return cv2.extractChannel(self.image, self.order.index(hyp.channel[0]))
         return None
@@ -571,7 +605,7 @@ class _FrameImages:
         if not self.colour or hyp.channel in ("gray", "red", "green", "blue"):
             if self.colour:
                 img = self.full(hyp)
-            out = self._smooth(self._reduce(img))
+            out = self._smooth(self._reduce(hyp.channel, img))
         else:
             weights = self._CHROMA[hyp.channel] if hyp.channel in self._CHROMA else hyp.projection
             w = np.array(weights[:3], np.float32)
@@ -583,21 +617,39 @@ class _FrameImages:
         return out
 
 
+@dataclass
+class _Search:
+    """One pass's search over the hypotheses: the best line so far and what is left to try."""
+
+    best: _Found | None = None
+    first_failure: LineMeasurement | None = None
+    tried: int = 0
+    # (support, finish) of the candidates after each hypothesis's choice
+    runners_up: list = field(default_factory=list)
+
+    @property
+    def done(self) -> bool:
+        """Whether a convincing line ends the search."""
+        return self.best is not None and self.best.confidence >= _GOOD_ENOUGH
+
+    def consider(self, found: _Found | LineMeasurement) -> bool:
+        """Keep ``found`` if it is the best line so far (or the first failure); return done."""
+        if isinstance(found, LineMeasurement):
+            self.first_failure = self.first_failure or found
+        elif self.best is None or found.confidence > self.best.confidence:
+            self.best = found
+        return self.done
+
+
 class LineDetector:
     """Detects the dominant tape line and tracks its direction of travel frame to frame."""
 
     def __init__(self, config: DetectorConfig = DetectorConfig()) -> None:
         self._config = config
-        # RANSAC sampling of the first hypothesis, deterministic
-        self._rng = np.random.default_rng(0)
-        # the others' (the first one's sequence stays as it was)
-        self._rng_other = np.random.default_rng(1)
         self._plan: _Plan | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self._luts: dict[tuple, np.ndarray] = {}
         self._width_plans: dict[int, _Plan] = {}  # tape_width_search: per width bucket
-        # RANSAC of the width search's pass (the others' sequences stay as they were)
-        self._rng_width = np.random.default_rng(2)
         self._line_kernels: list[np.ndarray] | None = None
         # calibration (bench): called with (centre, direction [undistorted px], features) of every
         # line examined
@@ -628,6 +680,7 @@ class LineDetector:
         self._last_stamp: float | None = None
         self._hyp: _Hypothesis | None = None     # channel / polarity of the tracked tape
         self._learned_width: float | None = None  # tape_width_search: the tracked tape's [px]
+        self._best_hyp: _Hypothesis | None = None  # of the last pass's most confident line
 
     def prepare(self, intrinsics: CameraIntrinsics) -> None:
         """
@@ -784,7 +837,8 @@ class LineDetector:
         """
         base = self._plan
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
-        first = self._detect_at(primary, image, order, intr, False)
+        pyramid: dict = {}  # the frame's reduced images, shared by both passes
+        first = self._detect_at(primary, image, order, intr, pyramid)
         if first.found or not self._config.tape_width_search:
             return first
         width = first.width_px
@@ -795,7 +849,8 @@ class LineDetector:
         plan = self._width_plan(width)
         if plan is primary:
             return first
-        second = self._detect_at(plan, image, order, intr, True)
+        # only the hypothesis whose line measured that width: the tape's own channel/polarity
+        second = self._detect_at(plan, image, order, intr, pyramid, self._best_hyp)
         hypotheses = first.hypotheses + second.hypotheses
         if not second.found or second.confidence < max(self._config.min_confidence,
                                                        _WIDTH_MIN_CONFIDENCE) \
@@ -821,55 +876,60 @@ class LineDetector:
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   own_rng: bool) -> LineMeasurement:
-        """:meth:`_detect` with another plan (and the width search's own RANSAC sequence)."""
-        saved = self._plan, self._rng, self._rng_other
+                   pyramid: dict, only: _Hypothesis | None = None) -> LineMeasurement:
+        """:meth:`_detect` with another plan."""
+        saved = self._plan
         self._plan = plan
-        if own_rng:
-            self._rng = self._rng_other = self._rng_width
         try:
-            return self._detect(image, order, intr)
+            return self._detect(image, order, intr, pyramid, only)
         finally:
-            self._plan, self._rng, self._rng_other = saved
+            self._plan = saved
 
-    def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics) -> LineMeasurement:
+    def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
+                only: _Hypothesis | None = None) -> LineMeasurement:
+        """
+        Find the line of the frame: the hypotheses in turn (or ``only`` that one).
+
+        Sets ``_best_hyp`` to the hypothesis of the most confident line examined (None if none).
+        """
         cfg = self._config
         plan = self._plan
+        self._best_hyp = None
         x0, y0, x1, y1 = plan.roi
         if x1 - x0 < 8 or y1 - y0 < 8:
             return LineMeasurement.none(f"region of interest {cfg.roi} leaves "
                                         f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px")
-        frame = _FrameImages(image, order, plan, cfg.smoothing_sigma)
-        best: _Found | None = None
-        first_failure: LineMeasurement | None = None
-        tried = 0
-        for i, hyp in enumerate(self._hypotheses(frame)):
-            tried += 1
-            found = self._detect_in(frame, hyp, intr, self._rng if i == 0 else self._rng_other)
-            if isinstance(found, LineMeasurement):
-                first_failure = first_failure or found
-                continue
-            if best is None or found.confidence > best.confidence:
-                best = found
-            if best.confidence >= _GOOD_ENOUGH:
+        frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
+        search = _Search()
+        # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
+        #    ranked by their cheap stages
+        screened: list[tuple[float, int, _Front]] = []
+        for hyp in self._hypotheses(frame) if only is None else [only]:
+            search.tried += 1
+            front = self._front(frame, hyp, intr)
+            if isinstance(front, LineMeasurement):
+                search.consider(front)
+            elif hyp.channel in _SCREENED and hyp != self._hyp:
+                screened.append((-front.score, len(screened), front))
+            elif search.consider(front.back(search.runners_up)):
                 break
-        if frame.colour and cfg.color_channel == "auto" and best is not None \
-                and best.confidence < _GOOD_ENOUGH and best.profile_colours is not None:
-            # the direction of the largest tape/floor separation in colour space, as one channel
-            tape, floor = best.profile_colours
-            u = floor - tape
-            norm = float(np.linalg.norm(u))
-            if norm >= 4.0:
-                u = u / norm
-                hyp = _Hypothesis("colour", "dark",
-                                  tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
-                tried += 1
-                found = self._detect_in(frame, hyp, intr, self._rng_other)
-                if not isinstance(found, LineMeasurement) and found.confidence > best.confidence:
-                    best = found
+        # 2. the best chroma hypotheses; 3. the runners-up of all; 4. the colour of the best line
+        if not search.done:
+            for _, _, front in sorted(screened)[:_SCREENED_KEEP]:
+                if search.consider(front.back(search.runners_up)):
+                    break
+        if not search.done:
+            search.runners_up.sort(key=lambda sr: -sr[0])
+            for _, finish in search.runners_up[:_RUNNERS_UP]:
+                if search.consider(finish()):
+                    break
+        if not search.done and only is None:
+            self._project(frame, search, intr)
+        best, first_failure, tried = search.best, search.first_failure, search.tried
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
             return replace(failure, hypotheses=tried)
+        self._best_hyp = best.hyp
         diag = dict(best.diag, hypotheses=tried)
         rho, theta = self._features(best.centre, best.direction, plan.ideal)
         rho, theta, sign = self._resolve(rho, theta)
@@ -926,30 +986,62 @@ class LineDetector:
     @staticmethod
     def _auto_threshold(hist: np.ndarray) -> tuple[float, float, float]:
         """(Otsu threshold, background median, noise sigma from the MAD) of a 256-bin histogram."""
-        total = hist.sum()
-        levels = np.arange(256, dtype=np.float64)
         cdf = np.cumsum(hist)
-        median = float(np.searchsorted(cdf, 0.5 * total))
-        lo = np.searchsorted(cdf, 0.25 * total)
-        hi = np.searchsorted(cdf, 0.75 * total)
+        total = cdf[-1]
+        lo, median, hi = np.searchsorted(cdf, total * _QUARTILES)
         sigma = max(float(hi - lo) / 1.349, 0.5)    # IQR of a normal distribution
         w0 = cdf
-        m0 = np.cumsum(hist * levels)
+        m0 = np.cumsum(hist * _LEVELS)
         w1 = total - w0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            between = (m0[-1] * w0 - m0 * total) ** 2 / (w0 * w1)
-        between[~np.isfinite(between)] = 0.0
+        # between-class variance; 0 where a class is empty (the division is skipped there)
+        den = w0 * w1
+        between = np.divide((m0[-1] * w0 - m0 * total) ** 2, den, out=np.zeros(256),
+                            where=den != 0.0)
         otsu = float(np.argmax(between))
-        return otsu, median, sigma
+        return otsu, float(median), sigma
+
+    def _project(self, frame: _FrameImages, search: "_Search",
+                 intr: CameraIntrinsics) -> None:
+        """
+        Try the colour direction of the largest tape/floor separation of the best line so far.
+
+        Colour frames with color_channel auto only.
+        """
+        best = search.best
+        if not (frame.colour and self._config.color_channel == "auto" and best is not None
+                and best.profile_colours is not None):
+            return
+        tape, floor = best.profile_colours
+        u = floor - tape
+        norm = float(np.linalg.norm(u))
+        if norm < 4.0:
+            return
+        u = u / norm
+        hyp = _Hypothesis("colour", "dark",
+                          tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
+        search.tried += 1
+        found = self._detect_in(frame, hyp, intr, [])
+        if not isinstance(found, LineMeasurement):
+            search.consider(found)
 
     def _detect_in(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
-                   rng: np.random.Generator) -> _Found | LineMeasurement:
-        """Find the line of one hypothesis (or why there is none), with a calibrated confidence."""
+                   runners_up: list) -> _Found | LineMeasurement:
+        """
+        Find the line of one hypothesis (or why there is none), with a calibrated confidence.
+
+        Its next longest candidates are appended to ``runners_up`` as (support, finish): the
+        caller finishes the longest of them when no hypothesis gave a convincing line.
+        """
+        front = self._front(frame, hyp, intr)
+        return front if isinstance(front, LineMeasurement) else front.back(runners_up)
+
+    def _front(self, frame: _FrameImages, hyp: _Hypothesis,
+               intr: CameraIntrinsics) -> _Front | LineMeasurement:
+        """One hypothesis's cheap stages (contrast image, threshold, components), or why none."""
         cfg = self._config
         plan = self._plan
         x0, y0, x1, y1 = plan.roi
         scale = plan.scale
-        self._active_rng = rng
         img = frame.get(hyp)
         resp = self._flatten(img, hyp.polarity)
         # The mask may come from a line-filtered copy; the fit's weights always come from `resp`.
@@ -979,34 +1071,57 @@ class LineDetector:
         big = np.flatnonzero(sizes >= min_area)
         big = big[big > 0]  # label 0 is the background
         order = big[np.argsort(-sizes[big], kind="stable")][:cfg.max_candidates]
+        comps = []
+        for lab in order:
+            comp = pts[point_labels == lab]
+            # a candidate's support is at most the component's extent plus one bin, and at most
+            # one bin per point
+            cx, cy = comp[:, 0], comp[:, 1]
+            bound = min(math.hypot(cx.max() - cx.min(), cy.max() - cy.min()) + scale,
+                        len(comp) * scale)
+            if bound >= plan.min_length_px:
+                comps.append((comp, bound))
+        return _Front(max((b for _, b in comps), default=0.0),
+                      lambda runners_up: self._back(frame, hyp, intr, runners_up, comps, pts,
+                                                    weights, detect, img, xs, ys, median, noise,
+                                                    min_area, diag))
+
+    def _back(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
+              runners_up: list, comps: list, pts: np.ndarray, weights: np.ndarray,
+              detect: np.ndarray, img: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float,
+              noise: float, min_area: float, diag: dict) -> _Found | LineMeasurement:
+        """One hypothesis's expensive stages: candidate lines, the choice refined and judged."""
+        plan = self._plan
+        scale = plan.scale
         half_band = 0.5 * plan.width_px + 1.0 * scale
         candidates = []
-        for lab in order:
-            for cand in self._fit_candidates(pts[point_labels == lab], half_band, scale,
-                                             int(min_area)):
+        # Without a tracked line only the 3 longest candidates are used (the choice and the
+        # runners-up), so a component that cannot beat the third longest needs no fit.
+        untracked = self._prev_theta is None
+        longest = [plan.min_length_px] * 3   # the 3 longest supports so far, ascending
+        for comp, bound in comps:
+            if untracked and bound < longest[0]:
+                continue
+            for cand in self._fit_candidates(comp, half_band, scale, int(min_area)):
                 if cand.support >= plan.min_length_px:
-                    cand.rho, cand.theta = self._features(cand.centre, cand.direction, plan.ideal)
                     candidates.append(cand)
-        diag["candidates"] = len(candidates)
+                    if cand.support > longest[0]:
+                        longest = sorted(longest[1:] + [cand.support])
+        diag = dict(diag, candidates=len(candidates))
         if not candidates:
             return LineMeasurement.none("no elongated component", **diag)
         chosen = self._choose(candidates)
-        # The usual choice first; when it is not convincing, the next longest ones too.
-        others = sorted((c for c in candidates if c is not chosen), key=lambda c: -c.support)[:2]
-        best: _Found | LineMeasurement | None = None
-        for cand in [chosen] + others:
-            found = self._refine(cand, pts, weights, half_band, detect, xs, ys, median, noise,
-                                 frame, hyp,
-                                 img, intr, dict(diag))
-            if best is None \
-                    or (isinstance(best, LineMeasurement)
-                        and not isinstance(found, LineMeasurement)) \
-                    or (not isinstance(found, LineMeasurement)
-                        and found.confidence > best.confidence):
-                best = found
-            if not isinstance(best, LineMeasurement) and best.confidence >= _GOOD_ENOUGH:
-                break
-        return best
+
+        def finish(cand: _Candidate) -> _Found | LineMeasurement:
+            return self._refine(cand, pts, weights, half_band, detect, xs, ys, median, noise,
+                                frame, hyp, img, intr, dict(diag))
+
+        found = finish(chosen)
+        if isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH:
+            others = sorted((c for c in candidates if c is not chosen),
+                            key=lambda c: -c.support)[:_RUNNERS_UP]
+            runners_up.extend((c.support, lambda c=c: finish(c)) for c in others)
+        return found
 
     def _refine(self, chosen: _Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
                 detect: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float, noise: float,
@@ -1218,10 +1333,12 @@ class LineDetector:
 
         The best has the most points within half_band.
         """
-        rng = self._active_rng
-        sample = pts if len(pts) <= 400 else pts[rng.choice(len(pts), 400, replace=False)]
-        a = sample[rng.integers(0, len(sample), 128)]
-        t = sample[rng.integers(0, len(sample), 128)] - a
+        # fixed draws: the same image gives the same line, whatever the frames before it
+        sample = pts if len(pts) <= len(_RANSAC_SAMPLE) else pts[
+            (_RANSAC_SAMPLE * len(pts)).astype(np.intp)]
+        n = len(sample)
+        a = sample[(_RANSAC_PAIRS[0] * n).astype(np.intp)]
+        t = sample[(_RANSAC_PAIRS[1] * n).astype(np.intp)] - a
         norm = np.hypot(t[:, 0], t[:, 1])
         ok = norm >= 4.0 * half_band
         if not ok.any():
@@ -1250,7 +1367,9 @@ class LineDetector:
         dominant = max(candidates, key=lambda c: c.support)
         if self._prev_theta is None:
             return dominant
-        dists = [self._continuity_distance(c.rho, c.theta) for c in candidates]
+        ideal = self._plan.ideal
+        dists = [self._continuity_distance(*self._features(c.centre, c.direction, ideal))
+                 for c in candidates]
         k = int(np.argmin(dists))
         return candidates[k] if dists[k] <= 1.0 else dominant
 
