@@ -680,7 +680,6 @@ class LineDetector:
         self._last_stamp: float | None = None
         self._hyp: _Hypothesis | None = None     # channel / polarity of the tracked tape
         self._learned_width: float | None = None  # tape_width_search: the tracked tape's [px]
-        self._best_hyp: _Hypothesis | None = None  # of the last pass's most confident line
 
     def prepare(self, intrinsics: CameraIntrinsics) -> None:
         """
@@ -838,7 +837,7 @@ class LineDetector:
         base = self._plan
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
         pyramid: dict = {}  # the frame's reduced images, shared by both passes
-        first = self._detect_at(primary, image, order, intr, pyramid)
+        first, measured_by = self._detect_at(primary, image, order, intr, pyramid)
         if first.found or not self._config.tape_width_search:
             return first
         width = first.width_px
@@ -850,7 +849,7 @@ class LineDetector:
         if plan is primary:
             return first
         # only the hypothesis whose line measured that width: the tape's own channel/polarity
-        second = self._detect_at(plan, image, order, intr, pyramid, self._best_hyp)
+        second, _ = self._detect_at(plan, image, order, intr, pyramid, measured_by)
         hypotheses = first.hypotheses + second.hypotheses
         if not second.found or second.confidence < max(self._config.min_confidence,
                                                        _WIDTH_MIN_CONFIDENCE) \
@@ -876,7 +875,8 @@ class LineDetector:
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   pyramid: dict, only: _Hypothesis | None = None) -> LineMeasurement:
+                   pyramid: dict, only: _Hypothesis | None = None
+                   ) -> tuple[LineMeasurement, _Hypothesis | None]:
         """:meth:`_detect` with another plan."""
         saved = self._plan
         self._plan = plan
@@ -886,19 +886,19 @@ class LineDetector:
             self._plan = saved
 
     def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
-                only: _Hypothesis | None = None) -> LineMeasurement:
+                only: _Hypothesis | None = None) -> tuple[LineMeasurement, _Hypothesis | None]:
         """
         Find the line of the frame: the hypotheses in turn (or ``only`` that one).
 
-        Sets ``_best_hyp`` to the hypothesis of the most confident line examined (None if none).
+        Returns the measurement and the hypothesis of the most confident line examined (None if
+        there was none), whose width the width search may follow.
         """
         cfg = self._config
         plan = self._plan
-        self._best_hyp = None
         x0, y0, x1, y1 = plan.roi
         if x1 - x0 < 8 or y1 - y0 < 8:
             return LineMeasurement.none(f"region of interest {cfg.roi} leaves "
-                                        f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px")
+                                        f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"), None
         frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
         search = _Search()
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
@@ -928,8 +928,7 @@ class LineDetector:
         best, first_failure, tried = search.best, search.first_failure, search.tried
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
-            return replace(failure, hypotheses=tried)
-        self._best_hyp = best.hyp
+            return replace(failure, hypotheses=tried), None
         diag = dict(best.diag, hypotheses=tried)
         rho, theta = self._features(best.centre, best.direction, plan.ideal)
         rho, theta, sign = self._resolve(rho, theta)
@@ -940,14 +939,14 @@ class LineDetector:
         diag.update(endpoints_px=(tuple(endpoints[0]), tuple(endpoints[1])))
         if best.support < plan.min_length_px:
             return LineMeasurement.none(f"tape support {best.support:.0f} px < min_length_px",
-                                        **diag)
+                                        **diag), best.hyp
         if best.confidence < cfg.min_confidence:
             return LineMeasurement.none(f"confidence {best.confidence:.2f} < min_confidence",
-                                        **diag)
+                                        **diag), best.hyp
         self._commit(rho, theta)
         self._hyp = best.hyp
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
-        return LineMeasurement(True, rho, out_theta, best.confidence, **diag)
+        return LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp
 
     def _flatten(self, img: np.ndarray, polarity: str) -> np.ndarray:
         """Flattened contrast image (uint8, tape bright) of a processing-resolution channel."""
@@ -1000,7 +999,7 @@ class LineDetector:
         otsu = float(np.argmax(between))
         return otsu, float(median), sigma
 
-    def _project(self, frame: _FrameImages, search: "_Search",
+    def _project(self, frame: _FrameImages, search: _Search,
                  intr: CameraIntrinsics) -> None:
         """
         Try the colour direction of the largest tape/floor separation of the best line so far.
