@@ -17,12 +17,13 @@
 Line detector on realistic floors it has never seen, against two OpenCV baselines, in one run.
 
     .venv/bin/python bench/bench_detector_floors.py [--frames 300] [--seed dev|final|N]
-        [--methods shipped,noheight,told,otsu_fitline,otsu_hough] [--previous REV] [--jobs 2]
-        [--dump DIR] [--markdown]
+        [--methods shipped,noheight,told,following,otsu_fitline,otsu_hough] [--previous REV]
+        [--jobs 2] [--dump DIR] [--markdown]
 
 Frames come from ``bench/floors.py`` (seeded; the dev seed is for development, the final seed
 only for the report: never tune on it). Every method sees the same frames, each independently
-(the detector's tracking is reset before every frame).
+(the detector's tracking is reset before every frame; "following" sees each frame as the start
+of a stream).
 
 Scoring, on the undistorted centre line of the tape: a frame with tape is a **hit** when a line
 is reported with an angle error <= 1 deg and an offset error <= 3 px at the image centre
@@ -35,6 +36,9 @@ over the frames with tape where a line was reported. Methods:
   told          the same, told the tape's width in pixels and its polarity (luma) per frame
   noheight      shipped with every frame's camera height replaced by paper.yaml's (the user did
                 not set the mount)
+  following     shipped on a stream of two images 0.1 s apart: the frame, then the same floor
+                after a small camera motion (up to 2 deg and 3 px, lens distortion applied
+                again); scored and timed on the second image, tracked when the first found a line
   previous      the detector of git revision REV (--previous) with paper.yaml of that revision
   otsu_fitline  GaussianBlur 5x5, Otsu, the minority class is the tape, cv2.fitLine (L2) on the
                 undistorted points of the largest external contour; a line when that contour is
@@ -203,6 +207,93 @@ def make_detector(module, yaml_values: dict, told: bool = False,
         if not m.found:
             return None, 0.0, timing
         return features_to_line(m.rho, m.theta, frame), float(m.confidence), timing
+    return run
+
+
+# the camera's motion between two frames of a stream at 10 Hz (image-space, undistorted px)
+FOLLOW_ROTATION_DEG = 2.0
+FOLLOW_SHIFT_PX = 3.0
+
+
+def moved_frame(frame: Frame) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Make the next frame of a stream: ``frame`` seen after a small camera motion.
+
+    The motion is a rotation (up to FOLLOW_ROTATION_DEG) about the principal point and a shift
+    (up to FOLLOW_SHIFT_PX per axis) of the undistorted image, seeded by the frame's index; the
+    lens distortion is applied again, so the moved image is what the same camera would see.
+    Returns the image and the 2x3 affine map from the frame's undistorted pixels to the moved
+    one's.
+    """
+    rng = np.random.default_rng((frame.index, 20261216))
+    phi = math.radians(rng.uniform(-FOLLOW_ROTATION_DEG, FOLLOW_ROTATION_DEG))
+    shift = rng.uniform(-FOLLOW_SHIFT_PX, FOLLOW_SHIFT_PX, 2)
+    intr = intrinsics(frame)
+    c, s = math.cos(phi), math.sin(phi)
+    rot = np.array([[c, -s], [s, c]])
+    centre = np.array([intr.cx, intr.cy])
+    motion = np.column_stack((rot, centre + shift - rot @ centre))
+    if not intr.has_distortion:
+        image = cv2.warpAffine(frame.image, motion, (frame.width, frame.height),
+                               flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+        return image, motion
+    # moved pixel -> undistorted -> the frame's undistorted (inverse motion) -> distorted,
+    # on an 8 px grid (the maps are smooth), interpolated to every pixel
+    step = 8
+    gu, gv = np.meshgrid(np.arange(0, frame.width + step, step, dtype=np.float64),
+                         np.arange(0, frame.height + step, step, dtype=np.float64))
+    grid = np.column_stack((gu.ravel(), gv.ravel()))
+    n = intr.pixels_to_normalized(grid)
+    q = np.column_stack((intr.fx * n[:, 0] + intr.cx, intr.fy * n[:, 1] + intr.cy))
+    p = (q - motion[:, 2]) @ rot     # inverse of the rigid motion (rot^T applied on the right)
+    src = intr.normalized_to_pixels(np.column_stack(((p[:, 0] - intr.cx) / intr.fx,
+                                                     (p[:, 1] - intr.cy) / intr.fy)))
+    mx, my = np.meshgrid(np.arange(frame.width, dtype=np.float32) / step,
+                         np.arange(frame.height, dtype=np.float32) / step)
+    maps = [cv2.remap(src[:, k].reshape(gu.shape).astype(np.float32), mx, my, cv2.INTER_LINEAR)
+            for k in (0, 1)]
+    image = cv2.remap(frame.image, maps[0], maps[1], cv2.INTER_LINEAR,
+                      borderMode=cv2.BORDER_REFLECT)
+    return image, motion
+
+
+def make_follower(module, yaml_values: dict) -> Callable[[Frame], Result]:
+    """
+    Build the shipped detector following a line: a frame, then its :func:`moved_frame`.
+
+    The two are images of one stream 0.1 s apart (the second is tracked when the first found a
+    line). The result is the second image's, its line mapped back into the frame (the motion is
+    rigid: angles and offsets keep their values); its timing is the second image's, and the
+    "cold" time is the first image's.
+    """
+    cache: dict = {}
+
+    def run(frame: Frame) -> Result:
+        key = frame.camera_height
+        if key not in cache:
+            if len(cache) > 64:
+                cache.clear()
+            cache[key] = module.LineDetector(_config_from_yaml(module, yaml_values,
+                                                               camera_height=key))
+        det = cache[key]
+        intr = intrinsics(frame)
+        image, motion = moved_frame(frame)
+        first, second = frame.image.tobytes(), image.tobytes()
+        det.reset()
+        det.prepare(intr)
+        t0 = time.perf_counter()
+        det.process_image(first, frame.width, frame.height, frame.step, frame.encoding, intr,
+                          stamp=0.0)
+        t1, c1 = time.perf_counter(), time.thread_time()
+        m = det.process_image(second, frame.width, frame.height, frame.step, frame.encoding,
+                              intr, stamp=0.1)
+        t2, c2 = time.perf_counter(), time.thread_time()
+        timing = ((t2 - t1) * 1e3, (t1 - t0) * 1e3, (c2 - c1) * 1e3, int(m.hypotheses))
+        if not m.found:
+            return None, 0.0, timing
+        p, t = features_to_line(m.rho, m.theta, frame)
+        rot, offset = motion[:, :2], motion[:, 2]
+        return ((p - offset) @ rot, t @ rot), float(m.confidence), timing
     return run
 
 
@@ -538,7 +629,8 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--seed", default="dev", help="dev, final or an integer")
-    parser.add_argument("--methods", default="shipped,noheight,told,otsu_fitline,otsu_hough")
+    parser.add_argument("--methods",
+                        default="shipped,noheight,told,following,otsu_fitline,otsu_hough")
     parser.add_argument("--previous", default="",
                         help="git revision of the previous detector (adds 'previous')")
     parser.add_argument("--jobs", type=int, default=2, help="processes generating frames")
@@ -568,6 +660,7 @@ def main() -> int:
         "noheight": lambda: (lambda run: lambda f: run(replace(
             f, camera_height=float(shipped_yaml["camera_height"]))))(
                 make_detector(ld, shipped_yaml)),
+        "following": lambda: make_follower(ld, shipped_yaml),
         "defaults": lambda: make_detector(ld, {}),
         "otsu_fitline": lambda: otsu_fitline,
         "otsu_hough": lambda: otsu_hough,
