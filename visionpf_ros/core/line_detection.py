@@ -562,19 +562,27 @@ class _FrameImages:
         levels = self.plan.levels
         pyramid = self._pyramid
         key = (name, self.plan.roi)
-        level = max((k for k in range(levels + 1) if (key, k) in pyramid), default=-1)
+        if (key, levels) in pyramid:
+            return pyramid[key, levels]
+        x0, y0, x1, y1 = self.plan.roi
+        if img.ndim == 3 and levels == 0:
+            pyramid[key, 0] = img[y0:y1, x0:x1]
+            return pyramid[key, 0]
+        # a colour image is reduced plane by plane (OpenCV's 3-channel pyrDown is ~2x slower than
+        # three 1-channel ones, same values) and merged at the plan's level only
+        colour = img.ndim == 3
+        stack = (name, "planes", self.plan.roi) if colour else key
+        level = max((k for k in range(levels + 1) if (stack, k) in pyramid), default=-1)
         if level < 0:
-            x0, y0, x1, y1 = self.plan.roi
-            level, pyramid[key, 0] = 0, img[y0:y1, x0:x1]
-        out = pyramid[key, level]
+            crop = img[y0:y1, x0:x1]
+            level, pyramid[stack, 0] = 0, (cv2.split(crop) if colour else crop)
+        out = pyramid[stack, level]
         while level < levels:
             level += 1
-            if out.ndim == 3:
-                # OpenCV's 3-channel pyrDown is ~2x slower than three 1-channel ones (same values)
-                out = cv2.merge([cv2.pyrDown(c) for c in cv2.split(out)])
-            else:
-                out = cv2.pyrDown(out)
-            pyramid[key, level] = out
+            out = [cv2.pyrDown(c) for c in out] if colour else cv2.pyrDown(out)
+            pyramid[stack, level] = out
+        if colour:
+            out = pyramid[key, levels] = cv2.merge(out)
         return out
 
     def _smooth(self, img: np.ndarray) -> np.ndarray:
