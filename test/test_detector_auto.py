@@ -21,32 +21,18 @@ the simulator's frames read exactly as with the explicit paper settings.
 """
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, pose_for_features,
-                               pose_with_features, render, true_features)
+from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
+                               pose_for_features, pose_with_features, render, true_features)
 from visionpf_ros.core import line_detection
 from visionpf_ros.core.camera import CameraIntrinsics
 from visionpf_ros.core.line_detection import DetectorConfig, LineDetector
 
-
-def _bench_floors():
-    """bench/floors.py (numpy and cv2 only), loaded by its path: bench/ is no package."""
-    path = Path(__file__).resolve().parent.parent / "bench" / "floors.py"
-    spec = importlib.util.spec_from_file_location("bench_floors", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-floors = _bench_floors()
+floors = load_bench("floors")     # numpy and cv2 only
 
 LIGHT_ON_DARK = dict(tape_intensity=225.0, floor_intensity=70.0, floor_contrast=12.0)
 # orange tape on a grey floor of the same luma (0.299 R + 0.587 G + 0.114 B = 152.6)

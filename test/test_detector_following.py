@@ -21,24 +21,11 @@ the errors. While the line is tracked, the tracked hypothesis alone finds it (ne
 """
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
+from _detector_helpers import load_bench
 
 
-def _bench():
-    """bench/bench_detector_floors.py, loaded by its path: bench/ is no package."""
-    path = Path(__file__).resolve().parent.parent / "bench" / "bench_detector_floors.py"
-    spec = importlib.util.spec_from_file_location("bench_detector_floors", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _bench()
+bench = load_bench("bench_detector_floors")
 YAML = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
 
 
