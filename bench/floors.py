@@ -287,13 +287,22 @@ class FloorFrames:
         elif not clean:
             tilt, roll = (math.radians(v) for v in rng.uniform(-2.0, 2.0, 2))
         cam = Camera(w, h, float(f), float(cx), float(cy), d, height, float(tilt), float(roll))
-        corners = cam.undistort_px(np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]],
-                                            float))
+        pixels = np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]], float)
+        corners = cam.undistort_px(pixels)
         while True:  # every ray at least 15 deg below the horizon
             _, _, down = cam.ray_to_floor(corners[:, 0], corners[:, 1])
             if np.all(down / np.sqrt(1 + (corners ** 2).sum(axis=1)) >= 0.26):
                 return cam
-            cam = Camera(w, h, float(f), float(cx), float(cy), d, height, 0.8 * cam.tilt, cam.roll)
+            if abs(cam.tilt) > 1e-6:
+                cam = Camera(w, h, float(f), float(cx), float(cy), d, height, 0.8 * cam.tilt,
+                             cam.roll)
+                continue
+            # level, and the lens still sees the horizon in its corners (a wide field of view
+            # with barrel distortion): a narrower lens, the tape as wide as drawn
+            f *= 1.05
+            height = float(np.clip(f * 0.05 / width_px, 0.12, 1.5))
+            cam = Camera(w, h, float(f), float(cx), float(cy), d, height, 0.0, cam.roll)
+            corners = cam.undistort_px(pixels)
 
     def _normalized_grid(self, cam: Camera) -> tuple[np.ndarray, np.ndarray]:
         """Undistorted normalised coordinates of every pixel centre (cached per camera)."""
