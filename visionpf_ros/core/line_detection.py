@@ -85,6 +85,7 @@ _SCREENED = ("chroma1", "chroma2")
 _SCREENED_KEEP = 2
 _RUNNERS_UP = 2          # candidates after the choices, finished per frame (longest first)
 _AUTO_WIDTH_LEVELS = 4.0  # auto downsample: the tape stays >= this many processing pixels wide
+_MIN_PROCESSING_SIDE = 240  # ... or the image's shorter side this many, the tape >= 2
 # tape_width_search: widths tried within this factor of the expected one, when the measured width
 # is at least _WIDTH_OFF away from the pass's; plans for other widths in 1/_WIDTH_BUCKETS octaves
 _WIDTH_RANGE = 3.0
@@ -718,17 +719,24 @@ class LineDetector:
         undistortion table it subsamples (exactly: the coarser grid is every other point).
         """
         cfg = self._config
+        roi = cfg.roi_in(intrinsics.width, intrinsics.height)
         if cfg.downsample >= 0:
             levels = cfg.downsample
         else:
             levels = int(np.clip(math.floor(math.log2(max(width / _AUTO_WIDTH_LEVELS, 1.0))), 0,
                                  3))
+            # a narrow tape in a big image: each finer level costs 4x and the grey evidence is
+            # taken at full resolution anyway, so coarser while the image keeps
+            # _MIN_PROCESSING_SIDE px on its shorter side and the tape 2 px
+            side = min(roi[2] - roi[0], roi[3] - roi[1])
+            while (levels < 3 and side >> (levels + 1) >= _MIN_PROCESSING_SIDE
+                   and width / 2 ** (levels + 1) >= 2.0):
+                levels += 1
             if base is not None:
                 levels = max(levels, base.levels)
         scale = 2 ** levels
         k = int(round(cfg.background_kernel_factor * width / scale)) | 1
         kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (max(k, 3), max(k, 3)))
-        roi = cfg.roi_in(intrinsics.width, intrinsics.height)
         lut = None
         if base is not None:
             step = scale // base.scale
