@@ -90,7 +90,8 @@ LINE_DETECTOR_PARAMETERS: ParameterSet[LineDetectorSettings] = ParameterSet((
               "frame), 'gray' (luma) or one channel (orange on grey: blue)", choices=CHANNELS),
     ParamSpec("downsample", _D.downsample,
               "pyramid levels processed below full resolution (1 = half); -1 = auto (the tape "
-              "stays >= 4 processing pixels wide)", "", -1, 3),
+              "stays >= 4 processing pixels wide, or >= 2 while the image keeps 240 on its "
+              "shorter side)", "", -1, 3),
     ParamSpec("smoothing_sigma", _D.smoothing_sigma,
               "Gaussian smoothing sigma at the processing resolution; 0 = off", "px", 0.0, 10.0),
     ParamSpec("background_kernel_factor", _D.background_kernel_factor,
