@@ -18,9 +18,10 @@ Line detector on realistic floors it has never seen, against two OpenCV baseline
 
     .venv/bin/python bench/bench_detector_floors.py [--frames 300] [--seed dev|final|N]
         [--methods shipped,noheight,told,following,otsu_fitline,otsu_hough] [--previous REV]
-        [--jobs 2] [--dump DIR] [--markdown]
+        [--jobs 2] [--dump DIR] [--markdown] [--narrow]
 
-Frames come from ``bench/floors.py`` (seeded; the dev seed is for development, the final seed
+Frames come from ``bench/floors.py`` (``--narrow``: only 4.5-8 px tapes on 640x480 and
+1280x720 images; seeded; the dev seed is for development, the final seed
 only for the report: never tune on it). Every method sees the same frames, each independently
 (the detector's tracking is reset before every frame; "following" sees each frame as the start
 of a stream).
@@ -73,7 +74,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from bench.floors import DEV_SEED, FINAL_SEED, FloorFrames, Frame  # noqa: E402
+from bench.floors import DEV_SEED, FINAL_SEED, NARROW, FloorFrames, Frame  # noqa: E402
 from visionpf_ros.core.camera import CameraIntrinsics  # noqa: E402
 from visionpf_ros.core import line_detection as ld  # noqa: E402
 
@@ -382,37 +383,43 @@ def previous_module(rev: str):
 _GEN: FloorFrames | None = None
 
 
-def _init_worker(seed: int) -> None:
+def _init_worker(seed: int, options: dict) -> None:
     global _GEN
-    _GEN = FloorFrames(seed)
+    _GEN = FloorFrames(seed, **options)
 
 
 def _make(index: int) -> Frame:
     return _GEN.frame(index)
 
 
-def generate(seed: int, n: int, jobs: int, cache: str = "") -> list[Frame]:
-    """Frames 0..n-1 of ``seed``; with ``cache`` (a folder) stored once per generator version."""
+def generate(seed: int, n: int, jobs: int, cache: str = "", narrow: bool = False) -> list[Frame]:
+    """
+    Frames 0..n-1 of ``seed``; with ``cache`` (a folder) stored once per generator version.
+
+    ``narrow``: only narrow tapes on big images (``floors.NARROW``).
+    """
     if cache:
         import hashlib
         import pickle
 
         version = hashlib.sha256((ROOT / "bench" / "floors.py").read_bytes()).hexdigest()[:12]
-        path = Path(cache) / f"floors_{seed}_{n}_{version}.pickle"
+        kind = "narrow_" if narrow else ""
+        path = Path(cache) / f"floors_{kind}{seed}_{n}_{version}.pickle"
         if path.exists():
             with open(path, "rb") as f:
                 return pickle.load(f)
-        frames = generate(seed, n, jobs)
+        frames = generate(seed, n, jobs, narrow=narrow)
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "wb") as f:
             pickle.dump(frames, f, protocol=pickle.HIGHEST_PROTOCOL)
         return frames
+    options = NARROW if narrow else {}
     if jobs <= 1:
-        gen = FloorFrames(seed)
+        gen = FloorFrames(seed, **options)
         return list(gen.frames(n))
     import multiprocessing as mp
 
-    with mp.get_context("fork").Pool(jobs, _init_worker, (seed,)) as pool:
+    with mp.get_context("fork").Pool(jobs, _init_worker, (seed, options)) as pool:
         return pool.map(_make, range(n), chunksize=8)
 
 
@@ -643,6 +650,8 @@ def main() -> int:
                              "examine (dev seed only)")
     parser.add_argument("--slowest", type=int, default=0,
                         help="list this many slowest frames per detector")
+    parser.add_argument("--narrow", action="store_true",
+                        help="only narrow tapes (4.5-8 px) on 640x480 and 1280x720 images")
     parser.add_argument("--cache", default="",
                         help="folder keeping generated frames "
                              "(per seed, count, generator version)")
@@ -650,7 +659,7 @@ def main() -> int:
     seed = {"dev": DEV_SEED, "final": FINAL_SEED}.get(args.seed)
     seed = int(args.seed) if seed is None else seed
     t0 = time.perf_counter()
-    frames = generate(seed, args.frames, args.jobs, args.cache)
+    frames = generate(seed, args.frames, args.jobs, args.cache, args.narrow)
     t_gen = time.perf_counter() - t0
     cv2.setNumThreads(args.threads)
     shipped_yaml = load_yaml_section(ROOT / "config" / "paper.yaml")
@@ -684,8 +693,10 @@ def main() -> int:
         hits = sum(ok for _, ok, _ in samples)
         print(f"{len(samples)} lines ({hits} hits); _CALIBRATION = {beta}")
     n_none = sum(not f.has_tape for f in frames)
-    print(f"seed {args.seed} ({seed}): {len(frames)} frames ({n_none} without tape) generated in "
-          f"{t_gen:.1f} s with {args.jobs} processes; methods evaluated in {t_eval:.1f} s; "
+    kind = " narrow tapes" if args.narrow else ""
+    print(f"seed {args.seed} ({seed}){kind}: {len(frames)} frames ({n_none} without tape) "
+          f"generated in {t_gen:.1f} s with {args.jobs} processes; methods evaluated in "
+          f"{t_eval:.1f} s; "
           f"OpenCV {cv2.__version__} on {cv2.getNumThreads()} thread(s); "
           f"load average {os.getloadavg()[0]:.1f}")
     print(f"hit = angle <= {HIT_DEG} deg and offset <= {HIT_PX} px at the image centre; "

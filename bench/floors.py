@@ -32,6 +32,10 @@ the top of the image. No rclpy, no simulator code: geometry written from the cam
 
     from bench.floors import FloorFrames
     for frame in FloorFrames(seed=1).frames(300): ...
+
+``FloorFrames(seed, **NARROW)`` draws only narrow tapes (4.5-8 px) on 640x480 and 1280x720
+images (cameras up to 4 m high): the case where the detector's automatic pyramid level would
+otherwise process the full resolution.
 """
 from __future__ import annotations
 
@@ -43,6 +47,9 @@ import numpy as np
 
 FLOORS = ("wood", "tiles", "carpet", "concrete", "terrazzo", "vinyl")
 SIZES = ((320, 240), (640, 480), (1280, 720))
+TAPE_WIDTH_PX = (4.5, 40.0)   # at the image centre, drawn log-uniformly
+MAX_CAMERA_HEIGHT = 1.5       # [m]
+NARROW = dict(sizes=((640, 480), (1280, 720)), tape_width_px=(4.5, 8.0), max_camera_height=4.0)
 ENCODINGS = ("mono8", "bgr8", "rgb8")
 TAPES = ("dark", "light", "colour")
 # nuisances a frame may have (several at once); "clean" frames have none
@@ -223,10 +230,15 @@ class FloorFrames:
     """Seeded generator of benchmark frames (see the module docstring)."""
 
     def __init__(self, seed: int = DEV_SEED, no_tape_fraction: float = 0.1,
-                 clean_fraction: float = 0.1) -> None:
+                 clean_fraction: float = 0.1, sizes: tuple = SIZES,
+                 tape_width_px: tuple[float, float] = TAPE_WIDTH_PX,
+                 max_camera_height: float = MAX_CAMERA_HEIGHT) -> None:
         self.seed = seed
         self.no_tape_fraction = no_tape_fraction
         self.clean_fraction = clean_fraction
+        self.sizes = tuple(sizes)
+        self.tape_width_px = tape_width_px
+        self.max_camera_height = max_camera_height
         self._tex = _Textures(seed)
         self._grids: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._noise = np.random.default_rng((seed, 999_998)).standard_normal(
@@ -250,7 +262,7 @@ class FloorFrames:
             nuisances: set[str] = set()
         else:
             floor = str(rng.choice(FLOORS))
-            size = SIZES[rng.integers(len(SIZES))]
+            size = self.sizes[rng.integers(len(self.sizes))]
             encoding = str(rng.choice(ENCODINGS))
             pool = [n for n in NUISANCES if has_tape or n not in _TAPE_ONLY]
             nuisances = {n for n in pool if rng.uniform() < 0.22}
@@ -277,9 +289,10 @@ class FloorFrames:
             # keep the radial map monotonic inside the image (a real calibration is)
             while 1 + 3 * d[0] * r_max ** 2 + 5 * d[1] * r_max ** 4 <= 0.2:
                 d = (d[0] * 0.7,) + d[1:]
-        # the tape is 4-40 px wide at the image centre; the height follows from f
-        width_px = math.exp(rng.uniform(math.log(4.5), math.log(40.0)))
-        height = float(np.clip(f * 0.05 / width_px, 0.12, 1.5))
+        # the tape is 4.5-40 px wide at the image centre; the height follows from f
+        lo, hi = self.tape_width_px
+        width_px = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        height = float(np.clip(f * 0.05 / width_px, 0.12, self.max_camera_height))
         tilt = roll = 0.0
         if "tilt" in nuisances:
             tilt = math.radians(rng.uniform(8.0, 25.0)) * rng.choice([-1.0, 1.0])
@@ -300,7 +313,7 @@ class FloorFrames:
             # level, and the lens still sees the horizon in its corners (a wide field of view
             # with barrel distortion): a narrower lens, the tape as wide as drawn
             f *= 1.05
-            height = float(np.clip(f * 0.05 / width_px, 0.12, 1.5))
+            height = float(np.clip(f * 0.05 / width_px, 0.12, self.max_camera_height))
             cam = Camera(w, h, float(f), float(cx), float(cy), d, height, 0.0, cam.roll)
             corners = cam.undistort_px(pixels)
 
