@@ -110,3 +110,23 @@ def test_the_learned_width_is_kept_while_tracking_and_forgotten_after_reset() ->
     # a continuity timeout forgets it too
     lost = det.process(frames[3], PAPER_INTRINSICS, stamp=0.2 + 5.0)
     assert lost.found and lost.hypotheses == 3
+
+
+def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> None:
+    # 0.035 m tape, 1 m below the paper camera: 5.6 px in 640x480; the automatic level processes
+    # it at half resolution (2.8 px), where it must read as precisely as at full resolution
+    for pose in _poses():
+        theta = true_features(*pose)[1]
+        img = render(*pose, "moderate", tape_width=0.035)
+        results = []
+        for downsample in (-1, 0):
+            det = LineDetector(DetectorConfig(tape_width_m=0.035, camera_height=1.0,
+                                              downsample=downsample, forward_direction=theta))
+            result = det.process(img, PAPER_INTRINSICS)
+            assert result.found and result.confidence >= 0.9, (pose, downsample, result.reason)
+            rho_px, theta_deg = _errors(result, pose)
+            assert rho_px < 0.3 and theta_deg < 0.1, (pose, downsample, rho_px, theta_deg)
+            results.append(result)
+        auto, full = results
+        assert abs(auto.rho - full.rho) * PX_PER_UNIT < 0.2
+        assert math.degrees(angle_error(auto.theta, full.theta)) < 0.05
