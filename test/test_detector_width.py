@@ -26,8 +26,9 @@ import math
 import numpy as np
 import pytest
 
-from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, pose_for_features,
-                               render, true_features)
+from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
+                               pose_for_features, render, true_features)
+from visionpf_ros.core.camera import CameraIntrinsics
 from visionpf_ros.core.line_detection import DetectorConfig, LineDetector
 
 # the paper camera (f = 160 px) 1 m above a 0.05 m tape: 8 px; these heights expect 20 and 3.2 px
@@ -130,3 +131,31 @@ def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> N
         auto, full = results
         assert abs(auto.rho - full.rho) * PX_PER_UNIT < 0.2
         assert math.degrees(angle_error(auto.theta, full.theta)) < 0.05
+
+
+def test_a_line_the_width_search_rejects_leaves_no_tracking_behind() -> None:
+    # frames of the floors benchmark where, with paper.yaml's 1 m camera height, the second
+    # pass finds a line that the width search then rejects (not confirmed, or not convincing)
+    floors = load_bench("floors")
+    gen = floors.FloorFrames(7)
+    rejected = [gen.frame(i) for i in (8, 39, 99, 154, 177, 181)]
+    later = rejected + [gen.frame(i) for i in (1, 2, 3)]
+    for frame in rejected:
+        intr = CameraIntrinsics.from_camera_info(frame.width, frame.height, frame.k, frame.d)
+        det = LineDetector(DetectorConfig(camera_height=1.0))
+        first = det.process_image(frame.image.tobytes(), frame.width, frame.height, frame.step,
+                                  frame.encoding, intr, stamp=0.0)
+        assert not first.found, frame.index
+        for nxt in later:
+            intr2 = CameraIntrinsics.from_camera_info(nxt.width, nxt.height, nxt.k, nxt.d)
+            after = det.process_image(nxt.image.tobytes(), nxt.width, nxt.height, nxt.step,
+                                      nxt.encoding, intr2, stamp=0.1)
+            fresh = LineDetector(DetectorConfig(camera_height=1.0)).process_image(
+                nxt.image.tobytes(), nxt.width, nxt.height, nxt.step, nxt.encoding, intr2,
+                stamp=0.1)
+            assert (after.found, after.rho, after.theta) == (fresh.found, fresh.rho,
+                                                             fresh.theta), (frame.index,
+                                                                            nxt.index)
+            det.reset()
+            det.process_image(frame.image.tobytes(), frame.width, frame.height, frame.step,
+                              frame.encoding, intr, stamp=0.0)

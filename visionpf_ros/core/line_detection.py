@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import cv2
 import numpy as np
@@ -626,6 +626,16 @@ class _FrameImages:
         return out
 
 
+class _Pass(NamedTuple):
+    """One detection pass: its measurement, and what the width search and tracking need of it."""
+
+    measurement: LineMeasurement
+    measured_by: _Hypothesis | None = None   # hypothesis of its most confident line examined
+    # (rho, theta unwrapped, hypothesis) of a reported line: the tracking state it leaves once
+    # the width search accepts it
+    track: tuple[float, float, _Hypothesis] | None = None
+
+
 @dataclass
 class _Search:
     """One pass's search over the hypotheses: the best line so far and what is left to try."""
@@ -853,9 +863,10 @@ class LineDetector:
         base = self._plan
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
         pyramid: dict = {}  # the frame's reduced images, shared by both passes
-        first, measured_by = self._detect_at(primary, image, order, intr, pyramid)
+        first_pass = self._detect_at(primary, image, order, intr, pyramid)
+        first = first_pass.measurement
         if first.found or not self._config.tape_width_search:
-            return first
+            return self._report(first_pass)
         width = first.width_px
         if not (width > 0.0 and first.features
                 and not 1.0 / _WIDTH_OFF < width / primary.width_px < _WIDTH_OFF
@@ -865,15 +876,23 @@ class LineDetector:
         if plan is primary:
             return first
         # only the hypothesis whose line measured that width: the tape's own channel/polarity
-        second, _ = self._detect_at(plan, image, order, intr, pyramid, measured_by)
+        second_pass = self._detect_at(plan, image, order, intr, pyramid, first_pass.measured_by)
+        second = second_pass.measurement
         hypotheses = first.hypotheses + second.hypotheses
         if not second.found or second.confidence < max(self._config.min_confidence,
                                                        _WIDTH_MIN_CONFIDENCE) \
                 or not self._width_confirmed(second.width_px, plan.width_px,
                                              plan.width_px < primary.width_px):
-            return replace(first, hypotheses=hypotheses)
+            return replace(first, hypotheses=hypotheses)   # and no tracking state from it
         self._learned_width = None if plan is base else plan.width_px
-        return replace(second, hypotheses=hypotheses)
+        return replace(self._report(second_pass), hypotheses=hypotheses)
+
+    def _report(self, result: _Pass) -> LineMeasurement:
+        """Return the pass's measurement; its line, if any, becomes the tracked one."""
+        if result.track is not None:
+            rho, theta, self._hyp = result.track
+            self._commit(rho, theta)
+        return result.measurement
 
     @staticmethod
     def _width_confirmed(measured: float, width: float, narrower: bool) -> bool:
@@ -891,8 +910,7 @@ class LineDetector:
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   pyramid: dict, only: _Hypothesis | None = None
-                   ) -> tuple[LineMeasurement, _Hypothesis | None]:
+                   pyramid: dict, only: _Hypothesis | None = None) -> _Pass:
         """:meth:`_detect` with another plan."""
         saved = self._plan
         self._plan = plan
@@ -902,19 +920,21 @@ class LineDetector:
             self._plan = saved
 
     def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
-                only: _Hypothesis | None = None) -> tuple[LineMeasurement, _Hypothesis | None]:
+                only: _Hypothesis | None = None) -> _Pass:
         """
         Find the line of the frame: the hypotheses in turn (or ``only`` that one).
 
-        Returns the measurement and the hypothesis of the most confident line examined (None if
-        there was none), whose width the width search may follow.
+        Returns the measurement, the hypothesis of the most confident line examined (None if
+        there was none), whose width the width search may follow, and for a reported line the
+        tracking state it leaves: nothing is committed here, since the width search may still
+        reject a second pass's line.
         """
         cfg = self._config
         plan = self._plan
         x0, y0, x1, y1 = plan.roi
         if x1 - x0 < 8 or y1 - y0 < 8:
-            return LineMeasurement.none(f"region of interest {cfg.roi} leaves "
-                                        f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"), None
+            return _Pass(LineMeasurement.none(f"region of interest {cfg.roi} leaves "
+                                              f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"))
         frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
         search = _Search()
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
@@ -944,7 +964,7 @@ class LineDetector:
         best, first_failure, tried = search.best, search.first_failure, search.tried
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
-            return replace(failure, hypotheses=tried), None
+            return _Pass(replace(failure, hypotheses=tried))
         diag = dict(best.diag, hypotheses=tried)
         rho, theta = self._features(best.centre, best.direction, plan.ideal)
         rho, theta, sign = self._resolve(rho, theta)
@@ -954,15 +974,14 @@ class LineDetector:
         endpoints = self._to_distorted(np.array([p_start, p_end]), intr)
         diag.update(endpoints_px=(tuple(endpoints[0]), tuple(endpoints[1])))
         if best.support < plan.min_length_px:
-            return LineMeasurement.none(f"tape support {best.support:.0f} px < min_length_px",
-                                        **diag), best.hyp
+            return _Pass(LineMeasurement.none(
+                f"tape support {best.support:.0f} px < min_length_px", **diag), best.hyp)
         if best.confidence < cfg.min_confidence:
-            return LineMeasurement.none(f"confidence {best.confidence:.2f} < min_confidence",
-                                        **diag), best.hyp
-        self._commit(rho, theta)
-        self._hyp = best.hyp
+            return _Pass(LineMeasurement.none(
+                f"confidence {best.confidence:.2f} < min_confidence", **diag), best.hyp)
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
-        return LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp
+        return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
+                     (rho, theta, best.hyp))
 
     def _flatten(self, img: np.ndarray, polarity: str) -> np.ndarray:
         """Flattened contrast image (uint8, tape bright) of a processing-resolution channel."""
