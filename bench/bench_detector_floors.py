@@ -153,6 +153,20 @@ def _config_from_yaml(module, values: dict, **overrides):
     return module.DetectorConfig(**kwargs)
 
 
+def _detectors(module, yaml_values: dict) -> Callable[..., object]:
+    """Return a getter of LineDetectors of ``module``, one per configuration override (cached)."""
+    cache: dict = {}
+
+    def get(**over):
+        key = tuple(sorted(over.items()))
+        if key not in cache:
+            if len(cache) > 64:
+                cache.clear()
+            cache[key] = module.LineDetector(_config_from_yaml(module, yaml_values, **over))
+        return cache[key]
+    return get
+
+
 def make_detector(module, yaml_values: dict, told: bool = False,
                   collect: list | None = None) -> Callable[[Frame], Result]:
     """
@@ -161,7 +175,7 @@ def make_detector(module, yaml_values: dict, told: bool = False,
     Per frame: CameraInfo, height.
     """
     channel = yaml_values.get("color_channel", "gray")
-    cache: dict = {}
+    detector = _detectors(module, yaml_values)
 
     def run(frame: Frame) -> Result:
         over: dict = {}
@@ -171,12 +185,7 @@ def make_detector(module, yaml_values: dict, told: bool = False,
             over["tape_width_px"] = frame.tape_width_px if frame.has_tape else 8.0
             over["polarity"] = frame.info.get("luma_polarity", "dark")
             over.pop("tape_width_m", None)
-        key = tuple(sorted(over.items()))
-        if key not in cache:
-            if len(cache) > 64:
-                cache.clear()
-            cache[key] = module.LineDetector(_config_from_yaml(module, yaml_values, **over))
-        det = cache[key]
+        det = detector(**over)
         intr = intrinsics(frame)
         data = frame.image.tobytes()
 
@@ -243,9 +252,7 @@ def moved_frame(frame: Frame) -> tuple[np.ndarray, np.ndarray]:
     step = 8
     gu, gv = np.meshgrid(np.arange(0, frame.width + step, step, dtype=np.float64),
                          np.arange(0, frame.height + step, step, dtype=np.float64))
-    grid = np.column_stack((gu.ravel(), gv.ravel()))
-    n = intr.pixels_to_normalized(grid)
-    q = np.column_stack((intr.fx * n[:, 0] + intr.cx, intr.fy * n[:, 1] + intr.cy))
+    q = undistort_points(np.column_stack((gu.ravel(), gv.ravel())), intr)
     p = (q - motion[:, 2]) @ rot     # inverse of the rigid motion (rot^T applied on the right)
     src = intr.normalized_to_pixels(np.column_stack(((p[:, 0] - intr.cx) / intr.fx,
                                                      (p[:, 1] - intr.cy) / intr.fy)))
@@ -267,16 +274,10 @@ def make_follower(module, yaml_values: dict) -> Callable[[Frame], Result]:
     rigid: angles and offsets keep their values); its timing is the second image's, and the
     "cold" time is the first image's.
     """
-    cache: dict = {}
+    detector = _detectors(module, yaml_values)
 
     def run(frame: Frame) -> Result:
-        key = frame.camera_height
-        if key not in cache:
-            if len(cache) > 64:
-                cache.clear()
-            cache[key] = module.LineDetector(_config_from_yaml(module, yaml_values,
-                                                               camera_height=key))
-        det = cache[key]
+        det = detector(camera_height=frame.camera_height)
         intr = intrinsics(frame)
         image, motion = moved_frame(frame)
         first, second = frame.image.tobytes(), image.tobytes()

@@ -292,7 +292,10 @@ class FloorFrames:
         # the tape is 4.5-40 px wide at the image centre; the height follows from f
         lo, hi = self.tape_width_px
         width_px = math.exp(rng.uniform(math.log(lo), math.log(hi)))
-        height = float(np.clip(f * 0.05 / width_px, 0.12, self.max_camera_height))
+
+        def height_for(f: float) -> float:
+            return float(np.clip(f * 0.05 / width_px, 0.12, self.max_camera_height))
+        height = height_for(f)
         tilt = roll = 0.0
         if "tilt" in nuisances:
             tilt = math.radians(rng.uniform(8.0, 25.0)) * rng.choice([-1.0, 1.0])
@@ -313,7 +316,7 @@ class FloorFrames:
             # level, and the lens still sees the horizon in its corners (a wide field of view
             # with barrel distortion): a narrower lens, the tape as wide as drawn
             f *= 1.05
-            height = float(np.clip(f * 0.05 / width_px, 0.12, self.max_camera_height))
+            height = height_for(f)
             cam = Camera(w, h, float(f), float(cx), float(cy), d, height, 0.0, cam.roll)
             corners = cam.undistort_px(pixels)
 
