@@ -28,6 +28,7 @@ import pytest
 
 from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
                                pose_for_features, render, true_features)
+from visionpf_ros.core import line_detection
 from visionpf_ros.core.camera import CameraIntrinsics
 from visionpf_ros.core.line_detection import DetectorConfig, LineDetector
 
@@ -64,6 +65,29 @@ def test_a_tape_wider_or_narrower_than_expected_is_found_with_a_sane_confidence(
             off = LineDetector(DetectorConfig(camera_height=height, forward_direction=theta,
                                               tape_width_search=False))
             assert not off.process(img, PAPER_INTRINSICS).found
+
+
+def test_a_tape_far_wider_than_expected_is_found_from_the_wide_rung(monkeypatch) -> None:
+    # a 0.25 m tape seen by the paper camera 1 m up is 40 px: 5x the 8 px expected, out of the
+    # first search's 1/3-3x; the search again from 3x (24 px) finds it and measures it
+    for pose in _poses():
+        theta = true_features(*pose)[1]
+        img = render(*pose, "moderate", tape_width=0.25)
+        det = LineDetector(DetectorConfig(forward_direction=theta))
+        result = det.process(img, PAPER_INTRINSICS, stamp=0.0)
+        assert result.found, (pose, result.reason)
+        assert result.confidence >= 0.75, result.confidence
+        assert abs(result.width_px - 40.0) < 4.0, result.width_px
+        rho_px, theta_deg = _errors(result, pose)
+        assert rho_px < 0.5 and theta_deg < 0.2, (pose, rho_px, theta_deg)
+        # tracked: straight at the width learned there, without the expected width's search
+        nxt = det.process(img, PAPER_INTRINSICS, stamp=0.1)
+        assert nxt.found and nxt.hypotheses < result.hypotheses, (nxt.hypotheses, nxt.reason)
+        assert (nxt.rho, nxt.theta) == pytest.approx((result.rho, result.theta), abs=1e-6)
+    # without the rung the expected width decides: no line
+    monkeypatch.setattr(line_detection, "_WIDE_RUNG", 1.0)
+    assert not LineDetector(DetectorConfig(forward_direction=theta)).process(
+        img, PAPER_INTRINSICS).found
 
 
 def test_the_right_width_needs_no_second_pass() -> None:
@@ -133,12 +157,17 @@ def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> N
         assert math.degrees(angle_error(auto.theta, full.theta)) < 0.05
 
 
-def test_a_line_the_width_search_rejects_leaves_no_tracking_behind() -> None:
+@pytest.mark.parametrize("rung, indices", [(1.0, (8, 39, 99, 154, 177, 181)),
+                                            (line_detection._WIDE_RUNG, (8, 99, 181))])
+def test_a_line_the_width_search_rejects_leaves_no_tracking_behind(monkeypatch, rung,
+                                                                    indices) -> None:
     # frames of the floors benchmark where, with paper.yaml's 1 m camera height, the second
-    # pass finds a line that the width search then rejects (not confirmed, or not convincing)
+    # pass finds a line that the width search then rejects (not confirmed, or not convincing);
+    # without the wide rung, then with it (39, 154 and 177 are found there)
+    monkeypatch.setattr(line_detection, "_WIDE_RUNG", rung)
     floors = load_bench("floors")
     gen = floors.FloorFrames(7)
-    rejected = [gen.frame(i) for i in (8, 39, 99, 154, 177, 181)]
+    rejected = [gen.frame(i) for i in indices]
     later = rejected + [gen.frame(i) for i in (1, 2, 3)]
     for frame in rejected:
         intr = CameraIntrinsics.from_camera_info(frame.width, frame.height, frame.k, frame.d)

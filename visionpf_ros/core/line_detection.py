@@ -93,6 +93,10 @@ _WIDTH_OFF = 1.35
 _WIDTH_MIN_CONFIDENCE = 0.75  # a second look at the frame: its line must be more convincing
 _WIDTH_BUCKETS = 16
 _WIDTH_STEP = 1.0 / 16.0  # half a cross-section sample (w / 8): the width measurement's resolution
+# colour projection: a line narrower than this x the width is no tape (the sections' core, 5
+# samples of w / 8, is the narrowest they measure)
+_PROJECTION_MIN_WIDTH = 0.66
+_WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 
 
 class ImageFormatError(ValueError):
@@ -853,39 +857,75 @@ class LineDetector:
     def _detect_with_width_search(self, image: np.ndarray, order: str,
                                   intr: CameraIntrinsics) -> LineMeasurement:
         """
-        Detect at the expected (or the tracked tape's learned) width, else once at the measured.
+        Detect at the expected (or the tracked tape's learned) width, else at other widths.
 
-        The second pass runs only when no line was accepted and the best candidate measured a
-        width at least _WIDTH_OFF away from the pass's and within _WIDTH_RANGE of the expected
-        one (camera_height wrong or unset); its line must pass on its own evidence at that width,
-        with at least _WIDTH_MIN_CONFIDENCE, and confirm the width (:meth:`_width_confirmed`).
+        No line there: once more at the width the best candidate measured (:meth:`_look`);
+        still none, and no learned width, the same again from _WIDE_RUNG x the expected width (a
+        camera far lower than camera_height, whose tape the first flattening square keeps). A
+        line of a second look needs _WIDTH_MIN_CONFIDENCE; a rejected one leaves no tracking state.
         """
         base = self._plan
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
-        pyramid: dict = {}  # the frame's reduced images, shared by both passes
+        pyramid: dict = {}  # the frame's reduced images, shared by all passes
+        found, first = self._look(primary, base, image, order, intr, pyramid, 0.0)
+        if found is not None or not self._config.tape_width_search:
+            return first if found is None else found
+        hypotheses = first.hypotheses
+        if primary is base and _WIDE_RUNG > 1.0:
+            wide = self._width_plan(_WIDE_RUNG * base.width_px)
+            if wide is not base:
+                found, rung = self._look(wide, wide, image, order, intr, pyramid,
+                                         _WIDTH_MIN_CONFIDENCE)
+                hypotheses += rung.hypotheses
+                if found is not None:
+                    return replace(found, hypotheses=hypotheses)
+        return replace(first, hypotheses=hypotheses)
+
+    def _look(self, primary: _Plan, anchor: _Plan, image: np.ndarray, order: str,
+              intr: CameraIntrinsics, pyramid: dict,
+              min_confidence: float) -> tuple[LineMeasurement | None, LineMeasurement]:
+        """
+        One pass at ``primary``'s width, and one more at the width its best candidate measured.
+
+        Returns (the reported line or None, the measurement to report when there is none). The
+        second pass runs only when the first accepted no line and the best candidate measured a
+        width at least _WIDTH_OFF away from the pass's and within _WIDTH_RANGE of ``anchor``'s;
+        its line must pass on its own evidence at that width, with at least
+        _WIDTH_MIN_CONFIDENCE, and confirm the width (:meth:`_width_confirmed`). A line of the
+        first pass needs ``min_confidence`` besides the configured one.
+        """
+        base = self._plan
         first_pass = self._detect_at(primary, image, order, intr, pyramid)
         first = first_pass.measurement
-        if first.found or not self._config.tape_width_search:
-            return self._report(first_pass)
+        if first.found and first.confidence >= min_confidence:
+            self._learned_width = None if primary is base else primary.width_px
+            return self._report(first_pass), first
+        if first.found:
+            first = replace(first, found=False, rho=math.nan, theta=math.nan, confidence=0.0,
+                            reason=f"confidence {first.confidence:.2f} < {min_confidence} "
+                                   f"(a second look, at {primary.width_px:.1f} px)")
+        if not self._config.tape_width_search:
+            return None, first
         width = first.width_px
         if not (width > 0.0 and first.features
                 and not 1.0 / _WIDTH_OFF < width / primary.width_px < _WIDTH_OFF
-                and 1.0 / _WIDTH_RANGE <= width / base.width_px <= _WIDTH_RANGE):
-            return first
+                and 1.0 / _WIDTH_RANGE <= width / anchor.width_px <= _WIDTH_RANGE):
+            return None, first
         plan = self._width_plan(width)
         if plan is primary:
-            return first
+            return None, first
         # only the hypothesis whose line measured that width: the tape's own channel/polarity
         second_pass = self._detect_at(plan, image, order, intr, pyramid, first_pass.measured_by)
         second = second_pass.measurement
         hypotheses = first.hypotheses + second.hypotheses
+        first = replace(first, hypotheses=hypotheses)
         if not second.found or second.confidence < max(self._config.min_confidence,
                                                        _WIDTH_MIN_CONFIDENCE) \
                 or not self._width_confirmed(second.width_px, plan.width_px,
                                              plan.width_px < primary.width_px):
-            return replace(first, hypotheses=hypotheses)   # and no tracking state from it
+            return None, first   # and no tracking state from it
         self._learned_width = None if plan is base else plan.width_px
-        return replace(self._report(second_pass), hypotheses=hypotheses)
+        return replace(self._report(second_pass), hypotheses=hypotheses), first
 
     def _report(self, result: _Pass) -> LineMeasurement:
         """Return the pass's measurement; its line, if any, becomes the tracked one."""
@@ -1055,7 +1095,10 @@ class LineDetector:
                           tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
         search.tried += 1
         found = self._detect_in(frame, hyp, intr, [])
-        if not isinstance(found, LineMeasurement):
+        # fitted to the best line's own colours, the projection must show a tape's width: not
+        # the narrowest the sections measure (their core), which is a grout line or a seam
+        if (not isinstance(found, LineMeasurement)
+                and found.diag["width_px"] >= _PROJECTION_MIN_WIDTH * self._plan.width_px):
             search.consider(found)
 
     def _detect_in(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
