@@ -137,6 +137,25 @@ def test_no_false_line_on_textured_floors_without_tape() -> None:
     assert not false
 
 
+def test_a_grout_line_in_the_colour_projection_is_no_tape(monkeypatch) -> None:
+    # frame 182 of the benchmark's dev seed: tiles, no tape, 1280x720 bgr8. Projected on the
+    # colour direction fitted to the best line's own colours, a grout line stands out, but it is
+    # no wider than the cross-sections' core (5/8 of the tape's width)
+    f = floors.FloorFrames(1).frame(182)
+    assert not f.has_tape and f.info["floor"] == "tiles"
+    intr = CameraIntrinsics.from_camera_info(f.width, f.height, f.k, f.d)
+
+    def detect():
+        det = LineDetector(DetectorConfig(camera_height=f.camera_height))
+        return det, det.process_image(f.image.tobytes(), f.width, f.height, f.step, f.encoding,
+                                      intr)
+    assert not detect()[1].found
+    monkeypatch.setattr(line_detection, "_PROJECTION_MIN_WIDTH", 0.0)
+    det, grout = detect()
+    assert grout.found and grout.channel == "colour", grout.reason
+    assert grout.width_px < 0.66 * det.config.tape_width_in_pixels(intr)
+
+
 def test_a_frame_is_detected_the_same_way_whatever_came_before() -> None:
     # Hard floor frames seen without the camera height (RANSAC on cluttered components, the width
     # search): a bag replayed from any point, or a frame seen after others, gives the measurement

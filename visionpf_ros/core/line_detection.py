@@ -209,7 +209,8 @@ class DetectorConfig:
     camera_height: float = 1.0         # [m] camera above the floor (a downward camera)
     tape_width_px: float = 0.0         # > 0: expected tape width [px], overrides tape_width_m
     # no line at the expected width: one more pass at the width the best candidate measured
-    # (1/3 to 3 x the expected: a wrong or unset camera_height), kept while tracking
+    # (1/3 to 3 x the expected: a wrong or unset camera_height), then the same from 3 x the
+    # expected (a camera far lower than camera_height), kept while tracking
     tape_width_search: bool = True
     # x, y, width, height [px]; width/height 0 = to the edge
     roi: tuple[int, int, int, int] = (0, 0, 0, 0)

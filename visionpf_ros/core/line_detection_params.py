@@ -82,7 +82,8 @@ LINE_DETECTOR_PARAMETERS: ParameterSet[LineDetectorSettings] = ParameterSet((
               "> 0 overrides it", "px", 0.0, 200.0),
     ParamSpec("tape_width_search", _D.tape_width_search,
               "no line at the expected width: one more pass at the width the best candidate "
-              "measured (1/3 to 3 x the expected: camera_height wrong or unset), kept while "
+              "measured (1/3 to 3 x the expected: camera_height wrong or unset), then the same "
+              "from 3 x the expected (a camera far lower than camera_height), kept while "
               "tracking; a line found there needs confidence >= max(min_confidence, 0.75) on "
               "its own evidence and must confirm that width"),
     ParamSpec("color_channel", _D.color_channel,
