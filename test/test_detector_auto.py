@@ -151,9 +151,43 @@ def test_a_grout_line_in_the_colour_projection_is_no_tape(monkeypatch) -> None:
                                       intr)
     assert not detect()[1].found
     monkeypatch.setattr(line_detection, "_PROJECTION_MIN_WIDTH", 0.0)
+    # the grout grid's parallel lines reject it too: only the width rule is tested here
+    monkeypatch.setattr(LineDetector, "_has_parallel_twin", lambda self, *args: False)
     det, grout = detect()
     assert grout.found and grout.channel == "colour", grout.reason
     assert grout.width_px < 0.66 * det.config.tape_width_in_pixels(intr)
+
+
+def _bands(offsets_px: tuple[float, ...], rng: np.random.Generator) -> np.ndarray:
+    """640x480 grey floor with dark 8 px bands (the paper camera's tape) at 20 deg."""
+    img = rng.normal(170.0, 3.0, (480, 640))
+    v, u = np.mgrid[0:480, 0:640]
+    across = (u - 319.5) * math.cos(math.radians(20.0)) + (v - 239.5) * math.sin(
+        math.radians(20.0))
+    for off in offsets_px:
+        img = np.where(np.abs(across - off) <= 4.0, 60.0 + rng.normal(0.0, 3.0, img.shape), img)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def test_a_family_of_parallel_lines_is_floor_structure_not_tape(monkeypatch) -> None:
+    rng = np.random.default_rng(3)
+    single = _bands((0.0,), rng)
+    grout = _bands((-160.0, 0.0, 160.0), rng)     # tile grout of the tape's width
+    pair = _bands((0.0, 120.0), rng)
+    assert LineDetector(DetectorConfig()).process(single, PAPER_INTRINSICS).found
+    for img in (grout, pair):
+        result = LineDetector(DetectorConfig()).process(img, PAPER_INTRINSICS)
+        assert not result.found and "parallel" in result.reason, result.reason
+    # a twin narrower or fainter than the line is no twin: seams beside a tape
+    faint = np.minimum(single, _bands((120.0,), rng) + 60)
+    assert LineDetector(DetectorConfig()).process(faint, PAPER_INTRINSICS).found
+    # a tracked tape keeps its parallel neighbour (a loop track's other side in view)
+    det = LineDetector(DetectorConfig())
+    assert det.process(single, PAPER_INTRINSICS, stamp=0.0).found
+    assert det.process(pair, PAPER_INTRINSICS, stamp=0.1).found
+    # without the check the grout is a line: the check is what rejects it
+    monkeypatch.setattr(LineDetector, "_has_parallel_twin", lambda self, *args: False)
+    assert LineDetector(DetectorConfig()).process(grout, PAPER_INTRINSICS).found
 
 
 def test_a_frame_is_detected_the_same_way_whatever_came_before() -> None:

@@ -96,6 +96,12 @@ _WIDTH_STEP = 1.0 / 16.0  # half a cross-section sample (w / 8): the width measu
 # colour projection: a line narrower than this x the width is no tape (the sections' core, 5
 # samples of w / 8, is the narrowest they measure)
 _PROJECTION_MIN_WIDTH = 0.66
+# parallel twins (floor structure): positions along the line, the gap [tape widths], the
+# twin's contrast relative to the line's, its width within this factor of the line's
+_TWIN_POSITIONS = 16
+_TWIN_GAP = 2.0
+_TWIN_CONTRAST = 0.7
+_TWIN_WIDTH = 1.5
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 
 
@@ -535,6 +541,8 @@ class _Found:
     diag: dict
     # colour frames: samples (tape colour, floor colour) when first asked (most frames never ask)
     colour_sampler: Callable[[], tuple | None] | None = None
+    # whether a parallel line of the same width and contrast runs beside it (asked of the best)
+    twin_check: Callable[[], bool] | None = None
 
     @property
     def profile_colours(self) -> tuple | None:
@@ -1020,6 +1028,11 @@ class LineDetector:
         if best.confidence < cfg.min_confidence:
             return _Pass(LineMeasurement.none(
                 f"confidence {best.confidence:.2f} < min_confidence", **diag), best.hyp)
+        # a new line only: a tracked tape keeps its parallel neighbours (a loop's other side)
+        if self._prev_theta is None and best.twin_check is not None and best.twin_check():
+            return _Pass(LineMeasurement.none(
+                "a parallel line of the same width and contrast beside it: floor structure "
+                "(grout, seams), not tape", **diag), best.hyp)
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
         return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
                      (rho, theta, best.hyp))
@@ -1245,7 +1258,8 @@ class LineDetector:
                     features=tuple(features[name] for name in _FEATURES))
         if self.evidence_hook is not None:
             self.evidence_hook(centre, direction, diag["features"])
-        return _Found(hyp, centre, direction, proj, support, confidence, diag, colours)
+        return _Found(hyp, centre, direction, proj, support, confidence, diag, colours,
+                      lambda: self._has_parallel_twin(detect, centre, direction, lo, hi, intr))
 
     def _evidence(self, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, centre: np.ndarray,
                   direction: np.ndarray, proj: np.ndarray, lo: float, hi: float,
@@ -1348,6 +1362,73 @@ class LineDetector:
                             if len(core_rgb) and len(side_rgb) else None)
             return memo[0]
         return evidence, colours
+
+    def _has_parallel_twin(self, detect: np.ndarray, centre: np.ndarray, direction: np.ndarray,
+                           lo: float, hi: float, intr: CameraIntrinsics) -> bool:
+        """
+        Whether another line of about the same width and contrast runs parallel to this one.
+
+        Tile grout, plank seams and saw cuts come in families of parallel lines; a tape does not
+        (a crossing tape is not parallel). The profile across the line is the flattened
+        contrast's median over _TWIN_POSITIONS points along the line's extent, at offsets across
+        the whole image in quarter widths; a peak of it at least _TWIN_GAP widths away, with
+        >= _TWIN_CONTRAST of the line's height and a half-height width within _TWIN_WIDTH of
+        the line's, is a twin.
+        """
+        plan = self._plan
+        w = plan.width_px
+        x0, y0, x1, y1 = plan.roi
+        reach = math.hypot(x1 - x0, y1 - y0)
+        step = w / 4.0
+        t = np.arange(-math.ceil(reach / step), math.ceil(reach / step) + 1) * step
+        pos = lo + (np.arange(_TWIN_POSITIONS) + 0.5) / _TWIN_POSITIONS * (hi - lo)
+        normal = np.array([-direction[1], direction[0]])
+        p = (centre[None, None, :] + pos[:, None, None] * direction[None, None, :]
+             + t[None, :, None] * normal).reshape(-1, 2)
+        if intr.has_distortion:
+            n = np.column_stack(((p[:, 0] - intr.cx) / intr.fx, (p[:, 1] - intr.cy) / intr.fy))
+            p = intr.normalized_to_pixels(n)
+        mx = ((p[:, 0] - x0) / plan.scale).astype(np.float32).reshape(len(pos), len(t))
+        my = ((p[:, 1] - y0) / plan.scale).astype(np.float32).reshape(len(pos), len(t))
+        prof = cv2.remap(detect, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+        h, wd = detect.shape[:2]
+        prof[(mx < 0) | (mx > wd - 1) | (my < 0) | (my > h - 1)] = np.nan
+        valid = np.count_nonzero(~np.isnan(prof), axis=0) >= len(pos) // 2
+        if not valid.any():
+            return False
+        level = np.full(len(t), np.nan)
+        level[valid] = _row_nanmedian(prof[:, valid].T)
+        centre_i = len(t) // 2
+        near = np.abs(t) <= 0.5 * w
+        if not np.any(near & valid):
+            return False
+        main = centre_i - (np.count_nonzero(near) // 2) + int(np.nanargmax(level[near]))
+        height = level[main]
+        if not height > 0.0:
+            return False
+        runs = self._runs_above(level, main, 0.5 * height)
+        main_width = runs[1] - runs[0]
+        above = np.nan_to_num(level, nan=0.0) >= _TWIN_CONTRAST * height
+        for i in np.flatnonzero(above & (np.abs(t) >= _TWIN_GAP * w)):
+            if not (level[i] >= level[max(i - 1, 0)] and level[i] >= level[min(i + 1, len(t) - 1)]):
+                continue   # not a local maximum
+            a, b = self._runs_above(level, i, 0.5 * level[i])
+            if a <= runs[1] and b >= runs[0]:
+                continue   # the line's own peak
+            if 1.0 / _TWIN_WIDTH <= (b - a) / main_width <= _TWIN_WIDTH:
+                return True
+        return False
+
+    @staticmethod
+    def _runs_above(level: np.ndarray, i: int, floor: float) -> tuple[int, int]:
+        """The run of samples around ``i`` whose level is >= ``floor``: [start, end)."""
+        a = i
+        while a > 0 and level[a - 1] >= floor:
+            a -= 1
+        b = i + 1
+        while b < len(level) and level[b] >= floor:
+            b += 1
+        return a, b
 
     # ------------------------------------------------------------------ helpers
     def _to_undistorted(self, xs: np.ndarray, ys: np.ndarray, scale: int, x0: int, y0: int,
