@@ -1378,39 +1378,46 @@ class LineDetector:
         plan = self._plan
         w = plan.width_px
         x0, y0, x1, y1 = plan.roi
-        reach = math.hypot(x1 - x0, y1 - y0)
-        step = w / 4.0
-        t = np.arange(-math.ceil(reach / step), math.ceil(reach / step) + 1) * step
-        pos = lo + (np.arange(_TWIN_POSITIONS) + 0.5) / _TWIN_POSITIONS * (hi - lo)
         normal = np.array([-direction[1], direction[0]])
-        p = (centre[None, None, :] + pos[:, None, None] * direction[None, None, :]
-             + t[None, :, None] * normal).reshape(-1, 2)
+        # offsets that reach the region of interest (its undistorted corners, with a margin)
+        corners = np.array([[x0, y0], [x1 - 1, y0], [x0, y1 - 1], [x1 - 1, y1 - 1]], float)
         if intr.has_distortion:
-            n = np.column_stack(((p[:, 0] - intr.cx) / intr.fx, (p[:, 1] - intr.cy) / intr.fy))
-            p = intr.normalized_to_pixels(n)
-        mx = ((p[:, 0] - x0) / plan.scale).astype(np.float32).reshape(len(pos), len(t))
-        my = ((p[:, 1] - y0) / plan.scale).astype(np.float32).reshape(len(pos), len(t))
-        prof = cv2.remap(detect, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+            n = intr.pixels_to_normalized(corners)
+            corners = np.column_stack((n[:, 0] * intr.fx + intr.cx, n[:, 1] * intr.fy + intr.cy))
+        across = (corners - centre) @ normal
+        step = w / 4.0
+        margin = 0.1 * (across.max() - across.min()) + w
+        t = np.arange(min(math.floor((across.min() - margin) / step), -2),
+                      max(math.ceil((across.max() + margin) / step), 2) + 1) * step
+        pos = lo + (np.arange(_TWIN_POSITIONS) + 0.5) / _TWIN_POSITIONS * (hi - lo)
+        px = centre[0] + np.add.outer(pos * direction[0], t * normal[0])
+        py = centre[1] + np.add.outer(pos * direction[1], t * normal[1])
+        if intr.has_distortion:
+            n = np.column_stack((((px - intr.cx) / intr.fx).ravel(),
+                                 ((py - intr.cy) / intr.fy).ravel()))
+            d = intr.normalized_to_pixels(n)
+            px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
+        mx = ((px - x0) / plan.scale).astype(np.float32)
+        my = ((py - y0) / plan.scale).astype(np.float32)
         h, wd = detect.shape[:2]
-        prof[(mx < 0) | (mx > wd - 1) | (my < 0) | (my > h - 1)] = np.nan
-        valid = np.count_nonzero(~np.isnan(prof), axis=0) >= len(pos) // 2
-        if not valid.any():
+        inside = (mx >= 0) & (mx <= wd - 1) & (my >= 0) & (my <= h - 1)
+        valid = np.count_nonzero(inside, axis=0) >= len(pos) // 2
+        near = np.flatnonzero(np.abs(t) <= 0.5 * w)
+        if not valid[near].any():
             return False
+        prof = cv2.remap(detect, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+        prof[~inside] = np.nan
         level = np.full(len(t), np.nan)
         level[valid] = _row_nanmedian(prof[:, valid].T)
-        centre_i = len(t) // 2
-        near = np.abs(t) <= 0.5 * w
-        if not np.any(near & valid):
-            return False
-        main = centre_i - (np.count_nonzero(near) // 2) + int(np.nanargmax(level[near]))
+        main = int(near[0] + np.argmax(np.where(np.isnan(level[near]), -np.inf, level[near])))
         height = level[main]
         if not height > 0.0:
             return False
         runs = self._runs_above(level, main, 0.5 * height)
         main_width = runs[1] - runs[0]
-        above = np.nan_to_num(level, nan=0.0) >= _TWIN_CONTRAST * height
-        for i in np.flatnonzero(above & (np.abs(t) >= _TWIN_GAP * w)):
-            if not (level[i] >= level[max(i - 1, 0)] and level[i] >= level[min(i + 1, len(t) - 1)]):
+        last = len(t) - 1
+        for i in np.flatnonzero((level >= _TWIN_CONTRAST * height) & (np.abs(t) >= _TWIN_GAP * w)):
+            if not level[i] >= max(level[max(i - 1, 0)], level[min(i + 1, last)]):
                 continue   # not a local maximum
             a, b = self._runs_above(level, i, 0.5 * level[i])
             if a <= runs[1] and b >= runs[0]:
