@@ -658,6 +658,7 @@ class _Search:
     tried: int = 0
     # (support, finish) of the candidates after each hypothesis's choice
     runners_up: list = field(default_factory=list)
+    lines: list = field(default_factory=list)   # every line examined (_Found)
 
     @property
     def done(self) -> bool:
@@ -668,7 +669,9 @@ class _Search:
         """Keep ``found`` if it is the best line so far (or the first failure); return done."""
         if isinstance(found, LineMeasurement):
             self.first_failure = self.first_failure or found
-        elif self.best is None or found.confidence > self.best.confidence:
+            return self.done
+        self.lines.append(found)
+        if self.best is None or found.confidence > self.best.confidence:
             self.best = found
         return self.done
 
@@ -1011,6 +1014,23 @@ class LineDetector:
         if not search.done and only is None:
             self._project(frame, search, intr)
         best, first_failure, tried = search.best, search.first_failure, search.tried
+        twin = None
+        if self._prev_theta is None:
+            # a new line only (a tracked tape keeps its parallel neighbours: a loop's other
+            # side): the most confident acceptable line without a parallel twin
+            for line in sorted(search.lines, key=lambda f: -f.confidence):
+                if line.confidence < cfg.min_confidence:
+                    break
+                if line.support < plan.min_length_px:
+                    continue
+                if line.twin_check is None or not line.twin_check():
+                    best, twin = line, None
+                    break
+                twin = twin or line
+            if twin is not None:
+                return _Pass(LineMeasurement.none(
+                    "a parallel line of the same width and contrast beside it: floor structure "
+                    "(grout, seams), not tape", **dict(twin.diag, hypotheses=tried)), twin.hyp)
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
             return _Pass(replace(failure, hypotheses=tried))
@@ -1028,11 +1048,6 @@ class LineDetector:
         if best.confidence < cfg.min_confidence:
             return _Pass(LineMeasurement.none(
                 f"confidence {best.confidence:.2f} < min_confidence", **diag), best.hyp)
-        # a new line only: a tracked tape keeps its parallel neighbours (a loop's other side)
-        if self._prev_theta is None and best.twin_check is not None and best.twin_check():
-            return _Pass(LineMeasurement.none(
-                "a parallel line of the same width and contrast beside it: floor structure "
-                "(grout, seams), not tape", **diag), best.hyp)
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
         return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
                      (rho, theta, best.hyp))
