@@ -541,13 +541,20 @@ class _Found:
     diag: dict
     # colour frames: samples (tape colour, floor colour) when first asked (most frames never ask)
     colour_sampler: Callable[[], tuple | None] | None = None
-    # whether a parallel line of the same width and contrast runs beside it (asked of the best)
+    # whether a parallel line of the same width and contrast runs beside it (new lines only)
     twin_check: Callable[[], bool] | None = None
+    twin: bool | None = None
 
     @property
     def profile_colours(self) -> tuple | None:
         """(tape colour, floor colour) on colour frames, else None."""
         return None if self.colour_sampler is None else self.colour_sampler()
+
+    def has_twin(self) -> bool:
+        """Whether it has a parallel twin: floor structure (checked once, when first asked)."""
+        if self.twin is None:
+            self.twin = self.twin_check is not None and self.twin_check()
+        return self.twin
 
 
 class _FrameImages:
@@ -659,11 +666,13 @@ class _Search:
     # (support, finish) of the candidates after each hypothesis's choice
     runners_up: list = field(default_factory=list)
     lines: list = field(default_factory=list)   # every line examined (_Found)
+    new_line: bool = True   # no tracked line: a line with a parallel twin convinces no one
 
     @property
     def done(self) -> bool:
         """Whether a convincing line ends the search."""
-        return self.best is not None and self.best.confidence >= _GOOD_ENOUGH
+        return (self.best is not None and self.best.confidence >= _GOOD_ENOUGH
+                and not (self.new_line and self.best.has_twin()))
 
     def consider(self, found: _Found | LineMeasurement) -> bool:
         """Keep ``found`` if it is the best line so far (or the first failure); return done."""
@@ -988,7 +997,7 @@ class LineDetector:
             return _Pass(LineMeasurement.none(f"region of interest {cfg.roi} leaves "
                                               f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"))
         frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
-        search = _Search()
+        search = _Search(new_line=self._prev_theta is None)
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
         #    ranked by their cheap stages
         screened: list[tuple[float, int, _Front]] = []
@@ -1023,7 +1032,7 @@ class LineDetector:
                     break
                 if line.support < plan.min_length_px:
                     continue
-                if line.twin_check is None or not line.twin_check():
+                if not line.has_twin():
                     best, twin = line, None
                     break
                 twin = twin or line
@@ -1223,7 +1232,8 @@ class LineDetector:
                                 frame, hyp, img, intr, dict(diag))
 
         found = finish(chosen)
-        if isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH:
+        if (isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH
+                or (untracked and found.has_twin())):
             others = sorted((c for c in candidates if c is not chosen),
                             key=lambda c: -c.support)[:_RUNNERS_UP]
             runners_up.extend((c.support, lambda c=c: finish(c)) for c in others)
