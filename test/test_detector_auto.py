@@ -185,20 +185,17 @@ def test_a_family_of_parallel_lines_is_floor_structure_not_tape(monkeypatch) -> 
     det = LineDetector(DetectorConfig())
     assert det.process(single, PAPER_INTRINSICS, stamp=0.0).found
     assert det.process(pair, PAPER_INTRINSICS, stamp=0.1).found
-    # a shorter tape on a tile, between two grout lines: the tape, though the grout is longer
-    # (its candidate is a runner-up, finished because the grout line has a twin)
-    v, u = np.mgrid[0:480, 0:640].astype(np.float64)
-    cu, cv = 319.5 + 80.0 * math.cos(math.radians(20.0)), 239.5 + 80.0 * math.sin(
-        math.radians(20.0))
-    tile = _bands((0.0, 160.0), rng)
+    # a light tape crossing dark grout lines: the grout convinces no one, the search goes on
+    # to the light hypothesis and its tape
+    tile = _bands((-90.0, 90.0), rng)
+    v, u = np.mgrid[0:480, 0:640]
     c, s = math.cos(math.radians(-50.0)), math.sin(math.radians(-50.0))
-    across, along = (u - cu) * c + (v - cv) * s, -(u - cu) * s + (v - cv) * c
-    both = np.where((np.abs(across) <= 4.0) & (np.abs(along) <= 60.0), 60, tile).astype(np.uint8)
-    result = LineDetector(DetectorConfig()).process(both, PAPER_INTRINSICS)
-    assert result.found, result.reason
+    light = np.where(np.abs((u - 319.5) * c + (v - 239.5) * s) <= 4.0, 240, tile).astype(np.uint8)
+    result = LineDetector(DetectorConfig(forward_direction=0.0)).process(light, PAPER_INTRINSICS)
+    assert result.found and result.polarity == "light", result.reason
     end_a, end_b = (np.array(p) for p in result.endpoints_px)
     tape_dir = (end_b - end_a) / np.linalg.norm(end_b - end_a)
-    assert abs(tape_dir @ np.array([-s, c])) > math.cos(math.radians(2.0)), tape_dir
+    assert abs(tape_dir @ np.array([-s, c])) > math.cos(math.radians(1.0)), tape_dir
     # without the check the grout is a line: the check is what rejects it
     monkeypatch.setattr(LineDetector, "_has_parallel_twin", lambda self, *args: False)
     assert LineDetector(DetectorConfig()).process(grout, PAPER_INTRINSICS).found

@@ -1232,8 +1232,7 @@ class LineDetector:
                                 frame, hyp, img, intr, dict(diag))
 
         found = finish(chosen)
-        if (isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH
-                or (untracked and found.has_twin())):
+        if isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH:
             others = sorted((c for c in candidates if c is not chosen),
                             key=lambda c: -c.support)[:_RUNNERS_UP]
             runners_up.extend((c.support, lambda c=c: finish(c)) for c in others)
