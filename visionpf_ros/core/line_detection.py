@@ -1283,7 +1283,8 @@ class LineDetector:
         if self.evidence_hook is not None:
             self.evidence_hook(centre, direction, diag["features"])
         return _Found(hyp, centre, direction, proj, support, confidence, diag, colours,
-                      lambda: self._has_parallel_twin(detect, centre, direction, lo, hi, intr))
+                      lambda: self._has_parallel_twin(plan, detect, centre, direction, lo, hi,
+                                                      intr))
 
     def _evidence(self, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, centre: np.ndarray,
                   direction: np.ndarray, proj: np.ndarray, lo: float, hi: float,
@@ -1387,8 +1388,10 @@ class LineDetector:
             return memo[0]
         return evidence, colours
 
-    def _has_parallel_twin(self, detect: np.ndarray, centre: np.ndarray, direction: np.ndarray,
-                           lo: float, hi: float, intr: CameraIntrinsics) -> bool:
+    @staticmethod
+    def _has_parallel_twin(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
+                           direction: np.ndarray, lo: float, hi: float,
+                           intr: CameraIntrinsics) -> bool:
         """
         Whether another line of about the same width and contrast runs parallel to this one.
 
@@ -1399,7 +1402,6 @@ class LineDetector:
         >= _TWIN_CONTRAST of the line's height and a half-height width within _TWIN_WIDTH of
         the line's, is a twin.
         """
-        plan = self._plan
         w = plan.width_px
         x0, y0, x1, y1 = plan.roi
         normal = np.array([-direction[1], direction[0]])
@@ -1437,13 +1439,13 @@ class LineDetector:
         height = level[main]
         if not height > 0.0:
             return False
-        runs = self._runs_above(level, main, 0.5 * height)
+        runs = LineDetector._runs_above(level, main, 0.5 * height)
         main_width = runs[1] - runs[0]
         last = len(t) - 1
         for i in np.flatnonzero((level >= _TWIN_CONTRAST * height) & (np.abs(t) >= _TWIN_GAP * w)):
             if not level[i] >= max(level[max(i - 1, 0)], level[min(i + 1, last)]):
                 continue   # not a local maximum
-            a, b = self._runs_above(level, i, 0.5 * level[i])
+            a, b = LineDetector._runs_above(level, i, 0.5 * level[i])
             if a <= runs[1] and b >= runs[0]:
                 continue   # the line's own peak
             if 1.0 / _TWIN_WIDTH <= (b - a) / main_width <= _TWIN_WIDTH:
@@ -1452,7 +1454,7 @@ class LineDetector:
 
     @staticmethod
     def _runs_above(level: np.ndarray, i: int, floor: float) -> tuple[int, int]:
-        """The run of samples around ``i`` whose level is >= ``floor``: [start, end)."""
+        """Return the run of samples around ``i`` whose level is >= ``floor``: [start, end)."""
         a = i
         while a > 0 and level[a - 1] >= floor:
             a -= 1
