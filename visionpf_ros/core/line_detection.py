@@ -96,6 +96,12 @@ _WIDTH_STEP = 1.0 / 16.0  # half a cross-section sample (w / 8): the width measu
 # colour projection: a line narrower than this x the width is no tape (the sections' core, 5
 # samples of w / 8, is the narrowest they measure)
 _PROJECTION_MIN_WIDTH = 0.66
+# parallel twins (floor structure): positions along the line, the gap [tape widths], the
+# twin's contrast relative to the line's, its width within this factor of the line's
+_TWIN_POSITIONS = 16
+_TWIN_GAP = 2.0
+_TWIN_CONTRAST = 0.7
+_TWIN_WIDTH = 1.5
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 
 
@@ -535,11 +541,20 @@ class _Found:
     diag: dict
     # colour frames: samples (tape colour, floor colour) when first asked (most frames never ask)
     colour_sampler: Callable[[], tuple | None] | None = None
+    # whether a parallel line of the same width and contrast runs beside it (new lines only)
+    twin_check: Callable[[], bool] | None = None
+    twin: bool | None = None
 
     @property
     def profile_colours(self) -> tuple | None:
         """(tape colour, floor colour) on colour frames, else None."""
         return None if self.colour_sampler is None else self.colour_sampler()
+
+    def has_twin(self) -> bool:
+        """Whether it has a parallel twin: floor structure (checked once, when first asked)."""
+        if self.twin is None:
+            self.twin = self.twin_check is not None and self.twin_check()
+        return self.twin
 
 
 class _FrameImages:
@@ -650,17 +665,22 @@ class _Search:
     tried: int = 0
     # (support, finish) of the candidates after each hypothesis's choice
     runners_up: list = field(default_factory=list)
+    lines: list = field(default_factory=list)   # every line examined (_Found)
+    new_line: bool = True   # no tracked line: a line with a parallel twin convinces no one
 
     @property
     def done(self) -> bool:
         """Whether a convincing line ends the search."""
-        return self.best is not None and self.best.confidence >= _GOOD_ENOUGH
+        return (self.best is not None and self.best.confidence >= _GOOD_ENOUGH
+                and not (self.new_line and self.best.has_twin()))
 
     def consider(self, found: _Found | LineMeasurement) -> bool:
         """Keep ``found`` if it is the best line so far (or the first failure); return done."""
         if isinstance(found, LineMeasurement):
             self.first_failure = self.first_failure or found
-        elif self.best is None or found.confidence > self.best.confidence:
+            return self.done
+        self.lines.append(found)
+        if self.best is None or found.confidence > self.best.confidence:
             self.best = found
         return self.done
 
@@ -977,7 +997,7 @@ class LineDetector:
             return _Pass(LineMeasurement.none(f"region of interest {cfg.roi} leaves "
                                               f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"))
         frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
-        search = _Search()
+        search = _Search(new_line=self._prev_theta is None)
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
         #    ranked by their cheap stages
         screened: list[tuple[float, int, _Front]] = []
@@ -1003,6 +1023,23 @@ class LineDetector:
         if not search.done and only is None:
             self._project(frame, search, intr)
         best, first_failure, tried = search.best, search.first_failure, search.tried
+        twin = None
+        if self._prev_theta is None:
+            # a new line only (a tracked tape keeps its parallel neighbours: a loop's other
+            # side): the most confident acceptable line without a parallel twin
+            for line in sorted(search.lines, key=lambda f: -f.confidence):
+                if line.confidence < cfg.min_confidence:
+                    break
+                if line.support < plan.min_length_px:
+                    continue
+                if not line.has_twin():
+                    best, twin = line, None
+                    break
+                twin = twin or line
+            if twin is not None:
+                return _Pass(LineMeasurement.none(
+                    "a parallel line of the same width and contrast beside it: floor structure "
+                    "(grout, seams), not tape", **dict(twin.diag, hypotheses=tried)), twin.hyp)
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
             return _Pass(replace(failure, hypotheses=tried))
@@ -1245,7 +1282,9 @@ class LineDetector:
                     features=tuple(features[name] for name in _FEATURES))
         if self.evidence_hook is not None:
             self.evidence_hook(centre, direction, diag["features"])
-        return _Found(hyp, centre, direction, proj, support, confidence, diag, colours)
+        return _Found(hyp, centre, direction, proj, support, confidence, diag, colours,
+                      lambda: self._has_parallel_twin(plan, detect, centre, direction, lo, hi,
+                                                      intr))
 
     def _evidence(self, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, centre: np.ndarray,
                   direction: np.ndarray, proj: np.ndarray, lo: float, hi: float,
@@ -1348,6 +1387,81 @@ class LineDetector:
                             if len(core_rgb) and len(side_rgb) else None)
             return memo[0]
         return evidence, colours
+
+    @staticmethod
+    def _has_parallel_twin(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
+                           direction: np.ndarray, lo: float, hi: float,
+                           intr: CameraIntrinsics) -> bool:
+        """
+        Whether another line of about the same width and contrast runs parallel to this one.
+
+        Tile grout, plank seams and saw cuts come in families of parallel lines; a tape does not
+        (a crossing tape is not parallel). The profile across the line is the flattened
+        contrast's median over _TWIN_POSITIONS points along the line's extent, at offsets across
+        the whole image in quarter widths; a peak of it at least _TWIN_GAP widths away, with
+        >= _TWIN_CONTRAST of the line's height and a half-height width within _TWIN_WIDTH of
+        the line's, is a twin.
+        """
+        w = plan.width_px
+        x0, y0, x1, y1 = plan.roi
+        normal = np.array([-direction[1], direction[0]])
+        # offsets that reach the region of interest (its undistorted corners, with a margin)
+        corners = np.array([[x0, y0], [x1 - 1, y0], [x0, y1 - 1], [x1 - 1, y1 - 1]], float)
+        if intr.has_distortion:
+            n = intr.pixels_to_normalized(corners)
+            corners = np.column_stack((n[:, 0] * intr.fx + intr.cx, n[:, 1] * intr.fy + intr.cy))
+        across = (corners - centre) @ normal
+        step = w / 4.0
+        margin = 0.1 * (across.max() - across.min()) + w
+        t = np.arange(min(math.floor((across.min() - margin) / step), -2),
+                      max(math.ceil((across.max() + margin) / step), 2) + 1) * step
+        pos = lo + (np.arange(_TWIN_POSITIONS) + 0.5) / _TWIN_POSITIONS * (hi - lo)
+        px = centre[0] + np.add.outer(pos * direction[0], t * normal[0])
+        py = centre[1] + np.add.outer(pos * direction[1], t * normal[1])
+        if intr.has_distortion:
+            n = np.column_stack((((px - intr.cx) / intr.fx).ravel(),
+                                 ((py - intr.cy) / intr.fy).ravel()))
+            d = intr.normalized_to_pixels(n)
+            px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
+        mx = ((px - x0) / plan.scale).astype(np.float32)
+        my = ((py - y0) / plan.scale).astype(np.float32)
+        h, wd = detect.shape[:2]
+        inside = (mx >= 0) & (mx <= wd - 1) & (my >= 0) & (my <= h - 1)
+        valid = np.count_nonzero(inside, axis=0) >= len(pos) // 2
+        near = np.flatnonzero(np.abs(t) <= 0.5 * w)
+        if not valid[near].any():
+            return False
+        prof = cv2.remap(detect, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+        prof[~inside] = np.nan
+        level = np.full(len(t), np.nan)
+        level[valid] = _row_nanmedian(prof[:, valid].T)
+        main = int(near[0] + np.argmax(np.where(np.isnan(level[near]), -np.inf, level[near])))
+        height = level[main]
+        if not height > 0.0:
+            return False
+        runs = LineDetector._runs_above(level, main, 0.5 * height)
+        main_width = runs[1] - runs[0]
+        last = len(t) - 1
+        for i in np.flatnonzero((level >= _TWIN_CONTRAST * height) & (np.abs(t) >= _TWIN_GAP * w)):
+            if not level[i] >= max(level[max(i - 1, 0)], level[min(i + 1, last)]):
+                continue   # not a local maximum
+            a, b = LineDetector._runs_above(level, i, 0.5 * level[i])
+            if a <= runs[1] and b >= runs[0]:
+                continue   # the line's own peak
+            if 1.0 / _TWIN_WIDTH <= (b - a) / main_width <= _TWIN_WIDTH:
+                return True
+        return False
+
+    @staticmethod
+    def _runs_above(level: np.ndarray, i: int, floor: float) -> tuple[int, int]:
+        """Return the run of samples around ``i`` whose level is >= ``floor``: [start, end)."""
+        a = i
+        while a > 0 and level[a - 1] >= floor:
+            a -= 1
+        b = i + 1
+        while b < len(level) and level[b] >= floor:
+            b += 1
+        return a, b
 
     # ------------------------------------------------------------------ helpers
     def _to_undistorted(self, xs: np.ndarray, ys: np.ndarray, scale: int, x0: int, y0: int,
