@@ -1419,9 +1419,7 @@ class LineDetector:
         px = centre[0] + np.add.outer(pos * direction[0], t * normal[0])
         py = centre[1] + np.add.outer(pos * direction[1], t * normal[1])
         if intr.has_distortion:
-            n = np.column_stack((((px - intr.cx) / intr.fx).ravel(),
-                                 ((py - intr.cy) / intr.fy).ravel()))
-            d = intr.normalized_to_pixels(n)
+            d = LineDetector._to_distorted(np.column_stack((px.ravel(), py.ravel())), intr)
             px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
         mx = ((px - x0) / plan.scale).astype(np.float32)
         my = ((py - y0) / plan.scale).astype(np.float32)
