@@ -508,6 +508,7 @@ class _Plan:
     roi: tuple[int, int, int, int]     # x0, y0, x1, y1
     lut: np.ndarray | None             # processing pixel (row, col) -> undistorted full-res px
     ideal: CameraIntrinsics
+    roi_corners: np.ndarray            # the ROI's 4 corners, undistorted full-res px
 
 
 @dataclass(frozen=True)
@@ -790,7 +791,16 @@ class LineDetector:
         short_side = 0.25 * min(roi[2] - roi[0], roi[3] - roi[1])
         min_length = (cfg.min_length_px if cfg.min_length_px > 0
                       else max(2.5 * width, min(5.0 * width, short_side)))
-        return _Plan(key, width, scale, levels, kernel, min_length, roi, lut, ideal)
+        if base is not None:
+            corners = base.roi_corners
+        else:
+            x0, y0, x1, y1 = roi
+            corners = np.array([[x0, y0], [x1 - 1, y0], [x0, y1 - 1], [x1 - 1, y1 - 1]], float)
+            if intrinsics.has_distortion:
+                n = intrinsics.pixels_to_normalized(corners)
+                corners = np.column_stack((n[:, 0] * intrinsics.fx + intrinsics.cx,
+                                           n[:, 1] * intrinsics.fy + intrinsics.cy))
+        return _Plan(key, width, scale, levels, kernel, min_length, roi, lut, ideal, corners)
 
     def _width_plan(self, width: float) -> _Plan:
         """Plan of the current camera for another tape width, cached per width bucket."""
@@ -1406,11 +1416,7 @@ class LineDetector:
         x0, y0, x1, y1 = plan.roi
         normal = np.array([-direction[1], direction[0]])
         # offsets that reach the region of interest (its undistorted corners, with a margin)
-        corners = np.array([[x0, y0], [x1 - 1, y0], [x0, y1 - 1], [x1 - 1, y1 - 1]], float)
-        if intr.has_distortion:
-            n = intr.pixels_to_normalized(corners)
-            corners = np.column_stack((n[:, 0] * intr.fx + intr.cx, n[:, 1] * intr.fy + intr.cy))
-        across = (corners - centre) @ normal
+        across = (plan.roi_corners - centre) @ normal
         step = w / 4.0
         margin = 0.1 * (across.max() - across.min()) + w
         t = np.arange(min(math.floor((across.min() - margin) / step), -2),
