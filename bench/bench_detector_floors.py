@@ -40,6 +40,9 @@ over the frames with tape where a line was reported. Methods:
   following     shipped on a stream of two images 0.1 s apart: the frame, then the same floor
                 after a small camera motion (up to 2 deg and 3 px, lens distortion applied
                 again); scored and timed on the second image, tracked when the first found a line
+  stream        shipped, one detector for all frames in order, never reset, 0.1 s apart (a
+                harness feeding unrelated frames as one stream); timed including a new
+                camera's preparation
   previous      the detector of git revision REV (--previous) with paper.yaml of that revision
   otsu_fitline  GaussianBlur 5x5, Otsu, the minority class is the tape, cv2.fitLine (L2) on the
                 undistorted points of the largest external contour; a line when that contour is
@@ -296,6 +299,36 @@ def make_follower(module, yaml_values: dict) -> Callable[[Frame], Result]:
         p, t = features_to_line(m.rho, m.theta, frame)
         rot, offset = motion[:, :2], motion[:, 2]
         return ((p - offset) @ rot, t @ rot), float(m.confidence), timing
+    return run
+
+
+def make_stream(module, yaml_values: dict) -> Callable[[Frame], Result]:
+    """
+    Build one shipped detector that sees all frames in order as one stream, never reset.
+
+    A harness that feeds unrelated frames to one detector, 0.1 s apart: each frame's camera
+    height is set as a new configuration (which keeps the tracking state); only the frame's
+    other camera tells the detector that the previous line is no prior.
+    """
+    state: dict = {}
+
+    def run(frame: Frame) -> Result:
+        config = _config_from_yaml(module, yaml_values, camera_height=frame.camera_height)
+        det = state.get("detector")
+        if det is None:
+            det = state["detector"] = module.LineDetector(config)
+        else:
+            det.config = config
+        stamp = state["stamp"] = state.get("stamp", 0.0) + 0.1
+        intr = intrinsics(frame)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        m = det.process_image(frame.image.tobytes(), frame.width, frame.height, frame.step,
+                              frame.encoding, intr, stamp=stamp)
+        t1, c1 = time.perf_counter(), time.thread_time()
+        timing = ((t1 - t0) * 1e3, (t1 - t0) * 1e3, (c1 - c0) * 1e3, int(m.hypotheses))
+        if not m.found:
+            return None, 0.0, timing
+        return features_to_line(m.rho, m.theta, frame), float(m.confidence), timing
     return run
 
 
@@ -671,6 +704,7 @@ def main() -> int:
             f, camera_height=float(shipped_yaml["camera_height"]))))(
                 make_detector(ld, shipped_yaml)),
         "following": lambda: make_follower(ld, shipped_yaml),
+        "stream": lambda: make_stream(ld, shipped_yaml),
         "defaults": lambda: make_detector(ld, {}),
         "otsu_fitline": lambda: otsu_fitline,
         "otsu_hough": lambda: otsu_hough,

@@ -22,6 +22,7 @@ checks.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -335,6 +336,20 @@ def test_continuity_timeout_and_backwards_stamp_reinitialise_the_direction() -> 
     rotating_sequence(det, np.linspace(2.4 - math.pi, 2.4 - math.pi + 0.6, 3))
     theta = det.process(frame, PAPER_INTRINSICS, stamp=0.3).theta
     assert theta == pytest.approx(2.4 - math.pi, abs=0.01)
+
+
+def test_another_camera_starts_a_new_track_and_new_parameters_keep_it() -> None:
+    det = LineDetector(DetectorConfig(continuity_timeout=10.0))
+    rotating_sequence(det, np.linspace(0.0, 2.4, 9))  # now tracking theta ~ 2.4 (beyond 90 deg)
+    frame = render(*pose_for_features(0.2, 2.4))
+    assert angle_error(det.process(frame, PAPER_INTRINSICS, stamp=0.9).theta, 2.4) < 0.01
+    det.config = replace(det.config, min_confidence=0.4)
+    assert angle_error(det.process(frame, PAPER_INTRINSICS, stamp=1.0).theta, 2.4) < 0.01
+    # The same frame from a camera of other optics: its line is new (the first-frame rule).
+    other = replace(PAPER_INTRINSICS, fx=PAPER_INTRINSICS.fx * 1.001)
+    result = det.process(frame, other, stamp=1.1)
+    assert angle_error(result.theta, 2.4 - math.pi) < 0.01
+    assert angle_error(det.process(frame, other, stamp=1.2).theta, 2.4 - math.pi) < 0.01
 
 
 def test_no_line_frames_within_the_timeout_keep_the_direction() -> None:

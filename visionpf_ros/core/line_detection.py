@@ -696,6 +696,7 @@ class LineDetector:
         self._luts: dict[tuple, np.ndarray] = {}
         self._width_plans: dict[int, _Plan] = {}  # tape_width_search: per width bucket
         self._line_kernels: list[np.ndarray] | None = None
+        self._camera_key: tuple | None = None     # the camera the tracked line was seen by
         # calibration (bench): called with (centre, direction [undistorted px], features) of every
         # line examined
         self.evidence_hook = None
@@ -731,13 +732,17 @@ class LineDetector:
         Per-camera work: tape width in pixels, processing scale, kernels, undistortion table.
 
         Call it when a CameraInfo arrives or changes; :meth:`process` calls it for a camera it
-        has not seen (then the first frame pays for it).
+        has not seen (then the first frame pays for it). Another camera starts a new track: the
+        previous line, seen through other optics, is no prior for its frames.
         """
         key = (intrinsics.width, intrinsics.height, intrinsics.fx, intrinsics.fy, intrinsics.cx,
                intrinsics.cy,
                tuple(intrinsics.distortion))
         if self._plan is not None and self._plan.key == key:
             return
+        if self._camera_key is not None and self._camera_key != key:
+            self.reset()
+        self._camera_key = key
         previous = self._plan
         width = self._config.tape_width_in_pixels(intrinsics)
         self._plan = self._make_plan(intrinsics, key, width)
