@@ -75,6 +75,29 @@ def test_auto_polarity_is_kept_while_tracking() -> None:
                        PAPER_INTRINSICS).polarity == "dark"
 
 
+def test_a_tracked_line_needs_min_confidence_only_a_new_one_the_search() -> None:
+    # a faint tape: 0.87, below the 0.9 that ends the search on a new line
+    faint = dict(tape_intensity=150.0, floor_intensity=170.0, floor_contrast=8.0,
+                 noise_sigma=8.0)
+    pose = pose_for_features(0.1, 0.5)
+    frame = render(*pose, "default", **faint)
+    det = LineDetector(DetectorConfig(forward_direction=0.5))
+    new = det.process(frame, PAPER_INTRINSICS, stamp=0.0)
+    assert new.found and 0.5 < new.confidence < 0.9 and new.hypotheses == 2
+    # the next frame: the line continues the tracked one, so the first hypothesis ends it
+    moved = pose_for_features(0.12, 0.52)
+    tracked = det.process(render(*moved, "default", **faint), PAPER_INTRINSICS, stamp=0.1)
+    assert tracked.found and tracked.hypotheses == 1
+    rho_px, theta_deg = errors_px_deg(tracked, moved)
+    assert rho_px < 0.5 and theta_deg < 0.1
+    # tracking a line far from it, the faint one is new: the search goes on
+    other = LineDetector(DetectorConfig(forward_direction=0.5))
+    assert other.process(render(*pose_for_features(-0.5, -0.6)), PAPER_INTRINSICS,
+                         stamp=0.0).found
+    far = other.process(frame, PAPER_INTRINSICS, stamp=0.1)
+    assert far.found and far.hypotheses == 2 and far.confidence == new.confidence
+
+
 def test_auto_colour_channel_finds_a_tape_of_the_floor_luma() -> None:
     pose = pose_for_features(0.4, -0.6)
     frame = render(*pose, "default", encoding="rgb8", **ORANGE_ON_GREY)

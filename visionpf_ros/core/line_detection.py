@@ -668,12 +668,21 @@ class _Search:
     runners_up: list = field(default_factory=list)
     lines: list = field(default_factory=list)   # every line examined (_Found)
     new_line: bool = True   # no tracked line: a line with a parallel twin convinces no one
+    # tracking: whether a line continues the tracked one; such a line ends the search with
+    # min_confidence (the configured one) instead of _GOOD_ENOUGH
+    continues: Callable[[_Found], bool] | None = None
+    min_confidence: float = _GOOD_ENOUGH
 
     @property
     def done(self) -> bool:
         """Whether a convincing line ends the search."""
-        return (self.best is not None and self.best.confidence >= _GOOD_ENOUGH
-                and not (self.new_line and self.best.has_twin()))
+        best = self.best
+        if best is None:
+            return False
+        if best.confidence >= _GOOD_ENOUGH:
+            return not (self.new_line and best.has_twin())
+        return (self.continues is not None and best.confidence >= self.min_confidence
+                and self.continues(best))
 
     def consider(self, found: _Found | LineMeasurement) -> bool:
         """Keep ``found`` if it is the best line so far (or the first failure); return done."""
@@ -1013,6 +1022,13 @@ class LineDetector:
                                               f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"))
         frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
         search = _Search(new_line=self._prev_theta is None)
+        if self._prev_theta is not None:
+            # tracking: the line is where the last one was, so the next hypotheses need not be
+            # tried once a line there is good enough to report
+            search.continues = lambda f: (f.support >= plan.min_length_px
+                                          and self._continuity_distance(*self._features(
+                                              f.centre, f.direction, plan.ideal)) <= 1.0)
+            search.min_confidence = cfg.min_confidence
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
         #    ranked by their cheap stages
         screened: list[tuple[float, int, _Front]] = []
