@@ -353,29 +353,44 @@ class _Candidate:
     support: float                     # px
 
 
-def _weighted_axis(pts: np.ndarray,
-                   w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+# Points are C-contiguous N x 2 float64 arrays. numpy's loops over their 2-long rows cost ~5x
+# the arithmetic, so the helpers below do the same operations through a complex128 view (one
+# number per point: its parts are added and subtracted independently, bit for bit the same).
+def _minus(pts: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Return ``pts - c`` (N x 2 minus a point)."""
+    return (pts.view(np.complex128).ravel() - complex(c[0], c[1])).view(np.float64).reshape(-1, 2)
+
+
+def _column_sums(pts: np.ndarray) -> np.ndarray:
+    """Return ``pts.sum(axis=0)``: its sums of rows, in order (not pairwise) like numpy's."""
+    total = np.cumsum(pts.view(np.complex128).ravel())[-1]
+    return np.array([total.real, total.imag])
+
+
+def _weighted_axis(pts: np.ndarray, w: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """
     Weighted total least squares line.
 
     Centroid, unit direction, rms perpendicular distance (principal axis of the 2x2 scatter
-    matrix, in closed form).
+    matrix, in closed form), and the points relative to the centroid.
     """
     if w is None:
-        c = pts.sum(axis=0) / len(pts)     # = pts.mean(axis=0), without its overhead
-        d = pts - c
+        c = _column_sums(pts) / len(pts)     # = pts.mean(axis=0), without its overhead
+        d = _minus(pts, c)
         sxx = (d[:, 0] @ d[:, 0]) / len(pts)
         syy = (d[:, 1] @ d[:, 1]) / len(pts)
         sxy = (d[:, 0] @ d[:, 1]) / len(pts)
     else:
         sw = w.sum()
         c = (w @ pts) / sw
-        d = pts - c
+        d = _minus(pts, c)
         wd0, wd1 = w * d[:, 0], w * d[:, 1]
         sxx, syy, sxy = (wd0 @ d[:, 0]) / sw, (wd1 @ d[:, 1]) / sw, (wd0 @ d[:, 1]) / sw
     angle = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
     half_trace, root = 0.5 * (sxx + syy), math.hypot(0.5 * (sxx - syy), sxy)
-    return c, np.array([math.cos(angle), math.sin(angle)]), math.sqrt(max(half_trace - root, 0.0))
+    return (c, np.array([math.cos(angle), math.sin(angle)]),
+            math.sqrt(max(half_trace - root, 0.0)), d)
 
 
 def _support_and_extent(proj: np.ndarray, bin_px: float) -> tuple[float, float, float]:
@@ -1219,7 +1234,7 @@ class LineDetector:
         order = big[np.argsort(-sizes[big], kind="stable")][:cfg.max_candidates]
         comps = []
         for lab in order:
-            comp = pts[point_labels == lab]
+            comp = pts.compress(point_labels == lab, axis=0)
             # a candidate's support is at most the component's extent plus one bin, and at most
             # one bin per point
             cx, cy = comp[:, 0], comp[:, 1]
@@ -1281,19 +1296,19 @@ class LineDetector:
         sel = None
         for _ in range(3):
             normal = np.array([-direction[1], direction[0]])
-            dist = (pts - centre) @ normal
+            dist = _minus(pts, centre) @ normal
             new_sel = np.abs(dist) <= band
             if sel is not None and np.array_equal(new_sel, sel):
                 break   # the same points give the same line: a fixed point
             sel = new_sel
-            inl = pts[sel]
+            inl = pts.compress(sel, axis=0)
             if len(inl) < 3:
                 return LineMeasurement.none("refinement lost the line", **diag)
-            new_centre, new_dir, rms = _weighted_axis(inl, weights[sel])
+            new_centre, new_dir, rms, rel = _weighted_axis(inl, weights.compress(sel))
             if new_dir @ direction < 0:
                 new_dir = -new_dir
             centre, direction = new_centre, new_dir
-        proj = (inl - centre) @ direction
+        proj = rel @ direction   # rel = inl - centre
         support, lo, hi = _support_and_extent(proj, bin_px=float(plan.scale))
         box = (x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5)
         chord = max(_chord_length(centre, direction, box), support)
@@ -1524,24 +1539,27 @@ class LineDetector:
         """
         found: list[_Candidate] = []
         while len(pts) >= max(3, min_points) and len(found) < 2:
-            centre, direction, _ = _weighted_axis(pts)
+            centre, direction, _, rel = _weighted_axis(pts)   # rel = pts - centre
             normal = np.array([-direction[1], direction[0]])
-            inl = np.abs((pts - centre) @ normal) <= half_band
-            if np.count_nonzero(inl) / len(inl) < 0.9 and len(pts) >= 10:   # = inl.mean()
+            inl = np.abs(rel @ normal) <= half_band
+            count = np.count_nonzero(inl)
+            if count / len(inl) < 0.9 and len(pts) >= 10:   # = inl.mean()
                 best = self._ransac(pts, half_band)
                 if best is not None:
                     nrm = np.array([-best[1][1], best[1][0]])
-                    inl = np.abs((pts - best[0]) @ nrm) <= half_band
-                    if inl.sum() >= 3:
-                        centre, direction, _ = _weighted_axis(pts[inl])
+                    inl = np.abs(_minus(pts, best[0]) @ nrm) <= half_band
+                    if np.count_nonzero(inl) >= 3:
+                        centre, direction, _, _ = _weighted_axis(pts.compress(inl, axis=0))
                         normal = np.array([-direction[1], direction[0]])
-                        inl = np.abs((pts - centre) @ normal) <= half_band
-            if inl.sum() < 3:
+                        rel = _minus(pts, centre)
+                        inl = np.abs(rel @ normal) <= half_band
+                    count = np.count_nonzero(inl)
+            if count < 3:
                 break
-            support, _, _ = _support_and_extent((pts[inl] - centre) @ direction,
+            support, _, _ = _support_and_extent(rel.compress(inl, axis=0) @ direction,
                                                 bin_px=float(scale))
             found.append(_Candidate(centre, direction, support))
-            pts = pts[~inl]
+            pts = pts.compress(~inl, axis=0)
         return found
 
     def _ransac(self, pts: np.ndarray, half_band: float) -> tuple[np.ndarray, np.ndarray] | None:
