@@ -80,6 +80,7 @@ _GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto pol
 # count; drawn once, so that every frame is detected the same way whatever came before it)
 _RANSAC_SAMPLE = np.sort(np.random.default_rng(0).random(400))
 _RANSAC_PAIRS = np.random.default_rng(1).random((2, 128))
+_RANSAC_BLOCK = 200      # sample points scored at once
 # colour frames: the chroma hypotheses are ranked by their cheap stages, the best few finished
 _SCREENED = ("chroma1", "chroma2")
 _SCREENED_KEEP = 2
@@ -1569,25 +1570,33 @@ class LineDetector:
         The best has the most points within half_band.
         """
         # fixed draws: the same image gives the same line, whatever the frames before it
-        sample = pts if len(pts) <= len(_RANSAC_SAMPLE) else pts[
-            (_RANSAC_SAMPLE * len(pts)).astype(np.intp)]
+        sample = pts if len(pts) <= len(_RANSAC_SAMPLE) else pts.take(
+            (_RANSAC_SAMPLE * len(pts)).astype(np.intp), axis=0)
         n = len(sample)
-        a = sample[(_RANSAC_PAIRS[0] * n).astype(np.intp)]
-        t = sample[(_RANSAC_PAIRS[1] * n).astype(np.intp)] - a
+        a = sample.take((_RANSAC_PAIRS[0] * n).astype(np.intp), axis=0)
+        t = sample.take((_RANSAC_PAIRS[1] * n).astype(np.intp), axis=0) - a
         norm = np.hypot(t[:, 0], t[:, 1])
         ok = norm >= 4.0 * half_band
         if not ok.any():
             return None
-        a, t = a[ok], t[ok] / norm[ok, None]
-        # |n . (p - a)| for every hypothesis x sample point, n = (-t_y, t_x); in place (the
-        # same operations as with temporaries)
-        nx = -t[:, 1]
-        dist = nx[:, None] * sample[None, :, 0]
-        dist += t[:, 0, None] * sample[None, :, 1]
-        dist -= (nx * a[:, 0] + t[:, 0] * a[:, 1])[:, None]
-        np.abs(dist, out=dist)
-        k = int(np.argmax(np.count_nonzero(dist <= half_band, axis=1)))
-        return a[k], t[k]
+        a, t, norm = a.compress(ok, axis=0), t.compress(ok, axis=0), norm.compress(ok)
+        tx, ty = t[:, 0] / norm, t[:, 1] / norm
+        # |n . (p - a)| for every sample point x hypothesis, n = (-t_y, t_x); in place (the
+        # same operations as with temporaries), in blocks of points (temporaries over ~256 kB
+        # cost twice as much here)
+        nx = -ty
+        offset = nx * a[:, 0] + tx * a[:, 1]
+        sx, sy = sample[:, 0].copy(), sample[:, 1].copy()
+        counts = np.zeros(len(nx), np.intp)
+        for i in range(0, n, _RANSAC_BLOCK):
+            dist = np.multiply.outer(sx[i:i + _RANSAC_BLOCK], nx)
+            dist += np.multiply.outer(sy[i:i + _RANSAC_BLOCK], tx)
+            dist -= offset
+            np.abs(dist, out=dist)
+            # (a block's counts fit 16 bits, which numpy sums 2x faster than count_nonzero)
+            counts += (dist <= half_band).view(np.uint8).sum(axis=0, dtype=np.uint16)
+        k = int(np.argmax(counts))
+        return a[k], np.array([tx[k], ty[k]])
 
     def _continuity_distance(self, rho: float, theta: float) -> float:
         """Normalised distance of a candidate (either direction) to the previous line."""
