@@ -420,14 +420,15 @@ def _chord_length(centre: np.ndarray, direction: np.ndarray,
     return max(0.0, t1 - t0)
 
 
-def _row_nanmedian(a: np.ndarray) -> np.ndarray:
+def _row_nanmedian(a: np.ndarray, n: np.ndarray | None = None) -> np.ndarray:
     """
-    Median of each row ignoring NaNs (NaN for an all-NaN row).
+    Median of each row ignoring NaNs (NaN for an all-NaN row); ``n``: its numbers of non-NaNs.
 
     np.nanmedian is 20x slower on small rows.
     """
     srt = np.sort(a, axis=1)                 # NaNs last
-    n = np.count_nonzero(~np.isnan(a), axis=1)
+    if n is None:
+        n = np.count_nonzero(~np.isnan(a), axis=1)
     rows = np.arange(len(a))
     lo = srt[rows, np.maximum(n - 1, 0) // 2]
     hi = srt[rows, np.maximum(n, 1) // 2 - (n == 0)]
@@ -1349,22 +1350,22 @@ class LineDetector:
         k = int(min(max((hi - lo) / w, 4), 24))     # lo, hi: proj's extremes
         pos = _quantiles(proj, (np.arange(k) + 0.5) / k)
         t = np.arange(-16, 17) * (w / 8.0)
-        normal = np.array([-direction[1], direction[0]])
-        p = (centre[None, None, :] + pos[:, None, None] * direction[None, None, :]
-             + t[None, :, None] * normal)
-        p = p.reshape(-1, 2)
+        # the k x 33 samples p = centre + pos * direction + t * normal, per coordinate
+        px = (centre[0] + pos * direction[0])[:, None] + t * -direction[1]
+        py = (centre[1] + pos * direction[1])[:, None] + t * direction[0]
         if intr.has_distortion:
-            n = np.column_stack(((p[:, 0] - intr.cx) / intr.fx, (p[:, 1] - intr.cy) / intr.fy))
-            p = intr.normalized_to_pixels(n)
+            p = intr.normalized_to_pixels(np.column_stack((((px - intr.cx) / intr.fx).ravel(),
+                                                           ((py - intr.cy) / intr.fy).ravel())))
+            px, py = p[:, 0].reshape(k, len(t)), p[:, 1].reshape(k, len(t))
         x0, y0 = plan.roi[0], plan.roi[1]
-        mx = ((p[:, 0] - x0) / plan.scale).astype(np.float32).reshape(k, len(t))
-        my = ((p[:, 1] - y0) / plan.scale).astype(np.float32).reshape(k, len(t))
+        mx = ((px - x0) / plan.scale).astype(np.float32)
+        my = ((py - y0) / plan.scale).astype(np.float32)
         full = frame.full(hyp)
         if full is not None:
             # full resolution: a seam or grout line keeps its narrow width (the processing
             # image's low-pass would widen it to the tape's)
-            fx = p[:, 0].astype(np.float32).reshape(k, len(t))
-            fy = p[:, 1].astype(np.float32).reshape(k, len(t))
+            fx = px.astype(np.float32)
+            fy = py.astype(np.float32)
             prof = cv2.remap(full, fx, fy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                              borderValue=0).astype(np.float32)
             x1, y1 = plan.roi[2], plan.roi[3]
@@ -1374,18 +1375,27 @@ class LineDetector:
                              borderMode=cv2.BORDER_CONSTANT,
                              borderValue=-1000.0)
         prof[prof < 0.0] = np.nan      # outside the image
-        okc = np.count_nonzero(~np.isnan(prof[:, 14:19]), axis=1) >= 3
-        okl = np.count_nonzero(~np.isnan(prof[:, :8]), axis=1) >= 4
-        okr = np.count_nonzero(~np.isnan(prof[:, 25:]), axis=1) >= 4
+        inside_img = ~np.isnan(prof)
+        # samples in the image: core, left and right side per section
+        counts = np.stack((np.count_nonzero(inside_img[:, 14:19], axis=1),
+                           np.count_nonzero(inside_img[:, :8], axis=1),
+                           np.count_nonzero(inside_img[:, 25:], axis=1)), axis=1)
+        okc, okl, okr = counts[:, 0] >= 3, counts[:, 1] >= 4, counts[:, 2] >= 4
         valid = okc & (okl | okr)
         none = dict(edge_pairs=0.0, log_cnr=math.log(0.1), width_dev=1.0, wander=0.5, width=0.0)
-        if valid.sum() < 3:
+        if np.count_nonzero(valid) < 3:
             return none, None
-        prof, okl, okr = prof[valid], okl[valid], okr[valid]
+        prof, okl, okr = prof.compress(valid, axis=0), okl[valid], okr[valid]
+        inside_img = inside_img.compress(valid, axis=0)
         sign = 1.0 if hyp.polarity == "dark" else -1.0
-        core = _row_nanmedian(prof[:, 14:19])
-        left = np.where(okl, _row_nanmedian(prof[:, :8]), np.nan)
-        right = np.where(okr, _row_nanmedian(prof[:, 25:]), np.nan)
+        # the three segments' medians in one sort (the core padded with NaNs, which sort last)
+        segments = np.full((len(prof), 3, 8), np.nan, np.float32)
+        segments[:, 0, :5], segments[:, 1], segments[:, 2] = (prof[:, 14:19], prof[:, :8],
+                                                              prof[:, 25:])
+        medians = _row_nanmedian(segments.reshape(-1, 8), counts[valid].ravel()).reshape(-1, 3)
+        core = medians[:, 0]
+        left = np.where(okl, medians[:, 1], np.nan)
+        right = np.where(okr, medians[:, 2], np.nan)
         both = okl & okr
         c_min = np.fmin(sign * (left - core), sign * (right - core))
         diff = (left - right)[both]
@@ -1426,7 +1436,6 @@ class LineDetector:
         def colours() -> tuple | None:
             if not memo:
                 rgb = cv2.remap(frame.rgb(), mx, my, cv2.INTER_LINEAR).astype(np.float32)[valid]
-                inside_img = ~np.isnan(prof)
                 core_rgb = rgb[:, 14:19][inside_img[:, 14:19]]
                 side_ok = np.concatenate((inside_img[:, :8], inside_img[:, 25:]), axis=1)
                 side_rgb = np.concatenate((rgb[:, :8], rgb[:, 25:]), axis=1)[side_ok]
