@@ -807,7 +807,8 @@ class LineDetector:
         lut = None
         if base is not None:
             step = scale // base.scale
-            lut = None if base.lut is None else base.lut[::step, ::step]
+            # (contiguous: _to_undistorted indexes it flat)
+            lut = None if base.lut is None else np.ascontiguousarray(base.lut[::step, ::step])
         elif intrinsics.has_distortion:
             lut_key = key + (roi, scale)
             if lut_key not in self._luts:
@@ -1203,7 +1204,6 @@ class LineDetector:
         """One hypothesis's cheap stages (contrast image, threshold, components), or why none."""
         cfg = self._config
         plan = self._plan
-        x0, y0, x1, y1 = plan.roi
         scale = plan.scale
         img = frame.get(hyp)
         resp = self._flatten(img, hyp.polarity)
@@ -1221,13 +1221,16 @@ class LineDetector:
         if nz is None:
             return LineMeasurement.none("no pixel above the threshold", **diag)
         nz = nz.reshape(-1, 2)
-        xs, ys = nz[:, 0], nz[:, 1]
+        # flat pixel indices: take() with them is 2-10x faster than indexing with (ys, xs)
+        flat = nz[:, 1] * mask.shape[1] + nz[:, 0]
         # Labels only (the stats variant costs 4x more); areas come from the mask pixels.
         _, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
-        point_labels = labels[ys, xs]
+        point_labels = labels.ravel().take(flat)
+        resp_values = resp.ravel().take(flat)
+        values = resp_values if detect is resp else detect.ravel().take(flat)
         # > 0 on the mask (without the line filter); the floor keeps line-filtered pixels in
-        weights = np.maximum(resp[ys, xs].astype(np.float64) - 0.5 * thr, 1.0)
-        pts = self._to_undistorted(xs, ys, scale, x0, y0, plan)
+        weights = np.maximum(resp_values.astype(np.float64) - 0.5 * thr, 1.0)
+        pts = self._to_undistorted(nz, flat, plan)
 
         sizes = np.bincount(point_labels)
         min_area = plan.min_length_px / scale  # a 1 px wide strip of the minimum length
@@ -1246,12 +1249,12 @@ class LineDetector:
                 comps.append((comp, bound))
         return _Front(max((b for _, b in comps), default=0.0),
                       lambda runners_up: self._back(frame, hyp, intr, runners_up, comps, pts,
-                                                    weights, detect, img, xs, ys, median, noise,
+                                                    weights, detect, img, values, median, noise,
                                                     min_area, diag))
 
     def _back(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
               runners_up: list, comps: list, pts: np.ndarray, weights: np.ndarray,
-              detect: np.ndarray, img: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float,
+              detect: np.ndarray, img: np.ndarray, values: np.ndarray, median: float,
               noise: float, min_area: float, diag: dict) -> _Found | LineMeasurement:
         """One hypothesis's expensive stages: candidate lines, the choice refined and judged."""
         plan = self._plan
@@ -1276,7 +1279,7 @@ class LineDetector:
         chosen = self._choose(candidates)
 
         def finish(cand: _Candidate) -> _Found | LineMeasurement:
-            return self._refine(cand, pts, weights, half_band, detect, xs, ys, median, noise,
+            return self._refine(cand, pts, weights, half_band, detect, values, median, noise,
                                 frame, hyp, img, intr, dict(diag))
 
         found = finish(chosen)
@@ -1287,7 +1290,7 @@ class LineDetector:
         return found
 
     def _refine(self, chosen: _Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
-                detect: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float, noise: float,
+                detect: np.ndarray, values: np.ndarray, median: float, noise: float,
                 frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, intr: CameraIntrinsics,
                 diag: dict) -> _Found | LineMeasurement:
         """Sub-pixel fit on all mask pixels near a candidate (collinear pieces included)."""
@@ -1315,7 +1318,7 @@ class LineDetector:
         box = (x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5)
         chord = max(_chord_length(centre, direction, box), support)
         coverage = min(1.0, support / max(chord, 1e-9))
-        contrast = _median(detect[ys[sel], xs[sel]]) - median
+        contrast = _median(values.compress(sel)) - median   # values: detect at the points
         cnr = contrast / noise
         evidence, colours = self._evidence(frame, hyp, img, centre, direction, proj, lo, hi,
                                            intr)
@@ -1514,16 +1517,19 @@ class LineDetector:
         return a, b
 
     # ------------------------------------------------------------------ helpers
-    def _to_undistorted(self, xs: np.ndarray, ys: np.ndarray, scale: int, x0: int, y0: int,
-                        plan: _Plan) -> np.ndarray:
+    @staticmethod
+    def _to_undistorted(nz: np.ndarray, flat: np.ndarray, plan: _Plan) -> np.ndarray:
         """
-        Processing-resolution pixel indices -> undistorted full-resolution pixel coordinates.
+        Processing-resolution pixels -> undistorted full-resolution pixel coordinates.
 
+        ``nz``: their (x, y) indices (N x 2), ``flat``: their flat indices in the image.
         cv2.pyrDown centres output pixel i on input pixel 2i, hence u = i * scale exactly.
         """
         if plan.lut is None:
-            return np.column_stack((xs * scale + x0, ys * scale + y0)).astype(np.float64)
-        return plan.lut[ys, xs].astype(np.float64)
+            pts = nz.astype(np.float64)   # integers: the float arithmetic below is exact
+            pts *= plan.scale
+            return _minus(pts, (-plan.roi[0], -plan.roi[1]))   # + the ROI's corner
+        return plan.lut.reshape(-1, 2).take(flat, axis=0).astype(np.float64)
 
     @staticmethod
     def _to_distorted(ideal_px: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
