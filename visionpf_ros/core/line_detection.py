@@ -1379,10 +1379,9 @@ class LineDetector:
                              borderValue=-1000.0)
         prof[prof < 0.0] = np.nan      # outside the image
         inside_img = ~np.isnan(prof)
-        # samples in the image: core, left and right side per section
-        counts = np.stack((np.count_nonzero(inside_img[:, 14:19], axis=1),
-                           np.count_nonzero(inside_img[:, :8], axis=1),
-                           np.count_nonzero(inside_img[:, 25:], axis=1)), axis=1)
+        # samples in the image: core, left and right side per section (reduceat sums from each
+        # index to the next; every other sum is one of them)
+        counts = np.add.reduceat(inside_img, (14, 19, 0, 8, 25), axis=1, dtype=np.intp)[:, ::2]
         okc, okl, okr = counts[:, 0] >= 3, counts[:, 1] >= 4, counts[:, 2] >= 4
         valid = okc & (okl | okr)
         none = dict(edge_pairs=0.0, log_cnr=math.log(0.1), width_dev=1.0, wander=0.5, width=0.0)
@@ -1420,17 +1419,18 @@ class LineDetector:
         pair = (c_min > 3.0 * sigma) & (((width >= 0.5 * w) & (width <= 2.0 * w)) | ~both)
         cnr = _median(c_min) / sigma
         full = pair & both
-        if full.sum() >= 3:
+        if np.count_nonzero(full) >= 3:
             width_med = _median(width[full])
             width_dev = abs(math.log(max(width_med, 0.25 * w) / w))
             wander = _median(np.abs(mid[full])) / w
-        elif both.sum() >= 3:
+        elif np.count_nonzero(both) >= 3:
             width_med = _median(width[both])
             width_dev = abs(math.log(max(width_med, 0.25 * w) / w))
             wander = _median(np.abs(mid[both])) / w
         else:   # the tape runs along the image border: its width cannot be measured
             width_med, width_dev, wander = 0.0, 0.2, 0.1
-        evidence = dict(edge_pairs=float(pair.mean()), log_cnr=math.log(max(cnr, 0.1)),
+        evidence = dict(edge_pairs=np.count_nonzero(pair) / len(pair),   # = float(pair.mean())
+                        log_cnr=math.log(max(cnr, 0.1)),
                         width_dev=width_dev, wander=wander, width=width_med)
         if not frame.colour:
             return evidence, None
