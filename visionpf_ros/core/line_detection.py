@@ -580,7 +580,8 @@ class _FrameImages:
     The frame's processing-resolution contrast channels, computed on demand.
 
     ``pyramid`` (shared by the plans of one frame: the width search's second pass) keeps the
-    reduced, unsmoothed images per pyramid level, so a coarser plan continues from them.
+    reduced, unsmoothed images per pyramid level, so a coarser plan continues from them, and the
+    contrast channels per level, which a plan of the same level reuses.
     """
 
     # in RGB order
@@ -593,7 +594,6 @@ class _FrameImages:
         self.plan = plan
         self.sigma = sigma
         self.colour = image.ndim == 3
-        self._cache: dict = {}
         self._pyramid: dict = {} if pyramid is None else pyramid
 
     def _reduce(self, name: str, img: np.ndarray) -> np.ndarray:
@@ -645,9 +645,9 @@ class _FrameImages:
         return None
 
     def get(self, hyp: _Hypothesis) -> np.ndarray:
-        key = (hyp.channel, hyp.projection)
-        if key in self._cache:
-            return self._cache[key]
+        key = ("channel", hyp.channel, hyp.projection, self.plan.roi, self.plan.levels)
+        if key in self._pyramid:
+            return self._pyramid[key]
         img = self.image
         if not self.colour or hyp.channel in ("gray", "red", "green", "blue"):
             if self.colour:
@@ -660,7 +660,7 @@ class _FrameImages:
                 w = w[::-1]
             m = np.array([[w[0], w[1], w[2], weights[3]]], np.float32)
             out = self._smooth(cv2.transform(self.rgb(), m))
-        self._cache[key] = out
+        self._pyramid[key] = out
         return out
 
 
