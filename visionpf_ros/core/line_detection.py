@@ -359,7 +359,7 @@ class _Candidate:
 # number per point: its parts are added and subtracted independently, bit for bit the same).
 def _minus(pts: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Return ``pts - c`` (N x 2 minus a point)."""
-    return (pts.view(np.complex128).ravel() - complex(c[0], c[1])).view(np.float64).reshape(-1, 2)
+    return (pts.view(np.complex128) - complex(c[0], c[1])).view(np.float64)   # N x 1 complex
 
 
 def _column_sums(pts: np.ndarray) -> np.ndarray:
@@ -377,17 +377,18 @@ def _weighted_axis(pts: np.ndarray, w: np.ndarray | None = None
     matrix, in closed form), and the points relative to the centroid.
     """
     if w is None:
-        c = _column_sums(pts) / len(pts)     # = pts.mean(axis=0), without its overhead
+        n = len(pts)
+        c = _column_sums(pts) / n     # = pts.mean(axis=0), without its overhead
         d = _minus(pts, c)
-        sxx = (d[:, 0] @ d[:, 0]) / len(pts)
-        syy = (d[:, 1] @ d[:, 1]) / len(pts)
-        sxy = (d[:, 0] @ d[:, 1]) / len(pts)
+        dx, dy = d[:, 0], d[:, 1]
+        sxx, syy, sxy = (dx @ dx) / n, (dy @ dy) / n, (dx @ dy) / n
     else:
         sw = w.sum()
         c = (w @ pts) / sw
         d = _minus(pts, c)
-        wd0, wd1 = w * d[:, 0], w * d[:, 1]
-        sxx, syy, sxy = (wd0 @ d[:, 0]) / sw, (wd1 @ d[:, 1]) / sw, (wd0 @ d[:, 1]) / sw
+        dx, dy = d[:, 0], d[:, 1]
+        wd0, wd1 = w * dx, w * dy
+        sxx, syy, sxy = (wd0 @ dx) / sw, (wd1 @ dy) / sw, (wd0 @ dy) / sw
     angle = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
     half_trace, root = 0.5 * (sxx + syy), math.hypot(0.5 * (sxx - syy), sxy)
     return (c, np.array([math.cos(angle), math.sin(angle)]),
