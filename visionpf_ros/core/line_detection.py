@@ -357,13 +357,18 @@ class _Candidate:
 # Points are C-contiguous N x 2 float64 arrays. numpy's loops over their 2-long rows cost ~5x
 # the arithmetic, so the helpers below do the same operations through a complex128 view (one
 # number per point: its parts are added and subtracted independently, bit for bit the same).
-def _minus(pts: np.ndarray, c: np.ndarray) -> np.ndarray:
+def _minus(pts: np.ndarray, c: np.ndarray | tuple) -> np.ndarray:
     """Return ``pts - c`` (N x 2 minus a point)."""
-    return (pts.view(np.complex128) - complex(c[0], c[1])).view(np.float64)   # N x 1 complex
+    # pts.view: N x 1 complex; the difference's view: N x 2 again
+    return (pts.view(np.complex128) - complex(c[0], c[1])).view(np.float64)
 
 
 def _column_sums(pts: np.ndarray) -> np.ndarray:
-    """Return ``pts.sum(axis=0)``: its sums of rows, in order (not pairwise) like numpy's."""
+    """
+    Return ``pts.sum(axis=0)``.
+
+    numpy sums an N x 2 array's columns row after row (not pairwise), as the running sum does.
+    """
     total = np.cumsum(pts.view(np.complex128).ravel())[-1]
     return np.array([total.real, total.imag])
 
