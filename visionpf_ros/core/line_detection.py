@@ -602,40 +602,58 @@ class _FrameImages:
         self.colour = image.ndim == 3
         self._pyramid: dict = {} if pyramid is None else pyramid
 
-    def _reduce(self, name: str, img: np.ndarray) -> np.ndarray:
-        """``img`` (the full-resolution image called ``name``) cropped and reduced for the plan."""
+    def _reduce(self, name: str, img: np.ndarray) -> np.ndarray | list[np.ndarray]:
+        """
+        ``img`` (the full-resolution image called ``name``) cropped and reduced for the plan.
+
+        A colour image comes as its planes: OpenCV's 3-channel pyrDown is ~2x slower than three
+        1-channel ones (same values).
+        """
         levels = self.plan.levels
         pyramid = self._pyramid
         key = (name, self.plan.roi)
-        if (key, levels) in pyramid:
-            return pyramid[key, levels]
-        x0, y0, x1, y1 = self.plan.roi
-        if img.ndim == 3 and levels == 0:
-            pyramid[key, 0] = img[y0:y1, x0:x1]
-            return pyramid[key, 0]
-        # a colour image is reduced plane by plane (OpenCV's 3-channel pyrDown is ~2x slower than
-        # three 1-channel ones, same values) and merged at the plan's level only
         colour = img.ndim == 3
-        stack = (name, "planes", self.plan.roi) if colour else key
-        level = max((k for k in range(levels + 1) if (stack, k) in pyramid), default=-1)
+        level = max((k for k in range(levels + 1) if (key, k) in pyramid), default=-1)
         if level < 0:
+            x0, y0, x1, y1 = self.plan.roi
             crop = img[y0:y1, x0:x1]
-            level, pyramid[stack, 0] = 0, (cv2.split(crop) if colour else crop)
-        out = pyramid[stack, level]
+            level, pyramid[key, 0] = 0, (list(cv2.split(crop)) if colour else crop)
+        out = pyramid[key, level]
         while level < levels:
             level += 1
             out = [cv2.pyrDown(c) for c in out] if colour else cv2.pyrDown(out)
-            pyramid[stack, level] = out
-        if colour:
-            out = pyramid[key, levels] = cv2.merge(out)
+            pyramid[key, level] = out
         return out
 
     def _smooth(self, img: np.ndarray) -> np.ndarray:
         return cv2.GaussianBlur(img, (0, 0), self.sigma) if self.sigma > 0 else img
 
+    def planes(self) -> list[np.ndarray]:
+        """Colour frame's planes at the processing resolution, unsmoothed, in image order."""
+        return self._reduce("rgb", self.image)
+
     def rgb(self) -> np.ndarray:
         """Colour frame at the processing resolution, unsmoothed, channels in image order."""
-        return self._reduce("rgb", self.image)
+        key = ("rgb merged", self.plan.roi, self.plan.levels)
+        if key not in self._pyramid:
+            x0, y0, x1, y1 = self.plan.roi
+            self._pyramid[key] = (self.image[y0:y1, x0:x1] if self.plan.levels == 0
+                                  else cv2.merge(self.planes()))
+        return self._pyramid[key]
+
+    def _chroma(self, channel: str) -> np.ndarray:
+        """
+        A chroma channel: the weighted planes, rounded half to even (cv2.transform's result).
+
+        With these weights every product and partial sum is a multiple of 1/4 below 1024, exact
+        in float32 in any order, so two cv2.addWeighted give cv2.transform's values bit for bit
+        (its 3-to-1 channel loop is 4-10x slower).
+        """
+        planes = self.planes()
+        r, g, b = (planes[self.order.index(c)] for c in "rgb")
+        wr, wg, wb, offset = self._CHROMA[channel]
+        rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
+        return cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
 
     def full(self, hyp: _Hypothesis) -> np.ndarray | None:
         """Full-resolution single channel (grey or one colour), None for the derived ones."""
@@ -659,12 +677,10 @@ class _FrameImages:
             if self.colour:
                 img = self.full(hyp)
             out = self._smooth(self._reduce(hyp.channel, img))
-        else:
-            weights = self._CHROMA[hyp.channel] if hyp.channel in self._CHROMA else hyp.projection
-            w = np.array(weights[:3], np.float32)
-            if hyp.channel in self._CHROMA and self.order == "bgr":
-                w = w[::-1]
-            m = np.array([[w[0], w[1], w[2], weights[3]]], np.float32)
+        elif hyp.channel in self._CHROMA:
+            out = self._smooth(self._chroma(hyp.channel))
+        else:   # colour: a projection (weights in image order)
+            m = np.array([hyp.projection], np.float32)
             out = self._smooth(cv2.transform(self.rgb(), m))
         self._pyramid[key] = out
         return out
