@@ -1433,8 +1433,9 @@ class LineDetector:
         half = 0.5 * (floor_level + core)
         with np.errstate(invalid="ignore"):
             inside = sign * (half[:, None] - prof) > 0
-        run_r = np.cumprod(inside[:, 16:], axis=1).sum(axis=1)
-        run_l = np.cumprod(inside[:, 16::-1], axis=1).sum(axis=1)
+        # the runs of inside samples from the centre out (their running "and" summed)
+        run_r = np.logical_and.accumulate(inside[:, 16:], axis=1).sum(axis=1)
+        run_l = np.logical_and.accumulate(inside[:, 16::-1], axis=1).sum(axis=1)
         width = np.maximum(run_r + run_l - inside[:, 16], 0) * (w / 8.0)
         mid = 0.5 * (run_r - run_l) * (w / 8.0)
         # a section cut by the image border shows one edge only: its width is not measured
