@@ -80,6 +80,7 @@ _GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto pol
 # count; drawn once, so that every frame is detected the same way whatever came before it)
 _RANSAC_SAMPLE = np.sort(np.random.default_rng(0).random(400))
 _RANSAC_PAIRS = np.random.default_rng(1).random((2, 128))
+_RANSAC_BLOCK = 200      # sample points scored at once
 # colour frames: the chroma hypotheses are ranked by their cheap stages, the best few finished
 _SCREENED = ("chroma1", "chroma2")
 _SCREENED_KEEP = 2
@@ -353,29 +354,50 @@ class _Candidate:
     support: float                     # px
 
 
-def _weighted_axis(pts: np.ndarray,
-                   w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+# Points are C-contiguous N x 2 float64 arrays. numpy's loops over their 2-long rows cost ~5x
+# the arithmetic, so the helpers below do the same operations through a complex128 view (one
+# number per point: its parts are added and subtracted independently, bit for bit the same).
+def _minus(pts: np.ndarray, c: np.ndarray | tuple) -> np.ndarray:
+    """Return ``pts - c`` (N x 2 minus a point)."""
+    # pts.view: N x 1 complex; the difference's view: N x 2 again
+    return (pts.view(np.complex128) - complex(c[0], c[1])).view(np.float64)
+
+
+def _column_sums(pts: np.ndarray) -> np.ndarray:
+    """
+    Return ``pts.sum(axis=0)``.
+
+    numpy sums an N x 2 array's columns row after row (not pairwise), as the running sum does.
+    """
+    total = np.cumsum(pts.view(np.complex128).ravel())[-1]
+    return np.array([total.real, total.imag])
+
+
+def _weighted_axis(pts: np.ndarray, w: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """
     Weighted total least squares line.
 
     Centroid, unit direction, rms perpendicular distance (principal axis of the 2x2 scatter
-    matrix, in closed form).
+    matrix, in closed form), and the points relative to the centroid.
     """
     if w is None:
-        c = pts.sum(axis=0) / len(pts)     # = pts.mean(axis=0), without its overhead
-        d = pts - c
-        sxx = (d[:, 0] @ d[:, 0]) / len(pts)
-        syy = (d[:, 1] @ d[:, 1]) / len(pts)
-        sxy = (d[:, 0] @ d[:, 1]) / len(pts)
+        n = len(pts)
+        c = _column_sums(pts) / n     # = pts.mean(axis=0), without its overhead
+        d = _minus(pts, c)
+        dx, dy = d[:, 0], d[:, 1]
+        sxx, syy, sxy = (dx @ dx) / n, (dy @ dy) / n, (dx @ dy) / n
     else:
         sw = w.sum()
         c = (w @ pts) / sw
-        d = pts - c
-        wd0, wd1 = w * d[:, 0], w * d[:, 1]
-        sxx, syy, sxy = (wd0 @ d[:, 0]) / sw, (wd1 @ d[:, 1]) / sw, (wd0 @ d[:, 1]) / sw
+        d = _minus(pts, c)
+        dx, dy = d[:, 0], d[:, 1]
+        wd0, wd1 = w * dx, w * dy
+        sxx, syy, sxy = (wd0 @ dx) / sw, (wd1 @ dy) / sw, (wd0 @ dy) / sw
     angle = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
     half_trace, root = 0.5 * (sxx + syy), math.hypot(0.5 * (sxx - syy), sxy)
-    return c, np.array([math.cos(angle), math.sin(angle)]), math.sqrt(max(half_trace - root, 0.0))
+    return (c, np.array([math.cos(angle), math.sin(angle)]),
+            math.sqrt(max(half_trace - root, 0.0)), d)
 
 
 def _support_and_extent(proj: np.ndarray, bin_px: float) -> tuple[float, float, float]:
@@ -404,14 +426,15 @@ def _chord_length(centre: np.ndarray, direction: np.ndarray,
     return max(0.0, t1 - t0)
 
 
-def _row_nanmedian(a: np.ndarray) -> np.ndarray:
+def _row_nanmedian(a: np.ndarray, n: np.ndarray | None = None) -> np.ndarray:
     """
-    Median of each row ignoring NaNs (NaN for an all-NaN row).
+    Median of each row ignoring NaNs (NaN for an all-NaN row); ``n``: its numbers of non-NaNs.
 
     np.nanmedian is 20x slower on small rows.
     """
     srt = np.sort(a, axis=1)                 # NaNs last
-    n = np.count_nonzero(~np.isnan(a), axis=1)
+    if n is None:
+        n = np.count_nonzero(~np.isnan(a), axis=1)
     rows = np.arange(len(a))
     lo = srt[rows, np.maximum(n - 1, 0) // 2]
     hi = srt[rows, np.maximum(n, 1) // 2 - (n == 0)]
@@ -563,7 +586,8 @@ class _FrameImages:
     The frame's processing-resolution contrast channels, computed on demand.
 
     ``pyramid`` (shared by the plans of one frame: the width search's second pass) keeps the
-    reduced, unsmoothed images per pyramid level, so a coarser plan continues from them.
+    reduced, unsmoothed images per pyramid level, so a coarser plan continues from them, and the
+    contrast channels per level, which a plan of the same level reuses.
     """
 
     # in RGB order
@@ -576,43 +600,60 @@ class _FrameImages:
         self.plan = plan
         self.sigma = sigma
         self.colour = image.ndim == 3
-        self._cache: dict = {}
         self._pyramid: dict = {} if pyramid is None else pyramid
 
-    def _reduce(self, name: str, img: np.ndarray) -> np.ndarray:
-        """``img`` (the full-resolution image called ``name``) cropped and reduced for the plan."""
+    def _reduce(self, name: str, img: np.ndarray) -> np.ndarray | list[np.ndarray]:
+        """
+        ``img`` (the full-resolution image called ``name``) cropped and reduced for the plan.
+
+        A colour image comes as its planes: OpenCV's 3-channel pyrDown is ~2x slower than three
+        1-channel ones (same values).
+        """
         levels = self.plan.levels
         pyramid = self._pyramid
         key = (name, self.plan.roi)
-        if (key, levels) in pyramid:
-            return pyramid[key, levels]
-        x0, y0, x1, y1 = self.plan.roi
-        if img.ndim == 3 and levels == 0:
-            pyramid[key, 0] = img[y0:y1, x0:x1]
-            return pyramid[key, 0]
-        # a colour image is reduced plane by plane (OpenCV's 3-channel pyrDown is ~2x slower than
-        # three 1-channel ones, same values) and merged at the plan's level only
         colour = img.ndim == 3
-        stack = (name, "planes", self.plan.roi) if colour else key
-        level = max((k for k in range(levels + 1) if (stack, k) in pyramid), default=-1)
+        level = max((k for k in range(levels + 1) if (key, k) in pyramid), default=-1)
         if level < 0:
+            x0, y0, x1, y1 = self.plan.roi
             crop = img[y0:y1, x0:x1]
-            level, pyramid[stack, 0] = 0, (cv2.split(crop) if colour else crop)
-        out = pyramid[stack, level]
+            level, pyramid[key, 0] = 0, (list(cv2.split(crop)) if colour else crop)
+        out = pyramid[key, level]
         while level < levels:
             level += 1
             out = [cv2.pyrDown(c) for c in out] if colour else cv2.pyrDown(out)
-            pyramid[stack, level] = out
-        if colour:
-            out = pyramid[key, levels] = cv2.merge(out)
+            pyramid[key, level] = out
         return out
 
     def _smooth(self, img: np.ndarray) -> np.ndarray:
         return cv2.GaussianBlur(img, (0, 0), self.sigma) if self.sigma > 0 else img
 
+    def planes(self) -> list[np.ndarray]:
+        """Colour frame's planes at the processing resolution, unsmoothed, in image order."""
+        return self._reduce("rgb", self.image)
+
     def rgb(self) -> np.ndarray:
         """Colour frame at the processing resolution, unsmoothed, channels in image order."""
-        return self._reduce("rgb", self.image)
+        key = ("rgb merged", self.plan.roi, self.plan.levels)
+        if key not in self._pyramid:
+            x0, y0, x1, y1 = self.plan.roi
+            self._pyramid[key] = (self.image[y0:y1, x0:x1] if self.plan.levels == 0
+                                  else cv2.merge(self.planes()))
+        return self._pyramid[key]
+
+    def _chroma(self, channel: str) -> np.ndarray:
+        """
+        A chroma channel: the weighted planes, rounded half to even (cv2.transform's result).
+
+        With these weights every product and partial sum is a multiple of 1/4 below 1024, exact
+        in float32 in any order, so two cv2.addWeighted give cv2.transform's values bit for bit
+        (its 3-to-1 channel loop is 4-10x slower).
+        """
+        planes = self.planes()
+        r, g, b = (planes[self.order.index(c)] for c in "rgb")
+        wr, wg, wb, offset = self._CHROMA[channel]
+        rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
+        return cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
 
     def full(self, hyp: _Hypothesis) -> np.ndarray | None:
         """Full-resolution single channel (grey or one colour), None for the derived ones."""
@@ -628,22 +669,20 @@ class _FrameImages:
         return None
 
     def get(self, hyp: _Hypothesis) -> np.ndarray:
-        key = (hyp.channel, hyp.projection)
-        if key in self._cache:
-            return self._cache[key]
+        key = ("channel", hyp.channel, hyp.projection, self.plan.roi, self.plan.levels)
+        if key in self._pyramid:
+            return self._pyramid[key]
         img = self.image
         if not self.colour or hyp.channel in ("gray", "red", "green", "blue"):
             if self.colour:
                 img = self.full(hyp)
             out = self._smooth(self._reduce(hyp.channel, img))
-        else:
-            weights = self._CHROMA[hyp.channel] if hyp.channel in self._CHROMA else hyp.projection
-            w = np.array(weights[:3], np.float32)
-            if hyp.channel in self._CHROMA and self.order == "bgr":
-                w = w[::-1]
-            m = np.array([[w[0], w[1], w[2], weights[3]]], np.float32)
+        elif hyp.channel in self._CHROMA:
+            out = self._smooth(self._chroma(hyp.channel))
+        else:   # colour: a projection (weights in image order)
+            m = np.array([hyp.projection], np.float32)
             out = self._smooth(cv2.transform(self.rgb(), m))
-        self._cache[key] = out
+        self._pyramid[key] = out
         return out
 
 
@@ -790,7 +829,8 @@ class LineDetector:
         lut = None
         if base is not None:
             step = scale // base.scale
-            lut = None if base.lut is None else base.lut[::step, ::step]
+            # (contiguous: _to_undistorted indexes it flat)
+            lut = None if base.lut is None else np.ascontiguousarray(base.lut[::step, ::step])
         elif intrinsics.has_distortion:
             lut_key = key + (roi, scale)
             if lut_key not in self._luts:
@@ -1186,7 +1226,6 @@ class LineDetector:
         """One hypothesis's cheap stages (contrast image, threshold, components), or why none."""
         cfg = self._config
         plan = self._plan
-        x0, y0, x1, y1 = plan.roi
         scale = plan.scale
         img = frame.get(hyp)
         resp = self._flatten(img, hyp.polarity)
@@ -1204,13 +1243,16 @@ class LineDetector:
         if nz is None:
             return LineMeasurement.none("no pixel above the threshold", **diag)
         nz = nz.reshape(-1, 2)
-        xs, ys = nz[:, 0], nz[:, 1]
+        # flat pixel indices: take() with them is 2-10x faster than indexing with (ys, xs)
+        flat = nz[:, 1] * mask.shape[1] + nz[:, 0]
         # Labels only (the stats variant costs 4x more); areas come from the mask pixels.
         _, labels = cv2.connectedComponents(mask, connectivity=8, ltype=cv2.CV_32S)
-        point_labels = labels[ys, xs]
+        point_labels = labels.ravel().take(flat)
+        resp_values = resp.ravel().take(flat)
+        values = resp_values if detect is resp else detect.ravel().take(flat)
         # > 0 on the mask (without the line filter); the floor keeps line-filtered pixels in
-        weights = np.maximum(resp[ys, xs].astype(np.float64) - 0.5 * thr, 1.0)
-        pts = self._to_undistorted(xs, ys, scale, x0, y0, plan)
+        weights = np.maximum(resp_values.astype(np.float64) - 0.5 * thr, 1.0)
+        pts = self._to_undistorted(nz, flat, plan)
 
         sizes = np.bincount(point_labels)
         min_area = plan.min_length_px / scale  # a 1 px wide strip of the minimum length
@@ -1219,7 +1261,7 @@ class LineDetector:
         order = big[np.argsort(-sizes[big], kind="stable")][:cfg.max_candidates]
         comps = []
         for lab in order:
-            comp = pts[point_labels == lab]
+            comp = pts.compress(point_labels == lab, axis=0)
             # a candidate's support is at most the component's extent plus one bin, and at most
             # one bin per point
             cx, cy = comp[:, 0], comp[:, 1]
@@ -1229,12 +1271,12 @@ class LineDetector:
                 comps.append((comp, bound))
         return _Front(max((b for _, b in comps), default=0.0),
                       lambda runners_up: self._back(frame, hyp, intr, runners_up, comps, pts,
-                                                    weights, detect, img, xs, ys, median, noise,
+                                                    weights, detect, img, values, median, noise,
                                                     min_area, diag))
 
     def _back(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
               runners_up: list, comps: list, pts: np.ndarray, weights: np.ndarray,
-              detect: np.ndarray, img: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float,
+              detect: np.ndarray, img: np.ndarray, values: np.ndarray, median: float,
               noise: float, min_area: float, diag: dict) -> _Found | LineMeasurement:
         """One hypothesis's expensive stages: candidate lines, the choice refined and judged."""
         plan = self._plan
@@ -1259,7 +1301,7 @@ class LineDetector:
         chosen = self._choose(candidates)
 
         def finish(cand: _Candidate) -> _Found | LineMeasurement:
-            return self._refine(cand, pts, weights, half_band, detect, xs, ys, median, noise,
+            return self._refine(cand, pts, weights, half_band, detect, values, median, noise,
                                 frame, hyp, img, intr, dict(diag))
 
         found = finish(chosen)
@@ -1270,7 +1312,7 @@ class LineDetector:
         return found
 
     def _refine(self, chosen: _Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
-                detect: np.ndarray, xs: np.ndarray, ys: np.ndarray, median: float, noise: float,
+                detect: np.ndarray, values: np.ndarray, median: float, noise: float,
                 frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, intr: CameraIntrinsics,
                 diag: dict) -> _Found | LineMeasurement:
         """Sub-pixel fit on all mask pixels near a candidate (collinear pieces included)."""
@@ -1281,24 +1323,24 @@ class LineDetector:
         sel = None
         for _ in range(3):
             normal = np.array([-direction[1], direction[0]])
-            dist = (pts - centre) @ normal
+            dist = _minus(pts, centre) @ normal
             new_sel = np.abs(dist) <= band
             if sel is not None and np.array_equal(new_sel, sel):
                 break   # the same points give the same line: a fixed point
             sel = new_sel
-            inl = pts[sel]
+            inl = pts.compress(sel, axis=0)
             if len(inl) < 3:
                 return LineMeasurement.none("refinement lost the line", **diag)
-            new_centre, new_dir, rms = _weighted_axis(inl, weights[sel])
+            new_centre, new_dir, rms, rel = _weighted_axis(inl, weights.compress(sel))
             if new_dir @ direction < 0:
                 new_dir = -new_dir
             centre, direction = new_centre, new_dir
-        proj = (inl - centre) @ direction
+        proj = rel @ direction   # rel = inl - centre
         support, lo, hi = _support_and_extent(proj, bin_px=float(plan.scale))
         box = (x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5)
         chord = max(_chord_length(centre, direction, box), support)
         coverage = min(1.0, support / max(chord, 1e-9))
-        contrast = _median(detect[ys[sel], xs[sel]]) - median
+        contrast = _median(values.compress(sel)) - median   # values: detect at the points
         cnr = contrast / noise
         evidence, colours = self._evidence(frame, hyp, img, centre, direction, proj, lo, hi,
                                            intr)
@@ -1333,22 +1375,22 @@ class LineDetector:
         k = int(min(max((hi - lo) / w, 4), 24))     # lo, hi: proj's extremes
         pos = _quantiles(proj, (np.arange(k) + 0.5) / k)
         t = np.arange(-16, 17) * (w / 8.0)
-        normal = np.array([-direction[1], direction[0]])
-        p = (centre[None, None, :] + pos[:, None, None] * direction[None, None, :]
-             + t[None, :, None] * normal)
-        p = p.reshape(-1, 2)
+        # the k x 33 samples p = centre + pos * direction + t * normal, per coordinate
+        px = (centre[0] + pos * direction[0])[:, None] + t * -direction[1]
+        py = (centre[1] + pos * direction[1])[:, None] + t * direction[0]
         if intr.has_distortion:
-            n = np.column_stack(((p[:, 0] - intr.cx) / intr.fx, (p[:, 1] - intr.cy) / intr.fy))
-            p = intr.normalized_to_pixels(n)
+            p = intr.normalized_to_pixels(np.column_stack((((px - intr.cx) / intr.fx).ravel(),
+                                                           ((py - intr.cy) / intr.fy).ravel())))
+            px, py = p[:, 0].reshape(k, len(t)), p[:, 1].reshape(k, len(t))
         x0, y0 = plan.roi[0], plan.roi[1]
-        mx = ((p[:, 0] - x0) / plan.scale).astype(np.float32).reshape(k, len(t))
-        my = ((p[:, 1] - y0) / plan.scale).astype(np.float32).reshape(k, len(t))
+        mx = ((px - x0) / plan.scale).astype(np.float32)
+        my = ((py - y0) / plan.scale).astype(np.float32)
         full = frame.full(hyp)
         if full is not None:
             # full resolution: a seam or grout line keeps its narrow width (the processing
             # image's low-pass would widen it to the tape's)
-            fx = p[:, 0].astype(np.float32).reshape(k, len(t))
-            fy = p[:, 1].astype(np.float32).reshape(k, len(t))
+            fx = px.astype(np.float32)
+            fy = py.astype(np.float32)
             prof = cv2.remap(full, fx, fy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                              borderValue=0).astype(np.float32)
             x1, y1 = plan.roi[2], plan.roi[3]
@@ -1358,18 +1400,26 @@ class LineDetector:
                              borderMode=cv2.BORDER_CONSTANT,
                              borderValue=-1000.0)
         prof[prof < 0.0] = np.nan      # outside the image
-        okc = np.count_nonzero(~np.isnan(prof[:, 14:19]), axis=1) >= 3
-        okl = np.count_nonzero(~np.isnan(prof[:, :8]), axis=1) >= 4
-        okr = np.count_nonzero(~np.isnan(prof[:, 25:]), axis=1) >= 4
+        inside_img = ~np.isnan(prof)
+        # samples in the image: core, left and right side per section (reduceat sums from each
+        # index to the next; every other sum is one of them)
+        counts = np.add.reduceat(inside_img, (14, 19, 0, 8, 25), axis=1, dtype=np.intp)[:, ::2]
+        okc, okl, okr = counts[:, 0] >= 3, counts[:, 1] >= 4, counts[:, 2] >= 4
         valid = okc & (okl | okr)
         none = dict(edge_pairs=0.0, log_cnr=math.log(0.1), width_dev=1.0, wander=0.5, width=0.0)
-        if valid.sum() < 3:
+        if np.count_nonzero(valid) < 3:
             return none, None
-        prof, okl, okr = prof[valid], okl[valid], okr[valid]
+        prof, okl, okr = prof.compress(valid, axis=0), okl[valid], okr[valid]
+        inside_img = inside_img.compress(valid, axis=0)
         sign = 1.0 if hyp.polarity == "dark" else -1.0
-        core = _row_nanmedian(prof[:, 14:19])
-        left = np.where(okl, _row_nanmedian(prof[:, :8]), np.nan)
-        right = np.where(okr, _row_nanmedian(prof[:, 25:]), np.nan)
+        # the three segments' medians in one sort (the core padded with NaNs, which sort last)
+        segments = np.full((len(prof), 3, 8), np.nan, np.float32)
+        segments[:, 0, :5], segments[:, 1], segments[:, 2] = (prof[:, 14:19], prof[:, :8],
+                                                              prof[:, 25:])
+        medians = _row_nanmedian(segments.reshape(-1, 8), counts[valid].ravel()).reshape(-1, 3)
+        core = medians[:, 0]
+        left = np.where(okl, medians[:, 1], np.nan)
+        right = np.where(okr, medians[:, 2], np.nan)
         both = okl & okr
         c_min = np.fmin(sign * (left - core), sign * (right - core))
         diff = (left - right)[both]
@@ -1383,25 +1433,27 @@ class LineDetector:
         half = 0.5 * (floor_level + core)
         with np.errstate(invalid="ignore"):
             inside = sign * (half[:, None] - prof) > 0
-        run_r = np.cumprod(inside[:, 16:], axis=1).sum(axis=1)
-        run_l = np.cumprod(inside[:, 16::-1], axis=1).sum(axis=1)
+        # the runs of inside samples from the centre out (their running "and" summed)
+        run_r = np.logical_and.accumulate(inside[:, 16:], axis=1).sum(axis=1)
+        run_l = np.logical_and.accumulate(inside[:, 16::-1], axis=1).sum(axis=1)
         width = np.maximum(run_r + run_l - inside[:, 16], 0) * (w / 8.0)
         mid = 0.5 * (run_r - run_l) * (w / 8.0)
         # a section cut by the image border shows one edge only: its width is not measured
         pair = (c_min > 3.0 * sigma) & (((width >= 0.5 * w) & (width <= 2.0 * w)) | ~both)
         cnr = _median(c_min) / sigma
         full = pair & both
-        if full.sum() >= 3:
+        if np.count_nonzero(full) >= 3:
             width_med = _median(width[full])
             width_dev = abs(math.log(max(width_med, 0.25 * w) / w))
             wander = _median(np.abs(mid[full])) / w
-        elif both.sum() >= 3:
+        elif np.count_nonzero(both) >= 3:
             width_med = _median(width[both])
             width_dev = abs(math.log(max(width_med, 0.25 * w) / w))
             wander = _median(np.abs(mid[both])) / w
         else:   # the tape runs along the image border: its width cannot be measured
             width_med, width_dev, wander = 0.0, 0.2, 0.1
-        evidence = dict(edge_pairs=float(pair.mean()), log_cnr=math.log(max(cnr, 0.1)),
+        evidence = dict(edge_pairs=np.count_nonzero(pair) / len(pair),   # = float(pair.mean())
+                        log_cnr=math.log(max(cnr, 0.1)),
                         width_dev=width_dev, wander=wander, width=width_med)
         if not frame.colour:
             return evidence, None
@@ -1410,7 +1462,6 @@ class LineDetector:
         def colours() -> tuple | None:
             if not memo:
                 rgb = cv2.remap(frame.rgb(), mx, my, cv2.INTER_LINEAR).astype(np.float32)[valid]
-                inside_img = ~np.isnan(prof)
                 core_rgb = rgb[:, 14:19][inside_img[:, 14:19]]
                 side_ok = np.concatenate((inside_img[:, :8], inside_img[:, 25:]), axis=1)
                 side_rgb = np.concatenate((rgb[:, :8], rgb[:, 25:]), axis=1)[side_ok]
@@ -1489,16 +1540,19 @@ class LineDetector:
         return a, b
 
     # ------------------------------------------------------------------ helpers
-    def _to_undistorted(self, xs: np.ndarray, ys: np.ndarray, scale: int, x0: int, y0: int,
-                        plan: _Plan) -> np.ndarray:
+    @staticmethod
+    def _to_undistorted(nz: np.ndarray, flat: np.ndarray, plan: _Plan) -> np.ndarray:
         """
-        Processing-resolution pixel indices -> undistorted full-resolution pixel coordinates.
+        Processing-resolution pixels -> undistorted full-resolution pixel coordinates.
 
+        ``nz``: their (x, y) indices (N x 2), ``flat``: their flat indices in the image.
         cv2.pyrDown centres output pixel i on input pixel 2i, hence u = i * scale exactly.
         """
         if plan.lut is None:
-            return np.column_stack((xs * scale + x0, ys * scale + y0)).astype(np.float64)
-        return plan.lut[ys, xs].astype(np.float64)
+            pts = nz.astype(np.float64)   # integers: the float arithmetic below is exact
+            pts *= plan.scale
+            return _minus(pts, (-plan.roi[0], -plan.roi[1]))   # + the ROI's corner
+        return plan.lut.reshape(-1, 2).take(flat, axis=0).astype(np.float64)
 
     @staticmethod
     def _to_distorted(ideal_px: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
@@ -1524,24 +1578,27 @@ class LineDetector:
         """
         found: list[_Candidate] = []
         while len(pts) >= max(3, min_points) and len(found) < 2:
-            centre, direction, _ = _weighted_axis(pts)
+            centre, direction, _, rel = _weighted_axis(pts)   # rel = pts - centre
             normal = np.array([-direction[1], direction[0]])
-            inl = np.abs((pts - centre) @ normal) <= half_band
-            if np.count_nonzero(inl) / len(inl) < 0.9 and len(pts) >= 10:   # = inl.mean()
+            inl = np.abs(rel @ normal) <= half_band
+            count = np.count_nonzero(inl)
+            if count / len(inl) < 0.9 and len(pts) >= 10:   # = inl.mean()
                 best = self._ransac(pts, half_band)
                 if best is not None:
                     nrm = np.array([-best[1][1], best[1][0]])
-                    inl = np.abs((pts - best[0]) @ nrm) <= half_band
-                    if inl.sum() >= 3:
-                        centre, direction, _ = _weighted_axis(pts[inl])
+                    inl = np.abs(_minus(pts, best[0]) @ nrm) <= half_band
+                    if np.count_nonzero(inl) >= 3:
+                        centre, direction, _, _ = _weighted_axis(pts.compress(inl, axis=0))
                         normal = np.array([-direction[1], direction[0]])
-                        inl = np.abs((pts - centre) @ normal) <= half_band
-            if inl.sum() < 3:
+                        rel = _minus(pts, centre)
+                        inl = np.abs(rel @ normal) <= half_band
+                    count = np.count_nonzero(inl)
+            if count < 3:
                 break
-            support, _, _ = _support_and_extent((pts[inl] - centre) @ direction,
+            support, _, _ = _support_and_extent(rel.compress(inl, axis=0) @ direction,
                                                 bin_px=float(scale))
             found.append(_Candidate(centre, direction, support))
-            pts = pts[~inl]
+            pts = pts.compress(~inl, axis=0)
         return found
 
     def _ransac(self, pts: np.ndarray, half_band: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -1551,25 +1608,33 @@ class LineDetector:
         The best has the most points within half_band.
         """
         # fixed draws: the same image gives the same line, whatever the frames before it
-        sample = pts if len(pts) <= len(_RANSAC_SAMPLE) else pts[
-            (_RANSAC_SAMPLE * len(pts)).astype(np.intp)]
+        sample = pts if len(pts) <= len(_RANSAC_SAMPLE) else pts.take(
+            (_RANSAC_SAMPLE * len(pts)).astype(np.intp), axis=0)
         n = len(sample)
-        a = sample[(_RANSAC_PAIRS[0] * n).astype(np.intp)]
-        t = sample[(_RANSAC_PAIRS[1] * n).astype(np.intp)] - a
+        a = sample.take((_RANSAC_PAIRS[0] * n).astype(np.intp), axis=0)
+        t = sample.take((_RANSAC_PAIRS[1] * n).astype(np.intp), axis=0) - a
         norm = np.hypot(t[:, 0], t[:, 1])
         ok = norm >= 4.0 * half_band
         if not ok.any():
             return None
-        a, t = a[ok], t[ok] / norm[ok, None]
-        # |n . (p - a)| for every hypothesis x sample point, n = (-t_y, t_x); in place (the
-        # same operations as with temporaries)
-        nx = -t[:, 1]
-        dist = nx[:, None] * sample[None, :, 0]
-        dist += t[:, 0, None] * sample[None, :, 1]
-        dist -= (nx * a[:, 0] + t[:, 0] * a[:, 1])[:, None]
-        np.abs(dist, out=dist)
-        k = int(np.argmax(np.count_nonzero(dist <= half_band, axis=1)))
-        return a[k], t[k]
+        a, t, norm = a.compress(ok, axis=0), t.compress(ok, axis=0), norm.compress(ok)
+        tx, ty = t[:, 0] / norm, t[:, 1] / norm
+        # |n . (p - a)| for every sample point x hypothesis, n = (-t_y, t_x); in place (the
+        # same operations as with temporaries), in blocks of points (temporaries over ~256 kB
+        # cost twice as much here)
+        nx = -ty
+        offset = nx * a[:, 0] + tx * a[:, 1]
+        sx, sy = sample[:, 0].copy(), sample[:, 1].copy()
+        counts = np.zeros(len(nx), np.intp)
+        for i in range(0, n, _RANSAC_BLOCK):
+            dist = np.multiply.outer(sx[i:i + _RANSAC_BLOCK], nx)
+            dist += np.multiply.outer(sy[i:i + _RANSAC_BLOCK], tx)
+            dist -= offset
+            np.abs(dist, out=dist)
+            # (a block's counts fit 16 bits, which numpy sums 2x faster than count_nonzero)
+            counts += (dist <= half_band).view(np.uint8).sum(axis=0, dtype=np.uint16)
+        k = int(np.argmax(counts))
+        return a[k], np.array([tx[k], ty[k]])
 
     def _continuity_distance(self, rho: float, theta: float) -> float:
         """Normalised distance of a candidate (either direction) to the previous line."""
