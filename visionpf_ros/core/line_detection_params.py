@@ -114,7 +114,8 @@ LINE_DETECTOR_PARAMETERS: ParameterSet[LineDetectorSettings] = ParameterSet((
               "in a small image)", "px", 0.0, 10000.0),
     ParamSpec("min_confidence", _D.min_confidence,
               "confidence (calibrated: the probability that the line is right) below this -> "
-              "no line", "", 0.0, 1.0),
+              "no line; while tracking, a line that continues the tracked one with this much "
+              "ends the search (a new line needs 0.9)", "", 0.0, 1.0),
     _roi("roi_x", _D.roi[0], "left column"),
     _roi("roi_y", _D.roi[1], "top row"),
     _roi("roi_width", _D.roi[2], "width; 0 = to the right edge"),
