@@ -643,7 +643,7 @@ class _FrameImages:
 
     def _chroma(self, channel: str) -> np.ndarray:
         """
-        A chroma channel: the weighted planes, rounded half to even (cv2.transform's result).
+        Return a chroma channel: the weighted planes, rounded half to even (cv2.transform's).
 
         With these weights every product and partial sum is a multiple of 1/4 below 1024, exact
         in float32 in any order, so two cv2.addWeighted give cv2.transform's values bit for bit
