@@ -710,7 +710,9 @@ class _Search:
     # tracking: whether a line continues the tracked one; such a line ends the search with
     # min_confidence (the configured one) instead of _GOOD_ENOUGH
     continues: Callable[[_Found], bool] | None = None
-    min_confidence: float = _GOOD_ENOUGH
+    min_confidence: float = 0.0
+    # (line, whether it continues the tracked one): done is asked several times per line
+    _continuing: tuple[_Found, bool] | None = None
 
     @property
     def done(self) -> bool:
@@ -720,8 +722,11 @@ class _Search:
             return False
         if best.confidence >= _GOOD_ENOUGH:
             return not (self.new_line and best.has_twin())
-        return (self.continues is not None and best.confidence >= self.min_confidence
-                and self.continues(best))
+        if self.continues is None or best.confidence < self.min_confidence:
+            return False
+        if self._continuing is None or self._continuing[0] is not best:
+            self._continuing = (best, self.continues(best))
+        return self._continuing[1]
 
     def consider(self, found: _Found | LineMeasurement) -> bool:
         """Keep ``found`` if it is the best line so far (or the first failure); return done."""
