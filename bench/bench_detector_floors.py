@@ -308,7 +308,8 @@ def make_stream(module, yaml_values: dict) -> Callable[[Frame], Result]:
 
     A harness that feeds unrelated frames to one detector, 0.1 s apart: each frame's camera
     height is set as a new configuration (which keeps the tracking state); only the frame's
-    other camera tells the detector that the previous line is no prior.
+    other camera tells the detector that the previous line is no prior. (The warm-up call of
+    :func:`evaluate` shows it the first frame once before the run.)
     """
     state: dict = {}
 
