@@ -104,6 +104,12 @@ _TWIN_GAP = 2.0
 _TWIN_CONTRAST = 0.7
 _TWIN_WIDTH = 1.5
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
+# a piece of the fit's band beyond a gap of this many widths must be a stretch of the same tape
+# (beyond an occluder) to stay in the fit: this long, this parallel, this close to its centre
+_PIECE_GAP = 2.0
+_PIECE_MIN_LENGTH = 2.0
+_PIECE_MAX_ANGLE = math.radians(5.0)
+_PIECE_MAX_OFFSET = 0.25
 
 
 class ImageFormatError(ValueError):
@@ -1341,6 +1347,14 @@ class LineDetector:
                 new_dir = -new_dir
             centre, direction = new_centre, new_dir
         proj = rel @ direction   # rel = inl - centre
+        keep = self._same_tape(inl, rel, proj, direction, (chosen.centre - centre) @ direction,
+                               plan.width_px)
+        if keep is not None:
+            inl = inl.compress(keep, axis=0)
+            centre, direction, rms, rel = _weighted_axis(inl, weights.compress(sel).compress(keep))
+            if direction @ chosen.direction < 0:
+                direction = -direction
+            proj = rel @ direction
         support, lo, hi = _support_and_extent(proj, bin_px=float(plan.scale))
         box = (x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5)
         chord = max(_chord_length(centre, direction, box), support)
@@ -1363,6 +1377,44 @@ class LineDetector:
         return _Found(hyp, centre, direction, proj, support, confidence, diag, colours,
                       lambda: self._has_parallel_twin(plan, detect, centre, direction, lo, hi,
                                                       intr))
+
+    @staticmethod
+    def _same_tape(inl: np.ndarray, rel: np.ndarray, proj: np.ndarray, direction: np.ndarray,
+                   anchor: float, width: float) -> np.ndarray | None:
+        """
+        Which of the fit's points to keep: None for all, else a mask.
+
+        The band along the fitted line is cut into pieces at gaps longer than _PIECE_GAP widths.
+        The piece of the chosen candidate stays; another stays only if it is a stretch of the same
+        tape beyond an occluder (long, parallel, centred on the line). A crossing tape's or a
+        shadow's tip far along the line would otherwise turn the fit about the tape.
+        """
+        order = np.argsort(proj, kind="stable")
+        sorted_proj = proj[order]
+        cuts = np.flatnonzero(np.diff(sorted_proj) > _PIECE_GAP * width) + 1
+        if not len(cuts):
+            return None
+        starts, ends = np.r_[0, cuts], np.r_[cuts, len(proj)]
+        near = np.argmin(np.maximum(sorted_proj[starts] - anchor, 0.0)
+                         + np.maximum(anchor - sorted_proj[ends - 1], 0.0))
+        normal = np.array([-direction[1], direction[0]])
+        keep = np.ones(len(proj), bool)
+        for k, (a, b) in enumerate(zip(starts, ends)):
+            if k == near:
+                continue
+            idx = order[a:b]
+            length = sorted_proj[b - 1] - sorted_proj[a]
+            ok = length >= _PIECE_MIN_LENGTH * width and b - a >= 3
+            if ok:
+                _, piece_dir, piece_rms, _ = _weighted_axis(inl.take(idx, axis=0))
+                # a short piece's own direction is uncertain: 3 standard errors of its fit
+                spread = 3.0 * math.sqrt(12.0 / (b - a)) * piece_rms / length
+                ok = (abs(piece_dir @ normal) <= math.sin(max(_PIECE_MAX_ANGLE, math.atan(spread)))
+                      and abs(_median(rel.take(idx, axis=0) @ normal))
+                      <= _PIECE_MAX_OFFSET * width)
+            if not ok:
+                keep[idx] = False
+        return None if keep.all() else keep
 
     def _evidence(self, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, centre: np.ndarray,
                   direction: np.ndarray, proj: np.ndarray, lo: float, hi: float,
