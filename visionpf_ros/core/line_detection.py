@@ -110,6 +110,10 @@ _PIECE_GAP = 2.0
 _PIECE_MIN_LENGTH = 2.0
 _PIECE_MAX_ANGLE = math.radians(5.0)
 _PIECE_MAX_OFFSET = 0.25
+# a new line that ends inside the image (coverage below this) may be a branch or a crossing
+# tape: the hypotheses not tried yet may show a tape this much longer, which is preferred
+_PARTIAL_COVERAGE = 0.75
+_LONGER = 1.25
 
 
 class ImageFormatError(ValueError):
@@ -574,6 +578,9 @@ class _Found:
     # whether a parallel line of the same width and contrast runs beside it (new lines only)
     twin_check: Callable[[], bool] | None = None
     twin: bool | None = None
+    # a convincing line that ends inside the image: its hypothesis's other candidates, to finish
+    # when a longer line is looked for, as (support, finish)
+    alternatives: list = field(default_factory=list)
 
     @property
     def profile_colours(self) -> tuple | None:
@@ -1083,7 +1090,9 @@ class LineDetector:
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
         #    ranked by their cheap stages
         screened: list[tuple[float, int, _Front]] = []
-        for hyp in self._hypotheses(frame) if only is None else [only]:
+        hyps = self._hypotheses(frame) if only is None else [only]
+        untried: list[_Hypothesis] = []
+        for k, hyp in enumerate(hyps):
             search.tried += 1
             front = self._front(frame, hyp, intr)
             if isinstance(front, LineMeasurement):
@@ -1091,10 +1100,14 @@ class LineDetector:
             elif hyp.channel in _SCREENED and hyp != self._hyp:
                 screened.append((-front.score, len(screened), front))
             elif search.consider(front.back(search.runners_up)):
+                untried = hyps[k + 1:]
                 break
         # 2. the best chroma hypotheses; 3. the runners-up of all; 4. the colour of the best line
+        ranked = [front for _, _, front in sorted(screened)]
+        backed = 0
         if not search.done:
-            for _, _, front in sorted(screened)[:_SCREENED_KEEP]:
+            for front in ranked[:_SCREENED_KEEP]:
+                backed += 1
                 if search.consider(front.back(search.runners_up)):
                     break
         if not search.done:
@@ -1104,12 +1117,16 @@ class LineDetector:
                     break
         if not search.done and only is None:
             self._project(frame, search, intr)
+        longer = None
+        if search.done and self._prev_theta is None and only is None:
+            longer = self._longer_line(frame, search, intr, untried, ranked[backed:])
         best, first_failure, tried = search.best, search.first_failure, search.tried
         twin = None
         if self._prev_theta is None:
             # a new line only (a tracked tape keeps its parallel neighbours: a loop's other
             # side): the most confident acceptable line without a parallel twin
-            for line in sorted(search.lines, key=lambda f: -f.confidence):
+            lines = sorted(search.lines, key=lambda f: -f.confidence)
+            for line in ([longer] if longer is not None else []) + lines:
                 if line.confidence < cfg.min_confidence:
                     break
                 if line.support < plan.min_length_px:
@@ -1142,6 +1159,43 @@ class LineDetector:
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
         return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
                      (rho, theta, best.hyp))
+
+    def _longer_line(self, frame: _FrameImages, search: _Search, intr: CameraIntrinsics,
+                     untried: list[_Hypothesis], unbacked: list[_Front]) -> _Found | None:
+        """
+        A clearly longer convincing line of the hypotheses the search did not finish, or None.
+
+        Only when the search's line ends inside the image (a branch, or a crossing tape of
+        another colour or polarity, is shorter than the tape it leaves): a hypothesis whose
+        components could be _LONGER x as long is finished, and its line, as convincing and
+        without a twin, is preferred.
+        """
+        best = search.best
+        if best is None or best.diag.get("coverage", 1.0) >= _PARTIAL_COVERAGE:
+            return None
+        fronts = list(unbacked)
+        for hyp in untried:
+            search.tried += 1
+            front = self._front(frame, hyp, intr)
+            if not isinstance(front, LineMeasurement):
+                fronts.append(front)
+        longer = None
+
+        def prefer(found: _Found | LineMeasurement) -> None:
+            nonlocal longer
+            need = _LONGER * (best if longer is None else longer).support
+            if (isinstance(found, _Found) and found.confidence >= _GOOD_ENOUGH
+                    and found.support >= need and not found.has_twin()):
+                longer = found
+                search.lines.append(found)
+
+        for _, finish in best.alternatives:
+            prefer(finish())
+        for front in sorted(fronts, key=lambda f: -f.score):
+            if front.score < _LONGER * (best if longer is None else longer).support:
+                break
+            prefer(front.back([]))
+        return longer
 
     def _flatten(self, img: np.ndarray, polarity: str) -> np.ndarray:
         """Flattened contrast image (uint8, tape bright) of a processing-resolution channel."""
@@ -1316,10 +1370,12 @@ class LineDetector:
                                 frame, hyp, img, intr, dict(diag))
 
         found = finish(chosen)
+        others = sorted((c for c in candidates if c is not chosen),
+                        key=lambda c: -c.support)[:_RUNNERS_UP]
         if isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH:
-            others = sorted((c for c in candidates if c is not chosen),
-                            key=lambda c: -c.support)[:_RUNNERS_UP]
             runners_up.extend((c.support, lambda c=c: finish(c)) for c in others)
+        elif found.diag["coverage"] < _PARTIAL_COVERAGE:
+            found.alternatives = [(c.support, lambda c=c: finish(c)) for c in others]
         return found
 
     def _refine(self, chosen: _Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
