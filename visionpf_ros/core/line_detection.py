@@ -1445,6 +1445,10 @@ class LineDetector:
         tape beyond an occluder (long, parallel, centred on the line). A crossing tape's or a
         shadow's tip far along the line would otherwise turn the fit about the tape.
         """
+        # a gap longer than _PIECE_GAP widths leaves a bin half as long empty (most fits have none)
+        bins = np.bincount(((proj - proj.min()) * (2.0 / (_PIECE_GAP * width))).astype(np.int64))
+        if bins.all():
+            return None
         order = np.argsort(proj, kind="stable")
         sorted_proj = proj[order]
         cuts = np.flatnonzero(np.diff(sorted_proj) > _PIECE_GAP * width) + 1
