@@ -1090,9 +1090,7 @@ class LineDetector:
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
         #    ranked by their cheap stages
         screened: list[tuple[float, int, _Front]] = []
-        hyps = self._hypotheses(frame) if only is None else [only]
-        untried: list[_Hypothesis] = []
-        for k, hyp in enumerate(hyps):
+        for hyp in self._hypotheses(frame) if only is None else [only]:
             search.tried += 1
             front = self._front(frame, hyp, intr)
             if isinstance(front, LineMeasurement):
@@ -1100,7 +1098,6 @@ class LineDetector:
             elif hyp.channel in _SCREENED and hyp != self._hyp:
                 screened.append((-front.score, len(screened), front))
             elif search.consider(front.back(search.runners_up)):
-                untried = hyps[k + 1:]
                 break
         # 2. the best chroma hypotheses; 3. the runners-up of all; 4. the colour of the best line
         ranked = [front for _, _, front in sorted(screened)]
@@ -1119,7 +1116,7 @@ class LineDetector:
             self._project(frame, search, intr)
         longer = None
         if search.done and self._prev_theta is None and only is None:
-            longer = self._longer_line(frame, search, intr, untried, ranked[backed:])
+            longer = self._longer_line(search, ranked[backed:])
         best, first_failure, tried = search.best, search.first_failure, search.tried
         twin = None
         if self._prev_theta is None:
@@ -1160,25 +1157,21 @@ class LineDetector:
         return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
                      (rho, theta, best.hyp))
 
-    def _longer_line(self, frame: _FrameImages, search: _Search, intr: CameraIntrinsics,
-                     untried: list[_Hypothesis], unbacked: list[_Front]) -> _Found | None:
+    @staticmethod
+    def _longer_line(search: _Search, unbacked: list[_Front]) -> _Found | None:
         """
-        A clearly longer convincing line of the hypotheses the search did not finish, or None.
+        A clearly longer convincing line than the search's, or None.
 
-        Only when the search's line ends inside the image (a branch, or a crossing tape of
-        another colour or polarity, is shorter than the tape it leaves): a hypothesis whose
-        components could be _LONGER x as long is finished, and its line, as convincing and
-        without a twin, is preferred.
+        Only when the search's line ends inside the image: a branch or a crossing tape is
+        shorter than the tape it leaves. Its hypothesis's other candidates are finished, and the
+        screened hypotheses not finished whose components could be _LONGER x as long; a line
+        that long, as convincing and without a twin, is preferred. (The hypotheses not tried
+        at all are left: their cheap stages cost 10 % more CPU on all frames, for 1 frame in
+        1,350.)
         """
         best = search.best
         if best is None or best.diag.get("coverage", 1.0) >= _PARTIAL_COVERAGE:
             return None
-        fronts = list(unbacked)
-        for hyp in untried:
-            search.tried += 1
-            front = self._front(frame, hyp, intr)
-            if not isinstance(front, LineMeasurement):
-                fronts.append(front)
         longer = None
 
         def prefer(found: _Found | LineMeasurement) -> None:
@@ -1191,7 +1184,7 @@ class LineDetector:
 
         for _, finish in best.alternatives:
             prefer(finish())
-        for front in sorted(fronts, key=lambda f: -f.score):
+        for front in unbacked:   # longest first
             if front.score < _LONGER * (best if longer is None else longer).support:
                 break
             prefer(front.back([]))
