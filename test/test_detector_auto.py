@@ -76,8 +76,8 @@ def test_auto_polarity_is_kept_while_tracking() -> None:
 
 
 def test_a_tracked_line_needs_min_confidence_only_a_new_one_the_search() -> None:
-    # a faint tape: 0.87, below the 0.9 that ends the search on a new line
-    faint = dict(tape_intensity=150.0, floor_intensity=170.0, floor_contrast=8.0,
+    # a faint tape: 0.68, below the 0.9 that ends the search on a new line
+    faint = dict(tape_intensity=151.0, floor_intensity=170.0, floor_contrast=8.0,
                  noise_sigma=8.0)
     pose = pose_for_features(0.1, 0.5)
     frame = render(*pose, "default", **faint)
@@ -263,6 +263,61 @@ def test_short_but_clear_segment_keeps_a_high_confidence() -> None:
     step = np.clip(rng.normal(170.0, 3.0, (480, 640)), 0, 255).astype(np.uint8)
     step[:, 320:] = 90
     assert not LineDetector().process(step, PAPER_INTRINSICS).found
+
+
+def _strip_coordinates(origin: tuple[float, float], angle_deg: float):
+    """(along, across) of every pixel of a 640x480 image for a strip through ``origin``."""
+    v, u = np.mgrid[0:480, 0:640]
+    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    return (u - origin[0]) * c + (v - origin[1]) * s, -(u - origin[0]) * s + (v - origin[1]) * c
+
+
+def _direction_error_deg(result, angle_deg: float) -> float:
+    end_a, end_b = (np.array(p) for p in result.endpoints_px)
+    t = (end_b - end_a) / np.linalg.norm(end_b - end_a)
+    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    return math.degrees(math.asin(min(1.0, abs(t[0] * s - t[1] * c))))
+
+
+def test_a_blob_far_along_a_short_tape_does_not_turn_its_line(monkeypatch) -> None:
+    # The tape ends 40 px before the image centre; a shadow's tip (a thin dark wedge) lies on
+    # its line 220 px further on, half a width off it: the fit leaves it out.
+    rng = np.random.default_rng(5)
+    img = np.clip(rng.normal(170.0, 3.0, (480, 640)), 0, 255)
+    along, across = _strip_coordinates((319.5, 239.5), 20.0)
+    tape = (np.abs(across) <= 4.0) & (along <= -40.0)
+    wedge = (along >= 180.0) & (along <= 215.0) & (np.abs(across - 5.0) <= (along - 180.0) * 0.15)
+    img = np.where(tape | wedge, 55.0, img).astype(np.uint8)
+    config = DetectorConfig(forward_direction=0.0)
+    result = LineDetector(config).process(img, PAPER_INTRINSICS)
+    assert result.found, result.reason
+    assert _direction_error_deg(result, 20.0) < 0.05
+    assert abs(result.rho * PX_PER_UNIT) < 0.2
+    # with every piece of the band in the fit, the wedge turns the line
+    monkeypatch.setattr(LineDetector, "_same_tape", staticmethod(lambda *args: None))
+    assert _direction_error_deg(LineDetector(config).process(img, PAPER_INTRINSICS), 20.0) > 0.2
+
+
+def test_a_short_branch_gives_way_to_the_longer_tape_it_leaves(monkeypatch) -> None:
+    # A tape broken into pieces (worn, or crossed by things on the floor) and a clean branch
+    # longer than each piece: the branch is the first convincing line, the tape the longer one.
+    rng = np.random.default_rng(4)
+    img = np.clip(rng.normal(170.0, 3.0, (480, 640)), 0, 255)
+    along, across = _strip_coordinates((319.5, 239.5), 20.0)
+    gaps = np.zeros(along.shape, bool)
+    for gap in (-200.0, -70.0, 60.0, 190.0):
+        gaps |= np.abs(along - gap) <= 12.0
+    branch_along, branch_across = _strip_coordinates((250.0, 230.0), 80.0)
+    branch = (np.abs(branch_across) <= 4.0) & (branch_along >= 0.0) & (branch_along <= 230.0)
+    img = np.where(((np.abs(across) <= 4.0) & ~gaps) | branch, 50.0, img).astype(np.uint8)
+    config = DetectorConfig(forward_direction=0.0)
+    result = LineDetector(config).process(img, PAPER_INTRINSICS)
+    assert result.found and result.confidence > 0.9, result.reason
+    assert _direction_error_deg(result, 20.0) < 0.1 and result.support_px > 500.0
+    # the search's own choice is the branch
+    monkeypatch.setattr(LineDetector, "_longer_line", staticmethod(lambda *args: None))
+    branch_result = LineDetector(config).process(img, PAPER_INTRINSICS)
+    assert branch_result.found and _direction_error_deg(branch_result, 80.0) < 1.0
 
 
 def test_per_camera_work_is_done_at_camera_info_time(monkeypatch) -> None:

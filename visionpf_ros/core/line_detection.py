@@ -1160,7 +1160,7 @@ class LineDetector:
     @staticmethod
     def _longer_line(search: _Search, unbacked: list[_Front]) -> _Found | None:
         """
-        A clearly longer convincing line than the search's, or None.
+        Find a clearly longer convincing line than the search's (None: there is none).
 
         Only when the search's line ends inside the image: a branch or a crossing tape is
         shorter than the tape it leaves. Its hypothesis's other candidates are finished, and the
@@ -1431,7 +1431,7 @@ class LineDetector:
     def _same_tape(inl: np.ndarray, rel: np.ndarray, proj: np.ndarray, direction: np.ndarray,
                    anchor: float, width: float) -> np.ndarray | None:
         """
-        Which of the fit's points to keep: None for all, else a mask.
+        Return which of the fit's points to keep: None for all, else a mask.
 
         The band along the fitted line is cut into pieces at gaps longer than _PIECE_GAP widths.
         The piece of the chosen candidate stays; another stays only if it is a stretch of the same
