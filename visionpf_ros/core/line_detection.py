@@ -114,6 +114,11 @@ _PIECE_MAX_OFFSET = 0.25
 # tape: the hypotheses not tried yet may show a tape this much longer, which is preferred
 _PARTIAL_COVERAGE = 0.75
 _LONGER = 1.25
+# a reported line whose pixel fit leaves its direction this uncertain (one standard error) is
+# re-fitted through the tape's centres in full-resolution cross-sections
+_PRECISE_ABOVE = math.radians(0.1)
+_PRECISE_SECTIONS = 32
+_PRECISE_MIN_SECTIONS = 6
 
 
 class ImageFormatError(ValueError):
@@ -681,6 +686,24 @@ class _FrameImages:
             return cv2.extractChannel(self.image, self.order.index(hyp.channel[0]))
         return None
 
+    def full_channel(self, hyp: _Hypothesis) -> np.ndarray:
+        """Return the hypothesis's channel at full resolution, unsmoothed (the derived ones too)."""
+        img = self.full(hyp)
+        if img is not None:
+            return img
+        key = ("full channel", hyp.channel, hyp.projection)
+        if key not in self._pyramid:
+            if hyp.channel in self._CHROMA:
+                planes = cv2.split(self.image)
+                r, g, b = (planes[self.order.index(c)] for c in "rgb")
+                wr, wg, wb, offset = self._CHROMA[hyp.channel]
+                rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
+                self._pyramid[key] = cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
+            else:
+                self._pyramid[key] = cv2.transform(self.image,
+                                                   np.array([hyp.projection], np.float32))
+        return self._pyramid[key]
+
     def get(self, hyp: _Hypothesis) -> np.ndarray:
         key = ("channel", hyp.channel, hyp.projection, self.plan.roi, self.plan.levels)
         if key in self._pyramid:
@@ -1140,11 +1163,16 @@ class LineDetector:
             failure = first_failure or LineMeasurement.none("no line")
             return _Pass(replace(failure, hypotheses=tried))
         diag = dict(best.diag, hypotheses=tried)
-        rho, theta = self._features(best.centre, best.direction, plan.ideal)
+        centre, direction = best.centre, best.direction
+        if best.support >= plan.min_length_px and best.confidence >= cfg.min_confidence:
+            precise = self._precise_line(frame, best, intr)
+            if precise is not None:
+                centre, direction = precise
+        rho, theta = self._features(centre, direction, plan.ideal)
         rho, theta, sign = self._resolve(rho, theta)
-        travel = sign * best.direction
-        along = sign * best.proj
-        p_start, p_end = best.centre + travel * along.min(), best.centre + travel * along.max()
+        travel = sign * direction
+        along = sign * (best.proj + (best.centre - centre) @ direction)
+        p_start, p_end = centre + travel * along.min(), centre + travel * along.max()
         endpoints = self._to_distorted(np.array([p_start, p_end]), intr)
         diag.update(endpoints_px=(tuple(endpoints[0]), tuple(endpoints[1])))
         if best.support < plan.min_length_px:
@@ -1156,6 +1184,86 @@ class LineDetector:
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
         return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
                      (rho, theta, best.hyp))
+
+    def _precise_line(self, frame: _FrameImages, line: _Found,
+                      intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray] | None:
+        """
+        Re-fit an imprecise line through the tape's centres at full resolution, or None.
+
+        Only when the pixel fit leaves the direction uncertain by more than _PRECISE_ABOVE (a
+        short segment, or a wide tape processed at a coarse level). Up to _PRECISE_SECTIONS
+        cross-sections (+-1.5 widths, w / 16 apart) of the hypothesis's channel at full
+        resolution give each edge where the profile crosses half-way between the core and that
+        side (interpolated); the centres, fitted robustly, give the line. Kept only with
+        _PRECISE_MIN_SECTIONS sections and within a quarter width of the pixel fit.
+        """
+        plan = self._plan
+        d = line.diag
+        n, rms = d.get("inliers", 0), d.get("residual_px", 0.0)
+        uncertainty = rms * math.sqrt(12.0 / max(n, 1)) / max(line.support, 1.0)   # [rad]
+        if n < 3 or uncertainty <= _PRECISE_ABOVE:
+            return None
+        w = plan.width_px
+        lo, hi = float(line.proj.min()), float(line.proj.max())
+        k = int(min(max((hi - lo) / (0.5 * w), _PRECISE_MIN_SECTIONS), _PRECISE_SECTIONS))
+        pos = lo + (np.arange(k) + 0.5) * ((hi - lo) / k)
+        step = w / 16.0
+        t = np.arange(-24, 25) * step
+        centre, direction = line.centre, line.direction
+        px = (centre[0] + pos * direction[0])[:, None] + t * -direction[1]
+        py = (centre[1] + pos * direction[1])[:, None] + t * direction[0]
+        if intr.has_distortion:
+            p = intr.normalized_to_pixels(np.column_stack((((px - intr.cx) / intr.fx).ravel(),
+                                                           ((py - intr.cy) / intr.fy).ravel())))
+            px, py = p[:, 0].reshape(px.shape), p[:, 1].reshape(py.shape)
+        x0, y0, x1, y1 = plan.roi
+        fx, fy = px.astype(np.float32), py.astype(np.float32)
+        prof = cv2.remap(frame.full_channel(line.hyp), fx, fy, cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
+        outside = (fx < x0) | (fx > x1 - 1) | (fy < y0) | (fy > y1 - 1)
+        sign = 1.0 if line.hyp.polarity == "dark" else -1.0
+        prof = sign * prof          # the tape low
+        core = np.median(prof[:, 20:29], axis=1)            # +-0.25 w
+        left = np.median(prof[:, :7], axis=1)               # 1.1-1.5 w out
+        right = np.median(prof[:, 42:], axis=1)
+        noise = 1.4826 * _median(np.abs(np.concatenate((prof[:, :7] - left[:, None],
+                                                        prof[:, 42:] - right[:, None]))
+                                        .ravel()))
+        ok = ~outside.any(axis=1) & (np.minimum(left, right) - core > 3.0 * max(noise, 1.0))
+        edges = []
+        for half, side in ((0.5 * (core + right), prof[:, 24:]), (0.5 * (core + left),
+                                                                  prof[:, 24::-1])):
+            inside = side < half[:, None]
+            run = np.logical_and.accumulate(inside, axis=1).sum(axis=1)
+            ok &= (run >= 1) & (run < side.shape[1])
+            rows = np.arange(k)
+            p_in = side[rows, np.clip(run - 1, 0, side.shape[1] - 1)]
+            p_out = side[rows, np.clip(run, 0, side.shape[1] - 1)]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                frac = np.clip((half - p_in) / (p_out - p_in), 0.0, 1.0)
+            edges.append((run - 1 + frac) * step)
+        width = edges[0] + edges[1]
+        ok &= (width >= 0.6 * w) & (width <= 1.4 * w)
+        if np.count_nonzero(ok) < _PRECISE_MIN_SECTIONS:
+            return None
+        x, off = pos[ok], 0.5 * (edges[0] - edges[1])[ok]
+        for _ in range(2):   # least squares, then without the sections 3 MADs off
+            b, a = np.polyfit(x, off, 1)
+            resid = off - (a + b * x)
+            keep = np.abs(resid) <= 3.0 * 1.4826 * _median(np.abs(resid)) + 1e-9
+            if keep.all() or np.count_nonzero(keep) < _PRECISE_MIN_SECTIONS:
+                break
+            x, off = x[keep], off[keep]
+        # the centres' own scatter must make the direction at least twice as certain (a worn
+        # edge or a noisy channel moves them)
+        scatter = 1.4826 * _median(np.abs(resid[keep])) if keep.any() else math.inf
+        span = float(x.max() - x.min())
+        if (span <= 0.0 or scatter * math.sqrt(12.0 / len(x)) / span > 0.5 * uncertainty
+                or max(abs(a + b * lo), abs(a + b * hi)) > 0.25 * w):
+            return None
+        normal = np.array([-direction[1], direction[0]])
+        new_dir = direction + b * normal
+        return centre + a * normal, new_dir / np.linalg.norm(new_dir)
 
     @staticmethod
     def _longer_line(search: _Search, unbacked: list[_Front]) -> _Found | None:
