@@ -687,7 +687,7 @@ class _FrameImages:
         return None
 
     def full_channel(self, hyp: _Hypothesis) -> np.ndarray:
-        """Return the hypothesis's channel at full resolution, unsmoothed (the derived ones too)."""
+        """Return the hypothesis's channel at full resolution, unsmoothed (derived ones too)."""
         img = self.full(hyp)
         if img is not None:
             return img
