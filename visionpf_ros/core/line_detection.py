@@ -422,6 +422,16 @@ def _support_and_extent(proj: np.ndarray, bin_px: float) -> tuple[float, float, 
     return occupied * bin_px, lo, hi
 
 
+def _straight_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """Least-squares y = a + b x: (a, b, residuals); np.polyfit's result, 10x cheaper."""
+    xm, ym = x.mean(), y.mean()
+    dx = x - xm
+    sxx = float(dx @ dx)
+    b = float(dx @ (y - ym)) / sxx if sxx > 0.0 else 0.0
+    a = float(ym - b * xm)
+    return a, b, y - (a + b * x)
+
+
 def _chord_length(centre: np.ndarray, direction: np.ndarray,
                   box: tuple[float, float, float, float]) -> float:
     """
@@ -686,23 +696,25 @@ class _FrameImages:
             return cv2.extractChannel(self.image, self.order.index(hyp.channel[0]))
         return None
 
-    def full_channel(self, hyp: _Hypothesis) -> np.ndarray:
-        """Return the hypothesis's channel at full resolution, unsmoothed (derived ones too)."""
+    def full_channel(self, hyp: _Hypothesis, box: tuple[int, int, int, int]
+                     ) -> np.ndarray:
+        """
+        Return the hypothesis's channel at full resolution in ``box`` (x0, y0, x1, y1), unsmoothed.
+
+        The derived channels (chroma, colour projection) are computed in the box only.
+        """
+        x0, y0, x1, y1 = box
         img = self.full(hyp)
         if img is not None:
-            return img
-        key = ("full channel", hyp.channel, hyp.projection)
-        if key not in self._pyramid:
-            if hyp.channel in self._CHROMA:
-                planes = cv2.split(self.image)
-                r, g, b = (planes[self.order.index(c)] for c in "rgb")
-                wr, wg, wb, offset = self._CHROMA[hyp.channel]
-                rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
-                self._pyramid[key] = cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
-            else:
-                self._pyramid[key] = cv2.transform(self.image,
-                                                   np.array([hyp.projection], np.float32))
-        return self._pyramid[key]
+            return img[y0:y1, x0:x1]
+        crop = self.image[y0:y1, x0:x1]
+        if hyp.channel in self._CHROMA:
+            planes = cv2.split(crop)
+            r, g, b = (planes[self.order.index(c)] for c in "rgb")
+            wr, wg, wb, offset = self._CHROMA[hyp.channel]
+            rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
+            return cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
+        return cv2.transform(crop, np.array([hyp.projection], np.float32))
 
     def get(self, hyp: _Hypothesis) -> np.ndarray:
         key = ("channel", hyp.channel, hyp.projection, self.plan.roi, self.plan.levels)
@@ -1217,15 +1229,20 @@ class LineDetector:
                                                            ((py - intr.cy) / intr.fy).ravel())))
             px, py = p[:, 0].reshape(px.shape), p[:, 1].reshape(py.shape)
         x0, y0, x1, y1 = plan.roi
-        fx, fy = px.astype(np.float32), py.astype(np.float32)
-        prof = cv2.remap(frame.full_channel(line.hyp), fx, fy, cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
-        outside = (fx < x0) | (fx > x1 - 1) | (fy < y0) | (fy > y1 - 1)
+        outside = (px < x0) | (px > x1 - 1) | (py < y0) | (py > y1 - 1)
+        bx0, by0 = max(int(px.min()) - 1, x0), max(int(py.min()) - 1, y0)
+        bx1, by1 = min(int(px.max()) + 3, x1), min(int(py.max()) + 3, y1)
+        if bx1 - bx0 < 2 or by1 - by0 < 2:
+            return None
+        prof = cv2.remap(frame.full_channel(line.hyp, (bx0, by0, bx1, by1)),
+                         (px - bx0).astype(np.float32), (py - by0).astype(np.float32),
+                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
         sign = 1.0 if line.hyp.polarity == "dark" else -1.0
         prof = sign * prof          # the tape low
-        core = np.median(prof[:, 20:29], axis=1)            # +-0.25 w
-        left = np.median(prof[:, :7], axis=1)               # 1.1-1.5 w out
-        right = np.median(prof[:, 42:], axis=1)
+        # medians of odd counts: the middle of a partition
+        core = np.partition(prof[:, 20:29], 4, axis=1)[:, 4]     # +-0.25 w
+        left = np.partition(prof[:, :7], 3, axis=1)[:, 3]        # 1.1-1.5 w out
+        right = np.partition(prof[:, 42:], 3, axis=1)[:, 3]
         noise = 1.4826 * _median(np.abs(np.concatenate((prof[:, :7] - left[:, None],
                                                         prof[:, 42:] - right[:, None]))
                                         .ravel()))
@@ -1247,16 +1264,14 @@ class LineDetector:
         if np.count_nonzero(ok) < _PRECISE_MIN_SECTIONS:
             return None
         x, off = pos[ok], 0.5 * (edges[0] - edges[1])[ok]
-        for _ in range(2):   # least squares, then without the sections 3 MADs off
-            b, a = np.polyfit(x, off, 1)
-            resid = off - (a + b * x)
-            keep = np.abs(resid) <= 3.0 * 1.4826 * _median(np.abs(resid)) + 1e-9
-            if keep.all() or np.count_nonzero(keep) < _PRECISE_MIN_SECTIONS:
-                break
-            x, off = x[keep], off[keep]
+        a, b, resid = _straight_fit(x, off)
+        keep = np.abs(resid) <= 3.0 * 1.4826 * _median(np.abs(resid)) + 1e-9
+        if not keep.all() and np.count_nonzero(keep) >= _PRECISE_MIN_SECTIONS:
+            x, off = x[keep], off[keep]     # without the sections 3 MADs off
+            a, b, resid = _straight_fit(x, off)
         # the centres' own scatter must make the direction at least twice as certain (a worn
         # edge or a noisy channel moves them)
-        scatter = 1.4826 * _median(np.abs(resid[keep])) if keep.any() else math.inf
+        scatter = 1.4826 * _median(np.abs(resid))
         span = float(x.max() - x.min())
         if (span <= 0.0 or scatter * math.sqrt(12.0 / len(x)) / span > 0.5 * uncertainty
                 or max(abs(a + b * lo), abs(a + b * hi)) > 0.25 * w):
