@@ -320,6 +320,31 @@ def test_a_short_branch_gives_way_to_the_longer_tape_it_leaves(monkeypatch) -> N
     assert branch_result.found and _direction_error_deg(branch_result, 80.0) < 1.0
 
 
+def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> None:
+    # Floors benchmark frames of short segments (a tape that ends) or of wide tapes processed at
+    # 1/4-1/8 resolution, read with the camera height: the pixel fit alone misses the tape by
+    # 0.7-1.6 deg, the centres of full-resolution sections put the line within the hit limits.
+    bench = load_bench("bench_detector_floors")
+    values = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
+    frames = [bench.FloorFrames(seed).frame(index)
+              for seed, index in ((7, 99), (11, 133), (12, 270), (13, 18), (13, 253))]
+
+    def errors() -> list[tuple[float, float]]:
+        detect = bench.make_detector(bench.ld, values)
+        out = []
+        for frame in frames:
+            line, _, _ = detect(frame)
+            assert line is not None, frame.index
+            out.append(bench.errors(line, frame))
+        return out
+
+    precise = errors()
+    assert all(angle <= 0.3 and offset <= 1.0 for angle, offset in precise), precise
+    monkeypatch.setattr(LineDetector, "_precise_line", lambda self, *args: None)
+    pixel_fit = errors()
+    assert all(angle > 0.5 for angle, _ in pixel_fit), pixel_fit
+
+
 def test_per_camera_work_is_done_at_camera_info_time(monkeypatch) -> None:
     calls = []
     original = line_detection.undistortion_table
