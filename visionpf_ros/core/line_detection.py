@@ -119,6 +119,7 @@ _LONGER = 1.25
 _PRECISE_ABOVE = math.radians(0.1)
 _PRECISE_SECTIONS = 32
 _PRECISE_MIN_SECTIONS = 6
+_PRECISE_GAIN = 2.0       # ... if the centres make it at least this many times as certain
 
 
 class ImageFormatError(ValueError):
@@ -1273,7 +1274,7 @@ class LineDetector:
         # edge or a noisy channel moves them)
         scatter = 1.4826 * _median(np.abs(resid))
         span = float(x.max() - x.min())
-        if (span <= 0.0 or scatter * math.sqrt(12.0 / len(x)) / span > 0.5 * uncertainty
+        if (span <= 0.0 or _PRECISE_GAIN * scatter * math.sqrt(12.0 / len(x)) / span > uncertainty
                 or max(abs(a + b * lo), abs(a + b * hi)) > 0.25 * w):
             return None
         normal = np.array([-direction[1], direction[0]])
