@@ -104,6 +104,22 @@ _TWIN_GAP = 2.0
 _TWIN_CONTRAST = 0.7
 _TWIN_WIDTH = 1.5
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
+# a piece of the fit's band beyond a gap of this many widths must be a stretch of the same tape
+# (beyond an occluder) to stay in the fit: this long, this parallel, this close to its centre
+_PIECE_GAP = 2.0
+_PIECE_MIN_LENGTH = 2.0
+_PIECE_MAX_ANGLE = math.radians(5.0)
+_PIECE_MAX_OFFSET = 0.25
+# a new line that ends inside the image (coverage below this) may be a branch or a crossing
+# tape: the hypotheses not tried yet may show a tape this much longer, which is preferred
+_PARTIAL_COVERAGE = 0.75
+_LONGER = 1.25
+# a reported line whose pixel fit leaves its direction this uncertain (one standard error) is
+# re-fitted through the tape's centres in full-resolution cross-sections
+_PRECISE_ABOVE = math.radians(0.1)
+_PRECISE_SECTIONS = 32
+_PRECISE_MIN_SECTIONS = 6
+_PRECISE_GAIN = 2.0       # ... if the centres make it at least this many times as certain
 
 
 class ImageFormatError(ValueError):
@@ -407,6 +423,16 @@ def _support_and_extent(proj: np.ndarray, bin_px: float) -> tuple[float, float, 
     return occupied * bin_px, lo, hi
 
 
+def _straight_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """Least-squares y = a + b x: (a, b, residuals); np.polyfit's result, 10x cheaper."""
+    xm, ym = x.mean(), y.mean()
+    dx = x - xm
+    sxx = float(dx @ dx)
+    b = float(dx @ (y - ym)) / sxx if sxx > 0.0 else 0.0
+    a = float(ym - b * xm)
+    return a, b, y - (a + b * x)
+
+
 def _chord_length(centre: np.ndarray, direction: np.ndarray,
                   box: tuple[float, float, float, float]) -> float:
     """
@@ -568,6 +594,9 @@ class _Found:
     # whether a parallel line of the same width and contrast runs beside it (new lines only)
     twin_check: Callable[[], bool] | None = None
     twin: bool | None = None
+    # a convincing line that ends inside the image: its hypothesis's other candidates, to finish
+    # when a longer line is looked for, as (support, finish)
+    alternatives: list = field(default_factory=list)
 
     @property
     def profile_colours(self) -> tuple | None:
@@ -667,6 +696,26 @@ class _FrameImages:
         if hyp.channel in ("red", "green", "blue"):
             return cv2.extractChannel(self.image, self.order.index(hyp.channel[0]))
         return None
+
+    def full_channel(self, hyp: _Hypothesis, box: tuple[int, int, int, int]
+                     ) -> np.ndarray:
+        """
+        Return the hypothesis's channel at full resolution in ``box`` (x0, y0, x1, y1), unsmoothed.
+
+        The derived channels (chroma, colour projection) are computed in the box only.
+        """
+        x0, y0, x1, y1 = box
+        img = self.full(hyp)
+        if img is not None:
+            return img[y0:y1, x0:x1]
+        crop = self.image[y0:y1, x0:x1]
+        if hyp.channel in self._CHROMA:
+            planes = cv2.split(crop)
+            r, g, b = (planes[self.order.index(c)] for c in "rgb")
+            wr, wg, wb, offset = self._CHROMA[hyp.channel]
+            rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
+            return cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
+        return cv2.transform(crop, np.array([hyp.projection], np.float32))
 
     def get(self, hyp: _Hypothesis) -> np.ndarray:
         key = ("channel", hyp.channel, hyp.projection, self.plan.roi, self.plan.levels)
@@ -1087,8 +1136,11 @@ class LineDetector:
             elif search.consider(front.back(search.runners_up)):
                 break
         # 2. the best chroma hypotheses; 3. the runners-up of all; 4. the colour of the best line
+        ranked = [front for _, _, front in sorted(screened)]
+        backed = 0
         if not search.done:
-            for _, _, front in sorted(screened)[:_SCREENED_KEEP]:
+            for front in ranked[:_SCREENED_KEEP]:
+                backed += 1
                 if search.consider(front.back(search.runners_up)):
                     break
         if not search.done:
@@ -1098,12 +1150,16 @@ class LineDetector:
                     break
         if not search.done and only is None:
             self._project(frame, search, intr)
+        longer = None
+        if search.done and self._prev_theta is None and only is None:
+            longer = self._longer_line(search, ranked[backed:])
         best, first_failure, tried = search.best, search.first_failure, search.tried
         twin = None
         if self._prev_theta is None:
             # a new line only (a tracked tape keeps its parallel neighbours: a loop's other
             # side): the most confident acceptable line without a parallel twin
-            for line in sorted(search.lines, key=lambda f: -f.confidence):
+            lines = sorted(search.lines, key=lambda f: -f.confidence)
+            for line in ([longer] if longer is not None else []) + lines:
                 if line.confidence < cfg.min_confidence:
                     break
                 if line.support < plan.min_length_px:
@@ -1120,11 +1176,16 @@ class LineDetector:
             failure = first_failure or LineMeasurement.none("no line")
             return _Pass(replace(failure, hypotheses=tried))
         diag = dict(best.diag, hypotheses=tried)
-        rho, theta = self._features(best.centre, best.direction, plan.ideal)
+        centre, direction = best.centre, best.direction
+        if best.support >= plan.min_length_px and best.confidence >= cfg.min_confidence:
+            precise = self._precise_line(frame, best, intr)
+            if precise is not None:
+                centre, direction = precise
+        rho, theta = self._features(centre, direction, plan.ideal)
         rho, theta, sign = self._resolve(rho, theta)
-        travel = sign * best.direction
-        along = sign * best.proj
-        p_start, p_end = best.centre + travel * along.min(), best.centre + travel * along.max()
+        travel = sign * direction
+        along = sign * (best.proj + (best.centre - centre) @ direction)
+        p_start, p_end = centre + travel * along.min(), centre + travel * along.max()
         endpoints = self._to_distorted(np.array([p_start, p_end]), intr)
         diag.update(endpoints_px=(tuple(endpoints[0]), tuple(endpoints[1])))
         if best.support < plan.min_length_px:
@@ -1136,6 +1197,122 @@ class LineDetector:
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
         return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
                      (rho, theta, best.hyp))
+
+    def _precise_line(self, frame: _FrameImages, line: _Found,
+                      intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray] | None:
+        """
+        Re-fit an imprecise line through the tape's centres at full resolution, or None.
+
+        Only when the pixel fit leaves the direction uncertain by more than _PRECISE_ABOVE (a
+        short segment, or a wide tape processed at a coarse level). Up to _PRECISE_SECTIONS
+        cross-sections (+-1.5 widths, w / 16 apart) of the hypothesis's channel at full
+        resolution give each edge where the profile crosses half-way between the core and that
+        side (interpolated); the centres, fitted robustly, give the line. Kept only with
+        _PRECISE_MIN_SECTIONS sections and within a quarter width of the pixel fit.
+        """
+        plan = self._plan
+        d = line.diag
+        n, rms = d.get("inliers", 0), d.get("residual_px", 0.0)
+        uncertainty = rms * math.sqrt(12.0 / max(n, 1)) / max(line.support, 1.0)   # [rad]
+        if n < 3 or uncertainty <= _PRECISE_ABOVE:
+            return None
+        w = plan.width_px
+        lo, hi = float(line.proj.min()), float(line.proj.max())
+        k = int(min(max((hi - lo) / (0.5 * w), _PRECISE_MIN_SECTIONS), _PRECISE_SECTIONS))
+        pos = lo + (np.arange(k) + 0.5) * ((hi - lo) / k)
+        step = w / 16.0
+        t = np.arange(-24, 25) * step
+        centre, direction = line.centre, line.direction
+        px = (centre[0] + pos * direction[0])[:, None] + t * -direction[1]
+        py = (centre[1] + pos * direction[1])[:, None] + t * direction[0]
+        if intr.has_distortion:
+            p = intr.normalized_to_pixels(np.column_stack((((px - intr.cx) / intr.fx).ravel(),
+                                                           ((py - intr.cy) / intr.fy).ravel())))
+            px, py = p[:, 0].reshape(px.shape), p[:, 1].reshape(py.shape)
+        x0, y0, x1, y1 = plan.roi
+        outside = (px < x0) | (px > x1 - 1) | (py < y0) | (py > y1 - 1)
+        bx0, by0 = max(int(px.min()) - 1, x0), max(int(py.min()) - 1, y0)
+        bx1, by1 = min(int(px.max()) + 3, x1), min(int(py.max()) + 3, y1)
+        if bx1 - bx0 < 2 or by1 - by0 < 2:
+            return None
+        prof = cv2.remap(frame.full_channel(line.hyp, (bx0, by0, bx1, by1)),
+                         (px - bx0).astype(np.float32), (py - by0).astype(np.float32),
+                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
+        sign = 1.0 if line.hyp.polarity == "dark" else -1.0
+        prof = sign * prof          # the tape low
+        # medians of odd counts: the middle of a partition
+        core = np.partition(prof[:, 20:29], 4, axis=1)[:, 4]     # +-0.25 w
+        left = np.partition(prof[:, :7], 3, axis=1)[:, 3]        # 1.1-1.5 w out
+        right = np.partition(prof[:, 42:], 3, axis=1)[:, 3]
+        noise = 1.4826 * _median(np.abs(np.concatenate((prof[:, :7] - left[:, None],
+                                                        prof[:, 42:] - right[:, None]))
+                                        .ravel()))
+        ok = ~outside.any(axis=1) & (np.minimum(left, right) - core > 3.0 * max(noise, 1.0))
+        edges = []
+        for half, side in ((0.5 * (core + right), prof[:, 24:]), (0.5 * (core + left),
+                                                                  prof[:, 24::-1])):
+            inside = side < half[:, None]
+            run = np.logical_and.accumulate(inside, axis=1).sum(axis=1)
+            ok &= (run >= 1) & (run < side.shape[1])
+            rows = np.arange(k)
+            p_in = side[rows, np.clip(run - 1, 0, side.shape[1] - 1)]
+            p_out = side[rows, np.clip(run, 0, side.shape[1] - 1)]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                frac = np.clip((half - p_in) / (p_out - p_in), 0.0, 1.0)
+            edges.append((run - 1 + frac) * step)
+        width = edges[0] + edges[1]
+        ok &= (width >= 0.6 * w) & (width <= 1.4 * w)
+        if np.count_nonzero(ok) < _PRECISE_MIN_SECTIONS:
+            return None
+        x, off = pos[ok], 0.5 * (edges[0] - edges[1])[ok]
+        a, b, resid = _straight_fit(x, off)
+        keep = np.abs(resid) <= 3.0 * 1.4826 * _median(np.abs(resid)) + 1e-9
+        if not keep.all() and np.count_nonzero(keep) >= _PRECISE_MIN_SECTIONS:
+            x, off = x[keep], off[keep]     # without the sections 3 MADs off
+            a, b, resid = _straight_fit(x, off)
+        # the centres' own scatter must make the direction at least twice as certain (a worn
+        # edge or a noisy channel moves them)
+        scatter = 1.4826 * _median(np.abs(resid))
+        span = float(x.max() - x.min())
+        if (span <= 0.0 or _PRECISE_GAIN * scatter * math.sqrt(12.0 / len(x)) / span > uncertainty
+                or max(abs(a + b * lo), abs(a + b * hi)) > 0.25 * w):
+            return None
+        normal = np.array([-direction[1], direction[0]])
+        new_dir = direction + b * normal
+        return centre + a * normal, new_dir / np.linalg.norm(new_dir)
+
+    @staticmethod
+    def _longer_line(search: _Search, unbacked: list[_Front]) -> _Found | None:
+        """
+        Find a clearly longer convincing line than the search's (None: there is none).
+
+        Only when the search's line ends inside the image: a branch or a crossing tape is
+        shorter than the tape it leaves. Its hypothesis's other candidates are finished, and the
+        screened hypotheses not finished whose components could be _LONGER x as long; a line
+        that long, as convincing and without a twin, is preferred. (The hypotheses not tried
+        at all are left: their cheap stages cost 10 % more CPU on all frames, for 1 frame in
+        1,350.)
+        """
+        best = search.best
+        if best is None or best.diag.get("coverage", 1.0) >= _PARTIAL_COVERAGE:
+            return None
+        longer = None
+
+        def prefer(found: _Found | LineMeasurement) -> None:
+            nonlocal longer
+            need = _LONGER * (best if longer is None else longer).support
+            if (isinstance(found, _Found) and found.confidence >= _GOOD_ENOUGH
+                    and found.support >= need and not found.has_twin()):
+                longer = found
+                search.lines.append(found)
+
+        for _, finish in best.alternatives:
+            prefer(finish())
+        for front in unbacked:   # longest first
+            if front.score < _LONGER * (best if longer is None else longer).support:
+                break
+            prefer(front.back([]))
+        return longer
 
     def _flatten(self, img: np.ndarray, polarity: str) -> np.ndarray:
         """Flattened contrast image (uint8, tape bright) of a processing-resolution channel."""
@@ -1310,10 +1487,12 @@ class LineDetector:
                                 frame, hyp, img, intr, dict(diag))
 
         found = finish(chosen)
+        others = sorted((c for c in candidates if c is not chosen),
+                        key=lambda c: -c.support)[:_RUNNERS_UP]
         if isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH:
-            others = sorted((c for c in candidates if c is not chosen),
-                            key=lambda c: -c.support)[:_RUNNERS_UP]
             runners_up.extend((c.support, lambda c=c: finish(c)) for c in others)
+        elif found.diag["coverage"] < _PARTIAL_COVERAGE:
+            found.alternatives = [(c.support, lambda c=c: finish(c)) for c in others]
         return found
 
     def _refine(self, chosen: _Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
@@ -1341,6 +1520,14 @@ class LineDetector:
                 new_dir = -new_dir
             centre, direction = new_centre, new_dir
         proj = rel @ direction   # rel = inl - centre
+        keep = self._same_tape(inl, rel, proj, direction, (chosen.centre - centre) @ direction,
+                               plan.width_px)
+        if keep is not None:
+            inl = inl.compress(keep, axis=0)
+            centre, direction, rms, rel = _weighted_axis(inl, weights.compress(sel).compress(keep))
+            if direction @ chosen.direction < 0:
+                direction = -direction
+            proj = rel @ direction
         support, lo, hi = _support_and_extent(proj, bin_px=float(plan.scale))
         box = (x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5)
         chord = max(_chord_length(centre, direction, box), support)
@@ -1363,6 +1550,48 @@ class LineDetector:
         return _Found(hyp, centre, direction, proj, support, confidence, diag, colours,
                       lambda: self._has_parallel_twin(plan, detect, centre, direction, lo, hi,
                                                       intr))
+
+    @staticmethod
+    def _same_tape(inl: np.ndarray, rel: np.ndarray, proj: np.ndarray, direction: np.ndarray,
+                   anchor: float, width: float) -> np.ndarray | None:
+        """
+        Return which of the fit's points to keep: None for all, else a mask.
+
+        The band along the fitted line is cut into pieces at gaps longer than _PIECE_GAP widths.
+        The piece of the chosen candidate stays; another stays only if it is a stretch of the same
+        tape beyond an occluder (long, parallel, centred on the line). A crossing tape's or a
+        shadow's tip far along the line would otherwise turn the fit about the tape.
+        """
+        # a gap longer than _PIECE_GAP widths leaves a bin half as long empty (most fits have none)
+        bins = np.bincount(((proj - proj.min()) * (2.0 / (_PIECE_GAP * width))).astype(np.int64))
+        if bins.all():
+            return None
+        order = np.argsort(proj, kind="stable")
+        sorted_proj = proj[order]
+        cuts = np.flatnonzero(np.diff(sorted_proj) > _PIECE_GAP * width) + 1
+        if not len(cuts):
+            return None
+        starts, ends = np.r_[0, cuts], np.r_[cuts, len(proj)]
+        near = np.argmin(np.maximum(sorted_proj[starts] - anchor, 0.0)
+                         + np.maximum(anchor - sorted_proj[ends - 1], 0.0))
+        normal = np.array([-direction[1], direction[0]])
+        keep = np.ones(len(proj), bool)
+        for k, (a, b) in enumerate(zip(starts, ends)):
+            if k == near:
+                continue
+            idx = order[a:b]
+            length = sorted_proj[b - 1] - sorted_proj[a]
+            ok = length >= _PIECE_MIN_LENGTH * width and b - a >= 3
+            if ok:
+                _, piece_dir, piece_rms, _ = _weighted_axis(inl.take(idx, axis=0))
+                # a short piece's own direction is uncertain: 3 standard errors of its fit
+                spread = 3.0 * math.sqrt(12.0 / (b - a)) * piece_rms / length
+                ok = (abs(piece_dir @ normal) <= math.sin(max(_PIECE_MAX_ANGLE, math.atan(spread)))
+                      and abs(_median(rel.take(idx, axis=0) @ normal))
+                      <= _PIECE_MAX_OFFSET * width)
+            if not ok:
+                keep[idx] = False
+        return None if keep.all() else keep
 
     def _evidence(self, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, centre: np.ndarray,
                   direction: np.ndarray, proj: np.ndarray, lo: float, hi: float,
