@@ -320,6 +320,23 @@ def test_a_short_branch_gives_way_to_the_longer_tape_it_leaves(monkeypatch) -> N
     assert branch_result.found and _direction_error_deg(branch_result, 80.0) < 1.0
 
 
+def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) -> None:
+    # A floors benchmark frame: a faint tape measured a little wide (0.89) ended no search; a
+    # short crossing tape of another hypothesis did (0.94). The longer one is the tape.
+    bench = load_bench("bench_detector_floors")
+    values = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
+    frame = bench.FloorFrames(13).frame(140)
+
+    def error_deg() -> float:
+        line, _, _ = bench.make_detector(bench.ld, values)(frame)
+        assert line is not None
+        return bench.errors(line, frame)[0]
+
+    assert error_deg() < 0.5
+    monkeypatch.setattr(LineDetector, "_longer_line", staticmethod(lambda *args: None))
+    assert error_deg() > 20.0   # the crossing tape
+
+
 def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> None:
     # Floors benchmark frames of short segments (a tape that ends) or of wide tapes processed at
     # 1/4-1/8 resolution, read with the camera height: the pixel fit alone misses the tape by

@@ -1151,8 +1151,10 @@ class LineDetector:
         if not search.done and only is None:
             self._project(frame, search, intr)
         longer = None
-        if search.done and self._prev_theta is None and only is None:
-            longer = self._longer_line(search, ranked[backed:])
+        if (search.best is not None and search.best.confidence >= cfg.min_confidence
+                and self._prev_theta is None and only is None):
+            longer = self._longer_line(search, ranked[backed:],
+                                       max(cfg.min_confidence, _WIDTH_MIN_CONFIDENCE))
         best, first_failure, tried = search.best, search.first_failure, search.tried
         twin = None
         if self._prev_theta is None:
@@ -1282,30 +1284,35 @@ class LineDetector:
         return centre + a * normal, new_dir / np.linalg.norm(new_dir)
 
     @staticmethod
-    def _longer_line(search: _Search, unbacked: list[_Front]) -> _Found | None:
+    def _longer_line(search: _Search, unbacked: list[_Front],
+                     min_confidence: float) -> _Found | None:
         """
         Find a clearly longer convincing line than the search's (None: there is none).
 
         Only when the search's line ends inside the image: a branch or a crossing tape is
-        shorter than the tape it leaves. Its hypothesis's other candidates are finished, and the
-        screened hypotheses not finished whose components could be _LONGER x as long; a line
-        that long, as convincing and without a twin, is preferred. (The hypotheses not tried
-        at all are left: their cheap stages cost 10 % more CPU on all frames, for 1 frame in
-        1,350.)
+        shorter than the tape it leaves. The lines examined, the other candidates of the line's
+        hypothesis and the screened hypotheses not finished whose components could be _LONGER x
+        as long: a line that long, without a twin and with ``min_confidence`` (that of a second
+        look at the frame), is preferred. (The hypotheses not tried at all are left: their cheap
+        stages cost 10 % more CPU on all frames, for 1 frame in 1,350.)
         """
         best = search.best
         if best is None or best.diag.get("coverage", 1.0) >= _PARTIAL_COVERAGE:
             return None
         longer = None
 
-        def prefer(found: _Found | LineMeasurement) -> None:
+        def prefer(found: _Found | LineMeasurement, examined: bool = False) -> None:
             nonlocal longer
             need = _LONGER * (best if longer is None else longer).support
-            if (isinstance(found, _Found) and found.confidence >= _GOOD_ENOUGH
+            if (isinstance(found, _Found) and found.confidence >= min_confidence
                     and found.support >= need and not found.has_twin()):
                 longer = found
-                search.lines.append(found)
+                if not examined:
+                    search.lines.append(found)
 
+        for line in sorted(search.lines, key=lambda f: -f.support):
+            if line is not best:
+                prefer(line, examined=True)
         for _, finish in best.alternatives:
             prefer(finish())
         for front in unbacked:   # longest first
