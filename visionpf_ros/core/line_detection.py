@@ -111,7 +111,7 @@ _PIECE_MIN_LENGTH = 2.0
 _PIECE_MAX_ANGLE = math.radians(5.0)
 _PIECE_MAX_OFFSET = 0.25
 # a new line that ends inside the image (coverage below this) may be a branch or a crossing
-# tape: the hypotheses not tried yet may show a tape this much longer, which is preferred
+# tape: a line this much longer, among those examined or nearly so, is preferred
 _PARTIAL_COVERAGE = 0.75
 _LONGER = 1.25
 # a reported line whose pixel fit leaves its direction this uncertain (one standard error) is
@@ -1210,7 +1210,8 @@ class LineDetector:
         cross-sections (+-1.5 widths, w / 16 apart) of the hypothesis's channel at full
         resolution give each edge where the profile crosses half-way between the core and that
         side (interpolated); the centres, fitted robustly, give the line. Kept only with
-        _PRECISE_MIN_SECTIONS sections and within a quarter width of the pixel fit.
+        _PRECISE_MIN_SECTIONS sections, within a quarter width of the pixel fit and if their
+        scatter makes the direction _PRECISE_GAIN x as certain as the pixel fit's.
         """
         plan = self._plan
         d = line.diag
