@@ -326,6 +326,30 @@ def test_best_effort_image_subscription(ros_module_context, monkeypatch) -> None
         r.close()
 
 
+def test_a_wrong_camera_height_is_told_once_with_the_height_the_tape_implies(
+        ros_module_context) -> None:
+    # the paper camera is 1 m up; told 2.5 m, it finds the tape by the width search
+    r = Rig(ros_module_context, overrides=[Parameter("camera_height", value=2.5)])
+    try:
+        for stamp in (1, 2, 3):
+            frame = render(*pose_for_features(0.1 + 0.01 * stamp, 0.3))
+            out = r.send(image_msg(frame, stamp=stamp))
+            assert abs(out.point.x - (0.1 + 0.01 * stamp)) * PX_PER_UNIT < 0.5
+        hints = [w for w in r.warnings if "looks about" in w]
+        assert len(hints) == 1, r.warnings               # once per 30 s, not per frame
+        implied = float(hints[0].split("looks about ")[1].split(" m")[0])
+        assert implied == pytest.approx(1.0, rel=0.06) and "camera_height 2.5 m" in hints[0]
+    finally:
+        r.close()
+    # the right height: no hint
+    r = Rig(ros_module_context)
+    try:
+        r.send(image_msg(render(*pose_for_features(0.1, 0.3)), stamp=1))
+        assert not [w for w in r.warnings if "looks about" in w]
+    finally:
+        r.close()
+
+
 def test_paper_yaml_section_loads(ros_module_context) -> None:
     node = LineDetectorNode(context=ros_module_context,
                             cli_args=["--ros-args", "--params-file", str(PAPER_YAML)])

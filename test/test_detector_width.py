@@ -137,6 +137,27 @@ def test_the_learned_width_is_kept_while_tracking_and_forgotten_after_reset() ->
     assert lost.found and lost.hypotheses == 3
 
 
+def test_the_tracked_tape_tells_the_camera_height() -> None:
+    # the paper camera is 1 m up; told 2.5 m (the tape 2.5x wider than expected) or 0.4 m
+    frames = [render(*pose_for_features(0.1 + 0.01 * i, 0.3), "default") for i in range(2)]
+    for told in (TOO_HIGH, TOO_LOW):
+        det = LineDetector(DetectorConfig(camera_height=told, forward_direction=0.3))
+        assert det.camera_height_hint() is None      # nothing tracked yet
+        assert det.process(frames[0], PAPER_INTRINSICS, stamp=0.0).found
+        assert det.camera_height_hint() == pytest.approx(1.0, rel=0.06), told
+        assert det.process(frames[1], PAPER_INTRINSICS, stamp=0.1).found
+        assert det.camera_height_hint() == pytest.approx(1.0, rel=0.06), told
+        det.reset()
+        assert det.camera_height_hint() is None
+    # the right height, or a width in pixels: no hint
+    right = LineDetector(DetectorConfig(forward_direction=0.3))
+    assert right.process(frames[0], PAPER_INTRINSICS, stamp=0.0).found
+    assert right.camera_height_hint() is None
+    pixels = LineDetector(DetectorConfig(tape_width_px=20.0, forward_direction=0.3))
+    assert pixels.process(frames[0], PAPER_INTRINSICS, stamp=0.0).found
+    assert pixels.camera_height_hint() is None
+
+
 def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> None:
     # 0.035 m tape, 1 m below the paper camera: 5.6 px in 640x480; the automatic level processes
     # it at half resolution (2.8 px), where it must read as precisely as at full resolution

@@ -116,6 +116,10 @@ class FeaturePipeline:
         """Measure the line of a decoded frame (8-bit grey, or colour in ``channel_order``)."""
         return (self.ground or self.detector).process(image, intrinsics, stamp, channel_order)
 
+    def camera_height_hint(self) -> float | None:
+        """Return the camera height the tracked tape implies (downward camera only), or None."""
+        return None if self.ground is not None else self.detector.camera_height_hint()
+
     def curve_of(self, gray: np.ndarray, intrinsics: CameraIntrinsics) -> CurveMeasurement:
         """Measure the tape's curve in the frame's grey image (``curvature_enabled``)."""
         return self.curve.process(gray, intrinsics)

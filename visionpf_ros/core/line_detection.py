@@ -816,6 +816,19 @@ class LineDetector:
         if self._intrinsics is not None:
             self.prepare(self._intrinsics)  # the per-camera work stays off the image path
 
+    def camera_height_hint(self) -> float | None:
+        """
+        Return the camera height [m] that the tracked tape's width implies, or None.
+
+        Only while a tape found by the width search (at another width than ``tape_width_m``
+        and ``camera_height`` give) is tracked, and with the width in metres: the height at which
+        a tape of ``tape_width_m`` looks as wide (the width in pixels goes as 1 / height).
+        """
+        plan, learned = self._plan, self._learned_width
+        if learned is None or plan is None or self._config.tape_width_px > 0.0:
+            return None
+        return self._config.camera_height * plan.width_px / learned
+
     def reset(self) -> None:
         """
         Forget the previous line and its contrast channel.

@@ -60,6 +60,7 @@ from visionpf_ros.nodes.runner import run_node
 __all__ = ["NODE_PARAMETERS", "LineDetectorNode", "main"]
 
 WARN_PERIOD = 2.0  # [s] per warning kind
+HINT_PERIOD = 30.0  # [s] between camera_height hints: a setting to change, not a fault
 # Fast DDS's default shared-memory segment: larger best-effort frames are mostly lost
 # across processes without config/fastdds_shm.xml.
 SHM_SEGMENT_BYTES = 512 * 1024
@@ -128,10 +129,10 @@ class LineDetectorNode(Node):
                 self.destroy_publisher(self._debug_pub)
                 self._debug_pub = None
 
-    def _warn(self, kind: str, message: str) -> None:
+    def _warn(self, kind: str, message: str, period: float = WARN_PERIOD) -> None:
         """Warning rate-limited per kind (rclpy's throttle is per call site)."""
         now = time.monotonic()
-        if now - self._last_warn.get(kind, -math.inf) >= WARN_PERIOD:
+        if now - self._last_warn.get(kind, -math.inf) >= period:
             self._last_warn[kind] = now
             self.get_logger().warning(message)
 
@@ -184,6 +185,8 @@ class LineDetectorNode(Node):
         started = time.perf_counter()
         result, gray = self._measure(msg)
         self._count(result, time.perf_counter() - started)
+        if result.found:
+            self._height_hint()
         # before line_features: the lockstep simulator waits for that
         if self._pipeline.curvature.enabled:
             self._publish_curve(msg, gray)
@@ -202,6 +205,19 @@ class LineDetectorNode(Node):
             self._found_in_window += 1
         else:
             self._no_line_reason = result.reason
+
+    def _height_hint(self) -> None:
+        """Tell the user the camera height the tracked tape implies, if not the one set."""
+        hint = self._pipeline.camera_height_hint()
+        if hint is None:
+            return
+        cfg = self._pipeline.detector.config
+        self._warn("camera_height",
+                   f"the tape is tracked {cfg.camera_height / hint:.2f}x as wide as tape_width_m "
+                   f"{cfg.tape_width_m} m gives at camera_height {cfg.camera_height} m: the "
+                   f"camera looks about {hint:.2f} m above the floor. Set camera_height (or the "
+                   f"camera mount) to it: with a wrong height every new line takes a second "
+                   f"look, and a seam of the expected width can pass for tape", HINT_PERIOD)
 
     def _health(self, now: float) -> list[Status]:
         found, self._found_in_window = self._found_in_window, 0
