@@ -185,8 +185,6 @@ class LineDetectorNode(Node):
         started = time.perf_counter()
         result, gray = self._measure(msg)
         self._count(result, time.perf_counter() - started)
-        if result.found:
-            self._height_hint()
         # before line_features: the lockstep simulator waits for that
         if self._pipeline.curvature.enabled:
             self._publish_curve(msg, gray)
@@ -195,6 +193,8 @@ class LineDetectorNode(Node):
         out.point.x, out.point.y, out.point.z = ((result.rho, result.theta, result.confidence)
                                                  if result.found else (math.nan, math.nan, 0.0))
         self._pub.publish(out)
+        if result.found:
+            self._height_hint()     # after the features: nothing delays them
 
     def _count(self, result: LineMeasurement, seconds: float) -> None:
         self._frames.tick(self.get_clock().now().nanoseconds * 1e-9)
