@@ -670,15 +670,16 @@ class _FrameImages:
                                   else cv2.merge(self.planes()))
         return self._pyramid[key]
 
-    def _chroma(self, channel: str) -> np.ndarray:
+    def _chroma(self, channel: str, planes: list[np.ndarray] | None = None) -> np.ndarray:
         """
         Return a chroma channel: the weighted planes, rounded half to even (cv2.transform's).
 
+        ``planes``: the colour planes in image order (default: the processing resolution's).
         With these weights every product and partial sum is a multiple of 1/4 below 1024, exact
         in float32 in any order, so two cv2.addWeighted give cv2.transform's values bit for bit
         (its 3-to-1 channel loop is 4-10x slower).
         """
-        planes = self.planes()
+        planes = self.planes() if planes is None else planes
         r, g, b = (planes[self.order.index(c)] for c in "rgb")
         wr, wg, wb, offset = self._CHROMA[channel]
         rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
@@ -710,11 +711,7 @@ class _FrameImages:
             return img[y0:y1, x0:x1]
         crop = self.image[y0:y1, x0:x1]
         if hyp.channel in self._CHROMA:
-            planes = cv2.split(crop)
-            r, g, b = (planes[self.order.index(c)] for c in "rgb")
-            wr, wg, wb, offset = self._CHROMA[hyp.channel]
-            rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
-            return cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
+            return self._chroma(hyp.channel, list(cv2.split(crop)))
         return cv2.transform(crop, np.array([hyp.projection], np.float32))
 
     def get(self, hyp: _Hypothesis) -> np.ndarray:
