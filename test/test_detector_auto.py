@@ -322,7 +322,9 @@ def test_a_short_branch_gives_way_to_the_longer_tape_it_leaves(monkeypatch) -> N
 
 def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) -> None:
     # A floors benchmark frame: a faint tape measured a little wide (0.89) ended no search; a
-    # short crossing tape of another hypothesis did (0.94). The longer one is the tape.
+    # short crossing tape of another hypothesis did (0.94). The longer one is the tape. (The
+    # second look at the faint tape's own width, during the first search, finds it too: without
+    # that look the longer line must.)
     bench = load_bench("bench_detector_floors")
     values = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
     frame = bench.FloorFrames(13).frame(140)
@@ -332,6 +334,8 @@ def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) 
         assert line is not None
         return bench.errors(line, frame)[0]
 
+    assert error_deg() < 0.5
+    monkeypatch.setattr(line_detection, "_EARLY_LOG_CNR", math.inf)
     assert error_deg() < 0.5
     monkeypatch.setattr(LineDetector, "_longer_line", staticmethod(lambda *args: None))
     assert error_deg() > 20.0   # the crossing tape

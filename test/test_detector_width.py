@@ -67,6 +67,34 @@ def test_a_tape_wider_or_narrower_than_expected_is_found_with_a_sane_confidence(
             assert not off.process(img, PAPER_INTRINSICS).found
 
 
+def test_a_convincing_line_off_the_width_ends_the_first_search_at_once(monkeypatch) -> None:
+    # A colour frame with the camera height off by 2.5x: the grey channel's line measures its
+    # width, the second look confirms it there, and the other 5-6 hypotheses (chroma, runners-up,
+    # the colour projection) are not searched at a width that is not the tape's.
+    def read(height: float, pose) -> tuple:
+        img = render(*pose, "default", encoding="bgr8")
+        det = LineDetector(DetectorConfig(camera_height=height,
+                                          forward_direction=true_features(*pose)[1]))
+        return det.process(img, PAPER_INTRINSICS, channel_order="bgr"), det
+
+    for height in (TOO_LOW, TOO_HIGH):
+        counts = []
+        for pose in _poses():
+            result, det = read(height, pose)
+            assert result.found and result.confidence >= 0.9, (height, result.reason)
+            rho_px, theta_deg = _errors(result, pose)
+            assert rho_px < 0.3 and theta_deg < 0.1, (height, rho_px, theta_deg)
+            assert det.camera_height_hint() == pytest.approx(1.0, rel=0.06)
+            counts.append(result.hypotheses)
+        # grey dark and light at the expected width, then dark at its own (a line too faint to
+        # be sure of at the expected width waits for the end of the first search)
+        assert counts.count(3) >= 3, (height, counts)
+        monkeypatch.setattr(line_detection, "_EARLY_LOG_CNR", math.inf)
+        late = [read(height, pose)[0] for pose in _poses()]
+        monkeypatch.undo()
+        assert all(r.found and r.hypotheses >= 7 for r in late), [r.hypotheses for r in late]
+
+
 def test_a_tape_far_wider_than_expected_is_found_from_the_wide_rung(monkeypatch) -> None:
     # a 0.25 m tape seen by the paper camera 1 m up is 40 px: 5x the 8 px expected, out of the
     # first search's 1/3-3x; the search again from 3x (24 px) finds it and measures it
@@ -179,14 +207,15 @@ def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> N
 
 
 @pytest.mark.parametrize("rung, indices", [
-    (1.0, (39, 62, 99, 154, 177, 181)),
-    (line_detection._WIDE_RUNG, (75, 76, 99, 181)),
+    (1.0, (39, 51, 99, 154, 177, 181)),
+    (line_detection._WIDE_RUNG, (75, 99, 181, 236, 282)),
 ])
 def test_a_line_the_width_search_rejects_leaves_no_tracking_behind(
         monkeypatch, rung, indices) -> None:
     # frames of the floors benchmark where, with paper.yaml's 1 m camera height, the second
-    # pass finds a line that the width search then rejects (not confirmed, or not convincing);
-    # without the wide rung, then with it (39, 62, 154 and 177 are found there)
+    # pass (during the first or after it) finds a line that the width search then rejects (not
+    # confirmed, or not convincing); without the wide rung, then with it (39, 51, 154 and 177
+    # are found there)
     monkeypatch.setattr(line_detection, "_WIDE_RUNG", rung)
     floors = load_bench("floors")
     gen = floors.FloorFrames(7)

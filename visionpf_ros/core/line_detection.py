@@ -94,6 +94,10 @@ _WIDTH_OFF = 1.35
 _WIDTH_MIN_CONFIDENCE = 0.75  # a second look at the frame: its line must be more convincing
 _WIDTH_BUCKETS = 16
 _WIDTH_STEP = 1.0 / 16.0  # half a cross-section sample (w / 8): the width measurement's resolution
+# a second look during the first pass: only at a line whose sections' contrast-to-noise is at
+# least e^this (~4.5); a fainter one waits for the end of the pass, like any other
+_EARLY_LOG_CNR = 1.5
+_LOG_CNR = _FEATURES.index("log_cnr")
 # colour projection: a line narrower than this x the width is no tape (the sections' core, 5
 # samples of w / 8, is the narrowest they measure)
 _PROJECTION_MIN_WIDTH = 0.66
@@ -1042,10 +1046,59 @@ class LineDetector:
         its line must pass on its own evidence at that width, with at least
         _WIDTH_MIN_CONFIDENCE, and confirm the width (:meth:`_width_confirmed`). A line of the
         first pass needs ``min_confidence`` besides the configured one.
+
+        The second pass is also asked during the first, once its grey (and tracked) hypotheses
+        are done, if their best line is off its width: a line it confirms with _GOOD_ENOUGH
+        (which would have ended a search at its own width) ends the first pass too, so the
+        chroma hypotheses, runners-up and colour projection are not searched at a width that is
+        not the tape's.
         """
         base = self._plan
-        first_pass = self._detect_at(primary, image, order, intr, pyramid)
+        searching = self._config.tape_width_search
+        looks: dict = {}    # (plan's width, hypothesis) -> (plan, second pass)
+
+        def second_look(width: float, features: tuple, hyp: _Hypothesis | None
+                        ) -> tuple[_Plan, _Pass] | None:
+            if not (width > 0.0 and features
+                    and not 1.0 / _WIDTH_OFF < width / primary.width_px < _WIDTH_OFF
+                    and 1.0 / _WIDTH_RANGE <= width / anchor.width_px <= _WIDTH_RANGE):
+                return None
+            plan = self._width_plan(width)
+            if plan is primary:
+                return None
+            # only the hypothesis whose line measured that width: the tape's own channel and
+            # polarity
+            if (plan.width_px, hyp) not in looks:
+                looks[plan.width_px, hyp] = plan, self._detect_at(plan, image, order, intr,
+                                                                  pyramid, hyp)
+            return looks[plan.width_px, hyp]
+
+        def accepted(look: tuple[_Plan, _Pass] | None, need: float) -> bool:
+            if look is None:
+                return False
+            plan, second = look[0], look[1].measurement
+            return (second.found and second.confidence >= max(self._config.min_confidence, need)
+                    and self._width_confirmed(second.width_px, plan.width_px,
+                                              plan.width_px < primary.width_px))
+
+        taken: list = []
+
+        def early(found: _Found) -> _Pass | None:
+            if found.diag["features"][_LOG_CNR] < _EARLY_LOG_CNR:
+                return None
+            look = second_look(found.diag["width_px"], found.diag["features"], found.hyp)
+            if not accepted(look, max(_GOOD_ENOUGH, min_confidence)):
+                return None
+            taken.append(look)
+            return look[1]
+
+        first_pass = self._detect_at(primary, image, order, intr, pyramid,
+                                     second_look=early if searching else None)
         first = first_pass.measurement
+        if taken:   # first_pass is the second pass, with both passes' hypothesis count
+            plan = taken[0][0]
+            self._learned_width = None if plan is base else plan.width_px
+            return self._report(first_pass), first
         if first.found and first.confidence >= min_confidence:
             self._learned_width = None if primary is base else primary.width_px
             return self._report(first_pass), first
@@ -1053,25 +1106,15 @@ class LineDetector:
             first = replace(first, found=False, rho=math.nan, theta=math.nan, confidence=0.0,
                             reason=f"confidence {first.confidence:.2f} < {min_confidence} "
                                    f"(a second look, at {primary.width_px:.1f} px)")
-        if not self._config.tape_width_search:
+        if not searching:
             return None, first
-        width = first.width_px
-        if not (width > 0.0 and first.features
-                and not 1.0 / _WIDTH_OFF < width / primary.width_px < _WIDTH_OFF
-                and 1.0 / _WIDTH_RANGE <= width / anchor.width_px <= _WIDTH_RANGE):
+        look = second_look(first.width_px, first.features, first_pass.measured_by)
+        if look is None:
             return None, first
-        plan = self._width_plan(width)
-        if plan is primary:
-            return None, first
-        # only the hypothesis whose line measured that width: the tape's own channel/polarity
-        second_pass = self._detect_at(plan, image, order, intr, pyramid, first_pass.measured_by)
-        second = second_pass.measurement
-        hypotheses = first.hypotheses + second.hypotheses
+        plan, second_pass = look
+        hypotheses = first.hypotheses + second_pass.measurement.hypotheses
         first = replace(first, hypotheses=hypotheses)
-        if not second.found or second.confidence < max(self._config.min_confidence,
-                                                       _WIDTH_MIN_CONFIDENCE) \
-                or not self._width_confirmed(second.width_px, plan.width_px,
-                                             plan.width_px < primary.width_px):
+        if not accepted(look, _WIDTH_MIN_CONFIDENCE):
             return None, first   # and no tracking state from it
         self._learned_width = None if plan is base else plan.width_px
         return replace(self._report(second_pass), hypotheses=hypotheses), first
@@ -1099,24 +1142,27 @@ class LineDetector:
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   pyramid: dict, only: _Hypothesis | None = None) -> _Pass:
+                   pyramid: dict, only: _Hypothesis | None = None,
+                   second_look: Callable[[_Found], _Pass | None] | None = None) -> _Pass:
         """:meth:`_detect` with another plan."""
         saved = self._plan
         self._plan = plan
         try:
-            return self._detect(image, order, intr, pyramid, only)
+            return self._detect(image, order, intr, pyramid, only, second_look)
         finally:
             self._plan = saved
 
     def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
-                only: _Hypothesis | None = None) -> _Pass:
+                only: _Hypothesis | None = None,
+                second_look: Callable[[_Found], _Pass | None] | None = None) -> _Pass:
         """
         Find the line of the frame: the hypotheses in turn (or ``only`` that one).
 
         Returns the measurement, the hypothesis of the most confident line examined (None if
         there was none), whose width the width search may follow, and for a reported line the
         tracking state it leaves: nothing is committed here, since the width search may still
-        reject a second pass's line.
+        reject a second pass's line. ``second_look`` (the width search's) is asked with the best
+        line of the grey hypotheses; a pass it returns is this pass's result.
         """
         cfg = self._config
         plan = self._plan
@@ -1135,16 +1181,31 @@ class LineDetector:
             search.min_confidence = cfg.min_confidence
         # 1. the grey channel's hypotheses (and the tracked one), in turn; the chroma ones wait,
         #    ranked by their cheap stages
+        hyps = self._hypotheses(frame) if only is None else [only]
+        in_turn = [h for h in hyps if h.channel not in _SCREENED or h == self._hyp]
         screened: list[tuple[float, int, _Front]] = []
-        for hyp in self._hypotheses(frame) if only is None else [only]:
+        for hyp in in_turn:
             search.tried += 1
             front = self._front(frame, hyp, intr)
             if isinstance(front, LineMeasurement):
                 search.consider(front)
-            elif hyp.channel in _SCREENED and hyp != self._hyp:
-                screened.append((-front.score, len(screened), front))
             elif search.consider(front.back(search.runners_up)):
                 break
+        # the width search: the best line so far, off this pass's width, has a second look at
+        # its own width first; a line confirmed there ends this pass
+        if second_look is not None and not search.done and search.best is not None:
+            second = second_look(search.best)
+            if second is not None:
+                return second._replace(measurement=replace(
+                    second.measurement, hypotheses=search.tried + second.measurement.hypotheses))
+        if not search.done:
+            for hyp in (h for h in hyps if h not in in_turn):
+                search.tried += 1
+                front = self._front(frame, hyp, intr)
+                if isinstance(front, LineMeasurement):
+                    search.consider(front)
+                else:
+                    screened.append((-front.score, len(screened), front))
         # 2. the best chroma hypotheses; 3. the runners-up of all; 4. the colour of the best line
         ranked = [front for _, _, front in sorted(screened)]
         backed = 0

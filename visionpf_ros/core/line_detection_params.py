@@ -85,7 +85,9 @@ LINE_DETECTOR_PARAMETERS: ParameterSet[LineDetectorSettings] = ParameterSet((
               "measured (1/3 to 3 x the expected: camera_height wrong or unset), then the same "
               "from 3 x the expected (a camera far lower than camera_height), kept while "
               "tracking; a line found there needs confidence >= max(min_confidence, 0.75) on "
-              "its own evidence and must confirm that width"),
+              "its own evidence and must confirm that width (a clear grey line off the "
+              "expected width gets that pass before the colour channels are searched, and ends "
+              "the search there with 0.9)"),
     ParamSpec("color_channel", _D.color_channel,
               "colour images: 'auto' (luma, chroma or the tape/floor colour direction, per "
               "frame), 'gray' (luma) or one channel (orange on grey: blue)", choices=CHANNELS),
