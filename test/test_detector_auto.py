@@ -224,6 +224,37 @@ def test_a_family_of_parallel_lines_is_floor_structure_not_tape(monkeypatch) -> 
     assert LineDetector(DetectorConfig()).process(grout, PAPER_INTRINSICS).found
 
 
+def _grid(crossings: tuple[float, ...], half_width: float,
+          rng: np.random.Generator) -> np.ndarray:
+    """640x480 floor: a dark 8 px line at 10 deg crossed by lines of ``half_width`` at 100 deg."""
+    img = rng.normal(170.0, 3.0, (480, 640))
+    along, across = _strip_coordinates((319.5, 239.5), 10.0)
+    dark = np.abs(across) <= 4.0
+    for at in crossings:
+        dark |= np.abs(along - at) <= half_width
+    return np.clip(np.where(dark, 60.0 + rng.normal(0.0, 3.0, img.shape), img), 0,
+                   255).astype(np.uint8)
+
+
+def test_a_line_crossed_by_a_family_of_its_like_is_a_grid_not_tape(monkeypatch) -> None:
+    # Tile grout seen from close by: one line of a family in view (its parallels out of it),
+    # crossed by three of the other family, all of the tape's width and contrast.
+    rng = np.random.default_rng(5)
+    grid = _grid((-220.0, 0.0, 220.0), 4.0, rng)
+    result = LineDetector(DetectorConfig()).process(grid, PAPER_INTRINSICS)
+    assert not result.found and "grid" in result.reason, result.reason
+    # one crossing (a tape crossed by another tape) is no grid, nor are thin crossings (grout
+    # under a tape)
+    for img in (_grid((0.0,), 4.0, rng), _grid((-220.0, 0.0, 220.0), 1.0, rng)):
+        result = LineDetector(DetectorConfig()).process(img, PAPER_INTRINSICS)
+        assert result.found, result.reason
+    assert _direction_error_deg(result, 10.0) < 0.1
+    # without the check the grout line is reported
+    monkeypatch.setattr(line_detection, "_GRID_CROSSINGS", 99)
+    result = LineDetector(DetectorConfig()).process(grid, PAPER_INTRINSICS)
+    assert result.found and _direction_error_deg(result, 10.0) < 0.1
+
+
 def test_a_frame_is_detected_the_same_way_whatever_came_before() -> None:
     # Hard floor frames seen without the camera height (RANSAC on cluttered components, the width
     # search): a bag replayed from any point, or a frame seen after others, gives the measurement

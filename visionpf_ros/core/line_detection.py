@@ -107,6 +107,12 @@ _TWIN_POSITIONS = 16
 _TWIN_GAP = 2.0
 _TWIN_CONTRAST = 0.7
 _TWIN_WIDTH = 1.5
+# a grid (floor structure too): this many lines of the line's width and contrast cross it, each
+# seen on the rails this many widths out on both sides, at most _GRID_SHIFT widths apart along
+# the line (a crossing at 30 deg or more to the line)
+_GRID_CROSSINGS = 2
+_GRID_RAIL = 2.0
+_GRID_SHIFT = 7.0
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 # a piece of the fit's band beyond a gap of this many widths must be a stretch of the same tape
 # (beyond an occluder) to stay in the fit: this long, this parallel, this close to its centre
@@ -1243,8 +1249,9 @@ class LineDetector:
                 twin = twin or line
             if twin is not None:
                 return _Pass(LineMeasurement.none(
-                    "a parallel line of the same width and contrast beside it: floor structure "
-                    "(grout, seams), not tape", **dict(twin.diag, hypotheses=tried)), twin.hyp)
+                    "a parallel line of the same width and contrast beside it, or a grid of "
+                    "them crossing it: floor structure (grout, seams), not tape",
+                    **dict(twin.diag, hypotheses=tried)), twin.hyp)
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
             return _Pass(replace(failure, hypotheses=tried))
@@ -1839,7 +1846,81 @@ class LineDetector:
                 continue   # the line's own peak
             if 1.0 / _TWIN_WIDTH <= (b - a) / main_width <= _TWIN_WIDTH:
                 return True
-        return False
+        return LineDetector._crosses_a_grid(plan, detect, centre, direction, lo, hi, intr,
+                                            float(height), main_width * step)
+
+    @staticmethod
+    def _crosses_a_grid(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
+                        direction: np.ndarray, lo: float, hi: float, intr: CameraIntrinsics,
+                        height: float, width: float) -> bool:
+        """
+        Whether _GRID_CROSSINGS lines of about the line's width and contrast cross it: a grid.
+
+        Tile grout seen from close by shows one line of a family, its parallels out of view, but
+        the crossing family in view. The flattened contrast along rails parallel to the line,
+        _GRID_RAIL and 2 _GRID_RAIL widths out on either side (w / 4 apart, over the line's
+        extent), in runs above half the line's height that reach _TWIN_CONTRAST of it: a run
+        on each inner rail (each used once), at most _GRID_SHIFT widths apart along the line,
+        is a line crossing it if both outer rails have a run where that straight line meets
+        them (a blob, an occluder's edge or a specular spot does not go on); its width across
+        itself (from the runs' length and its angle) within _TWIN_WIDTH of the line's, give or
+        take a sample. A tape crossed by one other tape is no grid.
+        """
+        w = plan.width_px
+        x0, y0 = plan.roi[0], plan.roi[1]
+        step = w / 4.0
+        s = np.arange(lo, hi + step, step)
+        normal = np.array([-direction[1], direction[0]])
+        offsets = np.array([-1.0, 1.0, -2.0, 2.0]) * _GRID_RAIL * w
+        px = centre[0] + s * direction[0] + offsets[:, None] * normal[0]
+        py = centre[1] + s * direction[1] + offsets[:, None] * normal[1]
+        if intr.has_distortion:
+            d = LineDetector._to_distorted(np.column_stack((px.ravel(), py.ravel())), intr)
+            px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
+        mx = ((px - x0) / plan.scale).astype(np.float32)
+        my = ((py - y0) / plan.scale).astype(np.float32)
+        h, wd = detect.shape[:2]
+        inside = (mx >= 0) & (mx <= wd - 1) & (my >= 0) & (my <= h - 1)
+        prof = cv2.remap(detect, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+        prof[~inside] = 0.0
+        # the runs above half the line's height, all rails at once: (rail, start, end) samples
+        n = prof.shape[1]
+        edges = np.diff(np.pad(prof >= 0.5 * height, ((0, 0), (1, 1))).view(np.int8), axis=1)
+        rail, start = np.nonzero(edges == 1)
+        end = np.nonzero(edges == -1)[1]     # row-major: in the same order as the starts
+        if len(start) == 0:
+            return False
+        peak = np.maximum.reduceat(prof.ravel(), rail * n + start)
+        keep = peak >= _TWIN_CONTRAST * height
+        rail, start, end = rail[keep], start[keep] * step, end[keep] * step
+        runs = [list(zip(start[rail == k], end[rail == k])) for k in range(4)]
+        if min(len(runs[0]), len(runs[1])) < _GRID_CROSSINGS:
+            return False
+
+        def met(rail: int, at: float) -> bool:
+            return any(a - step <= at <= b for a, b in runs[rail])
+
+        pairs = sorted((abs(0.5 * (c + d) - 0.5 * (a + b)), i, j)
+                       for i, (a, b) in enumerate(runs[0]) for j, (c, d) in enumerate(runs[1]))
+        used: set = set()
+        crossings: list[float] = []
+        for shift, i, j in pairs:
+            if shift > _GRID_SHIFT * w or ("l", i) in used or ("r", j) in used:
+                continue
+            (a, b), (c, d) = runs[0][i], runs[1][j]
+            at, at2 = 0.5 * (a + b), 0.5 * (c + d)
+            mid, slope = 0.5 * (at + at2), at2 - at     # slope: from one inner rail to the other
+            if not (met(2, mid - slope) and met(3, mid + slope)):
+                continue
+            sin = 1.0 / math.hypot(1.0, slope / (2.0 * _GRID_RAIL * w))
+            across = 0.5 * ((b - a) + (d - c)) * sin
+            # (both widths are measured in samples w / 4 apart: one sample of slack)
+            if not width / _TWIN_WIDTH - step <= across <= width * _TWIN_WIDTH + step:
+                continue
+            used.update((("l", i), ("r", j)))
+            if all(abs(mid - m) >= _TWIN_GAP * w for m in crossings):
+                crossings.append(mid)
+        return len(crossings) >= _GRID_CROSSINGS
 
     @staticmethod
     def _runs_above(level: np.ndarray, i: int, floor: float) -> tuple[int, int]:
