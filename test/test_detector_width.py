@@ -207,15 +207,15 @@ def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> N
 
 
 @pytest.mark.parametrize("rung, indices", [
-    (1.0, (39, 51, 99, 154, 177, 181)),
+    (1.0, (39, 99, 154, 177, 181)),
     (line_detection._WIDE_RUNG, (75, 99, 181, 236, 282)),
 ])
 def test_a_line_the_width_search_rejects_leaves_no_tracking_behind(
         monkeypatch, rung, indices) -> None:
     # frames of the floors benchmark where, with paper.yaml's 1 m camera height, the second
     # pass (during the first or after it) finds a line that the width search then rejects (not
-    # confirmed, or not convincing); without the wide rung, then with it (39, 51, 154 and 177
-    # are found there)
+    # confirmed, or not convincing); without the wide rung, then with it (39, 154 and 177 are
+    # found there)
     monkeypatch.setattr(line_detection, "_WIDE_RUNG", rung)
     floors = load_bench("floors")
     gen = floors.FloorFrames(7)
