@@ -1805,7 +1805,6 @@ class LineDetector:
         the line's, is a twin.
         """
         w = plan.width_px
-        x0, y0, x1, y1 = plan.roi
         normal = np.array([-direction[1], direction[0]])
         # offsets that reach the region of interest (its undistorted corners, with a margin)
         across = (plan.roi_corners - centre) @ normal
@@ -1816,18 +1815,11 @@ class LineDetector:
         pos = lo + (np.arange(_TWIN_POSITIONS) + 0.5) / _TWIN_POSITIONS * (hi - lo)
         px = centre[0] + np.add.outer(pos * direction[0], t * normal[0])
         py = centre[1] + np.add.outer(pos * direction[1], t * normal[1])
-        if intr.has_distortion:
-            d = LineDetector._to_distorted(np.column_stack((px.ravel(), py.ravel())), intr)
-            px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
-        mx = ((px - x0) / plan.scale).astype(np.float32)
-        my = ((py - y0) / plan.scale).astype(np.float32)
-        h, wd = detect.shape[:2]
-        inside = (mx >= 0) & (mx <= wd - 1) & (my >= 0) & (my <= h - 1)
+        prof, inside = LineDetector._sample(plan, detect, px, py, intr)
         valid = np.count_nonzero(inside, axis=0) >= len(pos) // 2
         near = np.flatnonzero(np.abs(t) <= 0.5 * w)
         if not valid[near].any():
             return False
-        prof = cv2.remap(detect, mx, my, cv2.INTER_LINEAR).astype(np.float32)
         prof[~inside] = np.nan
         level = np.full(len(t), np.nan)
         level[valid] = _row_nanmedian(prof[:, valid].T)
@@ -1867,21 +1859,13 @@ class LineDetector:
         take a sample. A tape crossed by one other tape is no grid.
         """
         w = plan.width_px
-        x0, y0 = plan.roi[0], plan.roi[1]
         step = w / 4.0
         s = np.arange(lo, hi + step, step)
         normal = np.array([-direction[1], direction[0]])
         offsets = np.array([-1.0, 1.0, -2.0, 2.0]) * _GRID_RAIL * w
         px = centre[0] + s * direction[0] + offsets[:, None] * normal[0]
         py = centre[1] + s * direction[1] + offsets[:, None] * normal[1]
-        if intr.has_distortion:
-            d = LineDetector._to_distorted(np.column_stack((px.ravel(), py.ravel())), intr)
-            px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
-        mx = ((px - x0) / plan.scale).astype(np.float32)
-        my = ((py - y0) / plan.scale).astype(np.float32)
-        h, wd = detect.shape[:2]
-        inside = (mx >= 0) & (mx <= wd - 1) & (my >= 0) & (my <= h - 1)
-        prof = cv2.remap(detect, mx, my, cv2.INTER_LINEAR).astype(np.float32)
+        prof, inside = LineDetector._sample(plan, detect, px, py, intr)
         prof[~inside] = 0.0
         # the runs above half the line's height, all rails at once: (rail, start, end) samples
         n = prof.shape[1]
@@ -1921,6 +1905,23 @@ class LineDetector:
             if all(abs(mid - m) >= _TWIN_GAP * w for m in crossings):
                 crossings.append(mid)
         return len(crossings) >= _GRID_CROSSINGS
+
+    @staticmethod
+    def _sample(plan: _Plan, img: np.ndarray, px: np.ndarray, py: np.ndarray,
+                intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return ``img`` (at the processing resolution) at undistorted full-resolution points.
+
+        (values, whether each point is in the image); points outside get the border's values.
+        """
+        if intr.has_distortion:
+            d = LineDetector._to_distorted(np.column_stack((px.ravel(), py.ravel())), intr)
+            px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
+        mx = ((px - plan.roi[0]) / plan.scale).astype(np.float32)
+        my = ((py - plan.roi[1]) / plan.scale).astype(np.float32)
+        h, wd = img.shape[:2]
+        inside = (mx >= 0) & (mx <= wd - 1) & (my >= 0) & (my <= h - 1)
+        return cv2.remap(img, mx, my, cv2.INTER_LINEAR).astype(np.float32), inside
 
     @staticmethod
     def _runs_above(level: np.ndarray, i: int, floor: float) -> tuple[int, int]:
