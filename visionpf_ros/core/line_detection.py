@@ -601,7 +601,8 @@ class _Found:
     diag: dict
     # colour frames: samples (tape colour, floor colour) when first asked (most frames never ask)
     colour_sampler: Callable[[], tuple | None] | None = None
-    # whether a parallel line of the same width and contrast runs beside it (new lines only)
+    # whether a parallel line of the same width and contrast runs beside it, or a grid of them
+    # crosses it (new lines only)
     twin_check: Callable[[], bool] | None = None
     twin: bool | None = None
     # a convincing line that ends inside the image: its hypothesis's other candidates, to finish
@@ -614,7 +615,7 @@ class _Found:
         return None if self.colour_sampler is None else self.colour_sampler()
 
     def has_twin(self) -> bool:
-        """Whether it has a parallel twin: floor structure (checked once, when first asked)."""
+        """Whether it has a parallel twin or crosses a grid: floor structure (checked once)."""
         if self.twin is None:
             self.twin = self.twin_check is not None and self.twin_check()
         return self.twin
@@ -1797,8 +1798,9 @@ class LineDetector:
         """
         Whether another line of about the same width and contrast runs parallel to this one.
 
-        Tile grout, plank seams and saw cuts come in families of parallel lines; a tape does not
-        (a crossing tape is not parallel). The profile across the line is the flattened
+        Or whether a grid of them crosses it (:meth:`_crosses_a_grid`, which uses the line's
+        height and width measured here). Tile grout, plank seams and saw cuts come in families
+        of parallel lines; a tape does not (a crossing tape is not parallel). The profile across the line is the flattened
         contrast's median over _TWIN_POSITIONS points along the line's extent, at offsets across
         the whole image in quarter widths; a peak of it at least _TWIN_GAP widths away, with
         >= _TWIN_CONTRAST of the line's height and a half-height width within _TWIN_WIDTH of
