@@ -1800,11 +1800,11 @@ class LineDetector:
 
         Or whether a grid of them crosses it (:meth:`_crosses_a_grid`, which uses the line's
         height and width measured here). Tile grout, plank seams and saw cuts come in families
-        of parallel lines; a tape does not (a crossing tape is not parallel). The profile across the line is the flattened
-        contrast's median over _TWIN_POSITIONS points along the line's extent, at offsets across
-        the whole image in quarter widths; a peak of it at least _TWIN_GAP widths away, with
-        >= _TWIN_CONTRAST of the line's height and a half-height width within _TWIN_WIDTH of
-        the line's, is a twin.
+        of parallel lines; a tape does not (a crossing tape is not parallel). The profile
+        across the line is the flattened contrast's median over _TWIN_POSITIONS points along
+        the line's extent, at offsets across the whole image in quarter widths; a peak of it at
+        least _TWIN_GAP widths away, with >= _TWIN_CONTRAST of the line's height and a
+        half-height width within _TWIN_WIDTH of the line's, is a twin.
         """
         w = plan.width_px
         normal = np.array([-direction[1], direction[0]])
