@@ -113,6 +113,10 @@ _TWIN_WIDTH = 1.5
 _GRID_CROSSINGS = 2
 _GRID_RAIL = 2.0
 _GRID_SHIFT = 7.0
+# a new line narrower than this x the expected width may be floor structure beside a wider tape
+# that the flattening square hid: the rung is searched too, for a tape _WIDER x as wide
+_WIDER_TRIGGER = 0.9
+_WIDER = 2.0
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 # a piece of the fit's band beyond a gap of this many widths must be a stretch of the same tape
 # (beyond an occluder) to stay in the fit: this long, this parallel, this close to its centre
@@ -1027,7 +1031,12 @@ class LineDetector:
         base = self._plan
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
         pyramid: dict = {}  # the frame's reduced images, shared by all passes
+        before = self._tracking_state()
         found, first = self._look(primary, base, image, order, intr, pyramid, 0.0)
+        if (found is not None and before[1] is None and primary is base and _WIDE_RUNG > 1.0
+                and self._config.tape_width_search
+                and found.width_px < _WIDER_TRIGGER * base.width_px):
+            return self._wider_tape(found, before, image, order, intr, pyramid)
         if found is not None or not self._config.tape_width_search:
             return first if found is None else found
         hypotheses = first.hypotheses
@@ -1041,9 +1050,40 @@ class LineDetector:
                     return replace(found, hypotheses=hypotheses)
         return replace(first, hypotheses=hypotheses)
 
+    def _tracking_state(self) -> tuple:
+        return self._prev_rho, self._prev_theta, self._hyp, self._learned_width
+
+    def _wider_tape(self, found: LineMeasurement, before: tuple, image: np.ndarray, order: str,
+                    intr: CameraIntrinsics, pyramid: dict) -> LineMeasurement:
+        """
+        Return ``found`` (a new line narrower than expected), or a wider tape the rung finds.
+
+        At the expected width the flattening square (background_kernel_factor widths) removes a
+        tape more than that many times wider: a camera far lower than camera_height sees its
+        tape that wide, and a grout line or a plank's seam beside it as a line. The rung's look
+        (its grey hypotheses only, its second looks only at _WIDER x ``found``'s width or more)
+        wins if its line is that much wider, stands out more from its floor (contrast-to-noise)
+        and is as confident, or _GOOD_ENOUGH. It searches from the tracking state ``before`` the
+        frame; ``found``'s is restored if the rung's line does not win.
+        """
+        narrow = self._tracking_state()
+        self._prev_rho, self._prev_theta, self._hyp, self._learned_width = before
+        wide = self._width_plan(_WIDE_RUNG * self._plan.width_px)
+        min_width = _WIDER * max(found.width_px, 1.0)
+        wider, rung = self._look(wide, wide, image, order, intr, pyramid, _WIDTH_MIN_CONFIDENCE,
+                                 beside=min_width)
+        hypotheses = found.hypotheses + (rung if wider is None else wider).hypotheses
+        if (wider is not None and wider.width_px > min_width
+                and wider.features[_LOG_CNR] > found.features[_LOG_CNR]
+                and wider.confidence >= min(found.confidence, _GOOD_ENOUGH)):
+            return replace(wider, hypotheses=hypotheses)
+        self._prev_rho, self._prev_theta, self._hyp, self._learned_width = narrow
+        return replace(found, hypotheses=hypotheses)
+
     def _look(self, primary: _Plan, anchor: _Plan, image: np.ndarray, order: str,
               intr: CameraIntrinsics, pyramid: dict,
-              min_confidence: float) -> tuple[LineMeasurement | None, LineMeasurement]:
+              min_confidence: float, beside: float = 0.0
+              ) -> tuple[LineMeasurement | None, LineMeasurement]:
         """
         One pass at ``primary``'s width, and one more at the width its best candidate measured.
 
@@ -1052,7 +1092,9 @@ class LineDetector:
         width at least _WIDTH_OFF away from the pass's and within _WIDTH_RANGE of ``anchor``'s;
         its line must pass on its own evidence at that width, with at least
         _WIDTH_MIN_CONFIDENCE, and confirm the width (:meth:`_width_confirmed`). A line of the
-        first pass needs ``min_confidence`` besides the configured one.
+        first pass needs ``min_confidence`` besides the configured one. ``beside`` > 0: a look
+        for a tape at least that wide beside a line found already (:meth:`_detect`), whose
+        second pass is at that width or more.
 
         The second pass is also asked during the first, once its grey (and tracked) hypotheses
         are done, if their best line is off its width: a line it confirms with _GOOD_ENOUGH
@@ -1066,7 +1108,7 @@ class LineDetector:
 
         def second_look(width: float, features: tuple, hyp: _Hypothesis | None
                         ) -> tuple[_Plan, _Pass] | None:
-            if not (width > 0.0 and features
+            if not (width > beside and features
                     and not 1.0 / _WIDTH_OFF < width / primary.width_px < _WIDTH_OFF
                     and 1.0 / _WIDTH_RANGE <= width / anchor.width_px <= _WIDTH_RANGE):
                 return None
@@ -1100,7 +1142,7 @@ class LineDetector:
             return look[1]
 
         first_pass = self._detect_at(primary, image, order, intr, pyramid,
-                                     second_look=early if searching else None)
+                                     second_look=early if searching else None, beside=beside)
         first = first_pass.measurement
         if taken:   # first_pass is the second pass, with both passes' hypothesis count
             plan = taken[0][0]
@@ -1150,18 +1192,20 @@ class LineDetector:
 
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
                    pyramid: dict, only: _Hypothesis | None = None,
-                   second_look: Callable[[_Found], _Pass | None] | None = None) -> _Pass:
+                   second_look: Callable[[_Found], _Pass | None] | None = None,
+                   beside: float = 0.0) -> _Pass:
         """:meth:`_detect` with another plan."""
         saved = self._plan
         self._plan = plan
         try:
-            return self._detect(image, order, intr, pyramid, only, second_look)
+            return self._detect(image, order, intr, pyramid, only, second_look, beside)
         finally:
             self._plan = saved
 
     def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
                 only: _Hypothesis | None = None,
-                second_look: Callable[[_Found], _Pass | None] | None = None) -> _Pass:
+                second_look: Callable[[_Found], _Pass | None] | None = None,
+                beside: float = 0.0) -> _Pass:
         """
         Find the line of the frame: the hypotheses in turn (or ``only`` that one).
 
@@ -1169,7 +1213,9 @@ class LineDetector:
         there was none), whose width the width search may follow, and for a reported line the
         tracking state it leaves: nothing is committed here, since the width search may still
         reject a second pass's line. ``second_look`` (the width search's) is asked with the best
-        line of the grey hypotheses; a pass it returns is this pass's result.
+        line of the grey hypotheses; a pass it returns is this pass's result. ``beside`` > 0 (a
+        look for a tape at least that wide [px] beside a line found already) tries the
+        grey (and tracked) hypotheses only.
         """
         cfg = self._config
         plan = self._plan
@@ -1205,7 +1251,8 @@ class LineDetector:
             if second is not None:
                 return second._replace(measurement=replace(
                     second.measurement, hypotheses=search.tried + second.measurement.hypotheses))
-        if not search.done:
+        quick = beside > 0.0
+        if not quick and not search.done:
             for hyp in (h for h in hyps if h not in in_turn):
                 search.tried += 1
                 front = self._front(frame, hyp, intr)
@@ -1221,16 +1268,16 @@ class LineDetector:
                 backed += 1
                 if search.consider(front.back(search.runners_up)):
                     break
-        if not search.done:
+        if not quick and not search.done:
             search.runners_up.sort(key=lambda sr: -sr[0])
             for _, finish in search.runners_up[:_RUNNERS_UP]:
                 if search.consider(finish()):
                     break
-        if not search.done and only is None:
+        if not quick and not search.done and only is None:
             self._project(frame, search, intr)
         longer = None
         if (search.best is not None and search.best.confidence >= cfg.min_confidence
-                and self._prev_theta is None and only is None):
+                and self._prev_theta is None and only is None and not quick):
             longer = self._longer_line(search, ranked[backed:],
                                        max(cfg.min_confidence, _WIDTH_MIN_CONFIDENCE))
         best, first_failure, tried = search.best, search.first_failure, search.tried
