@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -87,8 +88,10 @@ def test_a_convincing_line_off_the_width_ends_the_first_search_at_once(monkeypat
             assert det.camera_height_hint() == pytest.approx(1.0, rel=0.06)
             counts.append(result.hypotheses)
         # grey dark and light at the expected width, then dark at its own (a line too faint to
-        # be sure of at the expected width waits for the end of the first search)
-        assert counts.count(3) >= 3, (height, counts)
+        # be sure of at the expected width waits for the end of the first search); a line
+        # narrower than expected then has the rung's two grey hypotheses look for a wider tape
+        first = 3 if height == TOO_HIGH else 5
+        assert counts.count(first) >= 3, (height, counts)
         monkeypatch.setattr(line_detection, "_EARLY_LOG_CNR", math.inf)
         late = [read(height, pose)[0] for pose in _poses()]
         monkeypatch.undo()
@@ -116,6 +119,35 @@ def test_a_tape_far_wider_than_expected_is_found_from_the_wide_rung(monkeypatch)
     monkeypatch.setattr(line_detection, "_WIDE_RUNG", 1.0)
     assert not LineDetector(DetectorConfig(forward_direction=theta)).process(
         img, PAPER_INTRINSICS).found
+
+
+def _tape_and_seam(seed: int, tape_value: int, seam_value: int) -> np.ndarray:
+    """A 40 px tape (5x the 8 px expected) and a 6 px line beside it, on a plain floor."""
+    rng = np.random.default_rng(seed)
+    img = np.clip(rng.normal(170.0, 4.0, (480, 640)), 0, 255).astype(np.uint8)
+    cv2.line(img, (420, -10), (380, 490), tape_value, 40)
+    cv2.line(img, (150, -10), (210, 490), seam_value, 6)
+    return img
+
+
+def test_a_seam_beside_a_tape_far_wider_than_expected_gives_way_to_the_tape(monkeypatch) -> None:
+    # the camera far lower than camera_height: the flattening square at the expected width
+    # removes the tape, the seam beside it is a convincing line; the rung finds the tape
+    for seed in range(3):
+        img = _tape_and_seam(seed, 60, 120)
+        result = LineDetector(DetectorConfig()).process(img, PAPER_INTRINSICS)
+        assert result.found and result.confidence >= 0.9, result.reason
+        assert abs(result.width_px - 40.0) < 4.0, result.width_px
+        (u0, v0), (u1, v1) = sorted(result.endpoints_px, key=lambda p: p[1])
+        at = [u0 + (v - v0) * (u1 - u0) / (v1 - v0) for v in (0.0, 479.0)]
+        assert np.allclose(at, (419.2, 380.9), atol=1.5), at   # the tape's centreline
+        # a strong narrow tape stays the line beside a fainter wide band
+        kept = LineDetector(DetectorConfig()).process(_tape_and_seam(seed, 130, 60),
+                                                      PAPER_INTRINSICS)
+        assert kept.found and kept.width_px < 10.0, kept.width_px
+    monkeypatch.setattr(line_detection, "_WIDER_TRIGGER", 0.0)
+    seam = LineDetector(DetectorConfig()).process(img, PAPER_INTRINSICS)
+    assert seam.found and seam.width_px < 10.0, seam.width_px
 
 
 def test_the_right_width_needs_no_second_pass() -> None:
