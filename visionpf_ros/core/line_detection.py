@@ -117,6 +117,7 @@ _GRID_SHIFT = 7.0
 # that the flattening square hid: the rung is searched too, for a tape _WIDER x as wide
 _WIDER_TRIGGER = 0.9
 _WIDER = 2.0
+_ON_LINE = math.radians(3.0)
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 # a piece of the fit's band beyond a gap of this many widths must be a stretch of the same tape
 # (beyond an occluder) to stay in the fit: this long, this parallel, this close to its centre
@@ -575,6 +576,15 @@ class _Plan:
 
 
 @dataclass(frozen=True)
+class _Beside:
+    """A line found already, beside which a look searches for a tape at least ``width`` wide."""
+
+    width: float                       # [px]
+    centre: np.ndarray                 # the line's, undistorted full-res px
+    direction: np.ndarray
+
+
+@dataclass(frozen=True)
 class _Hypothesis:
     """A contrast channel and the tape's polarity in it."""
 
@@ -755,6 +765,13 @@ class _Pass(NamedTuple):
     # (rho, theta unwrapped, hypothesis) of a reported line: the tracking state it leaves once
     # the width search accepts it
     track: tuple[float, float, _Hypothesis] | None = None
+
+
+def _on_line(cand: _Candidate, line: _Beside, distance: float) -> bool:
+    """Whether the candidate runs along ``line``: within ``distance`` [px] and _ON_LINE."""
+    normal = np.array([-line.direction[1], line.direction[0]])
+    return (abs(float((cand.centre - line.centre) @ normal)) <= distance
+            and abs(float(cand.direction @ normal)) <= math.sin(_ON_LINE))
 
 
 @dataclass
@@ -1070,8 +1087,13 @@ class LineDetector:
         self._prev_rho, self._prev_theta, self._hyp, self._learned_width = before
         wide = self._width_plan(_WIDE_RUNG * self._plan.width_px)
         min_width = _WIDER * max(found.width_px, 1.0)
+        ends = intr.pixels_to_normalized(np.array(found.endpoints_px, float))
+        ends = ends * (intr.fx, intr.fy) + (intr.cx, intr.cy)
+        along = ends[1] - ends[0]
+        beside = _Beside(min_width, 0.5 * (ends[0] + ends[1]),
+                         along / max(float(np.hypot(*along)), 1e-9))
         wider, rung = self._look(wide, wide, image, order, intr, pyramid, _WIDTH_MIN_CONFIDENCE,
-                                 beside=min_width)
+                                 beside)
         hypotheses = found.hypotheses + (rung if wider is None else wider).hypotheses
         if (wider is not None and wider.width_px > min_width
                 and wider.features[_LOG_CNR] > found.features[_LOG_CNR]
@@ -1082,7 +1104,7 @@ class LineDetector:
 
     def _look(self, primary: _Plan, anchor: _Plan, image: np.ndarray, order: str,
               intr: CameraIntrinsics, pyramid: dict,
-              min_confidence: float, beside: float = 0.0
+              min_confidence: float, beside: _Beside | None = None
               ) -> tuple[LineMeasurement | None, LineMeasurement]:
         """
         One pass at ``primary``'s width, and one more at the width its best candidate measured.
@@ -1092,9 +1114,9 @@ class LineDetector:
         width at least _WIDTH_OFF away from the pass's and within _WIDTH_RANGE of ``anchor``'s;
         its line must pass on its own evidence at that width, with at least
         _WIDTH_MIN_CONFIDENCE, and confirm the width (:meth:`_width_confirmed`). A line of the
-        first pass needs ``min_confidence`` besides the configured one. ``beside`` > 0: a look
-        for a tape at least that wide beside a line found already (:meth:`_detect`), whose
-        second pass is at that width or more.
+        first pass needs ``min_confidence`` besides the configured one. ``beside``: a look for a
+        tape at least that wide beside a line found already (:meth:`_detect`), whose second pass
+        is at that width or more.
 
         The second pass is also asked during the first, once its grey (and tracked) hypotheses
         are done, if their best line is off its width: a line it confirms with _GOOD_ENOUGH
@@ -1108,7 +1130,7 @@ class LineDetector:
 
         def second_look(width: float, features: tuple, hyp: _Hypothesis | None
                         ) -> tuple[_Plan, _Pass] | None:
-            if not (width > beside and features
+            if not (width > (0.0 if beside is None else beside.width) and features
                     and not 1.0 / _WIDTH_OFF < width / primary.width_px < _WIDTH_OFF
                     and 1.0 / _WIDTH_RANGE <= width / anchor.width_px <= _WIDTH_RANGE):
                 return None
@@ -1193,7 +1215,7 @@ class LineDetector:
     def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
                    pyramid: dict, only: _Hypothesis | None = None,
                    second_look: Callable[[_Found], _Pass | None] | None = None,
-                   beside: float = 0.0) -> _Pass:
+                   beside: _Beside | None = None) -> _Pass:
         """:meth:`_detect` with another plan."""
         saved = self._plan
         self._plan = plan
@@ -1205,7 +1227,7 @@ class LineDetector:
     def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
                 only: _Hypothesis | None = None,
                 second_look: Callable[[_Found], _Pass | None] | None = None,
-                beside: float = 0.0) -> _Pass:
+                beside: _Beside | None = None) -> _Pass:
         """
         Find the line of the frame: the hypotheses in turn (or ``only`` that one).
 
@@ -1213,8 +1235,8 @@ class LineDetector:
         there was none), whose width the width search may follow, and for a reported line the
         tracking state it leaves: nothing is committed here, since the width search may still
         reject a second pass's line. ``second_look`` (the width search's) is asked with the best
-        line of the grey hypotheses; a pass it returns is this pass's result. ``beside`` > 0 (a
-        look for a tape at least that wide [px] beside a line found already) tries the
+        line of the grey hypotheses; a pass it returns is this pass's result. ``beside`` (a look
+        for a tape that wide beside a line found already, not on it) tries the
         grey (and tracked) hypotheses only.
         """
         cfg = self._config
@@ -1239,7 +1261,7 @@ class LineDetector:
         screened: list[tuple[float, int, _Front]] = []
         for hyp in in_turn:
             search.tried += 1
-            front = self._front(frame, hyp, intr)
+            front = self._front(frame, hyp, intr, beside)
             if isinstance(front, LineMeasurement):
                 search.consider(front)
             elif search.consider(front.back(search.runners_up)):
@@ -1251,7 +1273,7 @@ class LineDetector:
             if second is not None:
                 return second._replace(measurement=replace(
                     second.measurement, hypotheses=search.tried + second.measurement.hypotheses))
-        quick = beside > 0.0
+        quick = beside is not None
         if not quick and not search.done:
             for hyp in (h for h in hyps if h not in in_turn):
                 search.tried += 1
@@ -1537,8 +1559,8 @@ class LineDetector:
         front = self._front(frame, hyp, intr)
         return front if isinstance(front, LineMeasurement) else front.back(runners_up)
 
-    def _front(self, frame: _FrameImages, hyp: _Hypothesis,
-               intr: CameraIntrinsics) -> _Front | LineMeasurement:
+    def _front(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
+               beside: _Beside | None = None) -> _Front | LineMeasurement:
         """One hypothesis's cheap stages (contrast image, threshold, components), or why none."""
         cfg = self._config
         plan = self._plan
@@ -1588,13 +1610,19 @@ class LineDetector:
         return _Front(max((b for _, b in comps), default=0.0),
                       lambda runners_up: self._back(frame, hyp, intr, runners_up, comps, pts,
                                                     weights, detect, img, values, median, noise,
-                                                    min_area, diag))
+                                                    min_area, diag, beside))
 
     def _back(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
               runners_up: list, comps: list, pts: np.ndarray, weights: np.ndarray,
               detect: np.ndarray, img: np.ndarray, values: np.ndarray, median: float,
-              noise: float, min_area: float, diag: dict) -> _Found | LineMeasurement:
-        """One hypothesis's expensive stages: candidate lines, the choice refined and judged."""
+              noise: float, min_area: float, diag: dict,
+              beside: _Beside | None = None) -> _Found | LineMeasurement:
+        """
+        One hypothesis's expensive stages: candidate lines, the choice refined and judged.
+
+        ``beside``: candidates on that line (within half its own width and a processing pixel,
+        and _ON_LINE) are dropped.
+        """
         plan = self._plan
         scale = plan.scale
         half_band = 0.5 * plan.width_px + 1.0 * scale
@@ -1607,6 +1635,8 @@ class LineDetector:
             if untracked and bound < longest[0]:
                 continue
             for cand in self._fit_candidates(comp, half_band, scale, int(min_area)):
+                if beside is not None and _on_line(cand, beside, 0.25 * beside.width + scale):
+                    continue
                 if cand.support >= plan.min_length_px:
                     candidates.append(cand)
                     if cand.support > longest[0]:
