@@ -141,10 +141,17 @@ def test_a_seam_beside_a_tape_far_wider_than_expected_gives_way_to_the_tape(monk
         (u0, v0), (u1, v1) = sorted(result.endpoints_px, key=lambda p: p[1])
         at = [u0 + (v - v0) * (u1 - u0) / (v1 - v0) for v in (0.0, 479.0)]
         assert np.allclose(at, (419.2, 380.9), atol=1.5), at   # the tape's centreline
-        # a strong narrow tape stays the line beside a fainter wide band
-        kept = LineDetector(DetectorConfig()).process(_tape_and_seam(seed, 130, 60),
-                                                      PAPER_INTRINSICS)
+        # a strong narrow tape stays the line beside a fainter wide band, examined once: the
+        # rung skips its candidates
+        det = LineDetector(DetectorConfig())
+        examined: list = []
+        det.evidence_hook = lambda centre, direction, _: examined.append((centre, direction))
+        kept = det.process(_tape_and_seam(seed, 130, 60), PAPER_INTRINSICS)
         assert kept.found and kept.width_px < 10.0, kept.width_px
+        normal = np.array([-500.0, 60.0]) / math.hypot(500.0, 60.0)   # the narrow line's
+        on_it = [abs((c - (150.0, -10.0)) @ normal) < 3.0 and abs(d @ normal) < 0.05
+                 for c, d in examined]
+        assert sum(on_it) == 1, (len(examined), on_it)
     monkeypatch.setattr(line_detection, "_WIDER_TRIGGER", 0.0)
     seam = LineDetector(DetectorConfig()).process(img, PAPER_INTRINSICS)
     assert seam.found and seam.width_px < 10.0, seam.width_px
