@@ -122,7 +122,7 @@ def test_a_tape_far_wider_than_expected_is_found_from_the_wide_rung(monkeypatch)
 
 
 def _tape_and_seam(seed: int, tape_value: int, seam_value: int) -> np.ndarray:
-    """A 40 px tape (5x the 8 px expected) and a 6 px line beside it, on a plain floor."""
+    """Draw a 40 px tape (5x the 8 px expected) and a 6 px line beside it on a plain floor."""
     rng = np.random.default_rng(seed)
     img = np.clip(rng.normal(170.0, 4.0, (480, 640)), 0, 255).astype(np.uint8)
     cv2.line(img, (420, -10), (380, 490), tape_value, 40)
