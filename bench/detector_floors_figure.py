@@ -56,9 +56,10 @@ def _distorted(frame: Frame, points: np.ndarray) -> np.ndarray:
     return intr.normalized_to_pixels(n)
 
 
-def tile(frame: Frame, yaml_values: dict) -> np.ndarray:
-    """Draw the shipped detector's reading of one frame, resized to one tile."""
-    config = _config_from_yaml(ld, yaml_values, camera_height=frame.camera_height)
+def tile(frame: Frame, yaml_values: dict, camera_height: float | None = None) -> np.ndarray:
+    """Draw the shipped detector's reading of one frame (at its camera height), as one tile."""
+    height = frame.camera_height if camera_height is None else camera_height
+    config = _config_from_yaml(ld, yaml_values, camera_height=height)
     detector = ld.LineDetector(config)
     intr = intrinsics(frame)
     result = detector.process_image(frame.image.tobytes(), frame.width, frame.height,
