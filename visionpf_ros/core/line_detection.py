@@ -767,6 +767,14 @@ class _Pass(NamedTuple):
     track: tuple[float, float, _Hypothesis] | None = None
 
 
+def _undistorted_pixels(intr: CameraIntrinsics, uv: np.ndarray) -> np.ndarray:
+    """Map the (distorted) pixels ``uv`` (N x 2) into the undistorted image lines are fitted in."""
+    if not intr.has_distortion:
+        return uv
+    n = intr.pixels_to_normalized(uv)
+    return np.column_stack((n[:, 0] * intr.fx + intr.cx, n[:, 1] * intr.fy + intr.cy))
+
+
 def _on_line(cand: _Candidate, line: _Beside, distance: float) -> bool:
     """Whether the candidate runs along ``line``: within ``distance`` [px] and _ON_LINE."""
     normal = np.array([-line.direction[1], line.direction[0]])
@@ -945,11 +953,8 @@ class LineDetector:
             corners = base.roi_corners
         else:
             x0, y0, x1, y1 = roi
-            corners = np.array([[x0, y0], [x1 - 1, y0], [x0, y1 - 1], [x1 - 1, y1 - 1]], float)
-            if intrinsics.has_distortion:
-                n = intrinsics.pixels_to_normalized(corners)
-                corners = np.column_stack((n[:, 0] * intrinsics.fx + intrinsics.cx,
-                                           n[:, 1] * intrinsics.fy + intrinsics.cy))
+            corners = _undistorted_pixels(intrinsics, np.array(
+                [[x0, y0], [x1 - 1, y0], [x0, y1 - 1], [x1 - 1, y1 - 1]], float))
         return _Plan(key, width, scale, levels, kernel, min_length, roi, lut, ideal, corners)
 
     def _width_plan(self, width: float) -> _Plan:
@@ -1087,8 +1092,7 @@ class LineDetector:
         self._prev_rho, self._prev_theta, self._hyp, self._learned_width = before
         wide = self._width_plan(_WIDE_RUNG * self._plan.width_px)
         min_width = _WIDER * max(found.width_px, 1.0)
-        ends = intr.pixels_to_normalized(np.array(found.endpoints_px, float))
-        ends = ends * (intr.fx, intr.fy) + (intr.cx, intr.cy)
+        ends = _undistorted_pixels(intr, np.array(found.endpoints_px, float))
         along = ends[1] - ends[0]
         beside = _Beside(min_width, 0.5 * (ends[0] + ends[1]),
                          along / max(float(np.hypot(*along)), 1e-9))
