@@ -582,6 +582,7 @@ class _Beside:
     width: float                       # [px]
     centre: np.ndarray                 # the line's, undistorted full-res px
     direction: np.ndarray
+    colour: bool = False               # the chroma hypotheses too
 
 
 @dataclass(frozen=True)
@@ -1095,7 +1096,8 @@ class LineDetector:
         ends = _undistorted_pixels(intr, np.array(found.endpoints_px, float))
         along = ends[1] - ends[0]
         beside = _Beside(min_width, 0.5 * (ends[0] + ends[1]),
-                         along / max(float(np.hypot(*along)), 1e-9))
+                         along / max(float(np.hypot(*along)), 1e-9),
+                         found.confidence < _GOOD_ENOUGH)
         wider, rung = self._look(wide, wide, image, order, intr, pyramid, _WIDTH_MIN_CONFIDENCE,
                                  beside)
         hypotheses = found.hypotheses + (rung if wider is None else wider).hypotheses
@@ -1278,10 +1280,10 @@ class LineDetector:
                 return second._replace(measurement=replace(
                     second.measurement, hypotheses=search.tried + second.measurement.hypotheses))
         quick = beside is not None
-        if not quick and not search.done:
+        if not (quick and not beside.colour) and not search.done:
             for hyp in (h for h in hyps if h not in in_turn):
                 search.tried += 1
-                front = self._front(frame, hyp, intr)
+                front = self._front(frame, hyp, intr, beside)
                 if isinstance(front, LineMeasurement):
                     search.consider(front)
                 else:
