@@ -157,6 +157,36 @@ def test_a_seam_beside_a_tape_far_wider_than_expected_gives_way_to_the_tape(monk
     assert seam.found and seam.width_px < 10.0, seam.width_px
 
 
+@pytest.mark.parametrize("seed, index, colour", [(11, 284, False), (1, 45, True),
+                                                 (13, 166, True)])
+def test_a_low_cameras_tape_beside_floor_structure_is_found_without_the_height(
+        monkeypatch, seed, index, colour) -> None:
+    # benchmark frames of cameras at 0.28-0.34 m read with paper.yaml's 1 m: a mono8 tile floor
+    # (a 4 px grout line at 0.99 beside a 24 px tape), a light tape on vinyl (a 0.53 line), a
+    # yellow tape on tiles (a 3 px grout line at 0.89, the tape faint in the grey image)
+    bench = load_bench("bench_detector_floors")
+    frame = load_bench("floors").FloorFrames(seed).frame(index)
+    intr = CameraIntrinsics.from_camera_info(frame.width, frame.height, frame.k, frame.d)
+
+    def read():
+        det = LineDetector(DetectorConfig(camera_height=1.0))
+        m = det.process_image(frame.image.tobytes(), frame.width, frame.height, frame.step,
+                              frame.encoding, intr)
+        assert m.found, m.reason
+        ang, off = bench.errors(bench.features_to_line(m.rho, m.theta, frame), frame)
+        return ang <= bench.HIT_DEG and off <= bench.HIT_PX, m
+
+    hit, line = read()
+    assert hit and line.width_px > 2.0 * frame.tape_width_px / 3.0, line.width_px
+    if colour:      # the rung's grey hypotheses alone do not see it
+        monkeypatch.setattr(line_detection, "_WIDER_CHROMA_BELOW", 0.0)
+        assert not read()[0]
+        monkeypatch.undo()
+    monkeypatch.setattr(line_detection, "_WIDER_TRIGGER", 0.0)
+    hit, narrow = read()
+    assert not hit and narrow.width_px < 0.4 * frame.tape_width_px, narrow.width_px
+
+
 def test_the_right_width_needs_no_second_pass() -> None:
     pose = _poses()[0]
     result = LineDetector(DetectorConfig(forward_direction=0.3)).process(

@@ -117,6 +117,7 @@ _GRID_SHIFT = 7.0
 # that the flattening square hid: the rung is searched too, for a tape _WIDER x as wide
 _WIDER_TRIGGER = 0.9
 _WIDER = 2.0
+_WIDER_CHROMA_BELOW = _GOOD_ENOUGH   # ... with the chroma hypotheses after a line less sure
 _ON_LINE = math.radians(3.0)
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 # a piece of the fit's band beyond a gap of this many widths must be a stretch of the same tape
@@ -1084,10 +1085,12 @@ class LineDetector:
         At the expected width the flattening square (background_kernel_factor widths) removes a
         tape more than that many times wider: a camera far lower than camera_height sees its
         tape that wide, and a grout line or a plank's seam beside it as a line. The rung's look
-        (its grey hypotheses only, its second looks only at _WIDER x ``found``'s width or more)
-        wins if its line is that much wider, stands out more from its floor (contrast-to-noise)
-        and is as confident, or _GOOD_ENOUGH. It searches from the tracking state ``before`` the
-        frame; ``found``'s is restored if the rung's line does not win.
+        (its grey hypotheses, and its chroma ones if ``found`` is below _WIDER_CHROMA_BELOW: a
+        coloured tape with no line in the grey image; not ``found``'s own candidates; its second
+        looks only at _WIDER x ``found``'s width or more) wins if its line is that much wider,
+        stands out more from its floor (contrast-to-noise) and is as confident, or _GOOD_ENOUGH.
+        It searches from the tracking state ``before`` the frame; ``found``'s is restored if the
+        rung's line does not win.
         """
         narrow = self._tracking_state()
         self._prev_rho, self._prev_theta, self._hyp, self._learned_width = before
@@ -1097,7 +1100,7 @@ class LineDetector:
         along = ends[1] - ends[0]
         beside = _Beside(min_width, 0.5 * (ends[0] + ends[1]),
                          along / max(float(np.hypot(*along)), 1e-9),
-                         found.confidence < _GOOD_ENOUGH)
+                         found.confidence < _WIDER_CHROMA_BELOW)
         wider, rung = self._look(wide, wide, image, order, intr, pyramid, _WIDTH_MIN_CONFIDENCE,
                                  beside)
         hypotheses = found.hypotheses + (rung if wider is None else wider).hypotheses
@@ -1242,8 +1245,9 @@ class LineDetector:
         tracking state it leaves: nothing is committed here, since the width search may still
         reject a second pass's line. ``second_look`` (the width search's) is asked with the best
         line of the grey hypotheses; a pass it returns is this pass's result. ``beside`` (a look
-        for a tape that wide beside a line found already, not on it) tries the
-        grey (and tracked) hypotheses only.
+        for a tape that wide beside a line found already, not on it) tries the grey (and
+        tracked) hypotheses, and the chroma ones with ``beside.colour``, with neither runners-up
+        nor colour projection.
         """
         cfg = self._config
         plan = self._plan
