@@ -1075,6 +1075,7 @@ class LineDetector:
         return replace(first, hypotheses=hypotheses)
 
     def _tracking_state(self) -> tuple:
+        """Return what a look leaves for the next frame: the tracked line, hypothesis, width."""
         return self._prev_rho, self._prev_theta, self._hyp, self._learned_width
 
     def _wider_tape(self, found: LineMeasurement, before: tuple, image: np.ndarray, order: str,
@@ -1283,8 +1284,8 @@ class LineDetector:
             if second is not None:
                 return second._replace(measurement=replace(
                     second.measurement, hypotheses=search.tried + second.measurement.hypotheses))
-        quick = beside is not None
-        if not (quick and not beside.colour) and not search.done:
+        quick = beside is not None    # a look beside a line found: the hypotheses only
+        if (not quick or beside.colour) and not search.done:
             for hyp in (h for h in hyps if h not in in_turn):
                 search.tried += 1
                 front = self._front(frame, hyp, intr, beside)
