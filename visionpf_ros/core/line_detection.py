@@ -1056,8 +1056,9 @@ class LineDetector:
         primary = base if self._learned_width is None else self._width_plan(self._learned_width)
         pyramid: dict = {}  # the frame's reduced images, shared by all passes
         before = self._tracking_state()
+        new_line = self._prev_theta is None
         found, first = self._look(primary, base, image, order, intr, pyramid, 0.0)
-        if (found is not None and before[1] is None and primary is base and _WIDE_RUNG > 1.0
+        if (found is not None and new_line and primary is base and _WIDE_RUNG > 1.0
                 and self._config.tape_width_search
                 and found.width_px < _WIDER_TRIGGER * base.width_px):
             return self._wider_tape(found, before, image, order, intr, pyramid)
