@@ -65,6 +65,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import fields, replace
 from pathlib import Path
@@ -399,18 +400,36 @@ def otsu_hough(frame: Frame) -> Result:
 
 
 def previous_module(rev: str):
-    """visionpf_ros.core.line_detection as of git revision ``rev`` (relative imports kept)."""
-    src = subprocess.run(["git", "-C", str(ROOT), "show",
-                          f"{rev}:visionpf_ros/core/line_detection.py"],
-                         check=True, capture_output=True, text=True).stdout
+    """
+    visionpf_ros.core.line_detection as of git revision ``rev`` (relative imports kept).
+
+    A single module up to 4148f5c, a package after it (its files are written to a temporary
+    folder and imported from there).
+    """
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(ROOT), *args], check=True, capture_output=True,
+                              text=True).stdout
+
     name = "visionpf_ros.core._line_detection_previous"
-    spec = importlib.util.spec_from_loader(name, loader=None)
-    module = importlib.util.module_from_spec(spec)
-    module.__package__ = "visionpf_ros.core"
-    sys.modules[name] = module
-    exec(compile(src, f"{rev}:line_detection.py", "exec"), module.__dict__)
-    yaml_text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:config/paper.yaml"],
-                               check=True, capture_output=True, text=True).stdout
+    package = "visionpf_ros/core/line_detection/"
+    files = [f for f in git("ls-tree", "--name-only", rev, package).split() if f.endswith(".py")]
+    if files:
+        folder = Path(tempfile.mkdtemp(prefix="line_detection_previous_"))
+        for file in files:
+            (folder / Path(file).name).write_text(git("show", f"{rev}:{file}"), encoding="utf-8")
+        spec = importlib.util.spec_from_file_location(name, folder / "__init__.py",
+                                                      submodule_search_locations=[str(folder)])
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    else:
+        src = git("show", f"{rev}:visionpf_ros/core/line_detection.py")
+        spec = importlib.util.spec_from_loader(name, loader=None)
+        module = importlib.util.module_from_spec(spec)
+        module.__package__ = "visionpf_ros.core"
+        sys.modules[name] = module
+        exec(compile(src, f"{rev}:line_detection.py", "exec"), module.__dict__)
+    yaml_text = git("show", f"{rev}:config/paper.yaml")
     return module, yaml.safe_load(yaml_text)["line_detector"]["ros__parameters"]
 
 

@@ -55,12 +55,12 @@ def main() -> int:
     for seed, index in FRAMES:
         frame = next(f for f in generate(seed, index + 1, 1, opts.cache) if f.index == index)
         pair = []
-        for label, trigger in (("without the look", 0.0), ("with it", ld._WIDER_TRIGGER)):
-            saved, ld._WIDER_TRIGGER = ld._WIDER_TRIGGER, trigger
+        for label, trigger in (("without the look", 0.0), ("with it", ld.detector._WIDER_TRIGGER)):
+            saved, ld.detector._WIDER_TRIGGER = ld.detector._WIDER_TRIGGER, trigger
             try:
                 canvas = tile(frame, yaml_values, camera_height=height)
             finally:
-                ld._WIDER_TRIGGER = saved
+                ld.detector._WIDER_TRIGGER = saved
             cv2.putText(canvas, label, (4, 36), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255),
                         1, cv2.LINE_AA)
             pair.append(canvas)

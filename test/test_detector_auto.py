@@ -28,9 +28,8 @@ import pytest
 
 from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
                                pose_for_features, pose_with_features, render, true_features)
-from visionpf_ros.core import line_detection
 from visionpf_ros.core.camera import CameraIntrinsics
-from visionpf_ros.core.line_detection import DetectorConfig, LineDetector
+from visionpf_ros.core.line_detection import detector, DetectorConfig, evidence, LineDetector
 
 floors = load_bench("floors")     # numpy and cv2 only
 
@@ -173,9 +172,9 @@ def test_a_grout_line_in_the_colour_projection_is_no_tape(monkeypatch) -> None:
         return det, det.process_image(f.image.tobytes(), f.width, f.height, f.step, f.encoding,
                                       intr)
     assert not detect()[1].found
-    monkeypatch.setattr(line_detection, "_PROJECTION_MIN_WIDTH", 0.0)
+    monkeypatch.setattr(detector, "_PROJECTION_MIN_WIDTH", 0.0)
     # the grout grid's parallel lines reject it too: only the width rule is tested here
-    monkeypatch.setattr(LineDetector, "_has_parallel_twin", lambda self, *args: False)
+    monkeypatch.setattr(detector, "_has_parallel_twin", lambda *args: False)
     det, grout = detect()
     assert grout.found and grout.channel == "colour", grout.reason
     assert grout.width_px < 0.66 * det.config.tape_width_in_pixels(intr)
@@ -220,7 +219,7 @@ def test_a_family_of_parallel_lines_is_floor_structure_not_tape(monkeypatch) -> 
     tape_dir = (end_b - end_a) / np.linalg.norm(end_b - end_a)
     assert abs(tape_dir @ np.array([-s, c])) > math.cos(math.radians(1.0)), tape_dir
     # without the check the grout is a line: the check is what rejects it
-    monkeypatch.setattr(LineDetector, "_has_parallel_twin", lambda self, *args: False)
+    monkeypatch.setattr(detector, "_has_parallel_twin", lambda *args: False)
     assert LineDetector(DetectorConfig()).process(grout, PAPER_INTRINSICS).found
 
 
@@ -250,7 +249,7 @@ def test_a_line_crossed_by_a_family_of_its_like_is_a_grid_not_tape(monkeypatch) 
         assert result.found, result.reason
     assert _direction_error_deg(result, 10.0) < 0.1
     # without the check the grout line is reported
-    monkeypatch.setattr(line_detection, "_GRID_CROSSINGS", 99)
+    monkeypatch.setattr(evidence, "_GRID_CROSSINGS", 99)
     result = LineDetector(DetectorConfig()).process(grid, PAPER_INTRINSICS)
     assert result.found and _direction_error_deg(result, 10.0) < 0.1
 
@@ -325,7 +324,7 @@ def test_a_blob_far_along_a_short_tape_does_not_turn_its_line(monkeypatch) -> No
     assert _direction_error_deg(result, 20.0) < 0.05
     assert abs(result.rho * PX_PER_UNIT) < 0.2
     # with every piece of the band in the fit, the wedge turns the line
-    monkeypatch.setattr(LineDetector, "_same_tape", staticmethod(lambda *args: None))
+    monkeypatch.setattr(detector, "_same_tape", lambda *args: None)
     assert _direction_error_deg(LineDetector(config).process(img, PAPER_INTRINSICS), 20.0) > 0.2
 
 
@@ -366,7 +365,7 @@ def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) 
         return bench.errors(line, frame)[0]
 
     assert error_deg() < 0.5
-    monkeypatch.setattr(line_detection, "_EARLY_LOG_CNR", math.inf)
+    monkeypatch.setattr(detector, "_EARLY_LOG_CNR", math.inf)
     assert error_deg() < 0.5
     monkeypatch.setattr(LineDetector, "_longer_line", staticmethod(lambda *args: None))
     assert error_deg() > 20.0   # the crossing tape
@@ -399,13 +398,13 @@ def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> 
 
 def test_per_camera_work_is_done_at_camera_info_time(monkeypatch) -> None:
     calls = []
-    original = line_detection.undistortion_table
+    original = detector.undistortion_table
 
     def counting(*args, **kwargs):
         calls.append(args[0])
         return original(*args, **kwargs)
 
-    monkeypatch.setattr(line_detection, "undistortion_table", counting)
+    monkeypatch.setattr(detector, "undistortion_table", counting)
     intr = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5, (-0.02, 0.001, 0.0, 0.0, 0.0))
     pose = pose_for_features(0.8, 0.4)
     img = render(*pose, "default", intrinsics=intr)

@@ -29,9 +29,8 @@ import pytest
 
 from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
                                pose_for_features, render, true_features)
-from visionpf_ros.core import line_detection
 from visionpf_ros.core.camera import CameraIntrinsics
-from visionpf_ros.core.line_detection import DetectorConfig, LineDetector
+from visionpf_ros.core.line_detection import detector, DetectorConfig, LineDetector
 
 # the paper camera (f = 160 px) 1 m above a 0.05 m tape: 8 px; these heights expect 20 and 3.2 px
 TOO_LOW = 0.4     # the tape is 2.5x narrower than expected
@@ -92,7 +91,7 @@ def test_a_convincing_line_off_the_width_ends_the_first_search_at_once(monkeypat
         # narrower than expected then has the rung's two grey hypotheses look for a wider tape
         first = 3 if height == TOO_HIGH else 5
         assert counts.count(first) >= 3, (height, counts)
-        monkeypatch.setattr(line_detection, "_EARLY_LOG_CNR", math.inf)
+        monkeypatch.setattr(detector, "_EARLY_LOG_CNR", math.inf)
         late = [read(height, pose)[0] for pose in _poses()]
         monkeypatch.undo()
         assert all(r.found and r.hypotheses >= 7 for r in late), [r.hypotheses for r in late]
@@ -116,7 +115,7 @@ def test_a_tape_far_wider_than_expected_is_found_from_the_wide_rung(monkeypatch)
         assert nxt.found and nxt.hypotheses < result.hypotheses, (nxt.hypotheses, nxt.reason)
         assert (nxt.rho, nxt.theta) == pytest.approx((result.rho, result.theta), abs=1e-6)
     # without the rung the expected width decides: no line
-    monkeypatch.setattr(line_detection, "_WIDE_RUNG", 1.0)
+    monkeypatch.setattr(detector, "_WIDE_RUNG", 1.0)
     assert not LineDetector(DetectorConfig(forward_direction=theta)).process(
         img, PAPER_INTRINSICS).found
 
@@ -152,7 +151,7 @@ def test_a_seam_beside_a_tape_far_wider_than_expected_gives_way_to_the_tape(monk
         on_it = [abs((c - (150.0, -10.0)) @ normal) < 3.0 and abs(d @ normal) < 0.05
                  for c, d in examined]
         assert sum(on_it) == 1, (len(examined), on_it)
-    monkeypatch.setattr(line_detection, "_WIDER_TRIGGER", 0.0)
+    monkeypatch.setattr(detector, "_WIDER_TRIGGER", 0.0)
     seam = LineDetector(DetectorConfig()).process(img, PAPER_INTRINSICS)
     assert seam.found and seam.width_px < 10.0, seam.width_px
 
@@ -179,10 +178,10 @@ def test_a_low_cameras_tape_beside_floor_structure_is_found_without_the_height(
     hit, line = read()
     assert hit and line.width_px > 2.0 * frame.tape_width_px / 3.0, line.width_px
     if colour:      # the rung's grey hypotheses alone do not see it
-        monkeypatch.setattr(line_detection, "_WIDER_CHROMA_BELOW", 0.0)
+        monkeypatch.setattr(detector, "_WIDER_CHROMA_BELOW", 0.0)
         assert not read()[0]
         monkeypatch.undo()
-    monkeypatch.setattr(line_detection, "_WIDER_TRIGGER", 0.0)
+    monkeypatch.setattr(detector, "_WIDER_TRIGGER", 0.0)
     hit, narrow = read()
     assert not hit and narrow.width_px < 0.4 * frame.tape_width_px, narrow.width_px
 
@@ -277,7 +276,7 @@ def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> N
 
 @pytest.mark.parametrize("rung, indices", [
     (1.0, (39, 99, 154, 177, 181)),
-    (line_detection._WIDE_RUNG, (75, 99, 181, 236, 282)),
+    (detector._WIDE_RUNG, (75, 99, 181, 236, 282)),
 ])
 def test_a_line_the_width_search_rejects_leaves_no_tracking_behind(
         monkeypatch, rung, indices) -> None:
@@ -285,7 +284,7 @@ def test_a_line_the_width_search_rejects_leaves_no_tracking_behind(
     # pass (during the first or after it) finds a line that the width search then rejects (not
     # confirmed, or not convincing); without the wide rung, then with it (39, 154 and 177 are
     # found there)
-    monkeypatch.setattr(line_detection, "_WIDE_RUNG", rung)
+    monkeypatch.setattr(detector, "_WIDE_RUNG", rung)
     floors = load_bench("floors")
     gen = floors.FloorFrames(7)
     rejected = [gen.frame(i) for i in indices]
