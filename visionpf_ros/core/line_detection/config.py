@@ -87,38 +87,33 @@ class DetectorConfig:
             value = getattr(self, name)
             check(isinstance(value, (int, float)) and math.isfinite(value),
                   f"{name} must be finite, got {value!r}")
-        check(0.001 <= self.tape_width_m <= 1.0,
-              f"tape_width_m must be in [0.001, 1], got {self.tape_width_m}")
-        check(0.01 <= self.camera_height <= 100.0,
-              f"camera_height must be in [0.01, 100], got {self.camera_height}")
+
+        def in_range(name: str, lo: float, hi: float) -> None:
+            value = getattr(self, name)
+            check(lo <= value <= hi, f"{name} must be in [{lo:g}, {hi:g}], got {value}")
+
+        in_range("tape_width_m", 0.001, 1.0)
+        in_range("camera_height", 0.01, 100.0)
         check(self.tape_width_px == 0.0 or 1.0 <= self.tape_width_px <= 200.0,
               "tape_width_px must be 0 (from tape_width_m) or in [1, 200], "
               f"got {self.tape_width_px}")
         check(-1 <= self.downsample <= 3,
               f"downsample must be -1 (auto) or in [0, 3], got {self.downsample}")
-        check(0.0 <= self.smoothing_sigma <= 10.0,
-              f"smoothing_sigma must be in [0, 10], got {self.smoothing_sigma}")
-        check(1.5 <= self.background_kernel_factor <= 20.0,
-              "background_kernel_factor must be in [1.5, 20], "
-              f"got {self.background_kernel_factor}")
-        check(0.0 <= self.threshold <= 255.0,
-              f"threshold must be in [0, 255], got {self.threshold}")
-        check(0.0 <= self.noise_factor <= 20.0,
-              f"noise_factor must be in [0, 20], got {self.noise_factor}")
-        check(0.0 <= self.min_contrast <= 255.0,
-              f"min_contrast must be in [0, 255], got {self.min_contrast}")
+        in_range("smoothing_sigma", 0.0, 10.0)
+        in_range("background_kernel_factor", 1.5, 20.0)
+        in_range("threshold", 0.0, 255.0)
+        in_range("noise_factor", 0.0, 20.0)
+        in_range("min_contrast", 0.0, 255.0)
         check(self.min_length_px == 0.0 or 2.0 <= self.min_length_px <= 10000.0,
               "min_length_px must be 0 (5 tape widths) or in [2, 10000], "
               f"got {self.min_length_px}")
-        check(0.0 <= self.min_confidence <= 1.0,
-              f"min_confidence must be in [0, 1], got {self.min_confidence}")
+        in_range("min_confidence", 0.0, 1.0)
         check(self.continuity_timeout >= 0.0,
               f"continuity_timeout must be >= 0, got {self.continuity_timeout}")
         check(0.0 < self.max_jump_theta <= math.pi,
               f"max_jump_theta must be in (0, pi], got {self.max_jump_theta}")
         check(self.max_jump_rho > 0.0, f"max_jump_rho must be > 0, got {self.max_jump_rho}")
-        check(1 <= self.max_candidates <= 64,
-              f"max_candidates must be in [1, 64], got {self.max_candidates}")
+        in_range("max_candidates", 1, 64)
         check(len(self.roi) == 4 and all(int(v) == v and v >= 0 for v in self.roi),
               f"roi must be 4 non-negative integers (x, y, width, height), got {self.roi!r}")
 
