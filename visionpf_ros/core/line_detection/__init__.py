@@ -36,8 +36,11 @@ Pipeline (docs/line_detector.md explains the choices):
    ``features_from_points``; the (rho, theta) ~ (-rho, theta + pi) ambiguity is resolved with
    the direction of travel: closest to the previous theta, or on the first frame within
    +-90 deg of ``forward_direction``;
-7. confidence in [0, 1] = coverage of the visible chord by tape pixels x contrast-to-noise term;
-   below ``min_confidence`` (or support shorter than ``min_length``) -> no line.
+7. confidence in [0, 1]: a logistic model (fitted on the benchmark's development seed) of the
+   cross-sections' evidence (both edges, the expected width, contrast to noise, a straight
+   centre), the line's length and its coverage of the visible chord; below ``min_confidence``
+   (or support shorter than ``min_length``) -> no line. A new line beside a parallel twin of
+   its width and contrast, or crossed by a grid of them, is floor structure: no line.
 
 No rclpy here: the node converts messages and calls :class:`LineDetector`.
 
