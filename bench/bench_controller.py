@@ -82,9 +82,9 @@ def bench_step(n: int) -> None:
     from geometry_msgs.msg import PointStamped
     from nav_msgs.msg import Odometry
 
-    from visionpf_ros.core.controller import PathFollowingController
-    from visionpf_ros.core.laws import Reference
-    from visionpf_ros.core.predictor import FeaturePredictor
+    from visionpf_ros.core.control.controller import PathFollowingController
+    from visionpf_ros.core.control.laws import Reference
+    from visionpf_ros.core.control.predictor import FeaturePredictor
     from visionpf_ros.nodes.controller import ControllerNode
 
     ctx = Context()

@@ -17,8 +17,8 @@ Curvature from rendered arcs: accuracy against the truth and time per frame.
 
 Renders arcs of radius 0.5-5 m (the paper's camera: 640 x 480, f = 160 px, h = 1 m, floor
 texture and sensor noise of the simulator's defaults, and a noisier set) from poses up to
-0.15 m off the tape and 0.3 rad off its heading, runs ``core.curvature.CurveEstimator`` on each
-frame and reports, per radius, the median and 90th percentile of |kappa - kappa_true| /
+0.15 m off the tape and 0.3 rad off its heading, runs ``core.vision.curvature.CurveEstimator`` on
+each frame and reports, per radius, the median and 90th percentile of |kappa - kappa_true| /
 |kappa_true|, the rho and theta errors and the time per frame. Target (issue 10): median
 relative curvature error <= 5 %.
 
@@ -37,10 +37,10 @@ import numpy as np
 sys.path.insert(0, str(FilePath(__file__).resolve().parents[1]))
 
 from sim_node.render import FloorAppearance, FloorRenderer  # noqa: E402
-from visionpf_ros.core.camera import (CameraIntrinsics, CameraMount, GroundLine,  # noqa: E402
-                                      wrap_angle)
-from visionpf_ros.core.curvature import CurveEstimator  # noqa: E402
-from visionpf_ros.core.path import Path  # noqa: E402
+from visionpf_ros.core.geometry.camera import (  # noqa: E402
+    CameraIntrinsics, CameraMount, GroundLine, wrap_angle)
+from visionpf_ros.core.vision.curvature import CurveEstimator  # noqa: E402
+from visionpf_ros.core.geometry.path import Path  # noqa: E402
 
 CAMERA = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 RADII = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0)

@@ -79,7 +79,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from bench.floors import DEV_SEED, FINAL_SEED, NARROW, FloorFrames, Frame  # noqa: E402
-from visionpf_ros.core.camera import CameraIntrinsics  # noqa: E402
+from visionpf_ros.core.geometry.camera import CameraIntrinsics  # noqa: E402
 from visionpf_ros.core import line_detection as ld  # noqa: E402
 
 HIT_DEG, HIT_PX = 1.0, 3.0
@@ -401,7 +401,7 @@ def otsu_hough(frame: Frame) -> Result:
 
 def previous_module(rev: str):
     """
-    visionpf_ros.core.line_detection as of git revision ``rev`` (relative imports kept).
+    visionpf_ros.core.vision.line_detection as of git revision ``rev`` (relative imports kept).
 
     A single module up to 4148f5c, a package after it (its files are written to a temporary
     folder and imported from there).
@@ -411,7 +411,7 @@ def previous_module(rev: str):
                               text=True).stdout
 
     name = "visionpf_ros.core._line_detection_previous"
-    package = "visionpf_ros/core/line_detection/"
+    package = "visionpf_ros/core/vision/line_detection/"
     files = [f for f in git("ls-tree", "--name-only", rev, package).split() if f.endswith(".py")]
     if files:
         folder = Path(tempfile.mkdtemp(prefix="line_detection_previous_"))
@@ -423,7 +423,7 @@ def previous_module(rev: str):
         sys.modules[name] = module
         spec.loader.exec_module(module)
     else:
-        src = git("show", f"{rev}:visionpf_ros/core/line_detection.py")
+        src = git("show", f"{rev}:visionpf_ros/core/vision/line_detection.py")
         spec = importlib.util.spec_from_loader(name, loader=None)
         module = importlib.util.module_from_spec(spec)
         module.__package__ = "visionpf_ros.core"

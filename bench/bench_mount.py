@@ -23,7 +23,7 @@ Frames of known pose rendered by sim_node's FloorRenderer for the TurtleBot-clas
 config/tilted.yaml (h = 0.15 m, 0.1 m ahead of the axle, pitched 40 deg down, 640x480,
 62 deg HFOV), the line crossing the floor searched (X from the nearest visible floor to
 ``--lookahead`` ahead of base_link) at random offsets and angles. Per method of
-visionpf_ros.core.ground_detection (``rectify``: cv2.warpPerspective to a bird's-eye image,
+visionpf_ros.core.vision.ground_detection (``rectify``: cv2.warpPerspective to a bird's-eye image,
 ``points``: fit in the image, map the end points): detection rate, median / p90 of the
 centreline's distance error over the searched floor [mm] (the larger of the two ends) and
 of its angle error [deg], median time per frame [ms]. Target (issue 11): median <= 2 mm and
@@ -47,11 +47,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from sim_node.render import FloorAppearance, FloorRenderer  # noqa: E402
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine  # noqa: E402
-from visionpf_ros.core.ground_detection import (GROUND_METHODS, GroundDetectorConfig,  # noqa: E402
-                                                GroundLineDetector)
-from visionpf_ros.core.line_detection import DetectorConfig  # noqa: E402
-from visionpf_ros.core.mount import CameraExtrinsics, GroundProjection, VirtualCamera  # noqa: E402
+from visionpf_ros.core.geometry.camera import (  # noqa: E402
+    CameraIntrinsics, CameraMount, GroundLine)
+from visionpf_ros.core.vision.ground_detection import (  # noqa: E402
+    GROUND_METHODS, GroundDetectorConfig, GroundLineDetector)
+from visionpf_ros.core.vision.line_detection import DetectorConfig  # noqa: E402
+from visionpf_ros.core.geometry.mount import (  # noqa: E402
+    CameraExtrinsics, GroundProjection, VirtualCamera)
 
 INTR = CameraIntrinsics.from_fov(640, 480, math.radians(62.0))
 MOUNT = CameraExtrinsics(0.1, 0.0, 0.15, 0.0, math.radians(40.0), 0.0)

@@ -65,7 +65,7 @@ def bench_physics(sim_seconds: float) -> float:
 
 def bench_render(frames: int, encoding: str = "mono8") -> tuple[float, float]:
     from sim_node.render import FloorAppearance, FloorRenderer
-    from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine
+    from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine
 
     renderer = FloorRenderer(CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5),
                              CameraMount(), GroundLine.from_slope_intercept(1.0, 0.0, 1),

@@ -27,8 +27,9 @@ blur, signal-dependent noise and JPEG, delivered as mono8, bgr8 or rgb8.
 
 Ground truth: the tape's centre line (a straight floor line, hence a straight line in the
 undistorted image) as two undistorted pixel points and as the features (rho, theta) of
-``visionpf_ros.core.camera`` for the ideal (undistorted) intrinsics, direction of travel towards
-the top of the image. No rclpy, no simulator code: geometry written from the camera model.
+``visionpf_ros.core.geometry.camera`` for the ideal (undistorted) intrinsics, direction of
+travel towards the top of the image. No rclpy, no simulator code: geometry written from the
+camera model.
 
     from bench.floors import FloorFrames
     for frame in FloorFrames(seed=1).frames(300): ...
@@ -718,7 +719,7 @@ def truth_features(frame: Frame) -> tuple[float, float] | None:
     """Ground-truth (rho, theta) of the ideal camera; None for a frame without tape."""
     if frame.truth_px is None:
         return None
-    from visionpf_ros.core.camera import CameraIntrinsics, features_from_points
+    from visionpf_ros.core.geometry.camera import CameraIntrinsics, features_from_points
 
     k = frame.k
     ideal = CameraIntrinsics(frame.width, frame.height, k[0], k[4], k[2], k[5])

@@ -38,12 +38,12 @@ import math
 import time
 from typing import Any, Callable, Mapping
 
-from visionpf_ros.core.camera import CameraIntrinsics, validate_camera_info
-from visionpf_ros.core.controller import ESTIMATE_NAMES
-from visionpf_ros.core.feature_pipeline import NODE_PARAMETERS as DETECTOR_PARAMETERS
-from visionpf_ros.core.feature_pipeline import FeaturePipeline, PipelineConfig, grey_of
-from visionpf_ros.core.supervisor import PARAMETERS as SUPERVISOR_PARAMETERS
-from visionpf_ros.core.supervisor import ControllerSupervisor
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, validate_camera_info
+from visionpf_ros.core.control.controller import ESTIMATE_NAMES
+from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS as DETECTOR_PARAMETERS
+from visionpf_ros.core.vision.feature_pipeline import FeaturePipeline, PipelineConfig, grey_of
+from visionpf_ros.core.control.supervisor import PARAMETERS as SUPERVISOR_PARAMETERS
+from visionpf_ros.core.control.supervisor import ControllerSupervisor
 from visionpf_ros.sweep.trace import RunTrace
 
 from .config import PARAMETERS as SIM_PARAMETERS

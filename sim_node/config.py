@@ -28,11 +28,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional
 
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine
-from visionpf_ros.core.mount import CameraExtrinsics, GroundProjection, VirtualCamera
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine
+from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection, VirtualCamera
 from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec
-from visionpf_ros.core.path import PATH_DEFAULTS, PATH_TYPES, Path, path_from_parameters
-from visionpf_ros.core.robot import RobotParams
+from visionpf_ros.core.geometry.path import PATH_DEFAULTS, PATH_TYPES, Path, path_from_parameters
+from visionpf_ros.core.control.robot import RobotParams
 
 from .physics import PhysicsParams
 from .render import ENCODINGS, FloorAppearance

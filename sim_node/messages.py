@@ -29,7 +29,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CameraInfo, Image
 
-from visionpf_ros.core.camera import CameraIntrinsics
+from visionpf_ros.core.geometry.camera import CameraIntrinsics
 
 from .config import NS_PER_S
 from .odometry import OdometrySample

@@ -37,7 +37,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray
 
 from visionpf_ros import topics
-from visionpf_ros.core.health import Status, simulator_status
+from visionpf_ros.core.monitoring.health import Status, simulator_status
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import SignalStop, make_executor, run_node, spin_until

@@ -17,8 +17,8 @@ Wheel odometry as wheel encoders would give it (no rclpy).
 
 Each wheel's angular speed gets seeded Gaussian noise (std ``wheel_speed_noise`` [rad/s],
 independent per wheel), the twist follows from the wheel kinematics
-(``visionpf_ros.core.robot.twist_from_wheel_speeds``) and the pose is dead reckoning of
-that twist, held over each odometry interval (``core.robot.unicycle_step``, the exact arc
+(``visionpf_ros.core.control.robot.twist_from_wheel_speeds``) and the pose is dead reckoning of
+that twist, held over each odometry interval (``core.control.robot.unicycle_step``, the exact arc
 of a constant twist), in frame ``odom`` whose origin is the start pose. The twist variance
 is the noise's, carried through the same kinematics.
 """
@@ -29,7 +29,7 @@ from typing import Optional
 
 import numpy as np
 
-from visionpf_ros.core.robot import RobotParams, twist_from_wheel_speeds, unicycle_step
+from visionpf_ros.core.control.robot import RobotParams, twist_from_wheel_speeds, unicycle_step
 from visionpf_ros.core.validation import require_non_negative
 
 NS_PER_S = 1_000_000_000

@@ -17,7 +17,7 @@ Top-down pymunk physics of the paper's differential-drive robot (no rclpy).
 
 The robot is one rigid body of mass ``m`` and yaw inertia ``I`` in a pymunk space without
 gravity. Each wheel pushes along the body x axis with its traction force at body
-``y = +l`` (left) and ``y = -l`` (right) (``visionpf_ros.core.robot.wheel_forces``; their
+``y = +l`` (left) and ``y = -l`` (right) (``visionpf_ros.core.control.robot.wheel_forces``; their
 resultant F, Gamma is ``force_moment_from_torques``, eq. 5-6). pymunk sums the two forces
 at their points itself.
 
@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 
-from visionpf_ros.core.robot import RobotParams, wheel_forces, wheel_speeds_from_twist
+from visionpf_ros.core.control.robot import RobotParams, wheel_forces, wheel_speeds_from_twist
 from visionpf_ros.core.validation import require_finite, require_non_negative, require_positive
 
 

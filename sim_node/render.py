@@ -15,12 +15,12 @@
 """
 Rendering of the floor seen by the robot's pin-hole camera (no rclpy).
 
-The paper's downward camera below; any other rigid mount (``visionpf_ros.core.mount``) is
+The paper's downward camera below; any other rigid mount (``visionpf_ros.core.geometry.mount``) is
 rendered the same way from per-pixel floor points in base_link (the rays meet the floor
 through the mount's rotation; above the horizon a constant sky colour).
 
 Geometry (the pixel rays are written here from K and the plumb_bob model, independently of
-``visionpf_ros.core.camera``'s pixel functions, so that comparing the two is a check):
+``visionpf_ros.core.geometry.camera``'s pixel functions, so that comparing the two is a check):
 
 * Pixel (u, v) -> normalised optical coordinates (x_n, y_n) with K^-1 (and the inverse
   plumb_bob distortion). The ray (x_n, y_n, 1) in the REP-103 optical frame (x right in the
@@ -45,10 +45,10 @@ from typing import Any, Callable, Hashable
 import cv2
 import numpy as np
 
-from visionpf_ros.core.camera import (CameraIntrinsics, CameraMount, GroundLine,
-                                      optical_to_image_plane)
-from visionpf_ros.core.path import Path
-from visionpf_ros.core.mount import CameraExtrinsics, GroundProjection
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
+                                               optical_to_image_plane)
+from visionpf_ros.core.geometry.path import Path
+from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection
 from visionpf_ros.core.validation import require_finite, require_non_negative, require_positive
 
 ENCODINGS = ("mono8", "bgr8", "rgb8")
@@ -253,8 +253,8 @@ class FloorRenderer:
 
     ``render(x, y, yaw)`` returns an H x W uint8 (mono8) or H x W x 3 uint8 (bgr8 / rgb8)
     array. With ``extrinsics`` of a camera that is not the paper's downward one (any rigid
-    mount, ``visionpf_ros.core.mount``), the perspective view: floor up to the horizon, the
-    constant ``sky_color_rgb`` above it; ``mount`` is then unused.
+    mount, ``visionpf_ros.core.geometry.mount``), the perspective view: floor up to the horizon,
+    the constant ``sky_color_rgb`` above it; ``mount`` is then unused.
     """
 
     TEXTURE_SIZE = 2048  # texels per side of the periodic floor texture

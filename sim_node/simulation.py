@@ -29,7 +29,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from visionpf_ros.core.camera import line_features, wrap_angle
+from visionpf_ros.core.geometry.camera import line_features, wrap_angle
 
 from .config import SimConfig
 from .odometry import OdometrySample, WheelOdometry

@@ -38,9 +38,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from visionpf_ros.core.camera import CameraMount, GroundLine, line_features
-from visionpf_ros.core.plant import ReferencePlant
-from visionpf_ros.core.robot import RobotParams
+from visionpf_ros.core.geometry.camera import CameraMount, GroundLine, line_features
+from visionpf_ros.core.control.plant import ReferencePlant
+from visionpf_ros.core.control.robot import RobotParams
 
 PAPER_LINE = GroundLine.from_slope_intercept(1.0, 0.0)
 TICK_NS = 10_000_000  # T_control

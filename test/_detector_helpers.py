@@ -17,7 +17,7 @@ Test images of known pose for the line detector, from the simulator's renderer.
 
 ``sim_node.render.FloorRenderer`` draws one tape; scenes with two tapes are composited from two
 renders (darkest pixel wins for dark tape), occluders are floor-coloured discs drawn on top.
-True features come from ``visionpf_ros.core.camera.line_features``.
+True features come from ``visionpf_ros.core.geometry.camera.line_features``.
 """
 from __future__ import annotations
 
@@ -33,7 +33,8 @@ import cv2
 import numpy as np
 
 from sim_node.render import FloorAppearance, FloorRenderer
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine, line_features
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
+                                               line_features)
 
 BENCH = Path(__file__).resolve().parent.parent / "bench"
 

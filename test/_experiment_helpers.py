@@ -37,7 +37,7 @@ def write_synthetic_bag(bag_dir: Path, case: str, duration: float = 4.0, settle_
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from visionpf_ros.core.controller import STATE_FIELDS
+    from visionpf_ros.core.control.controller import STATE_FIELDS
     from visionpf_ros.recording import BagWriter, default_run_metadata
 
     meta = default_run_metadata(parameters_yaml="controller: {}\n", seed=7,

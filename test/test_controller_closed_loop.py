@@ -40,7 +40,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from conftest import make_executor
-from visionpf_ros.core.controller import ESTIMATE_NAMES
+from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / "config" / "paper.yaml"

@@ -28,8 +28,8 @@ from rclpy.parameter import Parameter
 
 from _controller_helpers import TICK_NS, Driver, controller_rig, settle, tick, wait_for
 from visionpf_ros.bringup.params import load_parameter_file, node_parameters
-from visionpf_ros.core.controller import STATE_FIELDS
-from visionpf_ros.core.supervisor import PARAMETERS, STATE_NAMES
+from visionpf_ros.core.control.controller import STATE_FIELDS
+from visionpf_ros.core.control.supervisor import PARAMETERS, STATE_NAMES
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
 S = 1_000_000_000  # ns per s

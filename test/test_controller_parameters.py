@@ -27,7 +27,7 @@ from typing import Any, Mapping
 import pytest
 
 from visionpf_ros.bringup.params import load_parameter_file, node_parameters, read_yaml
-from visionpf_ros.core.supervisor import PARAMETERS
+from visionpf_ros.core.control.supervisor import PARAMETERS
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / "config" / "paper.yaml"

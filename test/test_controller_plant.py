@@ -25,7 +25,7 @@ import pytest
 
 from _controller_helpers import Driver, PlantLoop, connect, sim_params
 from conftest import make_executor
-from visionpf_ros.core.camera import CameraMount
+from visionpf_ros.core.geometry.camera import CameraMount
 from visionpf_ros.nodes.controller import ControllerNode
 
 OFF_50 = dict(mass=5.0, inertia=0.5, gamma=0.5)  # every estimate 50 % off the truth

@@ -12,14 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Speed profile of the controller (visionpf_ros.core.reference)."""
+"""Speed profile of the controller (visionpf_ros.core.control.reference)."""
 from __future__ import annotations
 
 import math
 
 import pytest
 
-from visionpf_ros.core.reference import ProfileKind, SpeedProfile
+from visionpf_ros.core.control.reference import ProfileKind, SpeedProfile
 
 
 def test_constant_profile_is_constant_with_zero_derivative() -> None:

@@ -18,8 +18,9 @@ import math
 import numpy as np
 import pytest
 
-from visionpf_ros.core.camera import (CameraIntrinsics, CameraMount, GroundLine,
-                                      features_from_points, ground_to_image_plane, line_features)
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
+                                               features_from_points, ground_to_image_plane,
+                                               line_features)
 
 PAPER = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 

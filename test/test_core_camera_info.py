@@ -23,8 +23,8 @@ import math
 
 import pytest
 
-from visionpf_ros.core.camera import (SUPPORTED_DISTORTION_MODELS, CameraIntrinsics,
-                                      validate_camera_info)
+from visionpf_ros.core.geometry.camera import (SUPPORTED_DISTORTION_MODELS, CameraIntrinsics,
+                                               validate_camera_info)
 
 K = (160.0, 0.0, 319.5, 0.0, 160.0, 239.5, 0.0, 0.0, 1.0)
 D5 = (-0.02, 0.001, 0.0, 0.0, 0.0)

@@ -20,11 +20,11 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from visionpf_ros.core.approach import ApproachAngle
-from visionpf_ros.core.controller import (STATE_FIELDS, ControllerConfig, Mode,
-                                          PathFollowingController, zero_output_state)
-from visionpf_ros.core.laws import Estimates, Gains, Measurement, Reference
-from visionpf_ros.core.robot import RobotParams
+from visionpf_ros.core.control.approach import ApproachAngle
+from visionpf_ros.core.control.controller import (STATE_FIELDS, ControllerConfig, Mode,
+                                                  PathFollowingController, zero_output_state)
+from visionpf_ros.core.control.laws import Estimates, Gains, Measurement, Reference
+from visionpf_ros.core.control.robot import RobotParams
 
 REF = Reference(0.5)
 

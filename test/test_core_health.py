@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""visionpf_ros.core.health without DDS: trackers, the status builder and each node's decisions."""
+"""The node-health core without DDS: trackers, the status builder and each node's decisions."""
 from __future__ import annotations
 
 import math
@@ -20,9 +20,9 @@ import math
 import pytest
 
 from visionpf_ros.core import health
-from visionpf_ros.core.health import (ERROR, OK, WARN, Accumulator, RateTracker, StatusBuilder,
-                                      controller_status, detector_status, key_values,
-                                      recorder_status, simulator_status)
+from visionpf_ros.core.monitoring.health import (ERROR, OK, WARN, Accumulator, RateTracker,
+                                                 StatusBuilder, controller_status, detector_status,
+                                                 key_values, recorder_status, simulator_status)
 
 
 def test_rate_tracker_rate_and_jitter_over_windows():

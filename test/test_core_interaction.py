@@ -22,9 +22,10 @@ import math
 import numpy as np
 import pytest
 
-from visionpf_ros.core.camera import CameraMount, GroundLine, line_features, wrap_angle
-from visionpf_ros.core.interaction import feature_rates, rho_acceleration, to_virtual_centred
-from visionpf_ros.core.robot import unicycle_step
+from visionpf_ros.core.geometry.camera import CameraMount, GroundLine, line_features, wrap_angle
+from visionpf_ros.core.control.interaction import (feature_rates, rho_acceleration,
+                                                   to_virtual_centred)
+from visionpf_ros.core.control.robot import unicycle_step
 
 RNG = np.random.default_rng(20031)
 

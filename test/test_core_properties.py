@@ -25,16 +25,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from visionpf_ros.core.approach import ApproachAngle
-from visionpf_ros.core.camera import CameraMount, GroundLine, line_features, wrap_angle
-from visionpf_ros.core.interaction import feature_rates
-from visionpf_ros.core.plant import ReferencePlant
-from visionpf_ros.core.predictor import FeaturePredictor, propagate
-from visionpf_ros.core.robot import (RobotParams, accelerations_from_commands,
-                                     commands_from_accelerations, commands_from_force_moment,
-                                     commands_from_torques, force_moment_from_torques,
-                                     saturate_torques, torques_from_commands,
-                                     torques_from_force_moment, unicycle_step)
+from visionpf_ros.core.control.approach import ApproachAngle
+from visionpf_ros.core.geometry.camera import CameraMount, GroundLine, line_features, wrap_angle
+from visionpf_ros.core.control.interaction import feature_rates
+from visionpf_ros.core.control.plant import ReferencePlant
+from visionpf_ros.core.control.predictor import FeaturePredictor, propagate
+from visionpf_ros.core.control.robot import (RobotParams, accelerations_from_commands,
+                                             commands_from_accelerations,
+                                             commands_from_force_moment, commands_from_torques,
+                                             force_moment_from_torques, saturate_torques,
+                                             torques_from_commands, torques_from_force_moment,
+                                             unicycle_step)
 
 torque = st.floats(-100, 100, allow_nan=False)
 positive = st.floats(0.05, 50, allow_nan=False)

@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-visionpf_ros.core.scene against ground truth, without DDS.
+visionpf_ros.core.viz.scene against ground truth, without DDS.
 
 The projection of features back to the floor inverts camera.line_features, segments, footprint,
 approach arrow, trace, history.
@@ -27,13 +27,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from visionpf_ros.core.approach import ApproachAngle
-from visionpf_ros.core.camera import CameraMount, GroundLine, line_features, wrap_angle
-from visionpf_ros.core.scene import (APPROACH, DESIRED_PATH, DETECTED_LINE, FOOTPRINT,
-                                     NAMESPACES, PREDICTED_LINE, TRACE, VISUALIZER_PARAMETERS,
-                                     Pose2D, PoseHistory, SceneInput, Trace, VisualizerConfig,
-                                     approach_arrow, footprint, line_from_features, scene_shapes,
-                                     segment, yaw_from_quaternion)
+from visionpf_ros.core.control.approach import ApproachAngle
+from visionpf_ros.core.geometry.camera import CameraMount, GroundLine, line_features, wrap_angle
+from visionpf_ros.core.viz.scene import (APPROACH, DESIRED_PATH, DETECTED_LINE, FOOTPRINT,
+                                         NAMESPACES, PREDICTED_LINE, TRACE, VISUALIZER_PARAMETERS,
+                                         Pose2D, PoseHistory, SceneInput, Trace, VisualizerConfig,
+                                         approach_arrow, footprint, line_from_features,
+                                         scene_shapes, segment, yaw_from_quaternion)
 
 REPO = Path(__file__).resolve().parent.parent
 coord = st.floats(-20.0, 20.0)

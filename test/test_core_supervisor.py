@@ -27,9 +27,9 @@ from dataclasses import replace
 
 import pytest
 
-from visionpf_ros.core.controller import STATE_FIELDS
-from visionpf_ros.core.supervisor import (PARAMETERS, STATE_NAMES, ControllerSupervisor,
-                                          StepResult, SupervisorConfig, SupervisorSettings)
+from visionpf_ros.core.control.controller import STATE_FIELDS
+from visionpf_ros.core.control.supervisor import (PARAMETERS, STATE_NAMES, ControllerSupervisor,
+                                                  StepResult, SupervisorConfig, SupervisorSettings)
 
 T = 0.01  # [s] the default control_period
 

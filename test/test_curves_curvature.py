@@ -19,10 +19,11 @@ import numpy as np
 import pytest
 
 from sim_node.render import FloorAppearance, FloorRenderer
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine, wrap_angle
-from visionpf_ros.core.curvature import (CURVATURE_PARAMETERS, CurvatureConfig, CurveEstimator,
-                                         circle_to_features, distance_jacobian, signed_distances)
-from visionpf_ros.core.path import Path
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine, wrap_angle
+from visionpf_ros.core.vision.curvature import (CURVATURE_PARAMETERS, CurvatureConfig,
+                                                CurveEstimator, circle_to_features,
+                                                distance_jacobian, signed_distances)
+from visionpf_ros.core.geometry.path import Path
 
 CAMERA = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 

@@ -15,8 +15,8 @@
 """
 Curved-path feature dynamics, prediction and laws against the camera model.
 
-The true features of an arc come from ``core.path`` (nearest point in the world frame, then
-scaled into the image plane); the Frenet-form rates (``interaction.feature_rates`` with
+The true features of an arc come from ``core.geometry.path`` (nearest point in the world frame,
+then scaled into the image plane); the Frenet-form rates (``interaction.feature_rates`` with
 kappa), the osculating-circle propagation and the curved laws are checked against them.
 """
 import math
@@ -24,15 +24,15 @@ import math
 import numpy as np
 import pytest
 
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, wrap_angle
-from visionpf_ros.core.interaction import (curvature_ratio, feature_rates, frenet_factor,
-                                           to_virtual_centred)
-from visionpf_ros.core.laws import (Estimates, Gains, Measurement, Reference,
-                                    adaptive_dynamic_law, adaptive_kinematic_law, dynamic_law,
-                                    kinematic_law)
-from visionpf_ros.core.path import Path
-from visionpf_ros.core.predictor import FeaturePredictor, propagate
-from visionpf_ros.core.robot import RobotParams, commands_from_force_moment, unicycle_step
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, wrap_angle
+from visionpf_ros.core.control.interaction import (curvature_ratio, feature_rates, frenet_factor,
+                                                   to_virtual_centred)
+from visionpf_ros.core.control.laws import (Estimates, Gains, Measurement, Reference,
+                                            adaptive_dynamic_law, adaptive_kinematic_law,
+                                            dynamic_law, kinematic_law)
+from visionpf_ros.core.geometry.path import Path
+from visionpf_ros.core.control.predictor import FeaturePredictor, propagate
+from visionpf_ros.core.control.robot import RobotParams, commands_from_force_moment, unicycle_step
 
 RNG = np.random.default_rng(2003)
 

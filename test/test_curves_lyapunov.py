@@ -26,15 +26,15 @@ import numpy as np
 import pytest
 from _lyapunov_helpers import DT, TOLERANCE, rk4
 
-from visionpf_ros.core.camera import CameraMount
-from visionpf_ros.core.laws import (Estimates, Gains, Measurement, Reference,
-                                    adaptive_dynamic_law, adaptive_kinematic_law, dynamic_law,
-                                    kinematic_law, lyapunov_tracking, lyapunov_v1, lyapunov_v2,
-                                    lyapunov_v4)
-from visionpf_ros.core.path import Path
-from visionpf_ros.core.plant import ReferencePlant
-from visionpf_ros.core.robot import (RobotParams, commands_from_force_moment,
-                                     torques_from_commands)
+from visionpf_ros.core.geometry.camera import CameraMount
+from visionpf_ros.core.control.laws import (Estimates, Gains, Measurement, Reference,
+                                            adaptive_dynamic_law, adaptive_kinematic_law,
+                                            dynamic_law, kinematic_law, lyapunov_tracking,
+                                            lyapunov_v1, lyapunov_v2, lyapunov_v4)
+from visionpf_ros.core.geometry.path import Path
+from visionpf_ros.core.control.plant import ReferencePlant
+from visionpf_ros.core.control.robot import (RobotParams, commands_from_force_moment,
+                                             torques_from_commands)
 
 TRUE_ROBOT = RobotParams()
 GAINS = Gains()

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from visionpf_ros.core.path import Path
+from visionpf_ros.core.geometry.path import Path
 
 
 def oval(radius=1.0, straight=2.0, closed=True):

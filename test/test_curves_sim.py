@@ -32,8 +32,8 @@ import pytest
 from sim_node.config import PARAMETERS
 from sim_node.render import FloorAppearance, FloorRenderer
 from sim_node.simulation import Simulation
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine, wrap_angle
-from visionpf_ros.core.path import Path
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine, wrap_angle
+from visionpf_ros.core.geometry.path import Path
 
 REPO = FilePath(__file__).resolve().parents[1]
 CAMERA = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)

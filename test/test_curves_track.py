@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from visionpf_ros.bringup.params import load_parameter_file, node_parameters
-from visionpf_ros.core.path import Path, path_from_parameters
+from visionpf_ros.core.geometry.path import Path, path_from_parameters
 from visionpf_ros.experiment.run import default_cases_file, load_cases
 from visionpf_ros.experiment.track import TrackRun, bends, markdown_table, track_metrics
 
@@ -30,7 +30,7 @@ TRACK_YAML = REPO / "config" / "track.yaml"
 
 def test_track_yaml_sections_are_valid_for_every_node():
     from sim_node.config import PARAMETERS as SIM
-    from visionpf_ros.core.supervisor import PARAMETERS as CONTROLLER
+    from visionpf_ros.core.control.supervisor import PARAMETERS as CONTROLLER
     from visionpf_ros.nodes.line_detector import NODE_PARAMETERS as DETECTOR
     from visionpf_ros.recording.config import RECORDER_PARAMETERS as RECORDER
 

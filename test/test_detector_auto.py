@@ -28,8 +28,9 @@ import pytest
 
 from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
                                pose_for_features, pose_with_features, render, true_features)
-from visionpf_ros.core.camera import CameraIntrinsics
-from visionpf_ros.core.line_detection import detector, DetectorConfig, evidence, LineDetector
+from visionpf_ros.core.geometry.camera import CameraIntrinsics
+from visionpf_ros.core.vision.line_detection import (detector, DetectorConfig, evidence,
+                                                     LineDetector)
 
 floors = load_bench("floors")     # numpy and cv2 only
 

@@ -31,9 +31,10 @@ import pytest
 from _detector_helpers import (PAPER_INTRINSICS, PAPER_LINE, PX_PER_UNIT, angle_error,
                                pose_for_features,
                                pose_with_features, render, true_features)
-from visionpf_ros.core.camera import CameraIntrinsics, GroundLine, line_features, wrap_angle
-from visionpf_ros.core.line_detection import (DetectorConfig, ImageFormatError, LineDetector,
-                                              draw_detection, image_to_gray)
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, GroundLine, line_features,
+                                               wrap_angle)
+from visionpf_ros.core.vision.line_detection import (DetectorConfig, ImageFormatError,
+                                                     LineDetector, draw_detection, image_to_gray)
 
 
 def detect_pose(x: float, y: float, yaw: float, condition: str = "default",

@@ -35,8 +35,9 @@ from _detector_helpers import (PAPER_LINE, PX_PER_UNIT, angle_error, pose_for_fe
                                true_features)
 from conftest import make_executor, spin_until
 from visionpf_ros.bringup.params import load_parameter_file, node_parameters
-from visionpf_ros.core.camera import GroundLine, validate_camera_info
-from visionpf_ros.core.line_detection_params import LINE_DETECTOR_PARAMETERS, LineDetectorSettings
+from visionpf_ros.core.geometry.camera import GroundLine, validate_camera_info
+from visionpf_ros.core.vision.line_detection.params import (LINE_DETECTOR_PARAMETERS,
+                                                            LineDetectorSettings)
 from visionpf_ros.nodes.line_detector import LineDetectorNode
 
 REPO = Path(__file__).resolve().parent.parent

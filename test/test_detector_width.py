@@ -29,8 +29,8 @@ import pytest
 
 from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
                                pose_for_features, render, true_features)
-from visionpf_ros.core.camera import CameraIntrinsics
-from visionpf_ros.core.line_detection import detector, DetectorConfig, LineDetector
+from visionpf_ros.core.geometry.camera import CameraIntrinsics
+from visionpf_ros.core.vision.line_detection import detector, DetectorConfig, LineDetector
 
 # the paper camera (f = 160 px) 1 m above a 0.05 m tape: 8 px; these heights expect 20 and 3.2 px
 TOO_LOW = 0.4     # the tape is 2.5x narrower than expected

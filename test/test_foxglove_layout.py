@@ -27,7 +27,7 @@ from pathlib import Path
 
 from visionpf_ros import topics
 from visionpf_ros.experiment import foxglove
-from visionpf_ros.core.supervisor import STATE_NAMES
+from visionpf_ros.core.control.supervisor import STATE_NAMES
 
 REPO = Path(__file__).resolve().parent.parent
 LAYOUT = REPO / "config" / "foxglove_layout.json"

@@ -31,7 +31,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from conftest import make_executor
-from visionpf_ros.core.camera import GroundLine
+from visionpf_ros.core.geometry.camera import GroundLine
 
 TILTED_YAML = Path(__file__).resolve().parent.parent / "config" / "tilted.yaml"
 ARGS = ["--ros-args", "--params-file", str(TILTED_YAML)]

@@ -22,9 +22,9 @@ import pytest
 
 from sim_node.config import PARAMETERS as SIM_PARAMETERS
 from visionpf_ros.bringup import params as paramfile
-from visionpf_ros.core.ground_detection import NODE_PARAMETERS as DETECTOR_PARAMETERS
-from visionpf_ros.core.mount import GroundProjection
-from visionpf_ros.core.supervisor import PARAMETERS as CONTROLLER_PARAMETERS
+from visionpf_ros.core.vision.ground_detection import NODE_PARAMETERS as DETECTOR_PARAMETERS
+from visionpf_ros.core.geometry.mount import GroundProjection
+from visionpf_ros.core.control.supervisor import PARAMETERS as CONTROLLER_PARAMETERS
 from visionpf_ros.experiment.run import load_cases, true_estimates
 from visionpf_ros.recording.config import RECORDER_PARAMETERS
 

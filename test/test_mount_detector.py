@@ -24,11 +24,12 @@ from rclpy.logging import LoggingSeverity
 
 from sim_node.render import FloorAppearance, FloorRenderer
 from test_detector_node import Rig, assert_no_line, camera_info, image_msg
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine, line_features
-from visionpf_ros.core.ground_detection import (GROUND_PARAMETERS, NODE_PARAMETERS,
-                                                GroundDetectorConfig, GroundLineDetector)
-from visionpf_ros.core.line_detection import DetectorConfig
-from visionpf_ros.core.mount import CameraExtrinsics
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
+                                               line_features)
+from visionpf_ros.core.vision.ground_detection import (GROUND_PARAMETERS, NODE_PARAMETERS,
+                                                       GroundDetectorConfig, GroundLineDetector)
+from visionpf_ros.core.vision.line_detection import DetectorConfig
+from visionpf_ros.core.geometry.mount import CameraExtrinsics
 
 REPO = Path(__file__).resolve().parent.parent
 TURTLE = CameraIntrinsics.from_fov(640, 480, math.radians(62.0))

@@ -20,11 +20,11 @@ import math
 import numpy as np
 import pytest
 
-from visionpf_ros.core.camera import (CameraIntrinsics, CameraMount, GroundLine,
-                                      ground_to_image_plane, line_features, wrap_angle)
-from visionpf_ros.core.interaction import feature_rates
-from visionpf_ros.core.mount import (CameraExtrinsics, GroundProjection, VirtualCamera,
-                                     rotation_rpy)
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
+                                               ground_to_image_plane, line_features, wrap_angle)
+from visionpf_ros.core.control.interaction import feature_rates
+from visionpf_ros.core.geometry.mount import (CameraExtrinsics, GroundProjection, VirtualCamera,
+                                              rotation_rpy)
 
 PAPER = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 TILTED = CameraExtrinsics(0.1, 0.0, 0.15, 0.0, math.radians(40.0), 0.0)

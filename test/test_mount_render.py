@@ -23,8 +23,9 @@ import pytest
 from sim_node.config import PARAMETERS
 from sim_node.render import FloorAppearance, FloorRenderer
 from sim_node.simulation import Simulation
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine, line_features
-from visionpf_ros.core.mount import CameraExtrinsics, GroundProjection
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
+                                               line_features)
+from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection
 from visionpf_ros.core.parameters import ParameterError
 
 PAPER = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)

@@ -26,13 +26,13 @@ import math
 import numpy as np
 import pytest
 
-from visionpf_ros.core.approach import ApproachAngle
-from visionpf_ros.core.camera import CameraIntrinsics, GroundLine, line_features
-from visionpf_ros.core.controller import (CONTROLLER_PARAMETERS, ControllerConfig, Mode,
-                                          PathFollowingController)
-from visionpf_ros.core.laws import Gains, Reference
-from visionpf_ros.core.mount import (CameraExtrinsics, GroundProjection, VirtualCamera,
-                                     rotate_line_about)
+from visionpf_ros.core.control.approach import ApproachAngle
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, GroundLine, line_features
+from visionpf_ros.core.control.controller import (CONTROLLER_PARAMETERS, ControllerConfig, Mode,
+                                                  PathFollowingController)
+from visionpf_ros.core.control.laws import Gains, Reference
+from visionpf_ros.core.geometry.mount import (CameraExtrinsics, GroundProjection, VirtualCamera,
+                                              rotate_line_about)
 
 TURTLE = CameraIntrinsics.from_fov(640, 480, math.radians(62.0))
 TRUE = CameraExtrinsics(0.1, 0.0, 0.15, 0.0, math.radians(40.0), 0.0)

@@ -29,7 +29,7 @@ import time
 import pytest
 
 from _controller_helpers import TICK_NS, controller_rig, settle, tick, wait_for
-from visionpf_ros.core.supervisor import PARAMETERS, ControllerSupervisor
+from visionpf_ros.core.control.supervisor import PARAMETERS, ControllerSupervisor
 
 
 @pytest.fixture

@@ -31,8 +31,8 @@ from _controller_helpers import TICK_NS, Driver, connect, settle, sim_params, ti
 from _detector_helpers import pose_for_features, render
 from conftest import make_executor
 from test_detector_node import Rig, camera_info, image_msg
-from visionpf_ros.core.camera import validate_camera_info
-from visionpf_ros.core.supervisor import PARAMETERS, ControllerSupervisor
+from visionpf_ros.core.geometry.camera import validate_camera_info
+from visionpf_ros.core.control.supervisor import PARAMETERS, ControllerSupervisor
 from visionpf_ros.nodes.controller import ControllerNode
 
 K = (160.0, 0.0, 319.5, 0.0, 160.0, 239.5, 0.0, 0.0, 1.0)

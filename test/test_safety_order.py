@@ -29,7 +29,7 @@ import pytest
 
 from _detector_helpers import angle_error, pose_for_features, render
 from test_detector_node import Rig, image_msg
-from visionpf_ros.core.frame_order import FrameOrder, Order
+from visionpf_ros.core.vision.frame_order import FrameOrder, Order
 
 
 def test_frame_order_uses_in_order_and_duplicates_and_drops_older() -> None:

@@ -195,8 +195,8 @@ def test_with_an_exact_model_the_stop_follows_the_ramp(v0) -> None:
     """Core and reference plant, model exact: v0^2 / (2 stop_decel), deceleration <= stop_decel."""
     import numpy as np
 
-    from visionpf_ros.core.plant import ReferencePlant
-    from visionpf_ros.core.robot import RobotParams
+    from visionpf_ros.core.control.plant import ReferencePlant
+    from visionpf_ros.core.control.robot import RobotParams
 
     sup = sup_module.ControllerSupervisor(sup_module.PARAMETERS.build(
         {"mode": "dynamic", "v_d": v0}))  # nominal = the true robot (10 kg, 1 kg m^2)

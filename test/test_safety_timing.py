@@ -27,8 +27,8 @@ import math
 
 import pytest
 
-from visionpf_ros.core.supervisor import (MAX_STEP_RATIO, PARAMETERS, ControllerSupervisor,
-                                          SupervisorSettings)
+from visionpf_ros.core.control.supervisor import (MAX_STEP_RATIO, PARAMETERS, ControllerSupervisor,
+                                                  SupervisorSettings)
 
 T = 0.01
 

@@ -28,9 +28,9 @@ import pytest
 from _packaging_helpers import imports_under
 from sim_node.config import PARAMETERS, SimConfig
 from visionpf_ros.bringup import params as paramfile
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount
 from visionpf_ros.core.parameters import ParameterError
-from visionpf_ros.core.robot import RobotParams
+from visionpf_ros.core.control.robot import RobotParams
 
 REPO = Path(__file__).resolve().parent.parent
 ROS_FREE = ("sim_node/config.py", "sim_node/lockstep.py", "sim_node/odometry.py",

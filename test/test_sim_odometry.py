@@ -24,7 +24,8 @@ from hypothesis import strategies as st
 
 from sim_node.odometry import WheelOdometry
 from sim_node.physics import DiffDrivePhysics, PhysicsParams
-from visionpf_ros.core.robot import RobotParams, twist_from_wheel_speeds, wheel_speeds_from_twist
+from visionpf_ros.core.control.robot import (RobotParams, twist_from_wheel_speeds,
+                                             wheel_speeds_from_twist)
 
 ROBOT = RobotParams()  # l = 0.5 m, r = 0.25 m
 NS = 1_000_000_000

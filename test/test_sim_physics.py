@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""pymunk robot vs the analytic model (visionpf_ros.core.plant.ReferencePlant, RK4)."""
+"""pymunk robot vs the analytic model (visionpf_ros.core.control.plant.ReferencePlant, RK4)."""
 from __future__ import annotations
 
 import math
@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from sim_node.physics import DiffDrivePhysics, PhysicsParams
-from visionpf_ros.core.plant import ReferencePlant
-from visionpf_ros.core.robot import RobotParams, force_moment_from_torques
+from visionpf_ros.core.control.plant import ReferencePlant
+from visionpf_ros.core.control.robot import RobotParams, force_moment_from_torques
 
 PAPER = PhysicsParams()  # m = 10 kg, I = 1 kg m^2, l = 0.5 m, r = 0.25 m
 ROBOT = PAPER.robot

@@ -16,7 +16,7 @@
 Rendered tape vs the camera model.
 
 The renderer's pixel-ray geometry is written from the optical-frame definition in
-sim_node/render.py; the true features come from visionpf_ros.core.camera.line_features
+sim_node/render.py; the true features come from visionpf_ros.core.geometry.camera.line_features
 and the fit goes back through CameraIntrinsics.pixels_to_image_plane and
 features_from_points. Agreement checks both sides.
 """
@@ -28,8 +28,8 @@ import numpy as np
 import pytest
 
 from sim_node.render import FloorAppearance, FloorRenderer
-from visionpf_ros.core.camera import (CameraIntrinsics, CameraMount, GroundLine,
-                                      features_from_points, line_features, wrap_angle)
+from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
+                                               features_from_points, line_features, wrap_angle)
 
 PAPER_CAMERA = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 PAPER_LINE = GroundLine.from_slope_intercept(1.0, 0.0, 1)

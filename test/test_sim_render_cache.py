@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from sim_node.render import FloorAppearance, FloorRenderer
-from visionpf_ros.core.camera import CameraIntrinsics, CameraMount, GroundLine
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine
 
 CAMERA = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 LINE = GroundLine(0.0, 0.0, 0.3)

@@ -25,7 +25,7 @@ import pytest
 from sim_node.config import PARAMETERS
 from sim_node.physics import DiffDrivePhysics
 from sim_node.simulation import Simulation
-from visionpf_ros.core.camera import line_features
+from visionpf_ros.core.geometry.camera import line_features
 
 MS = 1_000_000
 SMALL = {"image_width": 64, "image_height": 48, "fx": 16.0, "fy": 16.0, "cx": 31.5, "cy": 23.5}

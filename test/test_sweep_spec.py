@@ -192,7 +192,7 @@ def test_a_tilted_mount_factor_needs_a_ground_projecting_detector(tmp_path: Path
 
 
 def test_start_factors_follow_a_curved_path(tmp_path: Path) -> None:
-    from visionpf_ros.core.path import path_from_parameters
+    from visionpf_ros.core.geometry.path import path_from_parameters
 
     path = write_spec(tmp_path, runs=20, laws=["adaptive"], params_file=str(CONFIG / "track.yaml"),
                       factors={"start_side": {"choice": ["left", "right"]},

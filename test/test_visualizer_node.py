@@ -35,10 +35,10 @@ from visualization_msgs.msg import Marker, MarkerArray
 from _visualizer_helpers import start_controller
 from conftest import make_executor
 from visionpf_ros import topics
-from visionpf_ros.core.approach import ApproachAngle
-from visionpf_ros.core.camera import GroundLine, line_features, wrap_angle
-from visionpf_ros.core.scene import (APPROACH, DESIRED_PATH, DETECTED_LINE, FOOTPRINT,
-                                     PREDICTED_LINE, TRACE, yaw_from_quaternion)
+from visionpf_ros.core.control.approach import ApproachAngle
+from visionpf_ros.core.geometry.camera import GroundLine, line_features, wrap_angle
+from visionpf_ros.core.viz.scene import (APPROACH, DESIRED_PATH, DETECTED_LINE, FOOTPRINT,
+                                         PREDICTED_LINE, TRACE, yaw_from_quaternion)
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
 ARGS = ["--ros-args", "--params-file", str(PAPER_YAML)]

@@ -13,8 +13,14 @@
 # limitations under the License.
 
 """
-ROS-free algorithms.
+ROS-free algorithms, one subpackage per concern; nothing here imports rclpy.
 
-Camera model, interaction matrix, approach angle, control laws, feature predictor and a
-reference plant. Nothing here imports rclpy.
+- ``geometry``: the camera model, the camera mount, paths on the floor;
+- ``vision``: the line detector, curvature, the ground-plane detector, frame order;
+- ``control``: the robot model, feature dynamics, the laws, the predictor, the supervisor;
+- ``viz``: what the 3D view shows;
+- ``monitoring``: node health for ``/diagnostics``;
+- ``parameters``, ``validation``: the declarative parameter layer and argument checks.
+
+``line_detection`` re-exports the detector's public API under its long-standing name.
 """

@@ -70,7 +70,7 @@ class RunData:
     pose: Series               # x, y [m], yaw [rad] (ground truth)
     true_features: Series      # rho [-], theta [rad] (ground truth, physical camera)
     features: Series           # rho, theta, confidence as measured by the line detector
-    state: Series              # /controller/state fields (core.controller.STATE_FIELDS)
+    state: Series              # /controller/state fields (core.control.controller.STATE_FIELDS)
     torques: Series            # tau_left, tau_right [N m] (/wheel_torques)
     t0_ns: int                 # sim time of t = 0
 

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any, Optional, Sequence
 
 from visionpf_ros import topics
-from visionpf_ros.core.supervisor import STATE_NAMES
+from visionpf_ros.core.control.supervisor import STATE_NAMES
 
 ESTIMATES = ("gamma", "q1", "q2", "q3", "q4")
 PANELS = ("Image!camera", "3D!world", "Plot!rho", "Plot!theta", "Plot!torques",

@@ -31,7 +31,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from visionpf_ros.core.controller import ESTIMATE_NAMES
+from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 
 from visionpf_ros.experiment.bagdata import RunData
 

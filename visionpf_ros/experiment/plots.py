@@ -30,9 +30,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from visionpf_ros.core.controller import ESTIMATE_NAMES
-from visionpf_ros.core.laws import Estimates
-from visionpf_ros.core.robot import RobotParams
+from visionpf_ros.core.control.controller import ESTIMATE_NAMES
+from visionpf_ros.core.control.laws import Estimates
+from visionpf_ros.core.control.robot import RobotParams
 from visionpf_ros.experiment.bagdata import RunData, load_run
 from visionpf_ros.experiment.metrics import compute_metrics, csv_table, markdown_table
 

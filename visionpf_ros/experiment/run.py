@@ -42,10 +42,10 @@ from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
 from visionpf_ros.bringup.system import (LOG_LEVELS, InProcessSystem, config_file,
                                          default_params_file)
-from visionpf_ros.core.camera import CameraMount
-from visionpf_ros.core.laws import Estimates
-from visionpf_ros.core.mount import DOWNWARD_PITCH, CameraExtrinsics
-from visionpf_ros.core.robot import RobotParams
+from visionpf_ros.core.geometry.camera import CameraMount
+from visionpf_ros.core.control.laws import Estimates
+from visionpf_ros.core.geometry.mount import DOWNWARD_PITCH, CameraExtrinsics
+from visionpf_ros.core.control.robot import RobotParams
 from visionpf_ros.experiment.bagdata import EXPERIMENT_METADATA_NAME
 from visionpf_ros.nodes.runner import SignalStop
 
@@ -366,7 +366,7 @@ def _track_evaluation(results: Sequence[CaseResult], base: paramfile.ParameterTr
     """Cross-track metrics and figures when the simulator follows a curved path, else None."""
     from visionpf_ros.experiment.track import evaluate
 
-    sim = paramfile.node_parameters(base, "sim_node")  # path_* missing: core.path's defaults
+    sim = paramfile.node_parameters(base, "sim_node")  # path_* missing: geometry.path's defaults
     return evaluate({r.case.name: r.bag_dir for r in results}, sim, output)
 
 

@@ -44,7 +44,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from visionpf_ros import topics  # noqa: E402
-from visionpf_ros.core.path import Path, path_from_parameters  # noqa: E402
+from visionpf_ros.core.geometry.path import Path, path_from_parameters  # noqa: E402
 from visionpf_ros.recording.bag_reader import read_bag  # noqa: E402
 
 PATH_ERROR_TOPIC = topics.absolute(topics.GROUND_TRUTH_PATH_ERROR)

@@ -17,9 +17,10 @@ Controller node: wheel torques at 100 Hz from line features and odometry.
 
 The paper's closed loop: the camera's line features fused with odometry.
 
-A thin shell over the ROS-free ``ControllerSupervisor`` (``visionpf_ros/core/supervisor.py``:
-input gating, data-age watchdog, controlled stop, the law, the feature predictor, the speed
-profile, the clock watchdog). This module converts messages, declares the parameters
+A thin shell over the ROS-free ``ControllerSupervisor``
+(``visionpf_ros/core/control/supervisor.py``: input gating, data-age watchdog, controlled stop,
+the law, the feature predictor, the speed profile, the clock watchdog). This module converts
+messages, declares the parameters
 (``supervisor.PARAMETERS``) and, while the managed node is active, publishes exactly one
 ``wheel_torques`` per timer tick (the lockstep simulator waits for it). A second timer, on the
 steady clock, asks the supervisor's clock watchdog every control period; while the node's clock
@@ -53,9 +54,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from visionpf_ros import topics
-from visionpf_ros.core.supervisor import (PARAMETERS, STATE_NAMES, ControllerSupervisor,
-                                          StepResult, SupervisorConfig)
-from visionpf_ros.core.health import RateTracker, Status, controller_status
+from visionpf_ros.core.control.supervisor import (PARAMETERS, STATE_NAMES, ControllerSupervisor,
+                                                  StepResult, SupervisorConfig)
+from visionpf_ros.core.monitoring.health import RateTracker, Status, controller_status
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import SignalStop, make_executor, run_node, spin_until

@@ -15,9 +15,9 @@
 """
 Publish a node's health as ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics``.
 
-The thin ROS side of ``visionpf_ros.core.health``: a timer on the node's clock (sim time under
-``use_sim_time``, like diagnostic_updater) calls ``collect(now)`` about once a second and
-publishes what it returns. ``rqt_robot_monitor``, ``ros2 topic echo /diagnostics`` and
+The thin ROS side of ``visionpf_ros.core.monitoring.health``: a timer on the node's clock (sim
+time under ``use_sim_time``, like diagnostic_updater) calls ``collect(now)`` about once a second
+and publishes what it returns. ``rqt_robot_monitor``, ``ros2 topic echo /diagnostics`` and
 Foxglove's diagnostics panels read it. Nothing here runs on a node's hot path.
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from visionpf_ros import topics
-from visionpf_ros.core.health import Status
+from visionpf_ros.core.monitoring.health import Status
 
 PERIOD = 1.0  # [s] of the node's clock between two DiagnosticArrays
 

@@ -19,15 +19,15 @@ Subscribes ``camera/image_raw`` and ``camera/camera_info``; publishes one ``line
 (geometry_msgs/PointStamped) per image with the image's header: x = rho, y = theta [rad],
 z = confidence; no line (or an unusable frame): NaN, NaN, 0. A frame stamped before the last
 one used is dropped without an output, keeping the tracking state
-(``visionpf_ros.core.frame_order``). Optional
+(``visionpf_ros.core.vision.frame_order``). Optional
 ``line_detector/debug_image`` (bgr8). The processing (line, ground projection, curve) is
-``visionpf_ros.core.feature_pipeline``, the same objects the sweep's core fidelity calls;
-detection lives in ``visionpf_ros.core.line_detection``; see docs/line_detector.md.
+``visionpf_ros.core.vision.feature_pipeline``, the same objects the sweep's core fidelity calls;
+detection lives in ``visionpf_ros.core.vision.line_detection``; see docs/line_detector.md.
 
 With ``curvature_enabled`` it also publishes ``curve_features``
 (geometry_msgs/TwistWithCovarianceStamped, the image's header) from
-``visionpf_ros.core.curvature``: twist.linear = (rho, theta, kappa) of the tape's tangent at its
-point nearest the optical axis, angular.x = confidence, angular.y = 1 at the path's end; the
+``visionpf_ros.core.vision.curvature``: twist.linear = (rho, theta, kappa) of the tape's tangent at
+its point nearest the optical axis, angular.x = confidence, angular.y = 1 at the path's end; the
 covariance's top-left 3 x 3 block is that of (rho, theta, kappa). No line: NaN and confidence 0.
 docs/curved_paths.md has the mapping.
 """
@@ -46,13 +46,14 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image
 
 from visionpf_ros import topics
-from visionpf_ros.core.camera import CameraIntrinsics, validate_camera_info
-from visionpf_ros.core.curvature import CurveMeasurement
-from visionpf_ros.core.feature_pipeline import (NODE_PARAMETERS, FeaturePipeline,
-                                                PipelineConfig, grey_of)
-from visionpf_ros.core.frame_order import FrameOrder, Order
-from visionpf_ros.core.health import Accumulator, RateTracker, Status, detector_status
-from visionpf_ros.core.line_detection import ImageFormatError, LineMeasurement, draw_detection
+from visionpf_ros.core.geometry.camera import CameraIntrinsics, validate_camera_info
+from visionpf_ros.core.vision.curvature import CurveMeasurement
+from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeaturePipeline,
+                                                       PipelineConfig, grey_of)
+from visionpf_ros.core.vision.frame_order import FrameOrder, Order
+from visionpf_ros.core.monitoring.health import Accumulator, RateTracker, Status, detector_status
+from visionpf_ros.core.vision.line_detection import (ImageFormatError, LineMeasurement,
+                                                     draw_detection)
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
@@ -67,7 +68,7 @@ SHM_SEGMENT_BYTES = 512 * 1024
 
 
 class LineDetectorNode(Node):
-    """Thin shell around :class:`visionpf_ros.core.feature_pipeline.FeaturePipeline`."""
+    """Thin shell around :class:`visionpf_ros.core.vision.feature_pipeline.FeaturePipeline`."""
 
     def __init__(self, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("node_name", "line_detector")

@@ -44,7 +44,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from visionpf_ros import topics
-from visionpf_ros.core.health import RateTracker, Status, recorder_status
+from visionpf_ros.core.monitoring.health import RateTracker, Status, recorder_status
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node

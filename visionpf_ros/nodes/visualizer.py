@@ -21,7 +21,7 @@ Subscribes to what the other nodes already publish (``odom``, ``line_features``,
 clock, a ``visualization_msgs/MarkerArray`` on ``visualizer/markers/odom`` (frame ``odom``,
 poses from odometry) and on ``visualizer/markers/world`` (frame ``world``, the simulator's
 ground truth; only once a true pose arrived). The geometry is ROS-free
-(``visionpf_ros.core.scene``). It is a separate node so that the 100 Hz control path and the
+(``visionpf_ros.core.viz.scene``). It is a separate node so that the 100 Hz control path and the
 per-frame detection path do no drawing work; without it nothing else changes.
 
 Each marker carries its own fixed frame (no tf2 on PyPI): in RViz or Foxglove set the fixed
@@ -40,11 +40,11 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 
 from visionpf_ros import topics
-from visionpf_ros.core.camera import CameraMount
-from visionpf_ros.core.scene import (ARROW, DESIRED_PATH, NAMESPACES, VISUALIZER_PARAMETERS,
-                                     Pose2D, PoseHistory, SceneInput, Shape, Trace,
-                                     VisualizerConfig, line_from_features, scene_shapes,
-                                     yaw_from_quaternion)
+from visionpf_ros.core.geometry.camera import CameraMount
+from visionpf_ros.core.viz.scene import (ARROW, DESIRED_PATH, NAMESPACES, VISUALIZER_PARAMETERS,
+                                         Pose2D, PoseHistory, SceneInput, Shape, Trace,
+                                         VisualizerConfig, line_from_features, scene_shapes,
+                                         yaw_from_quaternion)
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 

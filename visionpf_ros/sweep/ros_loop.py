@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping
 
 from visionpf_ros import topics
-from visionpf_ros.core.controller import ESTIMATE_NAMES
+from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 
 from .trace import RunTrace
 

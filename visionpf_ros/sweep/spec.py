@@ -163,10 +163,10 @@ def _ratio(parameter: str, truth: Callable[[Mapping[str, Any]], float]):
 
 
 def _curved_path(sim: Mapping[str, Any]):
-    """Return the file's curved tape (core.path.Path), None for the paper's straight line."""
+    """Return the file's curved tape (geometry.path.Path), None for the paper's straight line."""
     if str(sim.get("path_type", "line")) == "line":
         return None
-    from visionpf_ros.core.path import path_from_parameters
+    from visionpf_ros.core.geometry.path import path_from_parameters
 
     return path_from_parameters(sim)
 
@@ -215,7 +215,7 @@ def _start_side(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
 
 
 def _is_downward(sim: Mapping[str, Any]) -> bool:
-    from visionpf_ros.core.mount import DOWNWARD_PITCH
+    from visionpf_ros.core.geometry.mount import DOWNWARD_PITCH
 
     return (float(sim.get("camera_pitch", DOWNWARD_PITCH)) == DOWNWARD_PITCH
             and float(sim.get("camera_roll", 0.0)) == 0.0)
@@ -241,7 +241,7 @@ def _camera_pitch(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
 
 
 def _camera_pitch_error(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
-    from visionpf_ros.core.mount import DOWNWARD_PITCH
+    from visionpf_ros.core.geometry.mount import DOWNWARD_PITCH
 
     believed = out.get("line_detector", {}).get("camera_pitch",
                                                 float(sim.get("camera_pitch", DOWNWARD_PITCH)))

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 from .interaction import features_seen_from
 from .robot import arc_chord
-from .validation import require_finite, require_positive
+from ..validation import require_finite, require_positive
 
 
 def propagate(rho: float, theta: float, v: float, w: float, dt: float,

@@ -44,7 +44,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .validation import require_finite, require_positive
+from ..validation import require_finite, require_positive
 
 
 def wrap_angle(angle: float) -> float:

@@ -42,12 +42,12 @@ from typing import Any, Mapping
 import cv2
 import numpy as np
 
-from .camera import CameraIntrinsics
+from ..geometry.camera import CameraIntrinsics
 from .line_detection import DetectorConfig, LineDetector, LineMeasurement
-from .line_detection_params import LINE_DETECTOR_PARAMETERS, LineDetectorSettings
-from .mount import DOWNWARD_PITCH, CameraExtrinsics, GroundProjection, VirtualCamera
-from .parameters import ParameterSet, ParamSpec, merge_sets, pick
-from .validation import require_non_negative, require_positive
+from .line_detection.params import LINE_DETECTOR_PARAMETERS, LineDetectorSettings
+from ..geometry.mount import DOWNWARD_PITCH, CameraExtrinsics, GroundProjection, VirtualCamera
+from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
+from ..validation import require_non_negative, require_positive
 
 GROUND_METHODS = ("points", "rectify")
 

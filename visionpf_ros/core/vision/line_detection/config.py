@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import CameraIntrinsics
+from ...geometry.camera import CameraIntrinsics
 
 
 POLARITIES = ("auto", "dark", "light")

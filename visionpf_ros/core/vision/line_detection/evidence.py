@@ -20,7 +20,7 @@ import math
 import cv2
 import numpy as np
 
-from ..camera import CameraIntrinsics
+from ...geometry.camera import CameraIntrinsics
 from .camera_plan import _Plan, _to_distorted
 from .channels import _FrameImages
 from .numeric import _median, _quantiles, _row_nanmedian

@@ -35,16 +35,16 @@ from enum import Enum
 from typing import Any, Mapping
 
 from .approach import ApproachAngle
-from .camera import CameraMount
+from ..geometry.camera import CameraMount
 from .interaction import to_virtual_centred
 from .laws import (Estimates, Gains, Measurement, Reference, adaptive_dynamic_law,
                    adaptive_kinematic_law, dynamic_law, kinematic_law, lyapunov_tracking,
                    yaw_update_rate)
-from .mount import rotate_line_about
-from .parameters import ParameterSet, ParamSpec
+from ..geometry.mount import rotate_line_about
+from ..parameters import ParameterSet, ParamSpec
 from .robot import (RobotParams, commands_from_accelerations, commands_from_force_moment,
                     saturate_torques)
-from .validation import require_finite, require_positive
+from ..validation import require_finite, require_positive
 
 
 class Mode(str, Enum):

@@ -39,8 +39,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
-from .camera import CameraMount, GroundLine
-from .parameters import ParameterSet, ParamSpec
+from ..geometry.camera import CameraMount, GroundLine
+from ..parameters import ParameterSet, ParamSpec
 
 Point = tuple[float, float, float]
 RGBA = tuple[float, float, float, float]

@@ -56,8 +56,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .camera import CameraIntrinsics, wrap_angle
-from .parameters import ParameterSet, ParamSpec
+from ..geometry.camera import CameraIntrinsics, wrap_angle
+from ..parameters import ParameterSet, ParamSpec
 
 POLARITIES = ("auto", "dark", "light")
 

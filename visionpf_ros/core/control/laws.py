@@ -41,7 +41,7 @@ from .approach import ApproachAngle
 from .interaction import (curvature_ratio, curvature_ratio_partials, feature_rates,
                           path_turn_rate, rho_acceleration)
 from .robot import RobotParams
-from .validation import require_finite, require_positive
+from ..validation import require_finite, require_positive
 
 
 @dataclass(frozen=True)

@@ -55,11 +55,11 @@ from typing import Any, Mapping
 from .controller import (CONTROLLER_PARAMETERS, STATE_FIELDS, ControllerConfig, Mode,
                          PathFollowingController, velocity_tracking_commands,
                          zero_output_state)
-from .parameters import ParameterSet, ParamSpec, merge_sets, pick
+from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
 from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
 from .robot import RobotParams, saturate_torques
-from .validation import require_positive
+from ..validation import require_positive
 
 # appended to controller.STATE_FIELDS in the published state (flags are 0/1)
 FLAG_FIELDS = ("active", "line_lost", "stale_odometry", "stale_features", "bad_value",

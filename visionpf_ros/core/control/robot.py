@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .validation import require_finite, require_positive
+from ..validation import require_finite, require_positive
 
 
 @dataclass(frozen=True)

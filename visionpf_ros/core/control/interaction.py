@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 
-from .camera import CameraMount, wrap_angle
+from ..geometry.camera import CameraMount, wrap_angle
 
 
 # 1 + kappa rho below this: the nearest path point is (nearly) undefined

@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 import cv2
 import numpy as np
 
-from ..camera import CameraIntrinsics, features_from_points, wrap_angle
+from ...geometry.camera import CameraIntrinsics, features_from_points, wrap_angle
 from .camera_plan import (_Plan, _to_distorted, _to_undistorted, _undistorted_pixels,
                           undistortion_table)
 from .candidates import _fit_candidates, _same_tape

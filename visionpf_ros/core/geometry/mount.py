@@ -45,7 +45,7 @@ from typing import Sequence
 import numpy as np
 
 from .camera import CameraIntrinsics, CameraMount, GroundLine, features_from_points
-from .validation import require_finite, require_positive
+from ..validation import require_finite, require_positive
 
 # Optical frame axes in the camera body frame (columns: x_opt, y_opt, z_opt).
 _CAM_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

@@ -27,8 +27,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
-from .line_detection import CHANNELS, POLARITIES, DetectorConfig
-from .parameters import ParameterSet, ParamSpec
+from . import CHANNELS, POLARITIES, DetectorConfig
+from ...parameters import ParameterSet, ParamSpec
 
 ROI = ("roi_x", "roi_y", "roi_width", "roi_height")
 RELIABILITIES = ("reliable", "best_effort")

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import CameraIntrinsics
+from ...geometry.camera import CameraIntrinsics
 from .numeric import _catmull_rom, _minus
 
 

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from .robot import RobotParams, accelerations_from_commands, commands_from_torques
-from .validation import require_finite, require_positive
+from ..validation import require_finite, require_positive
 
 
 class ReferencePlant:

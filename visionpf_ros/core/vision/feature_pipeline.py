@@ -26,14 +26,14 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from visionpf_ros.core.camera import CameraIntrinsics
-from visionpf_ros.core.curvature import (CURVATURE_PARAMETERS, CurvatureConfig,
-                                         CurvatureSettings, CurveEstimator, CurveMeasurement)
-from visionpf_ros.core.ground_detection import NODE_PARAMETERS as MOUNTED_PARAMETERS
-from visionpf_ros.core.ground_detection import GroundLineDetector, MountedDetectorSettings
-from visionpf_ros.core.line_detection import LineDetector, LineMeasurement, decode_frame
-from visionpf_ros.core.line_detection_params import LineDetectorSettings
-from visionpf_ros.core.parameters import merge_sets, pick
+from ..geometry.camera import CameraIntrinsics
+from .curvature import (CURVATURE_PARAMETERS, CurvatureConfig, CurvatureSettings, CurveEstimator,
+                        CurveMeasurement)
+from .ground_detection import NODE_PARAMETERS as MOUNTED_PARAMETERS
+from .ground_detection import GroundLineDetector, MountedDetectorSettings
+from .line_detection import LineDetector, LineMeasurement, decode_frame
+from .line_detection.params import LineDetectorSettings
+from ..parameters import merge_sets, pick
 
 # the node's parameters: the line detector's with the believed mount, and the curvature
 # output's

@@ -29,8 +29,8 @@ from enum import Enum
 from typing import Any, Mapping
 
 from .laws import Reference
-from .parameters import ParameterSet, ParamSpec
-from .validation import require_finite, require_non_negative, require_positive
+from ..parameters import ParameterSet, ParamSpec
+from ..validation import require_finite, require_non_negative, require_positive
 
 
 class ProfileKind(str, Enum):
