@@ -80,7 +80,7 @@ sys.path.insert(0, str(ROOT))
 
 from bench.floors import DEV_SEED, FINAL_SEED, NARROW, FloorFrames, Frame  # noqa: E402
 from visionpf_ros.core.geometry.camera import CameraIntrinsics  # noqa: E402
-from visionpf_ros.core import line_detection as ld  # noqa: E402
+from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
 
 HIT_DEG, HIT_PX = 1.0, 3.0
 Line = tuple[np.ndarray, np.ndarray]        # point, unit direction (undistorted px)

@@ -19,7 +19,7 @@ import math
 
 import pytest
 
-from visionpf_ros.core import health
+from visionpf_ros.core.monitoring import health
 from visionpf_ros.core.monitoring.health import (ERROR, OK, WARN, Accumulator, RateTracker,
                                                  StatusBuilder, controller_status, detector_status,
                                                  key_values, recorder_status, simulator_status)

@@ -37,7 +37,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from conftest import make_executor
-from visionpf_ros.core import supervisor as sup_module
+from visionpf_ros.core.control import supervisor as sup_module
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
 OUTAGE_AT = 1.0  # [s] sim: the detector goes silent
