@@ -746,7 +746,7 @@ def main() -> int:
     if args.fit:
         beta = fit_calibration(samples)
         hits = sum(ok for _, ok, _ in samples)
-        print(f"{len(samples)} lines ({hits} hits); _CALIBRATION = {beta}")
+        print(f"{len(samples)} lines ({hits} hits); CALIBRATION = {beta}")
     n_none = sum(not f.has_tape for f in frames)
     kind = " narrow tapes" if args.narrow else ""
     print(f"seed {args.seed} ({seed}){kind}: {len(frames)} frames ({n_none} without tape) "

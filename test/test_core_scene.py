@@ -40,7 +40,7 @@ coord = st.floats(-20.0, 20.0)
 angle = st.floats(-math.pi, math.pi)
 
 
-def _on_line(line: GroundLine, x: float, y: float) -> float:
+def on_line(line: GroundLine, x: float, y: float) -> float:
     return abs(line.signed_distance(x, y))
 
 
@@ -53,7 +53,7 @@ def test_line_from_features_inverts_line_features(x, y, yaw, lx, ly, heading, h,
     rho, theta = line_features(x, y, yaw, truth, mount)
     back = line_from_features(pose, rho, theta, mount)
     assert abs(wrap_angle(back.heading - truth.heading)) < 1e-9
-    assert _on_line(truth, back.x0, back.y0) < 1e-7
+    assert on_line(truth, back.x0, back.y0) < 1e-7
     # and its features are the same again
     assert line_features(x, y, yaw, back, mount) == pytest.approx((rho, theta), abs=1e-9)
 
@@ -62,7 +62,7 @@ def test_segment_is_centred_on_the_foot_of_the_perpendicular():
     line = GroundLine.from_slope_intercept(1.0, 0.0)  # y = x, travelled towards +x
     a, b = segment(line, 0.0, -2.0, 1.5)
     for p in (a, b):
-        assert _on_line(line, p[0], p[1]) < 1e-12 and p[2] == 0.0
+        assert on_line(line, p[0], p[1]) < 1e-12 and p[2] == 0.0
     assert math.dist(a, b) == pytest.approx(3.0)
     mid = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2)
     assert mid == pytest.approx((-1.0, -1.0))
@@ -135,7 +135,7 @@ def test_scene_shapes_delete_what_is_unknown_and_draw_the_rest():
     assert all(shapes[ns].points for ns in NAMESPACES)
     assert shapes[APPROACH].kind == "arrow" and shapes[TRACE].kind == "line_strip"
     for ns in (DESIRED_PATH, DETECTED_LINE, PREDICTED_LINE):
-        assert all(_on_line(truth, p[0], p[1]) < 1e-9 for p in shapes[ns].points)
+        assert all(on_line(truth, p[0], p[1]) < 1e-9 for p in shapes[ns].points)
     assert math.dist(*shapes[DESIRED_PATH].points) == pytest.approx(2 * config.path_half_length)
     assert shapes[FOOTPRINT].points[0][:2] == pytest.approx((0.4, -2.0))
 

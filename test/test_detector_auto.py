@@ -175,7 +175,7 @@ def test_a_grout_line_in_the_colour_projection_is_no_tape(monkeypatch) -> None:
     assert not detect()[1].found
     monkeypatch.setattr(detector, "_PROJECTION_MIN_WIDTH", 0.0)
     # the grout grid's parallel lines reject it too: only the width rule is tested here
-    monkeypatch.setattr(detector, "_has_parallel_twin", lambda *args: False)
+    monkeypatch.setattr(detector, "has_parallel_twin", lambda *args: False)
     det, grout = detect()
     assert grout.found and grout.channel == "colour", grout.reason
     assert grout.width_px < 0.66 * det.config.tape_width_in_pixels(intr)
@@ -220,7 +220,7 @@ def test_a_family_of_parallel_lines_is_floor_structure_not_tape(monkeypatch) -> 
     tape_dir = (end_b - end_a) / np.linalg.norm(end_b - end_a)
     assert abs(tape_dir @ np.array([-s, c])) > math.cos(math.radians(1.0)), tape_dir
     # without the check the grout is a line: the check is what rejects it
-    monkeypatch.setattr(detector, "_has_parallel_twin", lambda *args: False)
+    monkeypatch.setattr(detector, "has_parallel_twin", lambda *args: False)
     assert LineDetector(DetectorConfig()).process(grout, PAPER_INTRINSICS).found
 
 
@@ -325,7 +325,7 @@ def test_a_blob_far_along_a_short_tape_does_not_turn_its_line(monkeypatch) -> No
     assert _direction_error_deg(result, 20.0) < 0.05
     assert abs(result.rho * PX_PER_UNIT) < 0.2
     # with every piece of the band in the fit, the wedge turns the line
-    monkeypatch.setattr(detector, "_same_tape", lambda *args: None)
+    monkeypatch.setattr(detector, "same_tape", lambda *args: None)
     assert _direction_error_deg(LineDetector(config).process(img, PAPER_INTRINSICS), 20.0) > 0.2
 
 

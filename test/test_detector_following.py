@@ -53,7 +53,7 @@ def test_a_moved_frame_keeps_its_ground_truth_and_the_tracked_hypothesis_finds_i
         checked += 1
         distorted += any(frame.d)
     assert checked >= 20 and distorted >= 2
-    # a tracked line that is no longer convincing (below _GOOD_ENOUGH) sends the search on
+    # a tracked line that is no longer convincing (below GOOD_ENOUGH) sends the search on
     assert tracked_alone >= 0.9 * checked, (tracked_alone, checked)
 
 

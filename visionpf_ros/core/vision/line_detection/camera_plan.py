@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...geometry.camera import CameraIntrinsics
-from .numeric import _catmull_rom, _minus
+from .numeric import catmull_rom, minus_point
 
 
 def undistortion_table(intr: CameraIntrinsics, us: np.ndarray, vs: np.ndarray,
@@ -42,15 +42,15 @@ def undistortion_table(intr: CameraIntrinsics, us: np.ndarray, vs: np.ndarray,
     iu = np.floor(fu).astype(np.int64)
     fv = (vs + step) / step
     iv = np.floor(fv).astype(np.int64)
-    rows = _catmull_rom(np.stack([disp[:, iu + k - 1, :] for k in range(4)], axis=-1),
-                        (fu - iu)[None, :, None])
-    table = _catmull_rom(np.stack([rows[iv + k - 1] for k in range(4)], axis=-1),
-                         (fv - iv)[:, None, None])
+    rows = catmull_rom(np.stack([disp[:, iu + k - 1, :] for k in range(4)], axis=-1),
+                       (fu - iu)[None, :, None])
+    table = catmull_rom(np.stack([rows[iv + k - 1] for k in range(4)], axis=-1),
+                        (fv - iv)[:, None, None])
     return (table + np.stack(np.meshgrid(us, vs), axis=-1)).astype(np.float32)
 
 
 @dataclass
-class _Plan:
+class CameraPlan:
     """Per-camera (and per-configuration) work, prepared when the CameraInfo arrives."""
 
     key: tuple
@@ -65,7 +65,7 @@ class _Plan:
     roi_corners: np.ndarray            # the ROI's 4 corners, undistorted full-res px
 
 
-def _undistorted_pixels(intr: CameraIntrinsics, uv: np.ndarray) -> np.ndarray:
+def undistorted_pixels(intr: CameraIntrinsics, uv: np.ndarray) -> np.ndarray:
     """Map the (distorted) pixels ``uv`` (N x 2) into the undistorted image lines are fitted in."""
     if not intr.has_distortion:
         return uv
@@ -73,7 +73,7 @@ def _undistorted_pixels(intr: CameraIntrinsics, uv: np.ndarray) -> np.ndarray:
     return np.column_stack((n[:, 0] * intr.fx + intr.cx, n[:, 1] * intr.fy + intr.cy))
 
 
-def _to_undistorted(nz: np.ndarray, flat: np.ndarray, plan: _Plan) -> np.ndarray:
+def to_undistorted(nz: np.ndarray, flat: np.ndarray, plan: CameraPlan) -> np.ndarray:
     """
     Processing-resolution pixels -> undistorted full-resolution pixel coordinates.
 
@@ -83,11 +83,11 @@ def _to_undistorted(nz: np.ndarray, flat: np.ndarray, plan: _Plan) -> np.ndarray
     if plan.lut is None:
         pts = nz.astype(np.float64)   # integers: the float arithmetic below is exact
         pts *= plan.scale
-        return _minus(pts, (-plan.roi[0], -plan.roi[1]))   # + the ROI's corner
+        return minus_point(pts, (-plan.roi[0], -plan.roi[1]))   # + the ROI's corner
     return plan.lut.reshape(-1, 2).take(flat, axis=0).astype(np.float64)
 
 
-def _to_distorted(ideal_px: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
+def to_distorted(ideal_px: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
     """Map undistorted full-resolution pixels back into the (distorted) image."""
     if not intr.has_distortion:
         return ideal_px

@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from .numeric import _median, _minus, _support_and_extent, _weighted_axis
-from .search import _Candidate
+from .numeric import median_1d, minus_point, support_and_extent, weighted_axis
+from .search import Candidate
 
 
 # RANSAC: points sampled from a large component, pairs of sample points drawn (fractions of the
@@ -36,17 +36,17 @@ _PIECE_MAX_ANGLE = math.radians(5.0)
 _PIECE_MAX_OFFSET = 0.25
 
 
-def _fit_candidates(pts: np.ndarray, half_band: float, scale: int,
-                    min_points: int) -> list[_Candidate]:
+def fit_candidates(pts: np.ndarray, half_band: float, scale: int,
+                   min_points: int) -> list[Candidate]:
     """
     Lines in one connected component.
 
     One for a clean strip; for crossing tapes (or a blob on the tape) sequential RANSAC
     gives the best line and then the best of the rest.
     """
-    found: list[_Candidate] = []
+    found: list[Candidate] = []
     while len(pts) >= max(3, min_points) and len(found) < 2:
-        centre, direction, _, rel = _weighted_axis(pts)   # rel = pts - centre
+        centre, direction, _, rel = weighted_axis(pts)   # rel = pts - centre
         normal = np.array([-direction[1], direction[0]])
         inl = np.abs(rel @ normal) <= half_band
         count = np.count_nonzero(inl)
@@ -54,18 +54,18 @@ def _fit_candidates(pts: np.ndarray, half_band: float, scale: int,
             best = _ransac(pts, half_band)
             if best is not None:
                 nrm = np.array([-best[1][1], best[1][0]])
-                inl = np.abs(_minus(pts, best[0]) @ nrm) <= half_band
+                inl = np.abs(minus_point(pts, best[0]) @ nrm) <= half_band
                 if np.count_nonzero(inl) >= 3:
-                    centre, direction, _, _ = _weighted_axis(pts.compress(inl, axis=0))
+                    centre, direction, _, _ = weighted_axis(pts.compress(inl, axis=0))
                     normal = np.array([-direction[1], direction[0]])
-                    rel = _minus(pts, centre)
+                    rel = minus_point(pts, centre)
                     inl = np.abs(rel @ normal) <= half_band
                 count = np.count_nonzero(inl)
         if count < 3:
             break
-        support, _, _ = _support_and_extent(rel.compress(inl, axis=0) @ direction,
-                                            bin_px=float(scale))
-        found.append(_Candidate(centre, direction, support))
+        support, _, _ = support_and_extent(rel.compress(inl, axis=0) @ direction,
+                                           bin_px=float(scale))
+        found.append(Candidate(centre, direction, support))
         pts = pts.compress(~inl, axis=0)
     return found
 
@@ -106,8 +106,8 @@ def _ransac(pts: np.ndarray, half_band: float) -> tuple[np.ndarray, np.ndarray] 
     return a[k], np.array([tx[k], ty[k]])
 
 
-def _same_tape(inl: np.ndarray, rel: np.ndarray, proj: np.ndarray, direction: np.ndarray,
-               anchor: float, width: float) -> np.ndarray | None:
+def same_tape(inl: np.ndarray, rel: np.ndarray, proj: np.ndarray, direction: np.ndarray,
+              anchor: float, width: float) -> np.ndarray | None:
     """
     Return which of the fit's points to keep: None for all, else a mask.
 
@@ -137,11 +137,11 @@ def _same_tape(inl: np.ndarray, rel: np.ndarray, proj: np.ndarray, direction: np
         length = sorted_proj[b - 1] - sorted_proj[a]
         ok = length >= _PIECE_MIN_LENGTH * width and b - a >= 3
         if ok:
-            _, piece_dir, piece_rms, _ = _weighted_axis(inl.take(idx, axis=0))
+            _, piece_dir, piece_rms, _ = weighted_axis(inl.take(idx, axis=0))
             # a short piece's own direction is uncertain: 3 standard errors of its fit
             spread = 3.0 * math.sqrt(12.0 / (b - a)) * piece_rms / length
             ok = (abs(piece_dir @ normal) <= math.sin(max(_PIECE_MAX_ANGLE, math.atan(spread)))
-                  and abs(_median(rel.take(idx, axis=0) @ normal))
+                  and abs(median_1d(rel.take(idx, axis=0) @ normal))
                   <= _PIECE_MAX_OFFSET * width)
         if not ok:
             keep[idx] = False

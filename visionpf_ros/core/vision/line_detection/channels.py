@@ -18,11 +18,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .camera_plan import _Plan
-from .search import _Hypothesis
+from .camera_plan import CameraPlan
+from .search import Hypothesis
 
 
-class _FrameImages:
+class FrameImages:
     """
     The frame's processing-resolution contrast channels, computed on demand.
 
@@ -34,7 +34,7 @@ class _FrameImages:
     # in RGB order
     _CHROMA = {"chroma1": (0.5, -0.5, 0.0, 128.0), "chroma2": (0.25, 0.25, -0.5, 128.0)}
 
-    def __init__(self, image: np.ndarray, order: str, plan: _Plan, sigma: float,
+    def __init__(self, image: np.ndarray, order: str, plan: CameraPlan, sigma: float,
                  pyramid: dict | None = None) -> None:
         self.image = image
         self.order = order
@@ -97,7 +97,7 @@ class _FrameImages:
         rg = cv2.addWeighted(r, wr, g, wg, offset, dtype=cv2.CV_32F)
         return cv2.addWeighted(rg, 1.0, b, wb, 0.0, dtype=cv2.CV_8U)
 
-    def full(self, hyp: _Hypothesis) -> np.ndarray | None:
+    def full(self, hyp: Hypothesis) -> np.ndarray | None:
         """Full-resolution single channel (grey or one colour), None for the derived ones."""
         if not self.colour:
             return self.image
@@ -110,7 +110,7 @@ class _FrameImages:
             return cv2.extractChannel(self.image, self.order.index(hyp.channel[0]))
         return None
 
-    def full_channel(self, hyp: _Hypothesis, box: tuple[int, int, int, int]
+    def full_channel(self, hyp: Hypothesis, box: tuple[int, int, int, int]
                      ) -> np.ndarray:
         """
         Return the hypothesis's channel at full resolution in ``box`` (x0, y0, x1, y1), unsmoothed.
@@ -126,7 +126,7 @@ class _FrameImages:
             return self._chroma(hyp.channel, list(cv2.split(crop)))
         return cv2.transform(crop, np.array([hyp.projection], np.float32))
 
-    def get(self, hyp: _Hypothesis) -> np.ndarray:
+    def get(self, hyp: Hypothesis) -> np.ndarray:
         key = ("channel", hyp.channel, hyp.projection, self.plan.roi, self.plan.levels)
         if key in self._pyramid:
             return self._pyramid[key]

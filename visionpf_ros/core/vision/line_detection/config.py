@@ -159,7 +159,8 @@ class LineMeasurement:
     edge_pairs: float = 0.0
     width_px: float = 0.0              # measured tape width (median of the cross-sections) [px]
     hypotheses: int = 0                # (channel, polarity) pairs examined
-    features: tuple[float, ...] = ()   # evidence behind the confidence (_FEATURES order)
+    # evidence behind the confidence (CALIBRATION_FEATURES order)
+    features: tuple[float, ...] = ()
 
     @staticmethod
     def none(reason: str, **diag) -> "LineMeasurement":

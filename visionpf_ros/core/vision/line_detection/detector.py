@@ -23,17 +23,17 @@ import cv2
 import numpy as np
 
 from ...geometry.camera import CameraIntrinsics, features_from_points, wrap_angle
-from .camera_plan import (_Plan, _to_distorted, _to_undistorted, _undistorted_pixels,
+from .camera_plan import (CameraPlan, to_distorted, to_undistorted, undistorted_pixels,
                           undistortion_table)
-from .candidates import _fit_candidates, _same_tape
-from .channels import _FrameImages
+from .candidates import fit_candidates, same_tape
+from .channels import FrameImages
 from .config import DetectorConfig, LineMeasurement
 from .decoding import decode_frame
-from .evidence import _CALIBRATION, _evidence, _FEATURES, _has_parallel_twin
-from .numeric import (_chord_length, _median, _minus, _straight_fit, _support_and_extent,
-                      _weighted_axis)
-from .search import (_Beside, _Candidate, _Found, _Front, _GOOD_ENOUGH, _Hypothesis, _on_line,
-                     _Pass, _Search)
+from .evidence import CALIBRATION, measure_evidence, CALIBRATION_FEATURES, has_parallel_twin
+from .numeric import (chord_length, median_1d, minus_point, straight_fit, support_and_extent,
+                      weighted_axis)
+from .search import (BesideLine, Candidate, FoundLine, HypothesisFront, GOOD_ENOUGH, Hypothesis,
+                     on_line, DetectionPass, PassSearch)
 
 
 _LEVELS = np.arange(256, dtype=np.float64)   # grey levels of a histogram's bins
@@ -54,7 +54,7 @@ _WIDTH_STEP = 1.0 / 16.0  # half a cross-section sample (w / 8): the width measu
 # a second look during the first pass: only at a line whose sections' contrast-to-noise is at
 # least e^this (~4.5); a fainter one waits for the end of the pass, like any other
 _EARLY_LOG_CNR = 1.5
-_LOG_CNR = _FEATURES.index("log_cnr")
+_LOG_CNR = CALIBRATION_FEATURES.index("log_cnr")
 # colour projection: a line narrower than this x the width is no tape (the sections' core, 5
 # samples of w / 8, is the narrowest they measure)
 _PROJECTION_MIN_WIDTH = 0.66
@@ -62,7 +62,7 @@ _PROJECTION_MIN_WIDTH = 0.66
 # that the flattening square hid: the rung is searched too, for a tape _WIDER x as wide
 _WIDER_TRIGGER = 0.9
 _WIDER = 2.0
-_WIDER_CHROMA_BELOW = _GOOD_ENOUGH   # ... with the chroma hypotheses after a line less sure
+_WIDER_CHROMA_BELOW = GOOD_ENOUGH   # ... with the chroma hypotheses after a line less sure
 _WIDE_RUNG = 3.0         # no line within _WIDTH_RANGE: the search again from this x the width
 # a new line that ends inside the image (coverage below this) may be a branch or a crossing
 # tape: a line this much longer, among those examined or nearly so, is preferred
@@ -81,10 +81,10 @@ class LineDetector:
 
     def __init__(self, config: DetectorConfig = DetectorConfig()) -> None:
         self._config = config
-        self._plan: _Plan | None = None
+        self._plan: CameraPlan | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self._luts: dict[tuple, np.ndarray] = {}
-        self._width_plans: dict[int, _Plan] = {}  # tape_width_search: per width bucket
+        self._width_plans: dict[int, CameraPlan] = {}  # tape_width_search: per width bucket
         self._line_kernels: list[np.ndarray] | None = None
         self._camera_key: tuple | None = None     # the camera the tracked line was seen by
         # calibration (bench): called with (centre, direction [undistorted px], features) of every
@@ -127,7 +127,7 @@ class LineDetector:
         self._prev_rho: float | None = None
         self._prev_stamp: float | None = None    # of the last frame with a line [s]
         self._last_stamp: float | None = None
-        self._hyp: _Hypothesis | None = None     # channel / polarity of the tracked tape
+        self._hyp: Hypothesis | None = None     # channel / polarity of the tracked tape
         self._learned_width: float | None = None  # tape_width_search: the tracked tape's [px]
 
     def prepare(self, intrinsics: CameraIntrinsics) -> None:
@@ -155,7 +155,7 @@ class LineDetector:
             self._learned_width = None
 
     def _make_plan(self, intrinsics: CameraIntrinsics, key: tuple, width: float,
-                   base: _Plan | None = None) -> _Plan:
+                   base: CameraPlan | None = None) -> CameraPlan:
         """
         Plan for an expected tape width of ``width`` px.
 
@@ -184,7 +184,7 @@ class LineDetector:
         lut = None
         if base is not None:
             step = scale // base.scale
-            # (contiguous: _to_undistorted indexes it flat)
+            # (contiguous: to_undistorted indexes it flat)
             lut = None if base.lut is None else np.ascontiguousarray(base.lut[::step, ::step])
         elif intrinsics.has_distortion:
             lut_key = key + (roi, scale)
@@ -204,11 +204,11 @@ class LineDetector:
             corners = base.roi_corners
         else:
             x0, y0, x1, y1 = roi
-            corners = _undistorted_pixels(intrinsics, np.array(
+            corners = undistorted_pixels(intrinsics, np.array(
                 [[x0, y0], [x1 - 1, y0], [x0, y1 - 1], [x1 - 1, y1 - 1]], float))
-        return _Plan(key, width, scale, levels, kernel, min_length, roi, lut, ideal, corners)
+        return CameraPlan(key, width, scale, levels, kernel, min_length, roi, lut, ideal, corners)
 
-    def _width_plan(self, width: float) -> _Plan:
+    def _width_plan(self, width: float) -> CameraPlan:
         """Plan of the current camera for another tape width, cached per width bucket."""
         base = self._plan
         bucket = int(round(_WIDTH_BUCKETS * math.log2(width)))
@@ -272,7 +272,7 @@ class LineDetector:
             self._learned_width = None
         self._last_stamp = stamp
 
-    def _hypotheses(self, frame: _FrameImages) -> list[_Hypothesis]:
+    def _hypotheses(self, frame: FrameImages) -> list[Hypothesis]:
         """(channel, polarity) pairs in the order they are tried; the tracked one first."""
         cfg = self._config
         polarities = ("dark", "light") if cfg.polarity == "auto" else (cfg.polarity,)
@@ -282,7 +282,7 @@ class LineDetector:
             channels = ("gray", "chroma1", "chroma2")
         else:
             channels = (cfg.color_channel,)
-        hyps = [_Hypothesis(c, p) for c in channels for p in polarities]
+        hyps = [Hypothesis(c, p) for c in channels for p in polarities]
         tracked = self._hyp
         if tracked is not None and (tracked in hyps
                                     or (tracked.channel == "colour" and frame.colour
@@ -339,7 +339,7 @@ class LineDetector:
         (its grey hypotheses, and its chroma ones if ``found`` is below _WIDER_CHROMA_BELOW: a
         coloured tape with no line in the grey image; not ``found``'s own candidates; its second
         looks only at _WIDER x ``found``'s width or more) wins if its line is that much wider,
-        stands out more from its floor (contrast-to-noise) and is as confident, or _GOOD_ENOUGH.
+        stands out more from its floor (contrast-to-noise) and is as confident, or GOOD_ENOUGH.
         It searches from the tracking state ``before`` the frame; ``found``'s is restored if the
         rung's line does not win.
         """
@@ -347,24 +347,24 @@ class LineDetector:
         self._prev_rho, self._prev_theta, self._hyp, self._learned_width = before
         wide = self._width_plan(_WIDE_RUNG * self._plan.width_px)
         min_width = _WIDER * max(found.width_px, 1.0)
-        ends = _undistorted_pixels(intr, np.array(found.endpoints_px, float))
+        ends = undistorted_pixels(intr, np.array(found.endpoints_px, float))
         along = ends[1] - ends[0]
-        beside = _Beside(min_width, 0.5 * (ends[0] + ends[1]),
-                         along / max(float(np.hypot(*along)), 1e-9),
-                         found.confidence < _WIDER_CHROMA_BELOW)
+        beside = BesideLine(min_width, 0.5 * (ends[0] + ends[1]),
+                            along / max(float(np.hypot(*along)), 1e-9),
+                            found.confidence < _WIDER_CHROMA_BELOW)
         wider, rung = self._look(wide, wide, image, order, intr, pyramid, _WIDTH_MIN_CONFIDENCE,
                                  beside)
         hypotheses = found.hypotheses + (rung if wider is None else wider).hypotheses
         if (wider is not None and wider.width_px > min_width
                 and wider.features[_LOG_CNR] > found.features[_LOG_CNR]
-                and wider.confidence >= min(found.confidence, _GOOD_ENOUGH)):
+                and wider.confidence >= min(found.confidence, GOOD_ENOUGH)):
             return replace(wider, hypotheses=hypotheses)
         self._prev_rho, self._prev_theta, self._hyp, self._learned_width = narrow
         return replace(found, hypotheses=hypotheses)
 
-    def _look(self, primary: _Plan, anchor: _Plan, image: np.ndarray, order: str,
+    def _look(self, primary: CameraPlan, anchor: CameraPlan, image: np.ndarray, order: str,
               intr: CameraIntrinsics, pyramid: dict,
-              min_confidence: float, beside: _Beside | None = None
+              min_confidence: float, beside: BesideLine | None = None
               ) -> tuple[LineMeasurement | None, LineMeasurement]:
         """
         One pass at ``primary``'s width, and one more at the width its best candidate measured.
@@ -379,7 +379,7 @@ class LineDetector:
         is at that width or more.
 
         The second pass is also asked during the first, once its grey (and tracked) hypotheses
-        are done, if their best line is off its width: a line it confirms with _GOOD_ENOUGH
+        are done, if their best line is off its width: a line it confirms with GOOD_ENOUGH
         (which would have ended a search at its own width) ends the first pass too, so the
         chroma hypotheses, runners-up and colour projection are not searched at a width that is
         not the tape's.
@@ -388,8 +388,8 @@ class LineDetector:
         searching = self._config.tape_width_search
         looks: dict = {}    # (plan's width, hypothesis) -> (plan, second pass)
 
-        def second_look(width: float, features: tuple, hyp: _Hypothesis | None
-                        ) -> tuple[_Plan, _Pass] | None:
+        def second_look(width: float, features: tuple, hyp: Hypothesis | None
+                        ) -> tuple[CameraPlan, DetectionPass] | None:
             if not (width > (0.0 if beside is None else beside.width) and features
                     and not 1.0 / _WIDTH_OFF < width / primary.width_px < _WIDTH_OFF
                     and 1.0 / _WIDTH_RANGE <= width / anchor.width_px <= _WIDTH_RANGE):
@@ -404,7 +404,7 @@ class LineDetector:
                                                                   pyramid, hyp)
             return looks[plan.width_px, hyp]
 
-        def accepted(look: tuple[_Plan, _Pass] | None, need: float) -> bool:
+        def accepted(look: tuple[CameraPlan, DetectionPass] | None, need: float) -> bool:
             if look is None:
                 return False
             plan, second = look[0], look[1].measurement
@@ -414,11 +414,11 @@ class LineDetector:
 
         taken: list = []
 
-        def early(found: _Found) -> _Pass | None:
+        def early(found: FoundLine) -> DetectionPass | None:
             if found.diag["features"][_LOG_CNR] < _EARLY_LOG_CNR:
                 return None
             look = second_look(found.diag["width_px"], found.diag["features"], found.hyp)
-            if not accepted(look, max(_GOOD_ENOUGH, min_confidence)):
+            if not accepted(look, max(GOOD_ENOUGH, min_confidence)):
                 return None
             taken.append(look)
             return look[1]
@@ -450,7 +450,7 @@ class LineDetector:
         self._learned_width = None if plan is base else plan.width_px
         return replace(self._report(second_pass), hypotheses=hypotheses), first
 
-    def _report(self, result: _Pass) -> LineMeasurement:
+    def _report(self, result: DetectionPass) -> LineMeasurement:
         """Return the pass's measurement; its line, if any, becomes the tracked one."""
         if result.track is not None:
             rho, theta, self._hyp = result.track
@@ -472,10 +472,10 @@ class LineDetector:
             return (1.0 - _WIDTH_STEP) * width <= measured <= (1.0 + 3.0 * _WIDTH_STEP) * width
         return measured >= (1.0 - 3.0 * _WIDTH_STEP) * width
 
-    def _detect_at(self, plan: _Plan, image: np.ndarray, order: str, intr: CameraIntrinsics,
-                   pyramid: dict, only: _Hypothesis | None = None,
-                   second_look: Callable[[_Found], _Pass | None] | None = None,
-                   beside: _Beside | None = None) -> _Pass:
+    def _detect_at(self, plan: CameraPlan, image: np.ndarray, order: str, intr: CameraIntrinsics,
+                   pyramid: dict, only: Hypothesis | None = None,
+                   second_look: Callable[[FoundLine], DetectionPass | None] | None = None,
+                   beside: BesideLine | None = None) -> DetectionPass:
         """:meth:`_detect` with another plan."""
         saved = self._plan
         self._plan = plan
@@ -485,9 +485,9 @@ class LineDetector:
             self._plan = saved
 
     def _detect(self, image: np.ndarray, order: str, intr: CameraIntrinsics, pyramid: dict,
-                only: _Hypothesis | None = None,
-                second_look: Callable[[_Found], _Pass | None] | None = None,
-                beside: _Beside | None = None) -> _Pass:
+                only: Hypothesis | None = None,
+                second_look: Callable[[FoundLine], DetectionPass | None] | None = None,
+                beside: BesideLine | None = None) -> DetectionPass:
         """
         Find the line of the frame: the hypotheses in turn (or ``only`` that one).
 
@@ -504,10 +504,10 @@ class LineDetector:
         plan = self._plan
         x0, y0, x1, y1 = plan.roi
         if x1 - x0 < 8 or y1 - y0 < 8:
-            return _Pass(LineMeasurement.none(f"region of interest {cfg.roi} leaves "
-                                              f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"))
-        frame = _FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
-        search = _Search(new_line=self._prev_theta is None)
+            return DetectionPass(LineMeasurement.none(f"region of interest {cfg.roi} leaves "
+                                                      f"{max(x1 - x0, 0)}x{max(y1 - y0, 0)} px"))
+        frame = FrameImages(image, order, plan, cfg.smoothing_sigma, pyramid)
+        search = PassSearch(new_line=self._prev_theta is None)
         if self._prev_theta is not None:
             # tracking: the line is where the last one was, so the next hypotheses need not be
             # tried once a line there is good enough to report
@@ -519,7 +519,7 @@ class LineDetector:
         #    ranked by their cheap stages
         hyps = self._hypotheses(frame) if only is None else [only]
         in_turn = [h for h in hyps if h.channel not in _SCREENED or h == self._hyp]
-        screened: list[tuple[float, int, _Front]] = []
+        screened: list[tuple[float, int, HypothesisFront]] = []
         for hyp in in_turn:
             search.tried += 1
             front = self._front(frame, hyp, intr, beside)
@@ -579,13 +579,13 @@ class LineDetector:
                     break
                 twin = twin or line
             if twin is not None:
-                return _Pass(LineMeasurement.none(
+                return DetectionPass(LineMeasurement.none(
                     "a parallel line of the same width and contrast beside it, or a grid of "
                     "them crossing it: floor structure (grout, seams), not tape",
                     **dict(twin.diag, hypotheses=tried)), twin.hyp)
         if best is None:
             failure = first_failure or LineMeasurement.none("no line")
-            return _Pass(replace(failure, hypotheses=tried))
+            return DetectionPass(replace(failure, hypotheses=tried))
         diag = dict(best.diag, hypotheses=tried)
         centre, direction = best.centre, best.direction
         if best.support >= plan.min_length_px and best.confidence >= cfg.min_confidence:
@@ -597,19 +597,19 @@ class LineDetector:
         travel = sign * direction
         along = sign * (best.proj + (best.centre - centre) @ direction)
         p_start, p_end = centre + travel * along.min(), centre + travel * along.max()
-        endpoints = _to_distorted(np.array([p_start, p_end]), intr)
+        endpoints = to_distorted(np.array([p_start, p_end]), intr)
         diag.update(endpoints_px=(tuple(endpoints[0]), tuple(endpoints[1])))
         if best.support < plan.min_length_px:
-            return _Pass(LineMeasurement.none(
+            return DetectionPass(LineMeasurement.none(
                 f"tape support {best.support:.0f} px < min_length_px", **diag), best.hyp)
         if best.confidence < cfg.min_confidence:
-            return _Pass(LineMeasurement.none(
+            return DetectionPass(LineMeasurement.none(
                 f"confidence {best.confidence:.2f} < min_confidence", **diag), best.hyp)
         out_theta = theta if cfg.unwrap_theta else wrap_angle(theta)
-        return _Pass(LineMeasurement(True, rho, out_theta, best.confidence, **diag), best.hyp,
-                     (rho, theta, best.hyp))
+        measurement = LineMeasurement(True, rho, out_theta, best.confidence, **diag)
+        return DetectionPass(measurement, best.hyp, (rho, theta, best.hyp))
 
-    def _precise_line(self, frame: _FrameImages, line: _Found,
+    def _precise_line(self, frame: FrameImages, line: FoundLine,
                       intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray] | None:
         """
         Re-fit an imprecise line through the tape's centres at full resolution, or None.
@@ -656,9 +656,9 @@ class LineDetector:
         core = np.partition(prof[:, 20:29], 4, axis=1)[:, 4]     # +-0.25 w
         left = np.partition(prof[:, :7], 3, axis=1)[:, 3]        # 1.1-1.5 w out
         right = np.partition(prof[:, 42:], 3, axis=1)[:, 3]
-        noise = 1.4826 * _median(np.abs(np.concatenate((prof[:, :7] - left[:, None],
-                                                        prof[:, 42:] - right[:, None]))
-                                        .ravel()))
+        noise = 1.4826 * median_1d(np.abs(np.concatenate((prof[:, :7] - left[:, None],
+                                                          prof[:, 42:] - right[:, None]))
+                                          .ravel()))
         ok = ~outside.any(axis=1) & (np.minimum(left, right) - core > 3.0 * max(noise, 1.0))
         edges = []
         for half, side in ((0.5 * (core + right), prof[:, 24:]), (0.5 * (core + left),
@@ -677,14 +677,14 @@ class LineDetector:
         if np.count_nonzero(ok) < _PRECISE_MIN_SECTIONS:
             return None
         x, off = pos[ok], 0.5 * (edges[0] - edges[1])[ok]
-        a, b, resid = _straight_fit(x, off)
-        keep = np.abs(resid) <= 3.0 * 1.4826 * _median(np.abs(resid)) + 1e-9
+        a, b, resid = straight_fit(x, off)
+        keep = np.abs(resid) <= 3.0 * 1.4826 * median_1d(np.abs(resid)) + 1e-9
         if not keep.all() and np.count_nonzero(keep) >= _PRECISE_MIN_SECTIONS:
             x, off = x[keep], off[keep]     # without the sections 3 MADs off
-            a, b, resid = _straight_fit(x, off)
+            a, b, resid = straight_fit(x, off)
         # the centres' own scatter must make the direction at least twice as certain (a worn
         # edge or a noisy channel moves them)
-        scatter = 1.4826 * _median(np.abs(resid))
+        scatter = 1.4826 * median_1d(np.abs(resid))
         span = float(x.max() - x.min())
         if (span <= 0.0 or _PRECISE_GAIN * scatter * math.sqrt(12.0 / len(x)) / span > uncertainty
                 or max(abs(a + b * lo), abs(a + b * hi)) > 0.25 * w):
@@ -694,8 +694,8 @@ class LineDetector:
         return centre + a * normal, new_dir / np.linalg.norm(new_dir)
 
     @staticmethod
-    def _longer_line(search: _Search, unbacked: list[_Front],
-                     min_confidence: float) -> _Found | None:
+    def _longer_line(search: PassSearch, unbacked: list[HypothesisFront],
+                     min_confidence: float) -> FoundLine | None:
         """
         Find a clearly longer convincing line than the search's (None: there is none).
 
@@ -711,10 +711,10 @@ class LineDetector:
             return None
         longer = None
 
-        def prefer(found: _Found | LineMeasurement, examined: bool = False) -> None:
+        def prefer(found: FoundLine | LineMeasurement, examined: bool = False) -> None:
             nonlocal longer
             need = _LONGER * (best if longer is None else longer).support
-            if (isinstance(found, _Found) and found.confidence >= min_confidence
+            if (isinstance(found, FoundLine) and found.confidence >= min_confidence
                     and found.support >= need and not found.has_twin()):
                 longer = found
                 if not examined:
@@ -782,7 +782,7 @@ class LineDetector:
         otsu = float(np.argmax(between))
         return otsu, float(median), sigma
 
-    def _project(self, frame: _FrameImages, search: _Search,
+    def _project(self, frame: FrameImages, search: PassSearch,
                  intr: CameraIntrinsics) -> None:
         """
         Try the colour direction of the largest tape/floor separation of the best line so far.
@@ -799,8 +799,8 @@ class LineDetector:
         if norm < 4.0:
             return
         u = u / norm
-        hyp = _Hypothesis("colour", "dark",
-                          tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
+        hyp = Hypothesis("colour", "dark",
+                         tuple(float(v) for v in u) + (float(192.0 - u @ floor),))
         search.tried += 1
         found = self._detect_in(frame, hyp, intr, [])
         # fitted to the best line's own colours, the projection must show a tape's width: not
@@ -809,8 +809,8 @@ class LineDetector:
                 and found.diag["width_px"] >= _PROJECTION_MIN_WIDTH * self._plan.width_px):
             search.consider(found)
 
-    def _detect_in(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
-                   runners_up: list) -> _Found | LineMeasurement:
+    def _detect_in(self, frame: FrameImages, hyp: Hypothesis, intr: CameraIntrinsics,
+                   runners_up: list) -> FoundLine | LineMeasurement:
         """
         Find the line of one hypothesis (or why there is none), with a calibrated confidence.
 
@@ -820,8 +820,8 @@ class LineDetector:
         front = self._front(frame, hyp, intr)
         return front if isinstance(front, LineMeasurement) else front.back(runners_up)
 
-    def _front(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
-               beside: _Beside | None = None) -> _Front | LineMeasurement:
+    def _front(self, frame: FrameImages, hyp: Hypothesis, intr: CameraIntrinsics,
+               beside: BesideLine | None = None) -> HypothesisFront | LineMeasurement:
         """One hypothesis's cheap stages (contrast image, threshold, components), or why none."""
         cfg = self._config
         plan = self._plan
@@ -851,7 +851,7 @@ class LineDetector:
         values = resp_values if detect is resp else detect.ravel().take(flat)
         # > 0 on the mask (without the line filter); the floor keeps line-filtered pixels in
         weights = np.maximum(resp_values.astype(np.float64) - 0.5 * thr, 1.0)
-        pts = _to_undistorted(nz, flat, plan)
+        pts = to_undistorted(nz, flat, plan)
 
         sizes = np.bincount(point_labels)
         min_area = plan.min_length_px / scale  # a 1 px wide strip of the minimum length
@@ -868,16 +868,17 @@ class LineDetector:
                         len(comp) * scale)
             if bound >= plan.min_length_px:
                 comps.append((comp, bound))
-        return _Front(max((b for _, b in comps), default=0.0),
-                      lambda runners_up: self._back(frame, hyp, intr, runners_up, comps, pts,
-                                                    weights, detect, img, values, median, noise,
-                                                    min_area, diag, beside))
+        return HypothesisFront(
+            max((b for _, b in comps), default=0.0),
+            lambda runners_up: self._back(frame, hyp, intr, runners_up, comps, pts, weights,
+                                          detect, img, values, median, noise, min_area, diag,
+                                          beside))
 
-    def _back(self, frame: _FrameImages, hyp: _Hypothesis, intr: CameraIntrinsics,
+    def _back(self, frame: FrameImages, hyp: Hypothesis, intr: CameraIntrinsics,
               runners_up: list, comps: list, pts: np.ndarray, weights: np.ndarray,
               detect: np.ndarray, img: np.ndarray, values: np.ndarray, median: float,
               noise: float, min_area: float, diag: dict,
-              beside: _Beside | None = None) -> _Found | LineMeasurement:
+              beside: BesideLine | None = None) -> FoundLine | LineMeasurement:
         """
         One hypothesis's expensive stages: candidate lines, the choice refined and judged.
 
@@ -895,8 +896,8 @@ class LineDetector:
         for comp, bound in comps:
             if untracked and bound < longest[0]:
                 continue
-            for cand in _fit_candidates(comp, half_band, scale, int(min_area)):
-                if beside is not None and _on_line(cand, beside, 0.25 * beside.width + scale):
+            for cand in fit_candidates(comp, half_band, scale, int(min_area)):
+                if beside is not None and on_line(cand, beside, 0.25 * beside.width + scale):
                     continue
                 if cand.support >= plan.min_length_px:
                     candidates.append(cand)
@@ -907,23 +908,23 @@ class LineDetector:
             return LineMeasurement.none("no elongated component", **diag)
         chosen = self._choose(candidates)
 
-        def finish(cand: _Candidate) -> _Found | LineMeasurement:
+        def finish(cand: Candidate) -> FoundLine | LineMeasurement:
             return self._refine(cand, pts, weights, half_band, detect, values, median, noise,
                                 frame, hyp, img, intr, dict(diag))
 
         found = finish(chosen)
         others = sorted((c for c in candidates if c is not chosen),
                         key=lambda c: -c.support)[:_RUNNERS_UP]
-        if isinstance(found, LineMeasurement) or found.confidence < _GOOD_ENOUGH:
+        if isinstance(found, LineMeasurement) or found.confidence < GOOD_ENOUGH:
             runners_up.extend((c.support, lambda c=c: finish(c)) for c in others)
         elif found.diag["coverage"] < _PARTIAL_COVERAGE:
             found.alternatives = [(c.support, lambda c=c: finish(c)) for c in others]
         return found
 
-    def _refine(self, chosen: _Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
+    def _refine(self, chosen: Candidate, pts: np.ndarray, weights: np.ndarray, half_band: float,
                 detect: np.ndarray, values: np.ndarray, median: float, noise: float,
-                frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray, intr: CameraIntrinsics,
-                diag: dict) -> _Found | LineMeasurement:
+                frame: FrameImages, hyp: Hypothesis, img: np.ndarray, intr: CameraIntrinsics,
+                diag: dict) -> FoundLine | LineMeasurement:
         """Sub-pixel fit on all mask pixels near a candidate (collinear pieces included)."""
         plan = self._plan
         x0, y0, x1, y1 = plan.roi
@@ -932,7 +933,7 @@ class LineDetector:
         sel = None
         for _ in range(3):
             normal = np.array([-direction[1], direction[0]])
-            dist = _minus(pts, centre) @ normal
+            dist = minus_point(pts, centre) @ normal
             new_sel = np.abs(dist) <= band
             if sel is not None and np.array_equal(new_sel, sel):
                 break   # the same points give the same line: a fixed point
@@ -940,41 +941,41 @@ class LineDetector:
             inl = pts.compress(sel, axis=0)
             if len(inl) < 3:
                 return LineMeasurement.none("refinement lost the line", **diag)
-            new_centre, new_dir, rms, rel = _weighted_axis(inl, weights.compress(sel))
+            new_centre, new_dir, rms, rel = weighted_axis(inl, weights.compress(sel))
             if new_dir @ direction < 0:
                 new_dir = -new_dir
             centre, direction = new_centre, new_dir
         proj = rel @ direction   # rel = inl - centre
-        keep = _same_tape(inl, rel, proj, direction, (chosen.centre - centre) @ direction,
-                          plan.width_px)
+        keep = same_tape(inl, rel, proj, direction, (chosen.centre - centre) @ direction,
+                         plan.width_px)
         if keep is not None:
             inl = inl.compress(keep, axis=0)
-            centre, direction, rms, rel = _weighted_axis(inl, weights.compress(sel).compress(keep))
+            centre, direction, rms, rel = weighted_axis(inl, weights.compress(sel).compress(keep))
             if direction @ chosen.direction < 0:
                 direction = -direction
             proj = rel @ direction
-        support, lo, hi = _support_and_extent(proj, bin_px=float(plan.scale))
+        support, lo, hi = support_and_extent(proj, bin_px=float(plan.scale))
         box = (x0 - 0.5, y0 - 0.5, x1 - 0.5, y1 - 0.5)
-        chord = max(_chord_length(centre, direction, box), support)
+        chord = max(chord_length(centre, direction, box), support)
         coverage = min(1.0, support / max(chord, 1e-9))
-        contrast = _median(values.compress(sel)) - median   # values: detect at the points
+        contrast = median_1d(values.compress(sel)) - median  # values: detect at the points
         cnr = contrast / noise
-        evidence, colours = _evidence(plan, frame, hyp, img, centre, direction, proj, lo, hi,
-                                      intr)
+        evidence, colours = measure_evidence(plan, frame, hyp, img, centre, direction, proj, lo,
+                                             hi, intr)
         features = dict(evidence, log_length=math.log(max(support, 1.0) / plan.width_px),
                         coverage=coverage)
-        z = _CALIBRATION[0] + sum(wt * features[name] for wt,
-                                  name in zip(_CALIBRATION[1:], _FEATURES))
+        z = CALIBRATION[0] + sum(wt * features[name] for wt,
+                                 name in zip(CALIBRATION[1:], CALIBRATION_FEATURES))
         confidence = float(1.0 / (1.0 + math.exp(-min(max(z, -50.0), 50.0))))
         diag.update(support_px=support, coverage=coverage, contrast_to_noise=cnr, residual_px=rms,
                     inliers=len(inl), edge_pairs=evidence["edge_pairs"],
                     width_px=evidence["width"],
-                    features=tuple(features[name] for name in _FEATURES))
+                    features=tuple(features[name] for name in CALIBRATION_FEATURES))
         if self.evidence_hook is not None:
             self.evidence_hook(centre, direction, diag["features"])
-        return _Found(hyp, centre, direction, proj, support, confidence, diag, colours,
-                      lambda: _has_parallel_twin(plan, detect, centre, direction, lo, hi,
-                                                 intr))
+        return FoundLine(hyp, centre, direction, proj, support, confidence, diag, colours,
+                         lambda: has_parallel_twin(plan, detect, centre, direction, lo, hi,
+                                                   intr))
 
     @staticmethod
     def _features(centre: np.ndarray, direction: np.ndarray,
@@ -991,7 +992,7 @@ class LineDetector:
             best = min(best, max(dt, dr))
         return best
 
-    def _choose(self, candidates: Sequence[_Candidate]) -> _Candidate:
+    def _choose(self, candidates: Sequence[Candidate]) -> Candidate:
         dominant = max(candidates, key=lambda c: c.support)
         if self._prev_theta is None:
             return dominant

@@ -21,16 +21,16 @@ import cv2
 import numpy as np
 
 from ...geometry.camera import CameraIntrinsics
-from .camera_plan import _Plan, _to_distorted
-from .channels import _FrameImages
-from .numeric import _median, _quantiles, _row_nanmedian
-from .search import _Hypothesis
+from .camera_plan import CameraPlan, to_distorted
+from .channels import FrameImages
+from .numeric import median_1d, quantiles, row_nanmedian
+from .search import Hypothesis
 
 
 # Logistic calibration of the confidence (bench/bench_detector_floors.py --fit on the dev seed):
-# intercept, then the weights of _evidence's features in _FEATURES order.
-_FEATURES = ("edge_pairs", "log_cnr", "width_dev", "wander", "log_length", "coverage")
-_CALIBRATION = (-4.693, 3.705, 0.113, -10.194, -33.725, 1.419, 2.349)
+# intercept, then the weights of measure_evidence's features in CALIBRATION_FEATURES order.
+CALIBRATION_FEATURES = ("edge_pairs", "log_cnr", "width_dev", "wander", "log_length", "coverage")
+CALIBRATION = (-4.693, 3.705, 0.113, -10.194, -33.725, 1.419, 2.349)
 # parallel twins (floor structure): positions along the line, the gap [tape widths], the
 # twin's contrast relative to the line's, its width within this factor of the line's
 _TWIN_POSITIONS = 16
@@ -45,9 +45,9 @@ _GRID_RAIL = 2.0
 _GRID_SHIFT = 7.0
 
 
-def _evidence(plan: _Plan, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarray,
-              centre: np.ndarray, direction: np.ndarray, proj: np.ndarray, lo: float, hi: float,
-              intr: CameraIntrinsics) -> tuple[dict, tuple | None]:
+def measure_evidence(plan: CameraPlan, frame: FrameImages, hyp: Hypothesis, img: np.ndarray,
+                     centre: np.ndarray, direction: np.ndarray, proj: np.ndarray, lo: float,
+                     hi: float, intr: CameraIntrinsics) -> tuple[dict, tuple | None]:
     """
     Test cross-sections of the channel along the line for a tape of the expected width.
 
@@ -58,7 +58,7 @@ def _evidence(plan: _Plan, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarra
     """
     w = plan.width_px
     k = int(min(max((hi - lo) / w, 4), 24))     # lo, hi: proj's extremes
-    pos = _quantiles(proj, (np.arange(k) + 0.5) / k)
+    pos = quantiles(proj, (np.arange(k) + 0.5) / k)
     t = np.arange(-16, 17) * (w / 8.0)
     # the k x 33 samples p = centre + pos * direction + t * normal, per coordinate
     px = (centre[0] + pos * direction[0])[:, None] + t * -direction[1]
@@ -101,18 +101,18 @@ def _evidence(plan: _Plan, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarra
     segments = np.full((len(prof), 3, 8), np.nan, np.float32)
     segments[:, 0, :5], segments[:, 1], segments[:, 2] = (prof[:, 14:19], prof[:, :8],
                                                           prof[:, 25:])
-    medians = _row_nanmedian(segments.reshape(-1, 8), counts[valid].ravel()).reshape(-1, 3)
+    medians = row_nanmedian(segments.reshape(-1, 8), counts[valid].ravel()).reshape(-1, 3)
     core = medians[:, 0]
     left = np.where(okl, medians[:, 1], np.nan)
     right = np.where(okr, medians[:, 2], np.nan)
     both = okl & okr
     c_min = np.fmin(sign * (left - core), sign * (right - core))
     diff = (left - right)[both]
-    sig_lr = (1.4826 * _median(np.abs(diff - _median(diff))) / math.sqrt(2.0)
+    sig_lr = (1.4826 * median_1d(np.abs(diff - median_1d(diff))) / math.sqrt(2.0)
               if len(diff) >= 3 else 0.0)
     dev = np.concatenate((prof[:, :8] - left[:, None], prof[:, 25:] - right[:, None]), axis=1)
     dev = np.abs(dev[~np.isnan(dev)])
-    sig_in = 1.4826 * _median(dev) if len(dev) else 0.0
+    sig_in = 1.4826 * median_1d(dev) if len(dev) else 0.0
     sigma = max(sig_lr, sig_in, 1.0)
     floor_level = np.where(both, 0.5 * (left + right), np.where(okl, left, right))
     half = 0.5 * (floor_level + core)
@@ -125,16 +125,16 @@ def _evidence(plan: _Plan, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarra
     mid = 0.5 * (run_r - run_l) * (w / 8.0)
     # a section cut by the image border shows one edge only: its width is not measured
     pair = (c_min > 3.0 * sigma) & (((width >= 0.5 * w) & (width <= 2.0 * w)) | ~both)
-    cnr = _median(c_min) / sigma
+    cnr = median_1d(c_min) / sigma
     full = pair & both
     if np.count_nonzero(full) >= 3:
-        width_med = _median(width[full])
+        width_med = median_1d(width[full])
         width_dev = abs(math.log(max(width_med, 0.25 * w) / w))
-        wander = _median(np.abs(mid[full])) / w
+        wander = median_1d(np.abs(mid[full])) / w
     elif np.count_nonzero(both) >= 3:
-        width_med = _median(width[both])
+        width_med = median_1d(width[both])
         width_dev = abs(math.log(max(width_med, 0.25 * w) / w))
-        wander = _median(np.abs(mid[both])) / w
+        wander = median_1d(np.abs(mid[both])) / w
     else:   # the tape runs along the image border: its width cannot be measured
         width_med, width_dev, wander = 0.0, 0.2, 0.1
     evidence = dict(edge_pairs=np.count_nonzero(pair) / len(pair),   # = float(pair.mean())
@@ -156,9 +156,9 @@ def _evidence(plan: _Plan, frame: _FrameImages, hyp: _Hypothesis, img: np.ndarra
     return evidence, colours
 
 
-def _has_parallel_twin(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
-                       direction: np.ndarray, lo: float, hi: float,
-                       intr: CameraIntrinsics) -> bool:
+def has_parallel_twin(plan: CameraPlan, detect: np.ndarray, centre: np.ndarray,
+                      direction: np.ndarray, lo: float, hi: float,
+                      intr: CameraIntrinsics) -> bool:
     """
     Whether another line of about the same width and contrast runs parallel to this one.
 
@@ -188,7 +188,7 @@ def _has_parallel_twin(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
         return False
     prof[~inside] = np.nan
     level = np.full(len(t), np.nan)
-    level[valid] = _row_nanmedian(prof[:, valid].T)
+    level[valid] = row_nanmedian(prof[:, valid].T)
     main = int(near[0] + np.argmax(np.where(np.isnan(level[near]), -np.inf, level[near])))
     height = level[main]
     if not height > 0.0:
@@ -208,7 +208,7 @@ def _has_parallel_twin(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
                            float(height), main_width * step)
 
 
-def _crosses_a_grid(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
+def _crosses_a_grid(plan: CameraPlan, detect: np.ndarray, centre: np.ndarray,
                     direction: np.ndarray, lo: float, hi: float, intr: CameraIntrinsics,
                     height: float, width: float) -> bool:
     """
@@ -273,7 +273,7 @@ def _crosses_a_grid(plan: _Plan, detect: np.ndarray, centre: np.ndarray,
     return len(crossings) >= _GRID_CROSSINGS
 
 
-def _sample(plan: _Plan, img: np.ndarray, px: np.ndarray, py: np.ndarray,
+def _sample(plan: CameraPlan, img: np.ndarray, px: np.ndarray, py: np.ndarray,
             intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
     """
     Return ``img`` (at the processing resolution) at undistorted full-resolution points.
@@ -281,7 +281,7 @@ def _sample(plan: _Plan, img: np.ndarray, px: np.ndarray, py: np.ndarray,
     (values, whether each point is in the image); points outside get the border's values.
     """
     if intr.has_distortion:
-        d = _to_distorted(np.column_stack((px.ravel(), py.ravel())), intr)
+        d = to_distorted(np.column_stack((px.ravel(), py.ravel())), intr)
         px, py = d[:, 0].reshape(px.shape), d[:, 1].reshape(py.shape)
     mx = ((px - plan.roi[0]) / plan.scale).astype(np.float32)
     my = ((py - plan.roi[1]) / plan.scale).astype(np.float32)

@@ -23,7 +23,7 @@ import numpy as np
 # Points are C-contiguous N x 2 float64 arrays. numpy's loops over their 2-long rows cost ~5x
 # the arithmetic, so the helpers below do the same operations through a complex128 view (one
 # number per point: its parts are added and subtracted independently, bit for bit the same).
-def _minus(pts: np.ndarray, c: np.ndarray | tuple) -> np.ndarray:
+def minus_point(pts: np.ndarray, c: np.ndarray | tuple) -> np.ndarray:
     """Return ``pts - c`` (N x 2 minus a point)."""
     # pts.view: N x 1 complex; the difference's view: N x 2 again
     return (pts.view(np.complex128) - complex(c[0], c[1])).view(np.float64)
@@ -39,8 +39,8 @@ def _column_sums(pts: np.ndarray) -> np.ndarray:
     return np.array([total.real, total.imag])
 
 
-def _weighted_axis(pts: np.ndarray, w: np.ndarray | None = None
-                   ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+def weighted_axis(pts: np.ndarray, w: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     """
     Weighted total least squares line.
 
@@ -50,13 +50,13 @@ def _weighted_axis(pts: np.ndarray, w: np.ndarray | None = None
     if w is None:
         n = len(pts)
         c = _column_sums(pts) / n     # = pts.mean(axis=0), without its overhead
-        d = _minus(pts, c)
+        d = minus_point(pts, c)
         dx, dy = d[:, 0], d[:, 1]
         sxx, syy, sxy = (dx @ dx) / n, (dy @ dy) / n, (dx @ dy) / n
     else:
         sw = w.sum()
         c = (w @ pts) / sw
-        d = _minus(pts, c)
+        d = minus_point(pts, c)
         dx, dy = d[:, 0], d[:, 1]
         wd0, wd1 = w * dx, w * dy
         sxx, syy, sxy = (wd0 @ dx) / sw, (wd1 @ dy) / sw, (wd0 @ dy) / sw
@@ -66,14 +66,14 @@ def _weighted_axis(pts: np.ndarray, w: np.ndarray | None = None
             math.sqrt(max(half_trace - root, 0.0)), d)
 
 
-def _support_and_extent(proj: np.ndarray, bin_px: float) -> tuple[float, float, float]:
+def support_and_extent(proj: np.ndarray, bin_px: float) -> tuple[float, float, float]:
     """Length covered by points (occupied bins x bin size) and the extreme projections."""
     lo, hi = float(proj.min()), float(proj.max())
     occupied = np.count_nonzero(np.bincount(((proj - lo) * (1.0 / bin_px)).astype(np.int64)))
     return occupied * bin_px, lo, hi
 
 
-def _straight_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, np.ndarray]:
+def straight_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, np.ndarray]:
     """Least-squares y = a + b x: (a, b, residuals); np.polyfit's result, 10x cheaper."""
     xm, ym = x.mean(), y.mean()
     dx = x - xm
@@ -83,8 +83,8 @@ def _straight_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float, np.ndarra
     return a, b, y - (a + b * x)
 
 
-def _chord_length(centre: np.ndarray, direction: np.ndarray,
-                  box: tuple[float, float, float, float]) -> float:
+def chord_length(centre: np.ndarray, direction: np.ndarray,
+                 box: tuple[float, float, float, float]) -> float:
     """
     Length of the infinite line (centre, direction) inside the box (x0, y0, x1, y1).
 
@@ -102,7 +102,7 @@ def _chord_length(centre: np.ndarray, direction: np.ndarray,
     return max(0.0, t1 - t0)
 
 
-def _row_nanmedian(a: np.ndarray, n: np.ndarray | None = None) -> np.ndarray:
+def row_nanmedian(a: np.ndarray, n: np.ndarray | None = None) -> np.ndarray:
     """
     Median of each row ignoring NaNs (NaN for an all-NaN row); ``n``: its numbers of non-NaNs.
 
@@ -117,7 +117,7 @@ def _row_nanmedian(a: np.ndarray, n: np.ndarray | None = None) -> np.ndarray:
     return np.where(n > 0, 0.5 * (lo + hi), np.nan)
 
 
-def _quantiles(a: np.ndarray, q: np.ndarray) -> np.ndarray:
+def quantiles(a: np.ndarray, q: np.ndarray) -> np.ndarray:
     """
     Quantiles q of a 1-D float array without NaNs, equal to np.quantile(a, q) ("linear").
 
@@ -141,7 +141,7 @@ def _quantiles(a: np.ndarray, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def _median(a: np.ndarray) -> float:
+def median_1d(a: np.ndarray) -> float:
     """
     Median of a non-empty 1-D array, equal to float(np.median(a)) (NaN if one is NaN).
 
@@ -161,7 +161,7 @@ def _median(a: np.ndarray) -> float:
     return math.nan if np.isnan(part[-1]) else float(value)
 
 
-def _catmull_rom(p: np.ndarray, t: np.ndarray) -> np.ndarray:
+def catmull_rom(p: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Catmull-Rom interpolation of the 4 samples on the last axis of ``p`` at fraction t."""
     p0, p1, p2, p3 = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
     return p1 + 0.5 * t * (p2 - p0 + t * (2 * p0 - 5 * p1 + 4 * p2 - p3

@@ -24,13 +24,13 @@ import numpy as np
 from .config import LineMeasurement
 
 
-_GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto polarity / channel)
-# a candidate this parallel to a line found (and near it) runs along it: _on_line
+GOOD_ENOUGH = 0.9       # a hypothesis this confident ends the search (auto polarity / channel)
+# a candidate this parallel to a line found (and near it) runs along it: on_line
 _ON_LINE = math.radians(3.0)
 
 
 @dataclass(frozen=True)
-class _Hypothesis:
+class Hypothesis:
     """A contrast channel and the tape's polarity in it."""
 
     # gray, red, green, blue, chroma1, chroma2, colour (projection)
@@ -40,14 +40,14 @@ class _Hypothesis:
 
 
 @dataclass
-class _Candidate:
+class Candidate:
     centre: np.ndarray                 # point on the line, undistorted full-res px
     direction: np.ndarray              # unit vector (sign arbitrary)
     support: float                     # px
 
 
 @dataclass(frozen=True)
-class _Beside:
+class BesideLine:
     """A line found already, beside which a look searches for a tape at least ``width`` wide."""
 
     width: float                       # [px]
@@ -57,18 +57,18 @@ class _Beside:
 
 
 @dataclass
-class _Front:
+class HypothesisFront:
     """A hypothesis after its cheap stages."""
 
     score: float   # the longest support its components could give [px] (ranks hypotheses)
-    back: Callable[[list], "_Found | LineMeasurement"]  # its expensive stages (runners_up list)
+    back: Callable[[list], "FoundLine | LineMeasurement"]  # its expensive stages (runners_up list)
 
 
 @dataclass
-class _Found:
+class FoundLine:
     """One hypothesis's line, before the direction of travel is resolved."""
 
-    hyp: _Hypothesis
+    hyp: Hypothesis
     centre: np.ndarray
     direction: np.ndarray
     proj: np.ndarray                   # inliers' positions along the line [px]
@@ -97,17 +97,17 @@ class _Found:
         return self.twin
 
 
-class _Pass(NamedTuple):
+class DetectionPass(NamedTuple):
     """One detection pass: its measurement, and what the width search and tracking need of it."""
 
     measurement: LineMeasurement
-    measured_by: _Hypothesis | None = None   # hypothesis of its most confident line examined
+    measured_by: Hypothesis | None = None   # hypothesis of its most confident line examined
     # (rho, theta unwrapped, hypothesis) of a reported line: the tracking state it leaves once
     # the width search accepts it
-    track: tuple[float, float, _Hypothesis] | None = None
+    track: tuple[float, float, Hypothesis] | None = None
 
 
-def _on_line(cand: _Candidate, line: _Beside, distance: float) -> bool:
+def on_line(cand: Candidate, line: BesideLine, distance: float) -> bool:
     """Whether the candidate runs along ``line``: within ``distance`` [px] and _ON_LINE."""
     normal = np.array([-line.direction[1], line.direction[0]])
     return (abs(float((cand.centre - line.centre) @ normal)) <= distance
@@ -115,22 +115,22 @@ def _on_line(cand: _Candidate, line: _Beside, distance: float) -> bool:
 
 
 @dataclass
-class _Search:
+class PassSearch:
     """One pass's search over the hypotheses: the best line so far and what is left to try."""
 
-    best: _Found | None = None
+    best: FoundLine | None = None
     first_failure: LineMeasurement | None = None
     tried: int = 0
     # (support, finish) of the candidates after each hypothesis's choice
     runners_up: list = field(default_factory=list)
-    lines: list = field(default_factory=list)   # every line examined (_Found)
+    lines: list = field(default_factory=list)   # every line examined (FoundLine)
     new_line: bool = True   # no tracked line: a line with a parallel twin convinces no one
     # tracking: whether a line continues the tracked one; such a line ends the search with
-    # min_confidence (the configured one) instead of _GOOD_ENOUGH
-    continues: Callable[[_Found], bool] | None = None
+    # min_confidence (the configured one) instead of GOOD_ENOUGH
+    continues: Callable[[FoundLine], bool] | None = None
     min_confidence: float = 0.0
     # (line, whether it continues the tracked one): done is asked several times per line
-    _continuing: tuple[_Found, bool] | None = None
+    _continuing: tuple[FoundLine, bool] | None = None
 
     @property
     def done(self) -> bool:
@@ -138,7 +138,7 @@ class _Search:
         best = self.best
         if best is None:
             return False
-        if best.confidence >= _GOOD_ENOUGH:
+        if best.confidence >= GOOD_ENOUGH:
             return not (self.new_line and best.has_twin())
         if self.continues is None or best.confidence < self.min_confidence:
             return False
@@ -146,7 +146,7 @@ class _Search:
             self._continuing = (best, self.continues(best))
         return self._continuing[1]
 
-    def consider(self, found: _Found | LineMeasurement) -> bool:
+    def consider(self, found: FoundLine | LineMeasurement) -> bool:
         """Keep ``found`` if it is the best line so far (or the first failure); return done."""
         if isinstance(found, LineMeasurement):
             self.first_failure = self.first_failure or found
