@@ -44,7 +44,7 @@ from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS as DETECTO
 from visionpf_ros.core.vision.feature_pipeline import FeaturePipeline, PipelineConfig, grey_of
 from visionpf_ros.core.control.supervisor import PARAMETERS as SUPERVISOR_PARAMETERS
 from visionpf_ros.core.control.supervisor import ControllerSupervisor
-from visionpf_ros.sweep.trace import RunTrace
+from visionpf_ros.core.run_metrics import RunTrace
 
 from .config import PARAMETERS as SIM_PARAMETERS
 from .config import SimConfig

@@ -34,8 +34,8 @@ from _experiment_helpers import (peak_torque_from_bag, read_topic_independently,
 
 from visionpf_ros.experiment import plots  # noqa: E402
 from visionpf_ros.experiment.bagdata import load_run  # noqa: E402
-from visionpf_ros.experiment.metrics import (compute_metrics, integral_abs,  # noqa: E402
-                                             settling_time)
+from visionpf_ros.core.run_metrics import (compute_metrics, integral_abs,  # noqa: E402
+                                           settling_time)
 
 
 @pytest.fixture(scope="module")

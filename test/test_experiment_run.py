@@ -114,6 +114,37 @@ def test_metrics_are_the_bags_numbers(run: tuple[Path, str, str]) -> None:
             assert float(row[name]) == pytest.approx(last[name])
 
 
+def test_a_bag_recorded_under_a_namespace_gives_the_same_run(
+        run: tuple[Path, str, str], tmp_path: Path) -> None:
+    """The experiment's bag written again with every topic under /robot1, then read back."""
+    from visionpf_ros import topics
+    from visionpf_ros.experiment.bagdata import TOPICS, load_run
+    from visionpf_ros.recording import BagWriter, read_bag_raw, read_mcap_metadata
+
+    out, _, _ = run
+    original = out / "bags" / "adaptive"
+    namespaced = tmp_path / "robot1_bag"
+    registered = set()
+    with BagWriter(namespaced) as writer:
+        for name, record in read_mcap_metadata(original).items():
+            writer.add_metadata(name, record)
+        for item in read_bag_raw(original, topics=[topics.absolute(t) for t in TOPICS]):
+            topic = "/robot1" + item.topic
+            if topic not in registered:
+                writer.add_topic(topic, item.type_name)
+                registered.add(topic)
+            writer.write(topic, item.data, item.log_time_ns)
+    expected = load_run(original)
+    for namespace in ("robot1", "/robot1", "/robot1/"):
+        found = load_run(namespaced, namespace=namespace)
+        for series in ("pose", "true_features", "features", "state", "torques"):
+            want, got = getattr(expected, series), getattr(found, series)
+            assert len(want) > 0 and np.array_equal(got.t, want.t), series
+            assert all(np.array_equal(got[k], want[k], equal_nan=True) for k in want.values)
+        assert found.name == expected.name == "adaptive"
+    assert len(load_run(namespaced).true_features) == 0  # the root namespace holds nothing
+
+
 def test_cases_use_their_estimates(run: tuple[Path, str, str]) -> None:
     rows = metrics_rows(run[0])
     exact = {n: float(rows["exact"][n]) for n in ("gamma", "q1", "q2", "q3", "q4")}

@@ -19,59 +19,36 @@ Only the recorded messages are used: metrics and figures never see the live syst
 Times are sim seconds from the first stamped message of the run (header stamps where the
 message has one, the bag's log time for ``/wheel_torques``, which has no header; that is sim
 time when the recorder runs with ``use_sim_time``, and is re-aligned otherwise).
+Topics are the package's relative names (``visionpf_ros.topics``), resolved in the namespace
+the system ran in (``load_run(bag, namespace="/robot1")``).
 """
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from visionpf_ros import topics
+from visionpf_ros.core.run_metrics import RunSeries, Series
 from visionpf_ros.recording import RUN_METADATA_NAME, read_bag, read_mcap_metadata
 
-POSE_TOPIC = "/sim/ground_truth/pose"
-TRUE_FEATURES_TOPIC = "/sim/ground_truth/line_features"
-FEATURES_TOPIC = "/line_features"
-STATE_TOPIC = "/controller/state"
-TORQUES_TOPIC = "/wheel_torques"
 EXPERIMENT_METADATA_NAME = "visionpf_ros.experiment"  # written by run.py
-TOPICS = (POSE_TOPIC, TRUE_FEATURES_TOPIC, FEATURES_TOPIC, STATE_TOPIC, TORQUES_TOPIC)
+# what metrics and plots read (relative names: resolved in the run's namespace)
+TOPICS = (topics.GROUND_TRUTH_POSE, topics.GROUND_TRUTH_FEATURES, topics.LINE_FEATURES,
+          topics.CONTROLLER_STATE, topics.WHEEL_TORQUES)
 
 
 @dataclass
-class Series:
-    """Samples of named scalars at times ``t`` [s]."""
+class RunData(RunSeries):
+    """A recorded run: the metrics' series, the detector's features and the bag's records."""
 
-    t: np.ndarray
-    values: dict[str, np.ndarray] = field(default_factory=dict)
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return self.values[name]
-
-    def __contains__(self, name: str) -> bool:
-        return name in self.values
-
-    def __len__(self) -> int:
-        return int(self.t.size)
-
-    @classmethod
-    def empty(cls, names: tuple[str, ...] = ()) -> "Series":
-        return cls(np.zeros(0), {n: np.zeros(0) for n in names})
-
-
-@dataclass
-class RunData:
-    name: str                  # case name (metadata "case"), else the bag folder's name
     bag: Path
     metadata: dict[str, str]   # run metadata, updated with the experiment's case record
-    pose: Series               # x, y [m], yaw [rad] (ground truth)
-    true_features: Series      # rho [-], theta [rad] (ground truth, physical camera)
     features: Series           # rho, theta, confidence as measured by the line detector
-    state: Series              # /controller/state fields (core.control.controller.STATE_FIELDS)
-    torques: Series            # tau_left, tau_right [N m] (/wheel_torques)
     t0_ns: int                 # sim time of t = 0
 
     @property
@@ -79,12 +56,6 @@ class RunData:
         """Legend text: the experiment's case description, else the name."""
         label = self.metadata.get("case_label")
         return f"{self.name}: {label}" if label else self.name
-
-    @property
-    def duration(self) -> float:
-        series = (self.pose, self.true_features, self.state, self.torques)
-        ends = [s.t[-1] for s in series if len(s)]
-        return float(max(ends)) if ends else 0.0
 
 
 def _stamp_ns(header: Any) -> int:
@@ -95,28 +66,36 @@ def _yaw(q: Any) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def load_run(bag: str | os.PathLike[str], name: str | None = None) -> RunData:
-    """Read the topics used by metrics and plots from a bag directory (or .mcap file)."""
+def load_run(bag: str | os.PathLike[str], name: str | None = None,
+             namespace: str = "/") -> RunData:
+    """
+    Read the topics used by metrics and plots from a bag directory (or .mcap file).
+
+    ``namespace``: the one the nodes ran in (the launch file's ``namespace:=``, e.g.
+    ``robot1``); the topics are the package's names resolved in it.
+    """
     bag = Path(bag)
+    wanted = tuple(topics.absolute(t, "/" + namespace.strip("/")) for t in TOPICS)
+    pose_topic, true_topic, features_topic, state_topic, torques_topic = wanted
     pose: list[tuple[int, float, float, float]] = []
     true_features: list[tuple[int, float, float]] = []
     features: list[tuple[int, float, float, float]] = []
     state_t: list[int] = []
     state_rows: list[dict[str, float]] = []
     torques: list[tuple[int, float, float]] = []
-    for item in read_bag(bag, topics=TOPICS):
+    for item in read_bag(bag, topics=wanted):
         msg = item.msg
-        if item.topic == POSE_TOPIC:
+        if item.topic == pose_topic:
             p = msg.pose.position
             pose.append((_stamp_ns(msg.header), p.x, p.y, _yaw(msg.pose.orientation)))
-        elif item.topic == TRUE_FEATURES_TOPIC:
+        elif item.topic == true_topic:
             true_features.append((_stamp_ns(msg.header), msg.point.x, msg.point.y))
-        elif item.topic == FEATURES_TOPIC:
+        elif item.topic == features_topic:
             features.append((_stamp_ns(msg.header), msg.point.x, msg.point.y, msg.point.z))
-        elif item.topic == STATE_TOPIC:
+        elif item.topic == state_topic:
             state_t.append(_stamp_ns(msg.header))
             state_rows.append(dict(zip(msg.name, (float(v) for v in msg.position))))
-        elif item.topic == TORQUES_TOPIC:
+        elif item.topic == torques_topic:
             data = list(msg.data)
             if len(data) >= 2:
                 torques.append((item.log_time_ns, float(data[0]), float(data[1])))
@@ -152,10 +131,8 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None) -> RunData:
                        {f: np.asarray([state_rows[i].get(f, math.nan) for i in order])
                         for f in fields_seen})
     run_name = name or metadata.get("case") or (bag.name if bag.is_dir() else bag.parent.name)
-    return RunData(run_name, bag, metadata,
-                   series(pose, ("x", "y", "yaw")),
-                   series(true_features, ("rho", "theta")),
-                   series(features, ("rho", "theta", "confidence")),
-                   state,
-                   series(torques, ("tau_left", "tau_right")),
-                   t0)
+    return RunData(name=run_name, pose=series(pose, ("x", "y", "yaw")),
+                   true_features=series(true_features, ("rho", "theta")), state=state,
+                   torques=series(torques, ("tau_left", "tau_right")), bag=bag,
+                   metadata=metadata, features=series(features, ("rho", "theta", "confidence")),
+                   t0_ns=t0)

@@ -13,47 +13,20 @@
 # limitations under the License.
 
 """
-Per-run metrics computed from a bag's time series (see docs/experiment.md).
+The per-run metrics table of the experiment (docs/experiment.md), as Markdown and CSV.
 
-- settling time [s]: the first time after which |rho| and |theta| (ground truth) stay below
-  ``tolerance`` (0.05) for the rest of the run; NaN if they are not below it at the end.
-- IAE of rho [s]: integral of |rho| over the run (trapezoid on the ground-truth samples).
-- peak / RMS wheel torque [N m]: over both wheels' samples of ``/wheel_torques``.
-- final estimates: the last gamma, q1..q4 of ``/controller/state``.
+The metrics themselves (:class:`RunMetrics`, :func:`compute_metrics`) are
+``visionpf_ros.core.run_metrics``, shared with the sweep and the simulator's closed loop.
 """
 from __future__ import annotations
 
 import csv
 import io
 import math
-from dataclasses import asdict, dataclass, fields
-from typing import Iterable, Sequence
+from dataclasses import asdict, fields
+from typing import Iterable
 
-import numpy as np
-
-from visionpf_ros.core.control.controller import ESTIMATE_NAMES
-
-from visionpf_ros.experiment.bagdata import RunData
-
-SETTLING_TOLERANCE = 0.05
-
-
-@dataclass(frozen=True)
-class RunMetrics:
-    case: str
-    duration_s: float
-    settling_time_s: float
-    iae_rho_s: float
-    final_rho: float
-    final_theta_rad: float
-    peak_torque_nm: float
-    rms_torque_nm: float
-    gamma: float
-    q1: float
-    q2: float
-    q3: float
-    q4: float
-
+from visionpf_ros.core.run_metrics import SETTLING_TOLERANCE, RunMetrics
 
 # column header (with units) for each field
 HEADERS = {
@@ -71,54 +44,6 @@ HEADERS = {
     "q3": "q3",
     "q4": "q4",
 }
-
-
-def settling_time(t: np.ndarray, signals: Sequence[np.ndarray],
-                  tolerance: float = SETTLING_TOLERANCE) -> float:
-    """First sample time from which every signal stays strictly inside ``tolerance``."""
-    if t.size == 0:
-        return math.nan
-    inside = np.ones(t.size, dtype=bool)
-    for s in signals:
-        inside &= np.abs(s) < tolerance  # NaN counts as outside
-    if not inside[-1]:
-        return math.nan
-    outside = np.flatnonzero(~inside)
-    return float(t[0] if outside.size == 0 else t[outside[-1] + 1])
-
-
-def integral_abs(t: np.ndarray, x: np.ndarray) -> float:
-    """Trapezoidal integral of |x| dt (NaN samples skipped)."""
-    ok = np.isfinite(x)
-    if ok.sum() < 2:
-        return math.nan
-    y = np.abs(x[ok])
-    tt = t[ok]
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(tt)))
-
-
-def compute_metrics(run: RunData, tolerance: float = SETTLING_TOLERANCE) -> RunMetrics:
-    feats = run.true_features
-    if len(feats):
-        rho, theta = feats["rho"], feats["theta"]
-        settle = settling_time(feats.t, (rho, theta), tolerance)
-        iae = integral_abs(feats.t, rho)
-        final_rho, final_theta = float(rho[-1]), float(theta[-1])
-    else:
-        settle = iae = final_rho = final_theta = math.nan
-    if len(run.torques):
-        both = np.concatenate([run.torques["tau_left"], run.torques["tau_right"]])
-        peak = float(np.max(np.abs(both)))
-        rms = float(np.sqrt(np.mean(both ** 2)))
-    else:
-        peak = rms = math.nan
-    final = {}
-    for name in ESTIMATE_NAMES:
-        column = run.state.values.get(name)
-        finite = column[np.isfinite(column)] if column is not None else np.zeros(0)
-        final[name] = float(finite[-1]) if finite.size else math.nan
-    return RunMetrics(run.name, run.duration, settle, iae, final_rho, final_theta, peak, rms,
-                      **final)
 
 
 def _format(value: object) -> str:

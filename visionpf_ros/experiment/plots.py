@@ -33,8 +33,9 @@ import numpy as np
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 from visionpf_ros.core.control.laws import Estimates
 from visionpf_ros.core.control.robot import RobotParams
+from visionpf_ros.core.run_metrics import compute_metrics
 from visionpf_ros.experiment.bagdata import RunData, load_run
-from visionpf_ros.experiment.metrics import compute_metrics, csv_table, markdown_table
+from visionpf_ros.experiment.metrics import csv_table, markdown_table
 
 FIGURES = {
     4: "fig4_paths.png",

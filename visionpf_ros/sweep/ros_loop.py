@@ -36,8 +36,7 @@ from typing import Any, Iterator, Mapping
 
 from visionpf_ros import topics
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
-
-from .trace import RunTrace
+from visionpf_ros.core.run_metrics import RunTrace
 
 NODES = ("sim_node", "line_detector", "controller")
 # what the collector subscribes to (absolute: the nodes run in the root namespace)

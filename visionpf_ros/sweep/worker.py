@@ -31,8 +31,9 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from visionpf_ros.core.run_metrics import RunTrace, reversed_settling_time, trace_metrics
+
 from .spec import run_id
-from .trace import RunTrace, reversed_settling_time, trace_metrics
 
 # The core closed loop lives with the simulator (visionpf_ros never imports it statically).
 CORE_MODULE = "sim_node.closed_loop"
