@@ -86,14 +86,20 @@ ensure_venv() {
 # config, launch, package.xml) and lib/visionpf_ros/<executable> without a build. The
 # executables are setup.py's launchers for the venv's python, importing this source tree;
 # they are rewritten when setup.py or the venv changes.
+# The same step writes a visionpf_ros_source-<version>.dist-info (the plug-ins' entry points
+# only, visionpf_ros/plugins.py) into the venv's site-packages: the source tree's plug-ins are
+# then found as an install's.
 DEV_PREFIX="$VENV/visionpf_dev_prefix"
 dev_prefix_is_current() {
+    local site
     [[ -f "$DEV_PREFIX/share/ament_index/resource_index/packages/visionpf_ros" ]] &&
-        [[ "$(cat "$DEV_PREFIX/.stamp" 2>/dev/null || true)" == "$1" ]]
+        [[ "$(cat "$DEV_PREFIX/.stamp" 2>/dev/null || true)" == "$1" ]] &&
+        site="$(cat "$DEV_PREFIX/.site" 2>/dev/null)" &&
+        compgen -G "$site/visionpf_ros_source-*.dist-info/entry_points.txt" >/dev/null
 }
 
 ensure_dev_prefix() {
-    local prefix="$DEV_PREFIX" want
+    local prefix="$DEV_PREFIX" want site
     want="$(cat "$REPO/setup.py" "$STAMP" | sha256sum | cut -d' ' -f1) $REPO"
     if ! dev_prefix_is_current "$want"; then
         # Concurrent runs wait instead of rebuilding it under each other's feet.
@@ -106,8 +112,10 @@ ensure_dev_prefix() {
             ln -s "$REPO/package.xml" "$prefix/share/visionpf_ros/package.xml"
             ln -s "$REPO/config" "$prefix/share/visionpf_ros/config"
             ln -s "$REPO/launch" "$prefix/share/visionpf_ros/launch"
+            site="$("$PY" -c 'import sysconfig; print(sysconfig.get_path("purelib"))')"
             (cd "$REPO" && "$PY" setup.py --quiet launchers --dir "$prefix/lib/visionpf_ros" \
-                --source-root "$REPO")
+                --source-root "$REPO" --dist-info "$site")
+            printf '%s\n' "$site" >"$prefix/.site"
             : >"$prefix/share/ament_index/resource_index/packages/visionpf_ros"
             printf '%s\n' "$want" >"$prefix/.stamp"
         fi

@@ -24,8 +24,13 @@ executable is installed there once, with the absolute path of the installing int
 - ``pip install .`` (a wheel, which ignores setup.cfg and would put console scripts in
   ``bin/``): the wheel carries no console scripts; it installs the same entry points as
   launchers in ``lib/visionpf_ros/`` (data files), written for the interpreter that builds it.
-- ``python setup.py launchers --dir D [--source-root R]``: the same launchers in ``D`` (run.sh's
-  source-tree prefix; ``R`` is put first on ``sys.path``).
+- ``python setup.py launchers --dir D [--source-root R] [--dist-info S]``: the same launchers in
+  ``D`` (run.sh's source-tree prefix; ``R`` is put first on ``sys.path``); with ``S``, also a
+  minimal ``visionpf_ros_source-<version>.dist-info`` in the folder ``S`` on ``sys.path`` that
+  carries the plug-ins, so that a source tree finds them as an install does.
+
+Every route keeps the plug-ins (``PLUGINS``, entry-point group ``visionpf_ros.plugins``), how
+visionpf_ros reaches the simulator without importing it (``visionpf_ros/plugins.py``).
 """
 from pathlib import Path
 
@@ -57,6 +62,18 @@ EXECUTABLES = {
     "sweep": "visionpf_ros.sweep.cli:main",
 }
 
+# plug-in name -> "module[:object]", entry-point group PLUGIN_GROUP (visionpf_ros/plugins.py)
+PLUGIN_GROUP = "visionpf_ros.plugins"
+PLUGINS = {
+    "closed_loop": "sim_node.closed_loop",  # the sweep's core fidelity (a ClosedLoop)
+    "sim_node": "sim_node.node",            # the simulator node's module (SimNode, main)
+}
+VERSION = "0.1.0"
+ENTRY_POINTS = {
+    "console_scripts": [f"{name} = {target}" for name, target in EXECUTABLES.items()],
+    PLUGIN_GROUP: [f"{name} = {target}" for name, target in PLUGINS.items()],
+}
+
 LAUNCHER = '''#!{python}
 """ros2 run {package} {name} -> {target} (launcher written by setup.py)."""
 import sys
@@ -86,11 +103,50 @@ def write_launchers(directory: Path, source_root: str = "") -> list[str]:
     return written
 
 
+def write_dist_info(folder: Path) -> Path:
+    """
+    Write ``<folder>/visionpf_ros_source-<version>.dist-info``: the plug-ins, and nothing else.
+
+    For a source tree on ``sys.path`` (run.sh): importlib.metadata then finds the plug-ins as
+    in an install. Its own name keeps pip off it: installing or uninstalling visionpf_ros in
+    the same environment (``pip install --prefix`` too) leaves it in place.
+    """
+    import os
+    import shutil
+    import tempfile
+
+    name = f"{PACKAGE}_source"
+    folder.mkdir(parents=True, exist_ok=True)
+    # Written beside, then renamed: a process reading the metadata meanwhile sees one or the other.
+    staging = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=folder))
+    dist = folder / f"{name}-{VERSION}.dist-info"
+    plugins = "".join(f"{line}\n" for line in ENTRY_POINTS[PLUGIN_GROUP])
+    contents = {
+        "METADATA": f"Metadata-Version: 2.1\nName: {name}\nVersion: {VERSION}\n"
+                    "Summary: the plug-ins of a visionpf_ros source tree (written by run.sh)\n",
+        "entry_points.txt": f"[{PLUGIN_GROUP}]\n{plugins}",
+        "INSTALLER": "run.sh\n",
+    }
+    for file_name, text in contents.items():
+        (staging / file_name).write_text(text, encoding="utf-8")
+    record = [f"{dist.name}/{file_name},," for file_name in (*contents, "RECORD")]
+    (staging / "RECORD").write_text("\n".join(record) + "\n", encoding="utf-8")
+    staging.chmod(0o755)
+    retired = []
+    for path in list(folder.glob(f"{name}-*.dist-info")):
+        retired.append(Path(tempfile.mkdtemp(prefix=f".{name}-old-", dir=folder)))
+        os.rename(path, retired[-1] / path.name)
+    os.rename(staging, dist)
+    for path in retired:
+        shutil.rmtree(path)
+    return dist
+
+
 class _WithoutConsoleScripts:
-    """Wheel-shaped builds carry no console scripts: pip would put them in ``bin/``."""
+    """Wheel-shaped builds carry only the plug-ins: pip would put console scripts in ``bin/``."""
 
     def finalize_options(self) -> None:
-        self.distribution.entry_points = {}
+        self.distribution.entry_points = {PLUGIN_GROUP: ENTRY_POINTS[PLUGIN_GROUP]}
         super().finalize_options()
 
 
@@ -118,11 +174,13 @@ class launchers(Command):
 
     description = "write the executables' launchers into a directory"
     user_options = [("dir=", None, "target directory"),
-                    ("source-root=", None, "put this directory first on sys.path")]
+                    ("source-root=", None, "put this directory first on sys.path"),
+                    ("dist-info=", None, "also write the plug-ins' dist-info into this folder")]
 
     def initialize_options(self) -> None:
         self.dir = None
         self.source_root = ""
+        self.dist_info = ""
 
     def finalize_options(self) -> None:
         if not self.dir:
@@ -130,6 +188,8 @@ class launchers(Command):
 
     def run(self) -> None:
         write_launchers(Path(self.dir), self.source_root)
+        if self.dist_info:
+            write_dist_info(Path(self.dist_info))
 
 
 def files(directory: str, pattern: str = "*") -> list[str]:
@@ -140,7 +200,7 @@ def files(directory: str, pattern: str = "*") -> list[str]:
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version=VERSION,
     packages=find_packages(exclude=["test", "test.*", "bench", "bench.*"]),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
@@ -156,8 +216,7 @@ setup(
                 "for ROS 2 Jazzy",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": [f"{name} = {target}"
-                                      for name, target in EXECUTABLES.items()]},
+    entry_points=ENTRY_POINTS,
     cmdclass={"editable_wheel": editable_wheel, "dist_info": dist_info, "launchers": launchers,
               **({"bdist_wheel": bdist_wheel} if _bdist_wheel is not None else {})},
 )

@@ -28,19 +28,15 @@ managed node: it is configured, then activated, by lifecycle events. With ``sim:
 simulator is not started (a real robot provides the camera, odometry and the motors; remap
 their topics). Without launch_ros (pip/venv installs) use ``bringup --in-process`` or
 ``bringup --processes`` instead, which start the same nodes (docs/experiment.md).
+
+The nodes, their switches and the remapped topics are ``visionpf_ros.bringup.system_spec.SYSTEM``,
+the one description the bring-up, the experiment and the sweep use too.
 """
 import os
 
-# Executable name == node name == section of the parameter file.
-NODES = ("sim_node", "line_detector", "controller", "visualizer", "recorder")
+from visionpf_ros.bringup.system_spec import SYSTEM
+
 PACKAGE = "visionpf_ros"
-# launch argument -> the package's topic name it remaps (visionpf_ros/topics.py), in every node
-REMAPPED_TOPICS = {
-    "camera_topic": "camera/image_raw",
-    "camera_info_topic": "camera/camera_info",
-    "odom_topic": "odom",
-    "torque_topic": "wheel_torques",
-}
 ARGUMENTS = {  # name -> (default, description); params_file's default is the installed one
     "params_file": (None, "ROS 2 parameter YAML for every node (must exist)"),
     "use_sim_time": ("", "use /clock for every node but the simulator: true | false "
@@ -54,7 +50,7 @@ ARGUMENTS = {  # name -> (default, description); params_file's default is the in
                     "odometry and takes the torques)"),
     "visualize": ("true", "start the visualizer (3D markers in odom and world)"),
     **{arg: (topic, f"topic remapped onto {topic} in every node")
-       for arg, topic in REMAPPED_TOPICS.items()},
+       for arg, topic in SYSTEM.remaps.items()},
 }
 
 
@@ -99,28 +95,35 @@ def generate_launch_description():
     # use_sim_time:='' follows sim; the simulator itself owns /clock (always false)
     sim_time = PythonExpression(["('", arg("use_sim_time"), "' or '", arg("sim"),
                                  "').lower() == 'true'"])
-    remappings = [(topic, arg(name)) for name, topic in REMAPPED_TOPICS.items()]
+    remappings = [(topic, arg(name)) for name, topic in SYSTEM.remaps.items()]
 
-    def node(name, cls=Node, extra=None, **kwargs):
-        overrides = {} if name == "sim_node" else {"use_sim_time": sim_time}
+    def node(spec, extra=None, condition=None):
+        # the node that publishes /clock never uses it
+        overrides = {} if spec.clock_source else {"use_sim_time": sim_time}
         overrides.update(extra or {})
-        return cls(package=PACKAGE, executable=name, name=name, namespace=arg("namespace"),
-                   output="screen", parameters=[arg("params_file"), overrides],
-                   remappings=remappings, ros_arguments=["--log-level", arg("log_level")],
-                   **kwargs)
+        cls = LifecycleNode if spec.managed else Node
+        return cls(package=PACKAGE, executable=spec.name, name=spec.name,
+                   namespace=arg("namespace"), output="screen",
+                   parameters=[arg("params_file"), overrides], remappings=remappings,
+                   ros_arguments=["--log-level", arg("log_level")],
+                   **({} if condition is None else {"condition": condition}))
 
-    sim = node("sim_node", condition=IfCondition(true("sim")))
-    controller = node("controller", cls=LifecycleNode)
-    actions += [sim, node("line_detector"), controller,
-                node("visualizer", condition=IfCondition(true("visualize")))]
-    # The recorder takes bag_dir from the command line only when one is given, so that
-    # otherwise the parameter file's value applies.
-    recording = [" and '", arg("record"), "'.lower() == 'true'"]
-    given = PythonExpression(["'", arg("bag_dir"), "' != ''", *recording])
-    not_given = PythonExpression(["'", arg("bag_dir"), "' == ''", *recording])
-    actions.append(node("recorder", extra={"bag_dir": arg("bag_dir")},
-                        condition=IfCondition(given)))
-    actions.append(node("recorder", condition=IfCondition(not_given)))
+    started = {}
+    for spec in SYSTEM.nodes:
+        switch = [] if not spec.switch else [" and '", arg(spec.switch), "'.lower() == 'true'"]
+        if spec.name == "recorder":
+            # The recorder takes bag_dir from the command line only when one is given, so
+            # that otherwise the parameter file's value applies.
+            given = PythonExpression(["'", arg("bag_dir"), "' != ''", *switch])
+            not_given = PythonExpression(["'", arg("bag_dir"), "' == ''", *switch])
+            actions.append(node(spec, extra={"bag_dir": arg("bag_dir")},
+                                condition=IfCondition(given)))
+            actions.append(node(spec, condition=IfCondition(not_given)))
+            continue
+        condition = IfCondition(true(spec.switch)) if spec.switch else None
+        started[spec.name] = node(spec, condition=condition)
+        actions.append(started[spec.name])
+    sim, controller = started["sim_node"], started["controller"]
 
     # The managed controller: configure at start, activate once configured (only after
     # configuring, so that a later `ros2 lifecycle set ... deactivate` stays deactivated).

@@ -30,7 +30,9 @@ integer-nanosecond clock and the same stamp conversions as the messages:
 
 At ``t = duration`` the final sensors are taken and the run ends (no tick). Given the same
 parameters, the result is that of the ``ros`` fidelity (the nodes in lockstep), which the
-tests check. The sweep loads this module by name, as the bring-up loads the node classes.
+tests check. This module is the ``closed_loop`` plug-in (``visionpf_ros.plugins.ClosedLoop``,
+declared in setup.py): the sweep finds it among the installed entry points, without importing
+the simulator.
 """
 from __future__ import annotations
 

@@ -41,6 +41,7 @@ class ImportSite:
     path: Path
     line: int
     module: str  # full dotted name, e.g. "rclpy.node"
+    by_name: bool = False  # importlib.import_module("x") / __import__("x"), not a statement
 
     @property
     def top(self) -> str:
@@ -67,7 +68,7 @@ def imports_in_source(source: str, path: Path) -> list[ImportSite]:
             func = node.func
             name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
             if name in {"import_module", "__import__"} and isinstance(node.args[0].value, str):
-                sites.append(ImportSite(path, node.lineno, node.args[0].value))
+                sites.append(ImportSite(path, node.lineno, node.args[0].value, by_name=True))
     return sites
 
 
@@ -88,15 +89,25 @@ def imports_under(*relative: str) -> list[ImportSite]:
     return sites
 
 
-def setup_executables() -> dict[str, str]:
-    """Read ``EXECUTABLES`` (name -> "module:function") from setup.py without running setup()."""
+def _setup_constant(name: str) -> object:
+    """Read the literal ``name = ...`` of setup.py without running setup()."""
     tree = ast.parse((REPO_ROOT / "setup.py").read_text(encoding="utf-8"))
     for node in tree.body:
         if isinstance(node, ast.Assign) and any(
-            isinstance(t, ast.Name) and t.id == "EXECUTABLES" for t in node.targets
+            isinstance(t, ast.Name) and t.id == name for t in node.targets
         ):
             return ast.literal_eval(node.value)
-    raise AssertionError("setup.py defines no EXECUTABLES dict")
+    raise AssertionError(f"setup.py defines no {name}")
+
+
+def setup_executables() -> dict[str, str]:
+    """Read ``EXECUTABLES`` (name -> "module:function") from setup.py."""
+    return _setup_constant("EXECUTABLES")
+
+
+def setup_plugins() -> tuple[str, dict[str, str]]:
+    """Read ``PLUGIN_GROUP`` and ``PLUGINS`` (name -> "module[:object]") from setup.py."""
+    return _setup_constant("PLUGIN_GROUP"), _setup_constant("PLUGINS")
 
 
 def _git_visible_files() -> list[str] | None:

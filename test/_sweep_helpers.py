@@ -15,19 +15,19 @@
 """
 Helpers for the sweep tests: small sweep files and a closed loop that fails on purpose.
 
-The Dask workers import this module by name (``--core-module _sweep_helpers``): spawned
-worker processes get the test process's sys.path, which holds test/.
+``cli.main(..., closed_loop=FailingClosedLoop())`` gives it to the jobs; the Dask workers
+unpickle it by reference to this module: spawned worker processes get the test process's
+sys.path, which holds test/.
 """
 from __future__ import annotations
 
-import importlib
 import math
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-REAL_CORE = "sim_node.closed_loop"
+from visionpf_ros import plugins
 
 
 def write_spec(folder: Path, name: str = "small", **fields: Any) -> Path:
@@ -47,16 +47,20 @@ def write_spec(folder: Path, name: str = "small", **fields: Any) -> Path:
     return path
 
 
-# ---- a core module with injected failures ---------------------------------------------------
-validate = importlib.import_module(REAL_CORE).validate
+# ---- a closed loop with injected failures ---------------------------------------------------
+class FailingClosedLoop:
+    """The installed closed loop, failing by seed: seed % 3 == 0 raises; 1 gives NaN torques."""
 
+    def validate(self, sim: dict, detector: dict, controller: dict) -> None:
+        plugins.closed_loop().validate(sim, detector, controller)
 
-def run(sim: dict, detector: dict, controller: dict, wall_timeout: float | None = None):
-    """Run by seed: seed % 3 == 0 raises; 1 gives NaN torques; 2 runs the real closed loop."""
-    seed = int(sim["seed"])
-    if seed % 3 == 0:
-        raise RuntimeError(f"injected failure for seed {seed}")
-    trace = importlib.import_module(REAL_CORE).run(sim, detector, controller, wall_timeout)
-    if seed % 3 == 1:
-        trace.torque_left[len(trace.torque_left) // 2] = math.nan
-    return trace
+    def run(self, sim: dict, detector: dict, controller: dict,
+            wall_timeout: float | None = None):
+        """Run by seed: 0 raises, 1 NaN torques, 2 the real closed loop (seed mod 3)."""
+        seed = int(sim["seed"])
+        if seed % 3 == 0:
+            raise RuntimeError(f"injected failure for seed {seed}")
+        trace = plugins.closed_loop().run(sim, detector, controller, wall_timeout)
+        if seed % 3 == 1:
+            trace.torque_left[len(trace.torque_left) // 2] = math.nan
+        return trace

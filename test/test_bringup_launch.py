@@ -48,10 +48,10 @@ def test_compiles(tmp_path: Path) -> None:
 def test_importable_without_launch_ros_and_names_real_executables() -> None:
     module = load_module()  # launch/launch_ros are imported in generate_launch_description only
     assert callable(module.generate_launch_description)
-    assert tuple(module.NODES) == ALL_NODES
+    assert module.SYSTEM.names == ALL_NODES  # the bring-up's and the launch file's: one SYSTEM
     assert module.PACKAGE == "visionpf_ros"
     executables = setup_executables()
-    for name in module.NODES:
+    for name in module.SYSTEM.names:
         assert name in executables, f"setup.py's EXECUTABLES has no executable {name}"
 
 

@@ -30,6 +30,7 @@ import pytest
 from lifecycle_msgs.msg import Transition
 
 from visionpf_ros import topics
+from visionpf_ros.bringup.system_spec import SYSTEM
 
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = REPO / "launch" / "paper.launch.py"
@@ -113,10 +114,12 @@ def test_every_argument_is_declared_with_a_description(launch):
                                                       "log_level", "namespace")} == {
         "record": "true", "sim": "true", "visualize": "true", "log_level": "info",
         "namespace": ""}
-    assert module.REMAPPED_TOPICS == {"camera_topic": topics.IMAGE,
-                                      "camera_info_topic": topics.CAMERA_INFO,
-                                      "odom_topic": topics.ODOM,
-                                      "torque_topic": topics.WHEEL_TORQUES}
+    assert SYSTEM.remaps == {"camera_topic": topics.IMAGE,
+                             "camera_info_topic": topics.CAMERA_INFO,
+                             "odom_topic": topics.ODOM,
+                             "torque_topic": topics.WHEEL_TORQUES}
+    for argument, topic in SYSTEM.remaps.items():
+        assert declared[argument]["default_value"] == topic
 
 
 def test_a_params_file_that_does_not_exist_is_an_error(launch, tmp_path):
@@ -137,7 +140,8 @@ def test_a_params_file_that_does_not_exist_is_an_error(launch, tmp_path):
 def test_nodes_namespace_log_level_remapping_and_parameters(launch):
     module, actions, _ = launch
     nodes = _nodes(actions)
-    assert sorted({n.kwargs["executable"] for n in nodes}) == sorted(module.NODES)
+    assert module.SYSTEM is SYSTEM  # the one system description
+    assert sorted({n.kwargs["executable"] for n in nodes}) == sorted(SYSTEM.names)
     for node in nodes:
         kw = node.kwargs
         assert kw["package"] == "visionpf_ros" and kw["name"] == kw["executable"]
@@ -146,7 +150,7 @@ def test_nodes_namespace_log_level_remapping_and_parameters(launch):
         assert kw["ros_arguments"][1].args == ("log_level",)
         assert kw["parameters"][0].args == ("params_file",)
         remapped = {topic: sub.args[0] for topic, sub in kw["remappings"]}
-        assert remapped == {v: k for k, v in module.REMAPPED_TOPICS.items()}
+        assert remapped == {v: k for k, v in SYSTEM.remaps.items()}
         overrides = kw["parameters"][1]
         if kw["executable"] == "sim_node":
             assert "use_sim_time" not in overrides  # it owns /clock

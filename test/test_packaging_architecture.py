@@ -19,8 +19,13 @@ Architecture rules, checked on the source (ast), so a violation fails before any
   sim_node/physics.py, sim_node/render.py. The core does not see ROS messages either
   (nodes convert messages to plain values).
 - The robot software does not depend on the simulator: nothing in visionpf_ros/ imports
-  sim_node or pymunk. The bring-up starts the simulator by name, as a launch file does: it is
-  imported only when a system with sim_node is built (checked in a fresh interpreter).
+  sim_node or pymunk. The bring-up and the sweep reach the simulator through its plug-ins
+  (visionpf_ros/plugins.py), loaded only when a system with sim_node is built or a core run
+  made (checked in a fresh interpreter).
+- The simulator sits below the tools: sim_node/ imports nothing from visionpf_ros.sweep or
+  visionpf_ros.experiment (what both share is visionpf_ros.core.run_metrics).
+- No import by name (``importlib.import_module("x")``, ``__import__("x")``) of another
+  top-level package: that would hide a dependency from these checks.
 - Figures and progress bars are the experiments': matplotlib and tqdm are imported only under
   visionpf_ros/experiment/ and visionpf_ros/sweep/, and only when a figure is drawn or a bar
   shown, so the nodes and the bring-up (and ``plot --help``) never load them.
@@ -43,6 +48,7 @@ ROS_MESSAGE_PACKAGES = frozenset({
     "builtin_interfaces", "diagnostic_msgs", "visualization_msgs", "tf2_msgs", "tf2_ros",
 })
 SIMULATOR_ONLY = frozenset({"sim_node", "pymunk"})
+TOOLS = ("visionpf_ros.sweep", "visionpf_ros.experiment")  # what uses the simulator
 EXPERIMENT_ONLY = frozenset({"matplotlib", "mpl_toolkits", "tqdm"})
 EXPERIMENT_DIR = REPO_ROOT / "visionpf_ros" / "experiment"
 EXPERIMENT_DIRS = (EXPERIMENT_DIR, REPO_ROOT / "visionpf_ros" / "sweep")
@@ -60,7 +66,17 @@ def test_checker_sees_every_import_form() -> None:
     )
     sites = imports_in_source(source, REPO_ROOT / "visionpf_ros" / "core" / "example.py")
     assert [s.module for s in sites] == ["rclpy.node", "pymunk", "sim_node.physics", "rclpy"]
+    assert [s.by_name for s in sites] == [False, False, False, True]
     assert len(violations(sites, frozenset({"rclpy"}))) == 2
+    tools = imports_in_source("from visionpf_ros.sweep.worker import Job\n"
+                              "import visionpf_ros.experiment.bagdata\n"
+                              "import visionpf_ros.core.run_metrics\n",
+                              REPO_ROOT / "sim_node" / "example.py")
+    assert len(tool_imports(tools)) == 2
+    by_name = imports_in_source("import importlib\nimportlib.import_module('sim_node.node')\n"
+                                "importlib.import_module('visionpf_ros.nodes.controller')\n",
+                                REPO_ROOT / "visionpf_ros" / "example.py")
+    assert [s.module for s in imports_of_other_packages_by_name(by_name)] == ["sim_node.node"]
 
 
 def test_core_exists_so_the_rules_bite() -> None:
@@ -80,6 +96,32 @@ def test_core_does_not_import_ros_messages() -> None:
 def test_robot_software_does_not_import_the_simulator() -> None:
     found = violations(imports_under("visionpf_ros"), SIMULATOR_ONLY)
     assert not found, "visionpf_ros/ must not depend on the simulator:\n" + "\n".join(found)
+
+
+def tool_imports(sites: list[ImportSite]) -> list[str]:
+    return [str(site) for site in sites
+            if any(site.module == tool or site.module.startswith(tool + ".") for tool in TOOLS)]
+
+
+def imports_of_other_packages_by_name(sites: list[ImportSite]) -> list[ImportSite]:
+    """Imports by a literal name whose top-level package is not the importing file's."""
+    return [site for site in sites if site.by_name
+            and site.top != site.path.relative_to(REPO_ROOT).parts[0]]
+
+
+def test_the_simulator_does_not_import_the_tools() -> None:
+    sites = imports_under("sim_node")
+    assert any(site.module.startswith("visionpf_ros.") for site in sites), "scanner broken?"
+    found = tool_imports(sites)
+    assert not found, "sim_node/ must not depend on the sweep or the experiment:\n" + \
+        "\n".join(found)
+
+
+def test_no_import_by_name_of_another_package() -> None:
+    found = imports_of_other_packages_by_name(imports_under("visionpf_ros", "sim_node",
+                                                            "launch"))
+    assert not found, ("import by name hides a dependency (use a plug-in, "
+                       "visionpf_ros/plugins.py):\n" + "\n".join(map(str, found)))
 
 
 def test_plotting_and_progress_libraries_only_in_the_experiment() -> None:

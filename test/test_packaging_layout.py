@@ -20,7 +20,9 @@ Both install routes are exercised on a copy of the source tree:
 executables as launchers in lib/visionpf_ros/ and no console scripts) and ``colcon build``
 (setup.cfg's install_scripts puts the console scripts in lib/visionpf_ros/). Either way every
 executable is there once, with an absolute interpreter, nothing lands in bin/, and each one runs
-without the venv on PATH (only what sourcing the install would set).
+without the venv on PATH (only what sourcing the install would set). Both keep the plug-ins
+(entry-point group ``visionpf_ros.plugins``), through which the bring-up and the sweep reach
+the simulator.
 """
 from __future__ import annotations
 
@@ -36,10 +38,18 @@ from typing import Callable
 
 import pytest
 
-from _packaging_helpers import PACKAGE, REPO_ROOT, copy_package_source, setup_executables
+from _packaging_helpers import (PACKAGE, REPO_ROOT, copy_package_source, setup_executables,
+                                setup_plugins)
+from visionpf_ros import plugins
 from visionpf_ros.bringup.system import ALL_NODES
+from visionpf_ros.bringup.system_spec import SYSTEM
 
 EXECUTABLES = setup_executables()
+PLUGIN_GROUP, PLUGINS = setup_plugins()
+# where each plug-in is found: prints the module's file
+PLUGIN_PROBE = ("from visionpf_ros import plugins\n"
+                f"for name in {sorted(PLUGINS)!r}:\n"
+                "    print(plugins.load(name).__file__)\n")
 SUBPROCESS_TIMEOUT_S = 120
 # The design card's top level: one distribution, two Python packages.
 TOP_LEVEL_PACKAGES = {"visionpf_ros", "sim_node"}
@@ -138,6 +148,37 @@ def test_executables_name_existing_entry_points() -> None:
         assert function in defined, f"{name}: {module} defines no {function}()"
 
 
+def _module_source(module: str) -> ast.Module:
+    base = REPO_ROOT.joinpath(*module.split("."))
+    path = base.with_suffix(".py")
+    path = path if path.is_file() else base / "__init__.py"
+    assert path.is_file(), f"no module {module}"
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
+def test_plugins_name_modules_with_what_visionpf_ros_calls() -> None:
+    """setup.py's PLUGINS are visionpf_ros.plugins' names, and each module has its API."""
+    assert PLUGIN_GROUP == plugins.GROUP
+    assert set(PLUGINS) == {plugins.CLOSED_LOOP, plugins.SIM_NODE} \
+        == {plugins.CLOSED_LOOP} | {n.plugin for n in SYSTEM.nodes if n.plugin}
+    defined = {n.name for n in _module_source(PLUGINS[plugins.CLOSED_LOOP]).body
+               if isinstance(n, ast.FunctionDef)}
+    assert {"run", "validate"} <= defined  # plugins.ClosedLoop
+    for node in SYSTEM.nodes:
+        if node.plugin:
+            body = _module_source(PLUGINS[node.plugin]).body
+            assert node.class_name in {n.name for n in body if isinstance(n, ast.ClassDef)}
+            assert "main" in {n.name for n in body if isinstance(n, ast.FunctionDef)}
+
+
+def _check_plugins(found: str, root: Path) -> None:
+    files = [Path(line) for line in found.split()]
+    assert [f.name for f in files] == [
+        Path(PLUGINS[name].split(":")[0].replace(".", "/")).with_suffix(".py").name
+        for name in sorted(PLUGINS)], found
+    assert all(f.resolve().is_relative_to(root.resolve()) for f in files), (found, root)
+
+
 def test_top_level_is_one_distribution_with_two_packages() -> None:
     """What setup.py's find_packages() collects: every folder with an __init__.py."""
     top = {p.name for p in REPO_ROOT.iterdir() if (p / "__init__.py").is_file()}
@@ -167,6 +208,7 @@ def test_pip_install_layout(pip_prefix: Path) -> None:
     (dist,) = importlib.metadata.distributions(path=[str(_site_packages(pip_prefix))])
     assert dist.metadata["Name"].replace("-", "_") == PACKAGE
     assert not [e for e in dist.entry_points if e.group == "console_scripts"]
+    assert {e.name: e.value for e in dist.entry_points if e.group == PLUGIN_GROUP} == PLUGINS
     launcher = (pip_prefix / "lib" / PACKAGE / "controller").read_text(encoding="utf-8")
     assert launcher.splitlines()[0] == f"#!{sys.executable}"  # the interpreter that built it
     assert "from visionpf_ros.nodes.controller import main" in launcher
@@ -190,6 +232,9 @@ def test_pip_installed_executables_run_without_the_venv(pip_prefix: Path, tmp_pa
     probe = run([sys.executable, "-c",
                  "import visionpf_ros.bringup.system as m; print(m.__file__)"])
     assert Path(probe.stdout.strip()).is_relative_to(pip_prefix), probe.stdout + probe.stderr
+    probe = run([sys.executable, "-c", PLUGIN_PROBE])
+    assert probe.returncode == 0, probe.stderr
+    _check_plugins(probe.stdout, pip_prefix)
 
 
 def test_pip_install_is_found_by_ament_index(pip_prefix: Path,
@@ -242,3 +287,6 @@ def test_colcon_build_layout_and_executables(tmp_path: Path) -> None:
                               timeout=SUBPROCESS_TIMEOUT_S, stdin=subprocess.DEVNULL)
 
     _check_executables_run(prefix, run_sourced)
+    probe = run_sourced([sys.executable, "-c", PLUGIN_PROBE])
+    assert probe.returncode == 0, probe.stderr
+    _check_plugins(probe.stdout, tmp_path / "install")

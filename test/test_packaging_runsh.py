@@ -29,7 +29,7 @@ from pathlib import Path
 
 import pytest
 
-from _packaging_helpers import REPO_ROOT, setup_executables
+from _packaging_helpers import REPO_ROOT, setup_executables, setup_plugins
 
 RUN_SH = REPO_ROOT / "run.sh"
 VENV = REPO_ROOT / ".venv"
@@ -147,6 +147,20 @@ def test_executables_run_through_the_dev_prefix_launchers(tmp_path: Path) -> Non
                           text=True, timeout=120, env={"PATH": "/usr/bin:/bin",
                                                        "HOME": str(tmp_path)})
     assert bare.returncode == 0 and bare.stdout.startswith("usage: experiment"), bare.stderr
+
+
+def test_the_source_tree_has_its_plugins_as_an_install_has() -> None:
+    """run.sh's dist-info in the venv: the plug-ins resolve to this checkout's modules."""
+    group, plugins = setup_plugins()
+    probe = ("from importlib.metadata import entry_points\n"
+             f"for ep in sorted(entry_points(group={group!r}), key=lambda e: e.name):\n"
+             "    print(ep.name, ep.value, ep.load().__file__)\n")
+    result = run("python", "-c", probe)
+    assert result.returncode == 0, result.stderr
+    found = [line.split() for line in result.stdout.splitlines()]
+    assert [(name, value) for name, value, _ in found] == sorted(plugins.items())
+    for _, _, path in found:
+        assert Path(path).resolve().is_relative_to(REPO_ROOT), path
 
 
 def test_unknown_command_is_an_error_with_usage() -> None:

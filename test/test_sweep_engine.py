@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pytest
 
-from _sweep_helpers import write_spec
+from _sweep_helpers import FailingClosedLoop, write_spec
 from visionpf_ros.sweep import cli
 from visionpf_ros.sweep.results import VOLATILE_COLUMNS
 
@@ -117,7 +117,7 @@ def test_failing_runs_are_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None
     path = write_spec(tmp_path, runs=3)
     output = tmp_path / "out"
     assert cli.main(["run", str(path), "--output", str(output), "--workers", "1",
-                     "--no-progress", "--core-module", "_sweep_helpers"]) == 0
+                     "--no-progress"], closed_loop=FailingClosedLoop()) == 0
     by_seed = {}
     for r in rows(output):
         by_seed.setdefault(r["seed"], []).append(r)

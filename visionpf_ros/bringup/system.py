@@ -28,8 +28,9 @@ The controller is a managed (lifecycle) node: in-process it is configured and ac
 the executor spins, as a process it gets ``--autostart`` (the launch file uses lifecycle events).
 
 Overrides (``--set``, ``--bag-dir``) go into a second, temporary parameter file after the first.
-The simulator is started by name (``sim_node.node``, imported when the system is built), as a
-launch file names an executable: nothing here imports it at module level.
+Which nodes, their classes and their start order are ``visionpf_ros.bringup.system_spec.SYSTEM``
+(what the launch file reads too). The simulator is no robot software: its node comes from the
+``sim_node`` plug-in (``visionpf_ros.plugins``), loaded when a system with it is built.
 
 Both stop when interrupted, when ``--duration`` wall seconds have passed, or when a node
 ends (in-process: the simulator's ``finished`` flag; processes: any child exiting).
@@ -47,31 +48,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
+from visionpf_ros import plugins
 from visionpf_ros.bringup import params as paramfile
+from visionpf_ros.bringup.system_spec import SYSTEM
 from visionpf_ros.nodes.runner import (DEFAULT_EXECUTOR, EXECUTORS, SignalStop, make_executor,
                                        spin_until)
 
 PACKAGE = "visionpf_ros"
 # The folder this process imports visionpf_ros from (a source checkout or site-packages).
 IMPORT_ROOT = Path(__file__).resolve().parents[2]
-
-
-@dataclass(frozen=True)
-class NodeSpec:
-    name: str       # node name = executable name = parameter-file section
-    module: str
-    class_name: str
-    managed: bool = False  # a lifecycle node: configured and activated at start-up
-
-
-NODES: dict[str, NodeSpec] = {spec.name: spec for spec in (
-    NodeSpec("sim_node", "sim_node.node", "SimNode"),
-    NodeSpec("line_detector", "visionpf_ros.nodes.line_detector", "LineDetectorNode"),
-    NodeSpec("controller", "visionpf_ros.nodes.controller", "ControllerNode", managed=True),
-    NodeSpec("visualizer", "visionpf_ros.nodes.visualizer", "VisualizerNode"),
-    NodeSpec("recorder", "visionpf_ros.nodes.recorder", "RecorderNode"),
-)}
-ALL_NODES: tuple[str, ...] = tuple(NODES)
+ALL_NODES: tuple[str, ...] = SYSTEM.names
 
 
 def share_dirs() -> list[Path]:
@@ -110,9 +96,19 @@ def default_params_file() -> Path:
     return config_file("paper.yaml")
 
 
+def node_module(name: str) -> Any:
+    """Return the module of node ``name``'s class and main(): its own, or its plug-in's."""
+    spec = SYSTEM.node(name)
+    return plugins.load(spec.plugin) if spec.plugin else importlib.import_module(spec.module)
+
+
 def node_class(name: str) -> type:
-    spec = NODES[name]
-    return getattr(importlib.import_module(spec.module), spec.class_name)
+    return getattr(node_module(name), SYSTEM.node(name).class_name)
+
+
+def node_main(name: str) -> int:
+    """Run node ``name``'s ``main()`` (its ``ros2 run`` executable) on this process's argv."""
+    return node_module(name).main()
 
 
 def create_nodes(context: Any, params_files: Sequence[str | os.PathLike[str]],
@@ -128,10 +124,9 @@ def create_nodes(context: Any, params_files: Sequence[str | os.PathLike[str]],
     cli_args = paramfile.ros_arguments(params_files)
     try:
         for name in names:
-            if name not in NODES:
-                raise ValueError(f"unknown node {name!r}; known: {list(NODES)}")
+            spec = SYSTEM.node(name)
             nodes[name] = node_class(name)(context=context, cli_args=cli_args)
-            if NODES[name].managed:
+            if spec.managed:
                 activate(nodes[name])
     except BaseException:
         for node in nodes.values():
@@ -210,7 +205,7 @@ class InProcessSystem:
         self._previous_log_levels = {} if log_level is None else set_log_level(names, log_level)
         try:
             self.nodes = create_nodes(self.context, params_files, names)
-            self._gate_sim_on_recorder()
+            self._apply_start_gates()
             self.executor = make_executor(executor, self.context)
             for node in self.nodes.values():
                 self.executor.add_node(node)
@@ -220,12 +215,13 @@ class InProcessSystem:
             restore_log_levels(self._previous_log_levels)
             raise
 
-    def _gate_sim_on_recorder(self) -> None:
-        """Hold a lockstep run until the recorder has matched every publisher it records."""
-        sim, recorder = self.nodes.get("sim_node"), self.nodes.get("recorder")
-        if sim is not None and recorder is not None:
-            sim.hold_start_until(lambda: not recorder.unmatched_publishers(),
-                                 what="recorder (unmatched publishers)")
+    def _apply_start_gates(self) -> None:
+        """Hold a lockstep start until the nodes it waits for are ready (``SYSTEM``'s gates)."""
+        for gate in SYSTEM.start_gates:
+            held, until = self.nodes.get(gate.held), self.nodes.get(gate.until)
+            if held is not None and until is not None:
+                held.hold_start_until(lambda ready=gate.ready, node=until: ready(node),
+                                      what=gate.what)
 
     def add_node(self, node: Any) -> None:
         self.executor.add_node(node)
@@ -284,14 +280,14 @@ class ManagedProcess:
 def node_command(name: str, params_files: Sequence[str | os.PathLike[str]],
                  python: str = sys.executable, log_level: str | None = None) -> list[str]:
     """
-    ``python -c 'from <module> import main; ...' --ros-args --params-file <file> ...``.
+    ``python -c '<node_main(name)>' --ros-args --params-file <file> ...``.
 
-    ``-c`` keeps the ROS arguments in sys.argv for rclpy and needs no __main__ guard in the
-    node module; the installed equivalent is ``ros2 run visionpf_ros <name>``.
+    ``-c`` keeps the ROS arguments in sys.argv for rclpy; :func:`node_main` runs the node's
+    ``main()``, as the installed ``ros2 run visionpf_ros <name>`` does.
     """
-    module = NODES[name].module
-    code = f"import sys; from {module} import main; sys.exit(main())"
-    autostart = ["--autostart"] if NODES[name].managed else []  # configure + activate
+    code = ("import sys; from visionpf_ros.bringup.system import node_main; "
+            f"sys.exit(node_main({name!r}))")
+    autostart = ["--autostart"] if SYSTEM.node(name).managed else []  # configure + activate
     command = [python, "-c", code, *autostart, *paramfile.ros_arguments(params_files),
                "-r", f"__node:={name}"]
     if log_level is not None:

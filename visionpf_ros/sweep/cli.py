@@ -27,17 +27,19 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import math
 import sys
 import time
 from pathlib import Path
 from typing import Any, Sequence
 
+from visionpf_ros import plugins
+from visionpf_ros.bringup.system_spec import SYSTEM
+
 from .engine import EngineError, EngineOptions, dask_client, describe, run_jobs
 from .results import ResultsError, ResultStore, write_tables
 from .spec import FIDELITIES, LAWS, SpecError, SweepSpec, load_spec, parse_spec, run_id
-from .worker import CORE_MODULE, NODES, Job, warm_up
+from .worker import Job, warm_up
 
 COMMANDS = ("run", "replay", "report")
 
@@ -69,12 +71,14 @@ def resolve_params_file(spec: SweepSpec) -> Path:
     return path.resolve()
 
 
-def build_jobs(spec: SweepSpec, core_module: str = CORE_MODULE) -> tuple[Path, list[Job]]:
+def build_jobs(spec: SweepSpec, closed_loop: plugins.ClosedLoop | None = None
+               ) -> tuple[Path, list[Job]]:
     """
     Every seed's job with the full parameter tree of each of its runs.
 
     Each tree is checked as the nodes would check it (SpecError naming the run and the
-    parameter) before any run starts.
+    parameter) before any run starts. ``closed_loop``: the core fidelity's harness
+    (default: the installed plug-in).
     """
     pf = _paramfile()
     params_file = resolve_params_file(spec)
@@ -84,18 +88,21 @@ def build_jobs(spec: SweepSpec, core_module: str = CORE_MODULE) -> tuple[Path, l
         raise SpecError("params_file", str(exc)) from None
     sim = pf.node_parameters(base, "sim_node")
     detector = pf.node_parameters(base, "line_detector")
-    validate = importlib.import_module(CORE_MODULE).validate
+    try:
+        validate = plugins.closed_loop().validate
+    except plugins.PluginError as exc:
+        raise SpecError("fidelity", str(exc)) from None
     jobs = []
     for seed in spec.seeds:
         task = spec.task(seed, sim, detector)
         trees = {law: pf.merge_trees(base, overrides) for law, overrides in task.overrides.items()}
         for law, tree in trees.items():
             try:
-                validate(*(pf.node_parameters(tree, node) for node in NODES))
+                validate(*(pf.node_parameters(tree, node) for node in SYSTEM.closed_loop))
             except (ValueError, TypeError) as exc:
                 raise SpecError("factors", f"run {run_id(seed, law)} ({task.factors}) gives "
                                 f"invalid parameters: {exc}") from None
-        jobs.append(Job(seed, task.factors, trees, spec.fidelity, spec.run_timeout, core_module))
+        jobs.append(Job(seed, task.factors, trees, spec.fidelity, spec.run_timeout, closed_loop))
     return params_file, jobs
 
 
@@ -148,10 +155,10 @@ def report(store: ResultStore, spec: SweepSpec, wall_time: float | None = None,
     return write_summary(rows, spec, store.folder, figures, wall_time, engine)
 
 
-def cmd_run(opts: argparse.Namespace) -> int:
+def cmd_run(opts: argparse.Namespace, closed_loop: plugins.ClosedLoop | None = None) -> int:
     try:
         spec = _override(load_spec(opts.spec), runs=opts.runs, fidelity=opts.fidelity)
-        _, jobs = build_jobs(spec, opts.core_module)
+        _, jobs = build_jobs(spec, closed_loop)
     except SpecError as exc:
         print(f"sweep: invalid sweep {opts.spec}: {exc}", file=sys.stderr)
         return 2
@@ -190,7 +197,7 @@ def cmd_run(opts: argparse.Namespace) -> int:
                 with dask_client(EngineOptions(opts.workers, opts.scheduler, opts.scheduler_file,
                                                opts.connect_timeout)) as client:
                     engine = describe(client)
-                    client.run(warm_up, spec.fidelity, opts.core_module)
+                    client.run(warm_up, spec.fidelity)
                     print(f"sweep: Dask {engine}", file=sys.stderr, flush=True)
                     progress = Progress(total, total - remaining, not opts.no_progress)
 
@@ -302,7 +309,6 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override the file's fidelity (core: no DDS; ros: the nodes)")
     run.add_argument("--retry-failed", action="store_true", help="run failed runs again")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
-    run.add_argument("--core-module", default=CORE_MODULE, help=argparse.SUPPRESS)
     replay = sub.add_parser("replay", help="replay one run with the ROS nodes and record a bag")
     replay.add_argument("spec", type=Path)
     replay.add_argument("--seed", type=int, required=True)
@@ -315,7 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(args: Sequence[str] | None = None) -> int:
+def main(args: Sequence[str] | None = None,
+         closed_loop: plugins.ClosedLoop | None = None) -> int:
+    """Run the ``sweep`` command; ``closed_loop`` replaces the installed plug-in (tests)."""
     argv = list(sys.argv[1:] if args is None else args)
     if argv and argv[0] not in COMMANDS and not argv[0].startswith("-"):
         argv.insert(0, "run")  # `sweep FILE` = `sweep run FILE`
@@ -329,7 +337,7 @@ def main(args: Sequence[str] | None = None) -> int:
             parser.error("--workers must be >= 1")
         if not (opts.connect_timeout > 0 and math.isfinite(opts.connect_timeout)):
             parser.error("--connect-timeout must be > 0")
-        return cmd_run(opts)
+        return cmd_run(opts, closed_loop)
     if opts.command == "replay":
         return cmd_replay(opts)
     return cmd_report(opts)

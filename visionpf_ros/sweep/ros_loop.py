@@ -15,10 +15,10 @@
 """
 The ``ros`` fidelity: the real nodes in one process, in lockstep, as the experiment runs them.
 
-sim_node, line_detector and controller are built by the bring-up (node classes loaded by
-name) on their own rclpy Context in their own DDS domain, with a small collector node that
-subscribes to what the metrics need. No recorder and no bag: that is the experiment's job
-(``sweep replay`` records one run).
+The closed loop's nodes of ``SYSTEM`` (sim_node, line_detector, controller) are built by the
+bring-up (the simulator from its plug-in) on their own rclpy Context in their own DDS domain,
+with a small collector node that subscribes to what the metrics need. No recorder and no bag:
+that is the experiment's job (``sweep replay`` records one run).
 
 Isolation: each run takes a ROS domain id (1..100) that no other run on this machine holds,
 claimed as test sessions and the experiment claim theirs (``visionpf_ros.bringup.domains``),
@@ -35,10 +35,10 @@ from pathlib import Path
 from typing import Any, Iterator, Mapping
 
 from visionpf_ros import topics
+from visionpf_ros.bringup.system_spec import SYSTEM
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 from visionpf_ros.core.run_metrics import RunTrace
 
-NODES = ("sim_node", "line_detector", "controller")
 # what the collector subscribes to (absolute: the nodes run in the root namespace)
 COLLECTED = tuple(topics.absolute(t, "/") for t in (
     topics.GROUND_TRUTH_FEATURES, topics.LINE_FEATURES, topics.WHEEL_TORQUES))
@@ -123,8 +123,8 @@ def run(tree: Mapping[str, Mapping[str, Any]], wall_timeout: float | None = None
             # the nodes read their parameters from a file, as with --params-file
             with tempfile.TemporaryDirectory(prefix="visionpf_sweep_") as folder:
                 params_file = paramfile.write_parameter_file(Path(folder) / "params.yaml", tree)
-                system = InProcessSystem([params_file], NODES, context=context,
-                                         log_level=log_level)
+                system = InProcessSystem([params_file], SYSTEM.closed_loop,
+                                         context=context, log_level=log_level)
         except BaseException:
             collector.destroy_node()
             raise

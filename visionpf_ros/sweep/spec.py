@@ -42,7 +42,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-NODES = ("sim_node", "line_detector", "controller")
+from visionpf_ros.bringup.system_spec import SYSTEM
+
+NODES = SYSTEM.closed_loop  # the nodes whose parameters a factor may set
 FIDELITIES = ("core", "ros")
 MAX_SEED = 2 ** 31 - 1  # sim_node.seed's range
 MAX_RUNS = 1_000_000

@@ -22,7 +22,6 @@ a row with ``verdict = failed`` and its ``error``; it never stops the sweep.
 from __future__ import annotations
 
 import ctypes
-import importlib
 import math
 import os
 import socket
@@ -31,14 +30,12 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from visionpf_ros import plugins
+from visionpf_ros.bringup.system_spec import SYSTEM
 from visionpf_ros.core.run_metrics import RunTrace, reversed_settling_time, trace_metrics
 
 from .spec import run_id
 
-# The core closed loop lives with the simulator (visionpf_ros never imports it statically).
-CORE_MODULE = "sim_node.closed_loop"
-ROS_MODULE = "visionpf_ros.sweep.ros_loop"
-NODES = ("sim_node", "line_detector", "controller")
 # converged: onto the line in its direction of travel; reversed: onto the line, travelling
 # it the other way; not_converged: neither by the end; failed: exception, timeout or NaN
 VERDICTS = ("converged", "reversed", "not_converged", "failed")
@@ -56,8 +53,8 @@ class Job:
     trees: dict[str, dict[str, dict[str, Any]]]  # law -> node -> parameters
     fidelity: str
     run_timeout: float
-    core_module: str = CORE_MODULE
-    ros_module: str = ROS_MODULE
+    # the core fidelity's closed loop (picklable); None: the installed plug-in (the simulator's)
+    closed_loop: plugins.ClosedLoop | None = None
     extra: dict[str, Any] = field(default_factory=dict)  # copied into every row
 
 
@@ -107,21 +104,26 @@ def _configure_process() -> None:
     _configured = True
 
 
-def warm_up(fidelity: str = "core", core_module: str = CORE_MODULE) -> None:
+def warm_up(fidelity: str = "core") -> None:
     """Import what a run needs (a fresh worker otherwise pays it in its first run)."""
     _configure_process()
-    importlib.import_module(core_module if fidelity == "core" else ROS_MODULE)
-    importlib.import_module("visionpf_ros.nodes.controller")
+    if fidelity == "core":
+        plugins.closed_loop()
+    else:
+        from . import ros_loop  # noqa: F401
+    import visionpf_ros.nodes.controller  # noqa: F401
 
 
 def _run_trace(job: Job, tree: dict[str, dict[str, Any]]) -> tuple[RunTrace, dict[str, Any]]:
     if job.fidelity == "core":
-        loop = importlib.import_module(job.core_module)
-        trace = loop.run(*(tree.get(node, {}) for node in NODES), wall_timeout=job.run_timeout)
+        loop = job.closed_loop or plugins.closed_loop()
+        trace = loop.run(*(tree.get(node, {}) for node in SYSTEM.closed_loop),
+                         wall_timeout=job.run_timeout)
         return trace, {}
-    loop = importlib.import_module(job.ros_module)
-    with loop.exclusive_domain() as domain:
-        return loop.run(tree, wall_timeout=job.run_timeout, domain_id=domain), \
+    from . import ros_loop
+
+    with ros_loop.exclusive_domain() as domain:
+        return ros_loop.run(tree, wall_timeout=job.run_timeout, domain_id=domain), \
             {"ros_domain_id": domain}
 
 
