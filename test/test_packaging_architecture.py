@@ -104,7 +104,7 @@ def tool_imports(sites: list[ImportSite]) -> list[str]:
 
 
 def imports_of_other_packages_by_name(sites: list[ImportSite]) -> list[ImportSite]:
-    """Imports by a literal name whose top-level package is not the importing file's."""
+    """Return the imports by literal name of a top-level package not the importing file's."""
     return [site for site in sites if site.by_name
             and site.top != site.path.relative_to(REPO_ROOT).parts[0]]
 
