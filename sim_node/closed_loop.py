@@ -30,7 +30,9 @@ integer-nanosecond clock and the same stamp conversions as the messages:
 
 At ``t = duration`` the final sensors are taken and the run ends (no tick). Given the same
 parameters, the result is that of the ``ros`` fidelity (the nodes in lockstep), which the
-tests check. The sweep loads this module by name, as the bring-up loads the node classes.
+tests check. This module is the ``closed_loop`` plug-in (``visionpf_ros.plugins.ClosedLoop``,
+declared in setup.py): the sweep finds it among the installed entry points, without importing
+the simulator.
 """
 from __future__ import annotations
 
@@ -44,7 +46,7 @@ from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS as DETECTO
 from visionpf_ros.core.vision.feature_pipeline import FeaturePipeline, PipelineConfig, grey_of
 from visionpf_ros.core.control.supervisor import PARAMETERS as SUPERVISOR_PARAMETERS
 from visionpf_ros.core.control.supervisor import ControllerSupervisor
-from visionpf_ros.sweep.trace import RunTrace
+from visionpf_ros.core.run_metrics import RunTrace
 
 from .config import PARAMETERS as SIM_PARAMETERS
 from .config import SimConfig
