@@ -23,7 +23,7 @@ With the estimates' integration, projection and freezing, and torque saturation.
 Modes
 - ``kinematic``: Theorem 1 (eq. 8) with the nominal gamma; ``kinematic_adaptive``: eq. 11.
   Both command a turn rate (for a velocity-controlled base, cmd_vel) and track
-  (v_d, w_cmd) with the torque loop of :func:`velocity_tracking_commands`.
+  (v_d, w_cmd) with the torque loop of :func:`laws.velocity_tracking_commands`.
 - ``dynamic``: Theorem 2 (eq. 10) with the nominal m, I, gamma.
 - ``adaptive``: eq. 14 (default).
 """
@@ -39,11 +39,10 @@ from ..geometry.camera import CameraMount
 from .interaction import to_virtual_centred
 from .laws import (Estimates, Gains, Measurement, Reference, adaptive_dynamic_law,
                    adaptive_kinematic_law, dynamic_law, kinematic_law, lyapunov_tracking,
-                   yaw_update_rate)
+                   velocity_tracking_commands, yaw_update_rate)
 from ..geometry.mount import rotate_line_about
 from ..parameters import ParameterSet, ParamSpec
-from .robot import (RobotParams, commands_from_accelerations, commands_from_force_moment,
-                    saturate_torques)
+from .robot import RobotParams, commands_from_force_moment, saturate_torques
 from ..validation import require_finite, require_positive
 
 
@@ -191,19 +190,6 @@ class ControlOutput:
     saturated: bool
     adapted: bool             # the estimates were integrated this period
     state: dict[str, float]   # labelled internal state for recording and plots
-
-
-def velocity_tracking_commands(v: float, w: float, v_cmd: float, w_cmd: float,
-                               v_cmd_dot: float, robot: RobotParams,
-                               gains: Gains) -> tuple[float, float]:
-    """
-    Commands (u_com, u_dif) of a first-order velocity loop for the kinematic modes.
-
-    v_dot = v_cmd_dot - K_v (v - v_cmd), w_dot = -K_w (w - w_cmd). Not from the paper: a
-    torque-driven base needs some such loop to follow a kinematic command.
-    """
-    return commands_from_accelerations(v_cmd_dot - gains.k_v * (v - v_cmd),
-                                       -gains.k_w * (w - w_cmd), robot)
 
 
 class PathFollowingController:

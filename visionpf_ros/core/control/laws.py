@@ -15,7 +15,8 @@
 """
 The paper's control laws, each in one place, with their Lyapunov functions.
 
-Theorem 1 (eq. 8), eq. 11, Theorem 2 (eq. 10) and the adaptive dynamic law (eq. 12-14).
+Theorem 1 (eq. 8), eq. 11, Theorem 2 (eq. 10) and the adaptive dynamic law (eq. 12-14);
+not from the paper: the kinematic modes' velocity loop and the controlled stop's braking law.
 
 Inputs are the features (rho, theta) of a virtual camera at the robot's centre, aligned
 with the body (``interaction.to_virtual_centred``), and the body twist (v, w), with
@@ -40,7 +41,7 @@ from dataclasses import dataclass, fields
 from .approach import ApproachAngle
 from .interaction import (curvature_ratio, curvature_ratio_partials, feature_rates,
                           path_turn_rate, rho_acceleration)
-from .robot import RobotParams
+from .robot import RobotParams, commands_from_accelerations
 from ..validation import require_finite, require_positive
 
 
@@ -331,6 +332,48 @@ def _curved_adaptive_dynamic_law(meas: Measurement, ref: Reference, est: Estimat
     l1, l2, l3, l4 = gains.lambda_q
     rates = (gamma_dot, -l1 * z2 * f1, -l2 * z2 * f2, -l3 * z2 * f3, -l4 * z3 * f4)
     return AdaptiveResult(u_com, u_dif, rates, w_r, z2, z3, err)
+
+
+# --- velocity loops: the kinematic modes' torque loop, the controlled stop -----------------
+
+def velocity_tracking_commands(v: float, w: float, v_cmd: float, w_cmd: float,
+                               v_cmd_dot: float, robot: RobotParams,
+                               gains: Gains) -> tuple[float, float]:
+    """
+    Commands (u_com, u_dif) of a first-order velocity loop for the kinematic modes.
+
+    v_dot = v_cmd_dot - K_v (v - v_cmd), w_dot = -K_w (w - w_cmd). Not from the paper: a
+    torque-driven base needs some such loop to follow a kinematic command.
+    """
+    return commands_from_accelerations(v_cmd_dot - gains.k_v * (v - v_cmd),
+                                       -gains.k_w * (w - w_cmd), robot)
+
+
+def search_turn_rate(elapsed: float, last_rho: float | None, rate: float,
+                     duration: float) -> float:
+    """
+    Turn-rate reference [rad/s] of the stop's search ``elapsed`` [s] after the stop began.
+
+    ``rate`` towards the side where the line was last seen (``last_rho`` > 0: the line lies
+    to the left, w > 0) for ``duration``, then 0; 0 without a rate or a last valid frame.
+    """
+    if rate > 0.0 and last_rho is not None and elapsed < duration:
+        return math.copysign(rate, last_rho)
+    return 0.0
+
+
+def braking_law(v: float, w: float, ramp: Reference, w_r: float, est: Estimates,
+                robot: RobotParams, gain: float) -> tuple[float, float]:
+    """
+    Commands (u_com, u_dif) of the controlled stop: track (ramp.v_d, w_r) to rest.
+
+    The velocity loop of :func:`velocity_tracking_commands` with K_v = K_w = ``gain`` and
+    the ramp's v_d_dot as feed-forward, on the best model at hand: p1 = q1, p2 = q4 of the
+    estimates with the known geometry of ``robot``. Not from the paper.
+    """
+    model = RobotParams.from_p(est.q1, est.q4, robot.half_track, robot.wheel_radius)
+    return velocity_tracking_commands(v, w, ramp.v_d, w_r, ramp.v_d_dot, model,
+                                      Gains(k_w=gain, k_v=gain))
 
 
 # --- Lyapunov functions ------------------------------------------------------------------

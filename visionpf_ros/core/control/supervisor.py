@@ -44,22 +44,29 @@ what :meth:`ControllerSupervisor.step` (one control period) or
   change of the profile;
 - time going backwards (a restarted simulator) drops the buffered odometry and frames.
 
+The supervisor composes the input gate (gate.py), the data-age and clock watchdogs
+(watchdogs.py) and the mode machine with its transition table (modes.py); the braking law
+is ``laws.braking_law``.
+
 Docs: docs/controller.md ("Safety and bad input", "Reliability").
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 from .controller import (CONTROLLER_PARAMETERS, STATE_FIELDS, ControllerConfig, Mode,
-                         PathFollowingController, velocity_tracking_commands,
-                         zero_output_state)
+                         PathFollowingController, zero_output_state)
+from .gate import InputGate
+from .laws import braking_law, search_turn_rate
+from .modes import ModeEvent, ModeMachine, SupervisorMode
 from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
 from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
-from .robot import RobotParams, saturate_torques
+from .robot import saturate_torques
 from ..validation import require_positive
+from .watchdogs import ClockWatchdog, FeatureWatchdog, OdometryWatchdog
 
 # appended to controller.STATE_FIELDS in the published state (flags are 0/1)
 FLAG_FIELDS = ("active", "line_lost", "stale_odometry", "stale_features", "bad_value",
@@ -213,32 +220,34 @@ def _finite(*values: float) -> bool:
 
 
 class ControllerSupervisor:
-    """The law, the feature predictor and the speed profile behind the safety rules."""
+    """
+    The law, the feature predictor and the speed profile behind the safety rules.
+
+    Composed of the input gate (gate.py), the watchdogs (watchdogs.py) and the mode machine
+    (modes.py); the braking law is ``laws.braking_law``.
+    """
 
     def __init__(self, config: SupervisorConfig) -> None:
         self._config = config
+        settings = config.settings
         self._controller = PathFollowingController(config.controller)
         self._predictor = FeaturePredictor(self._controller.estimates.gamma,
-                                           history=config.settings.odometry_history)
+                                           history=settings.odometry_history)
+        self._gate = InputGate(settings)
+        self._odometry_watch = OdometryWatchdog(settings.odometry_timeout)
+        self._feature_watch = FeatureWatchdog(settings.feature_timeout)
+        self._clock_watch = ClockWatchdog(settings.clock_timeout)  # wall s of a steady clock
+        self._modes = ModeMachine()
         self._last_tick: float | None = None
         self._latest_now: float | None = None    # newest 'now' seen by any call
         self._unsafe_reason: str | None = None
-        self._mode = "start"                      # control | brake | zero | start
-        self._ticks = 0
         self._pending: list[Notice] = []          # notices of the input calls, for step()
-        self._frames_warned: set[tuple[str, str]] = set()
-        # clock watchdog (wall seconds of a steady clock)
-        self._alive_wall: float | None = None     # last tick or /clock message
-        self._watch_start: float | None = None
-        self._suspect = False
-        self._clock_lost = False
         self._reset_data()
 
     def _reset_data(self) -> None:
         self._predictor.reset()
-        self._odom_stamp: float | None = None
+        self._gate.reset()
         self._twist = (0.0, 0.0)
-        self._frame_stamp: float | None = None   # newest frame (valid or no-line)
         self._line_lost = False
         self._last_rho: float | None = None      # centred rho of the newest valid frame
         self._profile_start: tuple[float, float] | None = None  # (time, speed) of (re)start
@@ -268,7 +277,7 @@ class ControllerSupervisor:
     @property
     def odometry_stamp(self) -> float | None:
         """Stamp [s] of the newest accepted odometry."""
-        return self._odom_stamp
+        return self._gate.odometry_stamp
 
     @property
     def twist(self) -> tuple[float, float]:
@@ -278,7 +287,7 @@ class ControllerSupervisor:
     @property
     def frame_stamp(self) -> float | None:
         """Stamp [s] of the newest accepted frame, valid or no-line."""
-        return self._frame_stamp
+        return self._gate.frame_stamp
 
     @property
     def line_lost(self) -> bool:
@@ -290,14 +299,14 @@ class ControllerSupervisor:
         return self._unsafe_reason
 
     @property
-    def mode(self) -> str:
+    def mode(self) -> SupervisorMode:
         """Return what the last period did: control, brake (controlled stop), zero or start."""
-        return self._mode
+        return self._modes.mode
 
     @property
     def clock_lost(self) -> bool:
         """Tell whether :meth:`watchdog` publishes in place of the control periods."""
-        return self._clock_lost
+        return self._clock_watch.lost
 
     @property
     def is_kinematic(self) -> bool:
@@ -314,8 +323,13 @@ class ControllerSupervisor:
         self._controller.reconfigure(config.controller)
         if config.profile != self._config.profile:
             self._profile_start = None  # restart the profile from the current speed
-        if config.settings.odometry_history != self._config.settings.odometry_history:
-            self._predictor.history = config.settings.odometry_history
+        settings = config.settings
+        if settings.odometry_history != self._config.settings.odometry_history:
+            self._predictor.history = settings.odometry_history
+        self._gate.settings = settings
+        self._odometry_watch.timeout = settings.odometry_timeout
+        self._feature_watch.timeout = settings.feature_timeout
+        self._clock_watch.timeout = settings.clock_timeout
         self._config = config
         return config.controller != old
 
@@ -330,24 +344,10 @@ class ControllerSupervisor:
             self._last_tick = None
         self._latest_now = now
 
-    def _from_future(self, stamp: float, now: float, what: str) -> str | None:
-        if stamp > now + self.settings.future_stamp_tolerance:
-            hint = ("the node's clock reads 0: no /clock received yet (use_sim_time true "
-                    "without a simulator?)" if now == 0.0
-                    else "clock mismatch? check use_sim_time")
-            return f"{what} stamped {stamp - now:.3f} s in the future: ignored ({hint})"
-        return None
-
     # --- inputs --------------------------------------------------------------------------
     def check_odometry_frames(self, frame_id: str, child_frame_id: str) -> str | None:
         """Warn the first time odometry comes in frames other than the expected ones."""
-        settings, pair = self.settings, (frame_id, child_frame_id)
-        if pair == (settings.odometry_frame, settings.base_frame) or pair in self._frames_warned:
-            return None
-        self._frames_warned.add(pair)
-        return (f"odometry in frame '{frame_id}' -> '{child_frame_id}', expected "
-                f"'{settings.odometry_frame}' -> '{settings.base_frame}' (odometry_frame, "
-                "base_frame): using its twist as the body twist (reported once)")
+        return self._gate.check_odometry_frames(frame_id, child_frame_id)
 
     def on_odometry(self, stamp: float, v: float, w: float, now: float) -> str | None:
         """
@@ -356,17 +356,10 @@ class ControllerSupervisor:
         Returns None if accepted, else why it was ignored.
         """
         self._observe(now)
-        if not _finite(v, w):
-            return f"odometry with non-finite twist (v={v}, w={w}): ignored"
-        if not math.isfinite(stamp):
-            return f"odometry with non-finite stamp {stamp}: ignored"
-        future = self._from_future(stamp, now, "odometry")
-        if future is not None:
-            return future
-        if self._odom_stamp is not None and stamp < self._odom_stamp:
-            return f"odometry stamp went backwards by {self._odom_stamp - stamp:.3f} s: ignored"
+        rejected = self._gate.admit_odometry(stamp, v, w, now)
+        if rejected is not None:
+            return rejected
         self._predictor.add_odometry(stamp, v, w)
-        self._odom_stamp = stamp
         self._twist = (v, w)
         return None
 
@@ -381,27 +374,10 @@ class ControllerSupervisor:
         else why it was ignored.
         """
         self._observe(now)
-        if not math.isfinite(stamp):
-            return f"line features with non-finite stamp {stamp}: ignored"
-        if not math.isnan(confidence) and not 0.0 <= confidence <= 1.0:
-            return f"line features with confidence {confidence} outside [0, 1]: ignored"
-        future = self._from_future(stamp, now, "line features")
-        if future is not None:
-            return future
-        if self._frame_stamp is not None and stamp < self._frame_stamp:
-            return (f"line features older than the last frame by "
-                    f"{self._frame_stamp - stamp:.3f} s: ignored")
-        no_line = (not math.isfinite(confidence)
-                   or confidence < self.settings.confidence_threshold or confidence <= 0.0)
-        if not no_line and not _finite(rho_c, theta_c, kappa):
-            return (f"line features with confidence {confidence} but non-finite "
-                    f"(rho={rho_c}, theta={theta_c}, kappa={kappa}): ignored")
-        if not no_line and abs(rho_c) > self.settings.rho_limit:
-            return (f"line features with |rho| = {abs(rho_c):.3g} above rho_limit "
-                    f"{self.settings.rho_limit} (no camera sees that far; bad CameraInfo?): "
-                    "ignored")
-        self._frame_stamp = stamp
-        if no_line:
+        verdict = self._gate.admit_frame(stamp, rho_c, theta_c, confidence, now, kappa)
+        if verdict.rejected is not None:
+            return verdict.rejected
+        if verdict.no_line:
             # not a valid feature: the law goes on with the prediction from the last valid
             # frame (adaptation frozen) until that is feature_timeout old, then the stop
             self._line_lost = True
@@ -419,7 +395,7 @@ class ControllerSupervisor:
     # --- the clock watchdog --------------------------------------------------------------
     def on_clock(self, wall: float) -> None:
         """Note a message of the node's clock source (/clock) arriving at ``wall`` [s, steady]."""
-        self._alive_wall = wall
+        self._clock_watch.alive(wall)
 
     def watchdog(self, wall: float) -> StepResult | None:
         """
@@ -430,26 +406,18 @@ class ControllerSupervisor:
         it returns zero torque and the first such result says so; without a clock the
         data ages cannot be judged, so the odometry counts as stale.
         """
-        if self._watch_start is None:
-            self._watch_start = wall  # time before the first spin does not count
-        alive = max(self._watch_start, self._alive_wall if self._alive_wall is not None
-                    else -math.inf)
-        silent = wall - alive
-        if silent <= self.settings.clock_timeout:
-            self._suspect = False
-            return None
-        if not self._suspect and not self._clock_lost:
-            self._suspect = True
+        standstill = self._clock_watch.check(wall)
+        if standstill is None:
             return None
         notices = []
-        if not self._clock_lost:
-            self._clock_lost = True
-            self._mode = "zero"
+        if standstill.first:
+            self._modes.fire(ModeEvent.CLOCK_LOST)
             self._unsafe_reason = "the node's clock stands still"
             notices.append(Notice(
-                f"the node's clock has not advanced for {silent:.2f} s of wall time (no /clock: "
-                "with use_sim_time true, is the simulator running?): publishing zero torque "
-                f"every {self.settings.control_period} s on the wall clock until it runs again"))
+                f"the node's clock has not advanced for {standstill.silent:.2f} s of wall time "
+                "(no /clock: with use_sim_time true, is the simulator running?): publishing "
+                f"zero torque every {self.settings.control_period} s on the wall clock until "
+                "it runs again"))
         self._profile_start = None
         self._stop_start = None
         now = self._latest_now if self._latest_now is not None else 0.0
@@ -463,13 +431,11 @@ class ControllerSupervisor:
 
         ``wall`` [s, steady clock] feeds the clock watchdog.
         """
-        self._ticks += 1
         if wall is not None:
-            self._alive_wall = wall
+            self._clock_watch.alive(wall)
         self._observe(now)
         notices, self._pending = self._pending, []
-        if self._clock_lost:
-            self._clock_lost = self._suspect = False
+        if self._clock_watch.resume():
             notices.append(Notice(f"the node's clock runs again (t = {now:.3f} s)",
                                   warning=False))
         try:
@@ -491,7 +457,7 @@ class ControllerSupervisor:
         dt = now - last
         if abs(dt - period) <= STEP_SNAP:
             return period
-        if dt > LATE_RATIO * period and self._mode == "control":
+        if dt > LATE_RATIO * period and self.mode is SupervisorMode.CONTROL:
             notices.append(Notice(f"control period late: {dt:.4f} s since the last one "
                                   f"(control_period {period} s); integrating over "
                                   f"{min(dt, MAX_STEP_RATIO * period):.4f} s", throttled=True))
@@ -504,27 +470,20 @@ class ControllerSupervisor:
         odom_reason, feature_reason = self._unsafe(now)
         reason = ", ".join(r for r in (odom_reason, feature_reason) if r) or None
         if reason is None:
-            mode = "control"
+            event = ModeEvent.DATA_FRESH
         elif odom_reason is None and self.settings.stop_mode == "brake":
-            mode = "brake"
+            event = ModeEvent.FEATURES_STALE
         else:
-            mode = "zero"
-        if mode != self._mode:
-            if mode == "zero":
-                notices.append(Notice(f"holding zero torque, adaptation frozen: {reason}"))
-            elif mode == "brake":
-                notices.append(Notice(f"braking to rest at {self.settings.stop_decel} m/s^2 and "
-                                      f"holding, adaptation frozen: {reason}"))
-            else:
-                notices.append(Notice("valid features and odometry: controlling",
-                                      warning=False))
-        self._mode, self._unsafe_reason = mode, reason
-        if mode != "brake":
+            event = ModeEvent.UNSAFE
+        if self._modes.fire(event):
+            notices.append(self._entered(reason))
+        mode, self._unsafe_reason = self.mode, reason
+        if mode is not SupervisorMode.BRAKE:
             self._stop_start = None
-        if mode == "zero":
+        if mode is SupervisorMode.ZERO:
             self._profile_start = None
             return self._zero(now, dt=dt)
-        if mode == "brake":
+        if mode is SupervisorMode.BRAKE:
             self._profile_start = None
             return self._brake(now, dt)
         predicted = self._predictor.predict_curved(now)
@@ -547,6 +506,16 @@ class ControllerSupervisor:
         cmd = (ref.v_d, out.w_cmd) if self.is_kinematic else None
         return (out.tau_left, out.tau_right), cmd, state
 
+    def _entered(self, reason: str | None) -> Notice:
+        """Return the log line for entering the current mode (``reason``: why not control)."""
+        mode = self.mode
+        if mode is SupervisorMode.ZERO:
+            return Notice(f"holding zero torque, adaptation frozen: {reason}")
+        if mode is SupervisorMode.BRAKE:
+            return Notice(f"braking to rest at {self.settings.stop_decel} m/s^2 and holding, "
+                          f"adaptation frozen: {reason}")
+        return Notice("valid features and odometry: controlling", warning=False)
+
     def _brake(self, now: float, dt: float):
         """Brake to a controlled stop: velocity loop to rest along a stop_decel ramp, then hold."""
         settings, law = self.settings, self._controller.config
@@ -556,61 +525,46 @@ class ControllerSupervisor:
         t0, v0, _ = self._stop_start
         elapsed = max(now - t0, 0.0)
         ramp = SpeedProfile(0.0, ProfileKind.RAMP, settings.stop_decel).reference(elapsed, v0)
-        searching = (settings.search_turn_rate > 0.0 and self._last_rho is not None
-                     and elapsed < settings.search_duration)
-        # rho > 0: the line lies to the left, so turn left (w > 0)
-        w_ref = (math.copysign(settings.search_turn_rate, self._last_rho) if searching
-                 else 0.0)
+        w_ref = search_turn_rate(elapsed, self._last_rho, settings.search_turn_rate,
+                                 settings.search_duration)
         est = self._controller.estimates  # the best model at hand: nominal or adapted
-        model = RobotParams.from_p(est.q1, est.q4, law.robot.half_track, law.robot.wheel_radius)
-        gains = replace(law.gains, k_v=settings.stop_gain, k_w=settings.stop_gain)
-        u_com, u_dif = velocity_tracking_commands(v, w, ramp.v_d, w_ref, ramp.v_d_dot, model,
-                                                  gains)
+        u_com, u_dif = braking_law(v, w, ramp, w_ref, est, law.robot, settings.stop_gain)
         tau_left, tau_right, saturated = saturate_torques(u_com, u_dif, law.torque_limit)
         state = zero_output_state(est, v, w, ramp.v_d, self._controller.beta_hat)
         state.update(w_cmd=w_ref, u_com=u_com, u_dif=u_dif, tau_left=tau_left,
                      tau_right=tau_right, saturated=float(saturated), z2=w - w_ref,
                      z3=v - ramp.v_d)
-        state.update(self._flags(now, active=False), braking=1.0, searching=float(searching),
-                     v_d_dot=ramp.v_d_dot, dt=dt, kappa=math.nan)
+        state.update(self._flags(now, active=False), braking=1.0,
+                     searching=float(w_ref != 0.0), v_d_dot=ramp.v_d_dot, dt=dt, kappa=math.nan)
         cmd = (ramp.v_d, w_ref) if self.is_kinematic else None
         return (tau_left, tau_right), cmd, state
 
+    def _anchor_stamp(self) -> float | None:
+        anchor = self._predictor.anchor
+        return None if anchor is None else anchor.stamp
+
     def _unsafe(self, now: float) -> tuple[str | None, str | None]:
         """(why the odometry is unusable, why the features are) at ``now``; None: usable."""
-        settings = self.settings
-        odom = None
-        if self._odom_stamp is None:
-            odom = "no odometry yet"
-        elif now - self._odom_stamp > settings.odometry_timeout:
-            odom = f"odometry older than {settings.odometry_timeout} s"
-        anchor, features = self._predictor.anchor, None
-        if anchor is None:
-            features = "no line in view" if self._line_lost else "no line features yet"
-        elif now - anchor.stamp > settings.feature_timeout:
-            features = (f"no line in view for {settings.feature_timeout} s"
-                        if self._line_lost else
-                        f"line features older than {settings.feature_timeout} s")
-        return odom, features
+        return (self._odometry_watch.why_unusable(self._gate.odometry_stamp, now),
+                self._feature_watch.why_unusable(self._anchor_stamp(), self._line_lost, now))
 
     def _flags(self, now: float, active: bool, bad_value: bool = False) -> dict[str, float]:
-        anchor = self._predictor.anchor
-        odom_age = math.inf if self._odom_stamp is None else now - self._odom_stamp
-        frame_stamp = math.nan if anchor is None else anchor.stamp
-        frame_age = math.inf if anchor is None else now - anchor.stamp
+        anchor_stamp, odom_stamp = self._anchor_stamp(), self._gate.odometry_stamp
+        clock_lost = self._clock_watch.lost
         return {
             "active": float(active), "line_lost": float(self._line_lost),
-            "stale_odometry": float(self._clock_lost
-                                    or odom_age > self.settings.odometry_timeout),
-            "stale_features": float(not self._line_lost
-                                    and frame_age > self.settings.feature_timeout),
+            "stale_odometry": float(clock_lost or self._odometry_watch.stale(odom_stamp, now)),
+            "stale_features": float(self._feature_watch.stale(anchor_stamp, self._line_lost,
+                                                              now)),
             "bad_value": float(bad_value), "braking": 0.0, "searching": 0.0,
-            "clock_lost": float(self._clock_lost),
-            "frame_stamp": frame_stamp, "frame_age": frame_age, "odometry_age": odom_age,
+            "clock_lost": float(clock_lost),
+            "frame_stamp": math.nan if anchor_stamp is None else anchor_stamp,
+            "frame_age": self._feature_watch.age(anchor_stamp, now),
+            "odometry_age": self._odometry_watch.age(odom_stamp, now),
         }
 
     def _zero(self, now: float, bad_value: bool = False, dt: float = math.nan):
-        v, w = self._twist if self._odom_stamp is not None else (math.nan, math.nan)
+        v, w = self._twist if self._gate.odometry_stamp is not None else (math.nan, math.nan)
         state = zero_output_state(self._controller.estimates, v, w, self.profile.v_d,
                                   self._controller.beta_hat)
         state.update(self._flags(now, active=False, bad_value=bad_value), v_d_dot=0.0, dt=dt,
