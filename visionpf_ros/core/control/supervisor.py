@@ -60,7 +60,7 @@ from .controller import (CONTROLLER_PARAMETERS, STATE_FIELDS, ControllerConfig, 
                          PathFollowingController, zero_output_state)
 from .gate import InputGate
 from .laws import braking_law, search_turn_rate
-from .modes import ModeEvent, ModeMachine, SupervisorMode
+from .modes import TRANSITIONS, ModeEvent, ModeMachine, SupervisorMode
 from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
 from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
@@ -224,10 +224,13 @@ class ControllerSupervisor:
     The law, the feature predictor and the speed profile behind the safety rules.
 
     Composed of the input gate (gate.py), the watchdogs (watchdogs.py) and the mode machine
-    (modes.py); the braking law is ``laws.braking_law``.
+    (modes.py); the braking law is ``laws.braking_law``. ``transitions``: the mode table
+    (``modes.TRANSITIONS``; a test passes an incomplete one).
     """
 
-    def __init__(self, config: SupervisorConfig) -> None:
+    def __init__(self, config: SupervisorConfig, *,
+                 transitions: Mapping[tuple[SupervisorMode, ModeEvent], SupervisorMode]
+                 = TRANSITIONS) -> None:
         self._config = config
         settings = config.settings
         self._controller = PathFollowingController(config.controller)
@@ -237,7 +240,7 @@ class ControllerSupervisor:
         self._odometry_watch = OdometryWatchdog(settings.odometry_timeout)
         self._feature_watch = FeatureWatchdog(settings.feature_timeout)
         self._clock_watch = ClockWatchdog(settings.clock_timeout)  # wall s of a steady clock
-        self._modes = ModeMachine()
+        self._modes = ModeMachine(transitions)
         self._last_tick: float | None = None
         self._latest_now: float | None = None    # newest 'now' seen by any call
         self._unsafe_reason: str | None = None
