@@ -135,7 +135,13 @@ def generate_launch_description():
         target_lifecycle_node=controller, start_state="configuring", goal_state="inactive",
         entities=[transition(Transition.TRANSITION_ACTIVATE)])))
     actions.append(transition(Transition.TRANSITION_CONFIGURE))
-    # The simulator ends the run (its duration parameter): shut the rest down with it.
-    actions.append(RegisterEventHandler(OnProcessExit(
-        target_action=sim, on_exit=[EmitEvent(event=Shutdown(reason="sim_node exited"))])))
+
+    # The simulator ends the run (its duration parameter): shut the rest down with it, unless
+    # the launch is shutting down already (Ctrl-C): a second Shutdown event would make
+    # launch_ros stop its ROS adapter twice, and the launch exit 1.
+    def shutdown_after_sim(event, context):
+        return [] if context.is_shutdown else [EmitEvent(event=Shutdown(reason="sim_node exited"))]
+
+    actions.append(RegisterEventHandler(OnProcessExit(target_action=sim,
+                                                      on_exit=shutdown_after_sim)))
     return LaunchDescription(actions)

@@ -16,13 +16,20 @@
 launch/paper.launch.py.
 
 Compiles, imports without launch_ros, and names real things (its structure:
-test_launch_arguments.py).
+test_launch_arguments.py). Where the real launch and launch_ros are importable (a ROS install,
+``colcon test``), the launch file runs as ``ros2 launch`` runs it, and a Ctrl-C ends it with
+exit code 0 and complete bags.
 """
 from __future__ import annotations
 
 import ast
 import importlib.util
+import os
 import py_compile
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -71,3 +78,51 @@ def test_generate_launch_description_when_launch_ros_is_installed() -> None:
 
 # The launch description's structure (arguments, nodes, lifecycle events, the params_file
 # check) is tested against recording stand-ins in test_launch_arguments.py.
+
+# What `ros2 launch visionpf_ros paper.launch.py ARGS` runs (ros2launch's own entry point).
+LAUNCH_CHILD = """
+import sys
+from ros2launch.api import launch_a_launch_file
+sys.exit(launch_a_launch_file(launch_file_path=sys.argv[1], noninteractive=True,
+                              launch_file_arguments=sys.argv[2:]))
+"""
+
+
+def wait_for_lines(log: Path, child: subprocess.Popen, needles: tuple[str, ...],
+                   timeout: float) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and child.poll() is None:
+        text = log.read_text(errors="replace")
+        if all(needle in text for needle in needles):
+            return text
+        time.sleep(0.2)
+    text = log.read_text(errors="replace")
+    pytest.fail(f"launch did not print {needles} within {timeout} s (rc {child.poll()}):\n"
+                + text[-3000:])
+
+
+@pytest.mark.slow
+def test_ctrl_c_of_the_real_launch_exits_0_with_complete_bags(tmp_path: Path) -> None:
+    pytest.importorskip("launch_ros")
+    pytest.importorskip("ros2launch")
+    bag = tmp_path / "bag"
+    log = tmp_path / "launch.log"
+    with open(log, "wb") as out:
+        # a session of its own: the SIGINT goes to the whole group, as a terminal sends it
+        child = subprocess.Popen(
+            [sys.executable, "-c", LAUNCH_CHILD, str(LAUNCH_FILE), f"bag_dir:={bag}",
+             "visualize:=false"], stdin=subprocess.DEVNULL, stdout=out,
+            stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        wait_for_lines(log, child, ("recording /wheel_torques", ": controlling"), 120.0)
+        os.killpg(child.pid, signal.SIGINT)
+        rc = child.wait(timeout=60)
+    finally:
+        if child.poll() is None:
+            os.killpg(child.pid, signal.SIGKILL)
+            child.wait()
+    text = log.read_text(errors="replace")
+    assert rc == 0, text[-3000:]
+    assert "Caught exception" not in text and "Traceback" not in text, text[-3000:]
+    assert "process has died" not in text, text[-3000:]
+    assert (bag / "metadata.yaml").is_file(), sorted(p.name for p in tmp_path.rglob("*"))

@@ -74,8 +74,7 @@ def _load(monkeypatch, share: Path):
 
 @pytest.fixture
 def launch(monkeypatch, tmp_path):
-    if importlib.util.find_spec("launch_ros") is not None:
-        pytest.skip("the real launch_ros is installed: test_bringup_launch covers it")
+    # the stand-ins replace a real launch / launch_ros too, for this test only
     prefix = tmp_path / "prefix"
     index = prefix / "share" / "ament_index" / "resource_index" / "packages"
     index.mkdir(parents=True)
@@ -200,3 +199,21 @@ def test_the_managed_controller_is_configured_then_activated(launch):
         ("configuring", "inactive")
     (activate,) = handler.kwargs["entities"]
     assert activate.kwargs["event"].kwargs["transition_id"] == Transition.TRANSITION_ACTIVATE
+
+
+class _Context:
+    def __init__(self, is_shutdown: bool):
+        self.is_shutdown = is_shutdown
+
+
+def test_the_simulators_exit_shuts_down_once(launch):
+    """Its end shuts the launch down, but not a second time during the user's Ctrl-C."""
+    _, actions, _ = launch
+    (sim,) = [n for n in _nodes(actions) if n.kwargs["executable"] == "sim_node"]
+    (handler,) = [a.args[0] for a in actions if _kind(a) == "RegisterEventHandler"
+                  and _kind(a.args[0]) == "OnProcessExit"]
+    assert handler.kwargs["target_action"] is sim
+    on_exit = handler.kwargs["on_exit"]
+    (emit,) = on_exit(None, _Context(is_shutdown=False))
+    assert _kind(emit.kwargs["event"]) == "Shutdown"
+    assert on_exit(None, _Context(is_shutdown=True)) == []
