@@ -2,7 +2,8 @@
 # Single entry point: creates/refreshes .venv from requirements.txt, then dispatches.
 #   ./run.sh experiment [args]     the paper's experiment (visionpf_ros.experiment)
 #   ./run.sh test [pytest args]    the whole test suite, DDS-isolated per run (test/conftest.py)
-#   ./run.sh <executable> [args]   sim_node, line_detector, controller, recorder, bringup, plot
+#   ./run.sh <executable> [args]   sim_node, line_detector, controller, visualizer, recorder,
+#                                  bringup, sweep, plot (setup.py EXECUTABLES)
 #   ./run.sh python [args]         the venv's python with the repo importable
 #   ./run.sh shell                 an interactive shell inside that environment
 #   ./run.sh setup                 only create/refresh the venv
@@ -15,7 +16,7 @@ STAMP="$VENV/.requirements.sha256"
 PY="$VENV/bin/python"
 
 usage() {
-    sed -n '2,8p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+    sed -n '2,9p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
 }
 
 log() { printf 'run.sh: %s\n' "$*" >&2; }

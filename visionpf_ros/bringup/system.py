@@ -431,8 +431,8 @@ def parse_set(values: Sequence[str]) -> dict[str, dict[str, Any]]:
 
 def build_arg_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="bringup", description="Start sim_node, line_detector, controller and recorder "
-        "with one parameter file (what launch/paper.launch.py does on a ROS install).")
+        prog="bringup", description="Start sim_node, line_detector, controller, visualizer and "
+        "recorder with one parameter file (what launch/paper.launch.py does on a ROS install).")
     how = parser.add_mutually_exclusive_group()
     how.add_argument("--in-process", dest="mode", action="store_const", const="in-process",
                      help="all nodes in this process, one executor (default)")

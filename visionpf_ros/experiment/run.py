@@ -47,6 +47,7 @@ from visionpf_ros.core.control.laws import Estimates
 from visionpf_ros.core.geometry.mount import DOWNWARD_PITCH, CameraExtrinsics
 from visionpf_ros.core.control.robot import RobotParams
 from visionpf_ros.experiment.bagdata import EXPERIMENT_METADATA_NAME
+from visionpf_ros.experiment.output_folder import OutputFolderInUse, claim_output_folder
 from visionpf_ros.nodes.runner import SignalStop
 
 
@@ -268,7 +269,7 @@ def build_arg_parser() -> argparse.ArgumentParser:
                         help="give up on a case after this many wall seconds "
                              "(default 30 + 20 x duration)")
     parser.add_argument("--no-images", action="store_true",
-                        help="do not record /camera/image_raw (bags ~25 times smaller)")
+                        help="do not record /camera/image_raw (bags about 140 times smaller)")
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="warn",
                         help="log level of the nodes "
                              "(default warn, so the progress bar stays readable)")
@@ -298,7 +299,10 @@ def main(args: Sequence[str] | None = None) -> int:
     if unknown:
         parser.error(f"unknown case(s) {unknown}; known: {list(known)}")
     cases = [known[name] for name in dict.fromkeys(opts.cases or known)]
-    output.mkdir(parents=True, exist_ok=True)  # only once the options are valid
+    try:  # only once the options are valid; held until main() returns
+        output_lock = claim_output_folder(output, "experiment")
+    except (OutputFolderInUse, OSError) as exc:
+        parser.error(str(exc))
     wall_timeout = opts.wall_timeout or 30.0 + 20.0 * opts.duration
 
     # A private ROS domain unless one is given: experiments and test sessions running at the
@@ -358,6 +362,7 @@ def main(args: Sequence[str] | None = None) -> int:
         track_md, track_files = track
         print(f"\nTrack (curved path): {', '.join(str(p) for p in track_files.values())}\n")
         print(track_md)
+    output_lock.close()  # everything is written
     return 0 if all(r.completed for r in results) else 1
 
 

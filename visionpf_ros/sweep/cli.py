@@ -35,6 +35,7 @@ from typing import Any, Sequence
 
 from visionpf_ros import plugins
 from visionpf_ros.bringup.system_spec import SYSTEM
+from visionpf_ros.experiment.output_folder import OutputFolderInUse, claim_output_folder
 
 from .engine import EngineError, EngineOptions, dask_client, describe, run_jobs
 from .results import ResultsError, ResultStore, write_tables
@@ -168,8 +169,9 @@ def cmd_run(opts: argparse.Namespace, closed_loop: plugins.ClosedLoop | None = N
     output = (opts.output or default_output(spec)).resolve()
     store = ResultStore(output)
     try:
+        output_lock = claim_output_folder(output, f"sweep {spec.name}")  # held until we return
         store.open(spec)
-    except ResultsError as exc:
+    except (OutputFolderInUse, OSError, ResultsError) as exc:
         print(f"sweep: {exc}", file=sys.stderr)
         return 2
     todo = []
@@ -224,6 +226,7 @@ def cmd_run(opts: argparse.Namespace, closed_loop: plugins.ClosedLoop | None = N
     print(f"\nsweep: {done} runs in {output} (runs.csv, runs.parquet, summary.md, figures/); "
           f"{wall:.1f} s wall", file=sys.stderr)
     print(text.split("## Paired")[0].split("## Convergence by")[0])
+    output_lock.close()  # everything is written
     return 0
 
 
@@ -246,6 +249,11 @@ def cmd_replay(opts: argparse.Namespace) -> int:
     job = jobs[0]
     name = run_id(opts.seed, opts.law)
     output = (opts.output or Path("results") / f"replay_{spec.name}_{name}").resolve()
+    try:
+        output_lock = claim_output_folder(output, f"sweep replay {name}")
+    except (OutputFolderInUse, OSError) as exc:
+        print(f"sweep replay: {exc}", file=sys.stderr)
+        return 2
     pf = _paramfile()
     base = pf.load_parameter_file(params_file)
     overrides = spec.task(opts.seed, pf.node_parameters(base, "sim_node")).overrides[opts.law]
@@ -269,6 +277,7 @@ def cmd_replay(opts: argparse.Namespace) -> int:
     md, _, _ = write_metrics([run], output)
     print(f"sweep replay: bag {result.bag_dir}; figures and metrics in {output}")
     print(md)
+    output_lock.close()  # everything is written
     return 0 if result.completed else 1
 
 
