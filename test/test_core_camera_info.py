@@ -62,6 +62,9 @@ def test_binning_one_is_no_binning() -> None:
     (dict(k=(160.0, 0.0, math.nan, 0.0, 160.0, 239.5, 0.0, 0.0, 1.0)), "cx must be finite"),
     (dict(d=(math.inf, 0.0, 0.0, 0.0, 0.0)), r"distortion\[0\] must be finite"),
     (dict(width=0), "image size must be positive"),
+    # lengths OpenCV would reject with an assertion of its own
+    (dict(d=(-0.1, 0.01, 0.0)), "D has 3 coefficients; a distortion model takes 4, 5, 8"),
+    (dict(d=(-0.1, 0.01, 0.0, 0.0, 0.0, 0.0)), "D has 6 coefficients"),
 ])
 def test_unusable_calibrations_name_the_problem(fields: dict, match: str) -> None:
     values = dict(width=640, height=480, k=K, d=D5, distortion_model="plumb_bob")

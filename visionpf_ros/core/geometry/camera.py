@@ -252,6 +252,9 @@ class CameraIntrinsics:
 # ---- sensor_msgs/CameraInfo: which calibrations the pin-hole model above can use ----------
 # Distortion models whose coefficients are the (k1, k2, p1, p2, k3, ...) OpenCV order.
 SUPPORTED_DISTORTION_MODELS = ("", "plumb_bob", "rational_polynomial")
+# the lengths of D that OpenCV's distortion model takes (k1 k2 p1 p2 [k3 [k4 k5 k6 [s1..s4
+# [tx ty]]]]); plumb_bob sends 5, rational_polynomial 8
+OPENCV_DISTORTION_LENGTHS = (4, 5, 8, 12, 14)
 # Plausible field of view per image axis, 2 atan(size / (2 f)): a pin-hole camera sees less
 # than 180 deg; fx = 1e-6 px on 640 px would be 180 - 1e-7 deg and give rho ~ 1e7.
 MIN_FIELD_OF_VIEW = math.radians(0.1)
@@ -289,6 +292,9 @@ def validate_camera_info(width: int, height: int, k: Sequence[float], d: Sequenc
     if distortion_model not in SUPPORTED_DISTORTION_MODELS and any(v != 0.0 for v in d):
         raise ValueError(f"unsupported distortion model '{distortion_model}' "
                          "(plumb_bob supported)")
+    if any(v != 0.0 for v in d) and len(d) not in OPENCV_DISTORTION_LENGTHS:
+        raise ValueError(f"D has {len(d)} coefficients; a distortion model takes "
+                         f"{', '.join(map(str, OPENCV_DISTORTION_LENGTHS))} (plumb_bob: 5)")
     if binning_x > 1 or binning_y > 1 or roi_width or roi_height:
         raise ValueError("binning/roi is not supported (publish the full-resolution calibration)")
     intrinsics = CameraIntrinsics.from_camera_info(width, height, k, d)
