@@ -212,12 +212,23 @@ def cmd_run(opts: argparse.Namespace, closed_loop: plugins.ClosedLoop | None = N
         print(f"sweep: {exc}", file=sys.stderr)
         store.close()
         return 2
+    except OSError as exc:  # a full disk, a folder gone: the rows written so far are kept
+        print(f"sweep: cannot write the results in {output}: {exc.strerror or exc}; the rows "
+              "written so far are kept: free the space and run the same command again to "
+              "resume", file=sys.stderr)
+        return 1
     finally:
         if progress is not None:
             progress.close()
         store.close()
     wall = time.monotonic() - started
-    text = report(store, spec, wall if todo else None, engine)
+    try:
+        text = report(store, spec, wall if todo else None, engine)
+    except OSError as exc:
+        print(f"sweep: all {len(store.rows)} rows are in {store.jsonl}, but the tables and "
+              f"figures could not be written: {exc.strerror or exc}; free the space and run "
+              f"'sweep report {output}'", file=sys.stderr)
+        return 1
     done = len(store.rows)
     if not completed:
         print(f"\nsweep: interrupted after {done} of {total} runs; results so far in {output}. "

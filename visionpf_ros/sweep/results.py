@@ -92,10 +92,20 @@ class ResultStore:
 
     def add(self, rows: Iterable[dict[str, Any]]) -> None:
         assert self._handle is not None, "open() first"
-        for row in rows:
-            self.rows[row["run_id"]] = row
-            self._handle.write(json.dumps(row, allow_nan=True) + "\n")
-        self._handle.flush()
+        try:
+            for row in rows:
+                self.rows[row["run_id"]] = row
+                self._handle.write(json.dumps(row, allow_nan=True) + "\n")
+            self._handle.flush()
+        except OSError:
+            # A full disk: what is in the file stays; the buffer that could not be written
+            # goes (closing would try it again), and the error goes to the caller once.
+            handle, self._handle = self._handle, None
+            try:
+                handle.close()
+            except OSError:
+                pass
+            raise
 
     def close(self) -> None:
         if self._handle is not None:
