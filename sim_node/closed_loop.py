@@ -34,7 +34,6 @@ tests check. The sweep loads this module by name, as the bring-up loads the node
 """
 from __future__ import annotations
 
-import math
 import time
 from typing import Any, Callable, Mapping
 
@@ -42,6 +41,7 @@ from visionpf_ros.core.geometry.camera import CameraIntrinsics, validate_camera_
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS as DETECTOR_PARAMETERS
 from visionpf_ros.core.vision.feature_pipeline import FeaturePipeline, PipelineConfig, grey_of
+from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.control.supervisor import PARAMETERS as SUPERVISOR_PARAMETERS
 from visionpf_ros.core.control.supervisor import ControllerSupervisor
 from visionpf_ros.sweep.trace import RunTrace
@@ -138,20 +138,16 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
             found = pipeline.line(image, detector_intr, stamp, order or "rgb")
             trace.frames += 1
             trace.frames_with_line += found.found
+            # what the controller reads: line_features, or curve_features (published with
+            # curvature_enabled only)
+            features = Features.of_line(found)
             if curve_input:
-                # curve_features, as the controller reads them (published with
-                # curvature_enabled only)
-                if pipeline.curvature.enabled:
-                    curve = pipeline.curve_of(grey_of(image, order), detector_intr)
-                    valid = curve.valid
-                    supervisor.on_features(stamp, curve.rho if valid else math.nan,
-                                           curve.theta if valid else math.nan,
-                                           curve.confidence if valid else 0.0, node_now,
-                                           kappa=curve.kappa if valid else math.nan)
-            elif found.found:
-                supervisor.on_features(stamp, found.rho, found.theta, found.confidence, node_now)
-            else:
-                supervisor.on_features(stamp, math.nan, math.nan, 0.0, node_now)
+                features = (Features.of_curve(pipeline.curve_of(grey_of(image, order),
+                                                                detector_intr))
+                            if pipeline.curvature.enabled else None)
+            if features is not None:
+                supervisor.on_features(stamp, features.rho, features.theta, features.confidence,
+                                       node_now, kappa=features.kappa)
             if should_stop():
                 break
             if wall_timeout is not None and time.monotonic() - started > wall_timeout:

@@ -1,0 +1,120 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The package's own message layouts, converted in one place (README, "Topics and message types").
+
+- ``line_features`` (geometry_msgs/PointStamped): point.x = rho, .y = theta [rad],
+  .z = confidence; no line: NaN, NaN, 0.
+- ``curve_features`` (geometry_msgs/TwistWithCovarianceStamped): twist.linear = (rho, theta,
+  kappa), angular.x = confidence, angular.y = 1 at the path's end; the covariance's top-left
+  3 x 3 block is that of (rho, theta, kappa); no line: NaN and confidence 0.
+- ``wheel_torques`` (std_msgs/Float64MultiArray [tau_left, tau_right]), ``cmd_vel``
+  (geometry_msgs/TwistStamped) and ``controller/state`` (sensor_msgs/JointState: labelled
+  scalars in ``position``).
+
+What "no line" is, is :class:`visionpf_ros.core.vision.features.Features`'s to say.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable, Sequence
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PointStamped, TwistStamped, TwistWithCovarianceStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from visionpf_ros.core.vision.features import Features
+
+NS_PER_S = 1_000_000_000
+
+
+def stamp_seconds(stamp: Time) -> float:
+    """Return a header stamp in seconds: sec + 1e-9 nanosec (the nodes' one conversion)."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def stamp_ns(stamp: Time) -> int:
+    """Return a header stamp in integer nanoseconds."""
+    return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+# ---- line_features ----------------------------------------------------------------------------
+def fill_line_features(msg: PointStamped, features: Features) -> PointStamped:
+    """Write ``features`` into ``msg``'s point (a reused message keeps its header)."""
+    msg.point.x, msg.point.y, msg.point.z = features.rho, features.theta, features.confidence
+    return msg
+
+
+def line_features_msg(header: Any, features: Features) -> PointStamped:
+    """Build a ``line_features`` message with ``header`` (the image's)."""
+    msg = PointStamped()
+    msg.header = header
+    return fill_line_features(msg, features)
+
+
+def line_features_of(msg: PointStamped) -> Features:
+    """Read a ``line_features`` message (values as they came; see :attr:`Features.found`)."""
+    p = msg.point
+    return Features(p.x, p.y, p.z)
+
+
+# ---- curve_features ---------------------------------------------------------------------------
+def curve_features_msg(header: Any, features: Features) -> TwistWithCovarianceStamped:
+    """Build a ``curve_features`` message with ``header`` (the image's)."""
+    msg = TwistWithCovarianceStamped()
+    msg.header = header
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    lin.x, lin.y, lin.z = features.rho, features.theta, features.kappa
+    ang.x = features.confidence
+    ang.y = 1.0 if features.path_end else 0.0
+    cov = [0.0] * 36
+    block = features.covariance or (math.nan,) * 9
+    for i in range(3):
+        cov[6 * i:6 * i + 3] = (float(c) for c in block[3 * i:3 * i + 3])
+    msg.twist.covariance = cov
+    return msg
+
+
+def curve_features_of(msg: TwistWithCovarianceStamped) -> Features:
+    """Read a ``curve_features`` message."""
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    cov = msg.twist.covariance
+    block = tuple(float(cov[6 * i + j]) for i in range(3) for j in range(3))
+    return Features(lin.x, lin.y, ang.x, lin.z, block, ang.y > 0.5)
+
+
+# ---- the controller's outputs -----------------------------------------------------------------
+def torques_msg(torques: Iterable[float]) -> Float64MultiArray:
+    """Build a ``wheel_torques`` message [tau_left, tau_right]."""
+    return Float64MultiArray(data=[float(t) for t in torques])
+
+
+def cmd_vel_msg(stamp: Time, frame_id: str, cmd: Sequence[float]) -> TwistStamped:
+    """Build a ``cmd_vel`` message: linear.x = v [m/s], angular.z = w [rad/s]."""
+    twist = TwistStamped()
+    twist.header.stamp = stamp
+    twist.header.frame_id = frame_id
+    twist.twist.linear.x, twist.twist.angular.z = map(float, cmd)
+    return twist
+
+
+def state_msg(stamp: Time, names: Sequence[str], values: dict[str, float]) -> JointState:
+    """Build a ``controller/state`` message: ``position[i]`` is ``names[i]`` (NaN if absent)."""
+    state = JointState()
+    state.header.stamp = stamp
+    state.name = list(names)
+    state.position = [float(values.get(k, math.nan)) for k in names]
+    return state
