@@ -25,8 +25,9 @@ Every decision (thresholds, messages, key names) lives here, so it is tested wit
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
-from typing import Mapping, Optional
+from typing import Any, Callable, Mapping, Optional
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3  # diagnostic_msgs/DiagnosticStatus levels
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
@@ -183,6 +184,28 @@ class Accumulator:
         return stats
 
 
+class WarningThrottle:
+    """
+    Rate-limits warnings per kind: :meth:`due` is True at most once per period and kind.
+
+    rclpy's ``throttle_duration_sec`` is per call site: one site that warns about several
+    problems would let the frequent one hide the others.
+    """
+
+    def __init__(self, period: float, clock: Callable[[], float] = time.monotonic) -> None:
+        self.period = period
+        self._clock = clock
+        self._last: dict[str, float] = {}
+
+    def due(self, kind: str, period: Optional[float] = None) -> bool:
+        """Tell whether a warning of ``kind`` may go out now (and note that it does)."""
+        now = self._clock()
+        if now - self._last.get(kind, -math.inf) < (self.period if period is None else period):
+            return False
+        self._last[kind] = now
+        return True
+
+
 def check_rate(b: StatusBuilder, what: str, stats: RateStats, expected: Optional[float],
                low_fraction: float = 0.5) -> None:
     """Rate key-values, and a WARN below ``low_fraction`` of the ``expected`` rate [1/s]."""
@@ -227,6 +250,38 @@ def detector_status(name: str, frames: RateStats, processing: AccStats, confiden
     if last_found is False:
         b.warn(f"no line: {no_line_reason}" if no_line_reason else "no line")
     return b.build("line in view")
+
+
+class DetectorHealth:
+    """The line detector's counters: :meth:`frame` per frame (O(1)), :meth:`status` at 1 Hz."""
+
+    def __init__(self) -> None:
+        self.frames = RateTracker()
+        self.processing = Accumulator()
+        self.confidence = Accumulator()
+        self._found_in_window = 0
+        self.last_found: Optional[bool] = None
+        self.no_line_reason = ""
+
+    def frame(self, now: float, seconds: float, found: bool, confidence: float,
+              reason: str) -> None:
+        """Count a frame at ``now`` [s, node clock] that took ``seconds`` of wall time."""
+        self.frames.tick(now)
+        self.processing.add(seconds)
+        self.confidence.add(confidence)
+        self.last_found = found
+        if found:
+            self._found_in_window += 1
+        else:
+            self.no_line_reason = reason
+
+    def status(self, name: str, now: float, camera_problem: str,
+               hardware_id: str = "") -> Status:
+        """Return :func:`detector_status` of the window ending at ``now``; start a new one."""
+        found, self._found_in_window = self._found_in_window, 0
+        return detector_status(name, self.frames.window(now), self.processing.window(),
+                               self.confidence.window(), found, self.last_found,
+                               self.no_line_reason, camera_problem, hardware_id)
 
 
 def recorder_status(name: str, messages: RateStats, bytes_received: int, bytes_on_disk: int,
@@ -302,6 +357,43 @@ def controller_status(name: str, state: str, ticks: RateStats, period: float,
     return b.build("controlling")
 
 
+class ControllerHealth:
+    """The controller's counters: :meth:`tick` per control tick (O(1)), :meth:`status` at 1 Hz."""
+
+    def __init__(self) -> None:
+        self.ticks = RateTracker()
+        self._saturated = self._adapting = 0
+
+    def tick(self, now: float, state: Mapping[str, float]) -> None:
+        """Count a tick at ``now`` [s, node clock] with its state flags."""
+        self.ticks.tick(now)
+        self._saturated += state.get("saturated", 0.0) > 0.0
+        self._adapting += state.get("adapting", 0.0) > 0.0
+
+    def status(self, name: str, now: float, lifecycle: str, period: float, mode: str,
+               supervisor: Any = None, hardware_id: str = "") -> Status:
+        """
+        Return :func:`controller_status` of the window ending at ``now``; start a new one.
+
+        ``supervisor``: the configured ``ControllerSupervisor`` (its safety reason, data
+        stamps and estimates), None while unconfigured.
+        """
+        saturated, adapting = self._saturated, self._adapting
+        self._saturated = self._adapting = 0
+        reason, odom, frame, estimates = "not configured", math.inf, math.inf, {}
+        if supervisor is not None:
+            reason = supervisor.unsafe_reason
+            odom = _age(now, supervisor.odometry_stamp)
+            frame = _age(now, supervisor.frame_stamp)
+            estimates = supervisor.controller.estimates.as_dict()
+        return controller_status(name, lifecycle, self.ticks.window(now), period, reason, odom,
+                                 frame, saturated, adapting, mode, estimates, hardware_id)
+
+
+def _age(now: float, stamp: Optional[float]) -> float:
+    return math.inf if stamp is None else now - stamp
+
+
 def simulator_status(name: str, timing_mode: str, sim_time: float, sim_elapsed: float,
                      wall_elapsed: float, feature_waits: int, torque_waits: int,
                      timeouts: int, wait_wall: float, finished: bool,
@@ -328,6 +420,50 @@ def simulator_status(name: str, timing_mode: str, sim_time: float, sim_elapsed: 
     if timeouts:
         b.warn(f"{timeouts} lockstep timeouts (a node did not answer in time)")
     return b.build("finished" if finished else "running")
+
+
+class LockstepHealth:
+    """
+    The simulator's counters: lockstep waits and timeouts, and the window's sim and wall time.
+
+    The node calls :meth:`wait_begins` / :meth:`wait_ends` around each lockstep wait and
+    :meth:`timed_out` when one gave up; :meth:`status` at 1 Hz.
+    """
+
+    def __init__(self, sim_ns: int = 0, clock: Callable[[], float] = time.monotonic) -> None:
+        self._clock = clock
+        self._waits = {"features": 0, "torque": 0}
+        self._timeouts = 0
+        self._wait_wall = 0.0
+        self._wait_started: Optional[float] = None
+        self._window = (clock(), sim_ns)
+
+    def wait_begins(self, what: str) -> None:
+        """A wait for ``what`` ("features" or "torque") begins."""
+        self._waits[what] += 1
+        self._wait_started = self._clock()
+
+    def wait_ends(self) -> None:
+        """The current wait, if any, ends."""
+        if self._wait_started is not None:
+            self._wait_wall += self._clock() - self._wait_started
+            self._wait_started = None
+
+    def timed_out(self) -> None:
+        """A wait gave up."""
+        self._timeouts += 1
+
+    def status(self, name: str, timing_mode: str, sim_ns: int, finished: bool,
+               hardware_id: str = "") -> Status:
+        """Return :func:`simulator_status` of the window ending now; start a new one."""
+        wall = self._clock()
+        (wall0, sim0_ns), self._window = self._window, (wall, sim_ns)
+        status = simulator_status(name, timing_mode, sim_ns / 1e9, (sim_ns - sim0_ns) / 1e9,
+                                  wall - wall0, self._waits["features"], self._waits["torque"],
+                                  self._timeouts, self._wait_wall, finished, hardware_id)
+        self._waits = {"features": 0, "torque": 0}
+        self._timeouts, self._wait_wall = 0, 0.0
+        return status
 
 
 def key_values(status: Status) -> Mapping[str, str]:

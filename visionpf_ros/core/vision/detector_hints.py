@@ -1,0 +1,84 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the line detector node tells its user, and when: the warnings' texts and rules, no ROS.
+
+The node decides nothing here: it asks, and logs what comes back (rate-limited per kind by
+``visionpf_ros.core.monitoring.health.WarningThrottle``).
+"""
+from __future__ import annotations
+
+from typing import Mapping, Optional
+
+from .line_detection import DetectorConfig
+
+WARN_PERIOD = 2.0  # [s] per warning kind
+HINT_PERIOD = 30.0  # [s] between camera_height hints: a setting to change, not a fault
+# Fast DDS's default shared-memory segment: larger best-effort frames are mostly lost
+# across processes without config/fastdds_shm.xml.
+SHM_SEGMENT_BYTES = 512 * 1024
+PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def camera_height_advice(config: DetectorConfig, implied_height: Optional[float]) -> str:
+    """
+    Return the advice for the camera height the tracked tape implies ('' if none).
+
+    ``implied_height``: ``FeaturePipeline.camera_height_hint()``, None when the tracked tape
+    has the width the configured height gives.
+    """
+    if implied_height is None:
+        return ""
+    return (f"the tape is tracked {config.camera_height / implied_height:.2f}x as wide as "
+            f"tape_width_m {config.tape_width_m} m gives at camera_height "
+            f"{config.camera_height} m: the camera looks about {implied_height:.2f} m above the "
+            "floor. Set camera_height (or the camera mount) to it: with a wrong height every "
+            "new line takes a second look, and a seam of the expected width can pass for tape")
+
+
+class TransportHint:
+    """Warn once: large best-effort frames without a Fast DDS profile get lost across processes."""
+
+    def __init__(self) -> None:
+        self._given = False
+
+    def check(self, frame_bytes: int, reliability: str, environ: Mapping[str, str]) -> str:
+        """Return the warning the first time it applies, else ''."""
+        if self._given or frame_bytes <= SHM_SEGMENT_BYTES or reliability != "best_effort":
+            return ""
+        self._given = True
+        if environ.get(PROFILES_VARIABLE):
+            return ""
+        return (f"{frame_bytes / 1e3:.0f} kB frames received best-effort without a Fast DDS "
+                "profile: across processes most are lost; use image_qos_reliability:=reliable "
+                f"or {PROFILES_VARIABLE}=<share>/visionpf_ros/config/fastdds_shm.xml")
+
+
+def incompatible_qos_advice(topics: str, reliability: str) -> str:
+    """Return the warning for a camera publisher whose QoS this subscription cannot match."""
+    return (f"{topics}: the publisher's QoS is incompatible with this subscription "
+            f"(image_qos_reliability={reliability}); a best-effort camera needs "
+            "image_qos_reliability:=best_effort")
+
+
+def dropped_frame(image_topic: str, stamp: float, last: float) -> str:
+    """Return the warning for a frame stamped before the last one used."""
+    return (f"{image_topic}: frame stamped {stamp:.3f} s, before the last one used "
+            f"({last:.3f} s): dropped, tracking kept")
+
+
+def stamps_restarted(image_topic: str, last: float, stamp: float) -> str:
+    """Return the notice for stamps that jumped back (a new run): tracking reset."""
+    return f"{image_topic}: stamps restarted ({last:.3f} -> {stamp:.3f} s): tracking reset"
