@@ -13,23 +13,24 @@
 # limitations under the License.
 
 """
-Publish a node's health as ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics``.
+Publish a node's health as ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics``; log it.
 
 The thin ROS side of ``visionpf_ros.core.monitoring.health``: a timer on the node's clock (sim
 time under ``use_sim_time``, like diagnostic_updater) calls ``collect(now)`` about once a second
 and publishes what it returns. ``rqt_robot_monitor``, ``ros2 topic echo /diagnostics`` and
-Foxglove's diagnostics panels read it. Nothing here runs on a node's hot path.
+Foxglove's diagnostics panels read it. Nothing here runs on a node's hot path. :class:`Warnings`
+logs a node's warnings, rate-limited per kind.
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterable, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from visionpf_ros import topics
-from visionpf_ros.core.monitoring.health import Status
+from visionpf_ros.core.monitoring.health import Status, WarningThrottle
 
 PERIOD = 1.0  # [s] of the node's clock between two DiagnosticArrays
 
@@ -79,3 +80,26 @@ class NodeDiagnostics:
 def hardware_id(node: Any) -> str:
     """Return the hardware id of the package's nodes: the node's fully qualified name."""
     return node.get_fully_qualified_name()
+
+
+class Warnings:
+    """A node's warnings, each kind at most once per period (rclpy throttles per call site)."""
+
+    def __init__(self, node: Node, period: float) -> None:
+        self._logger = node.get_logger()
+        self._throttle = WarningThrottle(period)
+
+    def warn(self, kind: str, text: Optional[str], period: Optional[float] = None) -> None:
+        """Log ``text`` (None or '': nothing) unless a warning of ``kind`` went out lately."""
+        if text and self._throttle.due(kind, period):
+            self._logger.warning(text)
+
+    def notices(self, kind: str, notices: Iterable[Any]) -> None:
+        """Log the core's notices (``text``, ``warning``, ``throttled``) as each asks."""
+        for notice in notices:
+            if not notice.warning:
+                self._logger.info(notice.text)
+            elif notice.throttled:
+                self.warn(kind, notice.text)
+            else:
+                self._logger.warning(notice.text)

@@ -41,14 +41,14 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
-from visionpf_ros.core.monitoring.health import DetectorHealth, Status, WarningThrottle
+from visionpf_ros.core.monitoring.health import DetectorHealth, Status
 from visionpf_ros.core.vision import detector_hints as hints
 from visionpf_ros.core.vision.detector_input import CameraInput, FrameInput
 from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeaturePipeline,
                                                        PipelineConfig)
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
-from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
+from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.messages import curve_features_msg, line_features_msg, stamp_seconds
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
@@ -64,7 +64,8 @@ class LineDetectorNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("node_name", "line_detector")
         super().__init__(**node_kwargs)
-        self._throttle = WarningThrottle(hints.WARN_PERIOD)
+        self._warnings = Warnings(self, hints.WARN_PERIOD)
+        self._warn = self._warnings.warn
         self._params = NodeParameters(self, NODE_PARAMETERS, self._on_change)
         self._pipeline = FeaturePipeline(self._params.config)
         settings = self._pipeline.settings
@@ -110,10 +111,6 @@ class LineDetectorNode(Node):
             else:
                 self.destroy_publisher(self._debug_pub)
                 self._debug_pub = None
-
-    def _warn(self, kind: str, message: str, period: float | None = None) -> None:
-        if message and self._throttle.due(kind, period):
-            self.get_logger().warning(message)
 
     def _on_incompatible_qos(self, _info: Any) -> None:
         self._warn("qos", hints.incompatible_qos_advice(

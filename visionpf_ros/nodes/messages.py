@@ -29,13 +29,14 @@ What "no line" is, is :class:`visionpf_ros.core.vision.features.Features`'s to s
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, TwistStamped, TwistWithCovarianceStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from visionpf_ros import topics
 from visionpf_ros.core.vision.features import Features
 
 NS_PER_S = 1_000_000_000
@@ -94,6 +95,13 @@ def curve_features_of(msg: TwistWithCovarianceStamped) -> Features:
     cov = msg.twist.covariance
     block = tuple(float(cov[6 * i + j]) for i in range(3) for j in range(3))
     return Features(lin.x, lin.y, ang.x, lin.z, block, ang.y > 0.5)
+
+
+# the controller's ``feature_input`` -> (message type, topic, reader)
+FEATURE_INPUTS: dict[str, tuple[type, str, Callable[[Any], Features]]] = {
+    "line": (PointStamped, topics.LINE_FEATURES, line_features_of),
+    "curve": (TwistWithCovarianceStamped, topics.CURVE_FEATURES, curve_features_of),
+}
 
 
 # ---- the controller's outputs -----------------------------------------------------------------

@@ -370,14 +370,16 @@ class ControllerHealth:
         self._saturated += state.get("saturated", 0.0) > 0.0
         self._adapting += state.get("adapting", 0.0) > 0.0
 
-    def status(self, name: str, now: float, lifecycle: str, period: float, mode: str,
+    def status(self, name: str, now: float, lifecycle: str, config: Any,
                supervisor: Any = None, hardware_id: str = "") -> Status:
         """
         Return :func:`controller_status` of the window ending at ``now``; start a new one.
 
+        ``config``: the ``SupervisorConfig`` of the parameters (control period, mode);
         ``supervisor``: the configured ``ControllerSupervisor`` (its safety reason, data
         stamps and estimates), None while unconfigured.
         """
+        period, mode = config.settings.control_period, config.controller.mode.value
         saturated, adapting = self._saturated, self._adapting
         self._saturated = self._adapting = 0
         reason, odom, frame, estimates = "not configured", math.inf, math.inf, {}
