@@ -13,15 +13,18 @@
 # limitations under the License.
 
 """
-The simulator's outgoing messages, built once and refilled every period (no rclpy).
+The simulator's outgoing messages, built once and refilled every period, and their publishers.
 
 Building an Odometry (two 36-element covariance arrays) costs more than publishing it, so
 each message is reused. Frames: odometry in ``odom`` (child ``base_link``), ground truth in
-``world``, camera messages and true features in ``camera_optical_frame``.
+``world``, camera messages and true features in ``camera_optical_frame``. The true features
+are ``line_features`` (``visionpf_ros.nodes.messages``) with confidence 1.
 """
 from __future__ import annotations
 
 import math
+
+from typing import Any
 
 from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PointStamped, PoseStamped, Quaternion
@@ -29,12 +32,20 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import CameraInfo, Image
 
+from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
+from visionpf_ros.core.vision.features import Features
+from visionpf_ros.nodes.messages import fill_line_features
 
 from .config import NS_PER_S
 from .odometry import OdometrySample
+from .simulation import Sensors
 
 OPTICAL_FRAME = "camera_optical_frame"
+PUBLISHED = ((Odometry, topics.ODOM), (PoseStamped, topics.GROUND_TRUTH_POSE),
+             (PointStamped, topics.GROUND_TRUTH_FEATURES),
+             (PointStamped, topics.GROUND_TRUTH_PATH_ERROR), (Image, topics.IMAGE),
+             (CameraInfo, topics.CAMERA_INFO), (ClockMsg, topics.CLOCK))
 
 
 def stamp(t_ns: int) -> TimeMsg:
@@ -73,7 +84,6 @@ class SensorMessages:
         self.pose.header.frame_id = "world"
         self.truth = PointStamped()
         self.truth.header.frame_id = OPTICAL_FRAME
-        self.truth.point.z = 1.0  # confidence
         self.path_error = PointStamped()
         self.path_error.header.frame_id = "world"
         k = intrinsics
@@ -118,5 +128,44 @@ class SensorMessages:
         """Return (true features, camera info, image), all stamped ``t``."""
         self.image.header.stamp = self.info.header.stamp = self.truth.header.stamp = t
         self.image.data = image_bytes
-        self.truth.point.x, self.truth.point.y = features
+        fill_line_features(self.truth, Features(*features, confidence=1.0))
         return self.truth, self.info, self.image
+
+
+class SensorOutputs:
+    """One publisher and one reused message per topic the simulator publishes."""
+
+    def __init__(self, node: Any, intrinsics: CameraIntrinsics, encoding: str, qos: Any) -> None:
+        # A reliable, volatile publisher matches every subscriber but a transient-local one,
+        # so the publishers go without QoS-event handlers: each is one more entity in every
+        # executor wait, which lockstep pays several times per control period.
+        from rclpy.event_handler import PublisherEventCallbacks  # the core fidelity has no node
+
+        no_events = PublisherEventCallbacks(use_default_callbacks=False)
+        self.publishers = {topic: node.create_publisher(msg_type, topic, qos,
+                                                        event_callbacks=no_events)
+                           for msg_type, topic in PUBLISHED}
+        self.messages = SensorMessages(intrinsics, encoding)
+
+    def subscribers(self, topic: str) -> int:
+        """Return how many subscriptions ``topic`` has matched."""
+        return self.publishers[topic].get_subscription_count()
+
+    def clock(self, t_ns: int) -> None:
+        """Publish /clock = ``t_ns``."""
+        self.publishers[topics.CLOCK].publish(self.messages.clock(t_ns))
+
+    def sensors(self, s: Sensors) -> bool:
+        """Publish what is due at ``s.t_ns``; True if an image went out."""
+        pub, msgs, t = self.publishers, self.messages, stamp(s.t_ns)
+        if s.odometry is not None:
+            pub[topics.ODOM].publish(msgs.fill_odometry(t, s.odometry))
+            pub[topics.GROUND_TRUTH_POSE].publish(msgs.fill_pose(t, s.pose))
+            pub[topics.GROUND_TRUTH_PATH_ERROR].publish(msgs.fill_path_error(t, s.path_error))
+        if s.image is None:
+            return False
+        truth, info, image = msgs.fill_camera(t, s.image.tobytes(), s.features)
+        pub[topics.GROUND_TRUTH_FEATURES].publish(truth)
+        pub[topics.CAMERA_INFO].publish(info)
+        pub[topics.IMAGE].publish(image)
+        return True

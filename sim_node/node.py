@@ -15,54 +15,49 @@
 """
 ROS 2 shell of the simulator: messages, parameters, timers and wiring.
 
-The world (physics, camera, odometry, torque hold) is ``sim_node.simulation``, the lockstep
-protocol ``sim_node.lockstep`` and the parameters ``sim_node.config``. Topics and the
-protocol are those of docs/interfaces.md; docs/simulator.md describes the parameters.
+The world (physics, camera, odometry, torque hold) is ``sim_node.simulation``, one period's
+steps ``sim_node.host``, the lockstep protocol ``sim_node.lockstep``, its start gate
+``sim_node.start_gate``, the messages and publishers ``sim_node.messages`` and the parameters
+``sim_node.config``. Topics and the protocol are those of docs/interfaces.md;
+docs/simulator.md describes the parameters.
 """
 from __future__ import annotations
 
-import time
 from typing import Any, Callable, Optional
 
-from geometry_msgs.msg import PointStamped, PoseStamped
-from nav_msgs.msg import Odometry
+from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray
 
 from visionpf_ros import topics
-from visionpf_ros.core.monitoring.health import Status, simulator_status
-from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
+from visionpf_ros.core.monitoring.health import LockstepHealth, Status
+from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.parameters import NodeParameters
-from visionpf_ros.nodes.runner import SignalStop, make_executor, run_node, spin_until
+from visionpf_ros.nodes.runner import run_node, spin_until_done
 
-from .config import NS_PER_S, PARAMETERS, SimConfig, seconds_to_ns
-from .lockstep import Lockstep, Phase
-from .messages import SensorMessages, stamp, stamp_ns
+from .config import PARAMETERS, SimConfig, seconds_to_ns
+from .host import SimHost
+from .lockstep import Lockstep
+from .messages import SensorOutputs, stamp_ns
 from .physics import DiffDrivePhysics
 from .simulation import Simulation
+from .start_gate import START_GATE_TIMEOUT_S, StartGate
 
 FINAL_DRAIN_S = 0.5  # [s] wall time main() keeps spinning after the run finished
 STARTUP_POLL_S = 0.05  # [s] wall period of /clock = 0 and the peer check before lockstep starts
-START_GATE_TIMEOUT_S = 10.0  # [s] wall time a start gate may hold a visible lockstep run
-PUBLISHED = ((Odometry, topics.ODOM), (PoseStamped, topics.GROUND_TRUTH_POSE),
-             (PointStamped, topics.GROUND_TRUTH_FEATURES),
-             (PointStamped, topics.GROUND_TRUTH_PATH_ERROR), (Image, topics.IMAGE),
-             (CameraInfo, topics.CAMERA_INFO), (ClockMsg, topics.CLOCK))
+WARN_PERIOD = 2.0  # [s] per warning kind
 
 
 class SimNode(Node):
     """
     The simulator node.
 
-    ``finished`` turns True once ``duration`` sim seconds have elapsed. In lockstep the
-    node is the :class:`sim_node.lockstep.LockstepHost`.
+    ``finished`` turns True once ``duration`` sim seconds have elapsed. In lockstep its
+    :class:`sim_node.host.SimHost` is the :class:`sim_node.lockstep.LockstepHost`.
     """
 
     def __init__(self, node_name: str = "sim_node", **node_kwargs: Any) -> None:
@@ -77,34 +72,25 @@ class SimNode(Node):
         self.rejected_torque_messages = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        # A reliable, volatile publisher matches every subscriber but a transient-local one,
-        # so the publishers go without QoS-event handlers: each is one more entity in every
-        # executor wait, which lockstep pays several times per control period.
-        no_events = PublisherEventCallbacks(use_default_callbacks=False)
-        self._pub = {topic: self.create_publisher(msg_type, topic, reliable,
-                                                  event_callbacks=no_events)
-                     for msg_type, topic in PUBLISHED}
+        self._out = SensorOutputs(self, cfg.intrinsics, cfg.encoding, reliable)
+        self._out.messages.set_twist_variance(*self._sim.odometry.twist_variance)
         self._sub_torque = self.create_subscription(Float64MultiArray, topics.WHEEL_TORQUES,
                                                     self._on_torque, reliable)
-        self._msgs = SensorMessages(cfg.intrinsics, cfg.encoding)
-        self._msgs.set_twist_variance(*self._sim.odometry.twist_variance)
-
+        self._warnings = Warnings(self, WARN_PERIOD)
         # health: O(1) counters per period, read by a 1 Hz wall-clock diagnostics timer
-        self._waits = {Phase.FEATURES: 0, Phase.TORQUE: 0}
-        self._timeouts = 0
-        self._wait_wall = 0.0
-        self._wait_started: Optional[float] = None
-        self._window = (time.monotonic(), self._sim.t_ns)
-        self._diagnostics = NodeDiagnostics(self, self._health)
+        self._host = SimHost(self._sim, self._out, LockstepHealth(self._sim.t_ns),
+                             self._warnings.warn, self.get_logger().info)
+        self._diagnostics = NodeDiagnostics(self, self._status)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         timing = cfg.timing
         self._lockstep: Optional[Lockstep] = None
-        self._start_gate: Optional[tuple[Callable[[], bool], float, str]] = None
-        self._start_gate_since: Optional[float] = None
+        self._start_gate: Optional[StartGate] = None
         self._realtime_timer = None
         if timing.mode == "lockstep":
-            self._lockstep = Lockstep(self, timing.lockstep_timeout, timing.wait_for_features)
+            self._lockstep = Lockstep(self._host, timing.lockstep_timeout,
+                                      timing.wait_for_features)
+            self._host.lockstep = self._lockstep
             self._lockstep.timer = self.create_timer(timing.lockstep_timeout,
                                                      self._lockstep.timer_fired, clock=steady,
                                                      autostart=False)
@@ -114,7 +100,8 @@ class SimNode(Node):
                                                     clock=steady)
         else:
             self._realtime_timer = self.create_timer(timing.realtime_period,
-                                                     self._on_realtime_tick, clock=steady)
+                                                     self._host.realtime_tick, clock=steady)
+            self._host.on_finished = self._realtime_timer.cancel
         path = ("line y = {line_a} x + {line_b} (direction {line_direction})"
                 if cfg.path is None else
                 f"path {{path_type}} of {cfg.path.length:.2f} m "
@@ -124,7 +111,6 @@ class SimNode(Node):
                 "{camera_height} m")
         self.get_logger().info(text.format(**self._params.values))
 
-    # ---- public state ---------------------------------------------------------------
     @property
     def finished(self) -> bool:
         """Tell whether ``duration`` sim seconds have been simulated."""
@@ -138,7 +124,11 @@ class SimNode(Node):
     def physics(self) -> DiffDrivePhysics:
         return self._sim.physics
 
-    # ---- parameters -------------------------------------------------------------------
+    def hold_start_until(self, ready: Callable[[], bool], timeout: float = START_GATE_TIMEOUT_S,
+                         what: str = "start gate") -> None:
+        """Lockstep: start only once ``ready()`` too (``sim_node.start_gate``)."""
+        self._start_gate = StartGate(ready, timeout, what)
+
     def _keep_own_clock(self, params: list[Parameter]) -> SetParametersResult:
         if any(p.name == "use_sim_time" and p.value for p in params):
             return SetParametersResult(successful=False,
@@ -147,7 +137,7 @@ class SimNode(Node):
 
     def _on_change(self, cfg: SimConfig, _changed: frozenset[str]) -> None:
         self._sim.reconfigure(cfg)
-        self._msgs.set_twist_variance(*self._sim.odometry.twist_variance)
+        self._out.messages.set_twist_variance(*self._sim.odometry.twist_variance)
         if self._realtime_timer is not None:
             self._realtime_timer.timer_period_ns = seconds_to_ns(cfg.timing.realtime_period)
         if self._lockstep is not None:
@@ -155,171 +145,53 @@ class SimNode(Node):
             self._lockstep.timeout = cfg.timing.lockstep_timeout
             self._lockstep.timer.timer_period_ns = seconds_to_ns(cfg.timing.lockstep_timeout)
 
-    # ---- inputs -------------------------------------------------------------------------
     def _on_torque(self, msg: Float64MultiArray) -> None:
         self.torque_messages += 1
         if not self._sim.command(msg.data):
             self.rejected_torque_messages += 1
-            self.get_logger().warning(
-                f"{self._sub_torque.topic_name} rejected (need 2 finite values [tau_left, "
-                f"tau_right], got {list(msg.data)}); holding the last valid torque",
-                throttle_duration_sec=2.0)
+            self._warnings.warn("torque", f"{self._sub_torque.topic_name} rejected (need 2 "
+                                f"finite values [tau_left, tau_right], got {list(msg.data)}); "
+                                "holding the last valid torque")
         if self._lockstep is not None:
             self._lockstep.torques_arrived()
 
     def _on_features(self, msg: PointStamped) -> None:
         self._lockstep.features_arrived(stamp_ns(msg.header.stamp))
 
-    # ---- timers -------------------------------------------------------------------------
     def _on_startup_tick(self) -> None:
         if self._startup_timer is None:
             return  # the EventsExecutor can still fire a timer just destroyed (under load)
-        self.publish_clock()  # sim time 0, for late joiners
+        self._host.publish_clock()  # sim time 0, for late joiners
         visible = (self.count_publishers(self._sub_torque.topic_name) > 0
-                   and self._pub[topics.CLOCK].get_subscription_count() > 0)
+                   and self._out.subscribers(topics.CLOCK) > 0)
         if self._lockstep.wait_for_features:
             visible = (visible and self.count_publishers(self._sub_features.topic_name) > 0
-                       and self._pub[topics.IMAGE].get_subscription_count() > 0)
-        if self._lockstep.peers_visible(visible) and self._start_gate_open():
+                       and self._out.subscribers(topics.IMAGE) > 0)
+        if not self._lockstep.peers_visible(visible):
+            return
+        may_start, warning = (True, "") if self._start_gate is None else self._start_gate.open()
+        self._warnings.warn("start gate", warning)
+        if may_start:
             self.destroy_timer(self._startup_timer)
             self._startup_timer = None
             self.get_logger().info("lockstep: peers found, starting")
             self._lockstep.start()
 
-    def hold_start_until(self, ready: Callable[[], bool], timeout: float = START_GATE_TIMEOUT_S,
-                         what: str = "start gate") -> None:
-        """
-        Lockstep: start only once ``ready()`` too (e.g. a recorder matched every publisher).
-
-        After ``timeout`` wall seconds of peers being visible the run starts anyway, with one
-        warning naming ``what``: a gate never holds a run forever.
-        """
-        self._start_gate = (ready, timeout, what)
-        self._start_gate_since = None
-
-    def _start_gate_open(self) -> bool:
-        if self._start_gate is None:
-            return True
-        ready, timeout, what = self._start_gate
-        if ready():
-            return True
-        now = time.monotonic()
-        if self._start_gate_since is None:
-            self._start_gate_since = now
-        if now - self._start_gate_since < timeout:
-            return False
-        self.get_logger().warning(f"lockstep: {what} not ready after {timeout} s: starting anyway")
-        return True
-
-    def _on_realtime_tick(self) -> None:
-        """One control period paced by the wall clock: torques arriving later act next period."""
-        if not self.finish_if_due():
-            self.publish_sensors()
-            self.publish_clock()
-            self.integrate()
-
-    # ---- LockstepHost -------------------------------------------------------------------
-    def _health(self, _now: float) -> list[Status]:
-        wall, t_ns = time.monotonic(), self._sim.t_ns
-        (wall0, t0_ns), self._window = self._window, (wall, t_ns)
-        feature_waits, torque_waits = self._waits[Phase.FEATURES], self._waits[Phase.TORQUE]
-        timeouts, wait_wall = self._timeouts, self._wait_wall
-        self._waits = {Phase.FEATURES: 0, Phase.TORQUE: 0}
-        self._timeouts, self._wait_wall = 0, 0.0
-        return [simulator_status(
-            status_name(self, "simulation"), self._sim.config.timing.mode, t_ns / NS_PER_S,
-            (t_ns - t0_ns) / NS_PER_S, wall - wall0, feature_waits, torque_waits, timeouts,
-            wait_wall, self._sim.finished, hardware_id(self))]
-
-    def _wait_begins(self, phase: Phase) -> None:
-        if self._lockstep is not None:
-            self._waits[phase] += 1
-            self._wait_started = time.monotonic()
-
-    def _wait_ends(self) -> None:
-        if self._wait_started is not None:
-            self._wait_wall += time.monotonic() - self._wait_started
-            self._wait_started = None
-
-    def timed_out(self, phase: Phase) -> None:
-        self._timeouts += 1
-        t, timeout = self.sim_time_ns / NS_PER_S, self._lockstep.timeout
-        if phase is Phase.FEATURES:
-            self.get_logger().warning(f"lockstep: no /line_features stamped {t:.3f} s within "
-                                      f"{timeout} s; going on", throttle_duration_sec=2.0)
-        else:
-            self.get_logger().warning(f"lockstep: no /wheel_torques after /clock {t:.3f} s within "
-                                      f"{timeout} s; holding the last torque",
-                                      throttle_duration_sec=2.0)
-
-    def finish_if_due(self) -> bool:
-        if self._sim.reached_end():
-            if self._realtime_timer is not None:
-                self._realtime_timer.cancel()
-            self.publish_sensors()  # the final state, stamped t = duration
-            x, y, yaw, v, w = self._sim.physics.state
-            self.get_logger().info(f"sim finished at t = {self.sim_time_ns / NS_PER_S:.3f} s: "
-                                   f"pose ({x:.3f}, {y:.3f}, {yaw:.3f}), v = {v:.3f} m/s, "
-                                   f"w = {w:.3f} rad/s")
-        return self._sim.finished
-
-    def integrate(self) -> None:
-        self._wait_ends()
-        if self._sim.step():
-            self.get_logger().warning(
-                f"no valid /wheel_torques for {self._sim.config.timing.torque_timeout} s (sim "
-                "time): motors at zero torque", throttle_duration_sec=2.0)
-
-    def publish_clock(self) -> None:
-        self._wait_ends()
-        self._pub[topics.CLOCK].publish(self._msgs.clock(self.sim_time_ns))
-        if self._lockstep is not None and self._lockstep.phase is not Phase.STARTUP \
-                and self.sim_time_ns > 0:
-            self._wait_begins(Phase.TORQUE)
-
-    def publish_sensors(self) -> bool:
-        """Publish what is due at the sim time; True if an image was published."""
-        s = self._sim.sensors()
-        t = stamp(s.t_ns)
-        if s.odometry is not None:
-            self._pub[topics.ODOM].publish(self._msgs.fill_odometry(t, s.odometry))
-            self._pub[topics.GROUND_TRUTH_POSE].publish(self._msgs.fill_pose(t, s.pose))
-            self._pub[topics.GROUND_TRUTH_PATH_ERROR].publish(
-                self._msgs.fill_path_error(t, s.path_error))
-        if s.image is None:
-            return False
-        truth, info, image = self._msgs.fill_camera(t, s.image.tobytes(), s.features)
-        self._pub[topics.GROUND_TRUTH_FEATURES].publish(truth)
-        self._pub[topics.CAMERA_INFO].publish(info)
-        self._pub[topics.IMAGE].publish(image)
-        if self._lockstep is not None and self._lockstep.wait_for_features:
-            self._wait_begins(Phase.FEATURES)
-        return True
-
-
-def spin_until_finished(node: SimNode, stop: SignalStop) -> None:
-    """
-    Spin until shut down or, with ``duration`` > 0, until the run is finished.
-
-    Then a little longer, so that the final messages reach late subscribers.
-    """
-    executor = make_executor("single", node.context)
-    executor.add_node(node)
-    try:
-        spin_until(executor, lambda: node.finished or stop.requested, context=node.context)
-        if not stop.requested:
-            spin_until(executor, lambda: stop.requested, FINAL_DRAIN_S, context=node.context)
-    finally:
-        executor.shutdown(timeout_sec=1.0)
+    def _status(self, _now: float) -> list[Status]:
+        return [self._host.health.status(
+            status_name(self, "simulation"), self._sim.config.timing.mode, self._sim.t_ns,
+            self._sim.finished, hardware_id(self))]
 
 
 def main(args: Optional[list[str]] = None) -> int:
     """
     ``ros2 run visionpf_ros sim_node``; 0 once a run of finite ``duration`` is finished.
 
-    So a launch file can end the system on the simulator's exit.
+    So a launch file can end the system on the simulator's exit; the final messages get
+    ``FINAL_DRAIN_S`` to reach late subscribers.
     """
-    return run_node(SimNode, "sim_node", args, spin_until_finished)
+    return run_node(SimNode, "sim_node", args,
+                    spin_until_done(lambda node: node.finished, FINAL_DRAIN_S))
 
 
 if __name__ == "__main__":

@@ -88,6 +88,27 @@ def spin_until_stopped(node: Node, stop: "SignalStop") -> int:
     return 0
 
 
+def spin_until_done(done: Callable[[Node], bool], drain: float = 0.0
+                    ) -> Callable[[Node, "SignalStop"], int]:
+    """
+    Return a ``run_node`` spin: until ``done(node)`` or a stop, then ``drain`` s more.
+
+    The drain lets the final messages reach late subscribers.
+    """
+    def spin(node: Node, stop: "SignalStop") -> int:
+        executor = make_executor("single", node.context)
+        executor.add_node(node)
+        try:
+            spin_until(executor, lambda: done(node) or stop.requested, context=node.context)
+            if not stop.requested and drain > 0.0:
+                spin_until(executor, lambda: stop.requested, drain, context=node.context)
+        finally:
+            executor.shutdown(timeout_sec=1.0)
+        return 0
+
+    return spin
+
+
 # ---- executors and stopping, shared by the nodes' main(), the bring-up and the experiment --
 EXECUTORS = ("events", "single")
 # rclpy's EventsExecutor dispatches callbacks without rebuilding a wait set each time: about
