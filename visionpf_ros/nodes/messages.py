@@ -23,6 +23,7 @@ The package's own message layouts, converted in one place (README, "Topics and m
 - ``wheel_torques`` (std_msgs/Float64MultiArray [tau_left, tau_right]), ``cmd_vel``
   (geometry_msgs/TwistStamped) and ``controller/state`` (sensor_msgs/JointState: labelled
   scalars in ``position``).
+- the visualizer's markers: one ``visualization_msgs/Marker`` per scene shape.
 
 What "no line" is, is :class:`visionpf_ros.core.vision.features.Features`'s to say.
 """
@@ -32,12 +33,14 @@ import math
 from typing import Any, Callable, Iterable, Sequence
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PointStamped, TwistStamped, TwistWithCovarianceStamped
+from geometry_msgs.msg import Point, PointStamped, TwistStamped, TwistWithCovarianceStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from visualization_msgs.msg import Marker
 
 from visionpf_ros import topics
 from visionpf_ros.core.vision.features import Features
+from visionpf_ros.core.viz.scene import ARROW, Shape
 
 NS_PER_S = 1_000_000_000
 
@@ -126,3 +129,25 @@ def state_msg(stamp: Time, names: Sequence[str], values: dict[str, float]) -> Jo
     state.name = list(names)
     state.position = [float(values.get(k, math.nan)) for k in names]
     return state
+
+
+# ---- the visualizer's markers ---------------------------------------------------------------
+def marker_msg(shape: Shape, frame_id: str, stamp: Any) -> Marker:
+    """Return one shape as a Marker (id 0 of its namespace); no points: a DELETE."""
+    m = Marker(ns=shape.ns, id=0, frame_locked=False)
+    m.header.frame_id = frame_id
+    m.header.stamp = stamp
+    m.pose.orientation.w = 1.0
+    if not shape.points:
+        m.action = Marker.DELETE
+        return m
+    m.action = Marker.ADD
+    if shape.kind == ARROW:
+        m.type = Marker.ARROW
+        m.scale.x, m.scale.y, m.scale.z = shape.width, 2.5 * shape.width, 3.0 * shape.width
+    else:
+        m.type = Marker.LINE_STRIP
+        m.scale.x = shape.width
+    m.color.r, m.color.g, m.color.b, m.color.a = shape.color
+    m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in shape.points]
+    return m

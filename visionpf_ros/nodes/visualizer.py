@@ -32,19 +32,20 @@ from __future__ import annotations
 import math
 from typing import Any, Optional
 
-from geometry_msgs.msg import Point, PointStamped, PoseStamped
+from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import MarkerArray
 
 from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraMount
-from visionpf_ros.core.viz.scene import (ARROW, DESIRED_PATH, NAMESPACES, VISUALIZER_PARAMETERS,
-                                         Pose2D, PoseHistory, SceneInput, Shape, Trace,
+from visionpf_ros.core.viz.scene import (DESIRED_PATH, NAMESPACES, VISUALIZER_PARAMETERS,
+                                         Pose2D, PoseHistory, SceneInput, Trace,
                                          VisualizerConfig, line_from_features, scene_shapes,
                                          yaw_from_quaternion)
+from visionpf_ros.nodes.messages import line_features_of, marker_msg, stamp_ns
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -52,35 +53,10 @@ ODOM_FRAME, WORLD_FRAME = "odom", "world"
 ODOM_NAMESPACES = tuple(ns for ns in NAMESPACES if ns != DESIRED_PATH)
 
 
-def _stamp_ns(stamp: Any) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
 def _pose(msg_pose: Any) -> Pose2D:
     q = msg_pose.orientation
     return Pose2D(msg_pose.position.x, msg_pose.position.y,
                   yaw_from_quaternion(q.x, q.y, q.z, q.w))
-
-
-def to_marker(shape: Shape, frame_id: str, stamp: Any) -> Marker:
-    """One shape as a Marker (id 0 of its namespace); no points: a DELETE."""
-    m = Marker(ns=shape.ns, id=0, frame_locked=False)
-    m.header.frame_id = frame_id
-    m.header.stamp = stamp
-    m.pose.orientation.w = 1.0
-    if not shape.points:
-        m.action = Marker.DELETE
-        return m
-    m.action = Marker.ADD
-    if shape.kind == ARROW:
-        m.type = Marker.ARROW
-        m.scale.x, m.scale.y, m.scale.z = shape.width, 2.5 * shape.width, 3.0 * shape.width
-    else:
-        m.type = Marker.LINE_STRIP
-        m.scale.x = shape.width
-    m.color.r, m.color.g, m.color.b, m.color.a = shape.color
-    m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in shape.points]
-    return m
 
 
 class _FrameView:
@@ -130,16 +106,16 @@ class VisualizerNode(Node):
 
     # ---- inputs ------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
-        self._views[ODOM_FRAME].add(_stamp_ns(msg.header.stamp), _pose(msg.pose.pose))
+        self._views[ODOM_FRAME].add(stamp_ns(msg.header.stamp), _pose(msg.pose.pose))
 
     def _on_true_pose(self, msg: PoseStamped) -> None:
-        self._views[WORLD_FRAME].add(_stamp_ns(msg.header.stamp), _pose(msg.pose))
+        self._views[WORLD_FRAME].add(stamp_ns(msg.header.stamp), _pose(msg.pose))
 
     @staticmethod
     def _valid(msg: PointStamped) -> Optional[tuple[int, float, float]]:
-        p = msg.point
-        if p.z > 0.0 and math.isfinite(p.x) and math.isfinite(p.y):
-            return _stamp_ns(msg.header.stamp), p.x, p.y
+        features = line_features_of(msg)
+        if features.found:
+            return stamp_ns(msg.header.stamp), features.rho, features.theta
         return None
 
     def _on_features(self, msg: PointStamped) -> None:
@@ -156,7 +132,7 @@ class VisualizerNode(Node):
             rho, theta, e = (msg.position[idx[k]] for k in ("rho", "theta", "e"))
         except (KeyError, IndexError):
             return
-        self._state = (_stamp_ns(msg.header.stamp), rho, theta, e)
+        self._state = (stamp_ns(msg.header.stamp), rho, theta, e)
 
     # ---- output ------------------------------------------------------------------------
     def scene(self, frame: str) -> SceneInput:
@@ -192,7 +168,7 @@ class VisualizerNode(Node):
                 continue
             shapes = scene_shapes(self.scene(frame), config, namespaces)
             self._pubs[frame].publish(
-                MarkerArray(markers=[to_marker(s, frame, stamp) for s in shapes]))
+                MarkerArray(markers=[marker_msg(s, frame, stamp) for s in shapes]))
 
 
 def main(args: list[str] | None = None) -> int:
