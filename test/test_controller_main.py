@@ -30,7 +30,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import Float64MultiArray
 
-from conftest import make_executor
+from conftest import make_executor, spin_until
 
 REPO = Path(__file__).resolve().parent.parent
 MAIN = "import sys; from visionpf_ros.nodes.controller import main; sys.exit(main())"
@@ -94,3 +94,58 @@ def test_bad_parameters_exit_1_with_the_reason(tmp_path, override, reason) -> No
     text = log.read_text()
     assert code == 1, text[-2000:]
     assert reason in text and "Traceback" not in text
+
+
+def test_state_follows_a_node_rename(ros_context, tmp_path) -> None:
+    """``~/state``: under ``-r __node:=left_controller`` it is /left_controller/state."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    observer = Node("controller_rename_observer", context=ros_context)
+    states: list[JointState] = []
+    renamed = observer.create_subscription(JointState, "/left_controller/state", states.append,
+                                           100)
+    default = observer.create_subscription(JointState, "/controller/state", states.append, 100)
+    spinner = make_executor(ros_context)
+    spinner.add_node(observer)
+    log = tmp_path / "controller.log"
+    proc = start("--autostart", "--ros-args", "-p", "use_sim_time:=false",
+                 "-r", "__node:=left_controller", log=log)
+    try:
+        assert spin_until(spinner, lambda: len(states) >= 10 or proc.poll() is not None, 30.0)
+        assert len(states) >= 10, log.read_text()[-2000:]
+        assert renamed.get_publisher_count() == 1 and default.get_publisher_count() == 0
+    finally:
+        code = stop(proc)
+        spinner.shutdown(timeout_sec=1.0)
+        observer.destroy_node()
+    assert code in (0, -signal.SIGINT), log.read_text()[-2000:]
+
+
+def test_log_level_debug_is_the_nodes_not_the_middlewares(ros_context, tmp_path) -> None:
+    """``--log-level debug`` (launch ``log_level:=debug``): no rcl / rmw debug flood."""
+    observer_torques: list[tuple[float, ...]] = []
+    from rclpy.node import Node
+
+    observer = Node("controller_log_observer", context=ros_context)
+    observer.create_subscription(Float64MultiArray, "/wheel_torques",
+                                 lambda m: observer_torques.append(tuple(m.data)), 100)
+    spinner = make_executor(ros_context)
+    spinner.add_node(observer)
+    log = tmp_path / "controller.log"
+    proc = start("--autostart", "--ros-args", "-p", "use_sim_time:=false",
+                 "--log-level", "debug", log=log)
+    try:
+        assert spin_until(spinner, lambda: len(observer_torques) >= 50
+                          or proc.poll() is not None, 30.0)
+        assert len(observer_torques) >= 50, log.read_text()[-2000:]
+    finally:
+        code = stop(proc)
+        spinner.shutdown(timeout_sec=1.0)
+        observer.destroy_node()
+    text = log.read_text()
+    assert code in (0, -signal.SIGINT), text[-2000:]
+    middleware = [line for line in text.splitlines()
+                  if line.startswith("[DEBUG]") and ("[rcl" in line or "[rmw" in line)]
+    assert not middleware, f"{len(middleware)} middleware debug lines, e.g. {middleware[:3]}"
+    assert "[INFO]" in text and "controller active" in text

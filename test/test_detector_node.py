@@ -403,3 +403,19 @@ def test_specs_build_the_detector_config() -> None:
         LINE_DETECTOR_PARAMETERS.validate({"tape_width_px": 0.5})
     assert {s.name for s in LINE_DETECTOR_PARAMETERS if s.read_only} == {
         "image_qos_reliability", "image_qos_depth"}
+
+
+def test_debug_image_follows_a_node_rename(ros_context) -> None:
+    """``~/debug_image``: under ``-r __node:=front_detector`` it is /front_detector/debug_image."""
+    r = Rig(ros_context, [Parameter("publish_debug_image", value=True)],
+            cli_args=["--ros-args", "-r", "__node:=front_detector"])
+    try:
+        renamed = r.driver.create_subscription(Image, "/front_detector/debug_image",
+                                               r.debug.append, 10)
+        assert r.spin_until(lambda: renamed.get_publisher_count() == 1, 5.0)
+        assert r.debug_sub.get_publisher_count() == 0  # nothing on the old name
+        r.send(image_msg(render(*pose_for_features(0.0, 0.0)), stamp=2))
+        assert r.spin_until(lambda: bool(r.debug))
+        assert r.debug[-1].header.stamp.sec == 2
+    finally:
+        r.close()

@@ -28,6 +28,10 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 CONFIGURATION_ERRORS = (ValueError, InvalidParameterValueException, InvalidParameterTypeException)
+# the middleware's loggers: ``--log-level debug`` (``log_level:=debug``) is for the package's
+# nodes; these stay at info unless named (``--log-level rcl:=debug``)
+MIDDLEWARE_LOGGERS = ("rcl", "rcl_lifecycle", "rmw_fastrtps_cpp", "rmw_fastrtps_shared_cpp",
+                      "rmw_cyclonedds_cpp", "rmw_dds_common")
 
 
 def run_node(make_node: Callable[[], Node], name: str, args: Optional[Sequence[str]] = None,
@@ -50,6 +54,7 @@ def run_node(make_node: Callable[[], Node], name: str, args: Optional[Sequence[s
     with SignalStop() as stop:
         rclpy.init(args=None if args is None else list(args),
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        quiet_middleware_debug()
         node: Optional[Node] = None
         try:
             try:
@@ -74,6 +79,22 @@ def run_node(make_node: Callable[[], Node], name: str, args: Optional[Sequence[s
     for signum in SignalStop.SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
     return code or 0
+
+
+def quiet_middleware_debug() -> None:
+    """
+    Keep rcl's and the rmw's loggers at info when the default level is debug.
+
+    ``--log-level debug`` sets rcl's default level: rcl alone then logs thousands of lines a
+    second, drowning the nodes' own. A level given for one of them by name is kept.
+    """
+    from rclpy.logging import (LoggingSeverity, get_logger_effective_level,
+                               get_logger_level, set_logger_level)
+
+    for name in MIDDLEWARE_LOGGERS:
+        if (get_logger_level(name) == LoggingSeverity.UNSET
+                and get_logger_effective_level(name) == LoggingSeverity.DEBUG):
+            set_logger_level(name, LoggingSeverity.INFO)
 
 
 def spin_until_stopped(node: Node, stop: "SignalStop") -> int:
