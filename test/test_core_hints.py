@@ -13,8 +13,10 @@
 # limitations under the License.
 
 """
-What the nodes moved out of their shells, without DDS: warnings per kind, the detector's hints
-and camera input, the simulator's start gate and lockstep counters.
+What the nodes moved out of their shells, checked without DDS.
+
+Warnings per kind, the detector's hints and camera input, the simulator's start gate and
+lockstep counters, the detector's and the controller's health windows.
 """
 from __future__ import annotations
 

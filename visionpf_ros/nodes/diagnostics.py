@@ -95,7 +95,7 @@ class Warnings:
             self._logger.warning(text)
 
     def notices(self, kind: str, notices: Iterable[Any]) -> None:
-        """Log the core's notices (``text``, ``warning``, ``throttled``) as each asks."""
+        """Log the core's notices as each asks (its text, warning or info, throttled or not)."""
         for notice in notices:
             if not notice.warning:
                 self._logger.info(notice.text)

@@ -441,18 +441,18 @@ class LockstepHealth:
         self._window = (clock(), sim_ns)
 
     def wait_begins(self, what: str) -> None:
-        """A wait for ``what`` ("features" or "torque") begins."""
+        """Note that a wait for ``what`` ("features" or "torque") begins."""
         self._waits[what] += 1
         self._wait_started = self._clock()
 
     def wait_ends(self) -> None:
-        """The current wait, if any, ends."""
+        """Note that the current wait, if any, ends."""
         if self._wait_started is not None:
             self._wait_wall += self._clock() - self._wait_started
             self._wait_started = None
 
     def timed_out(self) -> None:
-        """A wait gave up."""
+        """Note that a wait gave up."""
         self._timeouts += 1
 
     def status(self, name: str, timing_mode: str, sim_ns: int, finished: bool,
