@@ -96,55 +96,54 @@ def test_bad_parameters_exit_1_with_the_reason(tmp_path, override, reason) -> No
     assert reason in text and "Traceback" not in text
 
 
-def test_state_follows_a_node_rename(ros_context, tmp_path) -> None:
-    """``~/state``: under ``-r __node:=left_controller`` it is /left_controller/state."""
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
+def run_and_receive(ros_context, log: Path, topics: dict[str, type], wanted: str, count: int,
+                    *args: str) -> tuple[dict[str, list], dict[str, int]]:
+    """
+    Start the controller with ``args``; stop it once ``count`` messages came on ``wanted``.
 
-    observer = Node("controller_rename_observer", context=ros_context)
-    states: list[JointState] = []
-    renamed = observer.create_subscription(JointState, "/left_controller/state", states.append,
-                                           100)
-    default = observer.create_subscription(JointState, "/controller/state", states.append, 100)
+    Returns the messages of each topic and its publishers while the controller ran.
+    """
+    from rclpy.node import Node
+
+    observer = Node("controller_main_receiver", context=ros_context)
+    received: dict[str, list] = {topic: [] for topic in topics}
+    for topic, msg_type in topics.items():
+        observer.create_subscription(msg_type, topic, received[topic].append, 100)
     spinner = make_executor(ros_context)
     spinner.add_node(observer)
-    log = tmp_path / "controller.log"
-    proc = start("--autostart", "--ros-args", "-p", "use_sim_time:=false",
-                 "-r", "__node:=left_controller", log=log)
+    proc = start(*args, log=log)
     try:
-        assert spin_until(spinner, lambda: len(states) >= 10 or proc.poll() is not None, 30.0)
-        assert len(states) >= 10, log.read_text()[-2000:]
-        assert renamed.get_publisher_count() == 1 and default.get_publisher_count() == 0
+        assert spin_until(spinner, lambda: len(received[wanted]) >= count
+                          or proc.poll() is not None, 30.0)
+        assert len(received[wanted]) >= count, log.read_text()[-2000:]
+        publishers = {t: observer.count_publishers(t) for t in topics}
     finally:
         code = stop(proc)
         spinner.shutdown(timeout_sec=1.0)
         observer.destroy_node()
     assert code in (0, -signal.SIGINT), log.read_text()[-2000:]
+    return received, publishers
+
+
+def test_state_follows_a_node_rename(ros_context, tmp_path) -> None:
+    """``~/state``: under ``-r __node:=left_controller`` it is /left_controller/state."""
+    from sensor_msgs.msg import JointState
+
+    topics = {"/left_controller/state": JointState, "/controller/state": JointState}
+    received, publishers = run_and_receive(
+        ros_context, tmp_path / "controller.log", topics, "/left_controller/state", 10,
+        "--autostart", "--ros-args", "-p", "use_sim_time:=false", "-r", "__node:=left_controller")
+    assert publishers == {"/left_controller/state": 1, "/controller/state": 0}
+    assert received["/controller/state"] == []
 
 
 def test_log_level_debug_is_the_nodes_not_the_middlewares(ros_context, tmp_path) -> None:
     """``--log-level debug`` (launch ``log_level:=debug``): no rcl / rmw debug flood."""
-    observer_torques: list[tuple[float, ...]] = []
-    from rclpy.node import Node
-
-    observer = Node("controller_log_observer", context=ros_context)
-    observer.create_subscription(Float64MultiArray, "/wheel_torques",
-                                 lambda m: observer_torques.append(tuple(m.data)), 100)
-    spinner = make_executor(ros_context)
-    spinner.add_node(observer)
     log = tmp_path / "controller.log"
-    proc = start("--autostart", "--ros-args", "-p", "use_sim_time:=false",
-                 "--log-level", "debug", log=log)
-    try:
-        assert spin_until(spinner, lambda: len(observer_torques) >= 50
-                          or proc.poll() is not None, 30.0)
-        assert len(observer_torques) >= 50, log.read_text()[-2000:]
-    finally:
-        code = stop(proc)
-        spinner.shutdown(timeout_sec=1.0)
-        observer.destroy_node()
+    run_and_receive(ros_context, log, {"/wheel_torques": Float64MultiArray}, "/wheel_torques",
+                    50, "--autostart", "--ros-args", "-p", "use_sim_time:=false",
+                    "--log-level", "debug")
     text = log.read_text()
-    assert code in (0, -signal.SIGINT), text[-2000:]
     middleware = [line for line in text.splitlines()
                   if line.startswith("[DEBUG]") and ("[rcl" in line or "[rmw" in line)]
     assert not middleware, f"{len(middleware)} middleware debug lines, e.g. {middleware[:3]}"
