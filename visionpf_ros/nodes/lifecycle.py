@@ -22,6 +22,10 @@ raises ``RCLError: Transition is not registered`` out of the service callback, t
 executor, and ends the process (a motor driver then holds the last torque). Here the service
 checks the request against the current state's transitions first and answers success false,
 with one warning naming what was asked and what the state allows; the node stays in its state.
+
+Also what any managed node of the package does the same way: ``start()`` (``--autostart``),
+shutdown from any state as deactivate-then-cleanup, ``destroy_entities`` for what a transition
+releases, and ``lifecycle_state`` read from the state machine.
 """
 from __future__ import annotations
 
@@ -36,7 +40,7 @@ from rclpy.timer import Timer
 
 
 class ManagedNode(LifecycleNode):
-    """A ``LifecycleNode`` that survives any ``ChangeState`` request (see the module)."""
+    """A ``LifecycleNode`` that survives any ``ChangeState`` request (see the module docstring)."""
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
