@@ -30,7 +30,7 @@ from pathlib import Path
 import pytest
 from std_msgs.msg import Float64MultiArray
 
-from conftest import make_executor
+from conftest import make_executor, spin_until
 
 REPO = Path(__file__).resolve().parent.parent
 MAIN = "import sys; from visionpf_ros.nodes.controller import main; sys.exit(main())"
@@ -94,3 +94,57 @@ def test_bad_parameters_exit_1_with_the_reason(tmp_path, override, reason) -> No
     text = log.read_text()
     assert code == 1, text[-2000:]
     assert reason in text and "Traceback" not in text
+
+
+def run_and_receive(ros_context, log: Path, topics: dict[str, type], wanted: str, count: int,
+                    *args: str) -> tuple[dict[str, list], dict[str, int]]:
+    """
+    Start the controller with ``args``; stop it once ``count`` messages came on ``wanted``.
+
+    Returns the messages of each topic and its publishers while the controller ran.
+    """
+    from rclpy.node import Node
+
+    observer = Node("controller_main_receiver", context=ros_context)
+    received: dict[str, list] = {topic: [] for topic in topics}
+    for topic, msg_type in topics.items():
+        observer.create_subscription(msg_type, topic, received[topic].append, 100)
+    spinner = make_executor(ros_context)
+    spinner.add_node(observer)
+    proc = start(*args, log=log)
+    try:
+        assert spin_until(spinner, lambda: len(received[wanted]) >= count
+                          or proc.poll() is not None, 30.0)
+        assert len(received[wanted]) >= count, log.read_text()[-2000:]
+        publishers = {t: observer.count_publishers(t) for t in topics}
+    finally:
+        code = stop(proc)
+        spinner.shutdown(timeout_sec=1.0)
+        observer.destroy_node()
+    assert code in (0, -signal.SIGINT), log.read_text()[-2000:]
+    return received, publishers
+
+
+def test_state_follows_a_node_rename(ros_context, tmp_path) -> None:
+    """``~/state``: under ``-r __node:=left_controller`` it is /left_controller/state."""
+    from sensor_msgs.msg import JointState
+
+    topics = {"/left_controller/state": JointState, "/controller/state": JointState}
+    received, publishers = run_and_receive(
+        ros_context, tmp_path / "controller.log", topics, "/left_controller/state", 10,
+        "--autostart", "--ros-args", "-p", "use_sim_time:=false", "-r", "__node:=left_controller")
+    assert publishers == {"/left_controller/state": 1, "/controller/state": 0}
+    assert received["/controller/state"] == []
+
+
+def test_log_level_debug_is_the_nodes_not_the_middlewares(ros_context, tmp_path) -> None:
+    """``--log-level debug`` (launch ``log_level:=debug``): no rcl / rmw debug flood."""
+    log = tmp_path / "controller.log"
+    run_and_receive(ros_context, log, {"/wheel_torques": Float64MultiArray}, "/wheel_torques",
+                    50, "--autostart", "--ros-args", "-p", "use_sim_time:=false",
+                    "--log-level", "debug")
+    text = log.read_text()
+    middleware = [line for line in text.splitlines()
+                  if line.startswith("[DEBUG]") and ("[rcl" in line or "[rmw" in line)]
+    assert not middleware, f"{len(middleware)} middleware debug lines, e.g. {middleware[:3]}"
+    assert "[INFO]" in text and "controller active" in text
