@@ -293,11 +293,13 @@ def test_invalid_parameters_are_rejected_with_the_field_named(values, match) -> 
 
 
 @pytest.mark.parametrize("values, match", [
-    (dict(feature_timeout=0.0), "feature_timeout must be > 0"),
-    (dict(odometry_history=-1.0), "odometry_history must be > 0"),
-    (dict(confidence_threshold=1.5), r"confidence_threshold must be in \[0, 1\]"),
-    (dict(future_stamp_tolerance=-0.1), "future_stamp_tolerance must be >= 0"),
-    (dict(future_stamp_tolerance=math.inf), "future_stamp_tolerance must be >= 0"),
+    (dict(feature_timeout=0.0), r"feature_timeout: must be in \[0.001, 60"),
+    (dict(odometry_history=-1.0), r"odometry_history: must be in \[0.05, 60"),
+    (dict(confidence_threshold=1.5), r"confidence_threshold: must be in \[0.0, 1.0\]"),
+    (dict(future_stamp_tolerance=-0.1), r"future_stamp_tolerance: must be in \[0.0, 10"),
+    (dict(future_stamp_tolerance=math.inf), "future_stamp_tolerance: must be finite"),
+    (dict(stop_mode="coast"), "stop_mode: must be one of"),
+    (dict(feature_timeout="1"), "feature_timeout: must be of type double"),
 ])
 def test_invalid_settings_raise_value_error(values, match) -> None:
     with pytest.raises(ValueError, match=match):

@@ -228,6 +228,16 @@ class ParameterSet(Generic[C]):
     def build(self, values: Mapping[str, Any] | None = None) -> C:
         return self.validate(values or {})[1]
 
+    def check_fields(self, config: Any) -> None:
+        """
+        Check each of ``config``'s fields against the spec of its name (ParameterError).
+
+        A config dataclass whose defaults come from this set calls it in ``__post_init__``,
+        so that one built without the set obeys the same types and ranges.
+        """
+        for spec in self.specs:
+            spec.check(getattr(config, spec.name))
+
     def markdown_table(self) -> str:
         """Return the docs' parameter table: name, type, default, unit, range, description."""
         rows = ["| parameter | type | default | unit | range | description |",

@@ -59,7 +59,6 @@ from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
 from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
 from .robot import RobotParams, saturate_torques
-from ..validation import require_positive
 
 # appended to controller.STATE_FIELDS in the published state (flags are 0/1)
 FLAG_FIELDS = ("active", "line_lost", "stale_odometry", "stale_features", "bad_value",
@@ -74,54 +73,6 @@ STOP_MODES = ("brake", "zero_torque")
 STEP_SNAP = 1e-6
 MAX_STEP_RATIO = 2.0   # the law never integrates over more than this many periods
 LATE_RATIO = 1.5       # an interval above this many periods is a late tick (reported)
-
-
-@dataclass(frozen=True)
-class SupervisorSettings:
-    """Data-age, input and stop rules (not part of the control law)."""
-
-    feature_timeout: float = 0.5         # [s]
-    odometry_timeout: float = 0.1        # [s]
-    control_period: float = 0.01         # [s]
-    confidence_threshold: float = 0.5
-    future_stamp_tolerance: float = 0.05  # [s]
-    odometry_history: float = 2.0        # [s]
-    feature_input: str = "line"          # FEATURE_INPUTS: which detector topic to use
-    rho_limit: float = 20.0              # largest plausible |rho| (image plane, unit focal)
-    stop_mode: str = "brake"             # brake | zero_torque
-    stop_decel: float = 1.0              # [m/s^2] braking ramp
-    stop_gain: float = 4.0               # [1/s] velocity loop of the stop
-    search_turn_rate: float = 0.0        # [rad/s] 0 = no search
-    clock_timeout: float = 1.0           # [s] of wall time without the node's clock
-    odometry_frame: str = "odom"
-    base_frame: str = "base_link"
-
-    def __post_init__(self) -> None:
-        if self.feature_input not in FEATURE_INPUTS:
-            raise ValueError(f"feature_input must be one of {FEATURE_INPUTS}, got "
-                             f"{self.feature_input!r}")
-        require_positive(feature_timeout=self.feature_timeout,
-                         odometry_timeout=self.odometry_timeout,
-                         control_period=self.control_period,
-                         odometry_history=self.odometry_history, rho_limit=self.rho_limit,
-                         stop_decel=self.stop_decel, stop_gain=self.stop_gain,
-                         clock_timeout=self.clock_timeout)
-        if not 0.0 <= self.confidence_threshold <= 1.0:
-            raise ValueError("confidence_threshold must be in [0, 1], got "
-                             f"{self.confidence_threshold}")
-        if not (math.isfinite(self.future_stamp_tolerance) and self.future_stamp_tolerance >= 0.0):
-            raise ValueError("future_stamp_tolerance must be >= 0, got "
-                             f"{self.future_stamp_tolerance}")
-        if self.stop_mode not in STOP_MODES:
-            raise ValueError(f"stop_mode must be one of {list(STOP_MODES)}, got "
-                             f"{self.stop_mode!r}")
-        if not (math.isfinite(self.search_turn_rate) and self.search_turn_rate >= 0.0):
-            raise ValueError(f"search_turn_rate must be >= 0, got {self.search_turn_rate}")
-
-    @property
-    def search_duration(self) -> float:
-        """How long [s] a search turns: one full turn at ``search_turn_rate`` (0: none)."""
-        return 2.0 * math.pi / self.search_turn_rate if self.search_turn_rate > 0.0 else 0.0
 
 
 SUPERVISOR_PARAMETERS: ParameterSet[SupervisorSettings] = ParameterSet((
@@ -158,6 +109,36 @@ SUPERVISOR_PARAMETERS: ParameterSet[SupervisorSettings] = ParameterSet((
     ParamSpec("base_frame", "base_link", "expected child_frame_id of /odom (the twist's frame; "
               "warned once otherwise) and frame_id of /cmd_vel"),
 ), lambda values: SupervisorSettings(**values))
+_DEFAULT = SUPERVISOR_PARAMETERS.defaults()
+
+
+@dataclass(frozen=True)
+class SupervisorSettings:
+    """Data-age, input and stop rules (not part of the control law): SUPERVISOR_PARAMETERS."""
+
+    feature_timeout: float = _DEFAULT["feature_timeout"]
+    odometry_timeout: float = _DEFAULT["odometry_timeout"]
+    control_period: float = _DEFAULT["control_period"]
+    confidence_threshold: float = _DEFAULT["confidence_threshold"]
+    future_stamp_tolerance: float = _DEFAULT["future_stamp_tolerance"]
+    odometry_history: float = _DEFAULT["odometry_history"]
+    feature_input: str = _DEFAULT["feature_input"]
+    rho_limit: float = _DEFAULT["rho_limit"]
+    stop_mode: str = _DEFAULT["stop_mode"]
+    stop_decel: float = _DEFAULT["stop_decel"]
+    stop_gain: float = _DEFAULT["stop_gain"]
+    search_turn_rate: float = _DEFAULT["search_turn_rate"]
+    clock_timeout: float = _DEFAULT["clock_timeout"]
+    odometry_frame: str = _DEFAULT["odometry_frame"]
+    base_frame: str = _DEFAULT["base_frame"]
+
+    def __post_init__(self) -> None:
+        SUPERVISOR_PARAMETERS.check_fields(self)
+
+    @property
+    def search_duration(self) -> float:
+        """How long [s] a search turns: one full turn at ``search_turn_rate`` (0: none)."""
+        return 2.0 * math.pi / self.search_turn_rate if self.search_turn_rate > 0.0 else 0.0
 
 
 @dataclass(frozen=True)

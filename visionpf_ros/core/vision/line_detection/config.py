@@ -21,101 +21,131 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...geometry.camera import CameraIntrinsics
+from ...geometry.mount import mount_specs
+from ...parameters import ParameterError, ParameterSet, ParamSpec
 
 
 POLARITIES = ("auto", "dark", "light")
 CHANNELS = ("auto", "gray", "red", "green", "blue")
+ROI = ("roi_x", "roi_y", "roi_width", "roi_height")
+
+# The one home of the detection fields' defaults, ranges and descriptions (the node's
+# parameters, line_detection.params, add the ROI as four integers and the node's own).
+DETECTOR_PARAMETERS: ParameterSet[DetectorConfig] = ParameterSet((
+    ParamSpec("polarity", "auto",
+              "'auto': decided per frame (kept while tracking); 'dark': tape darker than the "
+              "floor; 'light': brighter", choices=POLARITIES),
+    ParamSpec("tape_width_m", 0.05,
+              "tape width, turned into pixels with CameraInfo's focal length and camera_height",
+              "m", 0.001, 1.0),
+    *mount_specs("camera_height", read_only=False),
+    ParamSpec("tape_width_px", 0.0,
+              "expected tape width; 0 = from tape_width_m (0.05 m from 1 m with f = 160 px: 8), "
+              "> 0 overrides it (at least 1)", "px", 0.0, 200.0),
+    ParamSpec("tape_width_search", True,
+              "no line at the expected width: one more pass at the width the best candidate "
+              "measured (1/3 to 3 x the expected: camera_height wrong or unset), then the same "
+              "from 3 x the expected (a camera far lower than camera_height), kept while "
+              "tracking; a line found there needs confidence >= max(min_confidence, 0.75) on "
+              "its own evidence and must confirm that width (a clear grey line off the "
+              "expected width gets that pass before the colour channels are searched, and ends "
+              "the search there with 0.9)"),
+    ParamSpec("color_channel", "auto",
+              "colour images: 'auto' (luma, chroma or the tape/floor colour direction, per "
+              "frame), 'gray' (luma) or one channel (orange on grey: blue)", choices=CHANNELS),
+    ParamSpec("downsample", -1,
+              "pyramid levels processed below full resolution (1 = half); -1 = auto (the tape "
+              "stays >= 4 processing pixels wide, or >= 2 while the image keeps 240 on its "
+              "shorter side)", "", -1, 3),
+    ParamSpec("smoothing_sigma", 1.0,
+              "Gaussian smoothing sigma at the processing resolution; 0 = off", "px", 0.0, 10.0),
+    ParamSpec("background_kernel_factor", 3.0,
+              "background flattening square = this x tape width", "", 1.5, 20.0),
+    ParamSpec("normalize_illumination", True,
+              "divide the tape contrast by the local floor level (uneven lighting)"),
+    ParamSpec("line_filter", False,
+              "oriented line filters before thresholding: find the tape on heavily textured "
+              "floors (blotches as dark as the tape); about 1 ms more per 640x480 frame"),
+    ParamSpec("threshold", 0.0,
+              "fixed threshold on the flattened contrast; 0 = automatic (Otsu with a noise floor)",
+              "grey levels", 0.0, 255.0),
+    ParamSpec("noise_factor", 4.0,
+              "automatic threshold >= background median + this x noise sigma", "", 0.0, 20.0),
+    ParamSpec("min_contrast", 8.0,
+              "automatic threshold never below this", "grey levels", 0.0, 255.0),
+    ParamSpec("min_length_px", 0.0,
+              "shortest tape support accepted as a line; 0 = auto (5 tape widths, down to 2.5 "
+              "in a small image), else at least 2", "px", 0.0, 10000.0),
+    ParamSpec("min_confidence", 0.5,
+              "confidence (calibrated: the probability that the line is right) below this -> "
+              "no line; while tracking, a line that continues the tracked one with this much "
+              "ends the search (a new line needs 0.9)", "", 0.0, 1.0),
+    *(ParamSpec(name, 0, f"region of interest: {text}", "px", 0, 100000) for name, text in zip(
+        ROI, ("left column", "top row", "width; 0 = to the right edge",
+              "height; 0 = to the bottom edge"))),
+    ParamSpec("forward_direction", 0.0,
+              "the first frame's direction of travel is within +-90 deg of this (0 = camera "
+              "forward = image up); setting it restarts the tracking", "rad", -math.pi, math.pi),
+    ParamSpec("continuity_timeout", 1.0,
+              "without a line for longer than this, the direction is re-initialised from "
+              "forward_direction", "s", 0.0, 3600.0),
+    ParamSpec("max_jump_theta", 0.5,
+              "a candidate this close (and within max_jump_rho) to the previous line is "
+              "preferred over a longer one", "rad", 0.01, math.pi),
+    ParamSpec("max_jump_rho", 0.3,
+              "see max_jump_theta", "image-plane units", 0.001, 10.0),
+    ParamSpec("unwrap_theta", False,
+              "publish theta continuous (unwrapped) instead of wrapped to [-pi, pi)"),
+), lambda values: DetectorConfig(roi=tuple(values[n] for n in ROI),
+                                 **{n: v for n, v in values.items() if n not in ROI}))
+_DEFAULT = DETECTOR_PARAMETERS.defaults()
 
 
 @dataclass(frozen=True)
 class DetectorConfig:
-    """Detector parameters (pixel sizes refer to the full-resolution image)."""
+    """Detector parameters: DETECTOR_PARAMETERS (pixel sizes of the full-resolution image)."""
 
-    # "auto" (per frame), "dark" (tape darker than the floor), "light"
-    polarity: str = "auto"
-    # colour images: "auto", "gray" (luma), "red", "green", "blue"
-    color_channel: str = "auto"
-    # [m] tape width, turned into pixels with the focal length and camera_height
-    tape_width_m: float = 0.05
-    camera_height: float = 1.0         # [m] camera above the floor (a downward camera)
-    tape_width_px: float = 0.0         # > 0: expected tape width [px], overrides tape_width_m
-    # no line at the expected width: one more pass at the width the best candidate measured
-    # (1/3 to 3 x the expected: a wrong or unset camera_height), then the same from 3 x the
-    # expected (a camera far lower than camera_height), kept while tracking
-    tape_width_search: bool = True
-    # x, y, width, height [px]; width/height 0 = to the edge
-    roi: tuple[int, int, int, int] = (0, 0, 0, 0)
-    # pyramid levels processed below full resolution (0..3); -1 = auto
-    downsample: int = -1
-    smoothing_sigma: float = 1.0       # Gaussian sigma [px at the processing resolution]; 0 = off
-    background_kernel_factor: float = 3.0  # flattening square = this x tape width
-    normalize_illumination: bool = True    # divide the flattened contrast by the local floor level
-    # oriented line filters before thresholding (heavy floor texture; +0.5 ms)
-    line_filter: bool = False
-    # > 0: fixed threshold on the flattened contrast [0..255]; 0 = automatic
-    threshold: float = 0.0
-    # automatic threshold >= background median + this x noise sigma
-    noise_factor: float = 4.0
-    min_contrast: float = 8.0          # automatic threshold never below this [levels]
-    # shortest accepted tape support [px]; 0 = auto (5 tape widths, 2.5-5 in small images)
-    min_length_px: float = 0.0
-    min_confidence: float = 0.5        # below: no line
-    forward_direction: float = 0.0     # [rad] first-frame direction of travel, within +-90 deg
-    # [s] after this long without a line the direction is re-initialised
-    continuity_timeout: float = 1.0
-    # [rad] a candidate within this (and max_jump_rho) of the previous line is "continuous"
-    max_jump_theta: float = 0.5
-    max_jump_rho: float = 0.3          # [image-plane units]
-    # True: theta continuous (may leave [-pi, pi)); False: wrapped
-    unwrap_theta: bool = False
-    max_candidates: int = 8            # components examined per frame (largest first)
+    polarity: str = _DEFAULT["polarity"]
+    color_channel: str = _DEFAULT["color_channel"]
+    tape_width_m: float = _DEFAULT["tape_width_m"]
+    camera_height: float = _DEFAULT["camera_height"]
+    tape_width_px: float = _DEFAULT["tape_width_px"]
+    tape_width_search: bool = _DEFAULT["tape_width_search"]
+    roi: tuple[int, int, int, int] = tuple(_DEFAULT[n] for n in ROI)  # x, y, width, height
+    downsample: int = _DEFAULT["downsample"]
+    smoothing_sigma: float = _DEFAULT["smoothing_sigma"]
+    background_kernel_factor: float = _DEFAULT["background_kernel_factor"]
+    normalize_illumination: bool = _DEFAULT["normalize_illumination"]
+    line_filter: bool = _DEFAULT["line_filter"]
+    threshold: float = _DEFAULT["threshold"]
+    noise_factor: float = _DEFAULT["noise_factor"]
+    min_contrast: float = _DEFAULT["min_contrast"]
+    min_length_px: float = _DEFAULT["min_length_px"]
+    min_confidence: float = _DEFAULT["min_confidence"]
+    forward_direction: float = _DEFAULT["forward_direction"]
+    continuity_timeout: float = _DEFAULT["continuity_timeout"]
+    max_jump_theta: float = _DEFAULT["max_jump_theta"]
+    max_jump_rho: float = _DEFAULT["max_jump_rho"]
+    unwrap_theta: bool = _DEFAULT["unwrap_theta"]
+    max_candidates: int = 8  # components examined per frame, largest first (no parameter)
 
     def __post_init__(self) -> None:
-        def check(ok: bool, msg: str) -> None:
-            if not ok:
-                raise ValueError(msg)
-
-        check(self.polarity in POLARITIES,
-              f"polarity must be one of {POLARITIES}, got {self.polarity!r}")
-        check(self.color_channel in CHANNELS,
-              f"color_channel must be one of {CHANNELS}, got {self.color_channel!r}")
-        for name in ("tape_width_m", "camera_height", "tape_width_px", "smoothing_sigma",
-                     "background_kernel_factor",
-                     "threshold", "noise_factor", "min_contrast", "min_length_px",
-                     "min_confidence",
-                     "forward_direction", "continuity_timeout", "max_jump_theta", "max_jump_rho"):
-            value = getattr(self, name)
-            check(isinstance(value, (int, float)) and math.isfinite(value),
-                  f"{name} must be finite, got {value!r}")
-
-        def in_range(name: str, lo: float, hi: float) -> None:
-            value = getattr(self, name)
-            check(lo <= value <= hi, f"{name} must be in [{lo:g}, {hi:g}], got {value}")
-
-        in_range("tape_width_m", 0.001, 1.0)
-        in_range("camera_height", 0.01, 100.0)
-        check(self.tape_width_px == 0.0 or 1.0 <= self.tape_width_px <= 200.0,
-              "tape_width_px must be 0 (from tape_width_m) or in [1, 200], "
-              f"got {self.tape_width_px}")
-        check(-1 <= self.downsample <= 3,
-              f"downsample must be -1 (auto) or in [0, 3], got {self.downsample}")
-        in_range("smoothing_sigma", 0.0, 10.0)
-        in_range("background_kernel_factor", 1.5, 20.0)
-        in_range("threshold", 0.0, 255.0)
-        in_range("noise_factor", 0.0, 20.0)
-        in_range("min_contrast", 0.0, 255.0)
-        check(self.min_length_px == 0.0 or 2.0 <= self.min_length_px <= 10000.0,
-              "min_length_px must be 0 (5 tape widths) or in [2, 10000], "
-              f"got {self.min_length_px}")
-        in_range("min_confidence", 0.0, 1.0)
-        check(self.continuity_timeout >= 0.0,
-              f"continuity_timeout must be >= 0, got {self.continuity_timeout}")
-        check(0.0 < self.max_jump_theta <= math.pi,
-              f"max_jump_theta must be in (0, pi], got {self.max_jump_theta}")
-        check(self.max_jump_rho > 0.0, f"max_jump_rho must be > 0, got {self.max_jump_rho}")
-        in_range("max_candidates", 1, 64)
-        check(len(self.roi) == 4 and all(int(v) == v and v >= 0 for v in self.roi),
-              f"roi must be 4 non-negative integers (x, y, width, height), got {self.roi!r}")
+        if len(self.roi) != 4:
+            raise ParameterError("roi", f"must be 4 integers (x, y, width, height), "
+                                        f"got {self.roi!r}")
+        for spec in DETECTOR_PARAMETERS:
+            value = (self.roi[ROI.index(spec.name)] if spec.name in ROI
+                     else getattr(self, spec.name))
+            spec.check(value)
+        if not 1 <= self.max_candidates <= 64:
+            raise ValueError(f"max_candidates must be in [1, 64], got {self.max_candidates}")
+        # the two ranges with a gap: 0 switches the value to automatic
+        if 0.0 < self.tape_width_px < 1.0:
+            raise ValueError("tape_width_px must be 0 (from tape_width_m) or in [1, 200], "
+                             f"got {self.tape_width_px}")
+        if 0.0 < self.min_length_px < 2.0:
+            raise ValueError("min_length_px must be 0 (5 tape widths) or in [2, 10000], "
+                             f"got {self.min_length_px}")
 
     def tape_width_in_pixels(self, intrinsics: CameraIntrinsics) -> float:
         """Return the tape width [px]: tape_width_px, or tape_width_m seen from camera_height."""
