@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional
 
 from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine
-from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection, VirtualCamera
-from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec
+from visionpf_ros.core.geometry.mount import (MOUNT_PARAMETERS, CameraExtrinsics,
+                                              GroundProjection, VirtualCamera, mount_specs)
+from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec, pick
 from visionpf_ros.core.geometry.path import PATH_DEFAULTS, PATH_TYPES, Path, path_from_parameters
 from visionpf_ros.core.control.robot import RobotParams
 
@@ -158,7 +159,7 @@ def _build(v: Mapping[str, Any]) -> SimConfig:
     tape = tuple(v["tape_color_rgb"])
     floor = tuple(v["floor_color_rgb"])
     robot = RobotParams(v["mass"], v["inertia"], v["half_track"], v["wheel_radius"])
-    mount = CameraMount(v["camera_height"], v["camera_d"], v["camera_phi"], v["camera_beta"])
+    camera = MOUNT_PARAMETERS.builder(pick(v, MOUNT_PARAMETERS.names))
     return SimConfig(
         timing=Timing(v["timing_mode"], v["rate_factor"], v["lockstep_wait_for_features"],
                       v["lockstep_timeout"], v["duration"], v["control_period"], v["odom_period"],
@@ -171,7 +172,7 @@ def _build(v: Mapping[str, Any]) -> SimConfig:
         path=path_from_parameters(v),
         intrinsics=CameraIntrinsics(v["image_width"], v["image_height"], v["fx"], v["fy"],
                                     v["cx"], v["cy"], tuple(v["distortion"])),
-        mount=mount,
+        mount=camera.mount,
         appearance=FloorAppearance(
             tape_width=v["tape_width"], tape_intensity=_luma(tape), tape_color_rgb=tape,
             floor_intensity=_luma(floor), floor_color_rgb=floor,
@@ -180,14 +181,13 @@ def _build(v: Mapping[str, Any]) -> SimConfig:
             brightness_gradient=v["brightness_gradient"], seed=v["seed"],
             sky_color_rgb=tuple(v["sky_color_rgb"])),
         encoding=v["encoding"],
-        extrinsics=CameraExtrinsics.from_mount(mount, v["camera_roll"], v["camera_pitch"]),
-        virtual=VirtualCamera(v["virtual_camera_height"]))
+        extrinsics=camera.extrinsics,
+        virtual=camera.virtual)
 
 
 # Defaults are the paper's scenario; those of the components come from their dataclasses.
-_ROBOT, _PHYSICS, _MOUNT, _LOOK = RobotParams(), PhysicsParams(), CameraMount(), FloorAppearance()
+_ROBOT, _PHYSICS, _LOOK = RobotParams(), PhysicsParams(), FloorAppearance()
 _PATH = PATH_DEFAULTS
-_EXTR = CameraExtrinsics()
 
 
 def _live(name: str, default: Any, description: str, unit: str = "", **kw: Any) -> ParamSpec:
@@ -271,22 +271,8 @@ PARAMETERS: ParameterSet[SimConfig] = ParameterSet((
     _fixed("cy", 239.5, "principal point", "px", low=-1.0e5, high=1.0e5),
     _fixed("distortion", [0.0] * 5, "plumb_bob k1 k2 p1 p2 [k3]; [] = none", length=(0, 4, 5)),
     _fixed("encoding", "mono8", "image encoding", choices=ENCODINGS),
-    _fixed("camera_height", _MOUNT.height, "h of the optical centre above the floor "
-           "(gamma = 1/h)", "m", low=0.01, high=100.0),
-    _fixed("camera_d", _MOUNT.d, "d: distance of the optical centre from the robot's centre",
-           "m", low=0.0, high=100.0),
-    _fixed("camera_phi", _MOUNT.phi, "phi: bearing of the optical centre in the body frame",
-           "rad", low=-10.0, high=10.0),
-    _fixed("camera_beta", _MOUNT.beta, "beta: yaw of the camera frame from the body frame",
-           "rad", low=-10.0, high=10.0),
-    _fixed("camera_pitch", _EXTR.pitch, "pitch of the camera (REP-103, x along the optical "
-           "axis): pi/2 = straight down (the paper), less = tilted forward", "rad",
-           low=-math.pi, high=math.pi),
-    _fixed("camera_roll", _EXTR.roll, "roll of the camera about its optical axis", "rad",
-           low=-math.pi, high=math.pi),
-    _fixed("virtual_camera_height", 1.0, "tilted mounts: ground_truth_features are those of "
-           "a downward camera this high over the robot's centre (gamma = 1/h)", "m",
-           low=0.01, high=100.0),
+    *mount_specs("camera_height", "camera_d", "camera_phi", "camera_beta", "camera_pitch",
+                 "camera_roll", "virtual_camera_height", read_only=True),
     # floor and image quality
     _fixed("tape_width", _LOOK.tape_width, "width of the tape", "m", low=0.001, high=10.0),
     _fixed("tape_color_rgb", [40.0, 40.0, 40.0], "tape colour (R, G, B); mono8 uses its luma",

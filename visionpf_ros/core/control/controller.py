@@ -40,7 +40,7 @@ from .interaction import to_virtual_centred
 from .laws import (Estimates, Gains, Measurement, Reference, adaptive_dynamic_law,
                    adaptive_kinematic_law, dynamic_law, kinematic_law, lyapunov_tracking,
                    yaw_update_rate)
-from ..geometry.mount import rotate_line_about
+from ..geometry.mount import mount_specs, rotate_line_about
 from ..parameters import ParameterSet, ParamSpec
 from .robot import (RobotParams, commands_from_accelerations, commands_from_force_moment,
                     saturate_torques)
@@ -157,12 +157,7 @@ CONTROLLER_PARAMETERS: ParameterSet[ControllerConfig] = ParameterSet((
     ParamSpec("gamma", 1.0, "nominal (initial estimate) gamma = f / h", "1/m", 1e-3, 1e3),
     ParamSpec("half_track", 0.5, "half the wheel track l (known geometry)", "m", 1e-3, 10.0),
     ParamSpec("wheel_radius", 0.25, "wheel radius r (known geometry)", "m", 1e-3, 10.0),
-    ParamSpec("camera_d", 0.0, "distance d of the optical centre from the robot's centre", "m",
-              0.0, 10.0),
-    ParamSpec("camera_phi", 0.0, "bearing phi of the optical centre in the body frame", "rad",
-              -math.pi, math.pi),
-    ParamSpec("camera_beta", 0.0, "yaw beta of the camera frame from the body frame", "rad",
-              -math.pi, math.pi),
+    *mount_specs("camera_d", "camera_phi", "camera_beta", read_only=False),
     ParamSpec("torque_limit", 20.0, "per-wheel torque limit", "N m", 1e-3, 1e4),
     ParamSpec("estimate_min_ratio", 0.05, "projection: lower bound of each estimate, relative "
               "to its nominal value", "", 1e-6, 1.0),

@@ -39,12 +39,13 @@ plane {Im}. Its features do not depend on the real mount.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Sequence
+from dataclasses import dataclass, replace
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from .camera import CameraIntrinsics, CameraMount, GroundLine, features_from_points
+from ..parameters import ParameterSet, ParamSpec
 from ..validation import require_finite, require_positive
 
 # Optical frame axes in the camera body frame (columns: x_opt, y_opt, z_opt).
@@ -292,3 +293,60 @@ def rotate_line_about(rho: float, theta: float, angle: float, pivot_x: float,
     d_rho = ((-math.sin(theta_new) + math.sin(theta)) * pivot_x
              + (math.cos(theta_new) - math.cos(theta)) * pivot_y)
     return rho + d_rho, theta_new
+
+
+@dataclass(frozen=True)
+class MountConfig:
+    """What :data:`MOUNT_PARAMETERS` describe: the mount, its tilt and the virtual camera."""
+
+    mount: CameraMount = CameraMount()
+    extrinsics: CameraExtrinsics = CameraExtrinsics()
+    virtual: VirtualCamera = VirtualCamera()
+
+    @property
+    def features_mount(self) -> CameraMount:
+        """
+        Return the camera whose features the laws see.
+
+        The mount itself for the paper's downward camera, else the virtual downward camera
+        over the robot's centre (docs/camera_mount.md).
+        """
+        return self.mount if self.extrinsics.is_downward else self.virtual.mount
+
+
+def _build_mount(values: Mapping[str, Any]) -> MountConfig:
+    mount = CameraMount(values["camera_height"], values["camera_d"], values["camera_phi"],
+                        values["camera_beta"])
+    return MountConfig(mount,
+                       CameraExtrinsics.from_mount(mount, values["camera_roll"],
+                                                   values["camera_pitch"]),
+                       VirtualCamera(values["virtual_camera_height"]))
+
+
+# The one declaration of the camera mount's parameters. The nodes declare the ones they use
+# (``mount_specs``): the simulator's is the true mount, the detector's the believed one, the
+# controller's and the visualizer's the camera of the features (the virtual camera's for a
+# tilted mount). A parameter file writes them once, in its ``/**:`` section.
+MOUNT_PARAMETERS: ParameterSet[MountConfig] = ParameterSet((
+    ParamSpec("camera_height", 1.0, "h: height of the optical centre above the floor "
+              "(gamma = 1/h for a downward camera)", "m", 0.01, 100.0),
+    ParamSpec("camera_d", 0.0, "d: distance of the optical centre from the robot's centre "
+              "(base_link's origin)", "m", 0.0, 100.0),
+    ParamSpec("camera_phi", 0.0, "phi: bearing of the optical centre in the body frame", "rad",
+              -math.pi, math.pi),
+    ParamSpec("camera_beta", 0.0, "beta: yaw of the camera frame from the body frame", "rad",
+              -math.pi, math.pi),
+    ParamSpec("camera_pitch", DOWNWARD_PITCH, "pitch of the camera (REP-103, x along the "
+              "optical axis): pi/2 = straight down (the paper), less = tilted forward", "rad",
+              -math.pi, math.pi),
+    ParamSpec("camera_roll", 0.0, "roll of the camera about its optical axis", "rad",
+              -math.pi, math.pi),
+    ParamSpec("virtual_camera_height", 1.0, "h_v of the virtual downward camera over the "
+              "robot's centre whose features a tilted mount publishes (gamma = 1/h_v)", "m",
+              0.01, 100.0),
+), _build_mount)
+
+
+def mount_specs(*names: str, read_only: bool) -> tuple[ParamSpec, ...]:
+    """Return the specs of :data:`MOUNT_PARAMETERS` a node declares, live or read-only."""
+    return tuple(replace(MOUNT_PARAMETERS[name], read_only=read_only) for name in names)

@@ -45,7 +45,7 @@ import numpy as np
 from ..geometry.camera import CameraIntrinsics
 from .line_detection import DetectorConfig, LineDetector, LineMeasurement
 from .line_detection.params import LINE_DETECTOR_PARAMETERS, LineDetectorSettings
-from ..geometry.mount import DOWNWARD_PITCH, CameraExtrinsics, GroundProjection, VirtualCamera
+from ..geometry.mount import CameraExtrinsics, GroundProjection, VirtualCamera, mount_specs
 from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
 from ..validation import require_non_negative, require_positive
 
@@ -402,19 +402,8 @@ GROUND_PARAMETERS: ParameterSet[GroundDetectorConfig] = ParameterSet((
               "mount and publish the virtual downward camera's features (any rigid mount; "
               "the mount's height is camera_height, the tape's width tape_width_m); false = "
               "the paper's downward camera", read_only=True),
-    ParamSpec("camera_d", 0.0, "believed mount: distance of the optical centre from "
-              "base_link's origin", "m", 0.0, 100.0, read_only=True),
-    ParamSpec("camera_phi", 0.0, "believed mount: bearing of the optical centre", "rad",
-              -math.pi, math.pi, read_only=True),
-    ParamSpec("camera_beta", _E.yaw, "believed mount: yaw of the camera", "rad", -math.pi,
-              math.pi, read_only=True),
-    ParamSpec("camera_pitch", DOWNWARD_PITCH, "believed mount: pitch (pi/2 = straight down, "
-              "less = tilted forward)", "rad", -math.pi, math.pi, read_only=True),
-    ParamSpec("camera_roll", _E.roll, "believed mount: roll about the optical axis", "rad",
-              -math.pi, math.pi, read_only=True),
-    ParamSpec("virtual_camera_height", _G.virtual_height, "h_v of the virtual downward camera "
-              "over base_link whose features are published (gamma = 1/h_v)", "m", 0.01, 100.0,
-              read_only=True),
+    *mount_specs("camera_d", "camera_phi", "camera_beta", "camera_pitch", "camera_roll",
+                 "virtual_camera_height", read_only=True),
     ParamSpec("max_lookahead", _G.max_lookahead, "search the floor up to this far ahead of "
               "base_link; 0 = all the visible floor", "m", 0.0, 100.0, read_only=True),
     ParamSpec("ground_method", _G.method, "points: fit in the image, map the line; rectify: "

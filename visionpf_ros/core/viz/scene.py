@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
 from ..geometry.camera import CameraMount, GroundLine
+from ..geometry.mount import mount_specs
 from ..parameters import ParameterSet, ParamSpec
 
 Point = tuple[float, float, float]
@@ -224,14 +225,7 @@ def _build(values: Mapping[str, Any]) -> VisualizerConfig:
 
 
 VISUALIZER_PARAMETERS: ParameterSet[VisualizerConfig] = ParameterSet((
-    ParamSpec("camera_height", 1.0, "height h of the optical centre above the floor (gamma = "
-              "1/h): the detected and predicted lines are drawn at rho h", "m", 0.01, 100.0),
-    ParamSpec("camera_d", 0.0, "distance d of the optical centre from the robot's centre", "m",
-              0.0, 100.0),
-    ParamSpec("camera_phi", 0.0, "bearing phi of the optical centre in the body frame", "rad",
-              -math.pi, math.pi),
-    ParamSpec("camera_beta", 0.0, "yaw beta of the camera frame from the body frame", "rad",
-              -math.pi, math.pi),
+    *mount_specs("camera_height", "camera_d", "camera_phi", "camera_beta", read_only=False),
     ParamSpec("footprint_length", 0.8, "length of the drawn robot outline", "m", 0.01, 100.0),
     ParamSpec("footprint_width", 1.0, "width of the drawn robot outline (the paper's track "
               "2 l = 1 m)", "m", 0.01, 100.0),
