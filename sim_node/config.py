@@ -24,7 +24,6 @@ consistency, and :class:`Timing` and :class:`SimConfig` add the cross-field rule
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional
 
@@ -32,8 +31,8 @@ from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, Gro
 from visionpf_ros.core.geometry.mount import (MOUNT_PARAMETERS, CameraExtrinsics,
                                               GroundProjection, VirtualCamera, mount_specs)
 from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec, pick
-from visionpf_ros.core.geometry.path import PATH_DEFAULTS, PATH_TYPES, Path, path_from_parameters
-from visionpf_ros.core.control.robot import RobotParams
+from visionpf_ros.core.geometry.path import Path
+from visionpf_ros.core.scenario import ROBOT_NAMES, SCENARIO_PARAMETERS
 
 from .physics import PhysicsParams
 from .render import ENCODINGS, FloorAppearance
@@ -158,18 +157,19 @@ def _luma(rgb: tuple[float, ...]) -> float:
 def _build(v: Mapping[str, Any]) -> SimConfig:
     tape = tuple(v["tape_color_rgb"])
     floor = tuple(v["floor_color_rgb"])
-    robot = RobotParams(v["mass"], v["inertia"], v["half_track"], v["wheel_radius"])
+    world = SCENARIO_PARAMETERS.builder(pick(v, SCENARIO_PARAMETERS.names))
     camera = MOUNT_PARAMETERS.builder(pick(v, MOUNT_PARAMETERS.names))
     return SimConfig(
         timing=Timing(v["timing_mode"], v["rate_factor"], v["lockstep_wait_for_features"],
                       v["lockstep_timeout"], v["duration"], v["control_period"], v["odom_period"],
                       v["image_period"], v["torque_timeout"]),
-        physics=PhysicsParams(robot, v["torque_limit"], v["lateral_force_limit"], v["physics_dt"]),
-        start=StartState(v["start_x"], v["start_y"], v["start_yaw"], v["start_speed"]),
+        physics=PhysicsParams(world.robot, v["torque_limit"], v["lateral_force_limit"],
+                              v["physics_dt"]),
+        start=StartState(world.start_x, world.start_y, world.start_yaw, world.start_speed),
         odom_wheel_speed_noise=v["odom_wheel_speed_noise"],
         seed=v["seed"],
-        line=GroundLine.from_slope_intercept(v["line_a"], v["line_b"], v["line_direction"]),
-        path=path_from_parameters(v),
+        line=world.line,
+        path=world.path,
         intrinsics=CameraIntrinsics(v["image_width"], v["image_height"], v["fx"], v["fy"],
                                     v["cx"], v["cy"], tuple(v["distortion"])),
         mount=camera.mount,
@@ -185,9 +185,9 @@ def _build(v: Mapping[str, Any]) -> SimConfig:
         virtual=camera.virtual)
 
 
-# Defaults are the paper's scenario; those of the components come from their dataclasses.
-_ROBOT, _PHYSICS, _LOOK = RobotParams(), PhysicsParams(), FloorAppearance()
-_PATH = PATH_DEFAULTS
+# Defaults are the paper's scenario; those of the components come from their dataclasses;
+# the robot, the tape and the start are core.scenario's, the camera mount geometry.mount's.
+_PHYSICS, _LOOK = PhysicsParams(), FloorAppearance()
 
 
 def _live(name: str, default: Any, description: str, unit: str = "", **kw: Any) -> ParamSpec:
@@ -220,12 +220,7 @@ PARAMETERS: ParameterSet[SimConfig] = ParameterSet((
     _fixed("physics_dt", _PHYSICS.physics_dt, "pymunk step (divides control_period)", "s",
            low=1.0e-5, high=0.1),
     # robot
-    _fixed("mass", _ROBOT.mass, "m: mass of the simulated robot", "kg", low=0.01, high=1.0e4),
-    _fixed("inertia", _ROBOT.inertia, "I: yaw inertia of the robot about its centre",
-           "kg m^2", low=1.0e-4, high=1.0e4),
-    _fixed("half_track", _ROBOT.half_track, "l: half the distance between the wheels", "m",
-           low=0.01, high=10.0),
-    _fixed("wheel_radius", _ROBOT.wheel_radius, "r: wheel radius", "m", low=0.005, high=5.0),
+    *SCENARIO_PARAMETERS.select(*ROBOT_NAMES),
     _live("torque_limit", _PHYSICS.torque_limit, "per wheel: applied torques saturate here",
           "N m", low=1.0e-3, high=1.0e4),
     _live("torque_timeout", 0.2, "sim seconds without a valid /wheel_torques before the motors "
@@ -237,31 +232,8 @@ PARAMETERS: ParameterSet[SimConfig] = ParameterSet((
     _fixed("seed", 0, "seed of every random draw (odometry noise, floor texture, "
            "image noise)", low=0, high=2 ** 31 - 1),
     # scenario
-    _fixed("line_a", 1.0, "the line y = a x + b: slope a", low=-1.0e3, high=1.0e3),
-    _fixed("line_b", 0.0, "the line y = a x + b: intercept b", "m", low=-1.0e3, high=1.0e3),
-    _fixed("line_direction", 1, "+1: travel towards increasing x, -1: decreasing x",
-           low=-1, high=1),
-    _fixed("path_type", _PATH["path_type"], "the tape: line (y = a x + b above, the "
-           "paper's), arc (circle or arc below) or waypoints (a polyline with filleted corners, "
-           "docs/curved_paths.md)", choices=PATH_TYPES),
-    _fixed("path_circle_center", _PATH["path_circle_center"], "arc: centre (x, y)", "m",
-           low=-1.0e4, high=1.0e4, length=(2,)),
-    _fixed("path_circle_radius", _PATH["path_circle_radius"], "arc: radius", "m", low=0.01,
-           high=1.0e4),
-    _fixed("path_arc_start", _PATH["path_arc_start"], "arc: angle of its start point around "
-           "the centre", "rad", low=-10.0, high=10.0),
-    _fixed("path_arc_angle", _PATH["path_arc_angle"], "arc: swept angle, negative clockwise; "
-           "+-2 pi is a closed circle", "rad", low=-2.0 * math.pi, high=2.0 * math.pi),
-    _fixed("path_waypoints", _PATH["path_waypoints"], "waypoints: x0, y0, x1, y1, ... "
-           "travelled in this order", "m", low=-1.0e4, high=1.0e4, type="double_array"),
-    _fixed("path_fillet_radius", _PATH["path_fillet_radius"], "waypoints: radius of the arc "
-           "that rounds every corner", "m", low=0.0, high=1.0e4),
-    _fixed("path_closed", _PATH["path_closed"], "waypoints: the path also joins the last point "
-           "to the first"),
-    _fixed("start_x", 0.0, "start position x (world)", "m", low=-1.0e4, high=1.0e4),
-    _fixed("start_y", -2.0, "start position y (world)", "m", low=-1.0e4, high=1.0e4),
-    _fixed("start_yaw", 0.0, "start yaw", "rad", low=-10.0, high=10.0),
-    _fixed("start_speed", 0.0, "start forward speed", "m/s", low=-10.0, high=10.0),
+    *SCENARIO_PARAMETERS.select(*(n for n in SCENARIO_PARAMETERS.names
+                                  if n not in ROBOT_NAMES)),
     # camera
     _fixed("image_width", 640, "image width", "px", low=8, high=8192),
     _fixed("image_height", 480, "image height", "px", low=8, high=8192),

@@ -39,7 +39,7 @@ plane {Im}. Its features do not depend on the real mount.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -349,4 +349,4 @@ MOUNT_PARAMETERS: ParameterSet[MountConfig] = ParameterSet((
 
 def mount_specs(*names: str, read_only: bool) -> tuple[ParamSpec, ...]:
     """Return the specs of :data:`MOUNT_PARAMETERS` a node declares, live or read-only."""
-    return tuple(replace(MOUNT_PARAMETERS[name], read_only=read_only) for name in names)
+    return MOUNT_PARAMETERS.select(*names, read_only=read_only)
