@@ -135,7 +135,9 @@ def to_gray(frame: Frame, channel: str = "gray") -> np.ndarray:
 # ---------------------------------------------------------------------------- methods
 def load_yaml_section(path: Path) -> dict:
     with open(path) as f:
-        return yaml.safe_load(f)["line_detector"]["ros__parameters"]
+        document = yaml.safe_load(f)
+    own = document.get("/**/line_detector") or document["line_detector"]
+    return {**document.get("/**", {}).get("ros__parameters", {}), **own["ros__parameters"]}
 
 
 def _config_from_yaml(module, values: dict, **overrides):

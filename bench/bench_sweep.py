@@ -45,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import yaml  # noqa: E402
 
+from visionpf_ros.bringup import params as paramfile  # noqa: E402
 from visionpf_ros.sweep import cli  # noqa: E402
 from visionpf_ros.sweep.engine import EngineOptions, dask_client, run_jobs  # noqa: E402
 from visionpf_ros.sweep.spec import load_spec  # noqa: E402
@@ -71,8 +72,7 @@ def null_run(job):
 def warm_job(job, duration: float = 1.0):
     """Return a short run of ``job``'s first law (a worker's first-use costs, unmeasured)."""
     law, tree = next(iter(job.trees.items()))
-    tree = {node: dict(values) for node, values in tree.items()}
-    tree["sim_node"]["duration"] = duration
+    tree = paramfile.merge_trees(tree, {"sim_node": {"duration": duration}})
     return dataclasses.replace(job, trees={law: tree})
 
 

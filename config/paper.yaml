@@ -3,8 +3,23 @@
 # start (0, -2) m, yaw 0, at rest; v_d = 0.5 m/s; theta_a = pi/4; k_delta = 1;
 # camera 1 m above the floor (gamma = 1) with a 126.9 deg x 112.6 deg field of view
 # (640 x 480, fx = fy = 160 px), so every line closer than 1.5 m is in view.
-# Each section is owned by its node; edit only your node's section.
-sim_node:
+# The /** section is read by every node: the camera mount, written once (the simulator's
+# camera, the detector's believed mount, the camera of the controller's and the
+# visualizer's features). Then each node's own section, owned by that node; written
+# /**/<node> so that it applies under any namespace (-r __ns:=/robot1), and after /**,
+# so that what it repeats overrides the /** value.
+/**:
+  ros__parameters:
+    # the camera mount (docs/camera_mount.md)
+    camera_height: 1.0
+    camera_d: 0.0
+    camera_phi: 0.0
+    camera_beta: 0.0
+    camera_pitch: 1.5707963267948966  # pi/2: straight down (docs/camera_mount.md)
+    camera_roll: 0.0
+    virtual_camera_height: 1.0   # ground truth of tilted mounts only
+
+/**/sim_node:
   ros__parameters:
     use_sim_time: false          # the sim owns /clock
     # timing (docs/simulator.md)
@@ -52,13 +67,6 @@ sim_node:
     cy: 239.5
     distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
     encoding: mono8
-    camera_height: 1.0
-    camera_d: 0.0
-    camera_phi: 0.0
-    camera_beta: 0.0
-    camera_pitch: 1.5707963267948966  # pi/2: straight down (docs/camera_mount.md)
-    camera_roll: 0.0
-    virtual_camera_height: 1.0   # ground truth of tilted mounts only
     # floor: dark 5 cm tape on a lighter textured floor, moderate noise
     tape_width: 0.05
     tape_color_rgb: [40.0, 40.0, 40.0]
@@ -71,14 +79,13 @@ sim_node:
     blur_sigma: 0.0
     brightness_gradient: 0.0
 
-line_detector:
+/**/line_detector:
   ros__parameters:
     use_sim_time: true
     # Tape: 0.05 m wide (any polarity or colour, decided per frame), camera 1 m above the
     # floor: with CameraInfo's f = 160 px that is 8 px (tape_width_px > 0 would override it).
     polarity: auto
     tape_width_m: 0.05
-    camera_height: 1.0
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
     # Processing: auto = pyrDown levels keeping the tape >= 4 px wide (here: half resolution),
@@ -108,7 +115,7 @@ line_detector:
     image_qos_reliability: reliable
     image_qos_depth: 5
 
-controller:
+/**/controller:
   ros__parameters:
     use_sim_time: true
     mode: adaptive               # kinematic | kinematic_adaptive | dynamic | adaptive (eq. 14)
@@ -133,9 +140,6 @@ controller:
     gamma: 0.5
     half_track: 0.5              # l [m]
     wheel_radius: 0.25           # r [m]
-    camera_d: 0.0                # camera at the robot's centre, aligned with the body
-    camera_phi: 0.0
-    camera_beta: 0.0
     torque_limit: 20.0           # per wheel [N m]
     estimate_min_ratio: 0.05     # projection bounds relative to the nominal values
     estimate_max_ratio: 20.0
@@ -162,7 +166,7 @@ controller:
     odometry_frame: odom
     base_frame: base_link
 
-recorder:
+/**/recorder:
   ros__parameters:
     use_sim_time: true           # log_time = sim time (the /clock of sim_node)
     bag_dir: ""                  # '' = bags/visionpf_<date>_<time> under the working directory
@@ -180,14 +184,9 @@ recorder:
     seed: -1                     # -1 = unknown
     fsync: false                 # fsync every chunk (power-loss safety, slower)
 
-visualizer:
+/**/visualizer:
   ros__parameters:
     use_sim_time: true           # markers stamped and paced in sim time
-    # the camera of sim_node (the detected and predicted lines are drawn at rho h)
-    camera_height: 1.0
-    camera_d: 0.0
-    camera_phi: 0.0
-    camera_beta: 0.0
     footprint_length: 0.8        # [m] drawn outline; width 2 l = 1 m
     footprint_width: 1.0
     publish_period: 0.1          # [s] of sim time

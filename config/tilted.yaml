@@ -8,8 +8,23 @@
 # controller is the paper's with camera_d = camera_beta = 0 and k_delta = 3 (per metre:
 # k_delta gamma = 3 1/m). The robot is the paper's (m 10 kg, I 1 kg m^2); the controller's
 # nominal model is 50 % off as in config/paper.yaml (experiment cases work unchanged).
-# Each section is owned by its node; edit only your node's section.
-sim_node:
+# The /** section is read by every node: the camera mount, written once (the simulator's
+# camera, the detector's believed mount, the camera of the controller's and the
+# visualizer's features). Then each node's own section, owned by that node; written
+# /**/<node> so that it applies under any namespace (-r __ns:=/robot1), and after /**,
+# so that what it repeats overrides the /** value.
+/**:
+  ros__parameters:
+    # the camera mount (docs/camera_mount.md)
+    camera_height: 0.15
+    camera_d: 0.1
+    camera_phi: 0.0
+    camera_beta: 0.0
+    camera_pitch: 0.6981317007977318  # 40 deg down
+    camera_roll: 0.0
+    virtual_camera_height: 1.0   # ground truth: the virtual downward camera, gamma = 1
+
+/**/sim_node:
   ros__parameters:
     use_sim_time: false          # the sim owns /clock
     # timing (docs/simulator.md)
@@ -49,13 +64,6 @@ sim_node:
     cy: 239.5
     distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
     encoding: mono8
-    camera_height: 0.15
-    camera_d: 0.1
-    camera_phi: 0.0
-    camera_beta: 0.0
-    camera_pitch: 0.6981317007977318  # 40 deg down
-    camera_roll: 0.0
-    virtual_camera_height: 1.0   # ground truth: the virtual downward camera, gamma = 1
     # floor: dark 5 cm tape on a lighter textured floor, moderate noise
     tape_width: 0.05
     tape_color_rgb: [40.0, 40.0, 40.0]
@@ -68,20 +76,13 @@ sim_node:
     blur_sigma: 0.0
     brightness_gradient: 0.0
 
-line_detector:
+/**/line_detector:
   ros__parameters:
     use_sim_time: true
-    # The believed mount (here the true one) and the virtual camera (docs/camera_mount.md):
-    # the tape is mapped to the floor and reported as seen by a downward camera 1 m over
-    # base_link. camera_height and tape_width_m are the believed mount's height and the tape.
+    # The believed mount (the /** section's: here the true one) and the virtual camera
+    # (docs/camera_mount.md): the tape is mapped to the floor and reported as seen by a
+    # downward camera virtual_camera_height (1 m) over base_link.
     ground_projection: true
-    camera_height: 0.15
-    camera_d: 0.1
-    camera_phi: 0.0
-    camera_beta: 0.0
-    camera_pitch: 0.6981317007977318
-    camera_roll: 0.0
-    virtual_camera_height: 1.0
     max_lookahead: 0.5           # [m] ahead of base_link (the floor is in view to 0.63 m)
     ground_method: rectify       # bird's-eye image (bench/bench_mount.py)
     ground_resolution: 0.0025    # [m] per bird's-eye pixel: the 0.05 m tape is 20 px wide
@@ -120,7 +121,7 @@ line_detector:
     image_qos_reliability: reliable
     image_qos_depth: 5
 
-controller:
+/**/controller:
   ros__parameters:
     use_sim_time: true
     mode: adaptive               # kinematic | kinematic_adaptive | dynamic | adaptive (eq. 14)
@@ -145,7 +146,8 @@ controller:
     gamma: 0.5
     half_track: 0.5              # l [m]
     wheel_radius: 0.25           # r [m]
-    camera_d: 0.0                # camera at the robot's centre, aligned with the body
+    # the features are the virtual camera's: at the robot's centre, aligned with the body
+    camera_d: 0.0
     camera_phi: 0.0
     camera_beta: 0.0
     torque_limit: 20.0           # per wheel [N m]
@@ -172,7 +174,7 @@ controller:
     odometry_frame: odom
     base_frame: base_link
 
-recorder:
+/**/recorder:
   ros__parameters:
     use_sim_time: true           # log_time = sim time (the /clock of sim_node)
     bag_dir: ""                  # '' = bags/visionpf_<date>_<time> under the working directory
@@ -189,3 +191,9 @@ recorder:
     run_metadata_yaml: ""        # parameter YAML text or file stored in the bag's metadata
     seed: -1                     # -1 = unknown
     fsync: false                 # fsync every chunk (power-loss safety, slower)
+
+/**/visualizer:
+  ros__parameters:
+    # the features' camera: the virtual downward camera (the lines are drawn at rho h_v)
+    camera_height: 1.0
+    camera_d: 0.0

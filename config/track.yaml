@@ -6,8 +6,20 @@
 # controller uses it (feature_input: curve) as a feed-forward.
 #   ./run.sh experiment --params-file config/track.yaml     (cases: config/track_cases.yaml)
 #   ros2 run visionpf_ros sim_node --ros-args --params-file config/track.yaml   (and the others)
-# Each section is owned by its node; edit only your node's section.
-sim_node:
+# The /** section is read by every node: the camera mount, written once (the simulator's
+# camera, the detector's believed mount, the camera of the controller's and the
+# visualizer's features). Then each node's own section, owned by that node; written
+# /**/<node> so that it applies under any namespace (-r __ns:=/robot1), and after /**,
+# so that what it repeats overrides the /** value.
+/**:
+  ros__parameters:
+    # the camera mount (docs/camera_mount.md)
+    camera_height: 1.0
+    camera_d: 0.0
+    camera_phi: 0.0
+    camera_beta: 0.0
+
+/**/sim_node:
   ros__parameters:
     use_sim_time: false          # the sim owns /clock
     # timing (docs/simulator.md)
@@ -55,10 +67,6 @@ sim_node:
     cy: 239.5
     distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
     encoding: mono8
-    camera_height: 1.0
-    camera_d: 0.0
-    camera_phi: 0.0
-    camera_beta: 0.0
     # floor: dark 5 cm tape on a lighter textured floor, moderate noise
     tape_width: 0.05
     tape_color_rgb: [40.0, 40.0, 40.0]
@@ -70,14 +78,13 @@ sim_node:
     blur_sigma: 0.0
     brightness_gradient: 0.0
 
-line_detector:
+/**/line_detector:
   ros__parameters:
     use_sim_time: true
     # Tape: 0.05 m wide (any polarity or colour, decided per frame), camera 1 m above the
     # floor: with CameraInfo's f = 160 px that is 8 px (tape_width_px > 0 would override it).
     polarity: auto
     tape_width_m: 0.05
-    camera_height: 1.0
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
     # Processing: auto = pyrDown levels keeping the tape >= 4 px wide (here: half resolution),
@@ -113,7 +120,7 @@ line_detector:
     curvature_end_margin: 0.06
     curvature_min_pixels: 60
 
-controller:
+/**/controller:
   ros__parameters:
     use_sim_time: true
     mode: adaptive               # kinematic | kinematic_adaptive | dynamic | adaptive (eq. 14)
@@ -138,9 +145,6 @@ controller:
     gamma: 0.5
     half_track: 0.5              # l [m]
     wheel_radius: 0.25           # r [m]
-    camera_d: 0.0                # camera at the robot's centre, aligned with the body
-    camera_phi: 0.0
-    camera_beta: 0.0
     torque_limit: 20.0           # per wheel [N m]
     estimate_min_ratio: 0.05     # projection bounds relative to the nominal values
     estimate_max_ratio: 20.0
@@ -161,7 +165,7 @@ controller:
     odometry_frame: odom
     base_frame: base_link
 
-recorder:
+/**/recorder:
   ros__parameters:
     use_sim_time: true           # log_time = sim time (the /clock of sim_node)
     bag_dir: ""                  # '' = bags/visionpf_<date>_<time> under the working directory

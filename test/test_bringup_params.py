@@ -28,6 +28,7 @@ import yaml
 
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.system import ALL_NODES, config_file, default_params_file, parse_set
+from visionpf_ros.core.parameters import section_applies
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -57,14 +58,16 @@ def write(tmp_path: Path, text: str, name: str = "p.yaml") -> Path:
     return path
 
 
-def rcl_values(context, name: str, files: list[Path], names: list[str]) -> dict[str, Any]:
+def rcl_values(context, name: str, files: list[Path], names: list[str],
+               namespace: str = "/") -> dict[str, Any]:
     """Return what rcl gives node ``name`` from ``files`` (``--params-file``, in order)."""
     from rclpy.node import Node
 
-    node = Node(name, context=context, cli_args=paramfile.ros_arguments(files),
+    node = Node(name, context=context,
+                cli_args=paramfile.ros_arguments(files) + ["-r", f"__ns:={namespace}"],
                 automatically_declare_parameters_from_overrides=True)
     try:
-        return {n: node.get_parameter(n).value for n in names}
+        return {n: node.get_parameter(n).value for n in names if node.has_parameter(n)}
     finally:
         node.destroy_node()
 
@@ -113,17 +116,50 @@ def test_overlay_file_overrides_the_base_in_rcl(tmp_path: Path, ros_context) -> 
             pass  # rcl rejects mixed lists; the overlay says so first
 
 
-@pytest.mark.parametrize("name", ["paper.yaml"])
-def test_reader_agrees_with_rcl_on_the_shipped_file(name: str, ros_context) -> None:
+@pytest.mark.parametrize("name", ["paper.yaml", "track.yaml", "tilted.yaml"])
+@pytest.mark.parametrize("namespace", ["/", "/robot1", "/fleet/robot2"])
+def test_reader_agrees_with_rcl_on_the_shipped_file(name: str, namespace: str,
+                                                    ros_context) -> None:
     path = config_file(name)
     tree = paramfile.load_parameter_file(path)
     for node in ALL_NODES:
-        assert node in tree, f"config/{name} lacks a {node} section"
-        ours = paramfile.node_parameters(tree, node)
-        theirs = rcl_values(ros_context, node, [path], list(ours))
+        ours = paramfile.node_parameters(tree, node, namespace)
+        if node != "visualizer":  # not every scenario configures the view
+            assert "use_sim_time" in ours, f"config/{name}: no {node} section under {namespace}"
+        assert ours == paramfile.node_parameters(tree, node)  # the same under any namespace
+        theirs = rcl_values(ros_context, node, [path], list(ours), namespace)
         assert ours == theirs, node
         # the same types too (1 == 1.0 in Python, but not for a parameter)
         assert {n: type(v) for n, v in ours.items()} == {n: type(v) for n, v in theirs.items()}
+
+
+SECTIONS = ("controller", "/controller", "/**/controller", "/*/controller", "/**",
+            "/robot1/controller", "/**/robot1/controller", "/*", "/**/other")
+
+
+@pytest.mark.parametrize("namespace", ["/", "/robot1", "/fleet/robot1"])
+def test_which_section_applies_follows_rcl(namespace: str, tmp_path: Path, ros_context) -> None:
+    fqn = f"{namespace.rstrip('/')}/controller"
+    for i, section in enumerate(SECTIONS):
+        path = write(tmp_path, f"{section}:\n  ros__parameters:\n    x: {i}\n", f"s{i}.yaml")
+        got = rcl_values(ros_context, "controller", [path], ["x"], namespace)
+        assert ("x" in got) == section_applies(section, fqn), (section, fqn)
+        assert paramfile.node_parameters(paramfile.load_parameter_file(path), "controller",
+                                         namespace) == got
+
+
+def test_a_later_section_overrides_the_wildcard_as_in_rcl(tmp_path: Path, ros_context) -> None:
+    text = ("/**:\n  ros__parameters:\n    x: 1\n    y: 1\n"
+            "/**/controller:\n  ros__parameters:\n    x: 2\n")
+    path = write(tmp_path, text)
+    tree = paramfile.load_parameter_file(path)
+    for namespace in ("/", "/robot1"):
+        got = rcl_values(ros_context, "controller", [path], ["x", "y"], namespace)
+        assert got == {"x": 2, "y": 1} == paramfile.node_parameters(tree, "controller", namespace)
+    # an override goes into the node's own section, which then still applies anywhere
+    merged = paramfile.merge_trees(tree, {"controller": {"y": 3}, "recorder": {"z": 4}})
+    assert list(merged) == ["/**", "/**/controller", "/**/recorder"]
+    assert paramfile.node_parameters(merged, "controller", "/robot1") == {"x": 2, "y": 3}
 
 
 @pytest.mark.parametrize("text, message", [

@@ -175,10 +175,10 @@ def test_three_processes_converge_over_dds(ros_context, tmp_path) -> None:
     # active tick; the sim runs long enough for that.
     startup_slack = 15.0
     tree = yaml.safe_load(PAPER_YAML.read_text())
-    tree["sim_node"]["ros__parameters"].update(timing_mode="lockstep",
-                                               duration=DURATION + startup_slack,
-                                               lockstep_timeout=2.0)
-    tree["controller"]["ros__parameters"]["mode"] = "adaptive"
+    tree["/**/sim_node"]["ros__parameters"].update(timing_mode="lockstep",
+                                                   duration=DURATION + startup_slack,
+                                                   lockstep_timeout=2.0)
+    tree["/**/controller"]["ros__parameters"]["mode"] = "adaptive"
     params = tmp_path / "closed_loop.yaml"
     params.write_text(yaml.safe_dump(tree))
     executor = make_executor(ros_context)

@@ -53,7 +53,7 @@ def check_section(values: Mapping[str, Any], where: str) -> None:
 
 
 def paper_section() -> dict[str, Any]:
-    return node_parameters(load_parameter_file(PAPER_YAML), "controller")
+    return node_parameters(load_parameter_file(PAPER_YAML), "controller", declared=PARAMETERS)
 
 
 def test_doc_table_is_the_generated_one() -> None:

@@ -104,3 +104,56 @@ def test_markdown_table_lists_every_spec_with_unit_range_and_read_only() -> None
     assert "| `gain` | double | `2` | 1/s | [0.1, 10] | a gain |" in table
     assert any(r.startswith("| `mode` |") and "slow \\| fast" in r for r in table)
     assert any(r.startswith("| `period` |") and r.endswith("(read-only) |") for r in table)
+
+
+# ---- one home per parameter: the config dataclasses take defaults and ranges from the specs
+def test_the_supervisors_settings_are_the_specs() -> None:
+    from visionpf_ros.core.control.supervisor import SUPERVISOR_PARAMETERS, SupervisorSettings
+
+    assert SUPERVISOR_PARAMETERS.build() == SupervisorSettings()
+    assert {n: getattr(SupervisorSettings(), n) for n in SUPERVISOR_PARAMETERS.names} == \
+        SUPERVISOR_PARAMETERS.defaults()
+    # built without the set, the same ranges apply (the spec's, not a second copy)
+    with pytest.raises(ParameterError, match=r"stop_decel: must be in \[0.05, 20.0\]"):
+        SupervisorSettings(stop_decel=25.0)
+    with pytest.raises(ParameterError, match="clock_timeout: must be in"):
+        SupervisorSettings(clock_timeout=0.01)
+
+
+def test_the_detectors_config_is_the_specs_and_keeps_its_automatic_zero() -> None:
+    from visionpf_ros.core.vision.line_detection import DetectorConfig
+    from visionpf_ros.core.vision.line_detection.config import DETECTOR_PARAMETERS
+    from visionpf_ros.core.vision.line_detection.params import LINE_DETECTOR_PARAMETERS
+
+    assert DETECTOR_PARAMETERS.build() == DetectorConfig()
+    assert LINE_DETECTOR_PARAMETERS.build().detector == DetectorConfig()
+    for config in (DetectorConfig, lambda **kw: LINE_DETECTOR_PARAMETERS.build(kw)):
+        # 0 = automatic, else at least 1 px (the rule in effect for the node and the API)
+        assert config(tape_width_px=0.0) and config(tape_width_px=1.0)
+        with pytest.raises(ValueError, match="tape_width_px must be 0"):
+            config(tape_width_px=0.5)
+        with pytest.raises(ValueError, match=r"tape_width_px: must be in \[0.0, 200.0\]"):
+            config(tape_width_px=250.0)
+        with pytest.raises(ValueError, match="min_length_px must be 0"):
+            config(min_length_px=1.0)
+    with pytest.raises(ParameterError, match="downsample: must be in"):
+        DetectorConfig(downsample=4)
+    with pytest.raises(ParameterError, match="roi_y: must be in"):
+        DetectorConfig(roi=(0, -1, 0, 0))
+
+
+def test_select_shares_a_spec_with_its_own_read_only() -> None:
+    live = SPECS.select("gain", read_only=False)[0]
+    fixed = SPECS.select("gain", read_only=True)[0]
+    assert live == SPECS["gain"] and fixed.read_only
+    assert (fixed.default, fixed.low, fixed.high, fixed.description) == \
+        (live.default, live.low, live.high, live.description)
+
+
+def test_section_names_follow_rcls_file_layout() -> None:
+    from visionpf_ros.core.parameters import section_names
+
+    document = {"/**": {"ros__parameters": {}}, "robot1": {"controller": {"ros__parameters": {}}},
+                "controller": {"ros__parameters": {"a": 1}}}
+    assert section_names(document) == ["/**", "/robot1/controller", "/controller"]
+    assert section_names(None) == [] and section_names([1]) == []

@@ -35,10 +35,11 @@ def test_track_yaml_sections_are_valid_for_every_node():
     from visionpf_ros.recording.config import RECORDER_PARAMETERS as RECORDER
 
     tree = load_parameter_file(TRACK_YAML)
-    assert set(tree) == {"sim_node", "line_detector", "controller", "recorder"}
+    assert set(tree) == {"/**", "/**/sim_node", "/**/line_detector", "/**/controller",
+                         "/**/recorder"}
     for node, specs in (("sim_node", SIM), ("line_detector", DETECTOR),
                         ("controller", CONTROLLER), ("recorder", RECORDER)):
-        section = dict(node_parameters(tree, node))
+        section = dict(node_parameters(tree, node, declared=specs))
         section.pop("use_sim_time")
         specs.validate(section)  # raises naming the field
     sim = node_parameters(tree, "sim_node")

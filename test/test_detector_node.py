@@ -382,7 +382,8 @@ def test_docs_table_is_generated_from_the_specs() -> None:
 
 
 def test_paper_yaml_section_is_known_valid_and_typed_as_declared() -> None:
-    section = node_parameters(load_parameter_file(PAPER_YAML), "line_detector")
+    section = node_parameters(load_parameter_file(PAPER_YAML), "line_detector",
+                              declared=LINE_DETECTOR_PARAMETERS)
     assert section.pop("use_sim_time") is True  # rclpy's own parameter
     values, settings = LINE_DETECTOR_PARAMETERS.validate(section)
     assert settings == LINE_DETECTOR_PARAMETERS.build()  # the paper's set-up is the default one

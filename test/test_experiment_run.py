@@ -131,10 +131,10 @@ def test_run_metadata_in_the_bags(run: tuple[Path, str, str]) -> None:
         runmeta = meta["visionpf_ros.run"]
         assert runmeta["seed"] == "3"
         params = yaml.safe_load(runmeta["parameters_yaml"])
-        assert params["controller"]["ros__parameters"]["mode"] == spec.controller["mode"]
-        assert params["controller"]["ros__parameters"]["mass"] == spec.controller["mass"]
-        assert params["sim_node"]["ros__parameters"]["timing_mode"] == "lockstep"
-        assert params["sim_node"]["ros__parameters"]["seed"] == 3
+        assert params["/**/controller"]["ros__parameters"]["mode"] == spec.controller["mode"]
+        assert params["/**/controller"]["ros__parameters"]["mass"] == spec.controller["mass"]
+        assert params["/**/sim_node"]["ros__parameters"]["timing_mode"] == "lockstep"
+        assert params["/**/sim_node"]["ros__parameters"]["seed"] == 3
         assert meta["visionpf_ros.experiment"]["case"] == case
         assert float(meta["visionpf_ros.experiment"]["true_q4"]) == pytest.approx(2.5)
 
@@ -172,10 +172,11 @@ def test_cases_file(tmp_path: Path) -> None:
     (case,) = experiment.load_cases(good).values()
     tree = experiment.case_tree({"controller": {"v_d": 0.5, "mode": "adaptive"}}, case,
                                 tmp_path / "bag", 2.0, 4, None)
-    assert tree["controller"] == {"v_d": 0.2, "mode": "adaptive"}
-    assert tree["sim_node"] == {"noise_sigma": 0.0, "timing_mode": "lockstep", "duration": 2.0,
-                                "seed": 4}
-    assert tree["recorder"]["bag_dir"] == str(tmp_path / "bag")
+    assert tree["controller"] == {"v_d": 0.2, "mode": "adaptive"}  # the base's section
+    # a node the base has no section for gets one that applies under any namespace
+    assert tree["/**/sim_node"] == {"noise_sigma": 0.0, "timing_mode": "lockstep",
+                                    "duration": 2.0, "seed": 4}
+    assert tree["/**/recorder"]["bag_dir"] == str(tmp_path / "bag")
     for text, reason in (
             ("cases: {}\n", "expected a non-empty 'cases:' mapping"),
             ("cases:\n  a:\n    overrides: {controller: 3}\n", "overrides must map node names"),

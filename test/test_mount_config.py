@@ -23,7 +23,7 @@ import pytest
 from sim_node.config import PARAMETERS as SIM_PARAMETERS
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.core.vision.ground_detection import NODE_PARAMETERS as DETECTOR_PARAMETERS
-from visionpf_ros.core.geometry.mount import GroundProjection
+from visionpf_ros.core.geometry.mount import MOUNT_PARAMETERS, GroundProjection
 from visionpf_ros.core.control.supervisor import PARAMETERS as CONTROLLER_PARAMETERS
 from visionpf_ros.experiment.run import load_cases, true_estimates
 from visionpf_ros.recording.config import RECORDER_PARAMETERS
@@ -34,16 +34,23 @@ SPECS = {"sim_node": SIM_PARAMETERS, "line_detector": DETECTOR_PARAMETERS,
 
 
 def sections(path: Path) -> dict[str, dict]:
+    """Return what each node reads from ``path`` (the /** section and its own) that it declares."""
     tree = paramfile.load_parameter_file(path)
-    return {node: {k: v for k, v in tree[node].items() if k != "use_sim_time"}
-            for node in SPECS}
+    return {node: {k: v for k, v in paramfile.node_parameters(tree, node).items()
+                   if k in SPECS[node]} for node in SPECS}
 
 
 def test_tilted_yaml_has_the_four_sections_and_every_key_is_a_valid_spec() -> None:
+    tree = paramfile.load_parameter_file(CONFIG / "tilted.yaml")
     for node, section in sections(CONFIG / "tilted.yaml").items():
-        unknown = set(section) - set(SPECS[node].names)
+        own = set(tree[f"/**/{node}"]) - {"use_sim_time"}
+        unknown = own - set(SPECS[node].names)
         assert not unknown, f"config/tilted.yaml {node}: unknown parameters {sorted(unknown)}"
         SPECS[node].validate(section)
+    # the mount is written once, for every node, and each of its keys is one node's
+    assert set(tree["/**"]) == set(MOUNT_PARAMETERS.names)
+    assert not set(tree["/**/sim_node"]) & set(MOUNT_PARAMETERS.names)
+    assert not set(tree["/**/line_detector"]) & set(MOUNT_PARAMETERS.names)
 
 
 def test_tilted_yaml_is_the_issues_scenario() -> None:
@@ -72,3 +79,34 @@ def test_misalignment_cases_are_valid_overrides() -> None:
     for case in cases.values():
         for node, values in case.overrides.items():
             SPECS[node].validate({**base[node], **values})
+
+
+def test_the_mount_is_declared_once_and_every_node_shares_its_specs() -> None:
+    from visionpf_ros.core.viz.scene import VISUALIZER_PARAMETERS
+
+    users = {"sim_node": SIM_PARAMETERS, "line_detector": DETECTOR_PARAMETERS,
+             "controller": CONTROLLER_PARAMETERS, "visualizer": VISUALIZER_PARAMETERS}
+    for node, specs in users.items():
+        for spec in specs:
+            if spec.name in MOUNT_PARAMETERS:
+                mount = MOUNT_PARAMETERS[spec.name]
+                assert (spec.default, spec.low, spec.high, spec.description) == (
+                    mount.default, mount.low, mount.high, mount.description), (node, spec.name)
+    assert set(MOUNT_PARAMETERS.names) <= set(SIM_PARAMETERS.names)
+    assert set(MOUNT_PARAMETERS.names) <= set(DETECTOR_PARAMETERS.names)
+    doc = (CONFIG.parent / "docs" / "camera_mount.md").read_text(encoding="utf-8")
+    assert MOUNT_PARAMETERS.markdown_table() in doc, \
+        "docs/camera_mount.md: paste MOUNT_PARAMETERS.markdown_table()"
+
+
+@pytest.mark.parametrize("name", ["paper.yaml", "track.yaml", "tilted.yaml"])
+def test_every_shipped_file_writes_the_mount_once_for_every_node(name: str) -> None:
+    tree = paramfile.load_parameter_file(CONFIG / name)
+    assert list(tree)[0] == "/**" and set(tree["/**"]) <= set(MOUNT_PARAMETERS.names)
+    for key in list(tree)[1:]:
+        assert key.startswith("/**/"), f"config/{name}: {key} does not apply under a namespace"
+    sim = sections(CONFIG / name)["sim_node"]
+    detector = sections(CONFIG / name)["line_detector"]
+    # the detector believes the true mount in every shipped file
+    assert {k: detector[k] for k in MOUNT_PARAMETERS.names if k in detector} == \
+        {k: sim[k] for k in MOUNT_PARAMETERS.names if k in detector}

@@ -15,15 +15,18 @@
 """The declarative parameter layer, ROS half: descriptors, start-up values, ros2 param set."""
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import pytest
+import rclpy
 from rcl_interfaces.msg import ParameterType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from visionpf_ros.core.parameters import ParameterSet, ParamSpec
-from visionpf_ros.nodes.parameters import NodeParameters, descriptor
+from visionpf_ros.nodes.parameters import (NodeParameters, descriptor, missing_section_warning,
+                                           parameter_files)
 
 SPECS = ParameterSet(
     (ParamSpec("gain", 2.0, "a gain", unit="1/s", low=0.1, high=10.0),
@@ -90,3 +93,65 @@ def test_param_set_is_rejected_with_the_reason_or_applied(ros_context: Any) -> N
         assert not result.successful and "read-only" in result.reason
     finally:
         node.destroy_node()
+
+
+def _section_file(tmp_path: Path, section: str, name: str) -> Path:
+    path = tmp_path / name
+    path.write_text(f"/**:\n  ros__parameters:\n    gain: 3.0\n"
+                    f"{section}:\n  ros__parameters:\n    mode: fast\n")
+    return path
+
+
+@pytest.mark.parametrize("section, namespace, warned", [
+    ("params_test", "/", False),
+    ("params_test", "/robot1", True),        # issue 31: silently the defaults before
+    ("/**/params_test", "/robot1", False),
+    ("/*/params_test", "/robot1", False),
+    ("/**/other", "/", True),                 # /** alone is no section for this node
+])
+def test_a_node_warns_once_when_no_section_of_its_files_is_for_it(
+        section: str, namespace: str, warned: bool, tmp_path: Path, capfd: Any) -> None:
+    own = _section_file(tmp_path, section, "own.yaml")
+    context = rclpy.Context()
+    # the file on the command line (the context's arguments), as ros2 run gives it
+    rclpy.init(args=["test", "--ros-args", "--params-file", str(own)], context=context)
+    try:
+        node = Node("params_test", context=context, namespace=namespace)
+        assert parameter_files(node) == [str(own)]
+        capfd.readouterr()
+        try:
+            params = NodeParameters(node, SPECS)
+            assert params["gain"] == 3.0  # the /** section applies anyhow
+            assert (params["mode"] == "fast") != warned
+        finally:
+            node.destroy_node()
+        lines = [line for line in capfd.readouterr().err.splitlines() if "no section" in line]
+        assert len(lines) == (1 if warned else 0), lines
+        if warned:
+            assert f"{namespace.rstrip('/')}/params_test" in lines[0] and str(own) in lines[0]
+            assert "/**/params_test:" in lines[0]
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_parameter_files_are_the_command_lines_then_the_nodes_own(tmp_path: Path) -> None:
+    first = _section_file(tmp_path, "/**/a", "first.yaml")
+    second = _section_file(tmp_path, "/**/b", "second.yaml")
+    context = rclpy.Context()
+    rclpy.init(args=["test", "--ros-args", "--params-file", str(first)], context=context)
+    try:
+        node = Node("b", context=context, cli_args=["--ros-args", "--params-file", str(second)])
+        try:
+            assert parameter_files(node) == [str(first), str(second)]
+            assert missing_section_warning(node.get_fully_qualified_name(),
+                                           parameter_files(node)) is None
+        finally:
+            node.destroy_node()
+        node = Node("c", context=context, use_global_arguments=False)
+        try:
+            assert parameter_files(node) == []
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    assert missing_section_warning("/c", []) is None  # no file given: defaults on purpose

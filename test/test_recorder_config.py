@@ -120,7 +120,8 @@ def test_docs_table_is_generated_from_the_specs() -> None:
 
 
 def test_paper_yaml_section_is_known_valid_and_typed_as_declared() -> None:
-    section = node_parameters(load_parameter_file(REPO / "config" / "paper.yaml"), "recorder")
+    section = node_parameters(load_parameter_file(REPO / "config" / "paper.yaml"), "recorder",
+                              declared=RECORDER_PARAMETERS)
     assert section.pop("use_sim_time") is True  # rclpy's own parameter
     RECORDER_PARAMETERS.validate(section)
     for name, value in section.items():

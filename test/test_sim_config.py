@@ -49,7 +49,8 @@ def test_the_docs_table_is_generated_from_the_specs() -> None:
 
 
 def test_paper_yaml_section_is_valid_and_repeats_the_defaults() -> None:
-    section = paramfile.load_parameter_file(REPO / "config" / "paper.yaml")["sim_node"]
+    section = paramfile.node_parameters(
+        paramfile.load_parameter_file(REPO / "config" / "paper.yaml"), "sim_node")
     assert section.pop("use_sim_time") is False
     unknown = set(section) - set(PARAMETERS.names)
     assert not unknown, f"config/paper.yaml sim_node: unknown parameters {sorted(unknown)}"

@@ -27,7 +27,7 @@ import pytest
 
 from _sweep_helpers import write_spec
 from visionpf_ros.sweep import cli
-from visionpf_ros.sweep.spec import SpecError, load_spec, parse_spec
+from visionpf_ros.sweep.spec import SpecError, load_spec, node_values, parse_spec
 
 BASE = {"runs": 3, "laws": ["nonadaptive", "adaptive"]}
 PAPER_SIM = {"mass": 10.0, "inertia": 1.0, "camera_height": 1.0, "line_a": 1.0, "line_b": 0.0,
@@ -150,6 +150,17 @@ def test_factors_reach_the_parameters() -> None:
     assert "start_x" not in spec().task(0, PAPER_SIM).overrides["adaptive"]["sim_node"]
 
 
+def test_the_truth_is_built_through_the_simulators_specs() -> None:
+    # what the sim section leaves out is the specs' default (the paper's robot and camera)
+    exact = spec(laws=["exact"]).task(0, {}).overrides["exact"]["controller"]
+    assert (exact["mass"], exact["inertia"], exact["gamma"]) == (10.0, 1.0, 1.0)
+    exact = spec(laws=["exact"]).task(0, {"camera_height": 0.5}).overrides["exact"]
+    assert exact["controller"]["gamma"] == 2.0
+    # a bad value in the file's sim section is one line naming the field
+    with pytest.raises(SpecError, match=r"params_file: sim_node.camera_height: must be in"):
+        spec().task(0, {**PAPER_SIM, "camera_height": -1.0})
+
+
 def test_the_documented_example_is_valid() -> None:
     example = load_spec(Path(__file__).resolve().parent.parent / "config" / "sweep.yaml")
     assert example.laws == ("nonadaptive", "adaptive") and example.paired
@@ -180,10 +191,12 @@ def test_a_tilted_mount_factor_needs_a_ground_projecting_detector(tmp_path: Path
                                  "camera_pitch_error": {"value": 0.02},
                                  "gamma_ratio": {"value": 2.0}})
     (job,) = cli.build_jobs(load_spec(tilted))[1][:1]
-    adaptive, exact = job.trees["adaptive"], job.trees["exact"]
+    adaptive, exact = ({node: node_values(job.trees[law], node) for node in cli.NODES}
+                       for law in ("adaptive", "exact"))
     # the detector is told the mount; the camera is 0.02 rad off it
     assert adaptive["line_detector"]["camera_pitch"] == 0.75
     assert adaptive["sim_node"]["camera_pitch"] == pytest.approx(0.77)
+    assert "camera_pitch" not in adaptive["controller"]  # not the controller's parameter
     # the laws see the virtual downward camera: gamma's truth is 1 / virtual_camera_height
     h_v = adaptive["sim_node"]["virtual_camera_height"]
     assert h_v != adaptive["sim_node"]["camera_height"]
@@ -199,7 +212,7 @@ def test_start_factors_follow_a_curved_path(tmp_path: Path) -> None:
                                "start_distance": {"uniform": [0.1, 0.6]},
                                "start_heading": {"uniform": [-0.5, 0.5]}})
     for job in cli.build_jobs(load_spec(path))[1]:
-        sim = job.trees["adaptive"]["sim_node"]
+        sim = node_values(job.trees["adaptive"], "sim_node")
         near = path_from_parameters(sim).nearest(sim["start_x"], sim["start_y"])
         # at start_distance on start_side of the oval (the path is left of a start on the
         # right), yawed start_heading from the tape's direction of travel there

@@ -32,17 +32,19 @@ import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Container, Iterator, Mapping, Sequence
 
 import yaml
+
+from visionpf_ros.core.parameters import (ANY_NODE, ROS_PARAMETERS, is_wildcard_only,
+                                          section_applies)
 
 if TYPE_CHECKING:
     from rclpy.parameter import Parameter
 
-ROS_PARAMETERS = "ros__parameters"
-WILDCARD = "/**"
+WILDCARD = ANY_NODE
 
-# section name as written in the file (e.g. "controller", "/controller", "/**")
+# section name as written in the file (e.g. "controller", "/**/controller", "/**")
 # -> {parameter name (nested mappings dotted): value}
 ParameterTree = dict[str, dict[str, Any]]
 
@@ -59,7 +61,12 @@ def read_yaml(path: str | os.PathLike[str], what: str) -> Any:
 
 
 def load_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
-    """Read every node section of a parameter file with rclpy, as plain Python values."""
+    """
+    Read every node section of a parameter file with rclpy, as plain Python values.
+
+    The tree's keys are the sections' names as written (``/**``, ``/**/controller``,
+    ``controller``), in the file's order; :func:`node_parameters` applies rcl's rules.
+    """
     from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
 
     document = read_yaml(path, "parameter file")
@@ -83,19 +90,36 @@ def load_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
 
 
 def _section_key(tree: Mapping[str, Any], node: str) -> str:
-    """Return the key of ``node``'s section in ``tree`` (``name`` or ``/name``), else ``name``."""
-    bare = node.lstrip("/")
-    for key in (bare, f"/{bare}"):
-        if key in tree:
+    """
+    Return the key of ``node``'s own section in ``tree``.
+
+    The last section that names it in any namespace (``/**/node``) or in the root one
+    (``/node``); a new section is ``/**/node``.
+    """
+    bare = node.strip("/")
+    for key in reversed(list(tree)):
+        if key in (f"/**/{bare}", f"/{bare}", bare):
             return key
-    return bare
+    return f"{WILDCARD}/{bare}"
 
 
-def node_parameters(tree: ParameterTree, node_name: str) -> dict[str, Any]:
-    """Return the values a node named ``node_name`` gets: the ``/**`` section, then its own."""
-    merged = dict(tree.get(WILDCARD, {}))
-    for key in (node_name.lstrip("/"), f"/{node_name.lstrip('/')}"):
-        merged.update(tree.get(key, {}))
+def node_parameters(tree: ParameterTree, node_name: str, namespace: str = "/",
+                    declared: Container[str] | None = None) -> dict[str, Any]:
+    """
+    Return the values a node named ``node_name`` gets from ``tree``, as rcl gives them.
+
+    Every section that applies to the node's fully qualified name (``/**``, then
+    ``/**/node_name``, ``/node_name``, ...), in the file's order: a later one overrides.
+    With ``declared`` (the node's parameter names), a value of a section for every node
+    (``/**``) that the node does not declare is left out, as the node ignores it.
+    """
+    fqn = f"{namespace.rstrip('/')}/{node_name.strip('/')}"
+    merged: dict[str, Any] = {}
+    for key, values in tree.items():
+        if section_applies(key, fqn):
+            if declared is not None and is_wildcard_only(key):
+                values = {k: v for k, v in values.items() if k in declared}
+            merged.update(values)
     return merged
 
 

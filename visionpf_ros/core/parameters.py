@@ -29,7 +29,8 @@ In the spirit of generate_parameter_library, without code generation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import re
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Generic, Iterator, Mapping, Sequence, TypeVar
 
 C = TypeVar("C")
@@ -228,6 +229,12 @@ class ParameterSet(Generic[C]):
     def build(self, values: Mapping[str, Any] | None = None) -> C:
         return self.validate(values or {})[1]
 
+    def select(self, *names: str, read_only: bool | None = None) -> tuple[ParamSpec, ...]:
+        """Return the specs named ``names`` (for another set); ``read_only`` given: set to it."""
+        if read_only is None:
+            return tuple(self.by_name[n] for n in names)
+        return tuple(replace(self.by_name[n], read_only=read_only) for n in names)
+
     def check_fields(self, config: Any) -> None:
         """
         Check each of ``config``'s fields against the spec of its name (ParameterError).
@@ -262,3 +269,57 @@ def merge_sets(*sets: ParameterSet[Any],
 def pick(values: Mapping[str, Any], names: Sequence[str]) -> dict[str, Any]:
     """Return the entries of ``values`` named in ``names`` (builders use it for sub-configs)."""
     return {n: values[n] for n in names}
+
+
+# ---- parameter files: which section applies to which node (rcl's rules) ----------------------
+ROS_PARAMETERS = "ros__parameters"
+ANY_NODE = "/**"  # the section every node reads
+
+
+def section_names(document: Any) -> list[str]:
+    """
+    Return the node-name patterns of a parameter file's sections, in the file's order.
+
+    Nested mappings are namespaces (``robot1: {controller: {ros__parameters: ...}}`` is
+    ``/robot1/controller``); every name starts with ``/`` as rcl stores it.
+    """
+    names: list[str] = []
+
+    def walk(prefix: str, mapping: Mapping[Any, Any]) -> None:
+        for key, value in mapping.items():
+            name = f"{prefix}/{str(key).strip('/')}"
+            if isinstance(value, Mapping) and ROS_PARAMETERS in value:
+                names.append(name)
+            elif isinstance(value, Mapping):
+                walk(name, value)
+
+    if isinstance(document, Mapping):
+        walk("", document)
+    return names
+
+
+def section_applies(pattern: str, node_fqn: str) -> bool:
+    """
+    Tell whether a node named ``node_fqn`` reads the section ``pattern`` of a parameter file.
+
+    rcl's rules: ``/*`` stands for one namespace level or name, ``/**`` for any number of
+    them (also none); ``controller`` is ``/controller``, the node in the root namespace only.
+    """
+    pattern = "/" + pattern.lstrip("/")
+    regex, i = "", 0
+    while i < len(pattern):
+        if pattern.startswith("/*", i):
+            regex += r"(/\w+)"
+            i += 2
+            if pattern.startswith("*", i):  # /** : the level repeated
+                regex += "*"
+                i += 1
+        else:
+            regex += re.escape(pattern[i])
+            i += 1
+    return re.fullmatch(regex, node_fqn) is not None
+
+
+def is_wildcard_only(pattern: str) -> bool:
+    """Tell whether a section names no node (``/**``, ``/*``): it applies to every node."""
+    return all(part in ("*", "**") for part in pattern.strip("/").split("/"))

@@ -42,10 +42,8 @@ from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
 from visionpf_ros.bringup.system import (LOG_LEVELS, InProcessSystem, config_file,
                                          default_params_file)
-from visionpf_ros.core.geometry.camera import CameraMount
 from visionpf_ros.core.control.laws import Estimates
-from visionpf_ros.core.geometry.mount import DOWNWARD_PITCH, CameraExtrinsics
-from visionpf_ros.core.control.robot import RobotParams
+from visionpf_ros.core.scenario import world_of
 from visionpf_ros.experiment.bagdata import EXPERIMENT_METADATA_NAME
 from visionpf_ros.nodes.runner import SignalStop
 
@@ -128,17 +126,12 @@ def true_estimates(sim: Mapping[str, Any]) -> dict[str, float]:
     """
     Return gamma and q1..q4 of the simulated robot and camera (fig 6's reference).
 
-    Parameters the sim section leaves out take the core's (the paper's) defaults.
+    Built through the simulator's specs (core.scenario.WORLD_PARAMETERS): parameters the
+    sim section leaves out take their defaults (the paper's). A tilted mount's features are
+    the virtual camera's (docs/camera_mount.md).
     """
-    robot = RobotParams(**{name: float(sim[name]) for name in
-                           ("mass", "inertia", "half_track", "wheel_radius") if name in sim})
-    mount = CameraMount(**({"height": float(sim["camera_height"])}
-                           if "camera_height" in sim else {}))
-    if not CameraExtrinsics(pitch=float(sim.get("camera_pitch", DOWNWARD_PITCH)),
-                            roll=float(sim.get("camera_roll", 0.0))).is_downward:
-        # a tilted mount's features are the virtual camera's (docs/camera_mount.md)
-        mount = CameraMount(float(sim.get("virtual_camera_height", 1.0)))
-    return Estimates.from_model(robot, mount.gamma).as_dict()
+    world = world_of(sim)[1]
+    return Estimates.from_model(world.scenario.robot, world.camera.features_mount.gamma).as_dict()
 
 
 def case_tree(base: paramfile.ParameterTree, case: Case, bag_dir: Path, duration: float,

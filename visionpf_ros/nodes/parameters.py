@@ -22,10 +22,19 @@ description with unit, range, read-only), reads the start-up values and builds t
 a traceback), and validates every ``ros2 param set`` through the same set: a rejected
 value returns the reason; an accepted one calls ``on_change(config, changed_names)`` after
 rclpy stored it.
+
+It also warns, in one log line, when the node was given parameter files (``--params-file``,
+from the command line or its own ``cli_args``) of which no section is for its fully
+qualified name: under a namespace, a section ``controller:`` is not read by
+``/robot1/controller`` and the node would silently run with its defaults (a section
+``/**/controller:`` applies under any namespace).
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Generic, Sequence, TypeVar
+import ctypes
+from typing import Any, Callable, Generic, Optional, Sequence, TypeVar
+
+import yaml
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
@@ -33,7 +42,8 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from visionpf_ros.core.parameters import ParameterSet, ParamSpec
+from visionpf_ros.core.parameters import (ParameterSet, ParamSpec, is_wildcard_only,
+                                          section_applies, section_names)
 
 C = TypeVar("C")
 
@@ -68,6 +78,88 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return d
 
 
+class _Allocator(ctypes.Structure):
+    _fields_ = [("allocate", ctypes.c_void_p),
+                ("deallocate", ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)),
+                ("reallocate", ctypes.c_void_p), ("zero_allocate", ctypes.c_void_p),
+                ("state", ctypes.c_void_p)]
+
+
+class _NodeOptions(ctypes.Structure):
+    # the head of rcl_node_options_t; rcl_arguments_t is one pointer (to its impl)
+    _fields_ = [("allocator", _Allocator), ("use_global_arguments", ctypes.c_bool),
+                ("arguments", ctypes.c_void_p)]
+
+
+def _rcl() -> tuple[ctypes.CDLL, ctypes.CDLL]:
+    rcl, rcutils = ctypes.CDLL("librcl.so"), ctypes.CDLL("librcutils.so")  # loaded by rclpy
+    rcutils.rcutils_get_default_allocator.restype = _Allocator
+    rcl.rcl_arguments_get_param_files_count.argtypes = [ctypes.c_void_p]
+    rcl.rcl_arguments_get_param_files_count.restype = ctypes.c_int
+    rcl.rcl_arguments_get_param_files.argtypes = [
+        ctypes.c_void_p, _Allocator, ctypes.POINTER(ctypes.POINTER(ctypes.c_void_p))]
+    rcl.rcl_arguments_get_param_files.restype = ctypes.c_int
+    rcl.rcl_node_get_options.argtypes = [ctypes.c_void_p]
+    rcl.rcl_node_get_options.restype = ctypes.POINTER(_NodeOptions)
+    return rcl, rcutils
+
+
+def _files_of(rcl: ctypes.CDLL, rcutils: ctypes.CDLL, arguments: int) -> list[str]:
+    """Return the --params-file paths of one rcl_arguments_t (rcl's copy, freed here)."""
+    count = rcl.rcl_arguments_get_param_files_count(arguments)
+    if count <= 0:
+        return []
+    allocator = rcutils.rcutils_get_default_allocator()
+    array = ctypes.POINTER(ctypes.c_void_p)()
+    if rcl.rcl_arguments_get_param_files(arguments, allocator, ctypes.byref(array)) != 0:
+        return []
+    files = [ctypes.string_at(array[i]).decode() for i in range(count)]
+    for i in range(count):
+        allocator.deallocate(array[i], allocator.state)
+    allocator.deallocate(ctypes.cast(array, ctypes.c_void_p), allocator.state)
+    return files
+
+
+def parameter_files(node: Node) -> Optional[list[str]]:
+    """
+    Return the parameter files rcl gave ``node``: its context's (the command line), then its own.
+
+    Read from rcl itself, so a file given by ``ros2 run``, ``ros2 launch`` or a node's
+    ``cli_args`` is seen the same way; None when rcl cannot be asked.
+    """
+    try:
+        rcl, rcutils = _rcl()
+        options = rcl.rcl_node_get_options(node.handle.pointer).contents
+        own = ctypes.addressof(options) + _NodeOptions.arguments.offset  # an rcl_arguments_t
+        files = _files_of(rcl, rcutils, own) if options.arguments else []
+        if options.use_global_arguments:
+            files = _files_of(rcl, rcutils, node.context.handle.pointer) + files
+    except (OSError, AttributeError, ValueError):
+        return None
+    return files
+
+
+def missing_section_warning(node_fqn: str, files: Sequence[str]) -> Optional[str]:
+    """
+    Return the warning when none of ``files`` holds a section for ``node_fqn``, else None.
+
+    A section that names no node (``/**``) does not count: it is read by every node.
+    """
+    if not files:
+        return None
+    for path in files:
+        try:
+            with open(path, encoding="utf-8") as stream:
+                names = section_names(yaml.safe_load(stream))
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            return None  # rcl read it; whatever this reader cannot, it does not judge
+        if any(section_applies(n, node_fqn) and not is_wildcard_only(n) for n in names):
+            return None
+    name = node_fqn.rsplit("/", 1)[-1]
+    return (f"no section for {node_fqn} in the parameter file(s) {', '.join(files)}: it runs "
+            f"with the built-in defaults (a section '/**/{name}:' applies under any namespace)")
+
+
 class NodeParameters(Generic[C]):
     """Declares, reads, validates and applies one node's parameters."""
 
@@ -76,6 +168,10 @@ class NodeParameters(Generic[C]):
         self._node = node
         self._set = parameters
         self._on_change = on_change
+        warning = missing_section_warning(node.get_fully_qualified_name(),
+                                          parameter_files(node) or [])
+        if warning is not None:
+            node.get_logger().warning(warning)
         for spec in parameters:
             node.declare_parameter(spec.name, spec.default, descriptor(spec))
         self.values, self.config = parameters.validate({s.name: self._read(s) for s in parameters})

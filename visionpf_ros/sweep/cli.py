@@ -36,7 +36,8 @@ from typing import Any, Sequence
 
 from .engine import EngineError, EngineOptions, dask_client, describe, run_jobs
 from .results import ResultsError, ResultStore, write_tables
-from .spec import FIDELITIES, LAWS, SpecError, SweepSpec, load_spec, parse_spec, run_id
+from .spec import (FIDELITIES, LAWS, SpecError, SweepSpec, load_spec, node_values, parse_spec,
+                   run_id)
 from .worker import CORE_MODULE, NODES, Job, warm_up
 
 COMMANDS = ("run", "replay", "report")
@@ -82,8 +83,8 @@ def build_jobs(spec: SweepSpec, core_module: str = CORE_MODULE) -> tuple[Path, l
         base = pf.load_parameter_file(params_file)
     except (OSError, ValueError) as exc:
         raise SpecError("params_file", str(exc)) from None
-    sim = pf.node_parameters(base, "sim_node")
-    detector = pf.node_parameters(base, "line_detector")
+    sim = node_values(base, "sim_node")
+    detector = node_values(base, "line_detector")
     validate = importlib.import_module(CORE_MODULE).validate
     jobs = []
     for seed in spec.seeds:
@@ -91,7 +92,7 @@ def build_jobs(spec: SweepSpec, core_module: str = CORE_MODULE) -> tuple[Path, l
         trees = {law: pf.merge_trees(base, overrides) for law, overrides in task.overrides.items()}
         for law, tree in trees.items():
             try:
-                validate(*(pf.node_parameters(tree, node) for node in NODES))
+                validate(*(node_values(tree, node) for node in NODES))
             except (ValueError, TypeError) as exc:
                 raise SpecError("factors", f"run {run_id(seed, law)} ({task.factors}) gives "
                                 f"invalid parameters: {exc}") from None
@@ -241,7 +242,7 @@ def cmd_replay(opts: argparse.Namespace) -> int:
     output = (opts.output or Path("results") / f"replay_{spec.name}_{name}").resolve()
     pf = _paramfile()
     base = pf.load_parameter_file(params_file)
-    overrides = spec.task(opts.seed, pf.node_parameters(base, "sim_node")).overrides[opts.law]
+    overrides = spec.task(opts.seed, node_values(base, "sim_node")).overrides[opts.law]
     case = Case(name, f"{opts.law}, seed {opts.seed}", overrides)
     print(f"sweep replay: {name} ({job.factors}) with the ROS nodes, recording to {output}",
           file=sys.stderr, flush=True)

@@ -42,6 +42,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from visionpf_ros.core.scenario import World, world_of
+
 NODES = ("sim_node", "line_detector", "controller")
 FIDELITIES = ("core", "ros")
 MAX_SEED = 2 ** 31 - 1  # sim_node.seed's range
@@ -56,6 +58,23 @@ class SpecError(ValueError):
         super().__init__(f"{field_name}: {reason}")
         self.field = field_name
         self.reason = reason
+
+
+def node_values(tree: Mapping[str, Mapping[str, Any]], node: str) -> dict[str, Any]:
+    """
+    Return what ``node`` (one of NODES) reads from a parameter tree, as the node would.
+
+    The values of the sections that apply to it (the mount's ``/**``, its own), without
+    the ``/**`` values it does not declare.
+    """
+    from visionpf_ros.bringup.params import node_parameters
+
+    declared = None  # the simulator declares every /** value (the camera mount)
+    if node == "controller":
+        from visionpf_ros.core.control.supervisor import PARAMETERS as declared
+    elif node == "line_detector":
+        from visionpf_ros.core.vision.ground_detection import NODE_PARAMETERS as declared
+    return node_parameters(tree, node, declared=declared)
 
 
 # ---- distributions ---------------------------------------------------------------------------
@@ -143,35 +162,26 @@ class Factor:
     name: str
     unit: str
     description: str
-    apply: Callable[[Any, Mapping[str, Any], Overrides], None]  # (value, true sim values, out)
+    apply: Callable[[Any, World, Overrides], None]  # (value, the file's truth, out)
     numeric: bool = True
 
 
-def _line_heading(sim: Mapping[str, Any]) -> float:
-    heading = math.atan2(float(sim.get("line_a", 1.0)), 1.0)
-    return heading if int(sim.get("line_direction", 1)) > 0 else heading + math.pi
+def _line_heading(world: World) -> float:
+    heading = math.atan2(world.scenario.line_a, 1.0)
+    return heading if world.scenario.line_direction > 0 else heading + math.pi
 
 
 def _set(out: Overrides, node: str, **values: Any) -> None:
     out.setdefault(node, {}).update(values)
 
 
-def _ratio(parameter: str, truth: Callable[[Mapping[str, Any]], float]):
-    def apply(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
-        _set(out, "controller", **{parameter: float(value) * truth(sim)})
+def _ratio(parameter: str, truth: Callable[[World], float]):
+    def apply(value: Any, world: World, out: Overrides) -> None:
+        _set(out, "controller", **{parameter: float(value) * truth(world)})
     return apply
 
 
-def _curved_path(sim: Mapping[str, Any]):
-    """Return the file's curved tape (geometry.path.Path), None for the paper's straight line."""
-    if str(sim.get("path_type", "line")) == "line":
-        return None
-    from visionpf_ros.core.geometry.path import path_from_parameters
-
-    return path_from_parameters(sim)
-
-
-def _start_frame(sim: Mapping[str, Any]) -> tuple[float, float, float, float, float, float]:
+def _start_frame(world: World) -> tuple[float, float, float, float, float, float]:
     """
     Return (foot x, foot y, heading of travel, signed distance, normal x, normal y).
 
@@ -179,80 +189,68 @@ def _start_frame(sim: Mapping[str, Any]) -> tuple[float, float, float, float, fl
     the curved path); the signed distance is > 0 when the start is left of the direction of
     travel, along the unit left normal.
     """
-    x, y = float(sim.get("start_x", 0.0)), float(sim.get("start_y", -2.0))
-    path = _curved_path(sim)
-    if path is not None:
-        near = path.nearest(x, y)
+    scenario = world.scenario
+    x, y = scenario.start_x, scenario.start_y
+    if scenario.path is not None:
+        near = scenario.path.nearest(x, y)
         # near.distance > 0 when the path is to the left, i.e. the start is on its right
         return (near.x, near.y, near.heading, -near.distance, -math.sin(near.heading),
                 math.cos(near.heading))
-    a, b = float(sim.get("line_a", 1.0)), float(sim.get("line_b", 0.0))
-    direction = 1.0 if int(sim.get("line_direction", 1)) > 0 else -1.0
+    a, b = scenario.line_a, scenario.line_b
+    direction = 1.0 if scenario.line_direction > 0 else -1.0
     norm = math.hypot(1.0, a)
     ux, uy = direction / norm, direction * a / norm       # direction of travel
     nx, ny = -uy, ux                                       # its left normal
     signed = (y - (a * x + b)) / norm * direction          # left of the line > 0
-    return x - signed * nx, y - signed * ny, _line_heading(sim), signed, nx, ny
+    return x - signed * nx, y - signed * ny, _line_heading(world), signed, nx, ny
 
 
-def _start_distance(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
+def _start_distance(value: Any, world: World, out: Overrides) -> None:
     # From the foot point of the file's start on the tape, along the tape's normal there;
     # the side is start_side's (the file's side by default).
-    foot_x, foot_y, _, signed, nx, ny = _start_frame(sim)
+    foot_x, foot_y, _, signed, nx, ny = _start_frame(world)
     side = out.get("_side", 1.0 if signed >= 0.0 else -1.0)
     _set(out, "sim_node", start_x=foot_x + side * float(value) * nx,
          start_y=foot_y + side * float(value) * ny)
 
 
-def _start_heading(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
-    _set(out, "sim_node", start_yaw=_start_frame(sim)[2] + float(value))
+def _start_heading(value: Any, world: World, out: Overrides) -> None:
+    _set(out, "sim_node", start_yaw=_start_frame(world)[2] + float(value))
 
 
-def _start_side(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
+def _start_side(value: Any, world: World, out: Overrides) -> None:
     if value not in ("left", "right"):
         raise ValueError(f"must be left or right, got {value!r}")
     out["_side"] = 1.0 if value == "left" else -1.0  # read by start_distance (applied after)
 
 
-def _is_downward(sim: Mapping[str, Any]) -> bool:
-    from visionpf_ros.core.geometry.mount import DOWNWARD_PITCH
-
-    return (float(sim.get("camera_pitch", DOWNWARD_PITCH)) == DOWNWARD_PITCH
-            and float(sim.get("camera_roll", 0.0)) == 0.0)
-
-
-def true_gamma(sim: Mapping[str, Any]) -> float:
+def true_gamma(world: World) -> float:
     """
     Return the true gamma of the file's camera [1/m].
 
     1 / camera_height for the paper's downward camera; for a tilted mount the laws see the
     virtual downward camera of the ground projection (docs/camera_mount.md): 1 / h_v.
     """
-    if _is_downward(sim):
-        return 1.0 / float(sim.get("camera_height", 1.0))
-    return 1.0 / float(sim.get("virtual_camera_height", 1.0))
+    return world.camera.features_mount.gamma
 
 
-def _camera_pitch(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
+def _camera_pitch(value: Any, world: World, out: Overrides) -> None:
     # the mount the detector is told is the true one (camera_pitch_error, applied after,
     # moves the simulator's camera only)
     _set(out, "sim_node", camera_pitch=float(value))
     _set(out, "line_detector", camera_pitch=float(value))
 
 
-def _camera_pitch_error(value: Any, sim: Mapping[str, Any], out: Overrides) -> None:
-    from visionpf_ros.core.geometry.mount import DOWNWARD_PITCH
-
-    believed = out.get("line_detector", {}).get("camera_pitch",
-                                                float(sim.get("camera_pitch", DOWNWARD_PITCH)))
+def _camera_pitch_error(value: Any, world: World, out: Overrides) -> None:
+    believed = out.get("line_detector", {}).get("camera_pitch", world.camera.extrinsics.pitch)
     _set(out, "sim_node", camera_pitch=float(believed) + float(value))
 
 
 FACTORS: dict[str, Factor] = {f.name: f for f in (
     Factor("mass_ratio", "", "believed m / true m (initial estimate of the adaptive law)",
-           _ratio("mass", lambda s: float(s.get("mass", 10.0)))),
+           _ratio("mass", lambda w: w.scenario.robot.mass)),
     Factor("inertia_ratio", "", "believed I / true I",
-           _ratio("inertia", lambda s: float(s.get("inertia", 1.0)))),
+           _ratio("inertia", lambda w: w.scenario.robot.inertia)),
     Factor("gamma_ratio", "", "believed gamma / true gamma (1 / camera_height; tilted mounts: "
            "1 / virtual_camera_height)", _ratio("gamma", true_gamma)),
     Factor("start_side", "", "left or right of the line (direction of travel); default: the "
@@ -389,19 +387,24 @@ class SweepSpec:
         """
         Build the runs of ``seed`` given the base file's ``sim_node`` (the truth) values.
 
-        ``detector``: the file's ``line_detector`` values (checked against the tilted-mount
-        factors when given).
+        The truth is built through the simulator's own specs (core.scenario.WORLD_PARAMETERS:
+        what the section leaves out takes their defaults). ``detector``: the file's
+        ``line_detector`` values (checked against the tilted-mount factors when given).
         """
         tilted = sorted(TILTED_ONLY & set(self.factors))
         if tilted and detector is not None and not detector.get("ground_projection", False):
             raise SpecError(f"factors.{tilted[0]}", "a tilted mount needs a params_file whose "
                             "line_detector has ground_projection: true (e.g. config/tilted.yaml)")
+        try:
+            world = world_of(sim)[1]
+        except ValueError as exc:
+            raise SpecError("params_file", f"sim_node.{exc}") from None
         values = self.draw(seed)
         common: Overrides = {}
         order = [n for n in APPLY_ORDER if n in values] + [n for n in values if n not in FACTORS]
         for name in order:
             try:
-                self.factor(name).apply(values[name], sim, common)
+                self.factor(name).apply(values[name], world, common)
             except ValueError as exc:
                 raise SpecError(f"factors.{name}", str(exc)) from None
         common.pop("_side", None)
@@ -416,9 +419,9 @@ class SweepSpec:
             _set(tree, "sim_node", **fixed)
             _set(tree, "controller", mode=law.mode)
             if law.exact:
-                _set(tree, "controller", mass=float(sim.get("mass", 10.0)),
-                     inertia=float(sim.get("inertia", 1.0)),
-                     gamma=true_gamma(sim))
+                robot = world.scenario.robot
+                _set(tree, "controller", mass=robot.mass, inertia=robot.inertia,
+                     gamma=true_gamma(world))
             overrides[law_name] = tree
         return RunTask(seed, values, overrides)
 

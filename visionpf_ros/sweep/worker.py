@@ -31,7 +31,7 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from .spec import run_id
+from .spec import node_values, run_id
 from .trace import RunTrace, reversed_settling_time, trace_metrics
 
 # The core closed loop lives with the simulator (visionpf_ros never imports it statically).
@@ -116,7 +116,8 @@ def warm_up(fidelity: str = "core", core_module: str = CORE_MODULE) -> None:
 def _run_trace(job: Job, tree: dict[str, dict[str, Any]]) -> tuple[RunTrace, dict[str, Any]]:
     if job.fidelity == "core":
         loop = importlib.import_module(job.core_module)
-        trace = loop.run(*(tree.get(node, {}) for node in NODES), wall_timeout=job.run_timeout)
+        trace = loop.run(*(node_values(tree, node) for node in NODES),
+                         wall_timeout=job.run_timeout)
         return trace, {}
     loop = importlib.import_module(job.ros_module)
     with loop.exclusive_domain() as domain:
