@@ -316,7 +316,7 @@ def test_paper_yaml_loads(rig) -> None:
     The one the core builds from the file's controller section.
     """
     executor, driver, make = rig
-    section = node_parameters(load_parameter_file(PAPER_YAML), "controller")
+    section = node_parameters(load_parameter_file(PAPER_YAML), "controller", declared=PARAMETERS)
     # sim_params() overrides clock_timeout for tests that own /clock: give the file's value
     node = make(cli_args=["--ros-args", "--params-file", str(PAPER_YAML)],
                 clock_timeout=section["clock_timeout"])
