@@ -137,7 +137,8 @@ def load_yaml_section(path: Path) -> dict:
     with open(path) as f:
         document = yaml.safe_load(f)
     own = document.get("/**/line_detector") or document["line_detector"]
-    return {**document.get("/**", {}).get("ros__parameters", {}), **own["ros__parameters"]}
+    every = document.get("/**/*") or document.get("/**") or {}
+    return {**every.get("ros__parameters", {}), **own["ros__parameters"]}
 
 
 def _config_from_yaml(module, values: dict, **overrides):

@@ -3,12 +3,14 @@
 # start (0, -2) m, yaw 0, at rest; v_d = 0.5 m/s; theta_a = pi/4; k_delta = 1;
 # camera 1 m above the floor (gamma = 1) with a 126.9 deg x 112.6 deg field of view
 # (640 x 480, fx = fy = 160 px), so every line closer than 1.5 m is in view.
-# The /** section is read by every node: the camera mount, written once (the simulator's
-# camera, the detector's believed mount, the camera of the controller's and the
-# visualizer's features). Then each node's own section, owned by that node; written
-# /**/<node> so that it applies under any namespace (-r __ns:=/robot1), and after /**,
-# so that what it repeats overrides the /** value.
-/**:
+# The first section is read by every node: the camera mount, written once (the
+# simulator's camera, the detector's believed mount, the camera of the controller's and
+# the visualizer's features). Then each node's own section, owned by that node, written
+# /**/<node> so that it applies under any namespace (-r __ns:=/robot1); what it repeats
+# overrides the first section (rcl applies sections in the order they first appear).
+# The first is /**/* (every node), not /**: rcl puts -p and launch overrides into /**,
+# which must come after the node sections to win over them.
+/**/*:
   ros__parameters:
     # the camera mount (docs/camera_mount.md)
     camera_height: 1.0

@@ -8,12 +8,14 @@
 # controller is the paper's with camera_d = camera_beta = 0 and k_delta = 3 (per metre:
 # k_delta gamma = 3 1/m). The robot is the paper's (m 10 kg, I 1 kg m^2); the controller's
 # nominal model is 50 % off as in config/paper.yaml (experiment cases work unchanged).
-# The /** section is read by every node: the camera mount, written once (the simulator's
-# camera, the detector's believed mount, the camera of the controller's and the
-# visualizer's features). Then each node's own section, owned by that node; written
-# /**/<node> so that it applies under any namespace (-r __ns:=/robot1), and after /**,
-# so that what it repeats overrides the /** value.
-/**:
+# The first section is read by every node: the camera mount, written once (the
+# simulator's camera, the detector's believed mount, the camera of the controller's and
+# the visualizer's features). Then each node's own section, owned by that node, written
+# /**/<node> so that it applies under any namespace (-r __ns:=/robot1); what it repeats
+# overrides the first section (rcl applies sections in the order they first appear).
+# The first is /**/* (every node), not /**: rcl puts -p and launch overrides into /**,
+# which must come after the node sections to win over them.
+/**/*:
   ros__parameters:
     # the camera mount (docs/camera_mount.md)
     camera_height: 0.15
@@ -79,7 +81,7 @@
 /**/line_detector:
   ros__parameters:
     use_sim_time: true
-    # The believed mount (the /** section's: here the true one) and the virtual camera
+    # The believed mount (the first section's: here the true one) and the virtual camera
     # (docs/camera_mount.md): the tape is mapped to the floor and reported as seen by a
     # downward camera virtual_camera_height (1 m) over base_link.
     ground_projection: true

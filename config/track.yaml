@@ -6,12 +6,14 @@
 # controller uses it (feature_input: curve) as a feed-forward.
 #   ./run.sh experiment --params-file config/track.yaml     (cases: config/track_cases.yaml)
 #   ros2 run visionpf_ros sim_node --ros-args --params-file config/track.yaml   (and the others)
-# The /** section is read by every node: the camera mount, written once (the simulator's
-# camera, the detector's believed mount, the camera of the controller's and the
-# visualizer's features). Then each node's own section, owned by that node; written
-# /**/<node> so that it applies under any namespace (-r __ns:=/robot1), and after /**,
-# so that what it repeats overrides the /** value.
-/**:
+# The first section is read by every node: the camera mount, written once (the
+# simulator's camera, the detector's believed mount, the camera of the controller's and
+# the visualizer's features). Then each node's own section, owned by that node, written
+# /**/<node> so that it applies under any namespace (-r __ns:=/robot1); what it repeats
+# overrides the first section (rcl applies sections in the order they first appear).
+# The first is /**/* (every node), not /**: rcl puts -p and launch overrides into /**,
+# which must come after the node sections to win over them.
+/**/*:
   ros__parameters:
     # the camera mount (docs/camera_mount.md)
     camera_height: 1.0

@@ -133,7 +133,7 @@ def test_reader_agrees_with_rcl_on_the_shipped_file(name: str, namespace: str,
         assert {n: type(v) for n, v in ours.items()} == {n: type(v) for n, v in theirs.items()}
 
 
-SECTIONS = ("controller", "/controller", "/**/controller", "/*/controller", "/**",
+SECTIONS = ("controller", "/controller", "/**/controller", "/*/controller", "/**", "/**/*",
             "/robot1/controller", "/**/robot1/controller", "/*", "/**/other")
 
 
@@ -146,6 +146,23 @@ def test_which_section_applies_follows_rcl(namespace: str, tmp_path: Path, ros_c
         assert ("x" in got) == section_applies(section, fqn), (section, fqn)
         assert paramfile.node_parameters(paramfile.load_parameter_file(path), "controller",
                                          namespace) == got
+
+
+@pytest.mark.parametrize("name", ["paper.yaml", "tilted.yaml"])
+def test_command_line_overrides_win_over_the_shipped_file(name: str, ros_context) -> None:
+    # rcl puts -p into its /** section, ordered where /** first appears: the shipped files
+    # give every node's values under /**/* so that /** (after the node sections) wins
+    from rclpy.node import Node
+
+    args = paramfile.ros_arguments([config_file(name)]) + [
+        "-p", "v_d:=0.25", "-p", "camera_d:=0.05", "-r", "__ns:=/robot1"]
+    node = Node("controller", context=ros_context, cli_args=args,
+                automatically_declare_parameters_from_overrides=True)
+    try:
+        assert node.get_parameter("v_d").value == 0.25  # in the node's own section
+        assert node.get_parameter("camera_d").value == 0.05  # in the mount's section
+    finally:
+        node.destroy_node()
 
 
 def test_a_later_section_overrides_the_wildcard_as_in_rcl(tmp_path: Path, ros_context) -> None:

@@ -157,7 +157,7 @@ def test_paper_yaml_section_is_known_valid_and_typed_as_declared():
 
     tree = yaml.safe_load((REPO / "config" / "paper.yaml").read_text(encoding="utf-8"))
     section = dict(tree["/**/visualizer"]["ros__parameters"])
-    shared = tree["/**"]["ros__parameters"]  # the camera mount, read by every node
+    shared = tree["/**/*"]["ros__parameters"]  # the camera mount, read by every node
     section.update({k: v for k, v in shared.items() if k in VISUALIZER_PARAMETERS})
     assert section.pop("use_sim_time") is True  # rclpy's own parameter
     VISUALIZER_PARAMETERS.validate(section)

@@ -35,7 +35,7 @@ def test_track_yaml_sections_are_valid_for_every_node():
     from visionpf_ros.recording.config import RECORDER_PARAMETERS as RECORDER
 
     tree = load_parameter_file(TRACK_YAML)
-    assert set(tree) == {"/**", "/**/sim_node", "/**/line_detector", "/**/controller",
+    assert set(tree) == {"/**/*", "/**/sim_node", "/**/line_detector", "/**/controller",
                          "/**/recorder"}
     for node, specs in (("sim_node", SIM), ("line_detector", DETECTOR),
                         ("controller", CONTROLLER), ("recorder", RECORDER)):

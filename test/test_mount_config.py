@@ -29,12 +29,13 @@ from visionpf_ros.experiment.run import load_cases, true_estimates
 from visionpf_ros.recording.config import RECORDER_PARAMETERS
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"
+EVERY_NODE = "/**/*"  # the shipped files' section for every node (before the nodes' own)
 SPECS = {"sim_node": SIM_PARAMETERS, "line_detector": DETECTOR_PARAMETERS,
          "controller": CONTROLLER_PARAMETERS, "recorder": RECORDER_PARAMETERS}
 
 
 def sections(path: Path) -> dict[str, dict]:
-    """Return what each node reads from ``path`` (the /** section and its own) that it declares."""
+    """Return what each node reads from ``path`` (the mount's section, its own) and declares."""
     tree = paramfile.load_parameter_file(path)
     return {node: {k: v for k, v in paramfile.node_parameters(tree, node).items()
                    if k in SPECS[node]} for node in SPECS}
@@ -48,7 +49,7 @@ def test_tilted_yaml_has_the_four_sections_and_every_key_is_a_valid_spec() -> No
         assert not unknown, f"config/tilted.yaml {node}: unknown parameters {sorted(unknown)}"
         SPECS[node].validate(section)
     # the mount is written once, for every node, and each of its keys is one node's
-    assert set(tree["/**"]) == set(MOUNT_PARAMETERS.names)
+    assert set(tree[EVERY_NODE]) == set(MOUNT_PARAMETERS.names)
     assert not set(tree["/**/sim_node"]) & set(MOUNT_PARAMETERS.names)
     assert not set(tree["/**/line_detector"]) & set(MOUNT_PARAMETERS.names)
 
@@ -102,7 +103,7 @@ def test_the_mount_is_declared_once_and_every_node_shares_its_specs() -> None:
 @pytest.mark.parametrize("name", ["paper.yaml", "track.yaml", "tilted.yaml"])
 def test_every_shipped_file_writes_the_mount_once_for_every_node(name: str) -> None:
     tree = paramfile.load_parameter_file(CONFIG / name)
-    assert list(tree)[0] == "/**" and set(tree["/**"]) <= set(MOUNT_PARAMETERS.names)
+    assert list(tree)[0] == EVERY_NODE and set(tree[EVERY_NODE]) <= set(MOUNT_PARAMETERS.names)
     for key in list(tree)[1:]:
         assert key.startswith("/**/"), f"config/{name}: {key} does not apply under a namespace"
     sim = sections(CONFIG / name)["sim_node"]

@@ -64,8 +64,8 @@ def node_values(tree: Mapping[str, Mapping[str, Any]], node: str) -> dict[str, A
     """
     Return what ``node`` (one of NODES) reads from a parameter tree, as the node would.
 
-    The values of the sections that apply to it (the mount's ``/**``, its own), without
-    the ``/**`` values it does not declare.
+    The values of the sections that apply to it (the mount's, for every node, and its own),
+    without the values of a section for every node that it does not declare.
     """
     from visionpf_ros.bringup.params import node_parameters
 
@@ -392,9 +392,14 @@ class SweepSpec:
         ``line_detector`` values (checked against the tilted-mount factors when given).
         """
         tilted = sorted(TILTED_ONLY & set(self.factors))
-        if tilted and detector is not None and not detector.get("ground_projection", False):
-            raise SpecError(f"factors.{tilted[0]}", "a tilted mount needs a params_file whose "
-                            "line_detector has ground_projection: true (e.g. config/tilted.yaml)")
+        if tilted and detector is not None:
+            from visionpf_ros.core.vision.ground_detection import GROUND_PARAMETERS
+
+            if not detector.get("ground_projection",
+                                GROUND_PARAMETERS["ground_projection"].default):
+                raise SpecError(f"factors.{tilted[0]}", "a tilted mount needs a params_file "
+                                "whose line_detector has ground_projection: true (e.g. "
+                                "config/tilted.yaml)")
         try:
             world = world_of(sim)[1]
         except ValueError as exc:

@@ -326,7 +326,7 @@ def _build_mount(values: Mapping[str, Any]) -> MountConfig:
 # The one declaration of the camera mount's parameters. The nodes declare the ones they use
 # (``mount_specs``): the simulator's is the true mount, the detector's the believed one, the
 # controller's and the visualizer's the camera of the features (the virtual camera's for a
-# tilted mount). A parameter file writes them once, in its ``/**:`` section.
+# tilted mount). A parameter file writes them once, in a section for every node (``/**/*``).
 MOUNT_PARAMETERS: ParameterSet[MountConfig] = ParameterSet((
     ParamSpec("camera_height", 1.0, "h: height of the optical centre above the floor "
               "(gamma = 1/h for a downward camera)", "m", 0.01, 100.0),
