@@ -32,6 +32,7 @@ qualified name: under a namespace, a section ``controller:`` is not read by
 from __future__ import annotations
 
 import ctypes
+import functools
 from typing import Any, Callable, Generic, Optional, Sequence, TypeVar
 
 import yaml
@@ -91,6 +92,7 @@ class _NodeOptions(ctypes.Structure):
                 ("arguments", ctypes.c_void_p)]
 
 
+@functools.lru_cache(maxsize=1)
 def _rcl() -> tuple[ctypes.CDLL, ctypes.CDLL]:
     rcl, rcutils = ctypes.CDLL("librcl.so"), ctypes.CDLL("librcutils.so")  # loaded by rclpy
     rcutils.rcutils_get_default_allocator.restype = _Allocator
@@ -156,8 +158,9 @@ def missing_section_warning(node_fqn: str, files: Sequence[str]) -> Optional[str
         if any(section_applies(n, node_fqn) and not is_wildcard_only(n) for n in names):
             return None
     name = node_fqn.rsplit("/", 1)[-1]
-    return (f"no section for {node_fqn} in the parameter file(s) {', '.join(files)}: it runs "
-            f"with the built-in defaults (a section '/**/{name}:' applies under any namespace)")
+    return (f"no section for {node_fqn} in the parameter file(s) {', '.join(files)}: its own "
+            f"parameters keep their built-in defaults (a section '/**/{name}:' applies under any "
+            "namespace)")
 
 
 class NodeParameters(Generic[C]):
