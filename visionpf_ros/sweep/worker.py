@@ -34,7 +34,7 @@ from visionpf_ros import plugins
 from visionpf_ros.bringup.system_spec import SYSTEM
 from visionpf_ros.core.run_metrics import RunTrace, reversed_settling_time, trace_metrics
 
-from .spec import run_id
+from .spec import node_values, run_id
 
 # converged: onto the line in its direction of travel; reversed: onto the line, travelling
 # it the other way; not_converged: neither by the end; failed: exception, timeout or NaN
@@ -117,7 +117,7 @@ def warm_up(fidelity: str = "core") -> None:
 def _run_trace(job: Job, tree: dict[str, dict[str, Any]]) -> tuple[RunTrace, dict[str, Any]]:
     if job.fidelity == "core":
         loop = job.closed_loop or plugins.closed_loop()
-        trace = loop.run(*(tree.get(node, {}) for node in SYSTEM.closed_loop),
+        trace = loop.run(*(node_values(tree, node) for node in SYSTEM.closed_loop),
                          wall_timeout=job.run_timeout)
         return trace, {}
     from . import ros_loop
