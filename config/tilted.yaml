@@ -196,6 +196,7 @@
 
 /**/visualizer:
   ros__parameters:
+    use_sim_time: true           # markers stamped and paced in sim time
     # the features' camera: the virtual downward camera (the lines are drawn at rho h_v)
     camera_height: 1.0
     camera_d: 0.0

@@ -184,3 +184,7 @@
     run_metadata_yaml: ""        # parameter YAML text or file stored in the bag's metadata
     seed: -1                     # -1 = unknown
     fsync: false                 # fsync every chunk (power-loss safety, slower)
+
+/**/visualizer:
+  ros__parameters:
+    use_sim_time: true           # markers stamped and paced in sim time
