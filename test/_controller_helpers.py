@@ -25,7 +25,6 @@ messages; one ``tick`` = sensors due at t, /clock = t, wait for the one /wheel_t
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,6 +37,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from _polling import poll, spin_for
 from visionpf_ros.core.geometry.camera import CameraMount, GroundLine, line_features
 from visionpf_ros.core.control.plant import ReferencePlant
 from visionpf_ros.core.control.robot import RobotParams
@@ -111,12 +111,8 @@ class Driver(Node):
 
 
 def wait_for(executor, predicate, timeout: float = 2.0) -> bool:
-    end = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > end:
-            return False
-        executor.spin_once(timeout_sec=0.005)
-    return True
+    """Spin ``executor`` until ``predicate()`` (True) or ``timeout`` wall seconds (False)."""
+    return poll(predicate, timeout, spin=executor, period=0.005)
 
 
 def connect(executor, driver: Driver, controller, timeout: float = 5.0) -> None:
@@ -173,9 +169,8 @@ def tick(executor, driver: Driver, controller, ns: int,
 
 
 def settle(executor, seconds: float = 0.05) -> None:
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.005)
+    """Spin ``executor`` for ``seconds``: only to see that nothing more arrives."""
+    spin_for(executor, seconds)
 
 
 @dataclass

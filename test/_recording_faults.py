@@ -28,9 +28,10 @@ import os
 import resource
 import signal
 import subprocess
-import time
 from pathlib import Path
 from typing import Callable, Iterator, Optional
+
+from _polling import poll
 
 
 def _mount(target: Path, options: str) -> bool:
@@ -46,12 +47,9 @@ def _mount(target: Path, options: str) -> bool:
 
 
 def _umount(target: Path) -> None:
-    deadline = time.monotonic() + 10.0
-    while subprocess.run(["umount", str(target)], capture_output=True).returncode != 0:
-        if time.monotonic() > deadline:  # leave it: the tmp folder is per test anyway
-            subprocess.run(["umount", "-l", str(target)], capture_output=True)
-            return
-        time.sleep(0.05)
+    if not poll(lambda: subprocess.run(["umount", str(target)], capture_output=True).returncode
+                == 0, 10.0, period=0.05):  # busy: detach it, the tmp folder is per test anyway
+        subprocess.run(["umount", "-l", str(target)], capture_output=True)
 
 
 class FullDisk:

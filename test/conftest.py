@@ -25,7 +25,8 @@ Shared pytest set-up for visionpf_ros (see docs/development.md).
 - ``ros_context`` gives a test its own rclpy Context (init on entry, shutdown on exit);
   ``make_executor(context)`` builds a SingleThreadedExecutor bound to it, and the
   ``ros_executor`` fixture is one on ``ros_context`` that destroys its nodes afterwards;
-  ``spin_until(executor, done, timeout)`` polls with a deadline (no fixed sleeps in tests).
+  ``spin_until(executor, done, timeout)`` spins it until ``done()`` with a deadline
+  (``_polling.poll``: the tests' one polling helper; no fixed sleeps in tests).
 """
 from __future__ import annotations
 
@@ -89,11 +90,12 @@ def spin_until(executor: "rclpy.executors.Executor", done: Callable[[], bool],
     """
     Spin ``executor`` until ``done()`` (True) or ``timeout`` wall seconds (False).
 
-    The tests' one polling helper: runner.spin_until on the executor's own context.
+    ``_polling.poll`` on the executor; it stops when the executor's context shuts down.
     """
-    from visionpf_ros.nodes import runner
+    from _polling import poll
 
-    return runner.spin_until(executor, done, timeout, executor.context)
+    return poll(done, timeout, spin=executor, period=0.05,
+                abort=lambda: not executor.context.ok())
 
 
 @pytest.fixture

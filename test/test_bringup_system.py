@@ -20,12 +20,12 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import yaml
 
+from _polling import exited, poll
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
 from visionpf_ros.bringup.system import ALL_NODES, InProcessSystem, default_params_file
@@ -107,17 +107,6 @@ def test_in_process_lockstep_starts_once_the_recorder_matched_every_publisher(
     assert first == {"/camera/image_raw": 0, "/odom": 0, "/sim/ground_truth/pose": 0}
 
 
-def wait_for(predicate, timeout: float, proc: subprocess.Popen | None = None) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        if proc is not None and proc.poll() is not None:
-            return False
-        time.sleep(0.2)
-    return predicate()
-
-
 def bringup(args: list[str], tmp_path: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO))
     return subprocess.Popen([sys.executable, "-m", "visionpf_ros.bringup.system", *args],
@@ -135,7 +124,8 @@ def test_bringup_command_stops_on_sigint(mode: str, tmp_path: Path) -> None:
     proc = bringup(args, tmp_path)
     try:
         # Messages crossing between the nodes reach the recorder's bag: the system runs.
-        running = wait_for(lambda: bag_counts(bag_dir).get("/wheel_torques", 0) > 20, 90.0, proc)
+        running = poll(lambda: bag_counts(bag_dir).get("/wheel_torques", 0) > 20, 90.0,
+                       period=0.2, abort=exited(proc))
         ended = proc.communicate(timeout=30)[0] if proc.poll() is not None else ""
         assert running, f"no torques recorded; output:\n{ended}"
         proc.send_signal(signal.SIGINT)

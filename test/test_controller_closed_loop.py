@@ -28,7 +28,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -39,6 +38,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from _polling import poll, spin_for
 from conftest import make_executor
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 
@@ -138,9 +138,7 @@ def test_sim_detector_controller_converge_in_one_executor(ros_context, mode) -> 
         cfg = controller.supervisor.config.controller
         truth = sim_truth()
         assert (cfg.robot.mass, cfg.robot.inertia, cfg.gamma) == tuple(0.5 * x for x in truth)
-        end = time.monotonic() + 90.0
-        while not sim.finished and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        poll(lambda: sim.finished, 90.0, spin=executor, period=0.05)
         for _ in range(20):  # deliver the last messages
             executor.spin_once(timeout_sec=0.01)
         assert sim.finished, f"sim reached only {sim.sim_time_ns * 1e-9:.2f} s in 90 s wall"
@@ -188,27 +186,24 @@ def test_three_processes_converge_over_dds(ros_context, tmp_path) -> None:
              ("visionpf_ros.nodes.line_detector", "sim_node.node")}
     try:
         # the sim starts once it sees the controller: start that after the observer sees the sim
-        end = time.monotonic() + 30.0
-        while time.monotonic() < end and not (
-                observer.count_publishers("/sim/ground_truth/line_features")
-                and observer.count_publishers("/line_features")):
-            executor.spin_once(timeout_sec=0.05)
-        end = time.monotonic() + 0.5  # let the endpoints match
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        poll(lambda: (observer.count_publishers("/sim/ground_truth/line_features")
+                      and observer.count_publishers("/line_features")), 30.0, spin=executor,
+             period=0.05)
+        spin_for(executor, 0.5, period=0.05)  # let the endpoints match
         ctrl = "visionpf_ros.nodes.controller"
         procs[ctrl] = _spawn(ctrl, params, tmp_path / f"{ctrl}.log")
-        end = time.monotonic() + 120.0
 
         def judged_until() -> float:
             return (observer.active_since if observer.active_since is not None
                     else startup_slack) + DURATION
 
-        while observer.last_time < judged_until() - 0.1 - 1e-9 and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-            dead = [m for m, p in procs.items() if p.poll() is not None]
-            assert not dead, f"{dead} exited: " + "".join(
-                (tmp_path / f"{m}.log").read_text()[-2000:] for m in dead)
+        def dead() -> list[str]:
+            return [m for m, p in procs.items() if p.poll() is not None]
+
+        judged = poll(lambda: observer.last_time >= judged_until() - 0.1 - 1e-9, 120.0,
+                      spin=executor, period=0.05, abort=dead)
+        assert judged or not dead(), f"{dead()} exited: " + "".join(
+            (tmp_path / f"{m}.log").read_text()[-2000:] for m in dead())
         t0 = observer.active_since
         assert t0 is not None and t0 < startup_slack, f"controller active only at {t0} s"
         samples = [(t - t0, rho, theta) for t, rho, theta in observer.samples if t >= t0]

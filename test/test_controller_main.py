@@ -24,12 +24,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from std_msgs.msg import Float64MultiArray
 
+from _polling import exited, wait_until
 from conftest import make_executor
 
 REPO = Path(__file__).resolve().parent.parent
@@ -68,10 +68,9 @@ def test_main_publishes_on_wall_time_and_stops_on_sigint(ros_context, tmp_path, 
     proc = start("--executor", executor, "--autostart", "--ros-args", "-p", "use_sim_time:=false",
                  log=log)
     try:
-        end = time.monotonic() + 30.0
-        while len(torques) < 20 and time.monotonic() < end and proc.poll() is None:
-            spinner.spin_once(timeout_sec=0.05)
-        assert len(torques) >= 20, log.read_text()[-2000:]
+        wait_until(lambda: len(torques) >= 20, 30.0, spin=spinner, period=0.05,
+                   abort=exited(proc), what="20 /wheel_torques",
+                   detail=lambda: log.read_text()[-2000:])
         assert set(torques) == {(0.0, 0.0)}  # no data: zero torque, every tick
     finally:
         code = stop(proc)

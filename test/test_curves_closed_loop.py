@@ -22,7 +22,6 @@ whose end the robot passes. Judged with /sim/ground_truth/path_error and /contro
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +30,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
+from _polling import poll
 from conftest import make_executor
 
 REPO = Path(__file__).resolve().parent.parent
@@ -75,9 +75,7 @@ def run_system(ros_context, duration: float, **sim_params) -> tuple[Observer, ob
         nodes.append(sim)
         for node in nodes:
             executor.add_node(node)
-        end = time.monotonic() + 150.0
-        while not sim.finished and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        poll(lambda: sim.finished, 150.0, spin=executor, period=0.05)
         for _ in range(20):  # deliver the last messages
             executor.spin_once(timeout_sec=0.01)
         assert sim.finished, f"sim reached only {sim.sim_time_ns * 1e-9:.2f} s in 150 s wall"

@@ -22,7 +22,6 @@ camera and for a distorted, offset, colour camera.
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +30,7 @@ from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from _polling import poll
 from conftest import make_executor
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
@@ -63,9 +63,8 @@ def run_loop(context, sim_overrides: list[Parameter], frames: int = 25,
     for node in nodes + [monitor]:
         executor.add_node(node)
     try:
-        end = time.monotonic() + wall_timeout
-        while len(set(measured) & set(truth)) < frames and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        poll(lambda: len(set(measured) & set(truth)) >= frames, wall_timeout, spin=executor,
+             period=0.05)
     finally:
         executor.shutdown(timeout_sec=1.0)
         for node in nodes + [monitor]:

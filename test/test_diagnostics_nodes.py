@@ -20,8 +20,6 @@ back to OK when the line returns; the recorder's counts what it wrote.
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -30,6 +28,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray
 
 from _detector_helpers import pose_for_features, render
+from _polling import poll
 from conftest import make_executor
 from visionpf_ros import topics
 from visionpf_ros.nodes.line_detector import LineDetectorNode
@@ -68,14 +67,12 @@ class Listener:
 
 
 def _spin_until(executor, done, timeout, each=None) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if done():
-            return True
+    """Poll ``done()``; between two looks call ``each()`` (if given) and spin ``executor``."""
+    def step() -> None:
         if each is not None:
             each()
         executor.spin_once(timeout_sec=0.05)
-    return done()
+    return poll(done, timeout, spin=step, period=0.0)
 
 
 def _values(status: DiagnosticStatus) -> dict[str, str]:

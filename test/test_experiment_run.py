@@ -33,6 +33,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _experiment_helpers import peak_torque_from_bag, read_topic_independently  # noqa: E402
+from _polling import exited, poll  # noqa: E402
 
 from visionpf_ros.experiment import run as experiment  # noqa: E402
 from visionpf_ros.experiment.plots import FIGURES  # noqa: E402
@@ -232,7 +233,6 @@ def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
     import os
     import signal
     import subprocess
-    import time
 
     out = tmp_path / "run"
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent.parent))
@@ -251,9 +251,7 @@ def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
             return sum(t["message_count"] for t in topics
                        if t["topic_metadata"]["name"] == "/wheel_torques")
 
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and torques_on_disk() < 100 and proc.poll() is None:
-            time.sleep(0.2)
+        poll(lambda: torques_on_disk() >= 100, 60, period=0.2, abort=exited(proc))
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:

@@ -23,13 +23,13 @@ estimate must bring it within 5 mm.
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from _polling import poll
 from conftest import make_executor
 from visionpf_ros.core.geometry.camera import GroundLine
 
@@ -64,10 +64,8 @@ def run_tilted(context, duration: float, detector: list[Parameter] = (),
     for node in nodes + [monitor]:
         executor.add_node(node)
     try:
-        end = time.monotonic() + wall_timeout
-        while not (sim.finished and track and track[-1][0] >= duration - 1e-6) \
-                and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+        poll(lambda: sim.finished and track and track[-1][0] >= duration - 1e-6, wall_timeout,
+             spin=executor, period=0.05)
     finally:
         executor.shutdown(timeout_sec=1.0)
         for node in nodes + [monitor]:

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import fcntl
 import os
-import time
 from pathlib import Path
 
 import pytest
 
+from _polling import poll
 from conftest import initialised_context, make_executor
 from visionpf_ros.bringup.domains import DOMAINS, claim_ros_domain, domain_lock_path
 
@@ -77,11 +77,12 @@ def test_ros_context_and_executor_carry_messages(ros_context, ros_executor) -> N
     node.create_subscription(String, "fixture_probe", lambda m: received.append(m.data), 10)
     publisher = node.create_publisher(String, "fixture_probe", 10)
     ros_executor.add_node(node)
-    deadline = time.monotonic() + 10.0
-    while not received and time.monotonic() < deadline:
+
+    def publish_and_spin() -> None:
         publisher.publish(String(data="hello"))
         ros_executor.spin_once(timeout_sec=0.05)
-    assert received and received[0] == "hello"
+    assert poll(lambda: received, 10.0, spin=publish_and_spin, period=0.0)
+    assert received[0] == "hello"
 
 
 def test_context_is_shut_down_on_exit_and_on_error() -> None:

@@ -36,6 +36,7 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from std_msgs.msg import Float64MultiArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _polling import exited, poll  # noqa: E402
 from _recorder_helpers import (  # noqa: E402
     REPO_ROOT, recorder_command, subprocess_env)
 
@@ -63,14 +64,11 @@ def _start_recorder(bag_dir: Path) -> subprocess.Popen:
 
 
 def _wait_subscribed(pub, proc: subprocess.Popen, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while pub.get_subscription_count() < 1:
-        if proc.poll() is not None:
-            raise AssertionError(f"recorder exited early:\n{proc.stdout.read().decode()}")
-        if time.monotonic() > deadline:
-            proc.kill()
-            raise AssertionError(f"recorder never subscribed:\n{proc.communicate()[0].decode()}")
-        time.sleep(0.05)
+    if not poll(lambda: pub.get_subscription_count() >= 1, timeout, period=0.05,
+                abort=exited(proc)):
+        why = "exited early" if proc.poll() is not None else "never subscribed"
+        proc.kill()
+        raise AssertionError(f"recorder {why}:\n{proc.communicate()[0].decode()}")
     # The recorder subscribed after it saw this publisher in the graph, so its reader already
     # knows the writer; reliable QoS delivers from here on.
 
@@ -146,10 +144,9 @@ def test_sigint_closes_the_bag_cleanly(tmp_path, talker):
         _wait_subscribed(talker, proc)
         _publish(talker, 0, 100, 0.002)
         # every message on disk (chunks land within flush_period) before the stop
-        deadline = time.monotonic() + 20.0
-        while scan_bag(bag_dir).counts.get(TOPIC, 0) < 100 and time.monotonic() < deadline:
-            assert proc.poll() is None, proc.stdout.read().decode()
-            time.sleep(0.05)
+        poll(lambda: scan_bag(bag_dir).counts.get(TOPIC, 0) >= 100, 20.0, period=0.05,
+             abort=exited(proc))
+        assert proc.poll() is None, proc.stdout.read().decode()
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=15)
         assert proc.returncode == 0, out.decode()

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +42,7 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64MultiArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _polling import poll  # noqa: E402
 from conftest import spin_until  # noqa: E402
 
 from visionpf_ros.nodes.recorder import RecorderNode  # noqa: E402
@@ -437,13 +437,16 @@ def test_best_effort_publisher_is_recorded(tmp_path, ros_context):
         assert spin_until(executor, lambda: pub.get_subscription_count() >= 1, timeout=10.0)
         # Best effort drops what is sent before the match has settled on both sides: send one
         # message at a time (width 640, 641, ...) until five have arrived.
-        deadline, sent = time.monotonic() + 10.0, 0
-        while recorder.writer.messages_received < 5 and time.monotonic() < deadline:
+        sent = 0
+
+        def send_one() -> None:  # and give it 0.05 s to arrive
+            nonlocal sent
             received = recorder.writer.messages_received
             pub.publish(CameraInfo(width=640 + sent, height=480))
             sent += 1
             spin_until(executor, lambda: recorder.writer.messages_received > received,
                        timeout=0.05)
+        poll(lambda: recorder.writer.messages_received >= 5, 10.0, spin=send_one, period=0.0)
         assert recorder.writer.messages_received >= 5, f"{sent} sent"
         recorder.close()
     finally:

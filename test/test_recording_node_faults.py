@@ -44,6 +44,7 @@ from std_msgs.msg import Float64MultiArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _recorder_helpers import REPO_ROOT, recorder_command, subprocess_env  # noqa: E402
+from _polling import exited, wait_until  # noqa: E402
 from _recording_faults import full_disk, read_only_dir  # noqa: E402
 from conftest import spin_until  # noqa: E402
 
@@ -75,15 +76,18 @@ class Recorder:
         return "\n".join(self.lines)
 
     def wait_for(self, pattern: str, timeout: float = 20.0) -> str:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for line in list(self.lines):
-                if re.search(pattern, line):
-                    return line
-            if self.proc.poll() is not None and not self._reader.is_alive():
-                break
-            time.sleep(0.01)
-        raise AssertionError(f"no line matching {pattern!r}:\n{self.output}")
+        found: list[str] = []
+
+        def matched() -> bool:
+            found[:] = [line for line in list(self.lines) if re.search(pattern, line)][:1]
+            return bool(found)
+
+        def ended() -> str | None:
+            over = self.proc.poll() is not None and not self._reader.is_alive()
+            return "the recorder exited" if over else None
+        wait_until(matched, timeout, what=f"a line matching {pattern!r}", abort=ended,
+                   detail=lambda: self.output)
+        return found[0]
 
     def stop(self, timeout: float = 20.0) -> int:
         self.proc.send_signal(signal.SIGINT)
@@ -108,11 +112,9 @@ def talker(ros_context):
 
 
 def _wait_matched(pub, recorder: Recorder, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while pub.get_subscription_count() < 1:
-        assert recorder.proc.poll() is None, recorder.output
-        assert time.monotonic() < deadline, f"recorder never subscribed:\n{recorder.output}"
-        time.sleep(0.02)
+    wait_until(lambda: pub.get_subscription_count() >= 1, timeout, period=0.02,
+               what="the recorder to subscribe", abort=exited(recorder.proc),
+               detail=lambda: recorder.output)
 
 
 def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
@@ -127,23 +129,23 @@ def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
             rng = np.random.default_rng(2)
             image = Image(height=120, width=160, encoding="mono8", step=160)
             sent = 0
-            deadline = time.monotonic() + 60.0
-            while not any("failed" in line for line in recorder.lines):
-                assert time.monotonic() < deadline, recorder.output
+
+            def publish_next() -> None:
+                nonlocal sent
                 image.header.frame_id = str(sent)
                 image.data = rng.integers(0, 255, 160 * 120, dtype=np.uint8).tobytes()
                 pub.publish(image)
                 sent += 1
-                time.sleep(0.002)
+            wait_until(lambda: any("failed" in line for line in recorder.lines), 60.0,
+                       spin=publish_next, period=0.002, what="the write failure",
+                       detail=lambda: recorder.output)
             error = recorder.wait_for(r"ERROR.*failed: disk full")
             assert str(bag) in error and "exit with status 1" in error
             recorder.wait_for(r"stopped subscribing: nothing can be written")
             for _ in range(200):  # more images after the failure: no new error line each
                 pub.publish(image)
-            deadline = time.monotonic() + 20.0
-            while pub.get_subscription_count() > 0:  # it stopped subscribing
-                assert time.monotonic() < deadline, recorder.output
-                time.sleep(0.02)
+            wait_until(lambda: pub.get_subscription_count() == 0, 20.0, period=0.02,
+                       what="the recorder to stop subscribing", detail=lambda: recorder.output)
             sigint_at = time.time()  # the log lines are stamped with the system clock
             code = recorder.stop()
             exit_s = time.time() - sigint_at
@@ -188,20 +190,15 @@ def test_overload_losses_are_counted_exactly(tmp_path, talker):
     try:
         _wait_matched(pub, recorder)
         recorder.wait_for(r"all 1 topics connected")
-        deadline = time.monotonic() + 20.0
-        while not _values(bag):  # the first message on disk: the start of the count
-            assert time.monotonic() < deadline, recorder.output
-            publish()
-            time.sleep(0.05)
+        # the first message on disk: the start of the count
+        wait_until(lambda: _values(bag), 20.0, spin=publish, period=0.05,
+                   what="a first message on disk", detail=lambda: recorder.output)
         flood_start = sent[0]
         for _ in range(20_000):
             publish()
         flood_end = sent[0]
-        deadline = time.monotonic() + 30.0
-        while max(_values(bag)) < flood_end:  # a message after the flood is on disk
-            assert time.monotonic() < deadline, recorder.output
-            publish()
-            time.sleep(0.1)
+        wait_until(lambda: max(_values(bag)) >= flood_end, 30.0, spin=publish, period=0.1,
+                   what="a message after the flood on disk", detail=lambda: recorder.output)
         recorder.wait_for(r"dropped so far: .*sequence_gap")
         assert recorder.stop() == 0, recorder.output
     finally:

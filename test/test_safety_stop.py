@@ -27,7 +27,6 @@ Printed (``-s``): the figures quoted in docs/controller.md, "Reliability".
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +35,7 @@ from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from _polling import poll
 from conftest import make_executor
 from visionpf_ros.core.control import supervisor as sup_module
 
@@ -90,8 +90,9 @@ def run_outage(ros_context, v0: float, stop_mode: str = "brake", after: float = 
     try:
         for node in nodes:
             executor.add_node(node)
-        end = time.monotonic() + 60.0
-        while not sim.finished and time.monotonic() < end:
+
+        def step() -> None:  # one executor turn, then a sample of the simulated robot
+            nonlocal stop_at
             executor.spin_once(timeout_sec=0.05)
             t = sim.sim_time_ns * 1e-9
             if not samples or t > samples[-1][0]:
@@ -102,6 +103,7 @@ def run_outage(ros_context, v0: float, stop_mode: str = "brake", after: float = 
             if stop_at is None and controller.supervisor.mode in ("brake", "zero") \
                     and t > OUTAGE_AT:
                 stop_at = len(samples) - 1
+        poll(lambda: sim.finished, 60.0, spin=step, period=0.0)
         assert sim.finished, f"sim reached only {sim.sim_time_ns * 1e-9:.2f} s"
     finally:
         executor.shutdown(timeout_sec=1.0)

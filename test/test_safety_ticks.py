@@ -27,6 +27,7 @@ import time
 
 from std_msgs.msg import Float64MultiArray
 
+from _polling import exited, wait_until
 from conftest import make_executor
 from test_controller_main import start, stop
 
@@ -44,10 +45,9 @@ def test_priority_option_runs_the_controller_under_sched_fifo(ros_context, tmp_p
     proc = start("--priority", "5", "--autostart", "--ros-args", "-p", "use_sim_time:=false",
                  log=log)
     try:
-        end = time.monotonic() + 30.0
-        while len(arrivals) < 50 and time.monotonic() < end and proc.poll() is None:
-            spinner.spin_once(timeout_sec=0.05)
-        assert len(arrivals) >= 50, log.read_text()[-2000:]
+        wait_until(lambda: len(arrivals) >= 50, 30.0, spin=spinner, period=0.05,
+                   abort=exited(proc), what="50 /wheel_torques",
+                   detail=lambda: log.read_text()[-2000:])
         policy = os.sched_getscheduler(proc.pid)
         text = log.read_text()
         if "not applied" in text:  # no CAP_SYS_NICE here: normal scheduling, said once

@@ -33,10 +33,9 @@ import rclpy
 from rclpy.parameter import Parameter
 
 from _sim_helpers import NS, FeatureEcho, TopicLog, TorqueSource
-from conftest import initialised_context, make_executor
+from conftest import initialised_context, make_executor, spin_until
 from sim_node.node import SimNode
 from sim_node.physics import DiffDrivePhysics, PhysicsParams
-from visionpf_ros.nodes.runner import spin_until
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = str(REPO / "config" / "paper.yaml")
@@ -67,11 +66,11 @@ def spin_run(context, sim: SimNode, log: TopicLog | None, timeout: float) -> Non
     for node in (sim, log) if log is not None else (sim,):
         executor.add_node(node)
     try:
-        assert spin_until(executor, lambda: sim.finished, timeout, context), \
+        assert spin_until(executor, lambda: sim.finished, timeout), \
             f"stuck at t = {sim.sim_time_ns / NS}"
         if log is not None:
             end = sim.sim_time_ns
-            assert spin_until(executor, lambda: has_final_sensors(log, end), 10.0, context)
+            assert spin_until(executor, lambda: has_final_sensors(log, end), 10.0)
     finally:
         executor.remove_node(sim)
         if log is not None:
@@ -87,10 +86,10 @@ def run_lockstep(context, duration: float, schedule=smooth_torques, **params):
     for n in (sim, torque, echo, log):
         executor.add_node(n)
     try:
-        assert spin_until(executor, lambda: sim.finished, 30.0, context), \
+        assert spin_until(executor, lambda: sim.finished, 30.0), \
             f"stuck at t = {sim.sim_time_ns / NS}"
         assert spin_until(executor, lambda: has_final_sensors(log, sim.sim_time_ns)
-                          and echo.images >= len(log.image), 10.0, context)
+                          and echo.images >= len(log.image), 10.0)
         return sim, torque, echo, log
     finally:
         executor.shutdown(timeout_sec=1.0)
@@ -207,7 +206,7 @@ def test_bad_torques_are_rejected_and_a_silent_stream_times_out(ros_context) -> 
     for n in nodes:
         executor.add_node(n)
     try:
-        assert spin_until(executor, lambda: sim.finished, 30.0, ros_context)
+        assert spin_until(executor, lambda: sim.finished, 30.0)
     finally:
         executor.shutdown(timeout_sec=1.0)
         for n in nodes:
@@ -263,14 +262,14 @@ def test_live_parameters_change_a_realtime_run(ros_context) -> None:
     executor.add_node(sim)
     executor.add_node(log)
     try:
-        assert spin_until(executor, lambda: len(log.odom) >= 2, 10.0, ros_context)
+        assert spin_until(executor, lambda: len(log.odom) >= 2, 10.0)
         changes = [Parameter("rate_factor", value=50.0), Parameter("duration", value=1.0),
                    Parameter("odom_wheel_speed_noise", value=0.1)]
         assert all(r.successful for r in sim.set_parameters(changes))
         start = time.monotonic()
-        assert spin_until(executor, lambda: sim.finished, 10.0, ros_context)
+        assert spin_until(executor, lambda: sim.finished, 10.0)
         wall = time.monotonic() - start
-        assert spin_until(executor, lambda: has_final_sensors(log, 1000 * MS), 10.0, ros_context)
+        assert spin_until(executor, lambda: has_final_sensors(log, 1000 * MS), 10.0)
     finally:
         executor.shutdown(timeout_sec=1.0)
         sim.destroy_node()

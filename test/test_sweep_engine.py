@@ -32,6 +32,7 @@ from pathlib import Path
 
 import pytest
 
+from _polling import exited, wait_until
 from _sweep_helpers import write_spec
 from visionpf_ros.sweep import cli
 from visionpf_ros.sweep.results import VOLATILE_COLUMNS
@@ -47,14 +48,6 @@ def rows(folder: Path) -> list[dict[str, str]]:
 def stable(table: list[dict[str, str]]) -> list[dict[str, str]]:
     """Return the table without what differs between two runs of one sweep (timing, placement)."""
     return [{k: v for k, v in row.items() if k not in VOLATILE_COLUMNS} for row in table]
-
-
-def poll(condition, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")
@@ -187,8 +180,8 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path: Path) -> No
                             stderr=subprocess.PIPE, text=True)
     try:
         jsonl = output / "runs.jsonl"
-        poll(lambda: jsonl.is_file() and len(jsonl.read_text().splitlines()) >= 2, 120,
-             "two finished runs")
+        wait_until(lambda: jsonl.is_file() and len(jsonl.read_text().splitlines()) >= 2, 120,
+                   period=0.05, what="two finished runs", abort=exited(proc))
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:

@@ -23,7 +23,6 @@ loop.
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import pytest
@@ -32,6 +31,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from visualization_msgs.msg import Marker, MarkerArray
 
+from _polling import poll
 from _visualizer_helpers import start_controller
 from conftest import make_executor
 from visionpf_ros import topics
@@ -93,10 +93,8 @@ def run(ros_module_context, bag_dir):
         executor.add_node(node)
     controller = start_controller(context, executor, ARGS)
     try:
-        end = time.monotonic() + 60.0
-        while time.monotonic() < end and (not poses or max(poses) < SIM_SECONDS * 1e9
-                                          or not sim_reported()):
-            executor.spin_once(timeout_sec=0.05)
+        poll(lambda: poses and max(poses) >= SIM_SECONDS * 1e9 and sim_reported(), 60.0,
+             spin=executor, period=0.05)
     finally:
         executor.shutdown(timeout_sec=1.0)
         for node in nodes + [monitor, controller]:
