@@ -20,7 +20,7 @@ Line detector on realistic floors it has never seen, against two OpenCV baseline
         [--methods shipped,noheight,told,following,otsu_fitline,otsu_hough] [--previous REV]
         [--jobs 2] [--dump DIR] [--markdown] [--narrow]
 
-Frames come from ``bench/floors.py`` (``--narrow``: only 4.5-8 px tapes on 640x480 and
+Frames come from ``sim_node/floors.py`` (``--narrow``: only 4.5-8 px tapes on 640x480 and
 1280x720 images; seeded; the dev seed is for development, the final seed
 only for the report: never tune on it). Every method sees the same frames, each independently
 (the detector's tracking is reset before every frame; "following" sees each frame as the start
@@ -78,7 +78,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from bench.floors import DEV_SEED, FINAL_SEED, NARROW, FloorFrames, Frame  # noqa: E402
+from sim_node.floors import DEV_SEED, FINAL_SEED, NARROW, FloorFrames, Frame  # noqa: E402
 from visionpf_ros.core.geometry.camera import CameraIntrinsics  # noqa: E402
 from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
 
@@ -456,7 +456,7 @@ def generate(seed: int, n: int, jobs: int, cache: str = "", narrow: bool = False
         import hashlib
         import pickle
 
-        version = hashlib.sha256((ROOT / "bench" / "floors.py").read_bytes()).hexdigest()[:12]
+        version = hashlib.sha256((ROOT / "sim_node" / "floors.py").read_bytes()).hexdigest()[:12]
         kind = "narrow_" if narrow else ""
         path = Path(cache) / f"floors_{kind}{seed}_{n}_{version}.pickle"
         if path.exists():

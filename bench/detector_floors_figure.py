@@ -16,7 +16,7 @@
 """
 The picture of the detector on floors it has never seen (README, docs/line_detector.md).
 
-Frames of the benchmark's final seed (``bench/floors.py``), one per floor and nuisance kind,
+Frames of the benchmark's final seed (``sim_node/floors.py``), one per floor and nuisance kind,
 each read by the shipped detector (config/paper.yaml with the frame's CameraInfo and camera
 height); the detected line in red with its direction of travel, the true centre line in thin
 green, the verdict (hit / miss / no line / false line) in the corner.
@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from bench.bench_detector_floors import (HIT_DEG, HIT_PX, _config_from_yaml, errors,  # noqa: E402
                                          features_to_line, generate, intrinsics,
                                          load_yaml_section)
-from bench.floors import FINAL_SEED, Frame  # noqa: E402
+from sim_node.floors import FINAL_SEED, Frame  # noqa: E402
 from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
 
 # what the picture shows, in order: the first frame of the seed in each group

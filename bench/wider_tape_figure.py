@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from bench.bench_detector_floors import generate, load_yaml_section  # noqa: E402
 from bench.detector_floors_figure import tile  # noqa: E402
-from bench.floors import FINAL_SEED  # noqa: E402
+from sim_node.floors import FINAL_SEED  # noqa: E402
 from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
 
 FRAMES = ((FINAL_SEED, 66), (11, 284), (7, 229))   # (seed, frame index)

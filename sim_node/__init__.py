@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The simulator: pymunk physics and downward-camera rendering (ROS-free) beside its ROS 2 node.
+The simulator: physics, camera rendering, realistic floor frames (ROS-free) and its ROS 2 node.
 
 Not robot software: nothing in ``visionpf_ros`` imports this package.
 """

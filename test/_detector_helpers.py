@@ -21,12 +21,8 @@ True features come from ``visionpf_ros.core.geometry.camera.line_features``.
 """
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from functools import lru_cache
-from pathlib import Path
-from types import ModuleType
 from typing import Sequence
 
 import cv2
@@ -35,21 +31,6 @@ import numpy as np
 from sim_node.render import FloorAppearance, FloorRenderer
 from visionpf_ros.core.geometry.camera import (CameraIntrinsics, CameraMount, GroundLine,
                                                line_features)
-
-BENCH = Path(__file__).resolve().parent.parent / "bench"
-
-
-def load_bench(name: str) -> ModuleType:
-    """bench/NAME.py, loaded by its path (bench/ is no package) as module bench_NAME."""
-    module_name = name if name.startswith("bench_") else f"bench_{name}"
-    if module_name in sys.modules:
-        return sys.modules[module_name]
-    spec = importlib.util.spec_from_file_location(module_name, BENCH / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[module_name] = module
-    spec.loader.exec_module(module)
-    return module
-
 
 PAPER_INTRINSICS = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 PAPER_MOUNT = CameraMount(height=1.0)

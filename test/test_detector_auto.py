@@ -26,13 +26,12 @@ import math
 import numpy as np
 import pytest
 
-from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
-                               pose_for_features, pose_with_features, render, true_features)
+from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, pose_for_features,
+                               pose_with_features, render, true_features)
+from sim_node import floors
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
 from visionpf_ros.core.vision.line_detection import (detector, DetectorConfig, evidence,
                                                      LineDetector)
-
-floors = load_bench("floors")     # numpy and cv2 only
 
 LIGHT_ON_DARK = dict(tape_intensity=225.0, floor_intensity=70.0, floor_contrast=12.0)
 # orange tape on a grey floor of the same luma (0.299 R + 0.587 G + 0.114 B = 152.6)
@@ -356,7 +355,8 @@ def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) 
     # short crossing tape of another hypothesis did (0.94). The longer one is the tape. (The
     # second look at the faint tape's own width, during the first search, finds it too: without
     # that look the longer line must.)
-    bench = load_bench("bench_detector_floors")
+    from bench import bench_detector_floors as bench
+
     values = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
     frame = bench.FloorFrames(13).frame(140)
 
@@ -376,7 +376,8 @@ def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> 
     # Floors benchmark frames of short segments (a tape that ends) or of wide tapes processed at
     # 1/4-1/8 resolution, read with the camera height: the pixel fit alone misses the tape by
     # 0.7-1.6 deg, the centres of full-resolution sections put the line within the hit limits.
-    bench = load_bench("bench_detector_floors")
+    from bench import bench_detector_floors as bench
+
     values = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
     frames = [bench.FloorFrames(seed).frame(index)
               for seed, index in ((7, 99), (11, 133), (12, 270), (13, 18), (13, 253))]

@@ -20,9 +20,7 @@ import signal
 
 import numpy as np
 
-from _detector_helpers import load_bench
-
-floors = load_bench("floors")
+from sim_node import floors
 
 
 def _camera_of(gen, index: int, deadline_s: int = 30):

@@ -22,10 +22,9 @@ the errors. While the line is tracked, the tracked hypothesis alone finds it (ne
 from __future__ import annotations
 
 import numpy as np
-from _detector_helpers import load_bench
 
+from bench import bench_detector_floors as bench
 
-bench = load_bench("bench_detector_floors")
 YAML = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
 
 

@@ -27,8 +27,9 @@ import cv2
 import numpy as np
 import pytest
 
-from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
-                               pose_for_features, render, true_features)
+from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, pose_for_features,
+                               render, true_features)
+from sim_node.floors import FloorFrames
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
 from visionpf_ros.core.vision.line_detection import detector, DetectorConfig, LineDetector
 
@@ -163,8 +164,9 @@ def test_a_low_cameras_tape_beside_floor_structure_is_found_without_the_height(
     # benchmark frames of cameras at 0.28-0.34 m read with paper.yaml's 1 m: a mono8 tile floor
     # (a 4 px grout line at 0.99 beside a 24 px tape), a light tape on vinyl (a 0.53 line), a
     # yellow tape on tiles (a 3 px grout line at 0.89, the tape faint in the grey image)
-    bench = load_bench("bench_detector_floors")
-    frame = load_bench("floors").FloorFrames(seed).frame(index)
+    from bench import bench_detector_floors as bench
+
+    frame = FloorFrames(seed).frame(index)
     intr = CameraIntrinsics.from_camera_info(frame.width, frame.height, frame.k, frame.d)
 
     def read():
@@ -285,8 +287,7 @@ def test_a_line_the_width_search_rejects_leaves_no_tracking_behind(
     # confirmed, or not convincing); without the wide rung, then with it (39, 154 and 177 are
     # found there)
     monkeypatch.setattr(detector, "_WIDE_RUNG", rung)
-    floors = load_bench("floors")
-    gen = floors.FloorFrames(7)
+    gen = FloorFrames(7)
     rejected = [gen.frame(i) for i in indices]
     later = rejected + [gen.frame(i) for i in (1, 2, 3)]
     for frame in rejected:

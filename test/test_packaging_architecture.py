@@ -35,7 +35,8 @@ from _packaging_helpers import (REPO_ROOT, ImportSite, imports_in_source, import
 
 # sim_node's ROS-free modules: everything but the node and its outgoing messages
 SIM_ALGORITHMS = ("sim_node/physics.py", "sim_node/render.py", "sim_node/config.py",
-                  "sim_node/lockstep.py", "sim_node/odometry.py", "sim_node/simulation.py")
+                  "sim_node/lockstep.py", "sim_node/odometry.py", "sim_node/simulation.py",
+                  "sim_node/floors.py")
 RCLPY_FREE = ("visionpf_ros/core", "visionpf_ros/recording", *SIM_ALGORITHMS)
 MESSAGE_FREE = ("visionpf_ros/core", *SIM_ALGORITHMS)
 ROS_MESSAGE_PACKAGES = frozenset({

@@ -78,7 +78,8 @@ def pinned_distributions() -> set[str]:
 
 
 def local_test_modules() -> set[str]:
-    return {p.stem for p in (REPO_ROOT / "test").glob("*.py")}
+    """Return test/'s own modules, and bench/ (the detector tests score like its benchmark)."""
+    return {p.stem for p in (REPO_ROOT / "test").glob("*.py")} | {"bench"}
 
 
 def undeclared(sites: list[ImportSite], keys: set[str],

@@ -34,7 +34,8 @@ from visionpf_ros.core.control.robot import RobotParams
 
 REPO = Path(__file__).resolve().parent.parent
 ROS_FREE = ("sim_node/config.py", "sim_node/lockstep.py", "sim_node/odometry.py",
-            "sim_node/simulation.py", "sim_node/physics.py", "sim_node/render.py")
+            "sim_node/simulation.py", "sim_node/physics.py", "sim_node/render.py",
+            "sim_node/floors.py")
 ROS_PACKAGES = {"rclpy", "std_msgs", "sensor_msgs", "geometry_msgs", "nav_msgs", "rosgraph_msgs",
                 "rcl_interfaces", "builtin_interfaces"}
 # What `ros2 param set` may change during a run; everything else is read-only.

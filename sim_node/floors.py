@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Realistic, seeded floor and tape frames with exact ground truth (line detector benchmark).
+Realistic, seeded floor and tape frames with exact ground truth (a line detector dataset).
 
 Each frame is drawn from its own generator ``np.random.default_rng((seed, index))``, so a frame
 does not depend on which other frames are generated. A frame is a camera (size 320x240 to
@@ -28,10 +28,10 @@ blur, signal-dependent noise and JPEG, delivered as mono8, bgr8 or rgb8.
 Ground truth: the tape's centre line (a straight floor line, hence a straight line in the
 undistorted image) as two undistorted pixel points and as the features (rho, theta) of
 ``visionpf_ros.core.geometry.camera`` for the ideal (undistorted) intrinsics, direction of
-travel towards the top of the image. No rclpy, no simulator code: geometry written from the
-camera model.
+travel towards the top of the image. No rclpy and none of the renderer's code (``render.py``):
+geometry written from the camera model. The detector's tests and benchmark read these frames.
 
-    from bench.floors import FloorFrames
+    from sim_node.floors import FloorFrames
     for frame in FloorFrames(seed=1).frames(300): ...
 
 ``FloorFrames(seed, **NARROW)`` draws only narrow tapes (4.5-8 px) on 640x480 and 1280x720
