@@ -35,6 +35,7 @@ from typing import Callable
 import numpy as np
 import pytest
 import rclpy
+import yaml
 from builtin_interfaces.msg import Time
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -358,5 +359,7 @@ def test_simulator_restart_keeps_log_time_monotonic(tmp_path, system):
     assert [m.publish_time_ns for m in messages] == first + second  # the clock's own stamps
     assert log == first + [4_000_000_000 + 500_000_000 * k for k in (0, 1, 2)]
     assert all(b >= a for a, b in zip(log, log[1:]))
-    assert len(recorder.writer.clock_jumps) == 1
-    assert "visionpf_ros.clock_jumps" in load_metadata_file(bag)["custom_data"]
+    # the one jump, written down in the bag's metadata
+    jumps = yaml.safe_load(load_metadata_file(bag)["custom_data"]["visionpf_ros.clock_jumps"])
+    assert jumps == [{"log_time_ns": 4_000_000_000, "clock_before_ns": 4_000_000_000,
+                      "clock_after_ns": 500_000_000}]
