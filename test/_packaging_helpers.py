@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import shutil
 import subprocess
 from dataclasses import dataclass
@@ -81,10 +82,16 @@ def python_files(*relative: str) -> Iterator[Path]:
             yield from sorted(p for p in target.rglob("*.py") if "__pycache__" not in p.parts)
 
 
+@functools.lru_cache(maxsize=None)
+def _imports_in_file(path: Path, mtime_ns: int) -> tuple[ImportSite, ...]:
+    """Parse each file once per test session (until it changes): several tests scan the tree."""
+    return tuple(imports_in_source(path.read_text(encoding="utf-8"), path))
+
+
 def imports_under(*relative: str) -> list[ImportSite]:
     sites: list[ImportSite] = []
     for path in python_files(*relative):
-        sites += imports_in_source(path.read_text(encoding="utf-8"), path)
+        sites += _imports_in_file(path, path.stat().st_mtime_ns)
     return sites
 
 

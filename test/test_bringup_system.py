@@ -50,6 +50,7 @@ def overlay(tmp_path: Path, overrides: dict) -> Path:
                                           paramfile.merge_trees({}, overrides))
 
 
+@pytest.mark.slow
 def test_in_process_runs_the_loop_and_stops_cleanly(tmp_path: Path) -> None:
     bag_dir = tmp_path / "bag"
     files = [default_params_file(), overlay(tmp_path, {
@@ -114,6 +115,7 @@ def bringup(args: list[str], tmp_path: Path) -> subprocess.Popen:
                             stderr=subprocess.STDOUT, text=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["--processes", "--in-process"])
 def test_bringup_command_stops_on_sigint(mode: str, tmp_path: Path) -> None:
     bag_dir = tmp_path / "bag"

@@ -42,6 +42,8 @@ from _polling import poll, spin_for
 from conftest import make_executor
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 
+pytestmark = pytest.mark.slow  # closed loops of the three nodes, in one executor and over DDS
+
 REPO = Path(__file__).resolve().parent.parent
 PAPER_YAML = REPO / "config" / "paper.yaml"
 DURATION = 20.0  # [s] sim

@@ -32,6 +32,8 @@ from std_msgs.msg import Float64MultiArray
 from _polling import exited, wait_until
 from conftest import make_executor
 
+pytestmark = pytest.mark.slow  # the controller as a child process, started and stopped
+
 REPO = Path(__file__).resolve().parent.parent
 MAIN = "import sys; from visionpf_ros.nodes.controller import main; sys.exit(main())"
 

@@ -93,6 +93,7 @@ def test_prediction_between_frames_uses_odometry(rig) -> None:
     assert s["rho"] == pytest.approx(expected_rho, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_line_lost_brakes_with_frozen_estimates_and_resumes(rig, capfd) -> None:
     """
     An explicit "no line" freezes the adaptation at once.
@@ -151,6 +152,7 @@ def test_low_confidence_counts_as_no_line(rig) -> None:
     assert node.supervisor.predictor.anchor.stamp == pytest.approx(0.2)
 
 
+@pytest.mark.slow
 def test_stale_odometry_and_stale_features_stop_and_recover(rig) -> None:
     executor, driver, make = rig
     node = make(odometry_timeout=0.1, feature_timeout=0.5)

@@ -28,6 +28,8 @@ from conftest import make_executor
 from visionpf_ros.core.geometry.camera import CameraMount
 from visionpf_ros.nodes.controller import ControllerNode
 
+pytestmark = pytest.mark.slow  # closed loops around the reference plant, over real messages
+
 OFF_50 = dict(mass=5.0, inertia=0.5, gamma=0.5)  # every estimate 50 % off the truth
 EXACT = dict(mass=10.0, inertia=1.0, gamma=1.0)
 

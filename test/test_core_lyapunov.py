@@ -78,6 +78,7 @@ def test_v1_never_increases_under_theorem_1(seed):
     assert values[-1] < 1e-6 * max(values[0], 1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(6))
 def test_v2_never_increases_under_eq_11(seed):
     rng = np.random.default_rng(100 + seed)
@@ -111,6 +112,7 @@ def dynamic_closed_loop(x, ref, gamma_true, nominal=None):
     return np.concatenate([plant.derivatives(x[:5], *tau), rates]), out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(4))
 def test_theorem_2_function_never_increases(seed):
     rng = np.random.default_rng(200 + seed)
@@ -125,6 +127,7 @@ def test_theorem_2_function_never_increases(seed):
     assert values[-1] < 1e-3 * values[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(4))
 def test_v4_never_increases_under_eq_14(seed):
     rng = np.random.default_rng(300 + seed)
@@ -204,6 +207,7 @@ def converge_from_paper_setup(law):
     return abs(rho), abs(theta)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["kinematic", "kinematic_adaptive", "dynamic", "adaptive"])
 def test_each_law_converges_from_the_paper_setup_with_estimates_50_percent_off(law):
     rho, theta = converge_from_paper_setup(law)

@@ -25,6 +25,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -32,6 +33,8 @@ from sensor_msgs.msg import JointState
 
 from _polling import poll
 from conftest import make_executor
+
+pytestmark = pytest.mark.slow  # closed loops of the three nodes on curved tracks
 
 REPO = Path(__file__).resolve().parent.parent
 TRACK_YAML = REPO / "config" / "track.yaml"

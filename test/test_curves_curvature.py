@@ -69,6 +69,7 @@ def test_a_straight_tape_has_zero_curvature():
     assert m.rho == pytest.approx(0.2, abs=2e-3) and m.theta == pytest.approx(-0.3, abs=5e-3)
 
 
+@pytest.mark.slow
 def test_a_tight_bend_leaving_a_narrow_frame():
     """A 0.5 m bend seen through a 1.5 m x 1 m view: only part of the arc is in the image."""
     narrow = CameraIntrinsics(320, 240, 160.0, 160.0, 159.5, 119.5)

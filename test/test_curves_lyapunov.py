@@ -36,6 +36,8 @@ from visionpf_ros.core.control.plant import ReferencePlant
 from visionpf_ros.core.control.robot import (RobotParams, commands_from_force_moment,
                                              torques_from_commands)
 
+pytestmark = pytest.mark.slow  # RK4 integrations of the closed loop on circles
+
 TRUE_ROBOT = RobotParams()
 GAINS = Gains()
 

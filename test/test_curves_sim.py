@@ -121,6 +121,7 @@ def test_invalid_paths_are_rejected_naming_the_field(values, match):
         PARAMETERS.build({**OVAL, **values})
 
 
+@pytest.mark.slow
 def test_the_node_refuses_to_start_on_an_invalid_path_file(tmp_path):
     params = tmp_path / "bad.yaml"
     params.write_text("sim_node:\n  ros__parameters:\n    path_type: waypoints\n"
@@ -144,6 +145,7 @@ def test_true_heading_error_is_continuous_along_the_oval():
     assert max(steps) < 2 * math.pi / 400 * 2.5
 
 
+@pytest.mark.slow
 def test_block_culling_gives_the_coverage_of_the_full_distance_field():
     path = Path.from_waypoints([-2, -1, 2, -1, 2, 1, -2, 1], 1.0, closed=True)
     r = renderer(path)

@@ -44,6 +44,7 @@ def errors_px_deg(result, pose) -> tuple[float, float]:
     return abs(result.rho - rho) * PX_PER_UNIT, math.degrees(angle_error(result.theta, theta))
 
 
+@pytest.mark.slow
 def test_auto_polarity_reads_light_tape_on_a_dark_floor() -> None:
     rng = np.random.default_rng(5)
     for _ in range(5):
@@ -145,6 +146,7 @@ def _no_tape_frames(count: int):
     return frames
 
 
+@pytest.mark.slow
 def test_no_false_line_on_textured_floors_without_tape() -> None:
     frames = _no_tape_frames(12)
     assert len({f.info["floor"] for f in frames}) >= 4
@@ -159,6 +161,7 @@ def test_no_false_line_on_textured_floors_without_tape() -> None:
     assert not false
 
 
+@pytest.mark.slow
 def test_a_grout_line_in_the_colour_projection_is_no_tape(monkeypatch) -> None:
     # frame 182 of the benchmark's dev seed: tiles, no tape, 1280x720 bgr8. Projected on the
     # colour direction fitted to the best line's own colours, a grout line stands out, but it is
@@ -254,6 +257,7 @@ def test_a_line_crossed_by_a_family_of_its_like_is_a_grid_not_tape(monkeypatch) 
     assert result.found and _direction_error_deg(result, 10.0) < 0.1
 
 
+@pytest.mark.slow
 def test_a_frame_is_detected_the_same_way_whatever_came_before() -> None:
     # Hard floor frames seen without the camera height (RANSAC on cluttered components, the width
     # search): a bag replayed from any point, or a frame seen after others, gives the measurement
@@ -350,6 +354,7 @@ def test_a_short_branch_gives_way_to_the_longer_tape_it_leaves(monkeypatch) -> N
     assert branch_result.found and _direction_error_deg(branch_result, 80.0) < 1.0
 
 
+@pytest.mark.slow
 def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) -> None:
     # A floors benchmark frame: a faint tape measured a little wide (0.89) ended no search; a
     # short crossing tape of another hypothesis did (0.94). The longer one is the tape. (The
@@ -372,6 +377,7 @@ def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) 
     assert error_deg() > 20.0   # the crossing tape
 
 
+@pytest.mark.slow
 def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> None:
     # Floors benchmark frames of short segments (a tape that ends) or of wide tapes processed at
     # 1/4-1/8 resolution, read with the camera height: the pixel fit alone misses the tape by
@@ -398,6 +404,7 @@ def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> 
     assert all(angle > 0.5 for angle, _ in pixel_fit), pixel_fit
 
 
+@pytest.mark.slow
 def test_per_camera_work_is_done_at_camera_info_time(monkeypatch) -> None:
     calls = []
     original = detector.undistortion_table

@@ -33,6 +33,8 @@ from rclpy.parameter import Parameter
 from _polling import poll
 from conftest import make_executor
 
+pytestmark = pytest.mark.slow  # the detector in the simulator's loop
+
 PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
 ARGS = ["--ros-args", "--params-file", str(PAPER_YAML)]
 

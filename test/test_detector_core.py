@@ -112,6 +112,7 @@ def test_coloured_tape_stands_out_in_its_channel() -> None:
         image_to_gray(frame.tobytes(), 640, 480, 1920, "rgb8", channel="hue")
 
 
+@pytest.mark.slow
 def test_line_filter_finds_the_tape_on_a_heavily_textured_floor() -> None:
     rng = np.random.default_rng(21)
     for _ in range(4):
@@ -236,6 +237,7 @@ def test_partial_occlusion_keeps_the_line() -> None:
 
 
 # ---------------------------------------------------------------------------------- options
+@pytest.mark.slow
 def test_light_tape_on_dark_floor_needs_light_polarity() -> None:
     pose = pose_for_features(-0.4, -0.5)
     look = dict(tape_intensity=220.0, floor_intensity=60.0, floor_contrast=10.0, noise_sigma=5.0)
@@ -363,6 +365,7 @@ def test_no_line_frames_within_the_timeout_keep_the_direction() -> None:
 
 
 # ---------------------------------------------------------------------------------- confidence
+@pytest.mark.slow
 def test_confidence_drops_with_low_contrast_and_threshold_rejects() -> None:
     pose = pose_for_features(0.1, 0.5)
     strong = detect_pose(*pose, "default")

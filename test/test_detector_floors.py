@@ -19,6 +19,7 @@ import math
 import signal
 
 import numpy as np
+import pytest
 
 from sim_node import floors
 
@@ -55,6 +56,7 @@ def test_a_wide_lens_whose_corners_see_the_horizon_is_narrowed_not_looped_on() -
     assert cam.f > wide     # narrowed
 
 
+@pytest.mark.slow
 def test_every_camera_sees_only_the_floor() -> None:
     gen = floors.FloorFrames(12)
     for index in list(range(0, 300, 7)) + [121]:

@@ -22,8 +22,11 @@ the errors. While the line is tracked, the tracked hypothesis alone finds it (ne
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from bench import bench_detector_floors as bench
+
+pytestmark = pytest.mark.slow  # hundreds of benchmark floor frames
 
 YAML = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
 

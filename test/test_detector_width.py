@@ -68,6 +68,7 @@ def test_a_tape_wider_or_narrower_than_expected_is_found_with_a_sane_confidence(
             assert not off.process(img, PAPER_INTRINSICS).found
 
 
+@pytest.mark.slow
 def test_a_convincing_line_off_the_width_ends_the_first_search_at_once(monkeypatch) -> None:
     # A colour frame with the camera height off by 2.5x: the grey channel's line measures its
     # width, the second look confirms it there, and the other 5-6 hypotheses (chroma, runners-up,
@@ -157,6 +158,7 @@ def test_a_seam_beside_a_tape_far_wider_than_expected_gives_way_to_the_tape(monk
     assert seam.found and seam.width_px < 10.0, seam.width_px
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed, index, colour", [(11, 284, False), (1, 45, True),
                                                  (13, 166, True)])
 def test_a_low_cameras_tape_beside_floor_structure_is_found_without_the_height(
@@ -276,6 +278,7 @@ def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> N
         assert math.degrees(angle_error(auto.theta, full.theta)) < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rung, indices", [
     (1.0, (39, 99, 154, 177, 181)),
     (detector._WIDE_RUNG, (75, 99, 181, 236, 282)),

@@ -21,6 +21,7 @@ back to OK when the line returns; the recorder's counts what it wrote.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -79,6 +80,7 @@ def _values(status: DiagnosticStatus) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
 
+@pytest.mark.slow
 def test_detector_warns_when_the_line_is_lost_and_clears_when_it_returns(ros_context):
     detector = LineDetectorNode(context=ros_context)
     listener = Listener(ros_context)

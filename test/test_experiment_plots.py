@@ -89,6 +89,7 @@ def test_metrics_match_independent_numbers(bags: dict[str, Path]) -> None:
         assert getattr(fast, name) == pytest.approx(final[name])
 
 
+@pytest.mark.slow
 def test_plot_command_writes_figures_and_metrics(bags: dict[str, Path], tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "plots"

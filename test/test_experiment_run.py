@@ -68,6 +68,7 @@ def metrics_rows(out: Path) -> dict[str, dict[str, str]]:
     return {r["case"]: r for r in csv.DictReader((out / "metrics.csv").open())}
 
 
+@pytest.mark.slow
 def test_outputs_exist(run: tuple[Path, str, str]) -> None:
     out, stdout, stderr = run
     for name in FIGURES.values():
@@ -80,6 +81,7 @@ def test_outputs_exist(run: tuple[Path, str, str]) -> None:
     assert "sim s" in stderr  # the progress bar
 
 
+@pytest.mark.slow
 def test_each_case_ran_the_whole_system_for_the_duration(run: tuple[Path, str, str]) -> None:
     out, _, _ = run
     for case in experiment.CASES:
@@ -96,6 +98,7 @@ def test_each_case_ran_the_whole_system_for_the_duration(run: tuple[Path, str, s
         assert info["duration"]["nanoseconds"] == pytest.approx(DURATION * 1e9, abs=0.05e9)
 
 
+@pytest.mark.slow
 def test_metrics_are_the_bags_numbers(run: tuple[Path, str, str]) -> None:
     out, _, _ = run
     rows = metrics_rows(out)
@@ -115,6 +118,7 @@ def test_metrics_are_the_bags_numbers(run: tuple[Path, str, str]) -> None:
             assert float(row[name]) == pytest.approx(last[name])
 
 
+@pytest.mark.slow
 def test_cases_use_their_estimates(run: tuple[Path, str, str]) -> None:
     rows = metrics_rows(run[0])
     exact = {n: float(rows["exact"][n]) for n in ("gamma", "q1", "q2", "q3", "q4")}
@@ -125,6 +129,7 @@ def test_cases_use_their_estimates(run: tuple[Path, str, str]) -> None:
     assert any(not math.isclose(adaptive[n], off[n], rel_tol=1e-3) for n in exact)  # it adapted
 
 
+@pytest.mark.slow
 def test_run_metadata_in_the_bags(run: tuple[Path, str, str]) -> None:
     out, _, _ = run
     for case, spec in experiment.CASES.items():
@@ -140,6 +145,7 @@ def test_run_metadata_in_the_bags(run: tuple[Path, str, str]) -> None:
         assert float(meta["visionpf_ros.experiment"]["true_q4"]) == pytest.approx(2.5)
 
 
+@pytest.mark.slow
 def test_plot_command_on_an_experiment_bag(run: tuple[Path, str, str], tmp_path: Path) -> None:
     from visionpf_ros.experiment import plots
 
@@ -198,6 +204,7 @@ def test_bad_cases_file_is_a_usage_error(tmp_path: Path,
     assert "(give one with --cases-file)" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_runs_in_a_private_domain_unless_one_is_given(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         capsys: pytest.CaptureFixture[str]) -> None:
@@ -229,6 +236,7 @@ def test_runs_in_a_private_domain_unless_one_is_given(
     assert metrics_rows(tmp_path / "run")["exact"]["peak_torque_nm"] != "nan"
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
     import os
     import signal

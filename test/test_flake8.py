@@ -25,6 +25,8 @@ import sys
 import pytest
 from _packaging_helpers import LINT_PATHS, REPO_ROOT
 
+pytestmark = pytest.mark.slow  # the whole tree (-m linter runs the style checks alone)
+
 
 @pytest.mark.flake8
 @pytest.mark.linter

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -32,6 +33,8 @@ from rclpy.parameter import Parameter
 from _polling import poll
 from conftest import make_executor
 from visionpf_ros.core.geometry.camera import GroundLine
+
+pytestmark = pytest.mark.slow  # 40 s closed loops of the three nodes
 
 TILTED_YAML = Path(__file__).resolve().parent.parent / "config" / "tilted.yaml"
 ARGS = ["--ros-args", "--params-file", str(TILTED_YAML)]

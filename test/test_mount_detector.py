@@ -71,6 +71,7 @@ def test_virtual_features_within_2_mm_and_0_3_deg(distortion) -> None:
     assert np.median(rho_err) < 3e-3 and np.median(theta_err) < 0.3, (rho_err, theta_err)
 
 
+@pytest.mark.slow
 def test_the_image_fit_method_maps_the_fitted_line_to_the_floor() -> None:
     clean = FloorAppearance(noise_sigma=0.0, floor_contrast=0.0)
     pose = pose_seeing(0.01, 0.1)

@@ -98,6 +98,7 @@ def sim_values(**overrides):
     return values
 
 
+@pytest.mark.slow
 def test_ground_truth_features_are_the_virtual_cameras() -> None:
     _, cfg = PARAMETERS.validate(sim_values())
     sim = Simulation(cfg)

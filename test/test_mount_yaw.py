@@ -161,6 +161,7 @@ def test_without_the_estimate_a_yaw_error_leaves_the_predicted_offset() -> None:
     assert abs(d[-1]) > 0.02 and d[-1] == pytest.approx(predicted, rel=0.01)
 
 
+@pytest.mark.slow
 def test_the_yaw_estimate_removes_the_offset_and_v_never_increases() -> None:
     b = math.radians(5.0)
     t, d, beta, lyap = kinematic_loop(b, estimate=True, pivot=(0.0, 0.0))

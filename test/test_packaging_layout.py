@@ -161,6 +161,7 @@ def pip_prefix(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return prefix
 
 
+@pytest.mark.slow
 def test_pip_install_layout(pip_prefix: Path) -> None:
     _check_share_layout(pip_prefix)
     _check_executables(pip_prefix)
@@ -172,6 +173,7 @@ def test_pip_install_layout(pip_prefix: Path) -> None:
     assert "from visionpf_ros.nodes.controller import main" in launcher
 
 
+@pytest.mark.slow
 def test_pip_installed_executables_run_without_the_venv(pip_prefix: Path, tmp_path: Path) -> None:
     """
     What ``ros2 run`` does with a pip prefix.
@@ -192,6 +194,7 @@ def test_pip_installed_executables_run_without_the_venv(pip_prefix: Path, tmp_pa
     assert Path(probe.stdout.strip()).is_relative_to(pip_prefix), probe.stdout + probe.stderr
 
 
+@pytest.mark.slow
 def test_pip_install_is_found_by_ament_index(pip_prefix: Path,
                                              monkeypatch: pytest.MonkeyPatch) -> None:
     from ament_index_python.packages import (
@@ -213,6 +216,7 @@ def _colcon_command() -> list[str] | None:
     return [found] if found else None
 
 
+@pytest.mark.slow
 @pytest.mark.colcon
 def test_colcon_build_layout_and_executables(tmp_path: Path) -> None:
     colcon = _colcon_command()

@@ -86,6 +86,7 @@ def _hold_domains(lock_dir: Path, domains) -> list:
     return held
 
 
+@pytest.mark.slow
 def test_test_command_picks_an_isolated_domain_unless_given() -> None:
     selection = ("test", "-q", "--collect-only", "-p", "no:cacheprovider",
                  "test/test_packaging_fixtures.py")
@@ -97,6 +98,7 @@ def test_test_command_picks_an_isolated_domain_unless_given() -> None:
     assert _announced_domain(given) == (42, "SUBNET")
 
 
+@pytest.mark.slow
 def test_concurrent_runs_get_different_domains(tmp_path: Path) -> None:
     """
     A run holds a lock on its domain for its whole life.
@@ -117,6 +119,7 @@ def test_concurrent_runs_get_different_domains(tmp_path: Path) -> None:
             handle.close()
 
 
+@pytest.mark.slow
 def test_a_run_says_so_when_every_domain_is_taken(tmp_path: Path) -> None:
     held = _hold_domains(tmp_path, range(1, 101))
     try:
@@ -131,6 +134,7 @@ def test_a_run_says_so_when_every_domain_is_taken(tmp_path: Path) -> None:
             handle.close()
 
 
+@pytest.mark.slow
 def test_executables_run_through_the_dev_prefix_launchers(tmp_path: Path) -> None:
     """
     ./run.sh <executable> runs lib/visionpf_ros/<executable> of the source-tree prefix.

@@ -18,6 +18,8 @@ import pytest
 from _packaging_helpers import LINT_PATHS, REPO_ROOT
 from ament_pep257.main import main
 
+pytestmark = pytest.mark.slow  # the whole tree (-m linter runs the style checks alone)
+
 
 @pytest.mark.linter
 @pytest.mark.pep257

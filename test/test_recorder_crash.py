@@ -43,6 +43,8 @@ from _recorder_helpers import (  # noqa: E402
 from visionpf_ros.recording import (  # noqa: E402
     BagWriter, load_metadata_file, read_bag, recover_bag, scan_bag)
 
+pytestmark = pytest.mark.slow  # recorder processes killed and stopped mid-recording
+
 TOPIC = "/recorder_test/counter"  # not a package topic: its type comes from graph discovery
 FLUSH_PERIOD = 0.2  # [s]
 

@@ -77,6 +77,7 @@ print(json.dumps({"warnings": warnings, "sent": sent, "failed_at": failed_at, "e
 """
 
 
+@pytest.mark.slow
 def test_full_disk_is_one_clear_error_and_keeps_what_was_written(tmp_path):
     with full_disk(tmp_path) as disk:
         bag = disk.root / "bag"

@@ -118,6 +118,7 @@ def _wait_matched(pub, recorder: Recorder, timeout: float = 20.0) -> None:
                detail=lambda: recorder.output)
 
 
+@pytest.mark.slow
 def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
     pub = talker.create_publisher(Image, IMAGES, 10)
     with full_disk(tmp_path, size=3 << 20) as disk:
@@ -176,6 +177,7 @@ def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
         assert missing <= losses.get("sequence_gap", 0), (missing, losses)
 
 
+@pytest.mark.slow
 def test_overload_losses_are_counted_exactly(tmp_path, talker):
     """A flood into a subscription of depth 5: every message is in the bag or reported."""
     pub = talker.create_publisher(Float64MultiArray, TOPIC, 1000)
@@ -231,6 +233,7 @@ def _values(bag: Path) -> list[int]:
         return []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.0, 0.005, 0.03, 0.1])
 def test_second_sigint_during_shutdown_changes_nothing(tmp_path, talker, delay):
     pub = talker.create_publisher(Float64MultiArray, TOPIC, 1000)
@@ -264,6 +267,7 @@ def test_second_sigint_during_shutdown_changes_nothing(tmp_path, talker, delay):
     assert counts == scan.counts and info["message_count"] == scan.message_count
 
 
+@pytest.mark.slow
 def test_bag_folder_under_a_file_is_the_usual_one_line_error(tmp_path):
     (tmp_path / "plain").write_text("x")
     recorder = Recorder(f"bag_dir:={tmp_path / 'plain' / 'bag'}", "use_sim_time:=false")
@@ -273,6 +277,7 @@ def test_bag_folder_under_a_file_is_the_usual_one_line_error(tmp_path):
     assert re.search(r"bad parameters: cannot record into .*plain/bag: Not a directory", out), out
 
 
+@pytest.mark.slow
 def test_read_only_bag_folder_is_the_usual_one_line_error(tmp_path):
     with read_only_dir(tmp_path) as ro:
         if ro is None:
@@ -317,6 +322,7 @@ def test_ready_once_every_recorded_topic_has_a_publisher(tmp_path, system):
     assert recorder.unmatched_topics() == []
 
 
+@pytest.mark.slow
 def test_ready_is_logged_by_the_process(tmp_path, talker):
     recorder = Recorder(f"bag_dir:={tmp_path / 'logged'}", f"topics:=[{TOPIC}]",
                         "discovery_period:=0.05", "use_sim_time:=false")

@@ -125,6 +125,7 @@ def _assert_repaired(original: Original) -> None:
     assert not list(original.bag.glob(".*recover.tmp")), "no temporary file is left"
 
 
+@pytest.mark.slow
 def test_killed_at_every_step_then_rerun(killed_bag, tmp_path):
     original = Original(killed_bag, tmp_path / "steps" / "killed")
     # One complete run (on a copy) lists the steps.
@@ -149,6 +150,7 @@ def test_killed_at_every_step_then_rerun(killed_bag, tmp_path):
     _assert_repaired(original)
 
 
+@pytest.mark.slow
 def test_killed_at_random_moments_then_rerun(killed_bag, tmp_path):
     rng = random.Random(14)
     original = Original(killed_bag, tmp_path / "r0" / "killed")
@@ -179,6 +181,7 @@ def test_killed_at_random_moments_then_rerun(killed_bag, tmp_path):
     _assert_repaired(original)
 
 
+@pytest.mark.slow
 def test_partial_copy_left_by_the_old_repair_is_not_taken_for_the_original(killed_bag,
                                                                            tmp_path):
     """What the old recover_bag left after a kill: the original renamed, a partial rewrite."""

@@ -71,6 +71,7 @@ def test_metadata_is_final_before_the_mcap_is_finished(tmp_path):
     assert recover_bag(bag).complete
 
 
+@pytest.mark.slow
 def test_metadata_agrees_with_a_finished_bag_whatever_the_kill_moment(tmp_path):
     """
     SIGKILL a writer at many moments around its close.

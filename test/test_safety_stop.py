@@ -125,6 +125,7 @@ def run_outage(ros_context, v0: float, stop_mode: str = "brake", after: float = 
                 math.hypot(xr - samples[outage][1], yr - samples[outage][2]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("v0", [0.5, 2.0])
 def test_lost_line_brakes_to_rest_with_bounded_deceleration(ros_context, v0) -> None:
     decel = sup_module.SupervisorSettings().stop_decel
@@ -140,6 +141,7 @@ def test_lost_line_brakes_to_rest_with_bounded_deceleration(ros_context, v0) -> 
     assert stop.drift < 0.005  # held at rest
 
 
+@pytest.mark.slow
 def test_zero_torque_stop_mode_coasts_as_before(ros_context) -> None:
     """The fault: with zero torque the robot keeps its speed (no rolling friction)."""
     stop = run_outage(ros_context, 0.5, stop_mode="zero_torque", after=2.0)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import time
 
+import pytest
 from std_msgs.msg import Float64MultiArray
 
 from _polling import exited, wait_until
@@ -32,6 +33,7 @@ from conftest import make_executor
 from test_controller_main import start, stop
 
 
+@pytest.mark.slow
 def test_priority_option_runs_the_controller_under_sched_fifo(ros_context, tmp_path) -> None:
     from rclpy.node import Node
 

@@ -120,6 +120,7 @@ def test_lockstep_rates_stamps_and_protocol(ros_context) -> None:
     assert log.odom_covariance[0] == [0.0] * 36  # no odometry noise
 
 
+@pytest.mark.slow
 def test_lockstep_across_processes(ros_context) -> None:
     """Torque source and feature echo in a child process; no period may time out."""
     env = dict(os.environ, PYTHONPATH=f"{REPO}{os.pathsep}{REPO / 'test'}")
@@ -162,6 +163,7 @@ def test_lockstep_applies_each_torque_over_its_own_period(ros_context) -> None:
     assert np.allclose(sim.physics.state, offline.state, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_lockstep_is_deterministic_with_noise() -> None:
     """Two runs, each in its own context, with odometry and image noise on."""
     results = []
@@ -179,6 +181,7 @@ def test_lockstep_is_deterministic_with_noise() -> None:
     assert covariance[35] == pytest.approx((0.25 * 0.05) ** 2 / (2.0 * 0.5 ** 2))
 
 
+@pytest.mark.slow
 def test_bad_torques_are_rejected_and_a_silent_stream_times_out(ros_context) -> None:
     def schedule(t: float):
         if t <= 0.1 + 1e-9:
@@ -328,12 +331,14 @@ def run_main(*ros_args: str) -> subprocess.CompletedProcess:
                           env=env, capture_output=True, text=True, timeout=30)
 
 
+@pytest.mark.slow
 def test_main_exits_with_an_error_on_bad_parameters() -> None:
     proc = run_main("-p", "odom_period:=0.015")
     assert proc.returncode == 1
     assert "multiple of control_period" in proc.stderr + proc.stdout
 
 
+@pytest.mark.slow
 def test_main_exits_after_the_run_duration() -> None:
     proc = run_main("--params-file", PAPER_YAML, "-p", "duration:=0.3", "-p", "rate_factor:=5.0")
     assert proc.returncode == 0, proc.stderr

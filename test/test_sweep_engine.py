@@ -60,6 +60,7 @@ def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return path, output
 
 
+@pytest.mark.slow
 def test_outputs(default_run: tuple[Path, Path]) -> None:
     _, output = default_run
     for name in ("runs.csv", "runs.parquet", "runs.jsonl", "summary.md", "spec.yaml",
@@ -87,6 +88,7 @@ def test_outputs(default_run: tuple[Path, Path]) -> None:
     assert "./run.sh sweep replay" in summary and "--seed 0 --law adaptive" in summary
 
 
+@pytest.mark.slow
 def test_resume_skips_finished_runs(default_run: tuple[Path, Path], tmp_path: Path,
                                     capsys) -> None:
     path, output = default_run
@@ -106,6 +108,7 @@ def test_resume_skips_finished_runs(default_run: tuple[Path, Path], tmp_path: Pa
     assert "holds a different sweep (duration differ)" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_failing_runs_are_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None:
     path = write_spec(tmp_path, runs=3)
     output = tmp_path / "out"
@@ -122,6 +125,7 @@ def test_failing_runs_are_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None
     assert "| 3 | " in (output / "summary.md").read_text(encoding="utf-8")
 
 
+@pytest.mark.slow
 def test_a_run_past_its_wall_timeout_is_recorded(tmp_path: Path) -> None:
     path = write_spec(tmp_path, runs=1, laws=["adaptive"], run_timeout=0.01)
     output = tmp_path / "out"
@@ -153,6 +157,7 @@ def test_an_unreachable_scheduler_fails_within_seconds(tmp_path: Path, capsys) -
     assert f"scheduler file not found: {missing}" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_cluster_reached_by_address_gives_the_default_table(
         default_run: tuple[Path, Path], tmp_path: Path) -> None:
     from distributed import LocalCluster
@@ -169,6 +174,7 @@ def test_a_cluster_reached_by_address_gives_the_default_table(
     assert {r["worker"] for r in rows(remote)} != {r["worker"] for r in rows(output)}
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path: Path) -> None:
     path = write_spec(tmp_path, runs=40, laws=["adaptive"], duration=3.0)
     output = tmp_path / "out"

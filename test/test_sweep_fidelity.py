@@ -32,6 +32,8 @@ from visionpf_ros.sweep import cli
 from visionpf_ros.sweep.spec import load_spec
 from visionpf_ros.sweep.worker import execute
 
+pytestmark = pytest.mark.slow  # core and ROS runs of sweeps in Dask workers
+
 AGREEMENT_FACTORS = {"mass_ratio": {"loguniform": [0.3, 3.0]},
                      "gamma_ratio": {"loguniform": [0.3, 3.0]},
                      "start_distance": {"uniform": [0.2, 1.5]},

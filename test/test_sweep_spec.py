@@ -191,6 +191,7 @@ def test_a_tilted_mount_factor_needs_a_ground_projecting_detector(tmp_path: Path
     assert exact["controller"]["gamma"] == pytest.approx(1.0 / h_v)
 
 
+@pytest.mark.slow
 def test_start_factors_follow_a_curved_path(tmp_path: Path) -> None:
     from visionpf_ros.core.geometry.path import path_from_parameters
 

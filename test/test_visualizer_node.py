@@ -40,6 +40,8 @@ from visionpf_ros.core.geometry.camera import GroundLine, line_features, wrap_an
 from visionpf_ros.core.viz.scene import (APPROACH, DESIRED_PATH, DETECTED_LINE, FOOTPRINT,
                                          PREDICTED_LINE, TRACE, yaw_from_quaternion)
 
+pytestmark = pytest.mark.slow  # a closed loop recorded to a bag first
+
 PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
 ARGS = ["--ros-args", "--params-file", str(PAPER_YAML)]
 LINE = GroundLine.from_slope_intercept(1.0, 0.0)   # y = x (paper.yaml)
