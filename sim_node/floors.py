@@ -252,6 +252,16 @@ class FloorFrames:
 
     # ------------------------------------------------------------------ sampling
     def frame(self, index: int) -> Frame:
+        """Draw and render frame ``index``."""
+        rng, cam, floor, tape, encoding, nuisances, clean = self._draw(index)
+        return self._render(index, rng, cam, floor, tape, encoding, nuisances, clean)
+
+    def camera(self, index: int) -> Camera:
+        """Return the camera of frame ``index`` without rendering the frame."""
+        return self._draw(index)[1]
+
+    def _draw(self, index: int) -> tuple:
+        """Draw what frame ``index`` shows, its camera included (the generator ``rng`` goes on)."""
         rng = np.random.default_rng((self.seed, index))
         kind = rng.uniform()
         has_tape = kind >= self.no_tape_fraction
@@ -271,7 +281,7 @@ class FloorFrames:
         if tape == "colour" and encoding == "mono8" and rng.uniform() < 0.7:
             encoding = str(rng.choice(["bgr8", "rgb8"]))
         cam = self._camera(rng, size, nuisances, clean)
-        return self._render(index, rng, cam, floor, tape, encoding, nuisances, clean)
+        return rng, cam, floor, tape, encoding, nuisances, clean
 
     def _camera(self, rng: np.random.Generator, size: tuple[int, int], nuisances: set[str],
                 clean: bool) -> Camera:

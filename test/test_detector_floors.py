@@ -25,26 +25,16 @@ from sim_node import floors
 
 
 def _camera_of(gen, index: int, deadline_s: int = 30):
-    """Draw the frame's camera, not rendering the frame (the generator's own draws)."""
-    cameras = []
-
-    def keep(index, rng, cam, *args):
-        cameras.append(cam)
-        raise LookupError("camera drawn")
-
+    """Draw the frame's camera (not rendering the frame); a generator looping on it fails."""
     def hang(*_):
         raise TimeoutError(f"frame {index}: no camera within {deadline_s} s")
-    gen._render = keep
     previous = signal.signal(signal.SIGALRM, hang)
     signal.alarm(deadline_s)
     try:
-        gen.frame(index)
-    except LookupError:
-        pass
+        return gen.camera(index)
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, previous)
-    return cameras[0]
 
 
 def test_a_wide_lens_whose_corners_see_the_horizon_is_narrowed_not_looped_on() -> None:
