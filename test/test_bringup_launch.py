@@ -29,12 +29,12 @@ import py_compile
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from _packaging_helpers import setup_executables
+from _polling import wait_until
 from visionpf_ros.bringup.system import ALL_NODES
 
 REPO = Path(__file__).resolve().parent.parent
@@ -88,19 +88,6 @@ sys.exit(launch_a_launch_file(launch_file_path=sys.argv[1], noninteractive=True,
 """
 
 
-def wait_for_lines(log: Path, child: subprocess.Popen, needles: tuple[str, ...],
-                   timeout: float) -> str:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and child.poll() is None:
-        text = log.read_text(errors="replace")
-        if all(needle in text for needle in needles):
-            return text
-        time.sleep(0.2)
-    text = log.read_text(errors="replace")
-    pytest.fail(f"launch did not print {needles} within {timeout} s (rc {child.poll()}):\n"
-                + text[-3000:])
-
-
 @pytest.mark.slow
 def test_ctrl_c_of_the_real_launch_exits_0_with_complete_bags(tmp_path: Path) -> None:
     pytest.importorskip("launch_ros")
@@ -114,7 +101,11 @@ def test_ctrl_c_of_the_real_launch_exits_0_with_complete_bags(tmp_path: Path) ->
              "visualize:=false"], stdin=subprocess.DEVNULL, stdout=out,
             stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        wait_for_lines(log, child, ("recording /wheel_torques", ": controlling"), 120.0)
+        needles = ("recording /wheel_torques", ": controlling")
+        wait_until(lambda: all(n in log.read_text(errors="replace") for n in needles), 120.0,
+                   what=f"the launch to print {needles}", period=0.2,
+                   abort=lambda: child.poll() is not None and f"launch exited {child.poll()}",
+                   detail=lambda: log.read_text(errors="replace")[-3000:])
         os.killpg(child.pid, signal.SIGINT)
         rc = child.wait(timeout=60)
     finally:

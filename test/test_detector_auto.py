@@ -26,13 +26,12 @@ import math
 import numpy as np
 import pytest
 
-from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
-                               pose_for_features, pose_with_features, render, true_features)
+from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, pose_for_features,
+                               pose_with_features, render, true_features)
+from sim_node import floors
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
 from visionpf_ros.core.vision.line_detection import (detector, DetectorConfig, evidence,
                                                      LineDetector)
-
-floors = load_bench("floors")     # numpy and cv2 only
 
 LIGHT_ON_DARK = dict(tape_intensity=225.0, floor_intensity=70.0, floor_contrast=12.0)
 # orange tape on a grey floor of the same luma (0.299 R + 0.587 G + 0.114 B = 152.6)
@@ -45,6 +44,7 @@ def errors_px_deg(result, pose) -> tuple[float, float]:
     return abs(result.rho - rho) * PX_PER_UNIT, math.degrees(angle_error(result.theta, theta))
 
 
+@pytest.mark.slow
 def test_auto_polarity_reads_light_tape_on_a_dark_floor() -> None:
     rng = np.random.default_rng(5)
     for _ in range(5):
@@ -146,6 +146,7 @@ def _no_tape_frames(count: int):
     return frames
 
 
+@pytest.mark.slow
 def test_no_false_line_on_textured_floors_without_tape() -> None:
     frames = _no_tape_frames(12)
     assert len({f.info["floor"] for f in frames}) >= 4
@@ -160,6 +161,7 @@ def test_no_false_line_on_textured_floors_without_tape() -> None:
     assert not false
 
 
+@pytest.mark.slow
 def test_a_grout_line_in_the_colour_projection_is_no_tape(monkeypatch) -> None:
     # frame 182 of the benchmark's dev seed: tiles, no tape, 1280x720 bgr8. Projected on the
     # colour direction fitted to the best line's own colours, a grout line stands out, but it is
@@ -255,6 +257,7 @@ def test_a_line_crossed_by_a_family_of_its_like_is_a_grid_not_tape(monkeypatch) 
     assert result.found and _direction_error_deg(result, 10.0) < 0.1
 
 
+@pytest.mark.slow
 def test_a_frame_is_detected_the_same_way_whatever_came_before() -> None:
     # Hard floor frames seen without the camera height (RANSAC on cluttered components, the width
     # search): a bag replayed from any point, or a frame seen after others, gives the measurement
@@ -351,12 +354,14 @@ def test_a_short_branch_gives_way_to_the_longer_tape_it_leaves(monkeypatch) -> N
     assert branch_result.found and _direction_error_deg(branch_result, 80.0) < 1.0
 
 
+@pytest.mark.slow
 def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) -> None:
     # A floors benchmark frame: a faint tape measured a little wide (0.89) ended no search; a
     # short crossing tape of another hypothesis did (0.94). The longer one is the tape. (The
     # second look at the faint tape's own width, during the first search, finds it too: without
     # that look the longer line must.)
-    bench = load_bench("bench_detector_floors")
+    from bench import bench_detector_floors as bench
+
     values = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
     frame = bench.FloorFrames(13).frame(140)
 
@@ -372,11 +377,13 @@ def test_a_longer_tape_examined_before_a_short_branch_is_preferred(monkeypatch) 
     assert error_deg() > 20.0   # the crossing tape
 
 
+@pytest.mark.slow
 def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> None:
     # Floors benchmark frames of short segments (a tape that ends) or of wide tapes processed at
     # 1/4-1/8 resolution, read with the camera height: the pixel fit alone misses the tape by
     # 0.7-1.6 deg, the centres of full-resolution sections put the line within the hit limits.
-    bench = load_bench("bench_detector_floors")
+    from bench import bench_detector_floors as bench
+
     values = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
     frames = [bench.FloorFrames(seed).frame(index)
               for seed, index in ((7, 99), (11, 133), (12, 270), (13, 18), (13, 253))]
@@ -397,6 +404,7 @@ def test_an_imprecise_pixel_fit_is_re_fitted_at_full_resolution(monkeypatch) -> 
     assert all(angle > 0.5 for angle, _ in pixel_fit), pixel_fit
 
 
+@pytest.mark.slow
 def test_per_camera_work_is_done_at_camera_info_time(monkeypatch) -> None:
     calls = []
     original = detector.undistortion_table

@@ -19,33 +19,22 @@ import math
 import signal
 
 import numpy as np
+import pytest
 
-from _detector_helpers import load_bench
-
-floors = load_bench("floors")
+from sim_node import floors
 
 
 def _camera_of(gen, index: int, deadline_s: int = 30):
-    """Draw the frame's camera, not rendering the frame (the generator's own draws)."""
-    cameras = []
-
-    def keep(index, rng, cam, *args):
-        cameras.append(cam)
-        raise LookupError("camera drawn")
-
+    """Draw the frame's camera (not rendering the frame); a generator looping on it fails."""
     def hang(*_):
         raise TimeoutError(f"frame {index}: no camera within {deadline_s} s")
-    gen._render = keep
     previous = signal.signal(signal.SIGALRM, hang)
     signal.alarm(deadline_s)
     try:
-        gen.frame(index)
-    except LookupError:
-        pass
+        return gen.camera(index)
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, previous)
-    return cameras[0]
 
 
 def test_a_wide_lens_whose_corners_see_the_horizon_is_narrowed_not_looped_on() -> None:
@@ -57,6 +46,7 @@ def test_a_wide_lens_whose_corners_see_the_horizon_is_narrowed_not_looped_on() -
     assert cam.f > wide     # narrowed
 
 
+@pytest.mark.slow
 def test_every_camera_sees_only_the_floor() -> None:
     gen = floors.FloorFrames(12)
     for index in list(range(0, 300, 7)) + [121]:

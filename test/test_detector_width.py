@@ -27,8 +27,9 @@ import cv2
 import numpy as np
 import pytest
 
-from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, load_bench,
-                               pose_for_features, render, true_features)
+from _detector_helpers import (PAPER_INTRINSICS, PX_PER_UNIT, angle_error, pose_for_features,
+                               render, true_features)
+from sim_node.floors import FloorFrames
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
 from visionpf_ros.core.vision.line_detection import detector, DetectorConfig, LineDetector
 
@@ -67,6 +68,7 @@ def test_a_tape_wider_or_narrower_than_expected_is_found_with_a_sane_confidence(
             assert not off.process(img, PAPER_INTRINSICS).found
 
 
+@pytest.mark.slow
 def test_a_convincing_line_off_the_width_ends_the_first_search_at_once(monkeypatch) -> None:
     # A colour frame with the camera height off by 2.5x: the grey channel's line measures its
     # width, the second look confirms it there, and the other 5-6 hypotheses (chroma, runners-up,
@@ -156,6 +158,7 @@ def test_a_seam_beside_a_tape_far_wider_than_expected_gives_way_to_the_tape(monk
     assert seam.found and seam.width_px < 10.0, seam.width_px
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed, index, colour", [(11, 284, False), (1, 45, True),
                                                  (13, 166, True)])
 def test_a_low_cameras_tape_beside_floor_structure_is_found_without_the_height(
@@ -163,8 +166,9 @@ def test_a_low_cameras_tape_beside_floor_structure_is_found_without_the_height(
     # benchmark frames of cameras at 0.28-0.34 m read with paper.yaml's 1 m: a mono8 tile floor
     # (a 4 px grout line at 0.99 beside a 24 px tape), a light tape on vinyl (a 0.53 line), a
     # yellow tape on tiles (a 3 px grout line at 0.89, the tape faint in the grey image)
-    bench = load_bench("bench_detector_floors")
-    frame = load_bench("floors").FloorFrames(seed).frame(index)
+    from bench import bench_detector_floors as bench
+
+    frame = FloorFrames(seed).frame(index)
     intr = CameraIntrinsics.from_camera_info(frame.width, frame.height, frame.k, frame.d)
 
     def read():
@@ -274,6 +278,7 @@ def test_a_narrow_tape_in_a_big_image_reads_the_same_at_the_coarser_level() -> N
         assert math.degrees(angle_error(auto.theta, full.theta)) < 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rung, indices", [
     (1.0, (39, 99, 154, 177, 181)),
     (detector._WIDE_RUNG, (75, 99, 181, 236, 282)),
@@ -285,8 +290,7 @@ def test_a_line_the_width_search_rejects_leaves_no_tracking_behind(
     # confirmed, or not convincing); without the wide rung, then with it (39, 154 and 177 are
     # found there)
     monkeypatch.setattr(detector, "_WIDE_RUNG", rung)
-    floors = load_bench("floors")
-    gen = floors.FloorFrames(7)
+    gen = FloorFrames(7)
     rejected = [gen.frame(i) for i in indices]
     later = rejected + [gen.frame(i) for i in (1, 2, 3)]
     for frame in rejected:

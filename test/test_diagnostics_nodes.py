@@ -20,9 +20,8 @@ back to OK when the line returns; the recorder's counts what it wrote.
 """
 from __future__ import annotations
 
-import time
-
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -30,6 +29,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import Float64MultiArray
 
 from _detector_helpers import pose_for_features, render
+from _polling import poll
 from conftest import make_executor
 from visionpf_ros import topics
 from visionpf_ros.nodes.line_detector import LineDetectorNode
@@ -68,20 +68,19 @@ class Listener:
 
 
 def _spin_until(executor, done, timeout, each=None) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if done():
-            return True
+    """Poll ``done()``; between two looks call ``each()`` (if given) and spin ``executor``."""
+    def step() -> None:
         if each is not None:
             each()
         executor.spin_once(timeout_sec=0.05)
-    return done()
+    return poll(done, timeout, spin=step, period=0.0)
 
 
 def _values(status: DiagnosticStatus) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
 
+@pytest.mark.slow
 def test_detector_warns_when_the_line_is_lost_and_clears_when_it_returns(ros_context):
     detector = LineDetectorNode(context=ros_context)
     listener = Listener(ros_context)

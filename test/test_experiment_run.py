@@ -33,6 +33,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _experiment_helpers import peak_torque_from_bag, read_topic_independently  # noqa: E402
+from _polling import exited, poll  # noqa: E402
 
 from visionpf_ros.experiment import run as experiment  # noqa: E402
 from visionpf_ros.experiment.plots import FIGURES  # noqa: E402
@@ -67,6 +68,7 @@ def metrics_rows(out: Path) -> dict[str, dict[str, str]]:
     return {r["case"]: r for r in csv.DictReader((out / "metrics.csv").open())}
 
 
+@pytest.mark.slow
 def test_outputs_exist(run: tuple[Path, str, str]) -> None:
     out, stdout, stderr = run
     for name in FIGURES.values():
@@ -79,6 +81,7 @@ def test_outputs_exist(run: tuple[Path, str, str]) -> None:
     assert "sim s" in stderr  # the progress bar
 
 
+@pytest.mark.slow
 def test_each_case_ran_the_whole_system_for_the_duration(run: tuple[Path, str, str]) -> None:
     out, _, _ = run
     for case in experiment.CASES:
@@ -95,6 +98,7 @@ def test_each_case_ran_the_whole_system_for_the_duration(run: tuple[Path, str, s
         assert info["duration"]["nanoseconds"] == pytest.approx(DURATION * 1e9, abs=0.05e9)
 
 
+@pytest.mark.slow
 def test_metrics_are_the_bags_numbers(run: tuple[Path, str, str]) -> None:
     out, _, _ = run
     rows = metrics_rows(out)
@@ -114,6 +118,7 @@ def test_metrics_are_the_bags_numbers(run: tuple[Path, str, str]) -> None:
             assert float(row[name]) == pytest.approx(last[name])
 
 
+@pytest.mark.slow
 def test_a_bag_recorded_under_a_namespace_gives_the_same_run(
         run: tuple[Path, str, str], tmp_path: Path) -> None:
     """The experiment's bag written again with every topic under /robot1, then read back."""
@@ -145,6 +150,7 @@ def test_a_bag_recorded_under_a_namespace_gives_the_same_run(
     assert len(load_run(namespaced).true_features) == 0  # the root namespace holds nothing
 
 
+@pytest.mark.slow
 def test_cases_use_their_estimates(run: tuple[Path, str, str]) -> None:
     rows = metrics_rows(run[0])
     exact = {n: float(rows["exact"][n]) for n in ("gamma", "q1", "q2", "q3", "q4")}
@@ -155,6 +161,7 @@ def test_cases_use_their_estimates(run: tuple[Path, str, str]) -> None:
     assert any(not math.isclose(adaptive[n], off[n], rel_tol=1e-3) for n in exact)  # it adapted
 
 
+@pytest.mark.slow
 def test_run_metadata_in_the_bags(run: tuple[Path, str, str]) -> None:
     out, _, _ = run
     for case, spec in experiment.CASES.items():
@@ -170,6 +177,7 @@ def test_run_metadata_in_the_bags(run: tuple[Path, str, str]) -> None:
         assert float(meta["visionpf_ros.experiment"]["true_q4"]) == pytest.approx(2.5)
 
 
+@pytest.mark.slow
 def test_plot_command_on_an_experiment_bag(run: tuple[Path, str, str], tmp_path: Path) -> None:
     from visionpf_ros.experiment import plots
 
@@ -229,6 +237,7 @@ def test_bad_cases_file_is_a_usage_error(tmp_path: Path,
     assert "(give one with --cases-file)" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_runs_in_a_private_domain_unless_one_is_given(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         capsys: pytest.CaptureFixture[str]) -> None:
@@ -260,11 +269,11 @@ def test_runs_in_a_private_domain_unless_one_is_given(
     assert metrics_rows(tmp_path / "run")["exact"]["peak_torque_nm"] != "nan"
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
     import os
     import signal
     import subprocess
-    import time
 
     out = tmp_path / "run"
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent.parent))
@@ -283,9 +292,7 @@ def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
             return sum(t["message_count"] for t in topics
                        if t["topic_metadata"]["name"] == "/wheel_torques")
 
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and torques_on_disk() < 100 and proc.poll() is None:
-            time.sleep(0.2)
+        poll(lambda: torques_on_disk() >= 100, 60, period=0.2, abort=exited(proc))
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:

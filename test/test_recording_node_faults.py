@@ -35,6 +35,7 @@ from typing import Callable
 import numpy as np
 import pytest
 import rclpy
+import yaml
 from builtin_interfaces.msg import Time
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -44,6 +45,7 @@ from std_msgs.msg import Float64MultiArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _recorder_helpers import REPO_ROOT, recorder_command, subprocess_env  # noqa: E402
+from _polling import exited, wait_until  # noqa: E402
 from _recording_faults import full_disk, read_only_dir  # noqa: E402
 from conftest import spin_until  # noqa: E402
 
@@ -75,15 +77,18 @@ class Recorder:
         return "\n".join(self.lines)
 
     def wait_for(self, pattern: str, timeout: float = 20.0) -> str:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for line in list(self.lines):
-                if re.search(pattern, line):
-                    return line
-            if self.proc.poll() is not None and not self._reader.is_alive():
-                break
-            time.sleep(0.01)
-        raise AssertionError(f"no line matching {pattern!r}:\n{self.output}")
+        found: list[str] = []
+
+        def matched() -> bool:
+            found[:] = [line for line in list(self.lines) if re.search(pattern, line)][:1]
+            return bool(found)
+
+        def ended() -> str | None:
+            over = self.proc.poll() is not None and not self._reader.is_alive()
+            return "the recorder exited" if over else None
+        wait_until(matched, timeout, what=f"a line matching {pattern!r}", abort=ended,
+                   detail=lambda: self.output)
+        return found[0]
 
     def stop(self, timeout: float = 20.0) -> int:
         self.proc.send_signal(signal.SIGINT)
@@ -108,13 +113,12 @@ def talker(ros_context):
 
 
 def _wait_matched(pub, recorder: Recorder, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while pub.get_subscription_count() < 1:
-        assert recorder.proc.poll() is None, recorder.output
-        assert time.monotonic() < deadline, f"recorder never subscribed:\n{recorder.output}"
-        time.sleep(0.02)
+    wait_until(lambda: pub.get_subscription_count() >= 1, timeout, period=0.02,
+               what="the recorder to subscribe", abort=exited(recorder.proc),
+               detail=lambda: recorder.output)
 
 
+@pytest.mark.slow
 def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
     pub = talker.create_publisher(Image, IMAGES, 10)
     with full_disk(tmp_path, size=3 << 20) as disk:
@@ -127,23 +131,23 @@ def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
             rng = np.random.default_rng(2)
             image = Image(height=120, width=160, encoding="mono8", step=160)
             sent = 0
-            deadline = time.monotonic() + 60.0
-            while not any("failed" in line for line in recorder.lines):
-                assert time.monotonic() < deadline, recorder.output
+
+            def publish_next() -> None:
+                nonlocal sent
                 image.header.frame_id = str(sent)
                 image.data = rng.integers(0, 255, 160 * 120, dtype=np.uint8).tobytes()
                 pub.publish(image)
                 sent += 1
-                time.sleep(0.002)
+            wait_until(lambda: any("failed" in line for line in recorder.lines), 60.0,
+                       spin=publish_next, period=0.002, what="the write failure",
+                       detail=lambda: recorder.output)
             error = recorder.wait_for(r"ERROR.*failed: disk full")
             assert str(bag) in error and "exit with status 1" in error
             recorder.wait_for(r"stopped subscribing: nothing can be written")
             for _ in range(200):  # more images after the failure: no new error line each
                 pub.publish(image)
-            deadline = time.monotonic() + 20.0
-            while pub.get_subscription_count() > 0:  # it stopped subscribing
-                assert time.monotonic() < deadline, recorder.output
-                time.sleep(0.02)
+            wait_until(lambda: pub.get_subscription_count() == 0, 20.0, period=0.02,
+                       what="the recorder to stop subscribing", detail=lambda: recorder.output)
             sigint_at = time.time()  # the log lines are stamped with the system clock
             code = recorder.stop()
             exit_s = time.time() - sigint_at
@@ -173,6 +177,7 @@ def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
         assert missing <= losses.get("sequence_gap", 0), (missing, losses)
 
 
+@pytest.mark.slow
 def test_overload_losses_are_counted_exactly(tmp_path, talker):
     """A flood into a subscription of depth 5: every message is in the bag or reported."""
     pub = talker.create_publisher(Float64MultiArray, TOPIC, 1000)
@@ -188,20 +193,15 @@ def test_overload_losses_are_counted_exactly(tmp_path, talker):
     try:
         _wait_matched(pub, recorder)
         recorder.wait_for(r"all 1 topics connected")
-        deadline = time.monotonic() + 20.0
-        while not _values(bag):  # the first message on disk: the start of the count
-            assert time.monotonic() < deadline, recorder.output
-            publish()
-            time.sleep(0.05)
+        # the first message on disk: the start of the count
+        wait_until(lambda: _values(bag), 20.0, spin=publish, period=0.05,
+                   what="a first message on disk", detail=lambda: recorder.output)
         flood_start = sent[0]
         for _ in range(20_000):
             publish()
         flood_end = sent[0]
-        deadline = time.monotonic() + 30.0
-        while max(_values(bag)) < flood_end:  # a message after the flood is on disk
-            assert time.monotonic() < deadline, recorder.output
-            publish()
-            time.sleep(0.1)
+        wait_until(lambda: max(_values(bag)) >= flood_end, 30.0, spin=publish, period=0.1,
+                   what="a message after the flood on disk", detail=lambda: recorder.output)
         recorder.wait_for(r"dropped so far: .*sequence_gap")
         assert recorder.stop() == 0, recorder.output
     finally:
@@ -233,6 +233,7 @@ def _values(bag: Path) -> list[int]:
         return []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay", [0.0, 0.005, 0.03, 0.1])
 def test_second_sigint_during_shutdown_changes_nothing(tmp_path, talker, delay):
     pub = talker.create_publisher(Float64MultiArray, TOPIC, 1000)
@@ -266,6 +267,7 @@ def test_second_sigint_during_shutdown_changes_nothing(tmp_path, talker, delay):
     assert counts == scan.counts and info["message_count"] == scan.message_count
 
 
+@pytest.mark.slow
 def test_bag_folder_under_a_file_is_the_usual_one_line_error(tmp_path):
     (tmp_path / "plain").write_text("x")
     recorder = Recorder(f"bag_dir:={tmp_path / 'plain' / 'bag'}", "use_sim_time:=false")
@@ -275,6 +277,7 @@ def test_bag_folder_under_a_file_is_the_usual_one_line_error(tmp_path):
     assert re.search(r"bad parameters: cannot record into .*plain/bag: Not a directory", out), out
 
 
+@pytest.mark.slow
 def test_read_only_bag_folder_is_the_usual_one_line_error(tmp_path):
     with read_only_dir(tmp_path) as ro:
         if ro is None:
@@ -319,6 +322,7 @@ def test_ready_once_every_recorded_topic_has_a_publisher(tmp_path, system):
     assert recorder.unmatched_topics() == []
 
 
+@pytest.mark.slow
 def test_ready_is_logged_by_the_process(tmp_path, talker):
     recorder = Recorder(f"bag_dir:={tmp_path / 'logged'}", f"topics:=[{TOPIC}]",
                         "discovery_period:=0.05", "use_sim_time:=false")
@@ -361,5 +365,7 @@ def test_simulator_restart_keeps_log_time_monotonic(tmp_path, system):
     assert [m.publish_time_ns for m in messages] == first + second  # the clock's own stamps
     assert log == first + [4_000_000_000 + 500_000_000 * k for k in (0, 1, 2)]
     assert all(b >= a for a, b in zip(log, log[1:]))
-    assert len(recorder.writer.clock_jumps) == 1
-    assert "visionpf_ros.clock_jumps" in load_metadata_file(bag)["custom_data"]
+    # the one jump, written down in the bag's metadata
+    jumps = yaml.safe_load(load_metadata_file(bag)["custom_data"]["visionpf_ros.clock_jumps"])
+    assert jumps == [{"log_time_ns": 4_000_000_000, "clock_before_ns": 4_000_000_000,
+                      "clock_after_ns": 500_000_000}]

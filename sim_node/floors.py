@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Realistic, seeded floor and tape frames with exact ground truth (line detector benchmark).
+Realistic, seeded floor and tape frames with exact ground truth (a line detector dataset).
 
 Each frame is drawn from its own generator ``np.random.default_rng((seed, index))``, so a frame
 does not depend on which other frames are generated. A frame is a camera (size 320x240 to
@@ -28,10 +28,10 @@ blur, signal-dependent noise and JPEG, delivered as mono8, bgr8 or rgb8.
 Ground truth: the tape's centre line (a straight floor line, hence a straight line in the
 undistorted image) as two undistorted pixel points and as the features (rho, theta) of
 ``visionpf_ros.core.geometry.camera`` for the ideal (undistorted) intrinsics, direction of
-travel towards the top of the image. No rclpy, no simulator code: geometry written from the
-camera model.
+travel towards the top of the image. No rclpy and none of the renderer's code (``render.py``):
+geometry written from the camera model. The detector's tests and benchmark read these frames.
 
-    from bench.floors import FloorFrames
+    from sim_node.floors import FloorFrames
     for frame in FloorFrames(seed=1).frames(300): ...
 
 ``FloorFrames(seed, **NARROW)`` draws only narrow tapes (4.5-8 px) on 640x480 and 1280x720
@@ -252,6 +252,16 @@ class FloorFrames:
 
     # ------------------------------------------------------------------ sampling
     def frame(self, index: int) -> Frame:
+        """Draw and render frame ``index``."""
+        rng, cam, floor, tape, encoding, nuisances, clean = self._draw(index)
+        return self._render(index, rng, cam, floor, tape, encoding, nuisances, clean)
+
+    def camera(self, index: int) -> Camera:
+        """Return the camera of frame ``index`` without rendering the frame."""
+        return self._draw(index)[1]
+
+    def _draw(self, index: int) -> tuple:
+        """Draw what frame ``index`` shows, its camera included (the generator ``rng`` goes on)."""
         rng = np.random.default_rng((self.seed, index))
         kind = rng.uniform()
         has_tape = kind >= self.no_tape_fraction
@@ -271,7 +281,7 @@ class FloorFrames:
         if tape == "colour" and encoding == "mono8" and rng.uniform() < 0.7:
             encoding = str(rng.choice(["bgr8", "rgb8"]))
         cam = self._camera(rng, size, nuisances, clean)
-        return self._render(index, rng, cam, floor, tape, encoding, nuisances, clean)
+        return rng, cam, floor, tape, encoding, nuisances, clean
 
     def _camera(self, rng: np.random.Generator, size: tuple[int, int], nuisances: set[str],
                 clean: bool) -> Camera:
