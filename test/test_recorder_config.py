@@ -33,7 +33,8 @@ from visionpf_ros.recording.config import (RECORDER_PARAMETERS, RecorderConfig,
 
 REPO = Path(__file__).resolve().parent.parent
 YAML_TYPES = {"bool": bool, "int": int, "double": float, "string": str}
-START_ONLY = {"bag_dir", "overwrite", "compression", "run_metadata_yaml", "seed", "fsync"}
+START_ONLY = {"bag_dir", "overwrite", "compression", "chunk_size", "run_metadata_yaml", "seed",
+              "fsync"}
 
 
 def test_defaults_build_the_default_config() -> None:

@@ -137,7 +137,6 @@ class RecorderNode(Node):
     def _on_change(self, config: RecorderConfig, changed: frozenset[str]) -> None:
         # qos_depth applies to subscriptions created from now on; the rest is read-only
         self.writer.flush_period = config.flush_period
-        self.writer.chunk_size = config.chunk_size
         self.writer.max_queue_bytes = config.max_queue_mb << 20
         if "discovery_period" in changed:
             self._discovery_timer.cancel()

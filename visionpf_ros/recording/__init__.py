@@ -19,13 +19,14 @@ Writing: ``BagWriter`` (used by ``visionpf_ros.nodes.recorder``). Reading, for p
 metrics: ``read_bag``, ``read_bag_raw``, ``read_run_metadata``, ``scan_bag``, ``recover_bag``.
 See docs/recording.md.
 """
-from .bag_metadata import load_metadata_file, losses_from_metadata, qos_dict
+from .bag_metadata import RUN_METADATA_NAME, load_metadata_file, losses_from_metadata, qos_dict
 from .bag_reader import (BagMessage, RawBagMessage, RecoveryError, ScanResult, find_mcap,
                          metadata_from_scan, read_bag, read_bag_raw, read_mcap_metadata,
                          read_run_metadata, recover_bag, scan_bag)
-from .bag_writer import (COMPRESSIONS, RUN_METADATA_NAME, BagDirectoryError, BagWriteError,
-                         BagWriter, default_run_metadata, git_revision, mcap_file_name)
+from .bag_writer import BagDirectoryError, BagWriteError, BagWriter
 from .msgdefs import full_type_name, message_definition, type_hash
+from .provenance import default_run_metadata, git_revision
+from .storage import COMPRESSIONS, mcap_file_name
 from .timeline import ClockJump, MonotonicLogTime
 
 __all__ = [

@@ -165,6 +165,10 @@ def load_metadata_file(bag_dir: str | os.PathLike[str]) -> dict[str, Any]:
 # custom_data keys of metadata.yaml (values are YAML flow text: custom_data is str -> str)
 LOSSES_KEY = "visionpf_ros.losses"
 CLOCK_JUMPS_KEY = "visionpf_ros.clock_jumps"
+# MCAP Metadata records: the run's provenance (at the start), losses and clock jumps (at close)
+RUN_METADATA_NAME = "visionpf_ros.run"
+LOSSES_METADATA_NAME = "visionpf_ros.losses"
+CLOCK_JUMPS_METADATA_NAME = "visionpf_ros.clock_jumps"
 
 
 def flow_yaml(value: Any) -> str:

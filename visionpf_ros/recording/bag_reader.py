@@ -36,9 +36,10 @@ import yaml
 from mcap_ros2.decoder import DecoderFactory
 
 from . import bag_metadata
-from .bag_metadata import TopicInfo
-from .bag_writer import (CLOCK_JUMPS_METADATA_NAME, LOSSES_METADATA_NAME, RUN_METADATA_NAME,
-                         mcap_file_name, reserve_file_name)
+from .bag_metadata import (CLOCK_JUMPS_METADATA_NAME, LOSSES_METADATA_NAME, RUN_METADATA_NAME,
+                           TopicInfo)
+from .disk_reserve import reserve_file_name
+from .storage import mcap_file_name
 
 
 class BagMessage(NamedTuple):

@@ -33,7 +33,9 @@ import yaml
 from visionpf_ros import topics
 from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec
 
-from .bag_writer import COMPRESSIONS, MIN_CHUNK_SIZE, BagWriter, default_run_metadata
+from .bag_writer import BagWriter
+from .provenance import default_run_metadata
+from .storage import COMPRESSIONS, MIN_CHUNK_SIZE
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 TOPIC_LISTS = ("topics", "exclude_topics")
@@ -120,7 +122,7 @@ SPECS = (
     ParamSpec("compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSIONS),
               read_only=True),
     ParamSpec("chunk_size", 1 << 20, "uncompressed bytes per MCAP chunk; a SIGKILL loses at "
-              "most one chunk", "B", MIN_CHUNK_SIZE, 1 << 30),
+              "most one chunk", "B", MIN_CHUNK_SIZE, 1 << 30, read_only=True),
     ParamSpec("flush_period", 1.0, "longest wall time a message waits in an open chunk before "
               "it is written out (bounds the loss on SIGKILL)", "s", 0.01, 600.0),
     ParamSpec("qos_depth", 1000, "subscription history depth (KEEP_LAST): messages DDS buffers "
