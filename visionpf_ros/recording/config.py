@@ -39,6 +39,7 @@ from .storage import COMPRESSIONS, MIN_CHUNK_SIZE
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 TOPIC_LISTS = ("topics", "exclude_topics")
+RESYNC_PARAMETERS = frozenset({"topics", "all_topics", "exclude_topics"})  # change: re-plan
 MAX_TOPIC_LENGTH = 255 - 8  # rmw's limit for a fully qualified topic name
 _FULL_TOPIC = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 

@@ -23,8 +23,11 @@ rules are those of ``ros2 bag record``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Collection, Mapping, Sequence
+from typing import Any, Callable, Collection, Mapping, Sequence
 
+from visionpf_ros import topics
+
+from .bag_metadata import qos_dict
 from .msgdefs import full_type_name
 
 RELIABLE, BEST_EFFORT = "reliable", "best_effort"
@@ -36,6 +39,7 @@ WAIT = "wait"                # wanted, type still unknown
 MIXED_TYPES = "mixed_types"  # the graph shows several types: only `type_name` is recorded
 SUBSCRIBE = "subscribe"
 RESUBSCRIBE = "resubscribe"  # replace a reliable subscription that matches no publisher
+REPLACING = (DROP, SUBSCRIBE, RESUBSCRIBE)  # steps that end the topic's current subscription
 
 OfferedQos = Mapping[str, Any]  # one publisher's QoS, keys as in qos_dict
 
@@ -58,6 +62,30 @@ class Step:
     reliability: str = ""
     durability: str = ""
     graph_types: tuple[str, ...] = ()
+
+
+def _policy_name(value: Any) -> str:
+    return str(getattr(value, "name", value)).lower()
+
+
+def offered_qos(profile: Any) -> dict[str, Any]:
+    """Return a publisher's QoS (an rclpy QoSProfile) as plain values, as rosbag2 stores it."""
+    return qos_dict(
+        history=_policy_name(profile.history), depth=profile.depth,
+        reliability=_policy_name(profile.reliability),
+        durability=_policy_name(profile.durability), deadline_ns=profile.deadline.nanoseconds,
+        lifespan_ns=profile.lifespan.nanoseconds, liveliness=_policy_name(profile.liveliness),
+        liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+
+
+def describe(step: Step) -> str:
+    """Return the log line of a DROP, WAIT or MIXED_TYPES step."""
+    if step.action == DROP:
+        return f"stopped recording {step.topic}"
+    if step.action == WAIT:
+        return f"waiting for {step.topic} to appear (type unknown)"
+    return f"{step.topic} has types {list(step.graph_types)}; recording {step.type_name} only"
 
 
 def is_hidden(topic: str) -> bool:
@@ -123,3 +151,33 @@ def sync_steps(wanted: Mapping[str, str | None], subscribed: Mapping[str, Subscr
                 q["reliability"] == BEST_EFFORT for q in publishers):
             steps.append(Step(RESUBSCRIBE, topic, recorded, *subscription_qos(publishers)))
     return steps
+
+
+def plan(config: Any, resolve: Callable[[str], str], graph: Mapping[str, Sequence[str]],
+         subscribed: Mapping[str, Subscribed],
+         offered: Callable[[str], Sequence[OfferedQos]]) -> list[Step]:
+    """
+    ``sync_steps`` for the topics a ``RecorderConfig`` wants.
+
+    ``resolve`` makes a topic parameter a full name (the node's); ``offered(topic)`` asks the
+    graph for the publishers' QoS.
+    """
+    known_types = {resolve(t): type_name for t, type_name in topics.RECORDED.items()}
+    wanted = wanted_topics([resolve(t) for t in config.topics if t], known_types, graph,
+                           config.all_topics, {resolve(t) for t in config.exclude_topics if t})
+    return sync_steps(wanted, subscribed, graph,
+                      {t: offered(t) for t, type_name in wanted.items() if type_name})
+
+
+def unmatched(names: Sequence[str], publishers: Mapping[str, int],
+              with_subscribed: bool = False) -> list[str]:
+    """
+    ``names`` without a subscription that matched a publisher.
+
+    ``publishers``: subscribed topic -> publishers matched; ``with_subscribed`` also checks the
+    subscribed topics not in ``names`` (those ``all_topics`` added).
+    """
+    names = list(names)
+    if with_subscribed:
+        names += [t for t in publishers if t not in names]
+    return [n for n in names if not publishers.get(n)]

@@ -1,0 +1,191 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the recorder node decides between its ROS calls (no rclpy).
+
+``RecorderSession`` opens the ``BagWriter``, takes each message (with rclpy's message info)
+to it, accounts what was lost on the way (``losses.LossMonitor``), and on the discovery tick
+says when to stop subscribing (the disk failed), when losses grew, when every topic connected;
+it builds the diagnostics status and the summary at close. What it says goes to
+``log(level, line)`` (the node's logger, see ``log_line``).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from typing import Any, Callable, Collection, Mapping, Optional
+
+from visionpf_ros.core.monitoring.health import RateTracker, Status, recorder_status
+
+from . import policy
+from .bag_writer import BagWriter, BagWriteError
+from .losses import MIDDLEWARE, SEQUENCE_GAP, LossMonitor
+
+LOSS_LOG_PERIOD = 5.0  # [s] wall time between "dropped so far" lines while losses grow
+Log = Callable[[str, str], None]  # (level: "info" | "warning" | "error", text)
+
+
+class RecorderSession:
+    """One recording: the writer, what it lost, and what the node must say about it."""
+
+    def __init__(self, open_writer: Callable[[Callable[[str], None]], BagWriter], log: Log,
+                 loss_log_period: float = LOSS_LOG_PERIOD):
+        """``open_writer(on_warning)`` opens the bag; ``log`` gets every line to say."""
+        self.log = log
+        self.monitor = LossMonitor(loss_log_period)
+        self.stopped_on_failure = False  # the subscriptions were dropped: nothing can be written
+        self.close_failed = False
+        self.write_errors = 0
+        self._messages = RateTracker()  # O(1) per message, read by the 1 Hz diagnostics
+        self._bytes_received = 0
+        self._lost_reported = 0
+        self._was_ready = False
+        self._waiting_logged: set[str] = set()  # topics whose WAIT was said
+        self._logged_at: dict[str, float] = {}  # level -> last throttled line (monotonic)
+        self.writer: BagWriter | None = None  # None while the bag is being opened
+        self.writer = open_writer(self._writer_warning)
+
+    @property
+    def failed(self) -> bool:
+        """Tell whether the bag could not be written completely (disk full, I/O error)."""
+        return self.writer.failed or self.close_failed
+
+    def message(self, topic: str, type_name: str, data: bytes, info: Optional[Mapping[str, Any]],
+                stamp_ns: int, offered: Callable[[str], list[dict[str, Any]]]) -> None:
+        """Account and queue one message; say (at most every 2 s) why it cannot be written."""
+        self._messages.tick(stamp_ns * 1e-9)
+        self._bytes_received += len(data)
+        missing = self.monitor.arrival(topic, info, time.time_ns())
+        try:
+            if not self.writer.has_topic(topic):
+                self.writer.add_topic(topic, type_name, offered(topic))
+            self.writer.count_loss(topic, SEQUENCE_GAP, missing)
+            self.writer.write(topic, data, stamp_ns)
+        except Exception as exc:  # noqa: BLE001 - keep the node alive, say why loudly
+            self.write_errors += 1
+            self._log_throttled("error", f"cannot write {topic}: {exc}", "write")
+
+    def middleware_lost(self, topic: str, total: int) -> None:
+        """Account the middleware's "message lost" event; warn at most every 2 s."""
+        self.writer.count_loss(topic, MIDDLEWARE, self.monitor.middleware_lost(topic, total))
+        self._log_throttled("warning", f"{topic}: {total} messages lost before reaching the "
+                                       "recorder (raise qos_depth or reduce load)", "lost")
+
+    def _log_throttled(self, level: str, text: str, key: str, period: float = 2.0) -> None:
+        now = time.monotonic()
+        if now - self._logged_at.get(key, -float("inf")) >= period:
+            self._logged_at[key] = now
+            self.log(level, text)
+
+    def apply(self, config: Any) -> None:
+        """Take a changed ``RecorderConfig``'s run-time writer settings."""
+        self.writer.flush_period = config.flush_period
+        self.writer.max_queue_bytes = config.max_queue_mb << 20
+
+    def sync(self, steps: list[policy.Step], subscribed: Collection[str],
+             subscribe: Callable[[policy.Step], None],
+             unsubscribe: Callable[[str], None]) -> None:
+        """Carry out ``policy.sync_steps`` through the node's ``subscribe``/``unsubscribe``."""
+        for step in steps:
+            if step.action in policy.REPLACING and step.topic in subscribed:
+                unsubscribe(step.topic)
+            if step.action in (policy.SUBSCRIBE, policy.RESUBSCRIBE):
+                subscribe(step)
+            elif step.action == policy.MIXED_TYPES:
+                self._log_throttled("warning", policy.describe(step), f"mixed {step.topic}", 10.0)
+            elif step.action == policy.DROP:
+                self.log("info", policy.describe(step))
+            elif step.topic not in self._waiting_logged:  # WAIT: said once per topic
+                self._waiting_logged.add(step.topic)
+                self.log("info", policy.describe(step))
+
+    def _writer_warning(self, text: str) -> None:  # any thread
+        if self.writer is not None and self.writer.failed:
+            self.log("error", f"{text} (the recorder will exit with status 1)")
+        else:
+            self.log("warning", text)
+
+    def tick(self, unmatched: list[str], subscribed: int) -> None:
+        """
+        On the discovery timer: log what changed; sets ``stopped_on_failure`` after a failure.
+
+        ``unmatched``: the recorded topics without a matched publisher.
+        """
+        if self.writer.failed and not self.stopped_on_failure:
+            self.stopped_on_failure = True
+            self.log("info", "stopped subscribing: nothing can be written any more; stop the "
+                             "recorder (status 1) and free space")
+        line = self.monitor.report_due(self.writer.losses(), time.monotonic())
+        if line:
+            self.log("warning", line)
+        if not self.stopped_on_failure:
+            ready = not unmatched
+            if ready and not self._was_ready and subscribed:
+                self.log("info", f"all {subscribed} topics connected")
+            self._was_ready = ready
+
+    def status(self, now: float, name: str, subscribed: int, closed: bool,
+               hardware_id: str) -> Status:
+        """Diagnostics: rate, bytes, every drop the writer counts (new ones warn)."""
+        lost = sum(sum(reasons.values()) for reasons in self.writer.losses().values())
+        lost_new, self._lost_reported = lost - self._lost_reported, lost
+        try:
+            on_disk = os.path.getsize(self.writer.mcap_path)
+        except OSError:
+            on_disk = 0
+        error = self.writer.error
+        return recorder_status(
+            name, self._messages.window(now), self._bytes_received, on_disk, subscribed, lost,
+            lost_new, self.write_errors, self.writer.backlog, "" if error is None else str(error),
+            closed, str(self.writer.mcap_path), hardware_id)
+
+    def close(self, subscribed: list[str]) -> None:
+        """Finish the bag; log the summary: counts, losses, topics that stayed silent."""
+        lines: list[tuple[str, str]] = []
+        try:
+            self.writer.close()
+        except BagWriteError:  # reported once, by the writer, when it happened
+            self.close_failed = True
+        except Exception as exc:  # noqa: BLE001
+            self.close_failed = True
+            lines.append(("error", f"closing the bag failed: {exc}"))
+        counts = self.writer.topic_counts()
+        summary = ", ".join(f"{t}: {n}" for t, n in sorted(counts.items())) or "no messages"
+        state = "incomplete (see recover_bag) " if self.failed else ""
+        lines.append(("error" if self.failed else "info",
+                      f"closed {state}{self.writer.mcap_path}: {summary}"))
+        lines += self.monitor.close_report(self.writer.losses())
+        silent = sorted(t for t in subscribed if not counts.get(t))
+        if silent and not self.stopped_on_failure:
+            lines.append(("warning", f"no messages on {silent}"))
+        for level, line in lines:
+            self.log(level, line)
+
+
+def log_line(logger: Any, level: str, text: str) -> None:
+    """Log ``text`` at ``level`` on an rclpy logger, or on stderr when it is None or gone."""
+    try:
+        if logger is None:
+            raise RuntimeError("no logger")
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        if level == "error":
+            logger.error(text)
+        elif level == "warning":
+            logger.warning(text)
+        else:
+            logger.info(text)
+    except Exception:  # noqa: BLE001 - logging may be gone after shutdown
+        sys.stderr.write(f"[recorder] {text}\n")  # one write: threads do not interleave
