@@ -15,9 +15,10 @@
 """
 Bag recording and reading helpers (no rclpy): rosbag2-style MCAP bags.
 
-Writing: ``BagWriter`` (used by ``visionpf_ros.nodes.recorder``). Reading, for plots and
-metrics: ``read_bag``, ``read_bag_raw``, ``read_run_metadata``, ``scan_bag``, ``recover_bag``.
-See docs/recording.md.
+Writing: ``BagWriter`` (its layers: ``writer_thread``, ``storage``, ``metadata_file``,
+``loss_ledger``, ``disk_reserve``), driven for ``visionpf_ros.nodes.recorder`` by
+``session.RecorderSession``. Reading, for plots and metrics: ``read_bag``, ``read_bag_raw``,
+``read_run_metadata``, ``scan_bag``, ``recover_bag``. See docs/recording.md.
 """
 from .bag_metadata import RUN_METADATA_NAME, load_metadata_file, losses_from_metadata, qos_dict
 from .bag_reader import (BagMessage, RawBagMessage, RecoveryError, ScanResult, find_mcap,

@@ -54,8 +54,8 @@ from .metadata_file import MetadataFile
 from .msgdefs import full_type_name, message_definition, type_hash
 from .storage import COMPRESSIONS, MIN_CHUNK_SIZE, McapStorage, mcap_file_name
 from .timeline import ClockJump, MonotonicLogTime
-from .writer_thread import (DEFAULT_MAX_QUEUE_BYTES, AddMetadata, AddTopic, Barrier,
-                            QueuedMessage, WriteQueue, WriterThread, describe_os_error)
+from .writer_thread import (DEFAULT_MAX_QUEUE_BYTES, AddMetadata, AddTopic, Barrier, WriteQueue,
+                            WriterThread, describe_os_error)
 
 
 class BagDirectoryError(OSError):
@@ -298,7 +298,7 @@ class BagWriter:
                 log, jump = self._timeline(clock)
             if self.error is not None:
                 dropped = WRITE_FAILED
-            elif not self._queue.offer(QueuedMessage(topic, bytes(data), log, publish)):
+            elif not self._queue.offer(topic, data, log, publish):
                 dropped = QUEUE_FULL
             if dropped:
                 self._ledger.add(topic, dropped, 1)

@@ -111,13 +111,14 @@ class WriteQueue:
         """Bytes waiting (bounded by ``max_bytes``)."""
         return self._bytes_in - self._bytes_out
 
-    def offer(self, msg: QueuedMessage) -> bool:
-        """Queue ``msg`` if it fits; False (not queued) otherwise. Callers hold one lock."""
-        if self.queued_bytes + msg.size > self.max_bytes:
+    def offer(self, topic: str, data: bytes, log_time: int, publish_time: int) -> bool:
+        """Queue a message if it fits; False (not queued) otherwise. Callers hold one lock."""
+        size = len(data) + MESSAGE_OVERHEAD
+        if self.queued_bytes + size > self.max_bytes:
             return False
-        self._bytes_in += msg.size
+        self._bytes_in += size
         self._enqueued += 1
-        self._queue.put(msg)
+        self._queue.put(QueuedMessage(topic, bytes(data), log_time, publish_time))
         return True
 
     def put(self, item: AddTopic | AddMetadata | Barrier) -> None:
