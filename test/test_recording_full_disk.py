@@ -47,7 +47,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray
 from visionpf_ros.recording import BagWriter, BagWriteError
 warnings = []
-writer = BagWriter(sys.argv[1], chunk_size=32 * 1024, flush_period=0.05,
+writer = BagWriter(sys.argv[1], chunk_size=32 * 1024, flush_period=float(sys.argv[3]),
                    on_warning=warnings.append)
 writer.add_topic(sys.argv[2], "std_msgs/msg/Float64MultiArray")
 rng = np.random.default_rng(0)
@@ -77,10 +77,14 @@ print(json.dumps({"warnings": warnings, "sent": sent, "failed_at": failed_at, "e
 """
 
 
-def test_full_disk_is_one_clear_error_and_keeps_what_was_written(tmp_path):
+# 0.05 s: chunks are also cut by time; 600 s: only by the mcap library's size limit, so the
+# disk fills inside the library's own cut (in the add_message of the message that passes it).
+@pytest.mark.parametrize("flush_period", [0.05, 600.0])
+def test_full_disk_is_one_clear_error_and_keeps_what_was_written(tmp_path, flush_period):
     with full_disk(tmp_path) as disk:
         bag = disk.root / "bag"
-        proc = subprocess.run([sys.executable, "-c", CHILD, str(bag), TOPIC], cwd=REPO_ROOT,
+        proc = subprocess.run([sys.executable, "-c", CHILD, str(bag), TOPIC, str(flush_period)],
+                              cwd=REPO_ROOT,
                               env=subprocess_env(), capture_output=True, text=True, timeout=120,
                               preexec_fn=disk.preexec())
         assert proc.returncode == 0, proc.stderr
