@@ -51,22 +51,11 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def _payloads() -> dict[str, tuple[str, list[bytes]]]:
-    import numpy as np
-    from rclpy.serialization import serialize_message
-    from sensor_msgs.msg import Image
-    from std_msgs.msg import Float64MultiArray
+    """bench_recorder's payloads; call it after visionpf_ros came from the tree under test."""
+    import bench_recorder  # noqa: PLC0415 - it puts this repo first on sys.path
 
-    rng = np.random.default_rng(0)
-    images = []
-    for _ in range(4):
-        img = Image(height=480, width=640, encoding="mono8", step=640)
-        floor = 120 + 40 * np.sin(np.linspace(0, 6, 640))[None, :] + rng.normal(0, 3, (480, 640))
-        img.data = np.clip(floor, 0, 255).astype(np.uint8).tobytes()
-        images.append(serialize_message(img))
-    small = [serialize_message(Float64MultiArray(data=list(rng.normal(0, 5, 2))))
-             for _ in range(8)]
-    return {"small": ("std_msgs/msg/Float64MultiArray", small),
-            "image": ("sensor_msgs/msg/Image", images)}
+    payloads = bench_recorder.payloads()
+    return {"small": payloads["torques 2xf64"], "image": payloads["image 640x480 mono8"]}
 
 
 def _status_mb(field: str) -> float:
@@ -196,6 +185,8 @@ def main() -> None:
     OPTS = parser.parse_args()
     OPTS.trees = [str(Path(t).resolve()) for t in OPTS.trees]
     sys.path.insert(0, OPTS.trees[-1])
+    import visionpf_ros  # first from the tree under test, whatever is imported later
+    assert Path(visionpf_ros.__file__).resolve().is_relative_to(OPTS.trees[-1]), OPTS.trees
     if OPTS.child_throughput:
         bag, label, compression, n, chunk = OPTS.child_throughput
         return child_throughput(bag, label, compression, int(n), int(chunk))

@@ -106,7 +106,7 @@ class BagWriter:
             raise ValueError(f"flush_period must be > 0 s, got {flush_period!r}")
         if int(max_queue_bytes) < 1:
             raise ValueError(f"max_queue_bytes must be >= 1, got {max_queue_bytes!r}")
-        self.bag_dir = Path(bag_dir)
+        self.bag_dir = self.path = Path(bag_dir)
         self.file_name = mcap_file_name(self.bag_dir)
         self.mcap_path = self.bag_dir / self.file_name
         self.compression = compression
@@ -171,11 +171,6 @@ class BagWriter:
 
     # ---- state -------------------------------------------------------------------------
     @property
-    def path(self) -> Path:
-        """Return the bag folder."""
-        return self.bag_dir
-
-    @property
     def flush_period(self) -> float:
         """Longest wall time [s] a message waits in the open chunk; settable while recording."""
         return self._thread.flush_period
@@ -185,11 +180,6 @@ class BagWriter:
         if not value > 0.0:
             raise ValueError(f"flush_period must be > 0 s, got {value!r}")
         self._thread.flush_period = float(value)
-
-    @property
-    def metadata_period(self) -> float:
-        """Shortest wall time [s] between two rewrites of metadata.yaml while recording."""
-        return self._metadata.period
 
     @property
     def max_queue_bytes(self) -> int:
@@ -206,6 +196,11 @@ class BagWriter:
     def error(self) -> BaseException | None:
         """Why writing failed, None while it works."""
         return self._thread.error
+
+    @property
+    def failed(self) -> bool:
+        """Tell whether writing has failed, see ``error``; messages are dropped from then on."""
+        return self.error is not None
 
     @property
     def messages_received(self) -> int:
@@ -231,11 +226,6 @@ class BagWriter:
     def closed(self) -> bool:
         """Whether close() was called."""
         return self._closed
-
-    @property
-    def failed(self) -> bool:
-        """Tell whether writing has failed, see ``error``; messages are dropped from then on."""
-        return self.error is not None
 
     @property
     def clock_jumps(self) -> list[ClockJump]:
