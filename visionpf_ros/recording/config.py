@@ -33,10 +33,13 @@ import yaml
 from visionpf_ros import topics
 from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec
 
-from .bag_writer import COMPRESSIONS, MIN_CHUNK_SIZE, BagWriter, default_run_metadata
+from .bag_writer import BagWriter
+from .provenance import default_run_metadata
+from .storage import COMPRESSIONS, MIN_CHUNK_SIZE
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
 TOPIC_LISTS = ("topics", "exclude_topics")
+RESYNC_PARAMETERS = frozenset({"topics", "all_topics", "exclude_topics"})  # change: re-plan
 MAX_TOPIC_LENGTH = 255 - 8  # rmw's limit for a fully qualified topic name
 _FULL_TOPIC = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 
@@ -120,7 +123,7 @@ SPECS = (
     ParamSpec("compression", "zstd", "MCAP chunk compression", choices=tuple(COMPRESSIONS),
               read_only=True),
     ParamSpec("chunk_size", 1 << 20, "uncompressed bytes per MCAP chunk; a SIGKILL loses at "
-              "most one chunk", "B", MIN_CHUNK_SIZE, 1 << 30),
+              "most one chunk", "B", MIN_CHUNK_SIZE, 1 << 30, read_only=True),
     ParamSpec("flush_period", 1.0, "longest wall time a message waits in an open chunk before "
               "it is written out (bounds the loss on SIGKILL)", "s", 0.01, 600.0),
     ParamSpec("qos_depth", 1000, "subscription history depth (KEEP_LAST): messages DDS buffers "
