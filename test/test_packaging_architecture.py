@@ -148,3 +148,17 @@ def test_importing_nodes_bringup_and_experiment_loads_neither_plots_nor_simulato
                             text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-3000:]
     assert result.stdout.strip() == "[]", f"loaded at import time: {result.stdout.strip()}"
+
+
+# The files of the five nodes: thin ROS shells of the algorithms.
+NODE_FILES = ("visionpf_ros/nodes/controller.py", "visionpf_ros/nodes/line_detector.py",
+              "visionpf_ros/nodes/recorder.py", "visionpf_ros/nodes/visualizer.py",
+              "sim_node/node.py")
+MAX_NODE_LINES = 200
+
+
+def test_node_files_are_thin_shells() -> None:
+    sizes = {name: len((REPO_ROOT / name).read_text().splitlines()) for name in NODE_FILES}
+    too_long = {name: n for name, n in sizes.items() if n > MAX_NODE_LINES}
+    assert not too_long, (f"node files over {MAX_NODE_LINES} lines (move logic to core or a "
+                          f"shared module): {too_long}")
