@@ -60,9 +60,8 @@ class RecorderNode(Node):
                                       self._on_change)
         config = self._params.config
         self._subs: dict[str, tuple[Any, policy.Subscribed]] = {}
-        self._closed = False
+        self._closed = self._context_down = False
         self._close_lock = threading.Lock()
-        self._context_down = False
         # one clock stamps every message: keep its log time monotonic across clock jumps
         self.session = RecorderSession(lambda on_warning: open_bag(
             config, self._params.values, self.get_name(), on_warning=on_warning,
@@ -138,8 +137,9 @@ class RecorderNode(Node):
 
     def _on_message(self, topic: str, type_name: str, data: bytes, info: Any) -> None:
         if not self._closed:
-            self.session.message(topic, type_name, data, info,
-                                 self.get_clock().now().nanoseconds, self._offered)
+            sub = self._subs.get(topic)  # gone only while its subscription is being replaced
+            self.session.message(topic, type_name, data, info, self.get_clock().now().nanoseconds,
+                                 self._offered, sub and sub[0].get_publisher_count)
 
     @property
     def failed(self) -> bool:

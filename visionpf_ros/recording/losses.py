@@ -19,13 +19,15 @@ DDS numbers every sample a publisher sends (``publication_sequence_number`` in r
 info, 1, 2, 3, ... per publisher). A subscription that sees 7 after 4 never got 5 and 6: they
 were overwritten in its KEEP_LAST history while the executor was busy (executor backlog), or
 lost on the way (best effort). ``SequenceGaps`` counts them per topic. The message info carries
-no publisher id, so with several publishers on a topic each number is matched to the stream it
-continues (the one with the highest last number below it): exact with one publisher, an
-estimate with several. Messages sent before the subscription matched are not counted.
+no publisher id (rclpy 7.1), so with several publishers on a topic each number is matched to
+the stream it continues (the one with the highest last number below it). Messages sent before
+the subscription matched are not counted: while fewer streams are known than publishers are
+matched, a number that would leave a gap starts the stream of a publisher not seen yet (its
+first numbers were sent before it matched) instead of counting that gap as lost.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional
 
 SEQUENCE_GAP = "sequence_gap"  # loss reason: missing publication sequence numbers
 MIDDLEWARE = "middleware"  # loss reason: the middleware's own "message lost" events
@@ -48,8 +50,14 @@ class SequenceGaps:
         """Count the publisher streams seen (0: no numbered message yet)."""
         return len(self._last)
 
-    def observe(self, sequence: Optional[int]) -> int:
-        """Account one received message; returns how many went missing right before it."""
+    def observe(self, sequence: Optional[int],
+                publishers: Optional[Callable[[], int]] = None) -> int:
+        """
+        Account one received message; returns how many went missing right before it.
+
+        ``publishers()``: how many publishers the subscription has matched (asked only when a
+        gap would be counted).
+        """
         if sequence is None or sequence <= 0:  # the middleware does not number samples
             return 0
         self._tick += 1
@@ -57,6 +65,9 @@ class SequenceGaps:
         for i, last in enumerate(self._last):
             if last < sequence and (best < 0 or last > self._last[best]):
                 best = i
+        if best >= 0 and sequence - self._last[best] > 1 and publishers is not None \
+                and len(self._last) < publishers():
+            best = -1  # the first number seen of a publisher that has no stream yet
         if best < 0:  # a new publisher (or one that restarted): nothing known before it
             if len(self._last) >= self.max_streams:
                 oldest = self._used.index(min(self._used))
@@ -98,8 +109,13 @@ class LossMonitor:
         self._logged: dict[str, dict[str, int]] = {}
         self._logged_at = -float("inf")
 
-    def arrival(self, topic: str, info: Optional[Mapping[str, Any]], now_ns: int) -> int:
-        """Account one message; returns how many of ``topic`` went missing right before it."""
+    def arrival(self, topic: str, info: Optional[Mapping[str, Any]], now_ns: int,
+                publishers: Optional[Callable[[], int]] = None) -> int:
+        """
+        Account one message; returns how many of ``topic`` went missing right before it.
+
+        ``publishers``: see :meth:`SequenceGaps.observe`.
+        """
         gaps = self._gaps.setdefault(topic, SequenceGaps())  # kept across re-subscriptions
         if not info:
             return 0
@@ -108,7 +124,7 @@ class LossMonitor:
             delay = (now_ns - received) / 1e9
             if delay > self.max_delay_s.get(topic, 0.0):
                 self.max_delay_s[topic] = delay
-        return gaps.observe(info.get("publication_sequence_number"))
+        return gaps.observe(info.get("publication_sequence_number"), publishers)
 
     def middleware_lost(self, topic: str, total: int) -> int:
         """

@@ -64,11 +64,16 @@ class RecorderSession:
         return self.writer.failed or self.close_failed
 
     def message(self, topic: str, type_name: str, data: bytes, info: Optional[Mapping[str, Any]],
-                stamp_ns: int, offered: Callable[[str], list[dict[str, Any]]]) -> None:
-        """Account and queue one message; say (at most every 2 s) why it cannot be written."""
+                stamp_ns: int, offered: Callable[[str], list[dict[str, Any]]],
+                publishers: Optional[Callable[[], int]] = None) -> None:
+        """
+        Account and queue one message; say (at most every 2 s) why it cannot be written.
+
+        ``publishers()``: the publishers the topic's subscription matched (see ``losses``).
+        """
         self._messages.tick(stamp_ns * 1e-9)
         self._bytes_received += len(data)
-        missing = self.monitor.arrival(topic, info, time.time_ns())
+        missing = self.monitor.arrival(topic, info, time.time_ns(), publishers)
         try:
             if not self.writer.has_topic(topic):
                 self.writer.add_topic(topic, type_name, offered(topic))
