@@ -40,7 +40,9 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from visionpf_ros import topics
-from visionpf_ros.nodes.runner import SignalStop, make_executor, run_node, spin_until
+from visionpf_ros.nodes.ros_arguments import BAD_ARGUMENTS
+from visionpf_ros.nodes.runner import (SignalStop, bad_ros_arguments, make_executor, run_node,
+                                       spin_until)
 
 
 def main(make_node: Callable[..., Node], name: str, description: str,
@@ -51,6 +53,8 @@ def main(make_node: Callable[..., Node], name: str, description: str,
     ``managed``: the node is a lifecycle node that takes ``autostart=`` (``--autostart``).
     """
     argv = list(sys.argv if args is None else args)
+    if bad_ros_arguments(name, argv):  # before argparse, which needs rclpy to remove them
+        return BAD_ARGUMENTS
     arguments = parser(name, description)
     if managed:
         arguments.add_argument("--autostart", action="store_true",

@@ -27,6 +27,8 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from visionpf_ros.nodes import ros_arguments
+
 CONFIGURATION_ERRORS = (ValueError, InvalidParameterValueException, InvalidParameterTypeException)
 # the middleware's loggers: ``--log-level debug`` (``log_level:=debug``) is for the package's
 # nodes; these stay at info unless named (``--log-level rcl:=debug``)
@@ -40,7 +42,8 @@ def run_node(make_node: Callable[[], Node], name: str, args: Optional[Sequence[s
     """
     Run one node until Ctrl-C, SIGTERM or shutdown; returns the process exit code.
 
-    A node that cannot be built from its parameters logs why and returns 1 (no traceback).
+    A node that cannot be built from its parameters logs why and returns 1 (no traceback);
+    ROS arguments rclpy cannot parse (a parameter file that is not YAML) give one line and 2.
     ``spin(node, stop)`` must return once ``stop.requested``; it defaults to a
     SingleThreadedExecutor in bounded ``spin_once`` calls, and may return an exit code.
 
@@ -50,6 +53,8 @@ def run_node(make_node: Callable[[], Node], name: str, args: Optional[Sequence[s
     (which shut the context down from the signal, racing the node's start and close) are
     not installed. After the node is gone, further signals are ignored until exit.
     """
+    if bad_ros_arguments(name, args):
+        return ros_arguments.BAD_ARGUMENTS
     code: Optional[int] = 0
     with SignalStop() as stop:
         rclpy.init(args=None if args is None else list(args),
@@ -79,6 +84,14 @@ def run_node(make_node: Callable[[], Node], name: str, args: Optional[Sequence[s
     for signum in SignalStop.SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
     return code or 0
+
+
+def bad_ros_arguments(name: str, args: Optional[Sequence[str]] = None) -> bool:
+    """Print one line and return True if rclpy cannot start a node with ``args`` (or argv)."""
+    found = ros_arguments.problem(sys.argv if args is None else args)
+    if found is not None:
+        print(f"{name}: {found}", file=sys.stderr, flush=True)
+    return found is not None
 
 
 def quiet_middleware_debug() -> None:
