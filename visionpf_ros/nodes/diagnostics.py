@@ -15,9 +15,10 @@
 """
 Publish a node's health as ``diagnostic_msgs/DiagnosticArray`` on ``/diagnostics``; log it.
 
-The thin ROS side of ``visionpf_ros.core.monitoring.health``: a timer on the node's clock (sim
-time under ``use_sim_time``, like diagnostic_updater) calls ``collect(now)`` about once a second
-and publishes what it returns. ``rqt_robot_monitor``, ``ros2 topic echo /diagnostics`` and
+The thin ROS side of ``visionpf_ros.core.monitoring.health``: a timer on the steady clock
+calls ``collect(now)`` once a second (``now``: the node's clock, sim time under
+``use_sim_time``) and publishes what it returns, so that a node whose clock stands still (no
+/clock) still says so. ``rqt_robot_monitor``, ``ros2 topic echo /diagnostics`` and
 Foxglove's diagnostics panels read it. Nothing here runs on a node's hot path. :class:`Warnings`
 logs a node's warnings, rate-limited per kind.
 """
@@ -26,13 +27,14 @@ from __future__ import annotations
 from typing import Any, Callable, Iterable, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from visionpf_ros import topics
 from visionpf_ros.core.monitoring.health import Status, WarningThrottle
 
-PERIOD = 1.0  # [s] of the node's clock between two DiagnosticArrays
+PERIOD = 1.0  # [s] of the steady clock between two DiagnosticArrays
 
 
 def status_name(node: Node, task: str) -> str:
@@ -56,7 +58,8 @@ class NodeDiagnostics:
         self._collect = collect
         self._pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                           QoSProfile(depth=10))
-        self._timer = node.create_timer(period, self.publish)
+        self._timer = node.create_timer(period, self.publish,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def publish(self) -> None:
         """Collect and publish now (the timer calls this)."""

@@ -42,7 +42,9 @@ what :meth:`ControllerSupervisor.step` (one control period) or
   ``control_period`` integrates with ``control_period`` itself (lockstep: bit-identical);
 - the speed profile restarts from the measured speed after every stop and after a
   change of the profile;
-- time going backwards (a restarted simulator) drops the buffered odometry and frames.
+- time going backwards (a restarted simulator) drops the buffered odometry and frames;
+- inputs stamped on another clock than the node's (``use_sim_time`` not that of their
+  publishers: timebase.py) are reported once, and :attr:`time_base_problem` says so.
 
 The supervisor composes the input gate (gate.py), the data-age and clock watchdogs
 (watchdogs.py) and the mode machine with its transition table (modes.py); the braking law
@@ -65,6 +67,7 @@ from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
 from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
 from .robot import saturate_torques
+from .timebase import TimeBaseCheck
 from ..validation import require_positive
 from .watchdogs import ClockWatchdog, FeatureWatchdog, OdometryWatchdog
 
@@ -245,6 +248,7 @@ class ControllerSupervisor:
         self._latest_now: float | None = None    # newest 'now' seen by any call
         self._unsafe_reason: str | None = None
         self._pending: list[Notice] = []          # notices of the input calls, for step()
+        self._time_base = TimeBaseCheck()         # inputs stamped on another clock
         self._reset_data()
 
     def _reset_data(self) -> None:
@@ -312,6 +316,11 @@ class ControllerSupervisor:
         return self._clock_watch.lost
 
     @property
+    def time_base_problem(self) -> str | None:
+        """Return why the inputs' stamps are on another clock than the node's (None: same)."""
+        return self._time_base.problem
+
+    @property
     def is_kinematic(self) -> bool:
         return self._controller.config.mode in (Mode.KINEMATIC, Mode.KINEMATIC_ADAPTIVE)
 
@@ -347,6 +356,11 @@ class ControllerSupervisor:
             self._last_tick = None
         self._latest_now = now
 
+    def _check_time_base(self, what: str, stamp: float, now: float) -> None:
+        began = self._time_base.check(what, stamp, now)
+        if began is not None:
+            self._pending.append(Notice(began))
+
     # --- inputs --------------------------------------------------------------------------
     def check_odometry_frames(self, frame_id: str, child_frame_id: str) -> str | None:
         """Warn the first time odometry comes in frames other than the expected ones."""
@@ -359,6 +373,7 @@ class ControllerSupervisor:
         Returns None if accepted, else why it was ignored.
         """
         self._observe(now)
+        self._check_time_base("odometry", stamp, now)
         rejected = self._gate.admit_odometry(stamp, v, w, now)
         if rejected is not None:
             return rejected
@@ -377,6 +392,7 @@ class ControllerSupervisor:
         else why it was ignored.
         """
         self._observe(now)
+        self._check_time_base("line features", stamp, now)
         verdict = self._gate.admit_frame(stamp, rho_c, theta_c, confidence, now, kappa)
         if verdict.rejected is not None:
             return verdict.rejected

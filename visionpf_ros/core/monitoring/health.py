@@ -323,7 +323,8 @@ TICK_LATE_FRACTION = 0.5
 def controller_status(name: str, state: str, ticks: RateStats, period: float,
                       unsafe_reason: Optional[str], odometry_age: float, frame_age: float,
                       saturated: int, adapting: int, mode: str,
-                      estimates: Mapping[str, float], hardware_id: str = "") -> Status:
+                      estimates: Mapping[str, float], hardware_id: str = "",
+                      clock_lost: bool = False, time_base: Optional[str] = None) -> Status:
     """
     Build the controller's status: lifecycle state, tick rate and jitter, data ages, safety.
 
@@ -331,6 +332,8 @@ def controller_status(name: str, state: str, ticks: RateStats, period: float,
     number of ticks of the window with saturated torques / adaptation running. WARN while
     inactive (zero torque), while unsafe (zero torque: no or stale data), when the tick rate
     falls below half of 1 / ``period`` or one tick came more than half a period late.
+    ERROR while the node's clock stands still (``clock_lost``: the watchdog publishes zero
+    torque) and while the inputs are stamped on another clock (``time_base``: why).
     """
     b = StatusBuilder(name, hardware_id)
     b.add("lifecycle state", state)
@@ -354,6 +357,12 @@ def controller_status(name: str, state: str, ticks: RateStats, period: float,
         b.warn(f"zero torque: {unsafe_reason}")
     if ticks.count >= 2 and ticks.max_interval > (1.0 + TICK_LATE_FRACTION) * period:
         b.warn(f"a tick came {1e3 * (ticks.max_interval - period):.1f} ms late")
+    b.add("clock", "lost" if clock_lost else "running")
+    if clock_lost:
+        b.error("the node's clock stands still (no /clock: is the simulator running?): "
+                "zero torque on the wall clock")
+    if time_base:
+        b.error(time_base)
     return b.build("controlling")
 
 
@@ -383,13 +392,16 @@ class ControllerHealth:
         saturated, adapting = self._saturated, self._adapting
         self._saturated = self._adapting = 0
         reason, odom, frame, estimates = "not configured", math.inf, math.inf, {}
+        clock_lost, time_base = False, None
         if supervisor is not None:
             reason = supervisor.unsafe_reason
             odom = _age(now, supervisor.odometry_stamp)
             frame = _age(now, supervisor.frame_stamp)
             estimates = supervisor.controller.estimates.as_dict()
+            clock_lost, time_base = supervisor.clock_lost, supervisor.time_base_problem
         return controller_status(name, lifecycle, self.ticks.window(now), period, reason, odom,
-                                 frame, saturated, adapting, mode, estimates, hardware_id)
+                                 frame, saturated, adapting, mode, estimates, hardware_id,
+                                 clock_lost, time_base)
 
 
 def _age(now: float, stamp: Optional[float]) -> float:
