@@ -80,7 +80,8 @@ class SimNode(Node):
         # health: O(1) counters per period, read by a 1 Hz wall-clock diagnostics timer
         self._host = SimHost(self._sim, self._out, LockstepHealth(self._sim.t_ns),
                              self._warnings.warn, self.get_logger().info)
-        self._diagnostics = NodeDiagnostics(self, self._status)
+        self._diagnostics = NodeDiagnostics(self, self._status,
+                                            single_publisher=topics.WHEEL_TORQUES)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         timing = cfg.timing

@@ -88,6 +88,10 @@ def run(ros_module_context, bag_dir):
     def sim_reported() -> bool:  # the simulator's diagnostics run on the wall clock
         return any(int(_values(st)["lockstep torque waits"]) > 0
                    for st in diagnostics.get("sim_node: simulation", []))
+
+    def visualizer_reported() -> bool:
+        return any(st.level == DiagnosticStatus.OK and int(_values(st)["odometry messages"]) > 0
+                   for st in diagnostics.get("visualizer: markers", []))
     executor = make_executor(context)
     for node in nodes + [monitor]:
         executor.add_node(node)
@@ -95,7 +99,8 @@ def run(ros_module_context, bag_dir):
     try:
         end = time.monotonic() + 60.0
         while time.monotonic() < end and (not poses or max(poses) < SIM_SECONDS * 1e9
-                                          or not sim_reported()):
+                                          or not sim_reported()
+                                          or not visualizer_reported()):
             executor.spin_once(timeout_sec=0.05)
     finally:
         executor.shutdown(timeout_sec=1.0)
@@ -205,6 +210,13 @@ def test_every_node_of_the_loop_reports_on_diagnostics(run):
     det = ok("line_detector: line detection")[-1]
     assert _values(det)["line in view"] == "true"
     assert float(_values(det)["frame rate [Hz]"]) == pytest.approx(10.0, rel=0.15)
+    viz = [s for s in ok("visualizer: markers") if int(_values(s)["odometry messages"]) > 0]
+    assert viz, [(s.level, s.message) for s in diagnostics["visualizer: markers"]]
+    values = _values(viz[-1])
+    assert viz[-1].message == "publishing markers" and viz[-1].hardware_id == "/visualizer"
+    assert int(values["marker arrays in odom"]) > 0 and int(values["marker arrays in world"]) > 0
+    assert int(values["ground truth pose messages"]) > 0
+    assert int(values["line features messages"]) > 0
 
 
 def test_the_layout_panels_drawn_from_the_recorded_bag(run, bag_dir, tmp_path):

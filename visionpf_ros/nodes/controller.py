@@ -75,7 +75,8 @@ class ControllerNode(ManagedNode):
         self._control: ControlTimers | None = None  # while active
         self._warnings = Warnings(self, WARN_PERIOD)
         self._health = ControllerHealth()  # O(1) per tick, read by the 1 Hz diagnostics timer
-        self._diagnostics = NodeDiagnostics(self, self._status)
+        self._diagnostics = NodeDiagnostics(self, self._status,
+                                            single_publisher=topics.WHEEL_TORQUES)
         if autostart:
             self.start()
 

@@ -32,7 +32,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from visionpf_ros import topics
-from visionpf_ros.core.monitoring.health import Status, WarningThrottle
+from visionpf_ros.core.monitoring.health import (SinglePublisherWatch, Status, WarningThrottle,
+                                                 publishers_status)
 
 PERIOD = 1.0  # [s] of the steady clock between two DiagnosticArrays
 
@@ -50,12 +51,19 @@ def to_msg(status: Status) -> DiagnosticStatus:
 
 
 class NodeDiagnostics:
-    """A publisher and a timer: ``collect(now_seconds)`` -> the statuses to publish."""
+    """
+    A publisher and a timer: ``collect(now_seconds)`` -> the statuses to publish.
+
+    ``single_publisher``: a topic that must have one publisher (the command topic): one
+    more status, ERROR with several, and a log line when they appear (:class:`OnePublisher`).
+    """
 
     def __init__(self, node: Node, collect: Callable[[float], Sequence[Status]],
-                 period: float = PERIOD) -> None:
+                 period: float = PERIOD, single_publisher: Optional[str] = None) -> None:
         self._node = node
         self._collect = collect
+        self._one_publisher = None if single_publisher is None else \
+            OnePublisher(node, single_publisher)
         self._pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                           QoSProfile(depth=10))
         self._timer = node.create_timer(period, self.publish,
@@ -65,7 +73,9 @@ class NodeDiagnostics:
         """Collect and publish now (the timer calls this)."""
         now = self._node.get_clock().now()
         try:
-            statuses = self._collect(now.nanoseconds * 1e-9)
+            statuses = list(self._collect(now.nanoseconds * 1e-9))
+            if self._one_publisher is not None:
+                statuses.append(self._one_publisher.status())
         except Exception as exc:  # noqa: BLE001 - a diagnostics bug must not stop the node
             self._node.get_logger().error(f"diagnostics failed: {exc}",
                                           throttle_duration_sec=10.0)
@@ -78,6 +88,26 @@ class NodeDiagnostics:
         """Stop the timer and remove the publisher (lifecycle cleanup)."""
         self._node.destroy_timer(self._timer)
         self._node.destroy_publisher(self._pub)
+
+
+class OnePublisher:
+    """Watch the publishers of a topic that must have one; warn once when there are more."""
+
+    def __init__(self, node: Node, topic: str) -> None:
+        self._node = node
+        self._topic = node.resolve_topic_name(topic)  # namespace and remapping applied
+        self._watch = SinglePublisherWatch()
+
+    def status(self) -> Status:
+        """Return the topic's status now (and log the line when a second publisher appeared)."""
+        publishers = sorted(
+            f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            for info in self._node.get_publishers_info_by_topic(self._topic))
+        line = self._watch.update(self._topic, publishers)
+        if line is not None:
+            self._node.get_logger().error(line)
+        return publishers_status(status_name(self._node, f"publishers of {self._topic}"),
+                                 self._topic, publishers, hardware_id(self._node))
 
 
 def hardware_id(node: Any) -> str:

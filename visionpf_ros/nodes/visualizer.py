@@ -25,7 +25,8 @@ ground truth; only once a true pose arrived). The geometry is ROS-free
 per-frame detection path do no drawing work; without it nothing else changes.
 
 Each marker carries its own fixed frame (no tf2 on PyPI): in RViz or Foxglove set the fixed
-frame to ``odom`` or ``world``. See docs/ros_interfaces.md.
+frame to ``odom`` or ``world``. Health (inputs and markers per second): ``/diagnostics``.
+See docs/ros_interfaces.md.
 """
 from __future__ import annotations
 
@@ -41,10 +42,12 @@ from visualization_msgs.msg import MarkerArray
 
 from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraMount
+from visionpf_ros.core.monitoring.health import Status, VisualizerHealth
 from visionpf_ros.core.viz.scene import (DESIRED_PATH, NAMESPACES, VISUALIZER_PARAMETERS,
                                          Pose2D, PoseHistory, SceneInput, Trace,
                                          VisualizerConfig, line_from_features, scene_shapes,
                                          yaw_from_quaternion)
+from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
 from visionpf_ros.nodes.messages import line_features_of, marker_msg, stamp_ns
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
@@ -98,6 +101,11 @@ class VisualizerNode(Node):
         self._pubs = {ODOM_FRAME: self.create_publisher(MarkerArray, topics.MARKERS_ODOM, 5),
                       WORLD_FRAME: self.create_publisher(MarkerArray, topics.MARKERS_WORLD, 5)}
         self.create_timer(config.publish_period, self._publish)
+        self._health = VisualizerHealth((ODOM_FRAME, WORLD_FRAME))
+        self._diagnostics = NodeDiagnostics(self, lambda _now: [self._status()])
+
+    def _status(self) -> Status:
+        return self._health.status(status_name(self, "markers"), hardware_id(self))
 
     def _on_change(self, config: VisualizerConfig, changed: frozenset[str]) -> None:
         if "trace_step" in changed:
@@ -106,9 +114,11 @@ class VisualizerNode(Node):
 
     # ---- inputs ------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
+        self._health.received("odometry")
         self._views[ODOM_FRAME].add(stamp_ns(msg.header.stamp), _pose(msg.pose.pose))
 
     def _on_true_pose(self, msg: PoseStamped) -> None:
+        self._health.received("ground truth pose")
         self._views[WORLD_FRAME].add(stamp_ns(msg.header.stamp), _pose(msg.pose))
 
     @staticmethod
@@ -119,12 +129,15 @@ class VisualizerNode(Node):
         return None
 
     def _on_features(self, msg: PointStamped) -> None:
+        self._health.received("line features")
         self._features = self._valid(msg)  # no line: the marker goes away
 
     def _on_true_features(self, msg: PointStamped) -> None:
+        self._health.received("ground truth features")
         self._true_features = self._valid(msg)
 
     def _on_state(self, msg: JointState) -> None:
+        self._health.received("controller state")
         if len(self._state_index) != len(msg.name):
             self._state_index = {n: i for i, n in enumerate(msg.name)}
         idx = self._state_index
@@ -169,6 +182,7 @@ class VisualizerNode(Node):
             shapes = scene_shapes(self.scene(frame), config, namespaces)
             self._pubs[frame].publish(
                 MarkerArray(markers=[marker_msg(s, frame, stamp) for s in shapes]))
+            self._health.published(frame)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3  # diagnostic_msgs/DiagnosticStatus levels
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
@@ -477,6 +477,91 @@ class LockstepHealth:
                                   self._timeouts, self._wait_wall, finished, hardware_id)
         self._waits = {"features": 0, "torque": 0}
         self._timeouts, self._wait_wall = 0, 0.0
+        return status
+
+
+def publishers_status(name: str, topic: str, publishers: Sequence[str],
+                      hardware_id: str = "") -> Status:
+    """
+    Build the status of a topic that must have one publisher: ERROR with more than one.
+
+    ``publishers``: the nodes publishing on ``topic`` (two controllers' torques interleave at
+    the robot).
+    """
+    b = StatusBuilder(name, hardware_id)
+    b.add("topic", topic)
+    b.add("publishers", len(publishers))
+    b.add("publishing nodes", ", ".join(publishers) or "-")
+    if len(publishers) > 1:
+        b.error(more_publishers(topic, publishers))
+    return b.build("one publisher" if publishers else "no publisher yet")
+
+
+def more_publishers(topic: str, publishers: Sequence[str]) -> str:
+    """Return the line that names the publishers of a topic that must have only one."""
+    return (f"{len(publishers)} publishers on {topic} ({', '.join(publishers)}): their "
+            "commands interleave; stop all but one")
+
+
+class SinglePublisherWatch:
+    """A topic that must have one publisher: :meth:`update` returns a log line when more begin."""
+
+    def __init__(self) -> None:
+        self._several = False
+
+    def update(self, topic: str, publishers: Sequence[str]) -> Optional[str]:
+        """Note the current ``publishers``; the line to log when there just became several."""
+        several = len(publishers) > 1
+        began = several and not self._several
+        self._several = several
+        return more_publishers(topic, publishers) if began else None
+
+
+#: the visualizer's inputs, in the order of its status' key-values
+VISUALIZER_INPUTS = ("odometry", "line features", "controller state", "ground truth pose",
+                     "ground truth features")
+
+
+def visualizer_status(name: str, received: Mapping[str, int], odometry_ever: bool,
+                      published: Mapping[str, int], hardware_id: str = "") -> Status:
+    """
+    Build the visualizer's status: messages per input and marker arrays per frame in a window.
+
+    WARN before the first odometry (no markers: every marker is drawn from a pose).
+    """
+    b = StatusBuilder(name, hardware_id)
+    for kind in VISUALIZER_INPUTS:
+        b.add(f"{kind} messages", received.get(kind, 0))
+    for frame, count in published.items():
+        b.add(f"marker arrays in {frame}", count)
+    if not odometry_ever:
+        b.warn("no odometry yet: no markers")
+    return b.build("publishing markers")
+
+
+class VisualizerHealth:
+    """The visualizer's counters: :meth:`received`, :meth:`published` (O(1)), :meth:`status`."""
+
+    def __init__(self, frames: tuple[str, ...]) -> None:
+        self._frames = frames
+        self._received: dict[str, int] = {}
+        self._published = dict.fromkeys(frames, 0)
+        self._odometry_ever = False
+
+    def received(self, kind: str) -> None:
+        """Count a message of input ``kind`` (VISUALIZER_INPUTS)."""
+        self._received[kind] = self._received.get(kind, 0) + 1
+        self._odometry_ever = self._odometry_ever or kind == "odometry"
+
+    def published(self, frame: str) -> None:
+        """Count a MarkerArray published in ``frame``."""
+        self._published[frame] += 1
+
+    def status(self, name: str, hardware_id: str = "") -> Status:
+        """Return :func:`visualizer_status` of the window ending now; start a new one."""
+        status = visualizer_status(name, self._received, self._odometry_ever, self._published,
+                                   hardware_id)
+        self._received, self._published = {}, dict.fromkeys(self._frames, 0)
         return status
 
 
