@@ -51,8 +51,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 from visionpf_ros import plugins
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.system_spec import SYSTEM
-from visionpf_ros.nodes.runner import (DEFAULT_EXECUTOR, EXECUTORS, SignalStop, make_executor,
-                                       spin_until)
+from visionpf_ros.nodes.runner import (CONFIGURATION_ERRORS, DEFAULT_EXECUTOR, EXECUTORS,
+                                       SignalStop, make_executor, spin_until)
 
 PACKAGE = "visionpf_ros"
 # The folder this process imports visionpf_ros from (a source checkout or site-packages).
@@ -111,6 +111,10 @@ def node_main(name: str) -> int:
     return node_module(name).main()
 
 
+class NodeConfigurationError(ValueError):
+    """A node refused its parameters: the message names the node and the parameter."""
+
+
 def create_nodes(context: Any, params_files: Sequence[str | os.PathLike[str]],
                  names: Iterable[str] = ALL_NODES) -> dict[str, Any]:
     """
@@ -118,19 +122,22 @@ def create_nodes(context: Any, params_files: Sequence[str | os.PathLike[str]],
 
     Later files win; rcl reads them, as ``--ros-args --params-file`` on each node's own
     command line would. On a failure the nodes made so far are destroyed before the error
-    propagates.
+    propagates; a node that refuses its parameters raises :class:`NodeConfigurationError`.
     """
     nodes: dict[str, Any] = {}
     cli_args = paramfile.ros_arguments(params_files)
+    name = ""
     try:
         for name in names:
             spec = SYSTEM.node(name)
             nodes[name] = node_class(name)(context=context, cli_args=cli_args)
             if spec.managed:
                 activate(nodes[name])
-    except BaseException:
+    except BaseException as exc:
         for node in nodes.values():
             node.destroy_node()
+        if isinstance(exc, CONFIGURATION_ERRORS) and not isinstance(exc, NodeConfigurationError):
+            raise NodeConfigurationError(f"{name}: {exc}") from exc
         raise
     return nodes
 

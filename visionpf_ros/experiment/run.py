@@ -40,8 +40,8 @@ from typing import Any, Callable, Mapping, Sequence
 
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
-from visionpf_ros.bringup.system import (LOG_LEVELS, InProcessSystem, config_file,
-                                         default_params_file)
+from visionpf_ros.bringup.system import (LOG_LEVELS, InProcessSystem, NodeConfigurationError,
+                                         config_file, default_params_file)
 from visionpf_ros.core.control.laws import Estimates
 from visionpf_ros.core.scenario import world_of
 from visionpf_ros.experiment.bagdata import EXPERIMENT_METADATA_NAME
@@ -324,6 +324,9 @@ def main(args: Sequence[str] | None = None) -> int:
                                         lambda: stop.requested, domain_id))
                 if stop.requested:
                     break
+        except NodeConfigurationError as exc:
+            print(f"\nexperiment: invalid parameters ({params_file}): {exc}", file=sys.stderr)
+            return 2
         finally:
             progress.close()
     if stop.requested:
