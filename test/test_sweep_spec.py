@@ -26,6 +26,7 @@ from pathlib import Path
 import pytest
 
 from _sweep_helpers import write_spec
+from visionpf_ros.bringup.system_spec import SYSTEM
 from visionpf_ros.sweep import cli
 from visionpf_ros.sweep.spec import SpecError, load_spec, node_values, parse_spec
 
@@ -81,6 +82,24 @@ def test_cli_rejects_a_negative_count_override(tmp_path: Path, capsys) -> None:
     path = write_spec(tmp_path)
     assert cli.main(["run", str(path), "--runs", "-3", "--output", str(tmp_path / "o")]) == 2
     assert "runs: must be a positive number of seeds, got -3" in capsys.readouterr().err
+
+
+def test_a_file_that_is_not_utf8_is_one_line_and_exit_2(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "latin1.yaml"
+    path.write_bytes(write_spec(tmp_path).read_bytes() + "# caf\xe9\n".encode("latin-1"))
+    assert cli.main(["run", str(path), "--output", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "not UTF-8 text" in err and "Traceback" not in err, err
+
+
+def test_a_bad_waypoint_list_in_the_parameter_file_names_that_file(tmp_path: Path) -> None:
+    params = tmp_path / "odd.yaml"
+    params.write_text("/**/sim_node:\n  ros__parameters:\n    path_type: waypoints\n"
+                      "    path_waypoints: [-2.5, -1.0, 2.5, -1.0, 2.5]\n")
+    path = write_spec(tmp_path, params_file=str(params))
+    with pytest.raises(SpecError, match="path_waypoints needs x, y pairs") as info:
+        cli.build_jobs(load_spec(path))
+    assert info.value.field == "params_file"
 
 
 def test_parameters_a_node_would_refuse_are_rejected_before_any_run(tmp_path: Path) -> None:
@@ -191,7 +210,7 @@ def test_a_tilted_mount_factor_needs_a_ground_projecting_detector(tmp_path: Path
                                  "camera_pitch_error": {"value": 0.02},
                                  "gamma_ratio": {"value": 2.0}})
     (job,) = cli.build_jobs(load_spec(tilted))[1][:1]
-    adaptive, exact = ({node: node_values(job.trees[law], node) for node in cli.NODES}
+    adaptive, exact = ({node: node_values(job.trees[law], node) for node in SYSTEM.closed_loop}
                        for law in ("adaptive", "exact"))
     # the detector is told the mount; the camera is 0.02 rad off it
     assert adaptive["line_detector"]["camera_pitch"] == 0.75

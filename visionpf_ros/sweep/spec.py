@@ -524,6 +524,8 @@ def load_spec(path: str | Path) -> SweepSpec:
         document = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise SpecError("<file>", f"{path}: not valid YAML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise SpecError("<file>", f"{path}: not UTF-8 text (byte {exc.start})") from None
     return parse_spec(document, str(path))
 
 
