@@ -175,7 +175,7 @@ class RecorderSession:
         lines += self.monitor.close_report(self.writer.losses())
         silent = sorted(t for t in subscribed if not counts.get(t))
         if silent and not self.stopped_on_failure:
-            lines.append(("warning", f"no messages on {silent}"))
+            lines.append(("info", f"no messages on {silent} (their publishers sent none)"))
         for level, line in lines:
             self.log(level, line)
 
