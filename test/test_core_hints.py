@@ -53,6 +53,10 @@ def test_camera_height_advice_names_the_implied_height() -> None:
     assert hints.camera_height_advice(config, None) == ""
     text = hints.camera_height_advice(config, 0.5)
     assert "2.00x as wide" in text and "about 0.50 m above the floor" in text
+    # a tape tracked 9 % wider in the bends of config/track.yaml (truly 1.0 m up): no advice
+    assert hints.camera_height_advice(config, 0.92) == ""
+    assert hints.camera_height_advice(config, 1.15) == ""
+    assert "about 1.30 m" in hints.camera_height_advice(config, 1.3)
 
 
 def test_transport_hint_once_and_only_for_large_best_effort_frames_without_a_profile() -> None:

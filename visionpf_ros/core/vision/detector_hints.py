@@ -29,6 +29,10 @@ HINT_PERIOD = 30.0  # [s] between camera_height hints: a setting to change, not 
 # Fast DDS's default shared-memory segment: larger best-effort frames are mostly lost
 # across processes without config/fastdds_shm.xml.
 SHM_SEGMENT_BYTES = 512 * 1024
+# The tracked width may differ by this factor from the configured one without advice: a tape
+# seen in a bend, worn or partly shadowed measures some 10 % wider or narrower, and the first
+# look finds a tape within it anyway; a wrong camera_height is a larger factor.
+HINT_TOLERANCE = 1.25
 PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
 
 
@@ -37,9 +41,10 @@ def camera_height_advice(config: DetectorConfig, implied_height: Optional[float]
     Return the advice for the camera height the tracked tape implies ('' if none).
 
     ``implied_height``: ``FeaturePipeline.camera_height_hint()``, None when the tracked tape
-    has the width the configured height gives.
+    has the width the configured height gives. Nothing within ``HINT_TOLERANCE``.
     """
-    if implied_height is None:
+    if implied_height is None or (1.0 / HINT_TOLERANCE
+                                  < implied_height / config.camera_height < HINT_TOLERANCE):
         return ""
     return (f"the tape is tracked {config.camera_height / implied_height:.2f}x as wide as "
             f"tape_width_m {config.tape_width_m} m gives at camera_height "
