@@ -141,7 +141,7 @@ def test_scene_shapes_delete_what_is_unknown_and_draw_the_rest():
 
 
 def test_config_rejects_bad_values_naming_the_field():
-    with pytest.raises(ValueError, match="arrow_length must be > 0"):
+    with pytest.raises(ValueError, match=r"arrow_length: must be in \[0.01, 100.0\]"):
         VisualizerConfig(arrow_length=0.0)
     with pytest.raises(ValueError, match="camera_height"):
         VISUALIZER_PARAMETERS.build(dict(VISUALIZER_PARAMETERS.defaults(), camera_height=0.0))

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, Iterable, Mapping, Optional, Sequence
+from typing import Iterable, Optional, Sequence
 
 from ..geometry.camera import CameraMount, GroundLine
 from ..geometry.mount import mount_specs
@@ -190,40 +190,6 @@ class Shape:
     width: float
 
 
-@dataclass(frozen=True)
-class VisualizerConfig:
-    """The visualizer's camera mount, robot outline, shape sizes and rate."""
-
-    camera_height: float = 1.0
-    camera_d: float = 0.0
-    camera_phi: float = 0.0
-    camera_beta: float = 0.0
-    footprint_length: float = 0.8
-    footprint_width: float = 1.0
-    line_half_length: float = 1.0
-    path_half_length: float = 10.0
-    arrow_length: float = 0.6
-    trace_step: float = 0.02
-    trace_max_points: int = 20000
-    publish_period: float = 0.1
-
-    def __post_init__(self) -> None:
-        _ = self.mount  # CameraMount's checks (height > 0, d >= 0) name the field
-        for name in ("footprint_length", "footprint_width", "line_half_length",
-                     "path_half_length", "arrow_length", "trace_step", "publish_period"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-
-    @property
-    def mount(self) -> CameraMount:
-        return CameraMount(height=self.camera_height, d=self.camera_d, phi=self.camera_phi,
-                           beta=self.camera_beta)
-
-
-def _build(values: Mapping[str, Any]) -> VisualizerConfig:
-    return VisualizerConfig(**values)
-
-
 VISUALIZER_PARAMETERS: ParameterSet[VisualizerConfig] = ParameterSet((
     *mount_specs("camera_height", "camera_d", "camera_phi", "camera_beta", read_only=False),
     ParamSpec("footprint_length", 0.8, "length of the drawn robot outline", "m", 0.01, 100.0),
@@ -239,7 +205,35 @@ VISUALIZER_PARAMETERS: ParameterSet[VisualizerConfig] = ParameterSet((
               10 ** 7, read_only=True),
     ParamSpec("publish_period", 0.1, "period of the MarkerArrays (node clock)", "s", 0.01,
               10.0, read_only=True),
-), _build)
+), lambda values: VisualizerConfig(**values))
+_DEFAULT = VISUALIZER_PARAMETERS.defaults()
+
+
+@dataclass(frozen=True)
+class VisualizerConfig:
+    """The visualizer's mount, robot outline, shape sizes and rate: VISUALIZER_PARAMETERS."""
+
+    camera_height: float = _DEFAULT["camera_height"]
+    camera_d: float = _DEFAULT["camera_d"]
+    camera_phi: float = _DEFAULT["camera_phi"]
+    camera_beta: float = _DEFAULT["camera_beta"]
+    footprint_length: float = _DEFAULT["footprint_length"]
+    footprint_width: float = _DEFAULT["footprint_width"]
+    line_half_length: float = _DEFAULT["line_half_length"]
+    path_half_length: float = _DEFAULT["path_half_length"]
+    arrow_length: float = _DEFAULT["arrow_length"]
+    trace_step: float = _DEFAULT["trace_step"]
+    trace_max_points: int = _DEFAULT["trace_max_points"]
+    publish_period: float = _DEFAULT["publish_period"]
+
+    def __post_init__(self) -> None:
+        VISUALIZER_PARAMETERS.check_fields(self)
+        _ = self.mount  # CameraMount's checks (height > 0, d >= 0) name the field
+
+    @property
+    def mount(self) -> CameraMount:
+        return CameraMount(height=self.camera_height, d=self.camera_d, phi=self.camera_phi,
+                           beta=self.camera_beta)
 
 
 @dataclass(frozen=True)
