@@ -71,42 +71,6 @@ def _run_parameters(value: str) -> tuple[str, str]:
     return value, ""
 
 
-@dataclass(frozen=True)
-class RecorderConfig:
-    """What the recorder node records, where, and how it writes the bag."""
-
-    bag_dir: str = ""
-    overwrite: bool = False
-    topics: tuple[str, ...] = tuple(topics.RECORDED)
-    all_topics: bool = False
-    exclude_topics: tuple[str, ...] = DEFAULT_EXCLUDE
-    discovery_period: float = 1.0       # [s] wall time between graph polls
-    compression: str = "zstd"
-    chunk_size: int = 1 << 20           # [B]
-    flush_period: float = 1.0           # [s]
-    qos_depth: int = 1000
-    run_metadata_yaml: str = ""
-    seed: int = -1                      # -1 = unknown
-    fsync: bool = False
-    max_queue_mb: int = 128             # [MiB] writer queue bound
-
-    def __post_init__(self) -> None:
-        if self.compression not in COMPRESSIONS:
-            raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}, "
-                             f"got {self.compression!r}")
-        if self.chunk_size < MIN_CHUNK_SIZE:
-            raise ValueError(f"chunk_size must be >= {MIN_CHUNK_SIZE}, got {self.chunk_size}")
-        if not (self.discovery_period > 0.0 and self.flush_period > 0.0):
-            raise ValueError("discovery_period and flush_period must be > 0")
-        if self.qos_depth < 1:
-            raise ValueError(f"qos_depth must be >= 1, got {self.qos_depth}")
-        if self.bag_dir and Path(self.bag_dir).exists() and not Path(self.bag_dir).is_dir():
-            raise ValueError(f"bag_dir {self.bag_dir!r} exists and is not a directory")
-        if _names_a_file(self.run_metadata_yaml) and not Path(self.run_metadata_yaml).is_file():
-            raise ValueError("run_metadata_yaml names a file that does not exist: "
-                             f"{self.run_metadata_yaml!r}")
-
-
 SPECS = (
     ParamSpec("bag_dir", "", "output bag directory (NAME_0.mcap and metadata.yaml in it); "
               "'' = bags/visionpf_DATE_TIME under the working directory", read_only=True),
@@ -138,6 +102,37 @@ SPECS = (
     ParamSpec("max_queue_mb", 128, "bound of the queue between the callbacks and the writer "
               "thread; messages that do not fit are dropped and counted", "MiB", 1, 1 << 16),
 )
+_DEFAULT = {spec.name: spec.default for spec in SPECS}
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    """What the recorder node records, where, and how it writes the bag: SPECS."""
+
+    bag_dir: str = _DEFAULT["bag_dir"]
+    overwrite: bool = _DEFAULT["overwrite"]
+    topics: tuple[str, ...] = tuple(_DEFAULT["topics"])
+    all_topics: bool = _DEFAULT["all_topics"]
+    exclude_topics: tuple[str, ...] = tuple(_DEFAULT["exclude_topics"])
+    discovery_period: float = _DEFAULT["discovery_period"]
+    compression: str = _DEFAULT["compression"]
+    chunk_size: int = _DEFAULT["chunk_size"]
+    flush_period: float = _DEFAULT["flush_period"]
+    qos_depth: int = _DEFAULT["qos_depth"]
+    run_metadata_yaml: str = _DEFAULT["run_metadata_yaml"]
+    seed: int = _DEFAULT["seed"]
+    fsync: bool = _DEFAULT["fsync"]
+    max_queue_mb: int = _DEFAULT["max_queue_mb"]
+
+    def __post_init__(self) -> None:
+        for spec in SPECS:  # the specs' types and ranges, also when built without them
+            spec.check(list(getattr(self, spec.name)) if spec.name in TOPIC_LISTS
+                       else getattr(self, spec.name))
+        if self.bag_dir and Path(self.bag_dir).exists() and not Path(self.bag_dir).is_dir():
+            raise ValueError(f"bag_dir {self.bag_dir!r} exists and is not a directory")
+        if _names_a_file(self.run_metadata_yaml) and not Path(self.run_metadata_yaml).is_file():
+            raise ValueError("run_metadata_yaml names a file that does not exist: "
+                             f"{self.run_metadata_yaml!r}")
 
 
 def recorder_parameters(resolve: Callable[[str], str] = topics.absolute
