@@ -32,13 +32,15 @@ def test_track_yaml_sections_are_valid_for_every_node():
     from sim_node.config import PARAMETERS as SIM
     from visionpf_ros.core.control.supervisor import PARAMETERS as CONTROLLER
     from visionpf_ros.nodes.line_detector import NODE_PARAMETERS as DETECTOR
+    from visionpf_ros.core.viz.scene import VISUALIZER_PARAMETERS as VISUALIZER
     from visionpf_ros.recording.config import RECORDER_PARAMETERS as RECORDER
 
     tree = load_parameter_file(TRACK_YAML)
     assert set(tree) == {"/**/*", "/**/sim_node", "/**/line_detector", "/**/controller",
-                         "/**/recorder"}
+                         "/**/recorder", "/**/visualizer"}
     for node, specs in (("sim_node", SIM), ("line_detector", DETECTOR),
-                        ("controller", CONTROLLER), ("recorder", RECORDER)):
+                        ("controller", CONTROLLER), ("recorder", RECORDER),
+                        ("visualizer", VISUALIZER)):
         section = dict(node_parameters(tree, node, declared=specs))
         section.pop("use_sim_time")
         specs.validate(section)  # raises naming the field
