@@ -24,6 +24,21 @@ from pathlib import Path
 from typing import Iterator
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def source_tree_env(*more: Path) -> dict[str, str]:
+    """
+    Return this process's environment with the source tree (and ``more``) first on PYTHONPATH.
+
+    The rest of PYTHONPATH stays: under ``colcon test`` it holds the install's metadata, where
+    the simulator's plug-ins are declared.
+    """
+    import os
+
+    paths = [str(REPO_ROOT), *map(str, more), os.environ.get("PYTHONPATH", "")]
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in paths if p))
+
+
 PACKAGE = "visionpf_ros"
 FIRST_PARTY = frozenset({"visionpf_ros", "sim_node"})
 # Every Python file of the repository, for the lint tests (repo-relative; scripts/ if any).

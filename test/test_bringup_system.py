@@ -25,6 +25,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from _packaging_helpers import source_tree_env
 from _polling import exited, poll
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
@@ -109,7 +110,7 @@ def test_in_process_lockstep_starts_once_the_recorder_matched_every_publisher(
 
 
 def bringup(args: list[str], tmp_path: Path) -> subprocess.Popen:
-    env = dict(os.environ, PYTHONPATH=str(REPO))
+    env = source_tree_env()
     return subprocess.Popen([sys.executable, "-m", "visionpf_ros.bringup.system", *args],
                             cwd=tmp_path, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)

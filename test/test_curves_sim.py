@@ -21,7 +21,6 @@ rejection of an invalid path file.
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 from pathlib import Path as FilePath
@@ -29,6 +28,7 @@ from pathlib import Path as FilePath
 import numpy as np
 import pytest
 
+from _packaging_helpers import source_tree_env
 from sim_node.config import PARAMETERS
 from sim_node.render import FloorAppearance, FloorRenderer
 from sim_node.simulation import Simulation
@@ -127,7 +127,7 @@ def test_the_node_refuses_to_start_on_an_invalid_path_file(tmp_path):
     params.write_text("sim_node:\n  ros__parameters:\n    path_type: waypoints\n"
                       "    path_waypoints: [0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0]\n"
                       "    path_fillet_radius: 0.8\n")
-    env = dict(os.environ, PYTHONPATH=str(REPO))
+    env = source_tree_env()
     proc = subprocess.run([sys.executable, "-c",
                            "import sys; from sim_node.node import main; sys.exit(main())",
                            "--ros-args", "--params-file", str(params)],

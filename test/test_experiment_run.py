@@ -33,6 +33,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _experiment_helpers import peak_torque_from_bag, read_topic_independently  # noqa: E402
+from _packaging_helpers import source_tree_env  # noqa: E402
 from _polling import exited, poll  # noqa: E402
 
 from visionpf_ros.experiment import run as experiment  # noqa: E402
@@ -271,12 +272,11 @@ def test_runs_in_a_private_domain_unless_one_is_given(
 
 @pytest.mark.slow
 def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
-    import os
     import signal
     import subprocess
 
     out = tmp_path / "run"
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parent.parent))
+    env = source_tree_env()
     proc = subprocess.Popen([sys.executable, "-m", "visionpf_ros.experiment", "--duration", "60",
                              "--cases", "adaptive", "--no-images", "--output", str(out)],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -21,7 +21,6 @@ Rates, the lockstep protocol and determinism, bad torque input, topic names, par
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 import time
@@ -32,6 +31,7 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
+from _packaging_helpers import source_tree_env
 from _sim_helpers import NS, FeatureEcho, TopicLog, TorqueSource
 from conftest import initialised_context, make_executor, spin_until
 from sim_node.node import SimNode
@@ -123,7 +123,7 @@ def test_lockstep_rates_stamps_and_protocol(ros_context) -> None:
 @pytest.mark.slow
 def test_lockstep_across_processes(ros_context) -> None:
     """Torque source and feature echo in a child process; no period may time out."""
-    env = dict(os.environ, PYTHONPATH=f"{REPO}{os.pathsep}{REPO / 'test'}")
+    env = source_tree_env(REPO / "test")
     child = subprocess.Popen([sys.executable, str(REPO / "test" / "_sim_helpers.py")], env=env)
     sim = sim_node(ros_context, timing_mode="lockstep", duration=0.5, lockstep_timeout=5.0)
     log = TopicLog(context=ros_context)
@@ -324,7 +324,7 @@ def test_out_of_range_start_up_parameter_is_a_clear_error(ros_context) -> None:
 
 
 def run_main(*ros_args: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ, PYTHONPATH=str(REPO))
+    env = source_tree_env()
     return subprocess.run([sys.executable, "-c",
                            "import sys; from sim_node.node import main; sys.exit(main())",
                            "--ros-args", *ros_args],

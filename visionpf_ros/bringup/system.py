@@ -477,11 +477,15 @@ def main(args: Sequence[str] | None = None) -> int:
         parser.error(f"parameter file not found: {params_file}")
     if opts.bag_dir is not None:
         overrides.setdefault("recorder", {})["bag_dir"] = str(opts.bag_dir.resolve())
-    if opts.mode == "processes":
-        return run_processes(params_file, overrides, opts.nodes, opts.duration, opts.log_dir,
-                             opts.log_level)
-    return run_in_process(params_file, overrides, opts.nodes, opts.duration, opts.log_level,
-                          opts.executor)
+    try:
+        if opts.mode == "processes":
+            return run_processes(params_file, overrides, opts.nodes, opts.duration,
+                                 opts.log_dir, opts.log_level)
+        return run_in_process(params_file, overrides, opts.nodes, opts.duration, opts.log_level,
+                              opts.executor)
+    except (plugins.PluginError, NodeConfigurationError) as exc:  # one line, no traceback
+        print(f"bringup: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

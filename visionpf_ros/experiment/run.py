@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from visionpf_ros import plugins
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
 from visionpf_ros.bringup.system import (LOG_LEVELS, InProcessSystem, NodeConfigurationError,
@@ -326,6 +327,9 @@ def main(args: Sequence[str] | None = None) -> int:
                     break
         except NodeConfigurationError as exc:
             print(f"\nexperiment: invalid parameters ({params_file}): {exc}", file=sys.stderr)
+            return 2
+        except plugins.PluginError as exc:
+            print(f"\nexperiment: {exc}", file=sys.stderr)
             return 2
         finally:
             progress.close()
