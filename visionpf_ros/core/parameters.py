@@ -323,3 +323,23 @@ def section_applies(pattern: str, node_fqn: str) -> bool:
 def is_wildcard_only(pattern: str) -> bool:
     """Tell whether a section names no node (``/**``, ``/*``): it applies to every node."""
     return all(part in ("*", "**") for part in pattern.strip("/").split("/"))
+
+
+def spec_defaults(*parameters: Any) -> Callable[[type], type]:
+    """
+    Give a config dataclass its specs' defaults (a class decorator, below ``@dataclass``).
+
+    Each annotated field without a default of its own takes the default of the spec of its
+    name in ``parameters`` (ParameterSets), so the class writes each field's name and type and
+    the spec alone its default (arrays become tuples: a dataclass takes no mutable default).
+    """
+    def apply(cls: type) -> type:
+        defaults: dict[str, Any] = {}
+        for parameter_set in parameters:
+            defaults.update(parameter_set.defaults())
+        for name in cls.__dict__.get("__annotations__", {}):
+            if name in defaults and name not in cls.__dict__:
+                value = defaults[name]
+                setattr(cls, name, tuple(value) if isinstance(value, list) else value)
+        return cls
+    return apply

@@ -31,7 +31,7 @@ from typing import Any, Callable, Mapping
 import yaml
 
 from visionpf_ros import topics
-from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec
+from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec, spec_defaults
 
 from .bag_writer import BagWriter
 from .provenance import default_run_metadata
@@ -102,27 +102,27 @@ SPECS = (
     ParamSpec("max_queue_mb", 128, "bound of the queue between the callbacks and the writer "
               "thread; messages that do not fit are dropped and counted", "MiB", 1, 1 << 16),
 )
-_DEFAULT = {spec.name: spec.default for spec in SPECS}
 
 
 @dataclass(frozen=True)
+@spec_defaults(ParameterSet(SPECS, dict))
 class RecorderConfig:
     """What the recorder node records, where, and how it writes the bag: SPECS."""
 
-    bag_dir: str = _DEFAULT["bag_dir"]
-    overwrite: bool = _DEFAULT["overwrite"]
-    topics: tuple[str, ...] = tuple(_DEFAULT["topics"])
-    all_topics: bool = _DEFAULT["all_topics"]
-    exclude_topics: tuple[str, ...] = tuple(_DEFAULT["exclude_topics"])
-    discovery_period: float = _DEFAULT["discovery_period"]
-    compression: str = _DEFAULT["compression"]
-    chunk_size: int = _DEFAULT["chunk_size"]
-    flush_period: float = _DEFAULT["flush_period"]
-    qos_depth: int = _DEFAULT["qos_depth"]
-    run_metadata_yaml: str = _DEFAULT["run_metadata_yaml"]
-    seed: int = _DEFAULT["seed"]
-    fsync: bool = _DEFAULT["fsync"]
-    max_queue_mb: int = _DEFAULT["max_queue_mb"]
+    bag_dir: str
+    overwrite: bool
+    topics: tuple[str, ...]
+    all_topics: bool
+    exclude_topics: tuple[str, ...]
+    discovery_period: float
+    compression: str
+    chunk_size: int
+    flush_period: float
+    qos_depth: int
+    run_metadata_yaml: str
+    seed: int
+    fsync: bool
+    max_queue_mb: int
 
     def __post_init__(self) -> None:
         for spec in SPECS:  # the specs' types and ranges, also when built without them

@@ -63,7 +63,7 @@ from .controller import (CONTROLLER_PARAMETERS, STATE_FIELDS, ControllerConfig, 
 from .gate import InputGate
 from .laws import braking_law, search_turn_rate
 from .modes import TRANSITIONS, ModeEvent, ModeMachine, SupervisorMode
-from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
+from ..parameters import ParameterSet, ParamSpec, merge_sets, pick, spec_defaults
 from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
 from .robot import saturate_torques
@@ -119,28 +119,28 @@ SUPERVISOR_PARAMETERS: ParameterSet[SupervisorSettings] = ParameterSet((
     ParamSpec("base_frame", "base_link", "expected child_frame_id of /odom (the twist's frame; "
               "warned once otherwise) and frame_id of /cmd_vel"),
 ), lambda values: SupervisorSettings(**values))
-_DEFAULT = SUPERVISOR_PARAMETERS.defaults()
 
 
 @dataclass(frozen=True)
+@spec_defaults(SUPERVISOR_PARAMETERS)
 class SupervisorSettings:
     """Data-age, input and stop rules (not part of the control law): SUPERVISOR_PARAMETERS."""
 
-    feature_timeout: float = _DEFAULT["feature_timeout"]
-    odometry_timeout: float = _DEFAULT["odometry_timeout"]
-    control_period: float = _DEFAULT["control_period"]
-    confidence_threshold: float = _DEFAULT["confidence_threshold"]
-    future_stamp_tolerance: float = _DEFAULT["future_stamp_tolerance"]
-    odometry_history: float = _DEFAULT["odometry_history"]
-    feature_input: str = _DEFAULT["feature_input"]
-    rho_limit: float = _DEFAULT["rho_limit"]
-    stop_mode: str = _DEFAULT["stop_mode"]
-    stop_decel: float = _DEFAULT["stop_decel"]
-    stop_gain: float = _DEFAULT["stop_gain"]
-    search_turn_rate: float = _DEFAULT["search_turn_rate"]
-    clock_timeout: float = _DEFAULT["clock_timeout"]
-    odometry_frame: str = _DEFAULT["odometry_frame"]
-    base_frame: str = _DEFAULT["base_frame"]
+    feature_timeout: float
+    odometry_timeout: float
+    control_period: float
+    confidence_threshold: float
+    future_stamp_tolerance: float
+    odometry_history: float
+    feature_input: str
+    rho_limit: float
+    stop_mode: str
+    stop_decel: float
+    stop_gain: float
+    search_turn_rate: float
+    clock_timeout: float
+    odometry_frame: str
+    base_frame: str
 
     def __post_init__(self) -> None:
         SUPERVISOR_PARAMETERS.check_fields(self)

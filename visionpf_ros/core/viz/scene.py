@@ -41,7 +41,7 @@ from typing import Iterable, Optional, Sequence
 
 from ..geometry.camera import CameraMount, GroundLine
 from ..geometry.mount import mount_specs
-from ..parameters import ParameterSet, ParamSpec
+from ..parameters import ParameterSet, ParamSpec, spec_defaults
 
 Point = tuple[float, float, float]
 RGBA = tuple[float, float, float, float]
@@ -206,25 +206,25 @@ VISUALIZER_PARAMETERS: ParameterSet[VisualizerConfig] = ParameterSet((
     ParamSpec("publish_period", 0.1, "period of the MarkerArrays (node clock)", "s", 0.01,
               10.0, read_only=True),
 ), lambda values: VisualizerConfig(**values))
-_DEFAULT = VISUALIZER_PARAMETERS.defaults()
 
 
 @dataclass(frozen=True)
+@spec_defaults(VISUALIZER_PARAMETERS)
 class VisualizerConfig:
     """The visualizer's mount, robot outline, shape sizes and rate: VISUALIZER_PARAMETERS."""
 
-    camera_height: float = _DEFAULT["camera_height"]
-    camera_d: float = _DEFAULT["camera_d"]
-    camera_phi: float = _DEFAULT["camera_phi"]
-    camera_beta: float = _DEFAULT["camera_beta"]
-    footprint_length: float = _DEFAULT["footprint_length"]
-    footprint_width: float = _DEFAULT["footprint_width"]
-    line_half_length: float = _DEFAULT["line_half_length"]
-    path_half_length: float = _DEFAULT["path_half_length"]
-    arrow_length: float = _DEFAULT["arrow_length"]
-    trace_step: float = _DEFAULT["trace_step"]
-    trace_max_points: int = _DEFAULT["trace_max_points"]
-    publish_period: float = _DEFAULT["publish_period"]
+    camera_height: float
+    camera_d: float
+    camera_phi: float
+    camera_beta: float
+    footprint_length: float
+    footprint_width: float
+    line_half_length: float
+    path_half_length: float
+    arrow_length: float
+    trace_step: float
+    trace_max_points: int
+    publish_period: float
 
     def __post_init__(self) -> None:
         VISUALIZER_PARAMETERS.check_fields(self)

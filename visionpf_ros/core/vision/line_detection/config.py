@@ -22,7 +22,7 @@ import numpy as np
 
 from ...geometry.camera import CameraIntrinsics
 from ...geometry.mount import mount_specs
-from ...parameters import ParameterError, ParameterSet, ParamSpec
+from ...parameters import ParameterError, ParameterSet, ParamSpec, spec_defaults
 
 
 POLARITIES = ("auto", "dark", "light")
@@ -98,35 +98,36 @@ DETECTOR_PARAMETERS: ParameterSet[DetectorConfig] = ParameterSet((
               "publish theta continuous (unwrapped) instead of wrapped to [-pi, pi)"),
 ), lambda values: DetectorConfig(roi=tuple(values[n] for n in ROI),
                                  **{n: v for n, v in values.items() if n not in ROI}))
-_DEFAULT = DETECTOR_PARAMETERS.defaults()
 
 
 @dataclass(frozen=True)
+@spec_defaults(DETECTOR_PARAMETERS)
 class DetectorConfig:
     """Detector parameters: DETECTOR_PARAMETERS (pixel sizes of the full-resolution image)."""
 
-    polarity: str = _DEFAULT["polarity"]
-    color_channel: str = _DEFAULT["color_channel"]
-    tape_width_m: float = _DEFAULT["tape_width_m"]
-    camera_height: float = _DEFAULT["camera_height"]
-    tape_width_px: float = _DEFAULT["tape_width_px"]
-    tape_width_search: bool = _DEFAULT["tape_width_search"]
-    roi: tuple[int, int, int, int] = tuple(_DEFAULT[n] for n in ROI)  # x, y, width, height
-    downsample: int = _DEFAULT["downsample"]
-    smoothing_sigma: float = _DEFAULT["smoothing_sigma"]
-    background_kernel_factor: float = _DEFAULT["background_kernel_factor"]
-    normalize_illumination: bool = _DEFAULT["normalize_illumination"]
-    line_filter: bool = _DEFAULT["line_filter"]
-    threshold: float = _DEFAULT["threshold"]
-    noise_factor: float = _DEFAULT["noise_factor"]
-    min_contrast: float = _DEFAULT["min_contrast"]
-    min_length_px: float = _DEFAULT["min_length_px"]
-    min_confidence: float = _DEFAULT["min_confidence"]
-    forward_direction: float = _DEFAULT["forward_direction"]
-    continuity_timeout: float = _DEFAULT["continuity_timeout"]
-    max_jump_theta: float = _DEFAULT["max_jump_theta"]
-    max_jump_rho: float = _DEFAULT["max_jump_rho"]
-    unwrap_theta: bool = _DEFAULT["unwrap_theta"]
+    polarity: str
+    color_channel: str
+    tape_width_m: float
+    camera_height: float
+    tape_width_px: float
+    tape_width_search: bool
+    # x, y, width, height: four parameters, one field
+    roi: tuple[int, int, int, int] = tuple(DETECTOR_PARAMETERS.defaults()[n] for n in ROI)
+    downsample: int
+    smoothing_sigma: float
+    background_kernel_factor: float
+    normalize_illumination: bool
+    line_filter: bool
+    threshold: float
+    noise_factor: float
+    min_contrast: float
+    min_length_px: float
+    min_confidence: float
+    forward_direction: float
+    continuity_timeout: float
+    max_jump_theta: float
+    max_jump_rho: float
+    unwrap_theta: bool
     max_candidates: int = 8  # components examined per frame, largest first (no parameter)
 
     def __post_init__(self) -> None:

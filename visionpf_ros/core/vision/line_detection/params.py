@@ -28,7 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from .config import DETECTOR_PARAMETERS, DetectorConfig
-from ...parameters import ParameterSet, ParamSpec, merge_sets, pick
+from ...parameters import ParameterSet, ParamSpec, merge_sets, pick, spec_defaults
 
 RELIABILITIES = ("reliable", "best_effort")
 
@@ -43,18 +43,18 @@ NODE_OWN_PARAMETERS: ParameterSet[None] = ParameterSet((
     ParamSpec("image_qos_depth", 5, "image subscription queue depth", "", 1, 100,
               read_only=True),
 ), lambda values: None)
-_DEFAULT = {**DETECTOR_PARAMETERS.defaults(), **NODE_OWN_PARAMETERS.defaults()}
 
 
 @dataclass(frozen=True)
+@spec_defaults(DETECTOR_PARAMETERS, NODE_OWN_PARAMETERS)
 class LineDetectorSettings:
     """Everything the line_detector node is configured with."""
 
     detector: DetectorConfig = DetectorConfig()
-    color_channel: str = _DEFAULT["color_channel"]  # also in DetectorConfig (the same parameter)
-    publish_debug_image: bool = _DEFAULT["publish_debug_image"]
-    image_qos_reliability: str = _DEFAULT["image_qos_reliability"]  # image and CameraInfo
-    image_qos_depth: int = _DEFAULT["image_qos_depth"]
+    color_channel: str  # also in DetectorConfig (the same parameter)
+    publish_debug_image: bool
+    image_qos_reliability: str  # image and CameraInfo
+    image_qos_depth: int
 
     def __post_init__(self) -> None:
         DETECTOR_PARAMETERS["color_channel"].check(self.color_channel)
