@@ -34,6 +34,11 @@ GROUND_TRUTH_POSE = "sim/ground_truth/pose"                    # geometry_msgs/P
 GROUND_TRUTH_FEATURES = "sim/ground_truth/line_features"       # geometry_msgs/PointStamped
 GROUND_TRUTH_PATH_ERROR = "sim/ground_truth/path_error"        # PointStamped: d, heading, s
 CURVE_FEATURES = "curve_features"  # TwistWithCovarianceStamped: rho, theta, curvature, conf.
+# sensor_msgs/Range: arc length from the reference point to the tape's visible end; +inf
+# when the tape runs on out of view (REP 117), max_range = the visible length ahead
+TAPE_END = "tape_end"
+# image_transport's convention: the compressed stream beside the raw one
+IMAGE_COMPRESSED = "camera/image_raw/compressed"  # sensor_msgs/CompressedImage
 CLOCK = "/clock"                         # rosgraph_msgs/Clock
 # Absolute like diagnostic_updater's: rqt_robot_monitor and aggregators read the root topic;
 # status names carry the node's namespace.
