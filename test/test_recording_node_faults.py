@@ -337,6 +337,24 @@ def test_ready_is_logged_by_the_process(tmp_path, talker):
             recorder.proc.kill()
 
 
+@pytest.mark.slow
+def test_connected_names_a_listed_topic_that_nothing_publishes(tmp_path, talker):
+    silent = "/node_faults/switched_off"  # e.g. the detector's debug image while it is off
+    recorder = Recorder(f"bag_dir:={tmp_path / 'silent'}", f"topics:=[{TOPIC}, {silent}]",
+                        "discovery_period:=0.05", "use_sim_time:=false")
+    try:
+        recorder.wait_for(r"recording into")
+        talker.create_publisher(Float64MultiArray, TOPIC, 10)
+        recorder.wait_for(r"all 1 published topics connected \(nothing publishes "
+                          + re.escape(silent) + r" yet\)")
+        talker.create_publisher(Float64MultiArray, silent, 10)
+        recorder.wait_for(r"all 2 topics connected")
+        assert recorder.stop() == 0
+    finally:
+        if recorder.proc.poll() is None:
+            recorder.proc.kill()
+
+
 def _stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 

@@ -52,7 +52,7 @@ class RecorderSession:
         self._messages = RateTracker()  # O(1) per message, read by the 1 Hz diagnostics
         self._bytes_received = 0
         self._lost_reported = 0
-        self._was_ready = False
+        self._connected: tuple[str, ...] | None = None  # unpublished topics when last logged
         self._waiting_logged: set[str] = set()  # topics whose WAIT was said
         self._logged_at: dict[str, float] = {}  # level -> last throttled line (monotonic)
         self.writer: BagWriter | None = None  # None while the bag is being opened
@@ -123,11 +123,14 @@ class RecorderSession:
         else:
             self.log("warning", text)
 
-    def tick(self, unmatched: list[str], subscribed: int) -> None:
+    def tick(self, unmatched: list[str], subscribed: int,
+             publishers: Callable[[str], int] = lambda topic: 1) -> None:
         """
         On the discovery timer: log what changed; sets ``stopped_on_failure`` after a failure.
 
-        ``unmatched``: the recorded topics without a matched publisher.
+        ``unmatched``: the recorded topics without a matched publisher; ``publishers(topic)``:
+        how many the graph has. A listed topic that nothing publishes (a debug image switched
+        off, say) does not keep "connected" from being said: the line names it.
         """
         if self.writer.failed and not self.stopped_on_failure:
             self.stopped_on_failure = True
@@ -136,11 +139,15 @@ class RecorderSession:
         line = self.monitor.report_due(self.writer.losses(), time.monotonic())
         if line:
             self.log("warning", line)
-        if not self.stopped_on_failure:
-            ready = not unmatched
-            if ready and not self._was_ready and subscribed:
-                self.log("info", f"all {subscribed} topics connected")
-            self._was_ready = ready
+        if self.stopped_on_failure:
+            return
+        waiting = tuple(t for t in unmatched if not publishers(t))
+        connected = waiting if subscribed and len(waiting) == len(unmatched) else None
+        if connected is not None and connected != self._connected:
+            self.log("info", f"all {subscribed} topics connected" if not connected else
+                     f"all {subscribed} published topics connected (nothing publishes "
+                     f"{', '.join(connected)} yet)")
+        self._connected = connected
 
     def status(self, now: float, name: str, subscribed: int, closed: bool,
                hardware_id: str) -> Status:
