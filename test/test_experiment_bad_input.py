@@ -45,6 +45,9 @@ def refused(tmp_path: Path, sim_node: dict) -> str:
      "sim_node: path_waypoints needs x, y pairs, got 5 numbers"),
     ({"path_type": "waypoints", "path_waypoints": [-2.5, -1.0, 2.5, -1.0, 2.5, 1.0],
       "path_fillet_radius": 1}, "path_fillet_radius"),
+    # refused alike: integers where the node declares doubles, scalar or array
+    ({"path_type": "waypoints", "path_waypoints": [-2, -1, 2, -1, 2, 1]},
+     "path_waypoints: must be of type double_array, got integers"),
 ])
 def test_a_refused_parameter_is_one_line_naming_it(tmp_path: Path, sim_node: dict,
                                                    names: str) -> None:

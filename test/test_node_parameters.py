@@ -21,6 +21,7 @@ from typing import Any
 import pytest
 import rclpy
 from rcl_interfaces.msg import ParameterType
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -71,6 +72,31 @@ def test_start_up_overrides_are_validated(ros_context: Any) -> None:
     try:
         with pytest.raises(ValueError, match=r"mode: must be one of \['slow', 'fast'\]"):
             NodeParameters(node, SPECS)
+    finally:
+        node.destroy_node()
+
+
+def test_integers_for_doubles_are_refused_alike_in_a_scalar_and_an_array(
+        ros_context: Any) -> None:
+    specs = ParameterSet((ParamSpec("gain", 2.0, "a gain"),
+                          ParamSpec("points", [0.0, 1.0], "x, y pairs")), builder=dict)
+    for override, match in ((Parameter("gain", value=3), "gain"),
+                            (Parameter("points", value=[0, 2]),
+                             r"points: must be of type double_array, got integers \[0, 2\]")):
+        node = Node("params_ints", context=ros_context, parameter_overrides=[override])
+        try:
+            # rclpy refuses the scalar itself (strict typing); the runner says either in a line
+            with pytest.raises((ValueError, InvalidParameterTypeException), match=match):
+                NodeParameters(node, specs)
+        finally:
+            node.destroy_node()
+    node = Node("params_ints", context=ros_context)
+    try:
+        params = NodeParameters(node, specs)
+        result = node.set_parameters([Parameter("points", value=[1, 2])])[0]
+        assert not result.successful and "got integers [1, 2]" in result.reason
+        assert node.set_parameters([Parameter("points", value=[1.0, 2.0])])[0].successful
+        assert params["points"] == [1.0, 2.0]
     finally:
         node.destroy_node()
 

@@ -43,8 +43,8 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from visionpf_ros.core.parameters import (ParameterSet, ParamSpec, is_wildcard_only,
-                                          section_applies, section_names)
+from visionpf_ros.core.parameters import (ParameterError, ParameterSet, ParamSpec,
+                                          is_wildcard_only, section_applies, section_names)
 
 C = TypeVar("C")
 
@@ -163,6 +163,20 @@ def missing_section_warning(node_fqn: str, files: Sequence[str]) -> Optional[str
             "namespace)")
 
 
+def strictly_typed(spec: ParamSpec, parameter: Parameter) -> Any:
+    """
+    Return ``parameter``'s value; ParameterError for integers given to a double array.
+
+    Arrays are declared dynamically typed (for the empty list), so rclpy does not refuse
+    integers there as it does for a double scalar: refused here alike, in one line.
+    """
+    if spec.type == "double_array" and parameter.type_ == Parameter.Type.INTEGER_ARRAY:
+        raise ParameterError(spec.name, f"must be of type double_array, got integers "
+                                        f"{list(parameter.value)} (ROS 2 reads 1 as an "
+                                        "integer: write 1.0)")
+    return parameter.value
+
+
 class NodeParameters(Generic[C]):
     """Declares, reads, validates and applies one node's parameters."""
 
@@ -183,7 +197,7 @@ class NodeParameters(Generic[C]):
 
     def _read(self, spec: ParamSpec) -> Any:
         try:
-            return self._node.get_parameter(spec.name).value
+            return strictly_typed(spec, self._node.get_parameter(spec.name))
         except ParameterUninitializedException:  # an empty-array override
             return []
 
@@ -191,14 +205,14 @@ class NodeParameters(Generic[C]):
         return self.values[name]
 
     def _changes(self, params: Sequence[Parameter]) -> dict[str, Any]:
-        return {p.name: p.value for p in params if p.name in self._set}
+        return {p.name: strictly_typed(self._set[p.name], p)
+                for p in params if p.name in self._set}
 
     def _validate(self, params: Sequence[Parameter]) -> SetParametersResult:
-        changes = self._changes(params)
-        if not changes:
-            return SetParametersResult(successful=True)
         try:
-            self._set.validate({**self.values, **changes})
+            changes = self._changes(params)
+            if changes:
+                self._set.validate({**self.values, **changes})
         except ValueError as err:
             return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
