@@ -21,6 +21,7 @@ Real nodes in one SingleThreadedExecutor, real messages; the test driver owns /c
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import pytest
@@ -30,6 +31,7 @@ from _controller_helpers import TICK_NS, Driver, controller_rig, settle, tick, w
 from visionpf_ros.bringup.params import load_parameter_file, node_parameters
 from visionpf_ros.core.control.controller import STATE_FIELDS
 from visionpf_ros.core.control.supervisor import PARAMETERS, STATE_NAMES
+from visionpf_ros.nodes.controller import WARN_PERIOD
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / "config" / "paper.yaml"
 S = 1_000_000_000  # ns per s
@@ -196,6 +198,27 @@ def test_non_finite_input_is_ignored(rig) -> None:
     assert node.supervisor.predictor.anchor.stamp == pytest.approx(0.2)
     tau = tick(executor, driver, node, 21 * TICK_NS)
     assert all(math.isfinite(x) for x in tau) and driver.states[-1]["active"] == 1.0
+
+
+def test_each_kind_of_bad_input_has_its_own_warning_throttle(rig, capfd) -> None:
+    """Issue 31: one throttle for all warnings let one kind hide another."""
+    executor, driver, make = rig
+    node = make()
+    run_ticks(executor, driver, node, 10, 20)
+    capfd.readouterr()
+    start = time.monotonic()
+    driver.publish_odom(22 * TICK_NS, math.nan, 0.0)  # warns, and starts the odometry throttle
+    settle(executor, 0.05)
+    for _ in range(10):  # within that throttle period: the features still warn, once
+        driver.publish_features(22 * TICK_NS, 0.1, math.nan, 0.9)
+        settle(executor, 0.01)
+    settle(executor, 0.1)
+    elapsed = time.monotonic() - start
+    err = capfd.readouterr().err
+    odometry = err.count("non-finite twist")
+    features = err.count("but non-finite")
+    assert odometry == 1 and features >= 1, err
+    assert features <= 1 + elapsed / WARN_PERIOD, err  # throttled, not one line per frame
 
 
 def test_backwards_and_future_stamps_are_ignored(rig) -> None:
