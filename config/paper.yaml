@@ -167,6 +167,21 @@
     clock_timeout: 1.0           # wall s without /clock -> zero torque on the wall clock
     odometry_frame: odom
     base_frame: base_link
+    # robust adaptation (docs/controller.md, "Robust adaptation"); none = the paper
+    adaptation_modification: none  # none | sigma | e_modification
+    adaptation_sigma: 0.1        # [1/s] leakage towards the nominal values
+    adaptation_dead_zone: 0.0    # no adaptation while |(e, z2, z3)| <= this; 0 = off
+    # regulated speed (docs/controller.md, "Regulated speed"); false = the paper's constant v_d
+    regulate_curvature: false
+    regulate_tape_end: false
+    regulate_confidence: false
+    max_lateral_accel: 0.4       # [m/s^2]
+    regulation_decel: 0.5        # [m/s^2] towards a curve, to the tape's end
+    regulation_accel: 0.5        # [m/s^2] coming back up
+    regulation_jerk: 2.0         # [m/s^3]
+    min_regulated_speed: 0.1     # [m/s]
+    confidence_full_speed: 0.9
+    end_margin: 0.0              # [m]
 
 /**/recorder:
   ros__parameters:

@@ -63,6 +63,7 @@ class Mode(str, Enum):
                              f"got {name!r}") from None
 
 
+MODIFICATIONS = ("none", "sigma", "e_modification")
 ESTIMATE_NAMES = ("gamma", "q1", "q2", "q3", "q4")
 # labels of ControlOutput.state, in publication order
 STATE_FIELDS = ("rho", "theta", "v", "w", "v_d", "delta", "e", "z2", "z3", "w_cmd",
@@ -91,6 +92,10 @@ class ControllerConfig:
     yaw_bound: float = 0.35            # projection: |beta_hat| <= this [rad]
     yaw_pivot_x: float = 0.0           # the optical centre in the features' image plane
     yaw_pivot_y: float = 0.0
+    # robust modification of the adaptive laws (docs/controller.md, "Robust adaptation")
+    adaptation_modification: str = "none"   # none (the paper) | sigma | e_modification
+    adaptation_sigma: float = 0.1      # leakage gain towards the nominal values
+    adaptation_dead_zone: float = 0.0  # no adaptation while |(e, z2, z3)| <= this (0: off)
 
     def __post_init__(self) -> None:
         require_positive(gamma=self.gamma, torque_limit=self.torque_limit,
@@ -102,6 +107,13 @@ class ControllerConfig:
         _ = self.mount  # CameraMount checks d, phi and beta
         require_positive(lambda_beta=self.lambda_beta, yaw_bound=self.yaw_bound)
         require_finite(yaw_pivot_x=self.yaw_pivot_x, yaw_pivot_y=self.yaw_pivot_y)
+        if self.adaptation_modification not in MODIFICATIONS:
+            raise ValueError(f"adaptation_modification must be one of {MODIFICATIONS}, got "
+                             f"{self.adaptation_modification!r}")
+        require_positive(adaptation_sigma=self.adaptation_sigma)
+        if not self.adaptation_dead_zone >= 0.0:
+            raise ValueError("adaptation_dead_zone must be >= 0, got "
+                             f"{self.adaptation_dead_zone}")
 
     @property
     def mount(self) -> CameraMount:
@@ -131,7 +143,10 @@ def build_controller_config(values: Mapping[str, Any]) -> ControllerConfig:
         curvature_feedforward=values["curvature_feedforward"],
         yaw_estimate=values["yaw_estimate"], lambda_beta=values["lambda_beta"],
         yaw_bound=values["yaw_bound"], yaw_pivot_x=values["yaw_pivot_x"],
-        yaw_pivot_y=values["yaw_pivot_y"])
+        yaw_pivot_y=values["yaw_pivot_y"],
+        adaptation_modification=values["adaptation_modification"],
+        adaptation_sigma=values["adaptation_sigma"],
+        adaptation_dead_zone=values["adaptation_dead_zone"])
 
 
 _LAMBDA_Q = ("p1", "p1 gamma", "p1 / p2", "p2")
@@ -174,6 +189,14 @@ CONTROLLER_PARAMETERS: ParameterSet[ControllerConfig] = ParameterSet((
               "x / virtual_camera_height)", "image-plane units", -100.0, 100.0),
     ParamSpec("yaw_pivot_y", 0.0, "that point's y (ground projection: base_link y / "
               "virtual_camera_height)", "image-plane units", -100.0, 100.0),
+    ParamSpec("adaptation_modification", "none", "robust modification of the adaptive laws: "
+              "none (the paper), sigma (leakage sigma (x_nominal - x)) or e_modification "
+              "(leakage sigma |(e, z2, z3)| (x_nominal - x)); with the projection",
+              choices=MODIFICATIONS),
+    ParamSpec("adaptation_sigma", 0.1, "leakage gain of the robust modification", "1/s", 1e-6,
+              100.0),
+    ParamSpec("adaptation_dead_zone", 0.0, "no adaptation while |(e, z2, z3)| is at most this "
+              "(0: off)", "", 0.0, 10.0),
 ), build_controller_config)
 
 
@@ -268,6 +291,7 @@ class PathFollowingController:
             raise ValueError(f"control law failed for {meas}: {exc}") from exc
         cfg = self._config
         tau_left, tau_right, saturated = saturate_torques(u_com, u_dif, cfg.torque_limit)
+        rates = self._robust_rates(rates, err.e, z2, z3)
         adapted = adapt and not saturated and any(r != 0.0 for r in rates)
         if adapted:
             self._estimates = self._integrate(self._estimates, rates, dt)
@@ -312,6 +336,29 @@ class PathFollowingController:
             u_com, u_dif = ada.u_com, ada.u_dif
             rates = ada.rates
         return err, w_cmd, z2, z3, u_com, u_dif, rates
+
+    def _robust_rates(self, rates: tuple[float, ...], e: float, z2: float,
+                      z3: float) -> tuple[float, ...]:
+        """
+        Apply the robust modification to the law's adaptation rates.
+
+        Dead zone: no adaptation while |(e, z2, z3)| <= adaptation_dead_zone; sigma: rate
+        + sigma (x_0 - x); e-modification: rate + sigma |(e, z2, z3)| (x_0 - x), x_0 the
+        nominal value. Only the estimates the mode adapts (non-zero law rates) leak.
+        """
+        cfg = self._config
+        kind, zone = cfg.adaptation_modification, cfg.adaptation_dead_zone
+        if kind == "none" and zone == 0.0:
+            return rates
+        norm = math.sqrt(e * e + z2 * z2 + z3 * z3)
+        if norm <= zone:
+            return (0.0,) * len(rates)
+        if kind == "none":
+            return rates
+        leak = cfg.adaptation_sigma * (norm if kind == "e_modification" else 1.0)
+        nominal = self._config.initial_estimates.as_tuple()
+        return tuple(r + leak * (x0 - x) if r != 0.0 else 0.0
+                     for r, x, x0 in zip(rates, self._estimates.as_tuple(), nominal))
 
     def _integrate(self, est: Estimates, rates: tuple[float, ...], dt: float) -> Estimates:
         values = []

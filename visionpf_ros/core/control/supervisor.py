@@ -61,12 +61,15 @@ from typing import Any, Mapping
 from .controller import (CONTROLLER_PARAMETERS, STATE_FIELDS, ControllerConfig, Mode,
                          PathFollowingController, zero_output_state)
 from .gate import InputGate
-from .laws import braking_law, search_turn_rate
+from .laws import Reference, search_turn_rate
 from .modes import TRANSITIONS, ModeEvent, ModeMachine, SupervisorMode
 from ..parameters import ParameterSet, ParamSpec, merge_sets, pick, spec_defaults
 from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
 from .robot import saturate_torques
+from .speed_regulation import (REGULATION_PARAMETERS, RegulatedSpeed, RegulationSettings,
+                               allowed_speed)
+from .stopping import StopSpeedLoop
 from .timebase import TimeBaseCheck
 from .watchdogs import ClockWatchdog, FeatureWatchdog, OdometryWatchdog
 
@@ -158,6 +161,7 @@ class SupervisorConfig:
     controller: ControllerConfig = ControllerConfig()
     profile: SpeedProfile = SpeedProfile()
     settings: SupervisorSettings = SupervisorSettings()
+    regulation: RegulationSettings = RegulationSettings()
 
 
 def build_supervisor_config(values: Mapping[str, Any]) -> SupervisorConfig:
@@ -165,12 +169,13 @@ def build_supervisor_config(values: Mapping[str, Any]) -> SupervisorConfig:
     return SupervisorConfig(
         CONTROLLER_PARAMETERS.builder(pick(values, CONTROLLER_PARAMETERS.names)),
         PROFILE_PARAMETERS.builder(pick(values, PROFILE_PARAMETERS.names)),
-        SUPERVISOR_PARAMETERS.builder(pick(values, SUPERVISOR_PARAMETERS.names)))
+        SUPERVISOR_PARAMETERS.builder(pick(values, SUPERVISOR_PARAMETERS.names)),
+        REGULATION_PARAMETERS.builder(pick(values, REGULATION_PARAMETERS.names)))
 
 
 # every parameter of the controller node (docs/controller.md's table is generated from it)
 PARAMETERS: ParameterSet[SupervisorConfig] = merge_sets(
-    CONTROLLER_PARAMETERS, PROFILE_PARAMETERS, SUPERVISOR_PARAMETERS,
+    CONTROLLER_PARAMETERS, PROFILE_PARAMETERS, SUPERVISOR_PARAMETERS, REGULATION_PARAMETERS,
     builder=build_supervisor_config)
 
 
@@ -230,6 +235,8 @@ class ControllerSupervisor:
         self._unsafe_reason: str | None = None
         self._pending: list[Notice] = []          # notices of the input calls, for step()
         self._time_base = TimeBaseCheck()         # inputs stamped on another clock
+        self._regulated = RegulatedSpeed(config.regulation)
+        self._stop_loop = StopSpeedLoop()
         self._reset_data()
 
     def _reset_data(self) -> None:
@@ -240,6 +247,10 @@ class ControllerSupervisor:
         self._last_rho: float | None = None      # centred rho of the newest valid frame
         self._profile_start: tuple[float, float] | None = None  # (time, speed) of (re)start
         self._stop_start: tuple[float, float, float] | None = None  # (time, v, w) of a stop
+        self._confidence = math.nan               # of the newest valid frame
+        self._tape_end: tuple[float, float, float] | None = None  # (stamp, range, visible)
+        self._regulated.restart()
+        self._stop_loop.reset()
 
     # --- read-only views -----------------------------------------------------------------
     @property
@@ -323,6 +334,9 @@ class ControllerSupervisor:
         self._odometry_watch.timeout = settings.odometry_timeout
         self._feature_watch.timeout = settings.feature_timeout
         self._clock_watch.timeout = settings.clock_timeout
+        if config.regulation != self._config.regulation:
+            self._regulated.settings = config.regulation
+            self._regulated.restart()
         self._config = config
         return config.controller != old
 
@@ -359,6 +373,7 @@ class ControllerSupervisor:
         if rejected is not None:
             return rejected
         self._predictor.add_odometry(stamp, v, w)
+        self._stop_loop.add_odometry(stamp, v)
         self._twist = (v, w)
         return None
 
@@ -390,7 +405,40 @@ class ControllerSupervisor:
             return f"line features rejected: {err}"
         self._line_lost = False
         self._last_rho = rho0
+        self._confidence = confidence
         return None
+
+    def on_tape_end(self, stamp: float, distance: float, visible: float,
+                    now: float) -> str | None:
+        """
+        Take the tape's visible end: arc length ``distance`` [m] ahead (inf: out of view).
+
+        ``visible`` [m]: how far ahead the camera sees the tape (the Range's max_range).
+        Returns None if accepted, else why it was ignored.
+        """
+        self._observe(now)
+        if not (math.isfinite(stamp) and not math.isnan(distance) and distance >= 0.0
+                and math.isfinite(visible) and visible >= 0.0):
+            return (f"tape end ignored: range {distance}, max_range {visible} and stamp {stamp} "
+                    "must be >= 0 (range inf: no end in view)")
+        if self._tape_end is not None and stamp < self._tape_end[0]:
+            return f"tape end ignored: stamp {stamp:.3f} s older than the last one"
+        self._tape_end = (stamp, distance, visible)
+        return None
+
+    def _regulate(self, ref: Reference, kappa: float, now: float, dt: float) -> Reference:
+        """Return the profile's reference capped by the regulated speed (speed_regulation.py)."""
+        if not self._config.regulation.enabled:
+            return ref
+        end, visible = math.inf, math.inf
+        if self._tape_end is not None:
+            stamp, end, visible = self._tape_end
+            end -= abs(self._twist[0]) * max(now - stamp, 0.0)  # travelled since the stamp
+        allowed = allowed_speed(
+            ref.v_d, self._config.regulation, kappa=kappa * self._controller.estimates.gamma,
+            visible_length=visible, end_distance=end, confidence=self._confidence,
+            confidence_threshold=self.settings.confidence_threshold)
+        return self._regulated.step(ref, allowed, dt if dt > 0.0 else self.settings.control_period)
 
     # --- the clock watchdog --------------------------------------------------------------
     def on_clock(self, wall: float) -> None:
@@ -480,11 +528,12 @@ class ControllerSupervisor:
         mode, self._unsafe_reason = self.mode, reason
         if mode is not SupervisorMode.BRAKE:
             self._stop_start = None
-        if mode is SupervisorMode.ZERO:
+        if mode is not SupervisorMode.CONTROL:
             self._profile_start = None
+            self._regulated.restart()
+        if mode is SupervisorMode.ZERO:
             return self._zero(now, dt=dt)
         if mode is SupervisorMode.BRAKE:
-            self._profile_start = None
             return self._brake(now, dt)
         predicted = self._predictor.predict_curved(now)
         assert predicted is not None  # _unsafe() checked the anchor
@@ -493,7 +542,7 @@ class ControllerSupervisor:
         if self._profile_start is None:
             self._profile_start = (now, v)
         t0, v0 = self._profile_start
-        ref = self.profile.reference(max(now - t0, 0.0), v0)
+        ref = self._regulate(self.profile.reference(max(now - t0, 0.0), v0), kappa, now, dt)
         if dt > 0.0:
             out = self._controller.step(rho, theta, v, w, ref, dt=dt, adapt=not self._line_lost,
                                         kappa=kappa)
@@ -522,14 +571,17 @@ class ControllerSupervisor:
         v, w = self._twist
         if self._stop_start is None:
             self._stop_start = (now, v, w)
+            self._stop_loop.reset()
         t0, v0, _ = self._stop_start
         elapsed = max(now - t0, 0.0)
         ramp = SpeedProfile(0.0, ProfileKind.RAMP, settings.stop_decel).reference(elapsed, v0)
         w_ref = search_turn_rate(elapsed, self._last_rho, settings.search_turn_rate,
                                  settings.search_duration)
-        est = self._controller.estimates  # the best model at hand: nominal or adapted
-        u_com, u_dif = braking_law(v, w, ramp, w_ref, est, law.robot, settings.stop_gain)
+        est = self._controller.estimates
+        u_com, u_dif = self._stop_loop.commands(now, v, w, ramp, w_ref, est, law.robot,
+                                                settings.stop_gain, settings.stop_decel)
         tau_left, tau_right, saturated = saturate_torques(u_com, u_dif, law.torque_limit)
+        self._stop_loop.applied(now, tau_left + tau_right)
         state = zero_output_state(est, v, w, ramp.v_d, self._controller.beta_hat)
         state.update(w_cmd=w_ref, u_com=u_com, u_dif=u_dif, tau_left=tau_left,
                      tau_right=tau_right, saturated=float(saturated), z2=w - w_ref,

@@ -1,0 +1,209 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Regulated speed: the paper's free v_d made a profile v_d(s, t) of what the camera sees.
+
+ROS-free. One flag per heuristic, as Nav2's Regulated Pure Pursuit:
+
+- ``regulate_curvature``: a lateral-acceleration limit, |v| <= sqrt(a_lat / |kappa|), with
+  kappa the ground curvature of the visible tape (the curve features' kappa_im times the
+  gamma estimate: the detector fits one circle to all the tape in view, so a bend shows
+  in kappa before the robot reaches it, the camera's preview);
+- ``regulate_tape_end``: a visible tape end at arc length d ahead is a stop at it,
+  |v| <= sqrt(2 a_dec max(d - end_margin, 0)) (the robot comes to rest AT the end); with
+  no end in view, d is the visible length (an end can appear no nearer than that);
+- ``regulate_confidence``: below ``confidence_full_speed`` the speed falls linearly to
+  ``min_regulated_speed`` at the detector's confidence threshold.
+
+The profile's own v_d (constant or ramp, reference.py) is the upper bound; the regulated
+v_d follows a falling limit at once (rate-limited by ``2 regulation_decel``) and comes back
+up jerk-limited (``regulation_jerk``, ``regulation_accel``). Its derivative is the exact
+difference quotient of the values it takes, so v_d_dot fed to the laws integrates to v_d.
+Derivation (the Lyapunov arguments with a time-varying v_d): docs/controller.md,
+"Regulated speed".
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .laws import Reference
+from ..parameters import ParameterSet, ParamSpec, spec_defaults
+from ..validation import require_finite
+
+REGULATION_PARAMETERS: ParameterSet["RegulationSettings"] = ParameterSet((
+    ParamSpec("regulate_curvature", False, "slow down for the curvature of the visible tape "
+              "(lateral-acceleration limit max_lateral_accel); false = the paper's constant v_d"),
+    ParamSpec("regulate_tape_end", False, "stop at the tape's visible end (tape_end, "
+              "sensor_msgs/Range) instead of braking once the line is lost"),
+    ParamSpec("regulate_confidence", False, "slow down while the detector's confidence is "
+              "below confidence_full_speed"),
+    ParamSpec("max_lateral_accel", 0.4, "lateral-acceleration limit v^2 |kappa| of the "
+              "curvature regulation", "m/s^2", 1e-3, 20.0),
+    ParamSpec("regulation_decel", 0.5, "deceleration of the regulated profile towards a "
+              "curve and to the tape's end", "m/s^2", 1e-2, 20.0),
+    ParamSpec("regulation_accel", 0.5, "largest acceleration of the regulated profile coming "
+              "back up", "m/s^2", 1e-2, 20.0),
+    ParamSpec("regulation_jerk", 2.0, "jerk limit of the regulated profile coming back up",
+              "m/s^3", 1e-2, 100.0),
+    ParamSpec("min_regulated_speed", 0.1, "floor of the curvature and confidence slow-downs "
+              "(not of the stop at the end)", "m/s", 0.0, 5.0),
+    ParamSpec("confidence_full_speed", 0.9, "confidence at and above which the confidence "
+              "regulation allows full speed", "", 0.0, 1.0),
+    ParamSpec("end_margin", 0.0, "stop this far before the tape's visible end", "m", 0.0, 5.0),
+), lambda values: RegulationSettings(**values))
+
+
+@dataclass(frozen=True)
+@spec_defaults(REGULATION_PARAMETERS)
+class RegulationSettings:
+    """The regulated speed's flags and limits: REGULATION_PARAMETERS."""
+
+    regulate_curvature: bool
+    regulate_tape_end: bool
+    regulate_confidence: bool
+    max_lateral_accel: float
+    regulation_decel: float
+    regulation_accel: float
+    regulation_jerk: float
+    min_regulated_speed: float
+    confidence_full_speed: float
+    end_margin: float
+
+    def __post_init__(self) -> None:
+        REGULATION_PARAMETERS.check_fields(self)
+
+    @property
+    def enabled(self) -> bool:
+        """Tell whether any heuristic is on (off: the profile's v_d bit for bit)."""
+        return self.regulate_curvature or self.regulate_tape_end or self.regulate_confidence
+
+
+# --- the limits, each a free function -----------------------------------------------------
+
+def curvature_speed_limit(kappa: float, max_lateral_accel: float) -> float:
+    """Return sqrt(a_lat / |kappa|) [m/s] (inf on a straight line, or NaN curvature)."""
+    if not math.isfinite(kappa) or kappa == 0.0:
+        return math.inf
+    return math.sqrt(max_lateral_accel / abs(kappa))
+
+
+def braking_speed_limit(distance: float, decel: float, v_there: float = 0.0) -> float:
+    """
+    Return the speed [m/s] from which ``decel`` reaches ``v_there`` within ``distance`` [m].
+
+    sqrt(v_there^2 + 2 decel max(distance, 0)); inf for an infinite distance.
+    """
+    if math.isinf(distance) or math.isnan(distance):
+        return math.inf
+    return math.sqrt(v_there * v_there + 2.0 * decel * max(distance, 0.0))
+
+
+def confidence_speed_limit(confidence: float, v_max: float, v_min: float, threshold: float,
+                           full: float) -> float:
+    """
+    Return the speed allowed at ``confidence``: v_max at ``full`` and above, v_min at ``threshold``.
+
+    Linear in between; v_max when full <= threshold, or for a NaN confidence (no frame).
+    """
+    if not math.isfinite(confidence) or full <= threshold or confidence >= full:
+        return v_max
+    share = min(max((confidence - threshold) / (full - threshold), 0.0), 1.0)
+    return min(v_max, v_min + share * (v_max - v_min))
+
+
+def allowed_speed(v_max: float, settings: RegulationSettings, *, kappa: float = 0.0,
+                  visible_length: float = math.inf, end_distance: float = math.inf,
+                  confidence: float = math.nan, confidence_threshold: float = 0.0) -> float:
+    """
+    Return the speed [m/s, >= 0] every enabled heuristic allows now, at most ``v_max``.
+
+    kappa [1/m]: ground curvature of the visible tape; visible_length [m]: how far ahead the
+    camera sees it (a new bend's speed must be reached over it); end_distance [m]: arc
+    length to the tape's visible end (inf: none in view).
+    """
+    v_max = abs(v_max)
+    limit = v_max
+    floor = min(settings.min_regulated_speed, v_max)
+    if settings.regulate_curvature:
+        limit = min(limit, max(curvature_speed_limit(kappa, settings.max_lateral_accel), floor))
+    if settings.regulate_confidence:
+        limit = min(limit, confidence_speed_limit(confidence, v_max, floor,
+                                                  confidence_threshold,
+                                                  settings.confidence_full_speed))
+    if settings.regulate_tape_end:
+        # an end out of view is at least the visible length away: never faster than a stop
+        # within what the camera sees
+        distance = end_distance if math.isfinite(end_distance) else visible_length
+        limit = min(limit, braking_speed_limit(distance - settings.end_margin,
+                                               settings.regulation_decel))
+    return limit
+
+
+# --- the profile -----------------------------------------------------------------------
+
+class RegulatedSpeed:
+    """
+    v_d following the allowed speed: down at once (rate-limited), up jerk-limited.
+
+    The only state: the current |v_d| and its rate. :meth:`restart` after every stop.
+    """
+
+    def __init__(self, settings: RegulationSettings) -> None:
+        self.settings = settings
+        self._speed: float | None = None   # |v_d| [m/s]
+        self._rate = 0.0                   # d|v_d|/dt of the rise [m/s^2]
+
+    def restart(self) -> None:
+        """Start again from the profile's own v_d at the next step."""
+        self._speed, self._rate = None, 0.0
+
+    @property
+    def speed(self) -> float | None:
+        return self._speed
+
+    def step(self, profile: Reference, allowed: float, dt: float) -> Reference:
+        """
+        Return the regulated reference for this period: profile's v_d capped by ``allowed``.
+
+        ``allowed`` >= 0 from :func:`allowed_speed`; dt [s] > 0 the period. The sign of the
+        profile's v_d is kept (backwards travel regulates |v_d|).
+        """
+        require_finite(dt=dt)
+        cap = min(abs(profile.v_d), max(allowed, 0.0))
+        if self._speed is None:
+            self._speed = cap if cap < abs(profile.v_d) else abs(profile.v_d)
+            self._rate = 0.0
+            return self._reference(profile, self._speed, profile.v_d_dot, cap)
+        s = self.settings
+        before = self._speed
+        if cap < before:  # a falling limit: follow it, at most 2 regulation_decel
+            after = max(cap, before - 2.0 * s.regulation_decel * dt)
+            self._rate = 0.0
+        else:             # coming back up: jerk- and acceleration-limited, no overshoot
+            gap = cap - before
+            rate = min(self._rate + s.regulation_jerk * dt, s.regulation_accel,
+                       math.sqrt(2.0 * s.regulation_jerk * gap))
+            after = min(before + rate * dt, cap)
+            self._rate = rate if after < cap else 0.0
+        self._speed = after
+        return self._reference(profile, after, (after - before) / dt, cap)
+
+    @staticmethod
+    def _reference(profile: Reference, speed: float, rate: float, cap: float) -> Reference:
+        if speed >= abs(profile.v_d) and cap >= abs(profile.v_d):
+            return profile  # unregulated: the profile's own v_d and v_d_dot
+        sign = -1.0 if profile.v_d < 0.0 else 1.0
+        return Reference(sign * speed, sign * rate)
