@@ -476,6 +476,224 @@ def scenario(duration: float) -> None:
                   f"{e['q4']:.3f}   (wall {r['wall']:.0f} s)", flush=True)
 
 
+# --- 6. tracks: regulated speed, robust adaptation, the stop (issue 30) ----------------------
+
+VISIBLE_LENGTH = 1.5  # [m] of tape the camera sees ahead of the reference point (h = 1 m)
+FIT_WINDOW = 0.4      # [m] config/track.yaml's curvature_window at h = 1 m
+TRACK_YAML = REPO / "config" / "track.yaml"
+
+
+def scurve_path():
+    """The S-curve: 1 m straight, a 0.6 m arc left, a 1.5 m arc right, 1 m straight (open)."""
+    from visionpf_ros.core.geometry.path import Path, Segment
+
+    segs = [Segment(0.0, 0.0, 0.0, 1.0, 0.0)]
+    for radius, sign in ((0.6, 1.0), (1.5, -1.0)):
+        x, y, h = segs[-1].end
+        segs.append(Segment(x, y, h, radius * math.pi / 2, sign / radius))
+    x, y, h = segs[-1].end
+    segs.append(Segment(x, y, h, 1.0, 0.0))
+    return Path(segs, closed=False)
+
+
+def tight_loop_path():
+    """The tight loop: an oval of 1.6 m straights and 0.4 m bends (closed)."""
+    from visionpf_ros.core.geometry.path import Path
+
+    return Path.from_waypoints([-1.2, -0.4, 1.2, -0.4, 1.2, 0.4, -1.2, 0.4], 0.4, True)
+
+
+def track_values(**overrides) -> dict:
+    """config/track.yaml's controller section (regulation on), with ``overrides``."""
+    from visionpf_ros.bringup.params import load_parameter_file, node_parameters
+    from visionpf_ros.core.control.supervisor import PARAMETERS
+
+    values = PARAMETERS.defaults()
+    values.update({k: v for k, v in node_parameters(
+        load_parameter_file(TRACK_YAML), "controller", declared=PARAMETERS).items()
+        if k in PARAMETERS})
+    values.update(overrides)
+    return values
+
+
+UNREGULATED = {"regulate_curvature": False, "regulate_tape_end": False,
+               "regulate_confidence": False}
+EXACT = {"mass": 10.0, "inertia": 1.0, "gamma": 1.0}
+
+
+def curvature_at(path, s: np.ndarray) -> np.ndarray:
+    """Return the path's curvature at arc lengths s (wrapped or clamped as Path.points)."""
+    s = np.mod(s, path.length) if path.closed else np.clip(s, 0.0, path.length)
+    starts = np.concatenate(([0.0], np.cumsum([g.length for g in path.segments])))
+    k = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(path.segments) - 1)
+    return np.array([path.segments[i].kappa for i in k])
+
+
+def window_kappa(path, s: float, window: float = FIT_WINDOW) -> float:
+    """The detector's view of curvature: the mean over +-window of arc (one circle fitted)."""
+    return float(np.mean(curvature_at(path, s + np.linspace(-window, window, 33))))
+
+
+def bend_preview(path, s: float, decel: float, lateral: float, ahead: float = VISIBLE_LENGTH,
+                 floor: float = 0.1) -> tuple[float, float]:
+    """Ground truth of the sharpest bend in view: (kappa, distance) of the tightest limit."""
+    d = np.linspace(0.0, ahead, 31)
+    if not path.closed:
+        d = d[s + d <= path.length]
+    k = np.abs(curvature_at(path, s + d))
+    v_bend = np.maximum(np.sqrt(lateral / np.maximum(k, 1e-9)), floor)
+    i = int(np.argmin(v_bend ** 2 + 2.0 * decel * d))
+    return float(k[i]), float(d[i])
+
+
+def run_track(path, values: dict, duration: float, start_s: float = 0.0,
+              stop_after: float | None = None, start_speed: float = 0.0,
+              features: str = "truth", preview: bool = True) -> dict:
+    """
+    Close the core supervisor around the reference plant on ``path`` (no DDS, no camera).
+
+    Ground-truth features (the nearest point's rho, theta; kappa the nearest point's with
+    ``features`` "truth", the mean over the detector's fit window with "window": a circle
+    fitted to the tape in view sees a bend coming) at 10 Hz, odometry at 50 Hz, control at
+    100 Hz, the tape's end (Range semantics) with each frame; ``preview``: the sharpest
+    bend within the visible length from the path (ground truth). The true robot: 10 kg,
+    1 kg m^2, gamma 1. ``stop_after`` [s]: the features stop then (outage).
+    """
+    from visionpf_ros.core.control.plant import ReferencePlant
+    from visionpf_ros.core.control.robot import RobotParams
+    from visionpf_ros.core.control.supervisor import PARAMETERS, ControllerSupervisor
+
+    sup = ControllerSupervisor(PARAMETERS.build(values))
+    plant = ReferencePlant(RobotParams())
+    x0, y0 = path.points(np.array([start_s]))
+    p0 = path.nearest(float(x0[0]), float(y0[0]))
+    state = np.array([p0.x, p0.y, p0.heading, start_speed, 0.0])
+    rows = []  # t, d, s, v, tau_l, tau_r, saturated, v_d, braking
+    s_prev, s_total, laps_t = p0.s, 0.0, []
+    for k in range(int(round(duration / 0.01))):
+        now = round(k * 0.01, 10)
+        if k % 2 == 0:
+            sup.on_odometry(now, state[3], state[4], now)
+        near = path.nearest(state[0], state[1])
+        ds = near.s - s_prev
+        if path.closed:
+            ds = (ds + path.length / 2) % path.length - path.length / 2
+        s_total += ds
+        s_prev = near.s
+        if path.closed and s_total >= (len(laps_t) + 1) * path.length:
+            laps_t.append(now)
+        outage = stop_after is not None and now >= stop_after
+        if k % 10 == 0 and not outage:
+            rho, theta, kappa, _ = path.features(state[0], state[1], state[2])
+            if features == "window":
+                kappa = window_kappa(path, near.s)
+            past = near.beyond_end if not path.closed else 0.0
+            bend = None
+            if preview:
+                bend = bend_preview(path, near.s, values["regulation_decel"],
+                                    values["max_lateral_accel"])
+            if past < 0.3:
+                sup.on_features(now, rho, theta, 1.0, now, kappa, preview=bend)
+            else:
+                sup.on_features(now, math.nan, math.nan, 0.0, now, 0.0)
+            end = math.inf
+            if not path.closed:
+                ahead = path.length - near.s - past
+                end = max(ahead, 0.0) if ahead <= VISIBLE_LENGTH else math.inf
+            sup.on_tape_end(now, end, VISIBLE_LENGTH, now)
+        r = sup.step(now)
+        st = r.state
+        past = near.beyond_end if not path.closed and near.s > path.length / 2 else 0.0
+        rows.append((now, near.distance if past == 0.0 else math.nan, s_total + past, state[3],
+                     r.torques[0], r.torques[1], st["saturated"], st["v_d"], st["braking"]))
+        state = plant.step(state, *r.torques, 0.01)
+    a = np.array(rows)
+    est = sup.controller.estimates.as_tuple()
+    bounds = sup.controller._bounds
+    inside = all(lo <= x <= hi for x, (lo, hi) in zip(est, bounds))
+    at_bound = any(x <= lo * 1.0001 or x >= hi * 0.9999 for x, (lo, hi) in zip(est, bounds))
+    return {"t": a[:, 0], "d": a[:, 1], "s": a[:, 2], "v": a[:, 3], "tau": a[:, 4:6],
+            "saturated": a[:, 6], "v_d": a[:, 7], "braking": a[:, 8], "estimates": est,
+            "inside": inside, "at_bound": at_bound, "laps": laps_t, "sup": sup,
+            "state": state}
+
+
+def track_figures(r: dict, path, settle: float = 0.0) -> dict:
+    m = r["t"] >= settle
+    d = np.abs(r["d"][m & (np.abs(r["v"]) > 0.02)])
+    d = d[np.isfinite(d)]  # on the tape, moving (at rest at the end rho cannot converge)
+    tau = r["tau"][m]
+    out = {"xt_rms_cm": 100 * float(np.sqrt(np.mean(d ** 2))), "xt_max_cm": 100 * float(d.max()),
+           "tau_rms": float(np.sqrt(np.mean(tau ** 2))),
+           "sat_pct": 100 * float(np.mean(r["saturated"][m] > 0.5))}
+    if not path.closed:
+        out["overshoot_cm"] = 100 * (float(r["s"][-1]) - path.length)
+    if r["laps"]:
+        laps = np.diff([0.0, *r["laps"]])
+        out["lap_s"] = float(np.median(laps))
+    return out
+
+
+def tracks(duration: float) -> None:
+    """S-curve at 0.3 / 0.5 / 1.0 m/s and the tight loop at 1 m/s: issue 30's targets."""
+    print("\n[6] tracks, core supervisor + reference plant, ground-truth features "
+          "(nearest point), config/track.yaml (50 % off), visible length "
+          f"{VISIBLE_LENGTH} m")
+    scurve = scurve_path()
+    print(f"  S-curve ({scurve.length:.2f} m, open): stop at the end, cross-track")
+    for v_d in (0.3, 0.5, 1.0):
+        for name, extra in (("regulated", {}), ("unregulated", UNREGULATED)):
+            r = run_track(scurve, track_values(v_d=v_d, **extra), scurve.length / v_d + 12.0)
+            f = track_figures(r, scurve)
+            print(f"    {v_d:3.1f} m/s {name:12s} overshoot {f['overshoot_cm']:7.1f} cm  "
+                  f"x-track RMS {f['xt_rms_cm']:5.2f} max {f['xt_max_cm']:5.2f} cm  "
+                  f"tau RMS {f['tau_rms']:5.2f}  sat {f['sat_pct']:5.1f} %", flush=True)
+    loop = tight_loop_path()
+    print(f"  tight loop ({loop.length:.2f} m, 0.4 m bends) at 1 m/s requested, {duration} s")
+    cases = {
+        "exact dynamic, unregulated": {**EXACT, "mode": "dynamic", **UNREGULATED},
+        "exact dynamic, regulated": {**EXACT, "mode": "dynamic"},
+        "adaptive, unregulated": UNREGULATED,
+        "adaptive, regulated": {},
+        "adaptive+sigma, regulated": {"adaptation_modification": "sigma"},
+        "adaptive+e-mod, regulated": {"adaptation_modification": "e_modification"},
+        "adaptive+sigma, unregulated": {"adaptation_modification": "sigma", **UNREGULATED},
+    }
+    for name, extra in cases.items():
+        r = run_track(loop, track_values(v_d=1.0, **extra), duration)
+        f = track_figures(r, loop, settle=5.0)
+        est = " ".join(f"{x:.3g}" for x in r["estimates"])
+        print(f"    {name:28s} x-track RMS {f['xt_rms_cm']:5.2f} max {f['xt_max_cm']:5.2f} cm  "
+              f"tau RMS {f['tau_rms']:5.2f}  sat {f['sat_pct']:5.1f} %  "
+              f"lap {f.get('lap_s', math.nan):5.2f} s ({len(r['laps'])} laps)  "
+              f"estimates {est} {'inside' if r['inside'] else 'OUT'}"
+              f"{' at a bound' if r['at_bound'] else ''}", flush=True)
+
+
+def stops() -> None:
+    """The controlled stop after the paper scenario's convergence (30 s), from 0.5 and 2 m/s."""
+    from visionpf_ros.core.geometry.path import Path, Segment
+
+    print("\n[7] controlled stop after 30 s of the paper law (straight tape, 50 % off), "
+          "core + reference plant; peak deceleration over 20 ms odometry intervals")
+    line = Path([Segment(0.0, 0.0, 0.0, 200.0, 0.0)], closed=False)
+    for v_d in (0.5, 2.0):
+        values = {**track_values(v_d=v_d, **UNREGULATED), "k_theta": 1.0, "k_w": 1.0}
+        r = run_track(line, values, 36.0, stop_after=30.0)
+        brake = np.flatnonzero(r["braking"] > 0.5)
+        i0 = brake[0]
+        v = r["v"][i0::2]
+        decel = -np.diff(v) / 0.02
+        rest = np.flatnonzero(np.abs(r["v"][i0:]) < 0.005)
+        i1 = i0 + (rest[0] if rest.size else len(r["v"]) - 1 - i0)
+        dist = r["s"][i1] - r["s"][i0]
+        print(f"    from {r['v'][i0]:4.2f} m/s: peak decel {decel.max():5.2f} m/s^2, "
+              f"distance {dist:5.3f} m (ramp alone {r['v'][i0] ** 2 / 2:5.3f}), "
+              f"time {r['t'][i1] - r['t'][i0]:4.2f} s, q4 at the stop "
+              f"{r['estimates'][4]:.2f} (true 2.5), identified p2 "
+              f"{r['sup']._stop_loop.p2:.2f}", flush=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--role", default="bench")
@@ -484,6 +702,8 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=30.0, help="scenario sim seconds")
     ap.add_argument("--steps", type=int, default=20000)
     ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--tracks", action="store_true",
+                    help="only the track figures (core + reference plant, issue 30)")
     ap.add_argument("--load", type=int, default=None, metavar="N",
                     help="only the ticks under load, with N busy processes (0: none)")
     args = ap.parse_args()
@@ -493,6 +713,10 @@ def main() -> int:
           f"load={os.getloadavg()[0]:.2f}")
     if args.scenario:
         scenario(args.duration)
+        return 0
+    if args.tracks:
+        stops()
+        tracks(args.duration)
         return 0
     if args.load is not None:
         load_bench(args.load, args.seconds)

@@ -169,7 +169,7 @@
     base_frame: base_link
     # robust adaptation (docs/controller.md, "Robust adaptation"); none = the paper
     adaptation_modification: none  # none | sigma | e_modification
-    adaptation_sigma: 0.1        # [1/s] leakage towards the nominal values
+    adaptation_sigma: 0.3        # [1/s] leakage (used with sigma, e_modification)
     adaptation_dead_zone: 0.0    # no adaptation while |(e, z2, z3)| <= this; 0 = off
     # regulated speed (docs/controller.md, "Regulated speed"); false = the paper's constant v_d
     regulate_curvature: false

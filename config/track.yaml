@@ -130,14 +130,14 @@
     # gains (section 4: K = 1, lambda = 10, theta_a = pi/4, k_delta = 1); write floats (1.0, not 1)
     k_theta: 2.0
     k_w: 4.0
-    k_v: 1.0
+    k_v: 2.0                     # faster speed loop: the regulated v_d is followed (issue 30)
     lambda_gamma: 10.0
     lambda_q1: 10.0
     lambda_q2: 10.0
     lambda_q3: 10.0
     lambda_q4: 10.0
     theta_a: 0.7853981633974483
-    k_delta: 1.0
+    k_delta: 3.0                 # steeper approach: 1 cm errors corrected on tight bends (issue 30)
     v_d: 0.5                     # [m/s]
     profile: constant            # constant | ramp
     accel_limit: 0.5             # ramp slope [m/s^2]
@@ -167,8 +167,8 @@
     odometry_frame: odom
     base_frame: base_link
     # robust adaptation (docs/controller.md, "Robust adaptation"); none = the paper
-    adaptation_modification: none  # none | sigma | e_modification
-    adaptation_sigma: 0.1        # [1/s] leakage towards the nominal values
+    adaptation_modification: sigma  # none | sigma | e_modification
+    adaptation_sigma: 0.3        # [1/s] leakage towards the nominal values
     adaptation_dead_zone: 0.0    # no adaptation while |(e, z2, z3)| <= this; 0 = off
     # regulated speed (docs/controller.md, "Regulated speed"); false = the paper's constant v_d
     regulate_curvature: true

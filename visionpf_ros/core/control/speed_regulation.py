@@ -18,9 +18,9 @@ Regulated speed: the paper's free v_d made a profile v_d(s, t) of what the camer
 ROS-free. One flag per heuristic, as Nav2's Regulated Pure Pursuit:
 
 - ``regulate_curvature``: a lateral-acceleration limit, |v| <= sqrt(a_lat / |kappa|), with
-  kappa the ground curvature of the visible tape (the curve features' kappa_im times the
-  gamma estimate: the detector fits one circle to all the tape in view, so a bend shows
-  in kappa before the robot reaches it, the camera's preview);
+  kappa the ground curvature of the tape (the curve features' kappa_im times the gamma
+  estimate), and with a preview (the sharpest bend in view, kappa_b at distance d_b ahead)
+  |v| <= sqrt(a_lat / |kappa_b| + 2 a_dec d_b): the bend's speed is reached at the bend;
 - ``regulate_tape_end``: a visible tape end at arc length d ahead is a stop at it,
   |v| <= sqrt(2 a_dec max(d - end_margin, 0)) (the robot comes to rest AT the end); with
   no end in view, d is the visible length (an end can appear no nearer than that);
@@ -125,20 +125,26 @@ def confidence_speed_limit(confidence: float, v_max: float, v_min: float, thresh
 
 
 def allowed_speed(v_max: float, settings: RegulationSettings, *, kappa: float = 0.0,
+                  preview: tuple[float, float] | None = None,
                   visible_length: float = math.inf, end_distance: float = math.inf,
                   confidence: float = math.nan, confidence_threshold: float = 0.0) -> float:
     """
     Return the speed [m/s, >= 0] every enabled heuristic allows now, at most ``v_max``.
 
-    kappa [1/m]: ground curvature of the visible tape; visible_length [m]: how far ahead the
-    camera sees it (a new bend's speed must be reached over it); end_distance [m]: arc
-    length to the tape's visible end (inf: none in view).
+    kappa [1/m]: ground curvature of the tape at the robot; preview: (kappa [1/m], distance
+    [m]) of a bend in view ahead, whose speed must be reached within that distance (None:
+    no preview); visible_length [m]: how far ahead the camera sees the tape; end_distance
+    [m]: arc length to the tape's visible end (inf: none in view).
     """
     v_max = abs(v_max)
     limit = v_max
     floor = min(settings.min_regulated_speed, v_max)
     if settings.regulate_curvature:
         limit = min(limit, max(curvature_speed_limit(kappa, settings.max_lateral_accel), floor))
+        if preview is not None:
+            v_bend = max(curvature_speed_limit(preview[0], settings.max_lateral_accel), floor)
+            limit = min(limit, braking_speed_limit(preview[1], settings.regulation_decel,
+                                                   v_bend))
     if settings.regulate_confidence:
         limit = min(limit, confidence_speed_limit(confidence, v_max, floor,
                                                   confidence_threshold,

@@ -248,6 +248,7 @@ class ControllerSupervisor:
         self._profile_start: tuple[float, float] | None = None  # (time, speed) of (re)start
         self._stop_start: tuple[float, float, float] | None = None  # (time, v, w) of a stop
         self._confidence = math.nan               # of the newest valid frame
+        self._preview: tuple[float, float, float] | None = None  # (stamp, kappa, distance)
         self._tape_end: tuple[float, float, float] | None = None  # (stamp, range, visible)
         self._regulated.restart()
         self._stop_loop.reset()
@@ -378,11 +379,14 @@ class ControllerSupervisor:
         return None
 
     def on_features(self, stamp: float, rho_c: float, theta_c: float, confidence: float,
-                    now: float, kappa: float = 0.0) -> str | None:
+                    now: float, kappa: float = 0.0,
+                    preview: tuple[float, float] | None = None) -> str | None:
         """
         Take the physical camera's features of the frame captured at ``stamp``.
 
-        kappa: the path's image-plane curvature at the nearest point (0: a straight line).
+        kappa: the path's image-plane curvature at the nearest point (0: a straight line);
+        preview: (ground curvature [1/m], arc length ahead [m]) of the sharpest bend in
+        view, for the regulated speed (None: none known).
 
         Returns None if accepted (a no-line frame is accepted: it marks the line lost),
         else why it was ignored.
@@ -406,6 +410,7 @@ class ControllerSupervisor:
         self._line_lost = False
         self._last_rho = rho0
         self._confidence = confidence
+        self._preview = None if preview is None else (stamp, *preview)
         return None
 
     def on_tape_end(self, stamp: float, distance: float, visible: float,
@@ -430,14 +435,19 @@ class ControllerSupervisor:
         """Return the profile's reference capped by the regulated speed (speed_regulation.py)."""
         if not self._config.regulation.enabled:
             return ref
-        end, visible = math.inf, math.inf
+        end, visible, preview = math.inf, math.inf, None
+        v = abs(self._twist[0])
         if self._tape_end is not None:
             stamp, end, visible = self._tape_end
-            end -= abs(self._twist[0]) * max(now - stamp, 0.0)  # travelled since the stamp
+            # travelled since the stamp, and what the speed loop's lag adds after v_d = 0
+            end -= v * max(now - stamp, 0.0) + v / self._controller.config.gains.k_v
+        if self._preview is not None:
+            stamp, bend, distance = self._preview
+            preview = (bend, distance - v * max(now - stamp, 0.0))
         allowed = allowed_speed(
             ref.v_d, self._config.regulation, kappa=kappa * self._controller.estimates.gamma,
-            visible_length=visible, end_distance=end, confidence=self._confidence,
-            confidence_threshold=self.settings.confidence_threshold)
+            preview=preview, visible_length=visible, end_distance=end,
+            confidence=self._confidence, confidence_threshold=self.settings.confidence_threshold)
         return self._regulated.step(ref, allowed, dt if dt > 0.0 else self.settings.control_period)
 
     # --- the clock watchdog --------------------------------------------------------------
