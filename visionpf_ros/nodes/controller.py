@@ -15,15 +15,13 @@
 """
 Controller node: wheel torques at 100 Hz from line features and odometry.
 
-A thin shell over the ROS-free ``ControllerSupervisor`` (``visionpf_ros/core/control/
-supervisor.py``: input gating, data-age and clock watchdogs, controlled stop, the law, the
-feature predictor, the speed profile). It converts messages (``visionpf_ros.nodes.messages``),
-declares the parameters (``supervisor.PARAMETERS``) and, while active, publishes exactly one
+A thin shell over the ROS-free ``ControllerSupervisor`` (core/control/supervisor.py). It
+converts messages (``nodes.messages``: features, odometry, the tape's end), declares the
+parameters (``supervisor.PARAMETERS``) and, while active, publishes exactly one
 ``wheel_torques`` per tick (the lockstep simulator waits for it), ``cmd_vel`` and ``~/state``.
-A second timer, on the steady clock, publishes what the clock watchdog returns (zero torque)
-while the node's clock stands still (no /clock). Health: ``/diagnostics``.
-
-Topics and parameters: docs/controller.md; the lifecycle: docs/ros_interfaces.md.
+A second timer (steady clock) publishes the clock watchdog's zero torque while the node's
+clock stands still (no /clock). Health: ``/diagnostics``. Topics and parameters:
+docs/controller.md; the lifecycle: docs/ros_interfaces.md.
 """
 from __future__ import annotations
 
@@ -34,7 +32,7 @@ from typing import Any
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, Range
 from std_msgs.msg import Float64MultiArray
 
 from visionpf_ros import topics
@@ -58,10 +56,9 @@ class ControllerNode(ManagedNode):
     """
     A managed (lifecycle) node: torques only while active (docs/ros_interfaces.md, 4).
 
-    configure: the supervisor, the subscriptions; activate: the publishers (on the first
-    activation: the lockstep simulator starts once ``wheel_torques`` has one) and the timers;
-    deactivate: the timers stop, one zero torque (and cmd_vel) for a driver that holds the
-    last command; cleanup: all of it goes. ``autostart=True``: configure and activate now.
+    configure: the supervisor, the subscriptions; activate: the publishers (the lockstep
+    simulator starts once ``wheel_torques`` has one) and the timers; deactivate: the timers
+    stop, one zero torque (and cmd_vel); cleanup: all goes. ``autostart``: configure, activate.
     """
 
     def __init__(self, autostart: bool = False, **node_kwargs: Any) -> None:
@@ -93,13 +90,13 @@ class ControllerNode(ManagedNode):
         msg_type, topic, read = messages.FEATURE_INPUTS[config.settings.feature_input]
         self._subs = [self.create_subscription(msg_type, topic,
                                                partial(self._on_features, read), 10),
-                      self.create_subscription(Odometry, topics.ODOM, self._on_odometry, 10)]
+                      self.create_subscription(Odometry, topics.ODOM, self._on_odometry, 10),
+                      self.create_subscription(Range, topics.TAPE_END, self._on_tape_end, 10)]
         law, profile = config.controller, config.profile
         self.get_logger().info(
             f"controller configured: mode {law.mode.value}, v_d {profile.v_d} m/s "
-            f"({profile.kind.value}), T_control {config.settings.control_period} s, "
-            f"nominal m {law.robot.mass} kg, I {law.robot.inertia} kg m^2, "
-            f"gamma {law.gamma} 1/m")
+            f"({profile.kind.value}), T_control {config.settings.control_period} s, nominal "
+            f"m {law.robot.mass} kg, I {law.robot.inertia} kg m^2, gamma {law.gamma} 1/m")
         return SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -121,8 +118,7 @@ class ControllerNode(ManagedNode):
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.destroy_entities(*self._subs, self._torque_pub, self._cmd_vel_pub, self._state_pub)
         self._subs = []
-        self._torque_pub = self._cmd_vel_pub = self._state_pub = None
-        self._supervisor = None
+        self._torque_pub = self._cmd_vel_pub = self._state_pub = self._supervisor = None
         return SUCCESS
 
     def _stop(self) -> None:
@@ -166,6 +162,10 @@ class ControllerNode(ManagedNode):
         self._warnings.warn("features", self._supervisor.on_features(
             messages.stamp_seconds(msg.header.stamp), f.rho, f.theta, f.confidence, self._now(),
             kappa=f.kappa))
+
+    def _on_tape_end(self, msg: Range) -> None:
+        self._warnings.warn("tape_end", self._supervisor.on_tape_end(
+            messages.stamp_seconds(msg.header.stamp), *messages.tape_end_of(msg), self._now()))
 
     def _on_timer(self) -> None:
         """Exactly one wheel_torques per tick, whatever happens."""

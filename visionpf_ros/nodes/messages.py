@@ -20,6 +20,8 @@ The package's own message layouts, converted in one place (README, "Topics and m
 - ``curve_features`` (geometry_msgs/TwistWithCovarianceStamped): twist.linear = (rho, theta,
   kappa), angular.x = confidence, angular.y = 1 at the path's end; the covariance's top-left
   3 x 3 block is that of (rho, theta, kappa); no line: NaN and confidence 0.
+- ``tape_end`` (sensor_msgs/Range): range = arc length to the tape's visible end, +inf when
+  the tape runs on out of view; max_range = the visible length ahead.
 - ``wheel_torques`` (std_msgs/Float64MultiArray [tau_left, tau_right]), ``cmd_vel``
   (geometry_msgs/TwistStamped) and ``controller/state`` (sensor_msgs/JointState: labelled
   scalars in ``position``).
@@ -34,7 +36,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped, TwistStamped, TwistWithCovarianceStamped
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, Range
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker
 
@@ -98,6 +100,12 @@ def curve_features_of(msg: TwistWithCovarianceStamped) -> Features:
     cov = msg.twist.covariance
     block = tuple(float(cov[6 * i + j]) for i in range(3) for j in range(3))
     return Features(lin.x, lin.y, ang.x, lin.z, block, ang.y > 0.5)
+
+
+# ---- tape_end ---------------------------------------------------------------------------------
+def tape_end_of(msg: Range) -> tuple[float, float]:
+    """Read a ``tape_end`` message: (arc length to the end [m], inf: none in view; max_range)."""
+    return float(msg.range), float(msg.max_range)
 
 
 # the controller's ``feature_input`` -> (message type, topic, reader)

@@ -114,7 +114,7 @@ def braking_speed_limit(distance: float, decel: float, v_there: float = 0.0) -> 
 def confidence_speed_limit(confidence: float, v_max: float, v_min: float, threshold: float,
                            full: float) -> float:
     """
-    Return the speed allowed at ``confidence``: v_max at ``full`` and above, v_min at ``threshold``.
+    Return the speed allowed at ``confidence``: v_max from ``full`` on, v_min at ``threshold``.
 
     Linear in between; v_max when full <= threshold, or for a NaN confidence (no frame).
     """
@@ -171,10 +171,11 @@ class RegulatedSpeed:
         self.settings = settings
         self._speed: float | None = None   # |v_d| [m/s]
         self._rate = 0.0                   # d|v_d|/dt of the rise [m/s^2]
+        self._on_profile = False           # the last output was the profile's own
 
     def restart(self) -> None:
         """Start again from the profile's own v_d at the next step."""
-        self._speed, self._rate = None, 0.0
+        self._speed, self._rate, self._on_profile = None, 0.0, False
 
     @property
     def speed(self) -> float | None:
@@ -185,16 +186,19 @@ class RegulatedSpeed:
         Return the regulated reference for this period: profile's v_d capped by ``allowed``.
 
         ``allowed`` >= 0 from :func:`allowed_speed`; dt [s] > 0 the period. The sign of the
-        profile's v_d is kept (backwards travel regulates |v_d|).
+        profile's v_d is kept (backwards travel regulates |v_d|). While nothing limits it,
+        the profile's own reference is returned as it is.
         """
         require_finite(dt=dt)
-        cap = min(abs(profile.v_d), max(allowed, 0.0))
-        if self._speed is None:
-            self._speed = cap if cap < abs(profile.v_d) else abs(profile.v_d)
-            self._rate = 0.0
-            return self._reference(profile, self._speed, profile.v_d_dot, cap)
-        s = self.settings
+        v_profile = abs(profile.v_d)
         before = self._speed
+        if allowed >= v_profile and (before is None or self._on_profile):
+            self._speed, self._rate, self._on_profile = v_profile, 0.0, True
+            return profile
+        cap = min(v_profile, max(allowed, 0.0))
+        if before is None:
+            before = cap
+        s = self.settings
         if cap < before:  # a falling limit: follow it, at most 2 regulation_decel
             after = max(cap, before - 2.0 * s.regulation_decel * dt)
             self._rate = 0.0
@@ -205,11 +209,6 @@ class RegulatedSpeed:
             after = min(before + rate * dt, cap)
             self._rate = rate if after < cap else 0.0
         self._speed = after
-        return self._reference(profile, after, (after - before) / dt, cap)
-
-    @staticmethod
-    def _reference(profile: Reference, speed: float, rate: float, cap: float) -> Reference:
-        if speed >= abs(profile.v_d) and cap >= abs(profile.v_d):
-            return profile  # unregulated: the profile's own v_d and v_d_dot
+        self._on_profile = after >= v_profile
         sign = -1.0 if profile.v_d < 0.0 else 1.0
-        return Reference(sign * speed, sign * rate)
+        return Reference(sign * after, sign * (after - before) / dt)
