@@ -64,6 +64,8 @@ class Mode(str, Enum):
 
 
 MODIFICATIONS = ("none", "sigma", "e_modification")
+# how many of (gamma, q1..q4) each mode adapts (the first n)
+ADAPTED = {Mode.KINEMATIC: 0, Mode.KINEMATIC_ADAPTIVE: 1, Mode.DYNAMIC: 0, Mode.ADAPTIVE: 5}
 ESTIMATE_NAMES = ("gamma", "q1", "q2", "q3", "q4")
 # labels of ControlOutput.state, in publication order
 STATE_FIELDS = ("rho", "theta", "v", "w", "v_d", "delta", "e", "z2", "z3", "w_cmd",
@@ -344,11 +346,12 @@ class PathFollowingController:
 
         Dead zone: no adaptation while |(e, z2, z3)| <= adaptation_dead_zone; sigma: rate
         + sigma (x_0 - x); e-modification: rate + sigma |(e, z2, z3)| (x_0 - x), x_0 the
-        nominal value. Only the estimates the mode adapts (non-zero law rates) leak.
+        nominal value. Only the estimates the mode adapts leak.
         """
         cfg = self._config
         kind, zone = cfg.adaptation_modification, cfg.adaptation_dead_zone
-        if kind == "none" and zone == 0.0:
+        adapted = ADAPTED[cfg.mode]
+        if (kind == "none" and zone == 0.0) or not adapted:
             return rates
         norm = math.sqrt(e * e + z2 * z2 + z3 * z3)
         if norm <= zone:
@@ -357,8 +360,9 @@ class PathFollowingController:
             return rates
         leak = cfg.adaptation_sigma * (norm if kind == "e_modification" else 1.0)
         nominal = self._config.initial_estimates.as_tuple()
-        return tuple(r + leak * (x0 - x) if r != 0.0 else 0.0
-                     for r, x, x0 in zip(rates, self._estimates.as_tuple(), nominal))
+        return tuple(r + leak * (x0 - x) if i < adapted else r
+                     for i, (r, x, x0) in enumerate(zip(rates, self._estimates.as_tuple(),
+                                                        nominal)))
 
     def _integrate(self, est: Estimates, rates: tuple[float, ...], dt: float) -> Estimates:
         values = []
