@@ -637,30 +637,38 @@ def track_figures(r: dict, path, settle: float = 0.0) -> dict:
 def tracks(duration: float) -> None:
     """S-curve at 0.3 / 0.5 / 1.0 m/s and the tight loop at 1 m/s: issue 30's targets."""
     print("\n[6] tracks, core supervisor + reference plant, ground-truth features "
-          "(nearest point), config/track.yaml (50 % off), visible length "
+          "(nearest point) and bend preview, config/track.yaml (50 % off), visible length "
           f"{VISIBLE_LENGTH} m")
     scurve = scurve_path()
     print(f"  S-curve ({scurve.length:.2f} m, open): stop at the end, cross-track")
     for v_d in (0.3, 0.5, 1.0):
-        for name, extra in (("regulated", {}), ("unregulated", UNREGULATED)):
-            r = run_track(scurve, track_values(v_d=v_d, **extra), scurve.length / v_d + 12.0)
+        for name, extra, preview in (("regulated", {}, True), ("no preview", {}, False),
+                                     ("unregulated", UNREGULATED, True)):
+            r = run_track(scurve, track_values(v_d=v_d, **extra), scurve.length / v_d + 12.0,
+                          preview=preview)
             f = track_figures(r, scurve)
             print(f"    {v_d:3.1f} m/s {name:12s} overshoot {f['overshoot_cm']:7.1f} cm  "
                   f"x-track RMS {f['xt_rms_cm']:5.2f} max {f['xt_max_cm']:5.2f} cm  "
                   f"tau RMS {f['tau_rms']:5.2f}  sat {f['sat_pct']:5.1f} %", flush=True)
     loop = tight_loop_path()
     print(f"  tight loop ({loop.length:.2f} m, 0.4 m bends) at 1 m/s requested, {duration} s")
+    none = {"adaptation_modification": "none"}
     cases = {
         "exact dynamic, unregulated": {**EXACT, "mode": "dynamic", **UNREGULATED},
         "exact dynamic, regulated": {**EXACT, "mode": "dynamic"},
-        "adaptive, unregulated": UNREGULATED,
-        "adaptive, regulated": {},
-        "adaptive+sigma, regulated": {"adaptation_modification": "sigma"},
-        "adaptive+e-mod, regulated": {"adaptation_modification": "e_modification"},
-        "adaptive+sigma, unregulated": {"adaptation_modification": "sigma", **UNREGULATED},
+        "adaptive (paper), unregulated": {**none, **UNREGULATED},
+        "adaptive (paper), regulated": none,
+        "adaptive+sigma, unregulated": UNREGULATED,
+        "adaptive+sigma, regulated": {},
+        "adaptive+e-mod, regulated": {"adaptation_modification": "e_modification",
+                                      "adaptation_sigma": 3.0},
+        "adaptive+dead zone, regulated": {**none, "adaptation_dead_zone": 0.05},
+        "regulated, no preview": {"preview": False},
     }
     for name, extra in cases.items():
-        r = run_track(loop, track_values(v_d=1.0, **extra), duration)
+        extra = dict(extra)
+        preview = extra.pop("preview", True)
+        r = run_track(loop, track_values(v_d=1.0, **extra), duration, preview=preview)
         f = track_figures(r, loop, settle=5.0)
         est = " ".join(f"{x:.3g}" for x in r["estimates"])
         print(f"    {name:28s} x-track RMS {f['xt_rms_cm']:5.2f} max {f['xt_max_cm']:5.2f} cm  "
@@ -678,7 +686,8 @@ def stops() -> None:
           "core + reference plant; peak deceleration over 20 ms odometry intervals")
     line = Path([Segment(0.0, 0.0, 0.0, 200.0, 0.0)], closed=False)
     for v_d in (0.5, 2.0):
-        values = {**track_values(v_d=v_d, **UNREGULATED), "k_theta": 1.0, "k_w": 1.0}
+        values = {**track_values(v_d=v_d, **UNREGULATED), "k_theta": 1.0, "k_w": 1.0,
+                  "k_v": 1.0, "k_delta": 1.0, "adaptation_modification": "none"}
         r = run_track(line, values, 36.0, stop_after=30.0)
         brake = np.flatnonzero(r["braking"] > 0.5)
         i0 = brake[0]
