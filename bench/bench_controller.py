@@ -484,7 +484,7 @@ TRACK_YAML = REPO / "config" / "track.yaml"
 
 
 def scurve_path():
-    """The S-curve: 1 m straight, a 0.6 m arc left, a 1.5 m arc right, 1 m straight (open)."""
+    """Build the S-curve: 1 m straight, 0.6 m arc left, 1.5 m arc right, 1 m straight."""
     from visionpf_ros.core.geometry.path import Path, Segment
 
     segs = [Segment(0.0, 0.0, 0.0, 1.0, 0.0)]
@@ -497,7 +497,7 @@ def scurve_path():
 
 
 def tight_loop_path():
-    """The tight loop: an oval of 1.6 m straights and 0.4 m bends (closed)."""
+    """Build the tight loop: an oval of 1.6 m straights and 0.4 m bends (closed)."""
     from visionpf_ros.core.geometry.path import Path
 
     return Path.from_waypoints([-1.2, -0.4, 1.2, -0.4, 1.2, 0.4, -1.2, 0.4], 0.4, True)
@@ -530,13 +530,13 @@ def curvature_at(path, s: np.ndarray) -> np.ndarray:
 
 
 def window_kappa(path, s: float, window: float = FIT_WINDOW) -> float:
-    """The detector's view of curvature: the mean over +-window of arc (one circle fitted)."""
+    """Return the curvature a circle fit sees: the mean over +-window of arc."""
     return float(np.mean(curvature_at(path, s + np.linspace(-window, window, 33))))
 
 
 def bend_preview(path, s: float, decel: float, lateral: float, ahead: float = VISIBLE_LENGTH,
                  floor: float = 0.1) -> tuple[float, float]:
-    """Ground truth of the sharpest bend in view: (kappa, distance) of the tightest limit."""
+    """Return the sharpest bend in view (ground truth): (kappa, distance) of the tightest limit."""
     d = np.linspace(0.0, ahead, 31)
     if not path.closed:
         d = d[s + d <= path.length]
@@ -679,7 +679,7 @@ def tracks(duration: float) -> None:
 
 
 def stops() -> None:
-    """The controlled stop after the paper scenario's convergence (30 s), from 0.5 and 2 m/s."""
+    """Measure the controlled stop after the paper law's convergence (30 s), from 0.5 and 2 m/s."""
     from visionpf_ros.core.geometry.path import Path, Segment
 
     print("\n[7] controlled stop after 30 s of the paper law (straight tape, 50 % off), "

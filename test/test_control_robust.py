@@ -114,7 +114,7 @@ def test_sigma_keeps_the_estimates_bounded_under_a_persistent_disturbance() -> N
 
 
 def converged_then_stopped(v0: float, stop_at: float = 30.0):
-    """The paper law on a straight tape for ``stop_at`` s, then the features stop."""
+    """Run the paper law on a straight tape for ``stop_at`` s, then stop the features."""
     sup = ControllerSupervisor(PARAMETERS.build({
         **OFF_50, "v_d": v0, "adaptation_modification": "none"}))
     plant = ReferencePlant(RobotParams())

@@ -53,7 +53,7 @@ class StopSpeedLoop:
 
     @property
     def p2(self) -> float | None:
-        """Return the identified p2 (None before the stop's first period)."""
+        """Return the model identified so far (None before the stop's first period)."""
         if self._prior is None:
             return None
         return self._sum_uu / self._sum_ua if self._sum_ua > 0.0 else self._prior
