@@ -180,3 +180,53 @@ def test_without_feed_forward_the_circle_leaves_a_steady_offset():
         offsets[feedforward] = abs(path.nearest(x[0], x[1]).distance)
     assert offsets[True] < 1e-4
     assert offsets[False] > 0.05
+
+
+def varying_reference(t, exact_derivative=True):
+    """A bounded v_d(t) = 0.8 + 0.5 sin(0.9 t) with its derivative (or 0 as a wrong one)."""
+    return Reference(0.8 + 0.5 * math.sin(0.9 * t),
+                     0.45 * math.cos(0.9 * t) if exact_derivative else 0.0)
+
+
+def varying_closed_loop(path, x, adaptive, exact_derivative=True):
+    """The closed loop with the time t as the last state, v_d = varying_reference(t)."""
+    ref = varying_reference(x[-1], exact_derivative)
+    dx, out = dynamic_closed_loop(path, x[:-1], ref, 1.0, adaptive)
+    return np.concatenate([dx, [1.0]]), out
+
+
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_lyapunov_functions_never_increase_with_a_time_varying_v_d(adaptive):
+    """docs/controller.md, "Regulated speed": Theorem 2's V and V4 with v_d(t), v_d_dot(t)."""
+    rng = np.random.default_rng(1400 + adaptive)
+    path, pose = circle_case(rng)
+    true = Estimates.from_model(TRUE_ROBOT, 1.0)
+    start = [q * rng.uniform(0.5, 1.5) for q in true.as_tuple()] if adaptive else []
+    x = np.array(pose + [rng.uniform(0, 1), rng.uniform(-0.5, 0.5)] + start + [0.0])
+    values, z3 = [], []
+    for _ in range(int(15.0 / DT)):
+        _, out = varying_closed_loop(path, x, adaptive)
+        if adaptive:
+            values.append(lyapunov_v4(out.error.e, out.z2, out.z3, Estimates(*x[5:-1]), true,
+                                      TRUE_ROBOT, SLOW_GAMMA))
+        else:
+            values.append(lyapunov_tracking(out.error.e, out.z2, out.z3))
+        z3.append(out.z3)
+        x = rk4(lambda s: varying_closed_loop(path, s, adaptive)[0], x, DT)
+    assert np.max(np.diff(values)) <= TOLERANCE * max(1.0, values[0])
+    assert abs(path.nearest(x[0], x[1]).distance) < 0.05
+    assert abs(z3[-1]) < 0.05  # v follows the varying v_d
+
+
+def test_a_v_d_dot_that_is_not_v_d_s_derivative_breaks_the_argument():
+    """The negative control: fed v_d_dot = 0 with a varying v_d, Theorem 2's V rises."""
+    rng = np.random.default_rng(1400)
+    path, pose = circle_case(rng)
+    x = np.array(pose + [0.8, 0.0, 0.0])
+    values = []
+    for _ in range(int(15.0 / DT)):
+        _, out = varying_closed_loop(path, x, False, exact_derivative=False)
+        values.append(lyapunov_tracking(out.error.e, out.z2, out.z3))
+        x = rk4(lambda s: varying_closed_loop(path, s, False, exact_derivative=False)[0], x,
+                DT)
+    assert np.max(np.diff(values)) > 1e-6
