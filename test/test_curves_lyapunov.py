@@ -183,13 +183,13 @@ def test_without_feed_forward_the_circle_leaves_a_steady_offset():
 
 
 def varying_reference(t, exact_derivative=True):
-    """A bounded v_d(t) = 0.8 + 0.5 sin(0.9 t) with its derivative (or 0 as a wrong one)."""
+    """Return a bounded v_d(t) = 0.8 + 0.5 sin(0.9 t) with its derivative (or 0, a wrong one)."""
     return Reference(0.8 + 0.5 * math.sin(0.9 * t),
                      0.45 * math.cos(0.9 * t) if exact_derivative else 0.0)
 
 
 def varying_closed_loop(path, x, adaptive, exact_derivative=True):
-    """The closed loop with the time t as the last state, v_d = varying_reference(t)."""
+    """Return the closed loop with the time t as the last state, v_d = varying_reference(t)."""
     ref = varying_reference(x[-1], exact_derivative)
     dx, out = dynamic_closed_loop(path, x[:-1], ref, 1.0, adaptive)
     return np.concatenate([dx, [1.0]]), out
