@@ -95,7 +95,7 @@ class ControllerConfig:
     yaw_pivot_x: float = 0.0           # the optical centre in the features' image plane
     yaw_pivot_y: float = 0.0
     # robust modification of the adaptive laws (docs/controller.md, "Robust adaptation")
-    adaptation_modification: str = "sigma"  # none (the paper) | sigma | e_modification
+    adaptation_modification: str = "none"   # none (the paper) | sigma | e_modification
     adaptation_sigma: float = 0.3      # leakage gain towards the nominal values
     adaptation_dead_zone: float = 0.0  # no adaptation while |(e, z2, z3)| <= this (0: off)
 
@@ -191,7 +191,7 @@ CONTROLLER_PARAMETERS: ParameterSet[ControllerConfig] = ParameterSet((
               "x / virtual_camera_height)", "image-plane units", -100.0, 100.0),
     ParamSpec("yaw_pivot_y", 0.0, "that point's y (ground projection: base_link y / "
               "virtual_camera_height)", "image-plane units", -100.0, 100.0),
-    ParamSpec("adaptation_modification", "sigma", "robust modification of the adaptive laws: "
+    ParamSpec("adaptation_modification", "none", "robust modification of the adaptive laws: "
               "none (the paper), sigma (leakage sigma (x_nominal - x)) or e_modification "
               "(leakage sigma |(e, z2, z3)| (x_nominal - x)); with the projection",
               choices=MODIFICATIONS),
