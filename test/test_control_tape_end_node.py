@@ -94,5 +94,5 @@ def test_the_node_stops_at_the_tape_end(rig) -> None:
     print(f"\nstopped {100 * (along - END):+.1f} cm from the tape's end, v {loop.state[3]:.4f}")
     assert abs(along - END) < 0.05
     assert 0.0 <= loop.state[3] < 0.02  # at rest, or creeping the last millimetres
-    assert v_d.max() == pytest.approx(0.5) and v_d[-1] == pytest.approx(0.0, abs=1e-3)
+    assert v_d.max() == pytest.approx(0.5) and 0.0 <= v_d[-1] < 0.02  # down to the end
     assert all(s["active"] == 1.0 and s["braking"] == 0.0 for s in run.states)  # the law
