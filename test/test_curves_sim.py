@@ -111,8 +111,6 @@ def test_arc_parameters_build_a_circle():
     ({"path_waypoints": [0.0, 0.0, 1.0, 0.0, 1.0]}, "path_waypoints needs x, y pairs"),
     ({"path_waypoints": [0.0, 0.0, 1.0, float("nan")]}, "path_waypoints: must be finite"),
     ({"path_fillet_radius": 1.5}, "path_fillet_radius 1.5 m is too large"),
-    ({"path_waypoints": [0.0, 0.0, 2.0, 2.0, 2.0, 0.0, 0.0, 2.0], "path_closed": False,
-      "path_fillet_radius": 0.1}, "intersects itself"),
     ({"path_type": "arc", "path_arc_angle": 0.0}, "path_arc_angle"),
     ({"path_type": "spline"}, "path_type"),
 ])

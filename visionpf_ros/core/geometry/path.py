@@ -23,13 +23,22 @@ built from
 
 - :meth:`Path.arc`: a circle or an arc (centre, radius, start angle, swept angle; a full
   turn is a closed path);
-- :meth:`Path.from_waypoints`: a polyline whose corners are rounded by fillets of a given
-  radius, open or closed (a rectangle of width 2R with fillets R is an oval of two
-  straights and two half circles).
+- :meth:`Path.from_waypoints`: a polyline whose corners are rounded by fillets, one radius
+  for all corners or one per corner, each optionally entered and left through clothoid
+  transitions (curvature linear in arc length), open or closed (a rectangle of width 2R with
+  fillets R is an oval of two straights and two half circles);
+- :meth:`Path.from_pieces`: a chain of straights, arcs and clothoids from a start pose;
+- :meth:`Path.from_svg`: SVG path data (M, L, H, V, A, C, Q, Z; y flipped to point up).
+
+A clothoid is stored as ``CLOTHOID_STEPS`` (or more) arcs of stepped curvature with the
+clothoid's exact total turn, so every segment stays a line or an arc. A path may cross itself
+(a figure-eight, a crossing of a track): :attr:`Path.crossings` lists where, and
+:meth:`Path.nearest_in` finds the nearest point within a window of arc length, which keeps a
+follower on its branch. Sharp corners (a tangent jump) are allowed only when asked for
+(``sharp_corners``, SVG path data).
 
 Invalid input raises ValueError naming the field: fewer than two waypoints, NaN, a fillet
-that does not fit in its segments, a self-intersection (the nearest path point would be
-ambiguous on both branches).
+that does not fit in its segments, a corner without a fillet.
 
 Conventions (docs/conventions.md, docs/curved_paths.md): the signed cross-track distance of a
 point is positive when the path lies to its left (seen along the travel), the same sign as
@@ -48,6 +57,9 @@ from .camera import CameraMount, wrap_angle
 
 # geometric tolerance [m] of the fillet fit and the closure checks
 TOLERANCE = 1e-9
+CLOTHOID_STEP = 0.02  # [m] longest arc of a clothoid's stepped-curvature approximation
+CLOTHOID_STEPS = 8    # fewest arcs per clothoid
+CURVE_STEP = 0.01     # [m] chord of the arc spline through SVG Bezier curves and ellipses
 
 
 @dataclass(frozen=True)
@@ -149,14 +161,21 @@ class PathPoint:
 class Path:
     """A G1 chain of segments, open or closed."""
 
-    def __init__(self, segments: Sequence[Segment], closed: bool) -> None:
+    def __init__(self, segments: Sequence[Segment], closed: bool,
+                 sharp_corners: bool = False) -> None:
         if not segments:
             raise ValueError("path: no segment")
         self.segments = tuple(segments)
         self.closed = bool(closed)
+        self.sharp_corners = bool(sharp_corners)
         self._starts = np.concatenate(([0.0], np.cumsum([g.length for g in self.segments])))
         self._check_continuity()
-        self._check_self_intersection()
+        self._crossings: tuple[tuple[float, float], ...] | None = None
+
+    @property
+    def starts(self) -> np.ndarray:
+        """Arc length [m] at the start of every segment, and the total length last."""
+        return self._starts
 
     @property
     def length(self) -> float:
@@ -187,13 +206,17 @@ class Path:
         return cls([seg], closed=abs(abs(swept) - 2.0 * math.pi) <= TOLERANCE)
 
     @classmethod
-    def from_waypoints(cls, points: Sequence[float] | np.ndarray, fillet_radius: float,
-                       closed: bool) -> "Path":
+    def from_waypoints(cls, points: Sequence[float] | np.ndarray,
+                       fillet_radius: float | Sequence[float], closed: bool,
+                       transition: float | Sequence[float] = 0.0) -> "Path":
         """
         Polyline through the waypoints with every corner rounded by a fillet arc.
 
         ``points``: N x 2 or a flat [x0, y0, x1, y1, ...]; travelled in the given order. A
         closed path also joins the last point to the first and rounds that corner too.
+        ``fillet_radius`` and ``transition`` (the length [m] of the clothoid that enters and
+        of the one that leaves each fillet; 0 = none): one value for every corner, or one per
+        corner in travel order (corners 1 .. N-2 of an open path, 0 .. N-1 of a closed one).
         """
         pts = np.asarray(points, dtype=float)
         if pts.ndim == 1:
@@ -205,11 +228,14 @@ class Path:
         if len(pts) < (3 if closed else 2):
             raise ValueError(f"path_waypoints needs at least {3 if closed else 2} points for a "
                              f"{'closed' if closed else 'open'} path, got {len(pts)}")
-        if not (math.isfinite(fillet_radius) and fillet_radius >= 0.0):
-            raise ValueError(f"path_fillet_radius must be >= 0, got {fillet_radius}")
         if closed and np.allclose(pts[0], pts[-1]):
             pts = pts[:-1]  # the closing point repeated
         n = len(pts)
+        corners = list(range(n) if closed else range(1, n - 1))
+        radii = _per_corner("path_fillet_radius", fillet_radius, len(corners))
+        spirals = _per_corner("path_transition", transition, len(corners))
+        radius_of = dict(zip(corners, radii))
+        spiral_of = dict(zip(corners, spirals))
         edges = (np.roll(pts, -1, axis=0) - pts) if closed else np.diff(pts, axis=0)
         lengths = np.hypot(edges[:, 0], edges[:, 1])
         if np.any(lengths <= TOLERANCE):
@@ -218,23 +244,23 @@ class Path:
         headings = np.arctan2(edges[:, 1], edges[:, 0])
         n_edges = len(edges)
         # corner i sits at waypoint i between edge i-1 and edge i
-        corners = range(n) if closed else range(1, n - 1)
         turn = {}
         cut = np.zeros((n_edges, 2))  # tangent length taken from each edge's start and end
         for i in corners:
             a = wrap_angle(headings[i % n_edges] - headings[i - 1])
             if abs(abs(a) - math.pi) < 1e-9:
                 raise ValueError(f"path_waypoints: the path turns back on itself at point {i}")
-            t = fillet_radius * math.tan(abs(a) / 2.0)
-            turn[i] = (a, t)
+            pieces, t = _corner(a, radius_of[i], spiral_of[i], i)
+            turn[i] = (a, t, pieces)
             cut[i - 1, 1] = t
             cut[i % n_edges, 0] = t
         for k in range(n_edges):
             if cut[k].sum() > lengths[k] * (1.0 + 1e-9) + TOLERANCE:
+                name = "path_fillet_radius"
                 raise ValueError(
-                    f"path_fillet_radius {fillet_radius} m is too large for the segment from "
-                    f"point {k} to point {(k + 1) % n} ({lengths[k]:.3g} m long, fillets need "
-                    f"{cut[k].sum():.3g} m)")
+                    f"{name} {_radius_text(radius_of, k, n, closed)} m is too large for the "
+                    f"segment from point {k} to point {(k + 1) % n} ({lengths[k]:.3g} m long, "
+                    f"fillets need {cut[k].sum():.3g} m)")
         segments: list[Segment] = []
         for k in range(n_edges):
             x0, y0 = pts[k] + (edges[k] / lengths[k]) * cut[k, 0]
@@ -243,17 +269,55 @@ class Path:
                 segments.append(Segment(float(x0), float(y0), float(headings[k]),
                                         float(straight), 0.0))
             end = (k + 1) % n if closed else k + 1
-            if end in turn and turn[end][0] != 0.0 and fillet_radius > 0.0:
-                a, t = turn[end]
+            if end in turn and turn[end][0] != 0.0 and radius_of[end] > 0.0:
+                a, t, pieces = turn[end]
                 sx, sy = pts[end] - (edges[k] / lengths[k]) * t
-                sign = 1.0 if a > 0.0 else -1.0
-                segments.append(Segment(float(sx), float(sy), float(headings[k]),
-                                        float(abs(a) * fillet_radius), sign / fillet_radius))
+                segments.extend(_chain(float(sx), float(sy), float(headings[k]), pieces))
         segments = _merge_arcs(segments)
-        if fillet_radius == 0.0 and any(a != 0.0 for a, _ in turn.values()):
+        if any(a != 0.0 and radius_of[i] == 0.0 for i, (a, _, _) in turn.items()):
             raise ValueError("path_fillet_radius must be > 0: the waypoints have corners, "
                              "where the tangent would jump")
         return cls(segments, closed=closed)
+
+    @classmethod
+    def from_pieces(cls, x: float, y: float, heading: float,
+                    pieces: Sequence[tuple[float, float, float]], closed: bool = False) -> "Path":
+        """
+        Chain of pieces (length [m], curvature at its start, curvature at its end [1/m]).
+
+        From the pose (x, y, heading); a piece whose two curvatures are equal is a straight
+        (0) or an arc, else a clothoid. A closed chain must end where it started.
+        """
+        _finite(path_start=(x, y, heading))
+        for i, (length, k0, k1) in enumerate(pieces):
+            _finite(**{f"pieces[{i}]": (length, k0, k1)})
+            if not length > 0.0:
+                raise ValueError(f"pieces[{i}]: length must be > 0, got {length}")
+        segments = _chain(float(x), float(y), float(heading),
+                          [(float(a), float(b), float(c)) for a, b, c in pieces])
+        return cls(_merge_arcs(segments), closed=closed)
+
+    @classmethod
+    def from_svg(cls, data: str, scale: float = 1.0) -> "Path":
+        """
+        Path of SVG path data ``d`` (one subpath), ``scale`` metres per SVG unit.
+
+        Commands M L H V A C Q Z, absolute or relative; SVG's y points down, so it is flipped
+        (a drawing's left turn is the path's left turn). Circular arcs (rx = ry) stay exact
+        arcs; Bezier curves and elliptical arcs become an arc spline through points about
+        ``CURVE_STEP`` apart. Where the tangent jumps the tape has a sharp corner; Z closes it.
+        """
+        from .svg import svg_primitives
+
+        if not (math.isfinite(scale) and scale > 0.0):
+            raise ValueError(f"scale must be > 0, got {scale}")
+        prims, closed = svg_primitives(data)
+        segments: list[Segment] = []
+        for prim in prims:
+            segments.extend(_primitive_segments(prim, scale))
+        if not segments:
+            raise ValueError("svg: the path data draws nothing")
+        return cls(_merge_arcs(segments), closed=closed, sharp_corners=True)
 
     # --- checks ---------------------------------------------------------------------------
     def _check_continuity(self) -> None:
@@ -262,28 +326,53 @@ class Path:
             pairs.append((self.segments[-1], self.segments[0]))
         for a, b in pairs:
             x, y, h = a.end
-            if math.hypot(x - b.x0, y - b.y0) > 1e-6 or abs(wrap_angle(h - b.heading)) > 1e-6:
+            if math.hypot(x - b.x0, y - b.y0) > 1e-6:
+                raise ValueError("path: segments do not join")
+            if not self.sharp_corners and abs(wrap_angle(h - b.heading)) > 1e-6:
                 raise ValueError("path: segments do not join with a continuous tangent")
 
-    def _check_self_intersection(self) -> None:
-        """Check that a polyline approximation does not cross itself away from neighbours."""
-        if len(self.segments) == 1:
-            return  # a straight piece or an arc of at most one turn never crosses itself
-        step = min(0.02, self.length / 400.0)
-        s = np.linspace(0.0, self.length, max(int(self.length / step) + 1, 8))
+    @property
+    def crossings(self) -> tuple[tuple[float, float], ...]:
+        """
+        Return the arc lengths (s1, s2), s1 < s2, of every place where the path crosses itself.
+
+        From a polyline sampled every <= 2 cm, checked twice with samples shifted by a third
+        of a step, so that a crossing on a sample (a figure-eight that starts at its
+        crossing) is found too. Accurate to about one step.
+        """
+        if self._crossings is None:
+            found: list[tuple[float, float]] = []
+            if len(self.segments) > 1:  # one line or arc of at most one turn never crosses
+                step = min(0.02, self.length / 400.0)
+                n = max(int(self.length / step) + 1, 8)
+                for shift in (0.0, 1.0 / 3.0):
+                    s = np.linspace(0.0, self.length, n) + shift * self.length / (n - 1)
+                    if not self.closed:
+                        s = np.clip(s, 0.0, self.length)
+                    for pair in self._polyline_crossings(s):
+                        if all(abs(pair[0] - a) + abs(pair[1] - b) > 4 * step
+                               for a, b in found):
+                            found.append(pair)
+            self._crossings = tuple(sorted(found))
+        return self._crossings
+
+    def _polyline_crossings(self, s: np.ndarray) -> list[tuple[float, float]]:
         x, y = self.points(s)
         ax, ay, bx, by = x[:-1], y[:-1], x[1:], y[1:]
         n = len(ax)
         gap = 2  # consecutive edges share an end point: never a proper crossing
+        out = []
         for i in range(n):
             j = np.arange(i + gap, n)
             if self.closed:
                 j = j[(j - i) < n - gap]
             if j.size == 0:
                 continue
-            if np.any(_crosses(ax[i], ay[i], bx[i], by[i], ax[j], ay[j], bx[j], by[j])):
-                raise ValueError(f"path intersects itself (near s = {s[i]:.2f} m): the nearest "
-                                 "point would be ambiguous")
+            hit = _crosses(ax[i], ay[i], bx[i], by[i], ax[j], ay[j], bx[j], by[j])
+            out.extend((float(s[i]) % self.length if self.closed else float(s[i]),
+                        float(s[k]) % self.length if self.closed else float(s[k]))
+                       for k in j[hit])
+        return [tuple(sorted(p)) for p in out]
 
     def bounding_circle(self, index: int) -> tuple[float, float, float]:
         """(x, y, radius) of a circle that contains segment ``index``."""
@@ -311,7 +400,8 @@ class Path:
         return x, y
 
     def distance_field(self, px: np.ndarray, py: np.ndarray, half_width: float,
-                       view: tuple[float, float, float] | None = None) -> np.ndarray:
+                       view: tuple[float, float, float] | None = None,
+                       gaps: Sequence[tuple[float, float]] = ()) -> np.ndarray:
         """
         Unsigned distance [m] of every point to the tape's centre line, for rendering.
 
@@ -319,10 +409,12 @@ class Path:
         the tape stops square: beyond the end the value is at least half_width plus the
         distance past it. ``view`` = (x, y, radius): a circle containing every point; the
         segments farther than that (plus a margin) are skipped. Points far from every
-        segment get a large value.
+        segment get a large value. ``gaps``: intervals (s0, s1) of arc length without tape
+        (square ends as at an open end; on a closed path s is taken modulo its length).
         """
         best = np.full(np.shape(px), 1e6, dtype=np.float64)
         last = len(self.segments) - 1
+        intervals = self._gap_intervals(gaps)
         for i, g in enumerate(self.segments):
             if view is not None:
                 bx, by, br = self.bounding_circle(i)
@@ -334,8 +426,103 @@ class Path:
                 d = np.maximum(d, half_width - along)
             if not self.closed and i == last:
                 d = np.maximum(d, half_width + along - g.length)
+            start, end = self._starts[i], self._starts[i + 1]
+            for a, b in intervals:
+                if b < start - 4.0 * half_width or a > end + 4.0 * half_width:
+                    continue
+                s = start + along
+                inside = (s > a) & (s < b)
+                d = np.where(inside, np.maximum(d, half_width + np.minimum(s - a, b - s)), d)
             np.minimum(best, d, out=best)
         return best
+
+    def _gap_intervals(self, gaps: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+        """Gaps as intervals of the path's own arc length (a closed path's wrap split)."""
+        out: list[tuple[float, float]] = []
+        length = self.length
+        for a, b in gaps:
+            if self.closed:
+                a = a % length
+                b = a + (b - a) % length if (b - a) % length else a
+                out.append((a, b))
+                if b > length:  # wraps past the start: also as seen from the start
+                    out.append((a - length, b - length))
+            else:
+                out.append((a, b))
+        return out
+
+    def nearest_in(self, x: float, y: float, s_lo: float, s_hi: float) -> PathPoint:
+        """
+        Return the nearest point to (x, y) among those with arc length in [s_lo, s_hi].
+
+        On a closed path the window is taken modulo the length (at most one lap); on an open
+        one it is clipped to the path, and ``beyond_end`` says how far past an end the point
+        is when the window holds that end. Keeps a follower on its branch at a crossing.
+        """
+        length = self.length
+        if self.closed:
+            if s_hi - s_lo >= length:
+                return self.nearest(x, y)
+            shift = math.floor(s_lo / length) * length
+            windows = [(s_lo - shift, s_hi - shift)]
+            if windows[0][1] > length:
+                windows.append((0.0, windows[0][1] - length))
+        else:
+            windows = [(max(s_lo, 0.0), min(s_hi, length))]
+        px, py = np.array([float(x)]), np.array([float(y)])
+        best: PathPoint | None = None
+        last = len(self.segments) - 1
+        for lo, hi in windows:
+            for i, g in enumerate(self.segments):
+                a = max(lo, self._starts[i]) - self._starts[i]
+                b = min(hi, self._starts[i + 1]) - self._starts[i]
+                if b < a:
+                    continue
+                sx, sy = g.point(a)
+                sub = Segment(float(sx), float(sy), float(g.heading_at(a)), max(b - a, 1e-12),
+                              g.kappa)
+                signed, s, along = sub.project(px, py)
+                d, s, along = float(signed[0]), float(s[0]), float(along[0])
+                beyond = 0.0
+                if not self.closed and i == 0 and a == 0.0 and along < 0.0:
+                    beyond = -along
+                if not self.closed and i == last and b >= g.length and along > sub.length:
+                    beyond = along - sub.length
+                if best is None or abs(d) < abs(best.distance) - 1e-12:
+                    qx, qy = sub.point(s)
+                    best = PathPoint(float(self._starts[i] + a + s), float(qx), float(qy),
+                                     float(sub.heading_at(s)), g.kappa, d, beyond)
+        if best is None:
+            raise ValueError(f"nearest_in: the window [{s_lo}, {s_hi}] misses the path")
+        return best
+
+    def nearest_aligned(self, x: float, y: float, yaw: float, tolerance: float) -> PathPoint:
+        """
+        Return the nearest point whose tangent is best aligned with ``yaw``.
+
+        Among the nearest points of every segment within ``tolerance`` [m] of the nearest
+        distance: at a crossing, the branch the robot heads along.
+        """
+        px, py = np.array([float(x)]), np.array([float(y)])
+        candidates = []
+        last = len(self.segments) - 1
+        for i, g in enumerate(self.segments):
+            signed, s, along = g.project(px, py)
+            d, s, along = float(signed[0]), float(s[0]), float(along[0])
+            beyond = 0.0
+            if not self.closed and i == 0 and along < 0.0:
+                beyond = -along
+            if not self.closed and i == last and along > g.length:
+                beyond = along - g.length
+            candidates.append((i, d, s, beyond))
+        nearest = min(abs(c[1]) for c in candidates)
+        close = [c for c in candidates if abs(c[1]) <= nearest + tolerance]
+        i, d, s, beyond = max(close, key=lambda c: (math.cos(
+            self.segments[c[0]].heading_at(c[2]) - yaw), -abs(c[1])))
+        g = self.segments[i]
+        qx, qy = g.point(s)
+        return PathPoint(float(self._starts[i] + s), float(qx), float(qy),
+                         float(g.heading_at(s)), g.kappa, d, beyond)
 
     def nearest(self, x: float, y: float) -> PathPoint:
         """Return the nearest path point to (x, y)."""
@@ -406,6 +593,115 @@ def path_from_parameters(v) -> "Path | None":
     if kind != "line":
         raise ValueError(f"path_type must be one of {PATH_TYPES}, got {kind!r}")
     return None
+
+
+def _per_corner(name: str, value, corners: int) -> list[float]:
+    """One value per corner from a scalar or a per-corner list; ValueError naming ``name``."""
+    values = [float(value)] * corners if np.ndim(value) == 0 else [float(v) for v in value]
+    if len(values) != corners:
+        raise ValueError(f"{name} needs one value or one per corner ({corners}), "
+                         f"got {len(values)}")
+    if not all(math.isfinite(v) and v >= 0.0 for v in values):
+        raise ValueError(f"{name} must be >= 0, got {value}")
+    return values
+
+
+def _radius_text(radius_of: dict, edge: int, n: int, closed: bool) -> str:
+    """Radius (or the two radii) of the corners at an edge's ends, for a message."""
+    ends = [c for c in (edge, (edge + 1) % n if closed else edge + 1) if c in radius_of]
+    values = sorted({radius_of[c] for c in ends})
+    return " and ".join(f"{v:g}" for v in values)
+
+
+def _corner(turn: float, radius: float, spiral: float,
+            index: int) -> tuple[list[tuple[float, float, float]], float]:
+    """
+    Pieces (length, kappa0, kappa1) of a corner turning by ``turn`` and its tangent length.
+
+    A fillet of ``radius``, entered and left through clothoids of length ``spiral``; the
+    tangent length is how far before (and after) the polyline's corner the pieces start (end).
+    """
+    sign = 1.0 if turn > 0.0 else -1.0
+    if radius == 0.0 or turn == 0.0:
+        return [], 0.0
+    if spiral == 0.0:
+        tangent = radius * math.tan(abs(turn) / 2.0)
+        return [(abs(turn) * radius, sign / radius, sign / radius)], tangent
+    arc = abs(turn) - spiral / radius  # the two clothoids each turn by spiral / (2 radius)
+    if arc < -1e-12:
+        raise ValueError(f"path_transition {spiral:g} m at point {index} is too long for its "
+                         f"{math.degrees(abs(turn)):.3g} deg turn with radius {radius:g} m "
+                         f"(at most {abs(turn) * radius:.3g} m)")
+    k = sign / radius
+    pieces = [(spiral, 0.0, k)]
+    if arc * radius > TOLERANCE:
+        pieces.append((arc * radius, k, k))
+    pieces.append((spiral, k, 0.0))
+    segs = _chain(0.0, 0.0, 0.0, pieces)
+    ex, ey, _ = segs[-1].end
+    u = -ey / math.sin(turn)  # the outgoing tangent line meets the incoming one (y = 0) here
+    return pieces, ex + u * math.cos(turn)
+
+
+def _chain(x: float, y: float, heading: float,
+           pieces: Sequence[tuple[float, float, float]]) -> list[Segment]:
+    """Segments of pieces (length, kappa0, kappa1) chained from a pose; clothoids as arcs."""
+    out: list[Segment] = []
+    for length, k0, k1 in pieces:
+        if k0 == k1:
+            steps = 1
+        else:
+            steps = max(CLOTHOID_STEPS, int(math.ceil(length / CLOTHOID_STEP)))
+        for j in range(steps):
+            kappa = k0 if steps == 1 else k0 + (k1 - k0) * (j + 0.5) / steps
+            g = Segment(x, y, heading, length / steps, kappa)
+            out.append(g)
+            x, y, heading = g.end
+    return out
+
+
+def _primitive_segments(prim: tuple, scale: float) -> list[Segment]:
+    """Segments of one SVG primitive (svg.svg_primitives), scaled, with y flipped."""
+    kind, pts = prim[0], [(scale * px, -scale * py) for px, py in prim[1]]
+    if kind == "line":
+        (x0, y0), (x1, y1) = pts
+        length = math.hypot(x1 - x0, y1 - y0)
+        if length <= TOLERANCE:
+            return []
+        return [Segment(x0, y0, math.atan2(y1 - y0, x1 - x0), length, 0.0)]
+    if kind == "circle":  # (start, end, centre) and the sweep sign in SVG coordinates
+        (x0, y0), (x1, y1), (cx, cy) = pts
+        sweep = -prim[2]  # the flip turns clockwise into counter-clockwise
+        r = math.hypot(x0 - cx, y0 - cy)
+        a0 = math.atan2(y0 - cy, x0 - cx)
+        span = abs(prim[3])
+        sign = 1.0 if sweep > 0 else -1.0
+        return [Segment(x0, y0, a0 + sign * 0.5 * math.pi, span * r, sign / r)]
+    # a sampled curve: an arc spline from the exact start tangent through the samples
+    xs, ys = np.array([p[0] for p in pts]), np.array([p[1] for p in pts])
+    chord = np.hypot(np.diff(xs), np.diff(ys))
+    keep = np.concatenate(([True], np.cumsum(chord) > 0))
+    xs, ys = xs[keep], ys[keep]
+    total = float(np.sum(np.hypot(np.diff(xs), np.diff(ys))))
+    if total <= TOLERANCE:
+        return []
+    n = max(2, int(math.ceil(total / CURVE_STEP)))
+    t = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(xs), np.diff(ys))))) / total
+    u = np.linspace(0.0, 1.0, n + 1)
+    sx, sy = np.interp(u, t, xs), np.interp(u, t, ys)
+    heading = math.atan2(ys[1] - ys[0], xs[1] - xs[0])
+    out = []
+    for i in range(n):
+        dx, dy = sx[i + 1] - sx[i], sy[i + 1] - sy[i]
+        c = math.hypot(dx, dy)
+        phi = wrap_angle(math.atan2(dy, dx) - heading)
+        kappa = 2.0 * math.sin(phi) / c
+        length = c if abs(phi) < 1e-12 else c * phi / math.sin(phi)
+        g = Segment(float(sx[i]), float(sy[i]), heading, length, 0.0 if abs(phi) < 1e-12
+                    else kappa)
+        out.append(g)
+        heading = g.end[2]
+    return out
 
 
 def _merge_arcs(segments: list[Segment]) -> list[Segment]:
