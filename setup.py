@@ -67,6 +67,7 @@ PLUGIN_GROUP = "visionpf_ros.plugins"
 PLUGINS = {
     "closed_loop": "sim_node.closed_loop",  # the sweep's core fidelity (a ClosedLoop)
     "sim_node": "sim_node.node",            # the simulator node's module (SimNode, main)
+    "world": "sim_node.world",              # world files (load_world, WorldError)
 }
 VERSION = "0.1.0"
 ENTRY_POINTS = {

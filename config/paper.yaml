@@ -45,6 +45,8 @@
     odom_wheel_speed_noise: 0.0  # [rad/s] std per wheel
     seed: 0
     # scenario: the line y = x travelled towards +x, start (0, -2), yaw 0, at rest
+    world_file: ""               # a world file (docs/worlds.md) overrides the tape, floor and start
+    floor_type: ""               # '' = the world's floor; uniform | wood | tiles | carpet | ...
     line_a: 1.0
     line_b: 0.0
     line_direction: 1

@@ -24,7 +24,7 @@ consistency, and :class:`Timing` and :class:`SimConfig` add the cross-field rule
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Mapping, Optional
 
 from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine
@@ -36,6 +36,8 @@ from visionpf_ros.core.scenario import ROBOT_NAMES, SCENARIO_PARAMETERS
 
 from .physics import PhysicsParams
 from .render import ENCODINGS, FloorAppearance
+from .world import (PROCEDURAL_FLOORS, CameraEffects, Floor, RobotStart, Tape, World,
+                    WorldError, load_world)
 
 NS_PER_S = 1_000_000_000
 TIMING_MODES = ("realtime", "lockstep")
@@ -120,6 +122,7 @@ class SimConfig:
     encoding: str
     extrinsics: CameraExtrinsics = field(default_factory=CameraExtrinsics)  # the true mount
     virtual: VirtualCamera = field(default_factory=VirtualCamera)  # ground truth, tilted mounts
+    world: Optional[World] = None  # world_file's world (its first tape is line / path)
 
     def __post_init__(self) -> None:
         if not self.extrinsics.is_downward:
@@ -154,22 +157,73 @@ def _luma(rgb: tuple[float, ...]) -> float:
     return 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]
 
 
+def world_overrides(world: World) -> dict[str, Any]:
+    """
+    Return the simulator parameters a world sets (they win over the parameter file's).
+
+    The first tape (line_*, tape_width, tape_color_rgb; a path tape replaces path_*), the
+    uniform floor's look (floor_*), the camera's noise, blur and distortion and the first
+    robot's start (start_x, start_y, start_yaw).
+    """
+    tape, floor, effects, robot = (world.main_tape, world.floor, world.camera_effects,
+                                   world.robots[0])
+    out: dict[str, Any] = {"tape_width": tape.width, "tape_color_rgb": list(tape.colour),
+                           "floor_color_rgb": list(floor.colour),
+                           "noise_sigma": effects.noise_sigma, "blur_sigma": effects.blur_sigma,
+                           "distortion": list(effects.distortion), "start_x": robot.x,
+                           "start_y": robot.y, "start_yaw": robot.yaw}
+    if tape.line is not None:
+        a, b, direction = tape.line_parameters
+        out.update(path_type="line", line_a=a, line_b=b, line_direction=direction)
+    if floor.type == "uniform":
+        out.update(floor_contrast=floor.contrast, texture_scale=floor.texture_scale,
+                   tile_size=floor.tile_size)
+    return out
+
+
+def _world_of_parameters(v: Mapping[str, Any]) -> World:
+    """The world the parameters describe (one tape, a uniform floor), to change its floor."""
+    scenario = SCENARIO_PARAMETERS.builder(pick(v, SCENARIO_PARAMETERS.names))
+    tape = Tape("tape", scenario.line if scenario.path is None else None, scenario.path,
+                v["tape_width"], tuple(v["tape_color_rgb"]),
+                line_parameters=(v["line_a"], v["line_b"], v["line_direction"]))
+    effects = CameraEffects(v["noise_sigma"], blur_sigma=v["blur_sigma"],
+                            distortion=tuple(v["distortion"]))
+    return World("", "parameters", Floor(), (tape,), camera_effects=effects,
+                 robots=(RobotStart("robot1", v["start_x"], v["start_y"], v["start_yaw"]),))
+
+
 def _build(v: Mapping[str, Any]) -> SimConfig:
+    world = None
+    if v["world_file"]:
+        try:
+            world = load_world(v["world_file"])
+        except WorldError as exc:
+            raise ParameterError("world_file", str(exc)) from None
+        v = {**v, **world_overrides(world)}
+        if world.main_tape.path is not None:
+            v["path_type"] = "line"  # the path below replaces path_*: not built twice
     tape = tuple(v["tape_color_rgb"])
     floor = tuple(v["floor_color_rgb"])
-    world = SCENARIO_PARAMETERS.builder(pick(v, SCENARIO_PARAMETERS.names))
+    if v["floor_type"] and (world is not None or v["floor_type"] != "uniform"):
+        world = replace(world or _world_of_parameters(v), floor=Floor(
+            v["floor_type"], floor, v["floor_contrast"], v["texture_scale"], v["tile_size"],
+            seed=v["seed"]))
+    scenario = SCENARIO_PARAMETERS.builder(pick(v, SCENARIO_PARAMETERS.names))
     camera = MOUNT_PARAMETERS.builder(pick(v, MOUNT_PARAMETERS.names))
     return SimConfig(
         timing=Timing(v["timing_mode"], v["rate_factor"], v["lockstep_wait_for_features"],
                       v["lockstep_timeout"], v["duration"], v["control_period"], v["odom_period"],
                       v["image_period"], v["torque_timeout"]),
-        physics=PhysicsParams(world.robot, v["torque_limit"], v["lateral_force_limit"],
+        physics=PhysicsParams(scenario.robot, v["torque_limit"], v["lateral_force_limit"],
                               v["physics_dt"]),
-        start=StartState(world.start_x, world.start_y, world.start_yaw, world.start_speed),
+        start=StartState(scenario.start_x, scenario.start_y, scenario.start_yaw,
+                         scenario.start_speed),
         odom_wheel_speed_noise=v["odom_wheel_speed_noise"],
         seed=v["seed"],
-        line=world.line,
-        path=world.path,
+        line=scenario.line,
+        path=scenario.path if world is None or world.main_tape.path is None
+        else world.main_tape.path,
         intrinsics=CameraIntrinsics(v["image_width"], v["image_height"], v["fx"], v["fy"],
                                     v["cx"], v["cy"], tuple(v["distortion"])),
         mount=camera.mount,
@@ -182,7 +236,8 @@ def _build(v: Mapping[str, Any]) -> SimConfig:
             sky_color_rgb=tuple(v["sky_color_rgb"])),
         encoding=v["encoding"],
         extrinsics=camera.extrinsics,
-        virtual=camera.virtual)
+        virtual=camera.virtual,
+        world=world)
 
 
 # Defaults are the paper's scenario; those of the components come from their dataclasses;
@@ -232,6 +287,12 @@ PARAMETERS: ParameterSet[SimConfig] = ParameterSet((
     _fixed("seed", 0, "seed of every random draw (odometry noise, floor texture, "
            "image noise)", low=0, high=2 ** 31 - 1),
     # scenario
+    _fixed("world_file", "", "world file (docs/worlds.md): floor, tapes, light, camera "
+           "effects, robots; it overrides the tape, floor, noise, blur, distortion and start "
+           "parameters; '' = none", type="string"),
+    _fixed("floor_type", "", "the floor: uniform (the texture below) or a procedural floor "
+           "drawn from seed (docs/worlds.md); over the world's; '' = the world's (uniform "
+           "without one)", choices=("", "uniform", *PROCEDURAL_FLOORS)),
     *SCENARIO_PARAMETERS.select(*(n for n in SCENARIO_PARAMETERS.names
                                   if n not in ROBOT_NAMES)),
     # camera

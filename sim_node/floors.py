@@ -157,6 +157,90 @@ class _Textures:
         return cv2.remap(tex, x * inv, y * inv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
 
 
+def floor_albedo(textures: _Textures, rng: np.random.Generator, floor: str, fx_: np.ndarray,
+                 fy_: np.ndarray, footprint: np.ndarray, fp_med: float, floor_rgb: np.ndarray,
+                 clean: bool = False) -> np.ndarray:
+    """
+    Floor albedo of kind ``floor`` at floor coordinates (fx_, fy_) [m], H x W x 3 float32.
+
+    In grey levels (``floor_rgb`` times the pattern); ``footprint`` [m] per point low-passes
+    seams and grout; the pattern's own parameters are drawn from ``rng``.
+    """
+    tex = textures
+    rel = np.ones(fx_.shape, np.float32)
+    rgb_var = None
+    seam_w = lambda w_m: np.maximum(footprint, np.float32(w_m))  # noqa: E731
+    if clean:
+        rel += np.float32(rng.uniform(0.01, 0.03)) * tex.sample("medium", fx_, fy_, fp_med)
+    elif floor == "wood":
+        pw = rng.uniform(0.08, 0.2)
+        q = fy_ / np.float32(pw)
+        plank = np.floor(q)
+        shade = (np.sin(plank * 12.9898 + rng.uniform(0, 100)) * 43758.5453) % 1.0
+        rel += np.float32(rng.uniform(0.08, 0.2)) * (shade.astype(np.float32) - 0.5)
+        rel += np.float32(rng.uniform(0.04, 0.1)) \
+            * tex.sample("grain", fx_, fy_ + plank * 0.37, fp_med)
+        rel += np.float32(0.03) * tex.sample("medium", fx_, fy_, fp_med)
+        # seams along the planks and staggered end joints
+        seam = rng.uniform(0.001, 0.003)
+        dq = np.abs(q - np.round(q)) * np.float32(pw)
+        depth = np.float32(rng.uniform(0.3, 0.6))
+        rel *= 1 - depth * np.clip(0.5 + (seam / 2 - dq) / seam_w(seam), 0, 1) * \
+            np.clip(np.float32(seam) / footprint, 0, 1)
+        length = rng.uniform(0.6, 1.5)
+        stagger = (((np.sin(plank * 78.233) * 12345.678) % 1.0).astype(np.float32)
+                   * np.float32(length))
+        p = (fx_ + stagger) / np.float32(length)
+        dp = np.abs(p - np.round(p)) * np.float32(length)
+        rel *= 1 - depth * np.clip(0.5 + (seam / 2 - dp) / seam_w(seam), 0, 1) * \
+            np.clip(np.float32(seam) / footprint, 0, 1)
+    elif floor == "tiles":
+        ts = rng.uniform(0.15, 0.6)
+        grout = rng.uniform(0.003, 0.01)
+        gx = np.abs(fx_ / np.float32(ts) - np.round(fx_ / np.float32(ts))) * np.float32(ts)
+        gy = np.abs(fy_ / np.float32(ts) - np.round(fy_ / np.float32(ts))) * np.float32(ts)
+        dg = np.minimum(gx, gy)
+        cell = np.floor(fx_ / np.float32(ts)) * 31 + np.floor(fy_ / np.float32(ts))
+        shade = ((np.sin(cell * 12.9898) * 43758.5453) % 1.0).astype(np.float32) - 0.5
+        rel += np.float32(rng.uniform(0.02, 0.08)) * shade
+        rel += np.float32(rng.uniform(0.01, 0.04)) * tex.sample("small", fx_, fy_, fp_med)
+        g = (np.clip(0.5 + (grout / 2 - dg) / seam_w(grout), 0, 1)
+             * np.clip(np.float32(grout) / footprint, 0, 1))
+        grout_level = np.float32(rng.choice([rng.uniform(0.35, 0.75), rng.uniform(1.3, 2.2)]))
+        rel = rel * (1 - g) + grout_level * g
+    elif floor == "carpet":
+        rel += np.float32(rng.uniform(0.1, 0.22)) * tex.sample("fine", fx_, fy_, fp_med)
+        rel += np.float32(rng.uniform(0.03, 0.08)) * tex.sample("medium", fx_, fy_, fp_med)
+        rel += np.float32(rng.uniform(0.0, 0.05)) * tex.sample("large", fx_, fy_, fp_med)
+    elif floor == "concrete":
+        rel += np.float32(rng.uniform(0.05, 0.12)) * tex.sample("medium", fx_, fy_, fp_med)
+        rel += np.float32(rng.uniform(0.04, 0.1)) * tex.sample("large", fx_, fy_, fp_med)
+        rel += np.float32(rng.uniform(0.03, 0.08)) * tex.sample("fine", fx_, fy_, fp_med)
+        if rng.uniform() < 0.6:   # saw-cut expansion joints
+            js = rng.uniform(0.6, 2.5)
+            jw = rng.uniform(0.003, 0.008)
+            dj = np.abs(fx_ / np.float32(js) - np.round(fx_ / np.float32(js))) * np.float32(js)
+            rel *= 1 - np.float32(rng.uniform(0.3, 0.6)) \
+                * np.clip(0.5 + (jw / 2 - dj) / seam_w(jw), 0, 1) \
+                * np.clip(np.float32(jw) / footprint, 0, 1)
+    elif floor == "terrazzo":
+        chips = tex.sample("chips", fx_, fy_, fp_med)
+        rgb_var = np.float32(rng.uniform(0.5, 1.0)) * chips
+        rel += np.float32(0.02) * tex.sample("fine", fx_, fy_, fp_med)
+    elif floor == "vinyl":
+        rel += np.float32(rng.uniform(0.01, 0.04)) * tex.sample("medium", fx_, fy_, fp_med)
+        rel += np.float32(rng.uniform(0.0, 0.03)) * tex.sample("small", fx_, fy_, fp_med)
+        if rng.uniform() < 0.5:    # welded sheet seams
+            ss = rng.uniform(1.0, 2.0)
+            ds = np.abs(fy_ / np.float32(ss) - np.round(fy_ / np.float32(ss))) * np.float32(ss)
+            rel *= 1 - np.float32(rng.uniform(0.1, 0.3)) \
+                * np.clip(0.5 + (0.001 - ds) / seam_w(0.002), 0, 1)
+    albedo = rel[..., None] * floor_rgb.astype(np.float32)[None, None, :]
+    if rgb_var is not None:
+        albedo *= 1 + rgb_var
+    return albedo
+
+
 @dataclass(frozen=True)
 class Camera:
     """
@@ -437,79 +521,7 @@ class FloorFrames:
 
     def _floor(self, rng, floor, fx_, fy_, footprint, fp_med, floor_rgb, clean) -> np.ndarray:
         """Floor albedo, H x W x 3 float32 in grey levels."""
-        tex = self._tex
-        rel = np.ones(fx_.shape, np.float32)
-        rgb_var = None
-        seam_w = lambda w_m: np.maximum(footprint, np.float32(w_m))  # noqa: E731
-        if clean:
-            rel += np.float32(rng.uniform(0.01, 0.03)) * tex.sample("medium", fx_, fy_, fp_med)
-        elif floor == "wood":
-            pw = rng.uniform(0.08, 0.2)
-            q = fy_ / np.float32(pw)
-            plank = np.floor(q)
-            shade = (np.sin(plank * 12.9898 + rng.uniform(0, 100)) * 43758.5453) % 1.0
-            rel += np.float32(rng.uniform(0.08, 0.2)) * (shade.astype(np.float32) - 0.5)
-            rel += np.float32(rng.uniform(0.04, 0.1)) \
-                * tex.sample("grain", fx_, fy_ + plank * 0.37, fp_med)
-            rel += np.float32(0.03) * tex.sample("medium", fx_, fy_, fp_med)
-            # seams along the planks and staggered end joints
-            seam = rng.uniform(0.001, 0.003)
-            dq = np.abs(q - np.round(q)) * np.float32(pw)
-            depth = np.float32(rng.uniform(0.3, 0.6))
-            rel *= 1 - depth * np.clip(0.5 + (seam / 2 - dq) / seam_w(seam), 0, 1) * \
-                np.clip(np.float32(seam) / footprint, 0, 1)
-            length = rng.uniform(0.6, 1.5)
-            stagger = (((np.sin(plank * 78.233) * 12345.678) % 1.0).astype(np.float32)
-                       * np.float32(length))
-            p = (fx_ + stagger) / np.float32(length)
-            dp = np.abs(p - np.round(p)) * np.float32(length)
-            rel *= 1 - depth * np.clip(0.5 + (seam / 2 - dp) / seam_w(seam), 0, 1) * \
-                np.clip(np.float32(seam) / footprint, 0, 1)
-        elif floor == "tiles":
-            ts = rng.uniform(0.15, 0.6)
-            grout = rng.uniform(0.003, 0.01)
-            gx = np.abs(fx_ / np.float32(ts) - np.round(fx_ / np.float32(ts))) * np.float32(ts)
-            gy = np.abs(fy_ / np.float32(ts) - np.round(fy_ / np.float32(ts))) * np.float32(ts)
-            dg = np.minimum(gx, gy)
-            cell = np.floor(fx_ / np.float32(ts)) * 31 + np.floor(fy_ / np.float32(ts))
-            shade = ((np.sin(cell * 12.9898) * 43758.5453) % 1.0).astype(np.float32) - 0.5
-            rel += np.float32(rng.uniform(0.02, 0.08)) * shade
-            rel += np.float32(rng.uniform(0.01, 0.04)) * tex.sample("small", fx_, fy_, fp_med)
-            g = (np.clip(0.5 + (grout / 2 - dg) / seam_w(grout), 0, 1)
-                 * np.clip(np.float32(grout) / footprint, 0, 1))
-            grout_level = np.float32(rng.choice([rng.uniform(0.35, 0.75), rng.uniform(1.3, 2.2)]))
-            rel = rel * (1 - g) + grout_level * g
-        elif floor == "carpet":
-            rel += np.float32(rng.uniform(0.1, 0.22)) * tex.sample("fine", fx_, fy_, fp_med)
-            rel += np.float32(rng.uniform(0.03, 0.08)) * tex.sample("medium", fx_, fy_, fp_med)
-            rel += np.float32(rng.uniform(0.0, 0.05)) * tex.sample("large", fx_, fy_, fp_med)
-        elif floor == "concrete":
-            rel += np.float32(rng.uniform(0.05, 0.12)) * tex.sample("medium", fx_, fy_, fp_med)
-            rel += np.float32(rng.uniform(0.04, 0.1)) * tex.sample("large", fx_, fy_, fp_med)
-            rel += np.float32(rng.uniform(0.03, 0.08)) * tex.sample("fine", fx_, fy_, fp_med)
-            if rng.uniform() < 0.6:   # saw-cut expansion joints
-                js = rng.uniform(0.6, 2.5)
-                jw = rng.uniform(0.003, 0.008)
-                dj = np.abs(fx_ / np.float32(js) - np.round(fx_ / np.float32(js))) * np.float32(js)
-                rel *= 1 - np.float32(rng.uniform(0.3, 0.6)) \
-                    * np.clip(0.5 + (jw / 2 - dj) / seam_w(jw), 0, 1) \
-                    * np.clip(np.float32(jw) / footprint, 0, 1)
-        elif floor == "terrazzo":
-            chips = tex.sample("chips", fx_, fy_, fp_med)
-            rgb_var = np.float32(rng.uniform(0.5, 1.0)) * chips
-            rel += np.float32(0.02) * tex.sample("fine", fx_, fy_, fp_med)
-        elif floor == "vinyl":
-            rel += np.float32(rng.uniform(0.01, 0.04)) * tex.sample("medium", fx_, fy_, fp_med)
-            rel += np.float32(rng.uniform(0.0, 0.03)) * tex.sample("small", fx_, fy_, fp_med)
-            if rng.uniform() < 0.5:    # welded sheet seams
-                ss = rng.uniform(1.0, 2.0)
-                ds = np.abs(fy_ / np.float32(ss) - np.round(fy_ / np.float32(ss))) * np.float32(ss)
-                rel *= 1 - np.float32(rng.uniform(0.1, 0.3)) \
-                    * np.clip(0.5 + (0.001 - ds) / seam_w(0.002), 0, 1)
-        albedo = rel[..., None] * floor_rgb.astype(np.float32)[None, None, :]
-        if rgb_var is not None:
-            albedo *= 1 + rgb_var
-        return albedo
+        return floor_albedo(self._tex, rng, floor, fx_, fy_, footprint, fp_med, floor_rgb, clean)
 
     def _tape(self, rng, cam: Camera, X, Y, footprint, albedo, tape_rgb, width_m, nuisances, info):
         w, h = cam.width, cam.height_px
@@ -735,3 +747,31 @@ def truth_features(frame: Frame) -> tuple[float, float] | None:
     ideal = CameraIntrinsics(frame.width, frame.height, k[0], k[4], k[2], k[5])
     p = ideal.pixels_to_image_plane(np.array(frame.truth_px))
     return features_from_points(p[0], p[1])
+
+
+_BAKED_TEXTURES: dict[int, _Textures] = {}
+
+
+def bake_floor(floor: str, seed: int, floor_rgb, x0: float, y0: float, texel: float,
+               shape: tuple[int, int]) -> np.ndarray:
+    """
+    Bake a procedural floor into a texture: H x W x 3 float32 RGB grey levels.
+
+    Texel (i, j) is the floor point (x0 + (j + 0.5) texel, y0 + (i + 0.5) texel) [m] of world
+    coordinates, its seams anti-aliased for a footprint of one texel. The pattern (plank width,
+    tile size, ...) is drawn from ``(seed, floor)``, so a world's floor is always the same.
+    """
+    if floor not in FLOORS:
+        raise ValueError(f"floor must be one of {FLOORS}, got {floor!r}")
+    if seed not in _BAKED_TEXTURES:
+        _BAKED_TEXTURES.clear()  # one texture bank (about 100 MB) at a time
+        _BAKED_TEXTURES[seed] = _Textures(seed)
+    rng = np.random.default_rng((seed, FLOORS.index(floor)))
+    h, w = shape
+    fx_, fy_ = np.meshgrid(np.float32(x0) + (np.arange(w, dtype=np.float32) + 0.5)
+                           * np.float32(texel),
+                           np.float32(y0) + (np.arange(h, dtype=np.float32) + 0.5)
+                           * np.float32(texel))
+    footprint = np.full((h, w), np.float32(texel), np.float32)
+    return floor_albedo(_BAKED_TEXTURES[seed], rng, floor, fx_, fy_, footprint, float(texel),
+                        np.asarray(floor_rgb, dtype=float))

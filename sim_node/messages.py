@@ -116,10 +116,17 @@ class SensorMessages:
         set_yaw(msg.pose.orientation, pose[2])
         return msg
 
-    def fill_path_error(self, t: TimeMsg, error: tuple[float, float, float]) -> PointStamped:
-        """Fill path error: x = signed cross-track [m], y = heading error [rad], z = arc s [m]."""
+    def fill_path_error(self, t: TimeMsg, error: tuple[float, float, float],
+                        flag: str = "") -> PointStamped:
+        """
+        Fill path error: x = signed cross-track [m], y = heading error [rad], z = arc s [m].
+
+        Past an open end x = y = NaN and the frame is ``world/<flag>`` (past_end,
+        before_start; docs/ros_interfaces.md).
+        """
         msg = self.path_error
         msg.header.stamp = t
+        msg.header.frame_id = f"world/{flag}" if flag else "world"
         msg.point.x, msg.point.y, msg.point.z = error
         return msg
 
@@ -161,7 +168,8 @@ class SensorOutputs:
         if s.odometry is not None:
             pub[topics.ODOM].publish(msgs.fill_odometry(t, s.odometry))
             pub[topics.GROUND_TRUTH_POSE].publish(msgs.fill_pose(t, s.pose))
-            pub[topics.GROUND_TRUTH_PATH_ERROR].publish(msgs.fill_path_error(t, s.path_error))
+            pub[topics.GROUND_TRUTH_PATH_ERROR].publish(msgs.fill_path_error(t, s.path_error,
+                                                                             s.path_flag))
         if s.image is None:
             return False
         truth, info, image = msgs.fill_camera(t, s.image.tobytes(), s.features)

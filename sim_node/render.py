@@ -51,7 +51,13 @@ from visionpf_ros.core.geometry.path import Path
 from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection
 from visionpf_ros.core.validation import require_finite, require_non_negative, require_positive
 
+from .world import World
+from .world_render import (FAR, LIGHT_TEXEL, Grid, baked_floor, baked_light,
+                           baked_tape_distance, grid_over, tape_extent, world_extent)
+
 ENCODINGS = ("mono8", "bgr8", "rgb8")
+TAPE_TEXEL = 0.002  # [m] finest texel of a world's tape distance fields
+WEAR_TEXEL = 0.004  # [m] texel of the tapes' wear pattern (patches of about 1 cm)
 FAR_FLOOR = 40.0  # [m] tilted views: farther floor is drawn at this distance along its ray
 TILTED_MIN_TEXEL = 0.004  # [m] tilted views: coarsest texel, keeps texture coordinates small
 
@@ -239,6 +245,13 @@ def _floor_geometry(intrinsics: CameraIntrinsics, mount: CameraMount,
             (1.0 / np.maximum(footprint, 1e-9)).astype(np.float32))
 
 
+def _channels_of(rgb: np.ndarray, order: tuple[int, ...] | None) -> np.ndarray:
+    """An RGB float32 image as the encoding's channels: luma (mono8) or reordered."""
+    if order is None:
+        return np.ascontiguousarray(rgb @ np.float32([0.299, 0.587, 0.114]))
+    return np.ascontiguousarray(rgb[..., list(order)])
+
+
 def _noise_bank(seed: int, n_pix: int, sigma: float) -> tuple[np.ndarray, dict]:
     """Draw the noise bank of ``seed``; return it and its generator's state after."""
     rng = np.random.default_rng(seed)
@@ -262,8 +275,14 @@ class FloorRenderer:
     def __init__(self, intrinsics: CameraIntrinsics, mount: CameraMount, line: GroundLine,
                  appearance: FloorAppearance = FloorAppearance(), encoding: str = "mono8",
                  path: Path | None = None,
-                 extrinsics: CameraExtrinsics | None = None) -> None:
-        """Render ``line``, or ``path`` when given (a curved tape; the line is then unused)."""
+                 extrinsics: CameraExtrinsics | None = None, world: World | None = None) -> None:
+        """
+        Render ``line``, or ``path`` when given (a curved tape; the line is then unused).
+
+        With a ``world`` that is more than one plain tape on the uniform floor
+        (``World.is_single_tape_world``), its tapes, floor, light and camera effects
+        instead (``appearance`` then gives the uniform floor's texture and the image noise).
+        """
         if encoding not in ENCODINGS:
             raise ValueError(f"encoding must be one of {ENCODINGS}, got {encoding!r}")
         self.intrinsics = intrinsics
@@ -287,6 +306,7 @@ class FloorRenderer:
             _GEOMETRY, CACHED_GEOMETRIES, geometry_key,
             lambda: _floor_geometry(intrinsics, mount, self.extrinsics, self._floor_subsample))
         self._view_radius = float(np.max(np.hypot(x_m, y_m)))  # floor seen around the camera
+        self.world = None if world is None or world.is_single_tape_world else world
         if path is not None:
             self._init_path_blocks(x_m, y_m)
         # Texel no coarser than the finest pixel footprint (6.25 mm for the paper's camera,
@@ -315,6 +335,8 @@ class FloorRenderer:
                                               lambda: _noise_bank(*noise))
             self._rng.bit_generator.state = state  # as if the bank had been drawn here
         self._n_pix = n_pix
+        self._channel_order = None if encoding == "mono8" else \
+            ((0, 1, 2) if encoding == "rgb8" else (2, 1, 0))
         if encoding == "mono8":
             self._floor_levels = (a.floor_intensity,)
             self._tape_levels = (a.tape_intensity,)
@@ -336,6 +358,56 @@ class FloorRenderer:
         self._cov = np.empty(self.shape, np.float32)
         self._map_x = np.empty(self._x_floor.shape, np.float32)
         self._map_y = np.empty(self._x_floor.shape, np.float32)
+        if self.world is not None:
+            self._init_world(self.world)
+
+    def _init_world(self, world: World) -> None:
+        """Bake the world's floor, light and tape distance fields; the camera's effects."""
+        a, order = self.appearance, self._channel_order
+        extent = world_extent(world, self._view_radius)
+        self._floor_grid = self._floor_bake = None
+        if world.floor.type != "uniform":
+            self._floor_grid = grid_over(extent, self.texel)
+            self._floor_bake = _cached(_TEXTURES, CACHED_TEXTURES,
+                                       ("world floor", world.floor, self._floor_grid, order),
+                                       lambda: _channels_of(baked_floor(world, self._floor_grid),
+                                                            order))
+        self._light_grid = self._light = None
+        if not world.lighting.is_uniform:
+            self._light_grid = grid_over(extent, LIGHT_TEXEL)
+            gain, spec = baked_light(world.lighting, self._light_grid)
+            self._light = cv2.merge([gain, np.zeros_like(gain) if spec is None else spec])
+        self._tapes = []
+        for tape in world.tapes:
+            rgb = tape.colour
+            levels = ((0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2],) if order is None
+                      else tuple(float(rgb[i]) for i in order))
+            grid = field = None
+            if tape.path is not None:  # its own grid: the tape's extent, TAPE_TEXEL texels
+                grid = grid_over(tape_extent(tape), max(min(self.texel, 0.005), TAPE_TEXEL))
+                field = _cached(_TEXTURES, CACHED_TEXTURES + 4, ("tape", tape, grid),
+                                lambda: baked_tape_distance(tape, grid))
+            self._tapes.append((tape, levels, grid, field))
+        if self._tapes and any(t.path is not None for t in world.tapes):
+            self._init_path_blocks(self._x_m.astype(np.float64), self._y_m.astype(np.float64))
+        self._wear = None
+        if any(t.wear > 0.0 for t in world.tapes):
+            self._wear = _cached(_TEXTURES, CACHED_TEXTURES, ("wear", 512, a.seed),
+                                 lambda: periodic_texture(512, WEAR_TEXEL, 0.01, 1.0, 0.0, 0.0,
+                                                          a.seed + 7))
+        e = world.camera_effects
+        h, w = self.shape
+        if e.vignetting > 0.0:
+            u = (np.arange(w, dtype=np.float32) - np.float32(self.intrinsics.cx)) / np.float32(w)
+            v = (np.arange(h, dtype=np.float32) - np.float32(self.intrinsics.cy)) / np.float32(w)
+            r2 = u[None, :] ** 2 + v[:, None] ** 2
+            vignette = 1.0 - np.float32(e.vignetting) * r2 / np.float32(r2.max())
+            self._gain = vignette if self._gain is None else self._gain * vignette
+        self._shot_noise = e.shot_noise
+        self._unit_noise = None
+        self._exposure = e.motion_blur
+        # the pixel shift per metre of floor motion, for the number of blur samples
+        self._px_per_m = float(np.median(self._inv_footprint))
 
     # ---- geometry ---------------------------------------------------------------------
     def camera_pose(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
@@ -348,19 +420,22 @@ class FloorRenderer:
         return (x + m.d * math.cos(yaw + m.phi), y + m.d * math.sin(yaw + m.phi), yaw + m.beta)
 
     def tape_signed_distance(self, x: float, y: float, yaw: float,
-                             out: np.ndarray | None = None) -> np.ndarray:
+                             out: np.ndarray | None = None,
+                             line: GroundLine | None = None) -> np.ndarray:
         """
         Signed distance [m] of every pixel's floor point to the tape centre line.
 
-        Positive on the line's left; H x W float32 (into ``out`` when given).
+        Positive on the line's left; H x W float32 (into ``out`` when given). ``line``: another
+        straight tape than the renderer's.
         """
+        line = self.line if line is None else line
         cx, cy, psi = self.camera_pose(x, y, yaw)
         c, s = math.cos(psi), math.sin(psi)
-        nx, ny = -math.sin(self.line.heading), math.cos(self.line.heading)
+        nx, ny = -math.sin(line.heading), math.cos(line.heading)
         # n . (cam + R(psi) [X_m, Y_m] - q)
         coef_x = nx * c + ny * s
         coef_y = -nx * s + ny * c
-        offset = nx * (cx - self.line.x0) + ny * (cy - self.line.y0)
+        offset = nx * (cx - line.x0) + ny * (cy - line.y0)
         return cv2.addWeighted(self._x_m, coef_x, self._y_m, coef_y, offset, dst=out,
                                dtype=cv2.CV_32F)
 
@@ -381,24 +456,28 @@ class FloorRenderer:
                                         by - self._block_cy[:, None]), axis=1)
         self._block_margin = float(1.0 / np.min(self._inv_footprint))  # one pixel footprint
 
-    def tape_distance_to_path(self, x: float, y: float, yaw: float) -> np.ndarray:
+    def tape_distance_to_path(self, x: float, y: float, yaw: float, path: Path | None = None,
+                              width: float | None = None,
+                              gaps: tuple[tuple[float, float], ...] = ()) -> np.ndarray:
         """
         Distance [m] of every pixel's floor point to the curved path's centre line.
 
         Unsigned, with square tape ends (``Path.distance_field``), exact where the tape can
         cover a pixel and a large value elsewhere; H x W float32. Blocks whose centre is
         farther from the tape than their radius plus the tape's half width are skipped.
+        ``path``, ``width`` and ``gaps``: another tape than the renderer's.
         """
+        path = self.path if path is None else path
         cx, cy, psi = self.camera_pose(x, y, yaw)
         c, s = math.cos(psi), math.sin(psi)
-        half = 0.5 * self.appearance.tape_width
+        half = 0.5 * (self.appearance.tape_width if width is None else width)
         view = (cx, cy, self._view_radius)
-        coarse = self.path.distance_field(cx + c * self._block_cx - s * self._block_cy,
-                                          cy + s * self._block_cx + c * self._block_cy,
-                                          half, view)
+        coarse = path.distance_field(cx + c * self._block_cx - s * self._block_cy,
+                                     cy + s * self._block_cx + c * self._block_cy,
+                                     half, view, gaps)
         near = coarse <= self._block_r + half + 2.0 * self._block_margin
         px, py = self._block_px[near], self._block_py[near]
-        fine = self.path.distance_field(cx + c * px - s * py, cy + s * px + c * py, half, view)
+        fine = path.distance_field(cx + c * px - s * py, cy + s * px + c * py, half, view, gaps)
         k, (h, w) = self._block, self.shape
         blocks = np.full((h // k * (w // k), k * k), 1e3, dtype=np.float32)
         blocks[near] = fine
@@ -426,8 +505,17 @@ class FloorRenderer:
         return dist
 
     # ---- image ----------------------------------------------------------------------
-    def render(self, x: float, y: float, yaw: float) -> np.ndarray:
+    def render(self, x: float, y: float, yaw: float, v: float = 0.0,
+               w: float = 0.0) -> np.ndarray:
+        """
+        Return the image at the pose (x, y, yaw).
+
+        ``v`` [m/s] and ``w`` [rad/s]: the robot's motion, which blurs a world's image when its
+        camera has an exposure (``camera_effects.motion_blur``).
+        """
         require_finite(x=x, y=y, yaw=yaw)
+        if self.world is not None:
+            return self._render_world(x, y, yaw, v, w)
         a = self.appearance
         cx, cy, psi = self.camera_pose(x, y, yaw)
         c, s = math.cos(psi), math.sin(psi)
@@ -472,5 +560,142 @@ class FloorRenderer:
             img += self._noise_bank[start:start + self._n_pix].reshape(img.shape)
         else:
             img += np.float32(0.5)  # round to nearest on conversion
+        np.clip(img, 0.0, 255.0, out=img)
+        return img.astype(np.uint8)
+
+    # ---- worlds (sim_node.world) -----------------------------------------------------
+    MAX_BLUR_SAMPLES = 8
+
+    def _world_map(self, grid: Grid, x: float, y: float, yaw: float,
+                   sub: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Texel coordinates on ``grid`` of every pixel's floor point (or of 2 x 2 blocks)."""
+        cx, cy, psi = self.camera_pose(x, y, yaw)
+        c, s = math.cos(psi), math.sin(psi)
+        inv = 1.0 / grid.texel
+        fx, fy = (self._x_floor, self._y_floor) if sub else (self._x_m, self._y_m)
+        map_x = cv2.addWeighted(fx, c * inv, fy, -s * inv, (cx - grid.x0) * inv - 0.5,
+                                dtype=cv2.CV_32F)
+        map_y = cv2.addWeighted(fx, s * inv, fy, c * inv, (cy - grid.y0) * inv - 0.5,
+                                dtype=cv2.CV_32F)
+        return map_x, map_y
+
+    def _smooth_layer(self, texture: np.ndarray, grid: Grid, x: float, y: float, yaw: float,
+                      border: int) -> list[np.ndarray]:
+        """Sample a smooth layer (floor, light, wear) on 2 x 2 pixel blocks, then upscale."""
+        map_x, map_y = self._world_map(grid, x, y, yaw, sub=True)
+        out = cv2.remap(texture, map_x, map_y, cv2.INTER_LINEAR, borderMode=border)
+        if self._floor_subsample > 1:
+            out = cv2.resize(out, (self.shape[1], self.shape[0]), interpolation=cv2.INTER_LINEAR)
+        return [out] if out.ndim == 2 else list(cv2.split(out))
+
+    def _world_tape_distance(self, grid: Grid, field: np.ndarray, width: float, x: float,
+                             y: float, yaw: float) -> np.ndarray:
+        """
+        Distance [m] of every pixel to a tape, from its baked field (H x W float32).
+
+        Sampled at the 8 x 8 pixel blocks' centres first; per pixel only in the blocks the
+        tape can reach.
+        """
+        cx, cy, psi = self.camera_pose(x, y, yaw)
+        c, s = math.cos(psi), math.sin(psi)
+        inv = 1.0 / grid.texel
+        ox, oy = (cx - grid.x0) * inv - 0.5, (cy - grid.y0) * inv - 0.5
+
+        def sample(px: np.ndarray, py: np.ndarray) -> np.ndarray:
+            mx = ((c * inv) * px - (s * inv) * py + ox).astype(np.float32).reshape(1, -1)
+            my = ((s * inv) * px + (c * inv) * py + oy).astype(np.float32).reshape(1, -1)
+            return cv2.remap(field, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                             borderValue=FAR).reshape(px.shape)
+
+        coarse = sample(self._block_cx, self._block_cy)
+        near = coarse <= self._block_r + 0.5 * width + 2.0 * self._block_margin + grid.texel
+        k, (h, w) = self._block, self.shape
+        blocks = np.full((h // k * (w // k), k * k), FAR, dtype=np.float32)
+        if np.any(near):
+            blocks[near] = sample(self._block_px[near], self._block_py[near])
+        return np.ascontiguousarray(
+            blocks.reshape(h // k, w // k, k, k).transpose(0, 2, 1, 3).reshape(h, w))
+
+    def _world_scene(self, x: float, y: float, yaw: float) -> list[np.ndarray]:
+        """The noise-free channels of a world at one pose (floor, tapes, light, sky)."""
+        if self._floor_bake is None:  # the uniform floor: today's periodic texture
+            periodic = Grid(-0.5 * self.texel, -0.5 * self.texel, self.texel, (0, 0))
+            floor = self._smooth_layer(self._texture, periodic, x, y, yaw, cv2.BORDER_WRAP)[0]
+            channels = [floor * np.float32(level) for level in self._floor_levels]
+        else:
+            channels = self._smooth_layer(self._floor_bake, self._floor_grid, x, y, yaw,
+                                          cv2.BORDER_REFLECT)
+        wear = None
+        if self._wear is not None:
+            wear = self._smooth_layer(self._wear, Grid(0.0, 0.0, WEAR_TEXEL, (0, 0)), x, y, yaw,
+                                      cv2.BORDER_WRAP)[0]
+        for tape, levels, grid, field in self._tapes:
+            if field is not None:
+                dist = self._world_tape_distance(grid, field, tape.width, x, y, yaw)
+            else:
+                dist = np.abs(self.tape_signed_distance(x, y, yaw, line=tape.line))
+            cov = np.clip((np.float32(0.5 * tape.width) - dist) * self._inv_footprint
+                          + np.float32(0.5), 0.0, 1.0)
+            if tape.wear > 0.0 and wear is not None:
+                # worn-through patches where the smooth noise exceeds a threshold that drops
+                # with the wear
+                threshold = np.float32(1.5 - 2.5 * tape.wear)
+                cov *= 1.0 - np.float32(0.85) * np.clip((wear - threshold) * 2.0, 0.0, 1.0)
+            for img, level in zip(channels, levels):
+                img += cov * (np.float32(level) - img)
+        if self._light is not None:
+            gain, spec = self._smooth_layer(self._light, self._light_grid, x, y, yaw,
+                                            cv2.BORDER_REPLICATE)
+            for img in channels:
+                img *= gain
+                img += spec
+        if self._sky is not None:
+            for img, level in zip(channels, self._sky_levels):
+                img[self._sky] = level
+        return channels
+
+    def _render_world(self, x: float, y: float, yaw: float, v: float, w: float) -> np.ndarray:
+        """A world's image: the scene averaged over the exposure, then the camera's effects."""
+        samples = 1
+        if self._exposure > 0.0 and (v or w):
+            shift = (abs(v) + abs(w) * 0.5 * self._view_radius) * self._exposure * self._px_per_m
+            samples = int(min(self.MAX_BLUR_SAMPLES, max(1, math.ceil(shift))))
+        if samples == 1:
+            channels = self._world_scene(x, y, yaw)
+        else:  # constant (v, w) over an exposure centred on the frame's time
+            channels = None
+            for k in range(samples):
+                tau = self._exposure * ((k + 0.5) / samples - 0.5)
+                yaw_k = yaw + w * tau
+                if abs(w) > 1e-9:
+                    x_k = x + v / w * (math.sin(yaw_k) - math.sin(yaw))
+                    y_k = y - v / w * (math.cos(yaw_k) - math.cos(yaw))
+                else:
+                    x_k, y_k = x + v * tau * math.cos(yaw), y + v * tau * math.sin(yaw)
+                scene = self._world_scene(x_k, y_k, yaw_k)
+                channels = scene if channels is None else \
+                    [total + one for total, one in zip(channels, scene)]
+            channels = [c * np.float32(1.0 / samples) for c in channels]
+        a = self.appearance
+        img = channels[0] if len(channels) == 1 else cv2.merge(channels)
+        if a.blur_sigma > 0.0:
+            img = cv2.GaussianBlur(img, (0, 0), a.blur_sigma)
+        if self._gain is not None:
+            img *= self._gain[..., None] if img.ndim == 3 else self._gain
+        if self._shot_noise > 0.0:  # signal-dependent: variance sigma^2 + shot x signal
+            if self._unit_noise is None:
+                key = (a.seed + 2, self._n_pix, 1.0)
+                self._unit_noise, _ = _cached(_NOISE, CACHED_TEXTURES, key,
+                                              lambda: _noise_bank(*key))
+            start = int(self._rng.integers(0, self._n_pix))
+            unit = self._unit_noise[start:start + self._n_pix].reshape(img.shape) - 0.5
+            sigma = np.sqrt(np.float32(a.noise_sigma ** 2)
+                            + np.float32(self._shot_noise) * np.clip(img, 0.0, 255.0))
+            img += unit * sigma + np.float32(0.5)
+        elif self._noise_bank is not None:
+            start = int(self._rng.integers(0, self._n_pix))
+            img += self._noise_bank[start:start + self._n_pix].reshape(img.shape)
+        else:
+            img += np.float32(0.5)
         np.clip(img, 0.0, 255.0, out=img)
         return img.astype(np.uint8)

@@ -29,9 +29,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from visionpf_ros.core.geometry.camera import line_features, wrap_angle
+from visionpf_ros.core.geometry.camera import line_features
 
 from .config import SimConfig
+from .ground_truth import PathError, PathTracker
 from .odometry import OdometrySample, WheelOdometry
 from .physics import DiffDrivePhysics
 from .render import FloorRenderer
@@ -46,8 +47,10 @@ class Sensors:
     odometry: Optional[OdometrySample]  # every odom_period (with the true pose)
     image: Optional[np.ndarray]  # every image_period
     features: Optional[tuple[float, float]]  # the true (rho, theta), with the image
-    # with the odometry: (signed cross-track [m], heading error [rad], arc length s [m])
+    # with the odometry: (signed cross-track [m], heading error [rad], arc length s [m]);
+    # NaN cross-track and heading past an open end of the tape (path_flag says which)
     path_error: Optional[tuple[float, float, float]] = None
+    path_flag: str = ""  # "" on the tape, "past_end" or "before_start"
 
 
 class Simulation:
@@ -59,7 +62,11 @@ class Simulation:
         self.physics = DiffDrivePhysics(config.physics, s.x, s.y, s.yaw, s.speed, 0.0)
         self.renderer = FloorRenderer(config.intrinsics, config.mount, config.line,
                                       config.appearance, config.encoding, path=config.path,
-                                      extrinsics=config.extrinsics)
+                                      extrinsics=config.extrinsics, world=config.world)
+        tapes = [(config.line, config.path)]
+        if config.world is not None:
+            tapes += [(t.line, t.path) for t in config.world.tapes[1:]]
+        self.tracker = PathTracker(tapes)
         self.odometry = WheelOdometry(config.physics.robot, config.odom_wheel_speed_noise,
                                       config.seed)
         self.t_ns = 0  # sim time of the start of the current control period
@@ -89,15 +96,17 @@ class Simulation:
     def sensors(self) -> Sensors:
         """Return the readings due at the current sim time (draws odometry and image noise)."""
         t, timing = self.t_ns, self.config.timing
-        x, y, yaw, _, _ = self.physics.state
+        x, y, yaw, v, w = self.physics.state
         odometry = error = None
+        flag = ""
         if t % timing.odom_ns == 0:
             odometry = self.odometry.update(t, *self.physics.wheel_speeds)
-            error = self.path_error(x, y, yaw)
+            truth = self.track(x, y, yaw)
+            error, flag = truth.as_tuple(), truth.flag
         if t % timing.image_ns:
-            return Sensors(t, (x, y, yaw), odometry, None, None, error)
-        return Sensors(t, (x, y, yaw), odometry, self.renderer.render(x, y, yaw),
-                       self.true_features(x, y, yaw), error)
+            return Sensors(t, (x, y, yaw), odometry, None, None, error, flag)
+        return Sensors(t, (x, y, yaw), odometry, self.renderer.render(x, y, yaw, v, w),
+                       self.true_features(x, y, yaw), error, flag)
 
     def true_features(self, x: float, y: float, yaw: float) -> tuple[float, float]:
         """Return the true (rho, theta) of the camera: the tangent at the nearest path point."""
@@ -107,21 +116,20 @@ class Simulation:
         rho, theta, _, _ = cfg.path.features(x, y, yaw, cfg.truth_mount)
         return rho, theta
 
-    def path_error(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+    def track(self, x: float, y: float, yaw: float) -> PathError:
         """
-        (cross-track [m], heading error [rad], s [m]) of the robot's centre.
+        Return the error of the robot's centre to the tape it follows (``sim_node.ground_truth``).
 
-        Cross-track: signed distance to the nearest path point, positive when the path lies
-        to the left; heading error: the path's tangent heading there minus the yaw; s: that
+        Cross-track: signed distance to the followed tape's point, positive when the tape lies
+        to the left; heading error: the tape's tangent heading there minus the yaw; s: that
         point's arc length (for the line, along its direction from its reference point).
+        Call once per odometry period, in time order (it follows the robot).
         """
-        cfg = self.config
-        if cfg.path is None:
-            line = cfg.line
-            s = math.cos(line.heading) * (x - line.x0) + math.sin(line.heading) * (y - line.y0)
-            return line.signed_distance(x, y), wrap_angle(line.heading - yaw), s
-        p = cfg.path.nearest(x, y)
-        return p.distance, wrap_angle(p.heading - yaw), p.s
+        return self.tracker.error(x, y, yaw)
+
+    def path_error(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+        """(cross-track [m], heading error [rad], s [m]) of :meth:`track`."""
+        return self.track(x, y, yaw).as_tuple()
 
     def step(self) -> bool:
         """

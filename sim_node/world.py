@@ -382,7 +382,7 @@ def _csv_points(node: _Node, path: str):
             try:
                 rows.append([float(v) for v in row])
             except ValueError:
-                if rows or n > 0:
+                if rows:
                     node.fail(f"{path} line {n + 1}: not numbers: {row}", "file")
                 continue  # a header line
     if len(rows) < 2 or any(len(r) not in (2, 3) for r in rows) \

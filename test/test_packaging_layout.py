@@ -159,8 +159,11 @@ def _module_source(module: str) -> ast.Module:
 def test_plugins_name_modules_with_what_visionpf_ros_calls() -> None:
     """setup.py's PLUGINS are visionpf_ros.plugins' names, and each module has its API."""
     assert PLUGIN_GROUP == plugins.GROUP
-    assert set(PLUGINS) == {plugins.CLOSED_LOOP, plugins.SIM_NODE} \
-        == {plugins.CLOSED_LOOP} | {n.plugin for n in SYSTEM.nodes if n.plugin}
+    assert set(PLUGINS) == {plugins.CLOSED_LOOP, plugins.SIM_NODE, plugins.WORLD} \
+        == {plugins.CLOSED_LOOP, plugins.WORLD} | {n.plugin for n in SYSTEM.nodes if n.plugin}
+    world = {n.name for n in _module_source(PLUGINS[plugins.WORLD]).body
+             if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
+    assert {"load_world", "WorldError"} <= world  # plugins.world_files
     defined = {n.name for n in _module_source(PLUGINS[plugins.CLOSED_LOOP]).body
                if isinstance(n, ast.FunctionDef)}
     assert {"run", "validate"} <= defined  # plugins.ClosedLoop

@@ -20,7 +20,9 @@ the bring-up starts its node and the sweep's ``core`` fidelity runs its closed l
 plug-ins of the Python entry-point group ``visionpf_ros.plugins`` that setup.py declares
 (``PLUGINS``) and every install writes: ``pip install .`` (the wheel's ``entry_points.txt``),
 ``colcon build`` (the egg-info), ``./run.sh`` (a ``visionpf_ros_source-<version>.dist-info``
-in its venv, for the source tree). A system without the simulator (a real robot) needs neither.
+in its venv, for the source tree). A third one reads the simulator's world files (the
+experiment's ``--world``, the sweep's ``world`` factor). A system without the simulator (a
+real robot) needs none of them.
 """
 from __future__ import annotations
 
@@ -32,6 +34,7 @@ from visionpf_ros.core.run_metrics import RunTrace
 GROUP = "visionpf_ros.plugins"
 CLOSED_LOOP = "closed_loop"  # the sweep's core fidelity: a ClosedLoop
 SIM_NODE = "sim_node"        # the simulator node's module: SimNode and main()
+WORLD = "world"              # the simulator's world files: load_world() and WorldError
 
 
 class ClosedLoop(Protocol):
@@ -64,3 +67,14 @@ def load(name: str) -> Any:
 def closed_loop() -> ClosedLoop:
     """Return the installed closed-loop harness (the simulator's)."""
     return load(CLOSED_LOOP)
+
+
+def world_files() -> Any:
+    """
+    Return the simulator's world-file module (docs/worlds.md).
+
+    Its ``load_world(file)`` reads and checks a world file and raises ``WorldError`` (a
+    ValueError whose message is the one line to show) when it cannot be used; the world's
+    ``params_file`` and ``robots`` are what the tools read.
+    """
+    return load(WORLD)

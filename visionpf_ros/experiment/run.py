@@ -258,7 +258,11 @@ def build_arg_parser() -> argparse.ArgumentParser:
                         help="run folder (default: results/<date>_<time>)")
     parser.add_argument("--seed", type=int, default=0, help="simulator noise seed (default 0)")
     parser.add_argument("--params-file", type=Path, default=None,
-                        help="base parameter YAML (default: config/paper.yaml)")
+                        help="base parameter YAML (default: the world's params_file, else "
+                             "config/paper.yaml)")
+    parser.add_argument("--world", type=Path, default=None, metavar="FILE",
+                        help="world file (docs/worlds.md): floor, tapes, light, camera effects "
+                             "and the robot's start; checked before anything starts")
     parser.add_argument("--wall-timeout", type=float, default=None,
                         help="give up on a case after this many wall seconds "
                              "(default 30 + 20 x duration)")
@@ -280,11 +284,24 @@ def main(args: Sequence[str] | None = None) -> int:
         parser.error("--vd must be a positive speed [m/s]")
     if opts.seed < 0:
         parser.error("--seed must be >= 0")
-    params_file = (opts.params_file or default_params_file()).resolve()
+    world = None
+    if opts.world is not None:
+        try:
+            world = plugins.world_files().load_world(opts.world.resolve())
+        except plugins.PluginError as exc:
+            print(f"experiment: {exc}", file=sys.stderr)
+            return 2
+        except ValueError as exc:  # the world module's WorldError: one line naming the key
+            print(f"experiment: invalid world: {exc}", file=sys.stderr)
+            return 2
+    world_params = Path(world.params_file) if world is not None and world.params_file else None
+    params_file = (opts.params_file or world_params or default_params_file()).resolve()
     if not params_file.is_file():
         parser.error(f"parameter file not found: {params_file}")
     output = (opts.output or default_output()).resolve()
     base = paramfile.load_parameter_file(params_file)
+    if world is not None:  # the simulator reads it again through its world_file parameter
+        base = paramfile.merge_trees(base, {"sim_node": {"world_file": world.source}})
     try:
         known = load_cases(opts.cases_file or default_cases_file(params_file))
     except (OSError, ValueError) as exc:
@@ -311,8 +328,9 @@ def main(args: Sequence[str] | None = None) -> int:
                   "run; sharing this one)")
     else:
         domain = f"private ROS domain {domain_id}"
-    print(f"experiment: {len(cases)} case(s) x {opts.duration:g} sim s, parameters {params_file}, "
-          f"output {output}, {domain}", file=sys.stderr, flush=True)
+    world_text = f", world {world.source}" if world is not None else ""
+    print(f"experiment: {len(cases)} case(s) x {opts.duration:g} sim s, parameters {params_file}"
+          f"{world_text}, output {output}, {domain}", file=sys.stderr, flush=True)
     progress = Progress(opts.duration * len(cases), enabled=not opts.no_progress)
     results: list[CaseResult] = []
     # Ctrl-C / SIGTERM only set a flag that ends the spin (see SignalStop).

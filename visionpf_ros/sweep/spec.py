@@ -247,6 +247,9 @@ def _camera_pitch_error(value: Any, world: World, out: Overrides) -> None:
     _set(out, "sim_node", camera_pitch=float(believed) + float(value))
 
 
+# the floors the floor factor takes (sim_node's floor_type parameter, docs/worlds.md)
+FLOOR_TYPES = ("uniform", "wood", "tiles", "carpet", "concrete", "terrazzo", "vinyl")
+START_FACTORS = ("start_side", "start_distance", "start_heading")
 FACTORS: dict[str, Factor] = {f.name: f for f in (
     Factor("mass_ratio", "", "believed m / true m (initial estimate of the adaptive law)",
            _ratio("mass", lambda w: w.scenario.robot.mass)),
@@ -278,6 +281,12 @@ FACTORS: dict[str, Factor] = {f.name: f for f in (
     Factor("camera_pitch", "rad", "tilted mount: the camera's pitch (pi/2 = downward), true and "
            "told to the detector; needs a params_file whose line_detector has "
            "ground_projection: true (config/tilted.yaml)", _camera_pitch),
+    Factor("world", "", "world file (docs/worlds.md; beside the sweep file or in the working "
+           "folder): its tapes, floor, light, camera effects and start replace the parameter "
+           "file's", lambda v, s, o: _set(o, "sim_node", world_file=str(v)), numeric=False),
+    Factor("floor", "", f"the floor, one of {', '.join(FLOOR_TYPES)} (a procedural floor "
+           "drawn from the run's seed; over a world's floor)",
+           lambda v, s, o: _set(o, "sim_node", floor_type=str(v)), numeric=False),
     Factor("camera_pitch_error", "rad", "true pitch - the pitch the detector is told (a mount "
            "never perfectly aligned)", _camera_pitch_error),
 )}
@@ -495,7 +504,13 @@ def parse_spec(document: Any, source: str = "<sweep>") -> SweepSpec:
         dist = parse_distribution(entry, f"factors.{name}")
         fixed = dist.args if dist.kind in ("value", "choice") else ()
         where = f"factors.{name}.{dist.kind}"
-        if name == "start_side":
+        if name == "world":
+            dist = _world_files(dist, where, source)
+        elif name == "floor":
+            if dist.kind not in ("value", "choice") or any(v not in FLOOR_TYPES for v in fixed):
+                raise SpecError(where, f"floor takes {', '.join(FLOOR_TYPES)} (a choice of "
+                                       "them for several)")
+        elif name == "start_side":
             if dist.kind not in ("value", "choice") or any(v not in ("left", "right")
                                                            for v in fixed):
                 raise SpecError(where, "start_side takes left or right ({choice: [left, "
@@ -508,11 +523,34 @@ def parse_spec(document: Any, source: str = "<sweep>") -> SweepSpec:
             if name in POSITIVE and dist.kind == "uniform" and dist.args[0] <= 0:
                 raise SpecError(where, f"must be > 0, got low = {dist.args[0]:g}")
         factors[name] = dist
+    if "world" in factors and set(START_FACTORS) & set(factors):
+        first = next(n for n in START_FACTORS if n in factors)
+        raise SpecError(f"factors.{first}", "the start factors move the parameter file's start "
+                        "along its tape; a world factor replaces both: use the world's robots "
+                        "(or drop the world factor)")
     name = document.get("name") or Path(source).stem
     if not isinstance(name, str):
         raise SpecError("name", f"must be a string, got {name!r}")
     return SweepSpec(name, runs, seed, duration, fidelity, tuple(laws), paired, params_file,
                      run_timeout, factors, source)
+
+
+def _world_files(dist: Distribution, where: str, source: str) -> Distribution:
+    """The world factor's files as absolute paths: beside the sweep file, else the working one."""
+    if dist.kind not in ("value", "choice"):
+        raise SpecError(where, "world takes world files ({choice: [a.yaml, b.yaml]} for several)")
+    found = []
+    for value in dist.args:
+        if not isinstance(value, str) or not value:
+            raise SpecError(where, f"must be world file names, got {value!r}")
+        path = Path(value)
+        beside = Path(source).parent / path if source and not path.is_absolute() else None
+        if beside is not None and beside.is_file():
+            path = beside
+        if not path.is_file():
+            raise SpecError(where, f"world file not found: {value}")
+        found.append(str(path.resolve()))
+    return Distribution(dist.kind, tuple(found))
 
 
 def load_spec(path: str | Path) -> SweepSpec:

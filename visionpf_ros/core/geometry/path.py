@@ -59,7 +59,7 @@ from .camera import CameraMount, wrap_angle
 TOLERANCE = 1e-9
 CLOTHOID_STEP = 0.02  # [m] longest arc of a clothoid's stepped-curvature approximation
 CLOTHOID_STEPS = 8    # fewest arcs per clothoid
-CURVE_STEP = 0.01     # [m] chord of the arc spline through SVG Bezier curves and ellipses
+CURVE_STEP = 0.05     # [m] chord of the arc spline through SVG Bezier curves and ellipses
 
 
 @dataclass(frozen=True)
@@ -413,30 +413,35 @@ class Path:
         (square ends as at an open end; on a closed path s is taken modulo its length).
         """
         best = np.full(np.shape(px), 1e6, dtype=np.float64)
-        last = len(self.segments) - 1
-        intervals = self._gap_intervals(gaps)
-        for i, g in enumerate(self.segments):
+        intervals = self.gap_intervals(gaps)
+        for i in range(len(self.segments)):
             if view is not None:
                 bx, by, br = self.bounding_circle(i)
                 if math.hypot(bx - view[0], by - view[1]) > br + view[2] + 4.0 * half_width:
                     continue
-            signed, _, along = g.project(px, py)
-            d = np.abs(signed)
-            if not self.closed and i == 0:
-                d = np.maximum(d, half_width - along)
-            if not self.closed and i == last:
-                d = np.maximum(d, half_width + along - g.length)
-            start, end = self._starts[i], self._starts[i + 1]
-            for a, b in intervals:
-                if b < start - 4.0 * half_width or a > end + 4.0 * half_width:
-                    continue
-                s = start + along
-                inside = (s > a) & (s < b)
-                d = np.where(inside, np.maximum(d, half_width + np.minimum(s - a, b - s)), d)
-            np.minimum(best, d, out=best)
+            np.minimum(best, self.segment_distance(i, px, py, half_width, intervals), out=best)
         return best
 
-    def _gap_intervals(self, gaps: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    def segment_distance(self, i: int, px: np.ndarray, py: np.ndarray, half_width: float,
+                         intervals: Sequence[tuple[float, float]] = ()) -> np.ndarray:
+        """Segment ``i``'s part of :meth:`distance_field` (``intervals``: its gaps, split)."""
+        g = self.segments[i]
+        signed, _, along = g.project(px, py)
+        d = np.abs(signed)
+        if not self.closed and i == 0:
+            d = np.maximum(d, half_width - along)
+        if not self.closed and i == len(self.segments) - 1:
+            d = np.maximum(d, half_width + along - g.length)
+        start, end = self._starts[i], self._starts[i + 1]
+        for a, b in intervals:
+            if b < start - 4.0 * half_width or a > end + 4.0 * half_width:
+                continue
+            s = start + along
+            inside = (s > a) & (s < b)
+            d = np.where(inside, np.maximum(d, half_width + np.minimum(s - a, b - s)), d)
+        return d
+
+    def gap_intervals(self, gaps: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
         """Gaps as intervals of the path's own arc length (a closed path's wrap split)."""
         out: list[tuple[float, float]] = []
         length = self.length
