@@ -21,9 +21,10 @@ crossing follows the branch it heads along); then, on a curved path, the nearest
 ``WINDOW`` of arc length of the previous one, so that a crossing, or a part of the track that
 comes close, never takes the ground truth to the other branch. Past an open end (or before the
 start) the cross-track distance means nothing: it is NaN with the flag ``past_end`` (or
-``before_start``) and s runs on past the end (below 0 before the start). There, another tape
-within ``JOIN_DISTANCE`` and heading within 60 deg of the robot's yaw (a T-junction, a track
-made of several tapes) becomes the followed tape.
+``before_start``) and s runs on past the end (below 0 before the start). There, or once the
+robot is more than ``JOIN_DISTANCE`` off its tape, another tape nearer than that (and than its
+own), heading within 60 deg of the robot's yaw, becomes the followed tape (a T-junction, a
+track made of several tapes).
 """
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ from visionpf_ros.core.geometry.camera import GroundLine, wrap_angle
 from visionpf_ros.core.geometry.path import Path, PathPoint
 
 WINDOW = 0.5          # [m] of arc length either side of the previous nearest point
-ALIGN_TOLERANCE = 0.02  # [m] nearest points this close in distance are told apart by heading
+ALIGN_TOLERANCE = 0.1  # [m] nearest points this close in distance are told apart by heading
 JOIN_DISTANCE = 0.15  # [m] past an end: another tape this near (and aligned) takes over
 ON_TAPE, PAST_END, BEFORE_START = "", "past_end", "before_start"
 
@@ -75,8 +76,9 @@ class PathTracker:
             s = math.cos(line.heading) * (x - line.x0) + math.sin(line.heading) * (y - line.y0)
             return PathError(line.signed_distance(x, y), wrap_angle(line.heading - yaw), s,
                              ON_TAPE, self.tape)
-        if point.beyond_end > 0.0:
-            joined = self._join(x, y, yaw)
+        if point.beyond_end > 0.0 or abs(point.distance) > JOIN_DISTANCE:
+            joined = self._join(x, y, yaw, JOIN_DISTANCE if point.beyond_end > 0.0
+                                else min(JOIN_DISTANCE, abs(point.distance)))
             if joined is not None:
                 self.tape, point = joined
                 path = self.tapes[self.tape][1]
@@ -115,12 +117,13 @@ class PathTracker:
             return point
         return path.nearest_in(x, y, self.s - WINDOW, self.s + WINDOW)
 
-    def _join(self, x: float, y: float, yaw: float) -> Optional[tuple[int, PathPoint]]:
+    def _join(self, x: float, y: float, yaw: float,
+              within: float) -> Optional[tuple[int, PathPoint]]:
         for i, (line, path) in enumerate(self.tapes):
             if i == self.tape or path is None:
                 continue
             point = path.nearest_aligned(x, y, yaw, ALIGN_TOLERANCE)
-            if (abs(point.distance) <= JOIN_DISTANCE and point.beyond_end == 0.0
+            if (abs(point.distance) <= within and point.beyond_end == 0.0
                     and math.cos(point.heading - yaw) > 0.5):
                 return i, point
         return None

@@ -202,6 +202,8 @@ def periodic_texture(size: int, texel: float, scale: float, contrast: float, mea
 _GEOMETRY: OrderedDict = OrderedDict()  # camera, mount -> per-pixel floor points, footprint
 _TEXTURES: OrderedDict = OrderedDict()  # texture parameters, seed -> texture
 _NOISE: OrderedDict = OrderedDict()     # seed, size, sigma -> noise bank, generator state after
+_WORLD_LAYERS: OrderedDict = OrderedDict()  # a world's baked floor, tape fields, wear pattern
+CACHED_WORLD_LAYERS = 8
 CACHED_GEOMETRIES = 4
 CACHED_TEXTURES = 2  # 16 MB each
 
@@ -368,10 +370,10 @@ class FloorRenderer:
         self._floor_grid = self._floor_bake = None
         if world.floor.type != "uniform":
             self._floor_grid = grid_over(extent, self.texel)
-            self._floor_bake = _cached(_TEXTURES, CACHED_TEXTURES,
-                                       ("world floor", world.floor, self._floor_grid, order),
-                                       lambda: _channels_of(baked_floor(world, self._floor_grid),
-                                                            order))
+            rgb = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("floor", world.floor,
+                                                               self._floor_grid),
+                          lambda: baked_floor(world, self._floor_grid))
+            self._floor_bake = _channels_of(rgb, order)
         self._light_grid = self._light = None
         if not world.lighting.is_uniform:
             self._light_grid = grid_over(extent, LIGHT_TEXEL)
@@ -385,14 +387,14 @@ class FloorRenderer:
             grid = field = None
             if tape.path is not None:  # its own grid: the tape's extent, TAPE_TEXEL texels
                 grid = grid_over(tape_extent(tape), max(min(self.texel, 0.005), TAPE_TEXEL))
-                field = _cached(_TEXTURES, CACHED_TEXTURES + 4, ("tape", tape, grid),
+                field = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("tape", tape, grid),
                                 lambda: baked_tape_distance(tape, grid))
             self._tapes.append((tape, levels, grid, field))
         if self._tapes and any(t.path is not None for t in world.tapes):
             self._init_path_blocks(self._x_m.astype(np.float64), self._y_m.astype(np.float64))
         self._wear = None
         if any(t.wear > 0.0 for t in world.tapes):
-            self._wear = _cached(_TEXTURES, CACHED_TEXTURES, ("wear", 512, a.seed),
+            self._wear = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("wear", 512, a.seed),
                                  lambda: periodic_texture(512, WEAR_TEXEL, 0.01, 1.0, 0.0, 0.0,
                                                           a.seed + 7))
         e = world.camera_effects
@@ -602,10 +604,15 @@ class FloorRenderer:
         ox, oy = (cx - grid.x0) * inv - 0.5, (cy - grid.y0) * inv - 0.5
 
         def sample(px: np.ndarray, py: np.ndarray) -> np.ndarray:
-            mx = ((c * inv) * px - (s * inv) * py + ox).astype(np.float32).reshape(1, -1)
-            my = ((s * inv) * px + (c * inv) * py + oy).astype(np.float32).reshape(1, -1)
-            return cv2.remap(field, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                             borderValue=FAR).reshape(px.shape)
+            # remap wants maps under 32767 rows and columns: the points in rows of 1024
+            n = px.size
+            pad = (-n) % 1024
+            mx = np.pad(((c * inv) * px - (s * inv) * py + ox).ravel(), (0, pad))
+            my = np.pad(((s * inv) * px + (c * inv) * py + oy).ravel(), (0, pad))
+            out = cv2.remap(field, mx.astype(np.float32).reshape(-1, 1024),
+                            my.astype(np.float32).reshape(-1, 1024), cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=FAR)
+            return out.ravel()[:n].reshape(px.shape)
 
         coarse = sample(self._block_cx, self._block_cy)
         near = coarse <= self._block_r + 0.5 * width + 2.0 * self._block_margin + grid.texel

@@ -62,11 +62,11 @@ def world_extent(world: World, view_radius: float) -> tuple[float, float, float,
             px, py = tape.path.points(s)
             xs.extend((float(px.min()), float(px.max())))
             ys.extend((float(py.min()), float(py.max())))
-        else:  # an infinite line: 10 m either side of the robots' feet on it
+        else:  # an infinite line: 5 m either side of the robots' feet on it
             for r in world.robots:
                 c, s_ = math.cos(tape.line.heading), math.sin(tape.line.heading)
                 along = c * (r.x - tape.line.x0) + s_ * (r.y - tape.line.y0)
-                for d in (-10.0, 10.0):
+                for d in (-5.0, 5.0):
                     xs.append(tape.line.x0 + c * (along + d))
                     ys.append(tape.line.y0 + s_ * (along + d))
     m = view_radius + MARGIN
