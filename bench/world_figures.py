@@ -14,11 +14,12 @@
 # limitations under the License.
 
 """
-Top views of the example worlds (docs/worlds.md): docs/figures/world_<name>.png.
+Top views of the example worlds (docs/worlds.md): docs/figures/world_<name>.jpg.
 
 Each world rendered by the simulator's own renderer from a downward camera high above its
 extent (x to the right, y up, 1 px about 1 cm), without lens distortion, vignetting or motion
 blur; every robot's start as a red arrow with its name, the first tape's start as a green dot.
+JPEG: the floors' noise makes PNGs ten times larger.
 
     ./run.sh python bench/world_figures.py [config/worlds/office.yaml ...] [--output docs/figures]
 """
@@ -40,7 +41,7 @@ from sim_node.render import FloorRenderer  # noqa: E402
 from sim_node.world import load_world  # noqa: E402
 from sim_node.world_render import tape_extent  # noqa: E402
 
-WIDTH = 1200  # px
+WIDTH = 900  # px
 HEIGHT_ABOVE = 20.0  # [m] the top view's camera
 
 
@@ -104,8 +105,8 @@ def main() -> int:
     parser.add_argument("--output", type=Path, default=root / "docs" / "figures")
     opts = parser.parse_args()
     for file in opts.worlds:
-        out = opts.output / f"world_{file.stem}.png"
-        cv2.imwrite(str(out), top_view(file))
+        out = opts.output / f"world_{file.stem}.jpg"
+        cv2.imwrite(str(out), top_view(file), [cv2.IMWRITE_JPEG_QUALITY, 85])
         print(out)
     return 0
 
