@@ -146,6 +146,22 @@ class SimConfig:
         """
         return self.mount if self.extrinsics.is_downward else self.virtual.mount
 
+    def describe(self, values: Mapping[str, Any]) -> str:
+        """One line for the log: timing, start, the tape (or the world), the camera."""
+        s = self.start
+        if self.world is not None and self.world.source:
+            tape = f"world {self.world.name} ({len(self.world.tapes)} tape(s))"
+        elif self.path is None:
+            tape = "line y = {line_a} x + {line_b} (direction {line_direction})".format(**values)
+        else:
+            tape = (f"path {values['path_type']} of {self.path.length:.2f} m "
+                    f"({'closed' if self.path.closed else 'open'})")
+        if self.world is not None and self.world.floor.type != "uniform":
+            tape += f" on a {self.world.floor.type} floor"
+        k = self.intrinsics
+        return (f"{self.timing.mode} mode, start ({s.x:g}, {s.y:g}) yaw {s.yaw:g}, {tape}, camera "
+                f"{k.width}x{k.height} {self.encoding} at h = {self.mount.height:g} m")
+
     @property
     def steps_per_period(self) -> int:
         """Return the number of pymunk steps per control period."""
@@ -182,7 +198,7 @@ def world_overrides(world: World) -> dict[str, Any]:
 
 
 def _world_of_parameters(v: Mapping[str, Any]) -> World:
-    """The world the parameters describe (one tape, a uniform floor), to change its floor."""
+    """Return the world the parameters describe (one tape, a uniform floor), for its floor."""
     scenario = SCENARIO_PARAMETERS.builder(pick(v, SCENARIO_PARAMETERS.names))
     tape = Tape("tape", scenario.line if scenario.path is None else None, scenario.path,
                 v["tape_width"], tuple(v["tape_color_rgb"]),

@@ -103,14 +103,7 @@ class SimNode(Node):
             self._realtime_timer = self.create_timer(timing.realtime_period,
                                                      self._host.realtime_tick, clock=steady)
             self._host.on_finished = self._realtime_timer.cancel
-        path = ("line y = {line_a} x + {line_b} (direction {line_direction})"
-                if cfg.path is None else
-                f"path {{path_type}} of {cfg.path.length:.2f} m "
-                f"({'closed' if cfg.path.closed else 'open'})")
-        text = ("sim_node: {timing_mode} mode, start ({start_x}, {start_y}) yaw {start_yaw}, "
-                + path + ", camera {image_width}x{image_height} {encoding} at h = "
-                "{camera_height} m")
-        self.get_logger().info(text.format(**self._params.values))
+        self.get_logger().info("sim_node: " + cfg.describe(self._params.values))
 
     @property
     def finished(self) -> bool:

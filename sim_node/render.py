@@ -248,7 +248,7 @@ def _floor_geometry(intrinsics: CameraIntrinsics, mount: CameraMount,
 
 
 def _channels_of(rgb: np.ndarray, order: tuple[int, ...] | None) -> np.ndarray:
-    """An RGB float32 image as the encoding's channels: luma (mono8) or reordered."""
+    """Return an RGB float32 image as the encoding's channels: luma (mono8) or reordered."""
     if order is None:
         return np.ascontiguousarray(rgb @ np.float32([0.299, 0.587, 0.114]))
     return np.ascontiguousarray(rgb[..., list(order)])
@@ -624,7 +624,7 @@ class FloorRenderer:
             blocks.reshape(h // k, w // k, k, k).transpose(0, 2, 1, 3).reshape(h, w))
 
     def _world_scene(self, x: float, y: float, yaw: float) -> list[np.ndarray]:
-        """The noise-free channels of a world at one pose (floor, tapes, light, sky)."""
+        """Return the noise-free channels of a world at one pose (floor, tapes, light, sky)."""
         if self._floor_bake is None:  # the uniform floor: today's periodic texture
             periodic = Grid(-0.5 * self.texel, -0.5 * self.texel, self.texel, (0, 0))
             floor = self._smooth_layer(self._texture, periodic, x, y, yaw, cv2.BORDER_WRAP)[0]
@@ -662,7 +662,7 @@ class FloorRenderer:
         return channels
 
     def _render_world(self, x: float, y: float, yaw: float, v: float, w: float) -> np.ndarray:
-        """A world's image: the scene averaged over the exposure, then the camera's effects."""
+        """Render a world: the scene averaged over the exposure, then the camera's effects."""
         samples = 1
         if self._exposure > 0.0 and (v or w):
             shift = (abs(v) + abs(w) * 0.5 * self._view_radius) * self._exposure * self._px_per_m

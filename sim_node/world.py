@@ -147,7 +147,7 @@ class World:
 
     @property
     def main_tape(self) -> Tape:
-        """The first tape: the one the single-tape parameters of the simulator describe."""
+        """Return the first tape: the one the simulator's single-tape parameters describe."""
         return self.tapes[0]
 
     @property

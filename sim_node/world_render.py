@@ -81,7 +81,7 @@ def grid_over(extent: tuple[float, float, float, float], texel: float) -> Grid:
 
 
 def floor_image(file: str) -> np.ndarray:
-    """An image floor's pixels as RGB float32 grey levels, row 0 at the top (largest y)."""
+    """Read an image floor's pixels as RGB float32 grey levels, row 0 at the top (largest y)."""
     img = cv2.imread(file, cv2.IMREAD_COLOR)
     if img is None:
         raise ValueError(f"floor.file: cannot read the image {file}")
@@ -89,7 +89,7 @@ def floor_image(file: str) -> np.ndarray:
 
 
 def baked_floor(world: World, grid: Grid) -> np.ndarray:
-    """The world's floor on ``grid``: H x W x 3 float32 RGB (procedural kinds and images)."""
+    """Bake the world's floor on ``grid``: H x W x 3 float32 RGB (procedural kinds, images)."""
     floor = world.floor
     if floor.type == "image":
         img = floor_image(floor.image)

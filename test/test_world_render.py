@@ -33,7 +33,7 @@ WORLDS = sorted((REPO / "config" / "worlds").glob("*.yaml"))
 
 def simulation(world: dict | str, tmp_path=None, **values) -> Simulation:
     """
-    A simulation of a world file, or of a world given as a dict (written to tmp_path).
+    Simulate a world file, or a world given as a dict (written to tmp_path).
 
     A dict world's camera has no noise unless it says otherwise (the world's camera effects
     win over the parameters).

@@ -536,7 +536,7 @@ def parse_spec(document: Any, source: str = "<sweep>") -> SweepSpec:
 
 
 def _world_files(dist: Distribution, where: str, source: str) -> Distribution:
-    """The world factor's files as absolute paths: beside the sweep file, else the working one."""
+    """Resolve the world factor's files: beside the sweep file, else in the working folder."""
     if dist.kind not in ("value", "choice"):
         raise SpecError(where, "world takes world files ({choice: [a.yaml, b.yaml]} for several)")
     found = []

@@ -108,7 +108,7 @@ def _bezier(ctrl: list[tuple[float, float]]) -> list[tuple[float, float]]:
 
 
 def _arc(p0, p1, rx, ry, rotation_deg, large, sweep):
-    """The SVG endpoint arc to a primitive (SVG 1.1 implementation notes, F.6.5)."""
+    """Convert an SVG endpoint arc to a primitive (SVG 1.1 implementation notes, F.6.5)."""
     if p0 == p1:
         return None
     rx, ry = abs(rx), abs(ry)
