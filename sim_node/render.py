@@ -52,8 +52,8 @@ from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection
 from visionpf_ros.core.validation import require_finite, require_non_negative, require_positive
 
 from .world import World
-from .world_render import (FAR, LIGHT_TEXEL, Grid, baked_floor, baked_light,
-                           baked_tape_distance, grid_over, tape_extent, world_extent)
+from .world_render import (FAR, Grid, baked_floor, baked_light, baked_tape_distance,
+                           grid_over, tape_extent, world_extent)
 
 ENCODINGS = ("mono8", "bgr8", "rgb8")
 TAPE_TEXEL = 0.002  # [m] finest texel of a world's tape distance fields
@@ -367,18 +367,34 @@ class FloorRenderer:
         """Bake the world's floor, light and tape distance fields; the camera's effects."""
         a, order = self.appearance, self._channel_order
         extent = world_extent(world, self._view_radius)
-        self._floor_grid = self._floor_bake = None
+        # the smooth layers (baked floor, the tapes' wear pattern, light gain, specular light),
+        # baked on one grid and sampled together, up to four channels per remap
+        grid = self._smooth_grid = grid_over(extent, self.texel)
+        layers: list[tuple[str, np.ndarray]] = []
         if world.floor.type != "uniform":
-            self._floor_grid = grid_over(extent, self.texel)
-            rgb = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("floor", world.floor,
-                                                               self._floor_grid),
-                          lambda: baked_floor(world, self._floor_grid))
-            self._floor_bake = _channels_of(rgb, order)
-        self._light_grid = self._light = None
+            rgb = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("floor", world.floor, grid),
+                          lambda: baked_floor(world, grid))
+            floor = _channels_of(rgb, order)
+            layers += [(f"floor{i}", floor if floor.ndim == 2 else floor[..., i])
+                       for i in range(1 if floor.ndim == 2 else floor.shape[2])]
+        if any(t.wear > 0.0 for t in world.tapes):
+            pattern = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("wear", 512, a.seed),
+                              lambda: periodic_texture(512, WEAR_TEXEL, 0.01, 1.0, 0.0, 0.0,
+                                                       a.seed + 7))
+            gx, gy = grid.coordinates()
+            layers.append(("wear", cv2.remap(pattern, (gx / WEAR_TEXEL).astype(np.float32),
+                                             (gy / WEAR_TEXEL).astype(np.float32),
+                                             cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)))
         if not world.lighting.is_uniform:
-            self._light_grid = grid_over(extent, LIGHT_TEXEL)
-            gain, spec = baked_light(world.lighting, self._light_grid)
-            self._light = cv2.merge([gain, np.zeros_like(gain) if spec is None else spec])
+            gain, spec = baked_light(world.lighting, grid)
+            layers.append(("gain", gain))
+            if spec is not None:
+                layers.append(("spec", spec))
+        self._smooth = []  # (names, texture of up to 4 channels)
+        for i in range(0, len(layers), 4):
+            group = layers[i:i + 4]
+            texture = group[0][1] if len(group) == 1 else cv2.merge([g[1] for g in group])
+            self._smooth.append((tuple(g[0] for g in group), np.ascontiguousarray(texture)))
         self._tapes = []
         for tape in world.tapes:
             rgb = tape.colour
@@ -392,11 +408,6 @@ class FloorRenderer:
             self._tapes.append((tape, levels, grid, field))
         if self._tapes and any(t.path is not None for t in world.tapes):
             self._init_path_blocks(self._x_m.astype(np.float64), self._y_m.astype(np.float64))
-        self._wear = None
-        if any(t.wear > 0.0 for t in world.tapes):
-            self._wear = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("wear", 512, a.seed),
-                                 lambda: periodic_texture(512, WEAR_TEXEL, 0.01, 1.0, 0.0, 0.0,
-                                                          a.seed + 7))
         e = world.camera_effects
         h, w = self.shape
         if e.vignetting > 0.0:
@@ -625,17 +636,17 @@ class FloorRenderer:
 
     def _world_scene(self, x: float, y: float, yaw: float) -> list[np.ndarray]:
         """Return the noise-free channels of a world at one pose (floor, tapes, light, sky)."""
-        if self._floor_bake is None:  # the uniform floor: today's periodic texture
+        smooth: dict[str, np.ndarray] = {}
+        for names, texture in self._smooth:
+            smooth.update(zip(names, self._smooth_layer(texture, self._smooth_grid, x, y, yaw,
+                                                        cv2.BORDER_REFLECT)))
+        if "floor0" in smooth:
+            channels = [smooth[f"floor{i}"] for i in range(len(self._floor_levels))]
+        else:  # the uniform floor: today's periodic texture
             periodic = Grid(-0.5 * self.texel, -0.5 * self.texel, self.texel, (0, 0))
             floor = self._smooth_layer(self._texture, periodic, x, y, yaw, cv2.BORDER_WRAP)[0]
             channels = [floor * np.float32(level) for level in self._floor_levels]
-        else:
-            channels = self._smooth_layer(self._floor_bake, self._floor_grid, x, y, yaw,
-                                          cv2.BORDER_REFLECT)
-        wear = None
-        if self._wear is not None:
-            wear = self._smooth_layer(self._wear, Grid(0.0, 0.0, WEAR_TEXEL, (0, 0)), x, y, yaw,
-                                      cv2.BORDER_WRAP)[0]
+        wear = smooth.get("wear")
         for tape, levels, grid, field in self._tapes:
             if field is not None:
                 dist = self._world_tape_distance(grid, field, tape.width, x, y, yaw)
@@ -650,12 +661,11 @@ class FloorRenderer:
                 cov *= 1.0 - np.float32(0.85) * np.clip((wear - threshold) * 2.0, 0.0, 1.0)
             for img, level in zip(channels, levels):
                 img += cov * (np.float32(level) - img)
-        if self._light is not None:
-            gain, spec = self._smooth_layer(self._light, self._light_grid, x, y, yaw,
-                                            cv2.BORDER_REPLICATE)
+        if "gain" in smooth:
             for img in channels:
-                img *= gain
-                img += spec
+                img *= smooth["gain"]
+                if "spec" in smooth:
+                    img += smooth["spec"]
         if self._sky is not None:
             for img, level in zip(channels, self._sky_levels):
                 img[self._sky] = level

@@ -33,7 +33,6 @@ from .floors import bake_floor
 from .world import Lighting, Tape, World
 
 MAX_BAKE_TEXELS = 4096  # per side; a larger world gets coarser texels
-LIGHT_TEXEL = 0.01      # [m] the light varies slowly (shadow edges >= 1 cm soft)
 MARGIN = 1.0            # [m] around what the camera can see from the tapes and the starts
 
 

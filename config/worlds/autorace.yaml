@@ -1,6 +1,6 @@
-# A TurtleBot3-autorace-like track: a white line on a dark mat, a closed circuit of straights,
-# a hairpin, an S-section and a wide curve, drawn as SVG path data (1 unit = 1 cm, y down as
-# in SVG). The camera has the effects of a cheap one: motion blur, vignetting, barrel
+# A TurtleBot3-autorace-like track: a white line on a dark mat, a closed clockwise circuit of
+# two straights, two 0.75 m half circles and an S-shaped dip (two cubic Bezier curves), drawn
+# as SVG path data (1 unit = 1 cm, y down as in SVG). The camera has the effects of a cheap one: motion blur, vignetting, barrel
 # distortion (CameraInfo reports it), shot noise.
 name: autorace
 floor:
