@@ -3,6 +3,7 @@
 # as SVG path data (1 unit = 1 cm, y down as in SVG). The camera has the effects of a cheap one: motion blur, vignetting, barrel
 # distortion (CameraInfo reports it), shot noise.
 name: autorace
+params_file: ../track.yaml   # curve features and the curvature feed-forward
 floor:
   type: uniform
   colour: [45, 45, 48]

@@ -2,6 +2,7 @@
 # worn stretch and a gap (a doorway), and a branch from a side room that ends on the main
 # tape (a T-junction; the branch is a polyline from a CSV file).
 name: office
+params_file: ../track.yaml   # curve features and the curvature feed-forward
 floor:
   type: wood
   colour: [190, 150, 110]

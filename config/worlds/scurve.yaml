@@ -2,6 +2,7 @@
 # straight, 1 m lead-in and lead-out. The robot starts on the lead-in, 5 cm right of the tape.
 #   ./run.sh experiment --world config/worlds/scurve.yaml
 name: scurve
+params_file: ../track.yaml   # curve features and the curvature feed-forward
 floor:
   type: uniform
 tapes:

@@ -1,6 +1,7 @@
 # A closed loop with 0.4 m bends (a 3 m x 1.5 m rectangle, every corner a 0.4 m fillet entered
 # through 0.15 m clothoids), travelled counter-clockwise.
 name: tight_loop
+params_file: ../track.yaml   # curve features and the curvature feed-forward
 floor:
   type: uniform
 tapes:

@@ -1,6 +1,7 @@
 # A warehouse aisle loop: concrete floor, 50 mm yellow tape, shadows of racks fixed in the
 # world, a gradient of the hall's light and a specular spot under a skylight.
 name: warehouse
+params_file: ../track.yaml   # curve features and the curvature feed-forward
 floor:
   type: concrete
   colour: [150, 148, 140]
