@@ -69,6 +69,8 @@
     cy: 239.5
     distortion: [0.0, 0.0, 0.0, 0.0, 0.0]
     encoding: mono8
+    image_transport: raw  # or compressed: CompressedImage on camera/image_raw/compressed
+    compressed_format: png
     # floor: dark 5 cm tape on a lighter textured floor, moderate noise
     tape_width: 0.05
     tape_color_rgb: [40.0, 40.0, 40.0]
@@ -115,6 +117,7 @@
     publish_debug_image: false
     image_qos_reliability: reliable
     image_qos_depth: 5
+    image_transport: raw  # compressed: take camera/image_raw/compressed (as the sim's)
     # curvature (docs/curved_paths.md): curve_features with rho, theta and kappa of the tape's
     # tangent at its point nearest the optical axis, from a circle fitted within the window
     curvature_enabled: true
@@ -184,6 +187,8 @@
     run_metadata_yaml: ""        # parameter YAML text or file stored in the bag's metadata
     seed: -1                     # -1 = unknown
     fsync: false                 # fsync every chunk (power-loss safety, slower)
+    image_format: png            # images stored as T/compressed (png | jpeg), or raw as they came
+    jpeg_quality: 80             # of image_format jpeg
 
 /**/visualizer:
   ros__parameters:

@@ -120,6 +120,8 @@ class SimConfig:
     encoding: str
     extrinsics: CameraExtrinsics = field(default_factory=CameraExtrinsics)  # the true mount
     virtual: VirtualCamera = field(default_factory=VirtualCamera)  # ground truth, tilted mounts
+    image_transport: str = "raw"  # raw: Image on camera/image_raw; compressed: CompressedImage
+    compressed_format: str = "png"  # of image_transport compressed: png | jpeg
 
     def __post_init__(self) -> None:
         if not self.extrinsics.is_downward:
@@ -182,7 +184,8 @@ def _build(v: Mapping[str, Any]) -> SimConfig:
             sky_color_rgb=tuple(v["sky_color_rgb"])),
         encoding=v["encoding"],
         extrinsics=camera.extrinsics,
-        virtual=camera.virtual)
+        virtual=camera.virtual,
+        image_transport=v["image_transport"], compressed_format=v["compressed_format"])
 
 
 # Defaults are the paper's scenario; those of the components come from their dataclasses;
@@ -243,6 +246,11 @@ PARAMETERS: ParameterSet[SimConfig] = ParameterSet((
     _fixed("cy", 239.5, "principal point", "px", low=-1.0e5, high=1.0e5),
     _fixed("distortion", [0.0] * 5, "plumb_bob k1 k2 p1 p2 [k3]; [] = none", length=(0, 4, 5)),
     _fixed("encoding", "mono8", "image encoding", choices=ENCODINGS),
+    _fixed("image_transport", "raw", "camera stream as image_transport names it: raw "
+           "(sensor_msgs/Image on camera/image_raw) or compressed (sensor_msgs/CompressedImage "
+           "on camera/image_raw/compressed, instead)", choices=("raw", "compressed")),
+    _fixed("compressed_format", "png", "format of image_transport compressed (png: lossless)",
+           choices=("png", "jpeg")),
     *mount_specs("camera_height", "camera_d", "camera_phi", "camera_beta", "camera_pitch",
                  "camera_roll", "virtual_camera_height", read_only=True),
     # floor and image quality

@@ -30,14 +30,14 @@ from builtin_interfaces.msg import Time as TimeMsg
 from geometry_msgs.msg import PointStamped, PoseStamped, Quaternion
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
 from visionpf_ros.core.vision.features import Features
-from visionpf_ros.nodes.messages import fill_line_features
+from visionpf_ros.nodes.messages import compressed_image_msg, fill_line_features
 
-from .config import NS_PER_S
+from .config import NS_PER_S, SimConfig
 from .odometry import OdometrySample
 from .simulation import Sensors
 
@@ -135,17 +135,24 @@ class SensorMessages:
 class SensorOutputs:
     """One publisher and one reused message per topic the simulator publishes."""
 
-    def __init__(self, node: Any, intrinsics: CameraIntrinsics, encoding: str, qos: Any) -> None:
+    def __init__(self, node: Any, config: SimConfig, qos: Any) -> None:
         # A reliable, volatile publisher matches every subscriber but a transient-local one,
         # so the publishers go without QoS-event handlers: each is one more entity in every
         # executor wait, which lockstep pays several times per control period.
         from rclpy.event_handler import PublisherEventCallbacks  # the core fidelity has no node
 
         no_events = PublisherEventCallbacks(use_default_callbacks=False)
+        # image_transport compressed: the camera goes out as CompressedImage instead
+        self.compressed_format = (config.compressed_format
+                                  if config.image_transport == "compressed" else "")
+        self.image_topic = topics.IMAGE_COMPRESSED if self.compressed_format else topics.IMAGE
+        published = PUBLISHED if not self.compressed_format else tuple(
+            (CompressedImage, self.image_topic) if topic == topics.IMAGE else (msg_type, topic)
+            for msg_type, topic in PUBLISHED)
         self.publishers = {topic: node.create_publisher(msg_type, topic, qos,
                                                         event_callbacks=no_events)
-                           for msg_type, topic in PUBLISHED}
-        self.messages = SensorMessages(intrinsics, encoding)
+                           for msg_type, topic in published}
+        self.messages = SensorMessages(config.intrinsics, config.encoding)
 
     def subscribers(self, topic: str) -> int:
         """Return how many subscriptions ``topic`` has matched."""
@@ -167,5 +174,8 @@ class SensorOutputs:
         truth, info, image = msgs.fill_camera(t, s.image.tobytes(), s.features)
         pub[topics.GROUND_TRUTH_FEATURES].publish(truth)
         pub[topics.CAMERA_INFO].publish(info)
-        pub[topics.IMAGE].publish(image)
+        if self.compressed_format:
+            image = compressed_image_msg(image.header, s.image, image.width, image.height,
+                                         image.step, image.encoding, self.compressed_format)
+        pub[self.image_topic].publish(image)
         return True

@@ -72,7 +72,7 @@ class SimNode(Node):
         self.rejected_torque_messages = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._out = SensorOutputs(self, cfg.intrinsics, cfg.encoding, reliable)
+        self._out = SensorOutputs(self, cfg, reliable)
         self._out.messages.set_twist_variance(*self._sim.odometry.twist_variance)
         self._sub_torque = self.create_subscription(Float64MultiArray, topics.WHEEL_TORQUES,
                                                     self._on_torque, reliable)
@@ -167,7 +167,7 @@ class SimNode(Node):
                    and self._out.subscribers(topics.CLOCK) > 0)
         if self._lockstep.wait_for_features:
             visible = (visible and self.count_publishers(self._sub_features.topic_name) > 0
-                       and self._out.subscribers(topics.IMAGE) > 0)
+                       and self._out.subscribers(self._out.image_topic) > 0)
         if not self._lockstep.peers_visible(visible):
             return
         may_start, warning = (True, "") if self._start_gate is None else self._start_gate.open()

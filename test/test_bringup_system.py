@@ -103,10 +103,12 @@ def test_in_process_lockstep_starts_once_the_recorder_matched_every_publisher(
         assert recorder.unmatched_publishers() == []
         system.spin_until(lambda: False, timeout=0.3)  # the last messages reach the bag
     first: dict[str, int] = {}
-    for m in read_bag(bag_dir, topics=["/camera/image_raw", "/odom", "/sim/ground_truth/pose"]):
+    # the recorder stores the camera as image_transport's compressed stream (image_format png)
+    for m in read_bag(bag_dir, topics=["/camera/image_raw/compressed", "/odom",
+                                       "/sim/ground_truth/pose"]):
         stamp = m.msg.header.stamp.sec * 1_000_000_000 + m.msg.header.stamp.nanosec
         first[m.topic] = min(first.get(m.topic, stamp), stamp)
-    assert first == {"/camera/image_raw": 0, "/odom": 0, "/sim/ground_truth/pose": 0}
+    assert first == {"/camera/image_raw/compressed": 0, "/odom": 0, "/sim/ground_truth/pose": 0}
 
 
 def bringup(args: list[str], tmp_path: Path) -> subprocess.Popen:

@@ -403,7 +403,7 @@ def test_specs_build_the_detector_config() -> None:
     with pytest.raises(ValueError, match="tape_width_px must be 0"):
         LINE_DETECTOR_PARAMETERS.validate({"tape_width_px": 0.5})
     assert {s.name for s in LINE_DETECTOR_PARAMETERS if s.read_only} == {
-        "image_qos_reliability", "image_qos_depth"}
+        "image_qos_reliability", "image_qos_depth", "image_transport"}
 
 
 def test_debug_image_follows_a_node_rename(ros_context) -> None:

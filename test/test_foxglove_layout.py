@@ -28,6 +28,7 @@ from pathlib import Path
 from visionpf_ros import topics
 from visionpf_ros.experiment import foxglove
 from visionpf_ros.core.control.supervisor import STATE_NAMES
+from visionpf_ros.recording.image_compression import recorded_as
 
 REPO = Path(__file__).resolve().parent.parent
 LAYOUT = REPO / "config" / "foxglove_layout.json"
@@ -49,12 +50,14 @@ def test_every_panel_is_placed_and_reads_recorded_topics():
     layout = foxglove.layout()
     assert sorted(_leaves(layout["layout"])) == sorted(layout["configById"]) == \
         sorted(foxglove.PANELS)
-    recorded = {topics.absolute(t) for t in topics.RECORDED}
+    # by default the recorder stores each raw image topic T as T/compressed (image_format png)
+    recorded = {recorded_as(topics.absolute(t), type_name, "png")[0]
+                for t, type_name in topics.RECORDED.items()}
     text = json.dumps(layout["configById"])
     used = set(re.findall(r'"(/[a-z_/]+?)(?:\.|")', text))
     used.discard("/controller")  # a hardware id, not a topic
     assert used <= recorded, used - recorded
-    assert {"/line_detector/debug_image", "/visualizer/markers/world", "/diagnostics",
+    assert {"/line_detector/debug_image/compressed", "/visualizer/markers/world", "/diagnostics",
             "/wheel_torques", "/sim/ground_truth/line_features"} <= used
 
 

@@ -34,7 +34,7 @@ from visionpf_ros.recording.config import (RECORDER_PARAMETERS, RecorderConfig,
 REPO = Path(__file__).resolve().parent.parent
 YAML_TYPES = {"bool": bool, "int": int, "double": float, "string": str}
 START_ONLY = {"bag_dir", "overwrite", "compression", "chunk_size", "run_metadata_yaml", "seed",
-              "fsync"}
+              "fsync", "image_format", "jpeg_quality"}
 
 
 def test_defaults_build_the_default_config() -> None:

@@ -45,6 +45,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _polling import poll  # noqa: E402
 from conftest import spin_until  # noqa: E402
 
+from visionpf_ros.core.vision import image_codec  # noqa: E402
 from visionpf_ros.nodes.recorder import RecorderNode  # noqa: E402
 from visionpf_ros.recording import (RUN_METADATA_NAME, load_metadata_file, read_bag,  # noqa: E402
                                     read_bag_raw, read_run_metadata, scan_bag)
@@ -102,6 +103,10 @@ TYPE_NAMES = {
     "/controller/state": "sensor_msgs/msg/JointState",
     "/clock": "rosgraph_msgs/msg/Clock",
 }
+# what the bag holds: the raw image stored as image_transport's compressed stream (png default)
+BAG_TYPES = {("/camera/image_raw/compressed" if t == "/camera/image_raw" else t):
+             ("sensor_msgs/msg/CompressedImage" if t == "/camera/image_raw" else n)
+             for t, n in TYPE_NAMES.items()}
 
 
 @pytest.fixture(scope="module")
@@ -163,11 +168,11 @@ def test_bag_layout_and_metadata_yaml(recorded):
     assert info["relative_file_paths"] == ["roundtrip_0.mcap"]
     counts = {t["topic_metadata"]["name"]: t["message_count"]
               for t in info["topics_with_message_count"]}
-    assert counts == {topic: N for topic in TYPE_NAMES}
-    assert info["message_count"] == N * len(TYPE_NAMES)
+    assert counts == {topic: N for topic in BAG_TYPES}
+    assert info["message_count"] == N * len(BAG_TYPES)
     for entry in info["topics_with_message_count"]:
         meta = entry["topic_metadata"]
-        assert meta["type"] == TYPE_NAMES[meta["name"]]
+        assert meta["type"] == BAG_TYPES[meta["name"]]
         assert meta["serialization_format"] == "cdr"
         assert meta["type_description_hash"].startswith("RIHS01_")
         assert meta["offered_qos_profiles"]
@@ -184,11 +189,18 @@ def test_rosbags_reads_every_message(recorded):
     typestore = get_typestore(Stores.ROS2_JAZZY)
     seen: dict[str, list[bytes]] = {}
     with RosbagsReader(recorded["bag_dir"]) as reader:
-        assert {c.topic: c.msgtype for c in reader.connections} == TYPE_NAMES
+        assert {c.topic: c.msgtype for c in reader.connections} == BAG_TYPES
         for connection, _, raw in reader.messages():
             seen.setdefault(connection.topic, []).append(bytes(raw))
             typestore.deserialize_cdr(raw, connection.msgtype)  # decodes with its own type store
+    # the image as the recorder compressed it: its CDR decodes with rosbags' own store too
+    compressed = [typestore.deserialize_cdr(raw, "sensor_msgs/msg/CompressedImage")
+                  for raw in seen.pop("/camera/image_raw/compressed")]
+    assert [(m.header.stamp.sec, m.format) for m in compressed] == \
+        [(100 + i, "mono8; png compressed mono8") for i in range(N)]
     for topic, (cls, msgs) in messages.items():
+        if topic == "/camera/image_raw":
+            continue  # compared pixel by pixel in test_mcap_reader_schemas_and_decoded_payloads
         # The recorder stores the CDR that came off the wire. It is not byte-equal to a local
         # serialize_message() (uninitialised alignment padding, trailing padding), so compare
         # decoded values; repr() makes NaN == NaN.
@@ -203,11 +215,11 @@ def test_mcap_reader_schemas_and_decoded_payloads(recorded):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         assert reader.get_header().profile == "ros2"
         summary = reader.get_summary()
-        assert summary is not None and summary.statistics.message_count == N * len(TYPE_NAMES)
+        assert summary is not None and summary.statistics.message_count == N * len(BAG_TYPES)
         assert len(summary.chunk_indexes) > 1
         assert all(c.compression == "zstd" for c in summary.chunk_indexes)
         schemas = {s.name: s for s in summary.schemas.values()}
-        assert set(schemas) == set(TYPE_NAMES.values())
+        assert set(schemas) == set(BAG_TYPES.values())
         assert all(s.encoding == "ros2msg" for s in schemas.values())
         odom_def = schemas["nav_msgs/msg/Odometry"].data.decode()
         for dep in ("std_msgs/Header", "geometry_msgs/PoseWithCovariance", "geometry_msgs/Twist",
@@ -219,12 +231,16 @@ def test_mcap_reader_schemas_and_decoded_payloads(recorded):
         decoded: dict[str, list] = {}
         for _, channel, _, msg in reader.iter_decoded_messages():
             decoded.setdefault(channel.topic, []).append(msg)
-    assert {t: len(v) for t, v in decoded.items()} == {t: N for t in TYPE_NAMES}
+    assert {t: len(v) for t, v in decoded.items()} == {t: N for t in BAG_TYPES}
     for i in range(N):
-        img_in, img_out = messages["/camera/image_raw"][1][i], decoded["/camera/image_raw"][i]
-        assert (img_out.height, img_out.width, img_out.encoding, img_out.header.frame_id) == \
-            (48, 64, "mono8", "camera_optical_frame")
-        assert bytes(img_out.data) == bytes(img_in.data)
+        img_in = messages["/camera/image_raw"][1][i]
+        img_out = decoded["/camera/image_raw/compressed"][i]  # decoded by mcap_ros2, not by us
+        assert (img_out.format, img_out.header.frame_id) == ("mono8; png compressed mono8",
+                                                             "camera_optical_frame")
+        assert (img_out.header.stamp.sec, img_out.header.stamp.nanosec) == (100 + i, 1000 * i)
+        pixels = image_codec.decode(img_out.format, bytes(img_out.data))
+        assert (pixels.height, pixels.width, pixels.encoding) == (48, 64, "mono8")
+        assert pixels.data == bytes(img_in.data)  # png: lossless
         odom_in, odom_out = messages["/odom"][1][i], decoded["/odom"][i]
         assert odom_out.pose.pose.position.y == odom_in.pose.pose.position.y
         assert list(odom_out.pose.covariance) == list(odom_in.pose.covariance)
@@ -240,7 +256,7 @@ def test_mcap_reader_schemas_and_decoded_payloads(recorded):
 def test_package_reader_api(recorded):
     messages = recorded["messages"]
     got = list(read_bag(recorded["bag_dir"]))
-    assert len(got) == N * len(TYPE_NAMES)
+    assert len(got) == N * len(BAG_TYPES)
     features = [m for m in got if m.topic == "/line_features"]
     assert [m.type_name for m in features] == ["geometry_msgs/msg/PointStamped"] * N
     for (topic, type_name, log_time_ns, msg), sent in zip(features, messages["/line_features"][1]):
@@ -253,7 +269,7 @@ def test_package_reader_api(recorded):
     per_topic_times = [m.log_time_ns for m in got if m.topic == "/odom"]
     assert per_topic_times == sorted(per_topic_times)
     scan = scan_bag(recorded["bag_dir"])
-    assert scan.complete and scan.counts == {t: N for t in TYPE_NAMES}
+    assert scan.complete and scan.counts == {t: N for t in BAG_TYPES}
 
 
 def test_run_metadata_record(recorded):

@@ -16,7 +16,8 @@
 The Foxglove layout of config/foxglove_layout.json, and the same panels drawn from a bag.
 
 ``layout()`` builds the layout (Foxglove: Layouts > Import from file, then open the bag):
-the detector's debug image (the camera image with the detection drawn on it), rho and theta
+the detector's debug image (the camera image with the detection drawn on it, stored by the
+recorder as ``line_detector/debug_image/compressed``, see docs/recording.md), rho and theta
 against the simulator's ground truth, the wheel torques, the estimates, the 3D markers in
 ``world`` and the diagnostics. ``/controller/state`` is a labelled JointState, so its fields
 are addressed by index; the indices come from ``supervisor.STATE_NAMES``, and a test checks
@@ -41,6 +42,9 @@ from visionpf_ros.core.control.supervisor import STATE_NAMES
 ESTIMATES = ("gamma", "q1", "q2", "q3", "q4")
 PANELS = ("Image!camera", "3D!world", "Plot!rho", "Plot!theta", "Plot!torques",
           "Plot!estimates", "DiagnosticSummary!all", "DiagnosticStatusPanel!detail")
+
+
+COMPRESSED = "/compressed"  # the recorder's topic of a compressed image stream (image_transport)
 
 
 def _abs(name: str) -> str:
@@ -71,7 +75,7 @@ def layout() -> dict[str, Any]:
             "foxglovePanelTitle": "camera + detection (line_detector/debug_image)",
             "cameraState": {}, "followMode": "follow-pose", "scene": {}, "transforms": {},
             "topics": {}, "layers": {}, "publish": {"type": "point"},
-            "imageMode": {"imageTopic": _abs(topics.DETECTOR_DEBUG_IMAGE)}},
+            "imageMode": {"imageTopic": _abs(topics.DETECTOR_DEBUG_IMAGE) + COMPRESSED}},
         "3D!world": {
             "foxglovePanelTitle": "markers in world (visualizer)",
             "cameraState": {"distance": 12.0, "perspective": False, "phi": 0.0,
@@ -150,6 +154,8 @@ def read_panels(bag: str | Path, at: Optional[float] = None) -> dict[str, Any]:
                                   topics.WHEEL_TORQUES, topics.CONTROLLER_STATE,
                                   topics.DETECTOR_DEBUG_IMAGE, topics.IMAGE,
                                   topics.MARKERS_WORLD)}
+    for image in (topics.DETECTOR_DEBUG_IMAGE, topics.IMAGE):  # raw or compressed in the bag
+        names[_abs(image) + COMPRESSED] = image
     names[topics.DIAGNOSTICS] = topics.DIAGNOSTICS
     series: dict[str, list] = {k: [] for k in ("feat", "truth", "torques", "state")}
     images: dict[str, list] = {topics.DETECTOR_DEBUG_IMAGE: [], topics.IMAGE: []}
@@ -195,6 +201,10 @@ def read_panels(bag: str | Path, at: Optional[float] = None) -> dict[str, Any]:
 def _image_array(msg: Any) -> Any:
     import numpy as np
 
+    if hasattr(msg, "format"):  # sensor_msgs/CompressedImage
+        from visionpf_ros.core.vision.image_codec import decode
+
+        msg = decode(msg.format, bytes(msg.data))
     data = np.frombuffer(bytes(msg.data), np.uint8)
     if msg.encoding == "mono8":
         return data.reshape(msg.height, msg.step)[:, :msg.width]

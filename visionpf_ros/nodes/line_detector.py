@@ -37,7 +37,7 @@ from geometry_msgs.msg import PointStamped, TwistWithCovarianceStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
 from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
@@ -49,7 +49,8 @@ from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeatureP
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
-from visionpf_ros.nodes.messages import curve_features_msg, line_features_msg, stamp_seconds
+from visionpf_ros.nodes.messages import (curve_features_msg, image_of_compressed,
+                                         line_features_msg, stamp_seconds)
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -71,7 +72,9 @@ class LineDetectorNode(Node):
         settings = self._pipeline.settings
         self._order = FrameOrder()
         self._camera = CameraInput(self._pipeline, topics.CAMERA_INFO)
-        self._input = FrameInput(self._pipeline, self._camera, topics.IMAGE, os.environ)
+        compressed = settings.image_transport == "compressed"  # image_transport's choice
+        image_topic = topics.IMAGE_COMPRESSED if compressed else topics.IMAGE
+        self._input = FrameInput(self._pipeline, self._camera, image_topic, os.environ)
         self._pending: Image | None = None  # an image that came before the first CameraInfo
         self._health = DetectorHealth()  # O(1) per frame, read by the 1 Hz diagnostics timer
         self._diagnostics = NodeDiagnostics(self, self._status)
@@ -86,13 +89,14 @@ class LineDetectorNode(Node):
         image_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=settings.image_qos_depth,
                                reliability=policy)
         events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos)
-        self.create_subscription(Image, topics.IMAGE, self._on_image, image_qos,
-                                 event_callbacks=events)
+        self.create_subscription(CompressedImage if compressed else Image, image_topic,
+                                 (lambda m: self._on_image(image_of_compressed(m))) if compressed
+                                 else self._on_image, image_qos, event_callbacks=events)
         # Same reliability as the image: a camera driver publishes both with one QoS.
         self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info,
                                  QoSProfile(depth=5, reliability=policy), event_callbacks=events)
         self.get_logger().info(
-            f"line_detector: {self.resolve_topic_name(topics.IMAGE)} "
+            f"line_detector: {self.resolve_topic_name(image_topic)} "
             f"({settings.image_qos_reliability}, depth {image_qos.depth}) + "
             f"{self.resolve_topic_name(topics.CAMERA_INFO)} -> "
             f"{self.resolve_topic_name(topics.LINE_FEATURES)}")

@@ -24,6 +24,8 @@ The package's own message layouts, converted in one place (README, "Topics and m
   (geometry_msgs/TwistStamped) and ``controller/state`` (sensor_msgs/JointState: labelled
   scalars in ``position``).
 - the visualizer's markers: one ``visualization_msgs/Marker`` per scene shape.
+- camera images as ``sensor_msgs/CompressedImage`` (image_transport's ``compressed``: format
+  ``"<encoding>; png|jpeg compressed mono8|bgr8"``, ``visionpf_ros.core.vision.image_codec``).
 
 What "no line" is, is :class:`visionpf_ros.core.vision.features.Features`'s to say.
 """
@@ -34,11 +36,12 @@ from typing import Any, Callable, Iterable, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped, TwistStamped, TwistWithCovarianceStamped
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import CompressedImage, Image, JointState
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker
 
 from visionpf_ros import topics
+from visionpf_ros.core.vision import image_codec
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.viz.scene import ARROW, Shape
 
@@ -151,3 +154,26 @@ def marker_msg(shape: Shape, frame_id: str, stamp: Any) -> Marker:
     m.color.r, m.color.g, m.color.b, m.color.a = shape.color
     m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in shape.points]
     return m
+
+
+# ---- compressed camera images ---------------------------------------------------------------
+def compressed_image_msg(header: Any, data: Any, width: int, height: int, step: int,
+                         encoding: str, fmt: str = "png") -> CompressedImage:
+    """Compress a raw image buffer into a CompressedImage with ``header`` (png or jpeg)."""
+    out_format, payload = image_codec.encode(data, width, height, step, encoding, fmt)
+    return CompressedImage(header=header, format=out_format, data=payload)
+
+
+def image_of_compressed(msg: CompressedImage) -> Image:
+    """
+    Decode a CompressedImage into the Image the detector reads (same header).
+
+    An undecodable payload gives a 1 x 1 Image whose ``encoding`` says why, so the detector
+    reports it in one line (unusable image) and publishes "no line".
+    """
+    try:
+        raw = image_codec.decode(msg.format, bytes(msg.data))
+    except image_codec.ImageCodecError as exc:
+        return Image(header=msg.header, height=1, width=1, step=1, encoding=f"compressed: {exc}")
+    return Image(header=msg.header, height=raw.height, width=raw.width, step=raw.step,
+                 encoding=raw.encoding, data=raw.data)

@@ -65,7 +65,7 @@ class RecorderNode(Node):
         # one clock stamps every message: keep its log time monotonic across clock jumps
         self.session = RecorderSession(lambda on_warning: open_bag(
             config, self._params.values, self.get_name(), on_warning=on_warning,
-            monotonic_log_time=True), self._log)
+            monotonic_log_time=True), self._log, config)
         self.writer = self.session.writer
         self._diagnostics = NodeDiagnostics(self, lambda now: [self.session.status(
             now, status_name(self, "recording"), len(self._subs), self._closed,

@@ -241,8 +241,8 @@ class BagWriter:
         """
         Return the dropped messages so far.
 
-        Topic -> reason -> count (reasons: queue_full, write_failed and whatever ``count_loss``
-        was given).
+        Topic -> reason -> count (reasons: queue_full, write_failed, conversion_failed and
+        whatever ``count_loss`` was given).
         """
         return self._ledger.snapshot()
 
@@ -252,8 +252,14 @@ class BagWriter:
         return topic in self._topics_added
 
     def add_topic(self, topic: str, type_name: str,
-                  offered_qos_profiles: list[dict[str, Any]] | None = None) -> None:
-        """Register a topic (once). The schema is assembled now so a bad type fails here."""
+                  offered_qos_profiles: list[dict[str, Any]] | None = None,
+                  convert: Callable[[bytes], bytes] | None = None) -> None:
+        """
+        Register a topic (once). The schema is assembled now so a bad type fails here.
+
+        ``convert`` (optional) makes each written message the stored ``type_name`` one, on the
+        writer thread (e.g. ``image_compression``); a ValueError drops it as conversion_failed.
+        """
         type_name = full_type_name(type_name)
         message_definition(type_name)  # raises LookupError if the .msg files are missing
         with self._lock:
@@ -262,7 +268,7 @@ class BagWriter:
                 return
             self._topics_added.add(topic)
             self._queue.put(AddTopic(TopicInfo(topic, type_name, list(offered_qos_profiles or []),
-                                               type_hash(type_name))))
+                                               type_hash(type_name)), convert))
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> bool:

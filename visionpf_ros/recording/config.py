@@ -34,6 +34,7 @@ from visionpf_ros import topics
 from visionpf_ros.core.parameters import ParameterError, ParameterSet, ParamSpec, spec_defaults
 
 from .bag_writer import BagWriter
+from .image_compression import IMAGE_FORMATS, JPEG_QUALITY
 from .provenance import default_run_metadata
 from .storage import COMPRESSIONS, MIN_CHUNK_SIZE
 
@@ -99,6 +100,12 @@ SPECS = (
               read_only=True),
     ParamSpec("fsync", False, "fsync after every chunk (survives power loss, slower)",
               read_only=True),
+    ParamSpec("image_format", "png", "how sensor_msgs/Image topics T are stored: as "
+              "sensor_msgs/CompressedImage under T/compressed (png: lossless, jpeg: "
+              "jpeg_quality), compressed on the writer thread; raw: as they came, under T",
+              choices=IMAGE_FORMATS, read_only=True),
+    ParamSpec("jpeg_quality", JPEG_QUALITY, "JPEG quality of image_format jpeg", "", 1, 100,
+              read_only=True),
     ParamSpec("max_queue_mb", 128, "bound of the queue between the callbacks and the writer "
               "thread; messages that do not fit are dropped and counted", "MiB", 1, 1 << 16),
 )
@@ -122,6 +129,8 @@ class RecorderConfig:
     run_metadata_yaml: str
     seed: int
     fsync: bool
+    image_format: str
+    jpeg_quality: int
     max_queue_mb: int
 
     def __post_init__(self) -> None:

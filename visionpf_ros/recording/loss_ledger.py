@@ -15,9 +15,10 @@
 """
 The loss ledger: every message a bag does not hold, per topic and reason (no rclpy).
 
-The writer adds its own drops (``QUEUE_FULL``, ``WRITE_FAILED``); the recorder adds what never
-reached the writer (``losses.SEQUENCE_GAP``, ``losses.MIDDLEWARE``). The ledger is what
-``BagWriter.losses()``, ``metadata.yaml`` and the MCAP ``visionpf_ros.losses`` record report.
+The writer adds its own drops (``QUEUE_FULL``, ``WRITE_FAILED``, ``CONVERSION_FAILED``); the
+recorder adds what never reached the writer (``losses.SEQUENCE_GAP``, ``losses.MIDDLEWARE``).
+The ledger is what ``BagWriter.losses()``, ``metadata.yaml`` and the MCAP
+``visionpf_ros.losses`` record report.
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from typing import Callable
 
 QUEUE_FULL = "queue_full"  # the queue to the writer thread was full
 WRITE_FAILED = "write_failed"  # the disk failed: in the open chunk, queued, or sent after
+CONVERSION_FAILED = "conversion_failed"  # e.g. an image the recorder could not compress
 
 
 class LossLedger:

@@ -30,7 +30,7 @@ from typing import Any, Callable, Collection, Mapping, Optional
 
 from visionpf_ros.core.monitoring.health import RateTracker, Status, recorder_status
 
-from . import policy
+from . import image_compression, policy
 from .bag_writer import BagWriter, BagWriteError
 from .losses import MIDDLEWARE, SEQUENCE_GAP, LossMonitor
 
@@ -42,9 +42,16 @@ class RecorderSession:
     """One recording: the writer, what it lost, and what the node must say about it."""
 
     def __init__(self, open_writer: Callable[[Callable[[str], None]], BagWriter], log: Log,
-                 loss_log_period: float = LOSS_LOG_PERIOD):
-        """``open_writer(on_warning)`` opens the bag; ``log`` gets every line to say."""
+                 config: Any = None, loss_log_period: float = LOSS_LOG_PERIOD):
+        """
+        ``open_writer(on_warning)`` opens the bag; ``log`` gets every line to say.
+
+        ``config`` (a ``RecorderConfig``; None: its defaults) says how images are stored.
+        """
         self.log = log
+        self.image_format = getattr(config, "image_format", "png")
+        self.jpeg_quality = getattr(config, "jpeg_quality", image_compression.JPEG_QUALITY)
+        self._bag_topics: dict[str, str] = {}  # subscribed topic -> its topic in the bag
         self.monitor = LossMonitor(loss_log_period)
         self.stopped_on_failure = False  # the subscriptions were dropped: nothing can be written
         self.close_failed = False
@@ -74,18 +81,31 @@ class RecorderSession:
         self._messages.tick(stamp_ns * 1e-9)
         self._bytes_received += len(data)
         missing = self.monitor.arrival(topic, info, time.time_ns(), publishers)
+        bag_topic = self._bag_topics.get(topic, topic)
         try:
-            if not self.writer.has_topic(topic):
-                self.writer.add_topic(topic, type_name, offered(topic))
-            self.writer.count_loss(topic, SEQUENCE_GAP, missing)
-            self.writer.write(topic, data, stamp_ns)
+            if topic not in self._bag_topics:
+                bag_topic, bag_type = image_compression.recorded_as(topic, type_name,
+                                                                    self.image_format)
+                self.writer.add_topic(bag_topic, bag_type, offered(topic),
+                                      image_compression.converter(
+                                          type_name, self.image_format, self.jpeg_quality))
+                self._bag_topics[topic] = bag_topic
+            self.writer.count_loss(bag_topic, SEQUENCE_GAP, missing)
+            self.writer.write(bag_topic, data, stamp_ns)
         except Exception as exc:  # noqa: BLE001 - keep the node alive, say why loudly
             self.write_errors += 1
-            self._log_throttled("error", f"cannot write {topic}: {exc}", "write")
+            self._log_throttled("error", f"cannot write {bag_topic}: {exc}", "write")
+
+    def bag_topic(self, topic: str, type_name: str = "") -> str:
+        """Return the bag's name for a subscribed topic (``T/compressed`` for a raw image)."""
+        if topic in self._bag_topics or not type_name:
+            return self._bag_topics.get(topic, topic)
+        return image_compression.recorded_as(topic, type_name, self.image_format)[0]
 
     def middleware_lost(self, topic: str, total: int) -> None:
         """Account the middleware's "message lost" event; warn at most every 2 s."""
-        self.writer.count_loss(topic, MIDDLEWARE, self.monitor.middleware_lost(topic, total))
+        self.writer.count_loss(self.bag_topic(topic), MIDDLEWARE,
+                               self.monitor.middleware_lost(topic, total))
         self._log_throttled("warning", f"{topic}: {total} messages lost before reaching the "
                                        "recorder (raise qos_depth or reduce load)", "lost")
 
@@ -173,7 +193,7 @@ class RecorderSession:
         lines.append(("error" if self.failed else "info",
                       f"closed {state}{self.writer.mcap_path}: {summary}"))
         lines += self.monitor.close_report(self.writer.losses())
-        silent = sorted(t for t in subscribed if not counts.get(t))
+        silent = sorted(t for t in subscribed if not counts.get(self.bag_topic(t)))
         if silent and not self.stopped_on_failure:
             lines.append(("info", f"no messages on {silent} (their publishers sent none)"))
         for level, line in lines:

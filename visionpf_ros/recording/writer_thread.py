@@ -35,7 +35,7 @@ from typing import Any, Callable
 
 from .bag_metadata import TopicInfo
 from .disk_reserve import DiskReserve
-from .loss_ledger import WRITE_FAILED, LossLedger
+from .loss_ledger import CONVERSION_FAILED, WRITE_FAILED, LossLedger
 from .metadata_file import MetadataFile
 from .storage import McapStorage
 
@@ -70,9 +70,10 @@ class QueuedMessage:
 
 @dataclass
 class AddTopic:
-    """Register a topic's schema and channel."""
+    """Register a topic's schema and channel; ``convert`` makes each message the stored one."""
 
     info: TopicInfo
+    convert: Callable[[bytes], bytes] | None = None
 
 
 @dataclass
@@ -149,6 +150,7 @@ class WriterThread:
         self._reserve = reserve
         self._warn = warn
         self._closing: Barrier | None = None  # the close being served
+        self._converters: dict[str, Callable[[bytes], bytes]] = {}  # topic -> its conversion
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
     def start(self) -> None:
@@ -194,9 +196,13 @@ class WriterThread:
                 self._cut_chunk()
                 continue
             if isinstance(item, QueuedMessage):
-                if storage.write(item.topic, item.data, item.log_time, item.publish_time):
+                data = self._converted(item)
+                if data is not None and storage.write(item.topic, data, item.log_time,
+                                                      item.publish_time):
                     self.metadata.write_if_due(storage.durable)
             elif isinstance(item, AddTopic):
+                if item.convert is not None:
+                    self._converters[item.info.name] = item.convert
                 storage.register(item.info)
                 self.metadata.add_topic(item.info)
             elif isinstance(item, AddMetadata):
@@ -213,6 +219,20 @@ class WriterThread:
             if (storage.open_since is not None
                     and time.monotonic() >= storage.open_since + self.flush_period):
                 self._cut_chunk()
+
+    def _converted(self, item: QueuedMessage) -> bytes | None:
+        """Return the bytes to store (converted here, off the callbacks); None: counted lost."""
+        convert = self._converters.get(item.topic)
+        if convert is None:
+            return item.data
+        try:
+            return convert(item.data)
+        except ValueError as exc:  # a malformed message: drop it, count it, say so once
+            self._ledger.add(item.topic, CONVERSION_FAILED, 1)
+            self._warn((item.topic, CONVERSION_FAILED),
+                       f"{item.topic}: a message could not be converted ({exc}); such messages "
+                       "are dropped and counted")
+            return None
 
     def _cut_chunk(self, force_metadata: bool = False) -> None:
         self.storage.cut_chunk()

@@ -42,6 +42,10 @@ NODE_OWN_PARAMETERS: ParameterSet[None] = ParameterSet((
               choices=RELIABILITIES, read_only=True),
     ParamSpec("image_qos_depth", 5, "image subscription queue depth", "", 1, 100,
               read_only=True),
+    ParamSpec("image_transport", "raw", "image_transport's name of the camera stream taken: "
+              "raw (sensor_msgs/Image on camera/image_raw) or compressed "
+              "(sensor_msgs/CompressedImage, png or jpeg, on camera/image_raw/compressed)",
+              choices=("raw", "compressed"), read_only=True),
 ), lambda values: None)
 
 
@@ -55,6 +59,7 @@ class LineDetectorSettings:
     publish_debug_image: bool
     image_qos_reliability: str  # image and CameraInfo
     image_qos_depth: int
+    image_transport: str  # raw | compressed
 
     def __post_init__(self) -> None:
         DETECTOR_PARAMETERS["color_channel"].check(self.color_channel)
