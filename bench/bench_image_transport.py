@@ -26,6 +26,14 @@ Each case runs a publisher and a subscriber in two fresh processes (same QoS on 
 "mixed": reliable publisher as sim_node's, best-effort subscriber),
 sends --frames 640x480 frames at --rate Hz stamped with the wall clock, and reports the
 fraction received and the one-way latency (receive time - stamp).
+
+``--codec`` measures instead what a compressed image costs per frame (no DDS): encode and
+decode (``visionpf_ros.core.vision.image_codec``) and the recorder's CDR Image ->
+CompressedImage conversion, png and jpeg, on the paper's rendered 640x480 frames (mono8 camera,
+bgr8 as the detector's debug image), with the payload size and a 30 s case's bag size
+(10 frames/s, both streams):
+
+    .venv/bin/python bench/bench_image_transport.py --codec
 """
 from __future__ import annotations
 
@@ -138,6 +146,70 @@ def run_case(encoding: str, qos: str, profile: bool, frames: int, rate: float, d
     return result
 
 
+def run_codec(repeats: int) -> None:
+    """Per-frame cost and size of each compressed format, on the paper's frames."""
+    import statistics
+
+    import numpy as np
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Image
+
+    sys.path.insert(0, str(REPO))
+    from sim_node.render import FloorAppearance, FloorRenderer
+    from visionpf_ros.core.geometry.camera import CameraIntrinsics, CameraMount, GroundLine
+    from visionpf_ros.core.vision import image_codec
+    from visionpf_ros.recording.image_compression import compress_image_cdr
+
+    intrinsics = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
+    line = GroundLine.from_slope_intercept(1.0, 0.0)
+    poses = [(0.1 * i, -0.5 + 0.05 * i, 0.3 + 0.02 * i) for i in range(repeats)]
+    print(f"{repeats} rendered 640x480 frames of the paper's floor (noise_sigma 3), "
+          f"median per frame; bag MB = both streams x 300 frames (30 s at 10 Hz)")
+    print(f"{'encoding':8} {'format':10} {'encode ms':>9} {'decode ms':>9} {'record ms':>9} "
+          f"{'KiB':>6} {'max err':>7}")
+    sizes: dict[str, float] = {}
+    import cv2
+
+    renderer = FloorRenderer(intrinsics, CameraMount(height=1.0), line, FloorAppearance())
+    grey = [renderer.render(*pose) for pose in poses]
+    for encoding in ("mono8", "bgr8"):
+        # bgr8: the debug image, the grey frame with the detected line drawn in red
+        frames = grey if encoding == "mono8" else [
+            cv2.line(cv2.cvtColor(g, cv2.COLOR_GRAY2BGR), (0, 400), (300, 0), (0, 0, 255), 3)
+            for g in grey]
+        step = 640 * (1 if encoding == "mono8" else 3)
+        cdrs = [serialize_message(Image(height=480, width=640, encoding=encoding, step=step,
+                                        data=f.tobytes())) for f in frames]
+        for fmt, options in (("png", {}), ("jpeg", {"jpeg_quality": 95}),
+                             ("jpeg", {"jpeg_quality": 80}), ("jpeg", {"jpeg_quality": 35})):
+            enc, dec, rec, size, err = [], [], [], [], 0
+            for frame, cdr in zip(frames, cdrs):
+                t = time.perf_counter()
+                out_format, data = image_codec.encode(frame.tobytes(), 640, 480, step, encoding,
+                                                      fmt, **options)
+                enc.append(time.perf_counter() - t)
+                t = time.perf_counter()
+                raw = image_codec.decode(out_format, data)
+                dec.append(time.perf_counter() - t)
+                t = time.perf_counter()
+                compress_image_cdr(cdr, fmt, options.get("jpeg_quality", 80))
+                rec.append(time.perf_counter() - t)
+                size.append(len(data))
+                err = max(err, int(np.abs(np.frombuffer(raw.data, np.uint8).astype(int)
+                                          - frame.reshape(-1)).max()))
+            label = fmt + (f" q{options['jpeg_quality']}" if options else "")
+            sizes[(label, encoding)] = statistics.mean(size)
+            print(f"{encoding:8} {label:10} {1e3 * statistics.median(enc):9.2f} "
+                  f"{1e3 * statistics.median(dec):9.2f} {1e3 * statistics.median(rec):9.2f} "
+                  f"{statistics.mean(size) / 1024:6.0f} {err:7d}", flush=True)
+    raw_mb = 300 * (640 * 480 * 4) / 1e6
+    print(f"raw: {640 * 480 / 1024:.0f} + {640 * 480 * 3 / 1024:.0f} KiB a frame pair, "
+          f"{raw_mb:.0f} MB a case before zstd")
+    for label in dict.fromkeys(k[0] for k in sizes):
+        pair = sizes[(label, "mono8")] + sizes[(label, "bgr8")]
+        print(f"{label:10} images of a 30 s case: {300 * pair / 1e6:6.1f} MB")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -148,7 +220,13 @@ def main() -> int:
     parser.add_argument("--rate", type=float, default=10.0,
                         help="frames per second (the sim's camera: 10)")
     parser.add_argument("--depth", type=int, default=5)
+    parser.add_argument("--codec", action="store_true",
+                        help="measure compressed-image encode/decode costs and sizes instead")
+    parser.add_argument("--repeats", type=int, default=20, help="frames per --codec case")
     args = parser.parse_args()
+    if args.codec:
+        run_codec(args.repeats)
+        return 0
     if args.role == "pub":
         run_publisher(args)
         return 0

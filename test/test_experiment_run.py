@@ -93,7 +93,12 @@ def test_each_case_ran_the_whole_system_for_the_duration(run: tuple[Path, str, s
         periods = int(DURATION / 0.01)
         assert counts["/wheel_torques"] >= periods - 3  # lockstep: one torque per control period
         assert counts["/line_features"] >= int(DURATION / 0.1)  # the detector answered every image
-        assert counts["/camera/image_raw"] >= int(DURATION / 0.1)
+        # the camera and the detection drawn on it, as image_transport's compressed streams
+        for images in ("/camera/image_raw/compressed", "/line_detector/debug_image/compressed"):
+            assert counts[images] >= int(DURATION / 0.1), images
+            assert next(t["topic_metadata"]["type"] for t in info["topics_with_message_count"]
+                        if t["topic_metadata"]["name"] == images) == \
+                "sensor_msgs/msg/CompressedImage"
         assert counts["/sim/ground_truth/pose"] >= periods // 2
         # sim time in the bag spans the requested duration
         assert info["duration"]["nanoseconds"] == pytest.approx(DURATION * 1e9, abs=0.05e9)

@@ -190,6 +190,12 @@ class Progress:
             self._bar.close()
 
 
+# The bags' images as JPEG: the camera's sensor noise (noise_sigma 3 grey levels) is
+# incompressible, so lossless png stays at ~165 MB a case; quality 35 keeps both image streams
+# under 20 MB (mean error ~3.5 grey levels, the size of the noise). docs/recording.md.
+EXPERIMENT_IMAGES = {"image_format": "jpeg", "jpeg_quality": 35}
+
+
 def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: float,
              seed: int, v_d: float | None, progress: Progress, progress_offset: float,
              wall_timeout: float, log_level: str = "warn",
@@ -203,6 +209,7 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
     params_file = (params_dir / f"{case.name}.yaml").resolve()
     # The recorder stores this file, the one every node reads, in the bag's run metadata.
     recorder = {"run_metadata_yaml": str(params_file)}
+    recorder.update(EXPERIMENT_IMAGES)
     extra: dict = {"recorder": recorder}
     if record_images:  # the detection drawn on the camera image (Foxglove's image panel)
         extra["line_detector"] = {"publish_debug_image": True}
