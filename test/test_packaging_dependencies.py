@@ -52,10 +52,12 @@ MODULE_TO_ROSDEP: dict[str, str | None] = {
     "dask": None,
     "distributed": None,
     "pyarrow": None,
+    "foxglove": None,  # foxglove-sdk: the optional live view (visionpf_ros/live)
 }
 # PyPI distribution for the PyPI-only modules (checked against requirements.txt).
 PYPI_ONLY_DISTRIBUTION = {"pymunk": "pymunk", "mcap": "mcap", "mcap_ros2": "mcap-ros2-support",
-                          "dask": "dask", "distributed": "distributed", "pyarrow": "pyarrow"}
+                          "dask": "dask", "distributed": "distributed", "pyarrow": "pyarrow",
+                          "foxglove": "foxglove-sdk"}
 
 RUNTIME_DIRS = ("visionpf_ros", "sim_node", "launch")
 PYTHON_PACKAGES = ("visionpf_ros", "sim_node")

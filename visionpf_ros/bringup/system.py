@@ -261,11 +261,19 @@ class InProcessSystem:
 
 def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]],
                    names: Sequence[str], duration: float | None,
-                   log_level: str | None = None, executor: str = DEFAULT_EXECUTOR) -> int:
-    """Run the nodes in this process until Ctrl-C/SIGTERM, ``duration`` wall s or the sim's end."""
+                   log_level: str | None = None, executor: str = DEFAULT_EXECUTOR,
+                   live: Any = None) -> int:
+    """
+    Run the nodes in this process until Ctrl-C/SIGTERM, ``duration`` wall s or the sim's end.
+
+    ``live``: a ``visionpf_ros.live.LiveBridge`` that a live-view node feeds (``--live``).
+    """
     with paramfile.overlay_file(overrides) as overlay, SignalStop() as stop:
         files = [params_file] + ([overlay] if overlay else [])
         with InProcessSystem(files, names, log_level=log_level, executor=executor) as system:
+            if live is not None:
+                from visionpf_ros.nodes.live_view import LiveViewNode
+                system.add_node(LiveViewNode(live, context=system.context))
             sim = system.nodes.get("sim_node")
             print(f"bringup: {', '.join(system.nodes)} running in one process "
                   f"(parameters {params_file}); Ctrl-C stops", file=sys.stderr, flush=True)
@@ -462,6 +470,11 @@ def build_arg_parser() -> argparse.ArgumentParser:
                         help="--in-process: rclpy executor (default events: EventsExecutor)")
     parser.add_argument("--log-dir", type=Path, default=None,
                         help="--processes: write each node's output to <dir>/<node>.log")
+    from visionpf_ros.live import LIVE_DEFAULT
+
+    parser.add_argument("--live", nargs="?", const=LIVE_DEFAULT, default=None,
+                        metavar="[HOST:]PORT", help="--in-process: serve the topics to "
+                        f"Foxglove (Foxglove WebSocket) while it runs; default {LIVE_DEFAULT}")
     return parser
 
 
@@ -477,15 +490,29 @@ def main(args: Sequence[str] | None = None) -> int:
         parser.error(f"parameter file not found: {params_file}")
     if opts.bag_dir is not None:
         overrides.setdefault("recorder", {})["bag_dir"] = str(opts.bag_dir.resolve())
+    live = None
+    if opts.live is not None:
+        if opts.mode == "processes":
+            parser.error("--live serves the in-process system: leave out --processes")
+        try:
+            from visionpf_ros.live import LiveBridge, parse_address  # foxglove: optional
+            live = LiveBridge(*parse_address(opts.live))
+        except (ImportError, ValueError, OSError) as exc:
+            parser.error(f"--live: {exc}")
+        print(f"bringup: live view on {live.address} (Foxglove: Open connection > Foxglove "
+              "WebSocket)", file=sys.stderr, flush=True)
     try:
         if opts.mode == "processes":
             return run_processes(params_file, overrides, opts.nodes, opts.duration,
                                  opts.log_dir, opts.log_level)
         return run_in_process(params_file, overrides, opts.nodes, opts.duration, opts.log_level,
-                              opts.executor)
+                              opts.executor, live)
     except (plugins.PluginError, NodeConfigurationError) as exc:  # one line, no traceback
         print(f"bringup: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if live is not None:
+            live.close()
 
 
 if __name__ == "__main__":

@@ -47,6 +47,7 @@ from visionpf_ros.core.control.laws import Estimates
 from visionpf_ros.core.scenario import world_of
 from visionpf_ros.experiment.bagdata import EXPERIMENT_METADATA_NAME
 from visionpf_ros.experiment.output_folder import OutputFolderInUse, claim_output_folder
+from visionpf_ros.live import LIVE_DEFAULT
 from visionpf_ros.nodes.runner import SignalStop
 
 
@@ -201,7 +202,7 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
              wall_timeout: float, log_level: str = "warn",
              record_images: bool = True,
              stop_requested: Callable[[], bool] = lambda: False,
-             domain_id: int | None = None) -> CaseResult:
+             domain_id: int | None = None, live: Any = None) -> CaseResult:
     bag_dir = output / "bags" / case.name
     tree = case_tree(base, case, bag_dir, duration, seed, v_d)
     params_dir = output / "params"
@@ -225,6 +226,9 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
     started = time.monotonic()
     with InProcessSystem([params_file], log_level=log_level, domain_id=domain_id) as system:
         sim, recorder = system.nodes["sim_node"], system.nodes["recorder"]
+        if live is not None:  # a visionpf_ros.live.LiveBridge: Foxglove watches the run
+            from visionpf_ros.nodes.live_view import LiveViewNode
+            system.add_node(LiveViewNode(live, context=system.context))
         truth = true_estimates(paramfile.node_parameters(tree, "sim_node"))
         recorder.writer.add_metadata(EXPERIMENT_METADATA_NAME, {
             "case": case.name, "case_label": case.label, "seed": str(seed),
@@ -271,6 +275,10 @@ def build_arg_parser() -> argparse.ArgumentParser:
                              "(default 30 + 20 x duration)")
     parser.add_argument("--no-images", action="store_true",
                         help="do not record /camera/image_raw (bags about 140 times smaller)")
+    parser.add_argument("--live", nargs="?", const=LIVE_DEFAULT, default=None,
+                        metavar="[HOST:]PORT",
+                        help="serve the run to Foxglove (Open connection > Foxglove WebSocket) "
+                             f"while it runs; default {LIVE_DEFAULT}")
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="warn",
                         help="log level of the nodes "
                              "(default warn, so the progress bar stays readable)")
@@ -320,6 +328,16 @@ def main(args: Sequence[str] | None = None) -> int:
         domain = f"private ROS domain {domain_id}"
     print(f"experiment: {len(cases)} case(s) x {opts.duration:g} sim s, parameters {params_file}, "
           f"output {output}, {domain}", file=sys.stderr, flush=True)
+    live = None
+    if opts.live is not None:
+        try:
+            from visionpf_ros.live import LiveBridge, parse_address  # foxglove: optional
+            live = LiveBridge(*parse_address(opts.live))
+        except (ImportError, ValueError, OSError) as exc:
+            parser.error(f"--live: {exc}")
+        print(f"experiment: live view on {live.address} (Foxglove: Open connection > "
+              "Foxglove WebSocket; layout config/foxglove_layout.json)", file=sys.stderr,
+              flush=True)
     progress = Progress(opts.duration * len(cases), enabled=not opts.no_progress)
     results: list[CaseResult] = []
     # Ctrl-C / SIGTERM only set a flag that ends the spin (see SignalStop).
@@ -329,7 +347,7 @@ def main(args: Sequence[str] | None = None) -> int:
                 results.append(run_case(case, base, output, opts.duration, opts.seed, opts.vd,
                                         progress, i * opts.duration, wall_timeout,
                                         opts.log_level, not opts.no_images,
-                                        lambda: stop.requested, domain_id))
+                                        lambda: stop.requested, domain_id, live))
                 if stop.requested:
                     break
         except NodeConfigurationError as exc:
@@ -340,6 +358,8 @@ def main(args: Sequence[str] | None = None) -> int:
             return 2
         finally:
             progress.close()
+            if live is not None:
+                live.close()
     if stop.requested:
         # The nodes were destroyed on the way out, so the recorder finished its bag.
         print(f"\nexperiment: interrupted; bags so far in {output / 'bags'} "
