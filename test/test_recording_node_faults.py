@@ -125,7 +125,8 @@ def test_full_disk_one_error_drops_counted_quick_stop_exit_1(tmp_path, talker):
         bag = disk.root / "bag"
         recorder = Recorder(f"bag_dir:={bag}", f"topics:=[{IMAGES}]", "discovery_period:=0.1",
                             "flush_period:=0.05", "chunk_size:=65536", "use_sim_time:=false",
-                            "compression:=none", preexec=disk.preexec())
+                            "compression:=none", "image_format:=raw",  # raw frames fill it
+                            preexec=disk.preexec())
         try:
             _wait_matched(pub, recorder)
             rng = np.random.default_rng(2)

@@ -118,7 +118,7 @@ def recorded_as(topic: str, type_name: str, image_format: str) -> tuple[str, str
 
 def converter(type_name: str, image_format: str, jpeg_quality: int = JPEG_QUALITY
               ) -> Optional[Callable[[bytes], bytes]]:
-    """The writer-thread conversion of one subscribed type, None when stored as it came."""
+    """Return the writer-thread conversion of one subscribed type, None if stored as it came."""
     if image_format == "raw" or type_name != IMAGE_TYPE:
         return None
     return lambda cdr: compress_image_cdr(cdr, image_format, jpeg_quality)

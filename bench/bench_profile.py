@@ -1,0 +1,189 @@
+#!/usr/bin/env python3
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Where the milliseconds of one sim second go in ``./run.sh experiment`` (one case, in-process).
+
+    ./run.sh python bench/bench_profile.py [--duration 10] [--case adaptive] [--no-images]
+
+Runs one experiment case with ``experiment.run_case``. Start-up is the wall time from the
+case's start to the first spin of the system. From there to the end of the case (closing the
+bag included) the executor's thread, where every node's callback runs, is under cProfile; each
+function's own time goes to the part of the system its file belongs to (``PARTS``). The
+recorder's writer thread (compression, zstd, disk) is measured by its CPU clock. Then the bag
+is read back into figures as ``experiment.main`` does. Rows are per sim second, so they add up
+to what one sim second costs; start-up and the figures are per case. cProfile slows
+Python-heavy parts (each call costs ~0.1-1 us more): compare rows and runs with each other.
+"""
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from visionpf_ros.bringup import params as paramfile  # noqa: E402
+from visionpf_ros.bringup.system import default_params_file  # noqa: E402
+from visionpf_ros.experiment import run as experiment  # noqa: E402
+
+# (part, what a function's file or name must contain), first match wins
+PARTS = (
+    ("executor: wait, take, deserialise (C), dispatch", ("spin_once", "rclpy/executors",
+                                                         "rclpy/experimental")),
+    ("recording: queue hand-off to the writer thread", ("SimpleQueue",)),
+    ("render (sim camera)", ("sim_node/render", "sim_node/floors", "<remap>",
+                             "<addWeighted>")),
+    ("physics", ("sim_node/physics", "pymunk", "sim_node/odometry")),
+    ("simulator host, lockstep", ("sim_node/",)),
+    ("detection", ("core/vision", "nodes/line_detector", "cv2.", "<connectedComponents",
+                   "<pyrDown>", "<threshold>", "<morphologyEx>", "<cvtColor>",
+                   "<line>", "<putText>", "<GaussianBlur>", "<HoughLines")),
+    ("control", ("core/control", "nodes/controller", "nodes/lifecycle")),
+    ("visualizer", ("core/viz", "nodes/visualizer")),
+    ("recording (callbacks)", ("recording/", "nodes/recorder")),
+    ("diagnostics", ("core/monitoring", "nodes/diagnostics")),
+    ("messages: publish, take, (de)serialise", ("rclpy/publisher", "rclpy/subscription",
+                                                "publish", "take", "serialize",
+                                                "_rclpy_pybind11", "nodes/messages",
+                                                "msg/_")),
+    ("executor: dispatch and waiting (idle)", ("rclpy/", "nodes/runner", "nodes/realtime",
+                                               "bringup/", "wait")),
+)
+OTHER = "other (numpy, Python, progress)"
+
+
+def part_of(key: tuple[str, int, str]) -> str:
+    """Return the part a pstats key (file, line, function) belongs to."""
+    text = f"{key[0]}:{key[2]}"
+    for part, needles in PARTS:
+        if any(n in text for n in needles):
+            return part
+    return OTHER
+
+
+class ProfiledProgress(experiment.Progress):
+    """The experiment's progress hook: times the start-up, then turns the profiler on."""
+
+    def __init__(self, total: float, profile: cProfile.Profile) -> None:
+        super().__init__(total, enabled=False)
+        self.profile = profile
+        self.started = self.spinning = None
+
+    def describe(self, text: str) -> None:  # run_case: just before the system is built
+        self.started = time.perf_counter()
+
+    def advance_to(self, done: float) -> None:  # run_case: on every spin
+        if self.spinning is None:
+            self.spinning = time.perf_counter()
+            self.profile.enable()
+
+
+class WriterClock:
+    """CPU seconds of the recorder's writer threads (they are not under cProfile)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._seen: dict[int, float] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+
+    def _watch(self) -> None:
+        while not self._stop.wait(0.05):
+            self.sample()
+
+    def sample(self) -> None:
+        for t in threading.enumerate():
+            if "writer" in t.name.lower() or "bag" in t.name.lower():
+                try:
+                    cpu = time.clock_gettime(time.pthread_getcpuclockid(t.ident))
+                except (OSError, TypeError):
+                    continue
+                self._seen[t.ident] = cpu
+        self.seconds = sum(self._seen.values())
+
+    def __enter__(self) -> "WriterClock":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--duration", type=float, default=10.0, help="sim seconds")
+    parser.add_argument("--case", choices=list(experiment.CASES), default="adaptive")
+    parser.add_argument("--no-images", action="store_true")
+    parser.add_argument("--top", type=int, default=0, help="also print the N costliest functions")
+    opts = parser.parse_args()
+    base = paramfile.load_parameter_file(default_params_file())
+    case = experiment.CASES[opts.case]
+    from visionpf_ros.experiment.bagdata import load_run
+    from visionpf_ros.experiment.plots import plot_all
+
+    with tempfile.TemporaryDirectory() as tmp:
+        profile = cProfile.Profile()
+        progress = ProfiledProgress(opts.duration, profile)
+        with WriterClock() as writer:
+            result = experiment.run_case(case, base, Path(tmp), opts.duration, 0, None, progress,
+                                         0.0, 30 + 20 * opts.duration,
+                                         record_images=not opts.no_images)
+            profile.disable()
+            wall = time.perf_counter() - progress.spinning
+            startup = progress.spinning - progress.started
+            writer.sample()
+        t = time.perf_counter()
+        plot_all([load_run(result.bag_dir)], Path(tmp))
+        plotting = time.perf_counter() - t
+        bag_mb = sum(p.stat().st_size for p in result.bag_dir.iterdir()) / 1e6
+
+    stats = pstats.Stats(profile)
+    own: dict[str, float] = {}
+    for key, (_, _, tottime, _, _) in stats.stats.items():
+        own[part_of(key)] = own.get(part_of(key), 0.0) + tottime
+    sim = result.sim_time
+    print(f"case {case.name}, {sim:g} sim s, images {'off' if opts.no_images else 'on'}, "
+          f"bag {bag_mb:.1f} MB; profiled wall {wall:.2f} s ({sim / wall:.1f}x real time)")
+    print(f"{'part':48} {'ms per sim s':>12} {'share':>6}")
+    rows = sorted(own.items(), key=lambda kv: -kv[1])
+    rows.append(("recording: writer thread (compress, zstd, disk)", writer.seconds))
+    total = sum(v for _, v in rows)
+    for part, seconds in rows:
+        print(f"{part:48} {1e3 * seconds / sim:12.1f} {100 * seconds / total:5.1f}%")
+    print(f"{'sum (executor thread + writer thread)':48} {1e3 * total / sim:12.1f}")
+    print(f"{'start-up: nodes, discovery, start gate (wall)':48} {1e3 * startup:9.0f} ms per case")
+    print(f"{'figures 4-7 + metrics from the bag':48} {1e3 * plotting:9.0f} ms per case")
+    if opts.top:  # the costliest functions of each part
+        by_part: dict[str, list] = {}
+        for key, (_, calls, tottime, _, _) in stats.stats.items():
+            by_part.setdefault(part_of(key), []).append((tottime, calls, key))
+        for part, entries in by_part.items():
+            print(f"-- {part}")
+            for tottime, calls, key in sorted(entries, reverse=True)[:opts.top]:
+                print(f"   {1e3 * tottime / sim:8.1f} ms/sim s {calls:8d} calls  "
+                      f"{Path(key[0]).name}:{key[1]}({key[2]})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
