@@ -145,7 +145,9 @@ class SensorOutputs:
         # image_transport compressed: the camera goes out as CompressedImage instead
         self.compressed_format = (config.compressed_format
                                   if config.image_transport == "compressed" else "")
-        self.image_topic = topics.IMAGE_COMPRESSED if self.compressed_format else topics.IMAGE
+        # image_transport's name: the (remapped) raw topic + /compressed
+        self.image_topic = (node.resolve_topic_name(topics.IMAGE) + "/compressed"
+                            if self.compressed_format else topics.IMAGE)
         published = PUBLISHED if not self.compressed_format else tuple(
             (CompressedImage, self.image_topic) if topic == topics.IMAGE else (msg_type, topic)
             for msg_type, topic in PUBLISHED)

@@ -240,3 +240,17 @@ def test_the_loop_closes_on_a_compressed_camera_and_the_bag_keeps_it(tmp_path) -
     def stamps(msgs):
         return [(m.header.stamp.sec, m.header.stamp.nanosec) for m in msgs]
     assert stamps(features) == stamps(frames)
+
+
+def test_a_remapped_camera_is_taken_on_its_own_compressed_topic(ros_module_context) -> None:
+    """image_transport's rule: the compressed stream is the (remapped) raw topic + /compressed."""
+    node = LineDetectorNode(context=ros_module_context, cli_args=[
+        "--ros-args", "-r", "camera/image_raw:=/cam/image_raw"],
+        parameter_overrides=[Parameter("image_transport", value="compressed")])
+    try:
+        subscribed = {name: types for name, types in
+                      node.get_subscriber_names_and_types_by_node(node.get_name(), "/")}
+        assert subscribed.get("/cam/image_raw/compressed") == ["sensor_msgs/msg/CompressedImage"]
+        assert "/camera/image_raw" not in subscribed
+    finally:
+        node.destroy_node()

@@ -72,8 +72,9 @@ class LineDetectorNode(Node):
         settings = self._pipeline.settings
         self._order = FrameOrder()
         self._camera = CameraInput(self._pipeline, topics.CAMERA_INFO)
-        compressed = settings.image_transport == "compressed"  # image_transport's choice
-        image_topic = topics.IMAGE_COMPRESSED if compressed else topics.IMAGE
+        compressed = settings.image_transport == "compressed"  # image_transport's choice, and
+        image_topic = (self.resolve_topic_name(topics.IMAGE) + "/compressed"  # its topic name
+                       if compressed else topics.IMAGE)
         self._input = FrameInput(self._pipeline, self._camera, image_topic, os.environ)
         self._pending: Image | None = None  # an image that came before the first CameraInfo
         self._health = DetectorHealth()  # O(1) per frame, read by the 1 Hz diagnostics timer
