@@ -224,7 +224,11 @@ def test_the_layout_panels_drawn_from_the_recorded_bag(run, bag_dir, tmp_path):
 
     panels = foxglove.read_panels(bag_dir, at=2.0)
     assert panels["image_topic"] == topics.DETECTOR_DEBUG_IMAGE
-    assert panels["image"].encoding == "bgr8"
+    # stored by the recorder as image_transport's compressed stream (png by default)
+    assert panels["image"].format == "bgr8; png compressed bgr8"
+    from visionpf_ros.core.vision.image_codec import decode
+    pixels = decode(panels["image"].format, bytes(panels["image"].data))
+    assert (pixels.encoding, pixels.width, pixels.height) == ("bgr8", 640, 480)
     assert {m.ns for m in panels["markers"].markers} >= {DESIRED_PATH, DETECTED_LINE, TRACE}
     assert {"sim_node: simulation", "controller: control", "line_detector: line detection",
             "recorder: recording"} <= set(panels["statuses"])
