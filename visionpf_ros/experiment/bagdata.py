@@ -39,7 +39,7 @@ from visionpf_ros.recording import RUN_METADATA_NAME, read_bag, read_mcap_metada
 EXPERIMENT_METADATA_NAME = "visionpf_ros.experiment"  # written by run.py
 # what metrics and plots read (relative names: resolved in the run's namespace)
 TOPICS = (topics.GROUND_TRUTH_POSE, topics.GROUND_TRUTH_FEATURES, topics.LINE_FEATURES,
-          topics.CONTROLLER_STATE, topics.WHEEL_TORQUES)
+          topics.CONTROLLER_STATE, topics.WHEEL_TORQUES, topics.GROUND_TRUTH_PATH_ERROR)
 
 
 @dataclass
@@ -76,13 +76,14 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None,
     """
     bag = Path(bag)
     wanted = tuple(topics.absolute(t, "/" + namespace.strip("/")) for t in TOPICS)
-    pose_topic, true_topic, features_topic, state_topic, torques_topic = wanted
+    pose_topic, true_topic, features_topic, state_topic, torques_topic, error_topic = wanted
     pose: list[tuple[int, float, float, float]] = []
     true_features: list[tuple[int, float, float]] = []
     features: list[tuple[int, float, float, float]] = []
     state_t: list[int] = []
     state_rows: list[dict[str, float]] = []
     torques: list[tuple[int, float, float]] = []
+    path_error: list[tuple[int, float, float, float]] = []
     for item in read_bag(bag, topics=wanted):
         msg = item.msg
         if item.topic == pose_topic:
@@ -95,6 +96,9 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None,
         elif item.topic == state_topic:
             state_t.append(_stamp_ns(msg.header))
             state_rows.append(dict(zip(msg.name, (float(v) for v in msg.position))))
+        elif item.topic == error_topic:
+            p = msg.point
+            path_error.append((_stamp_ns(msg.header), p.x, p.y, p.z))
         elif item.topic == torques_topic:
             data = list(msg.data)
             if len(data) >= 2:
@@ -133,6 +137,7 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None,
     run_name = name or metadata.get("case") or (bag.name if bag.is_dir() else bag.parent.name)
     return RunData(name=run_name, pose=series(pose, ("x", "y", "yaw")),
                    true_features=series(true_features, ("rho", "theta")), state=state,
-                   torques=series(torques, ("tau_left", "tau_right")), bag=bag,
+                   torques=series(torques, ("tau_left", "tau_right")),
+                   path_error=series(path_error, ("d", "heading", "s")), bag=bag,
                    metadata=metadata, features=series(features, ("rho", "theta", "confidence")),
                    t0_ns=t0)

@@ -43,7 +43,18 @@ HEADERS = {
     "q2": "q2",
     "q3": "q3",
     "q4": "q4",
+    "robot": "robot",
+    "cross_track_rms_cm": "cross-track RMS [cm]",
+    "cross_track_max_cm": "cross-track max [cm]",
+    "line_lost_events": "line-lost events",
+    "false_line_events": "false-line events",
+    "end_overshoot_m": "end overshoot [m]",
+    "saturated_ticks_pct": "saturated ticks [%]",
 }
+# columns appended after the paper's (their NaN is an empty CSV cell, not "nan")
+APPENDED = ("robot", "cross_track_rms_cm", "cross_track_max_cm", "line_lost_events",
+            "false_line_events", "end_overshoot_m", "saturated_ticks_pct")
+COUNTS = ("line_lost_events", "false_line_events")
 
 
 def _format(value: object) -> str:
@@ -66,12 +77,17 @@ def markdown_table(rows: Iterable[RunMetrics]) -> str:
             v = values[n]
             if n == "settling_time_s" and isinstance(v, float) and math.isnan(v):
                 cells.append("not settled")
+            elif n in COUNTS and isinstance(v, float) and math.isfinite(v):
+                cells.append(str(int(v)))
             else:
                 cells.append(_format(v))
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", f"Settling: |rho| and |theta| below {SETTLING_TOLERANCE:g} from then to the end "
               "(ground truth). IAE: integral of |rho| dt. Torques: both wheels' samples of "
-              "/wheel_torques. gamma, q1..q4: last estimates on /controller/state."]
+              "/wheel_torques. gamma, q1..q4: last estimates on /controller/state. Cross-track, "
+              "line-lost and false-line events, end overshoot: ground truth over the track "
+              "window (docs/experiment.md, \"Track metrics\"). Saturated ticks: controller "
+              "ticks with a wheel torque at its limit."]
     return "\n".join(lines) + "\n"
 
 
@@ -82,6 +98,13 @@ def csv_table(rows: Iterable[RunMetrics]) -> str:
     writer.writerow(names)
     for row in rows:
         values = asdict(row)
-        writer.writerow([repr(values[n]) if isinstance(values[n], float) else values[n]
-                         for n in names])
+        writer.writerow([_csv_cell(n, values[n]) for n in names])
     return out.getvalue()
+
+
+def _csv_cell(name: str, value: object) -> object:
+    if name in COUNTS and isinstance(value, float) and math.isfinite(value):
+        return int(value)
+    if name in APPENDED and isinstance(value, float) and not math.isfinite(value):
+        return ""
+    return repr(value) if isinstance(value, float) else value

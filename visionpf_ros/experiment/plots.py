@@ -15,7 +15,8 @@
 """
 The paper's figures 4-7 from recorded bags, and the ``plot`` command.
 
-fig 4: paths in the plane against the desired line; fig 5: rho and theta vs time;
+fig 4: paths in the plane against the tape that was there (the run's recorded parameters:
+the paper's line y = x, or the curved path); fig 5: rho and theta vs time;
 fig 6: parameter estimates vs time with their true values; fig 7: wheel torques vs time.
 Everything is drawn from what the bags hold (see bagdata.py).
 
@@ -36,6 +37,7 @@ from visionpf_ros.core.control.robot import RobotParams
 from visionpf_ros.core.run_metrics import compute_metrics
 from visionpf_ros.experiment.bagdata import RunData, load_run
 from visionpf_ros.experiment.metrics import csv_table, markdown_table
+from visionpf_ros.experiment.track import draw_tape, run_path
 
 FIGURES = {
     4: "fig4_paths.png",
@@ -43,8 +45,6 @@ FIGURES = {
     6: "fig6_estimates.png",
     7: "fig7_torques.png",
 }
-# The desired path of the paper's scenario: the line y = x in the world frame.
-DESIRED_LINE = ((0.0, 0.0), (1.0, 1.0))  # two points on it
 ESTIMATE_LABELS = {
     "gamma": r"$\hat\gamma$ [1/m]",
     "q1": r"$\hat q_1$ [kg m$^2$]",
@@ -99,6 +99,21 @@ def _style(runs: Sequence[RunData]) -> list[dict]:
              "label": run.label} for run, c in zip(runs, _colors(len(runs)))]
 
 
+def tapes(runs: Sequence[RunData]) -> list:
+    """The distinct tapes of the runs (a curved ``Path``, or None for the paper's line)."""
+    out: dict[str, Any] = {}
+    for run in runs:
+        key = run.metadata.get("parameters_yaml", "")
+        if key not in out:
+            out[key] = run_path(run)
+    distinct: list = []
+    for path in out.values():
+        if not any(p is path or (p is not None and path is not None
+                                 and p.segments == path.segments) for p in distinct):
+            distinct.append(path)
+    return distinct
+
+
 def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
     fig, ax = _pyplot().subplots(figsize=(6.4, 6.0))
     xs, ys = [], []
@@ -110,15 +125,19 @@ def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
         ax.plot(x[:1], y[:1], "o", color=style["color"], markersize=5)
         xs.append(x)
         ys.append(y)
+    drawn = tapes(runs)
+    for tape in drawn:
+        if tape is not None:
+            px, py = tape.points(np.linspace(0.0, tape.length, 400))
+            xs.append(px)
+            ys.append(py)
     if xs:
         lo = float(min(np.min(np.concatenate(xs)), np.min(np.concatenate(ys)))) - 0.5
         hi = float(max(np.max(np.concatenate(xs)), np.max(np.concatenate(ys)))) + 0.5
     else:
         lo, hi = -2.0, 2.0
-    (x0, y0), (x1, y1) = DESIRED_LINE
-    s = np.array([lo, hi])
-    ax.plot(x0 + (x1 - x0) * s, y0 + (y1 - y0) * s, "k--", linewidth=0.8, alpha=0.7,
-            label="desired path y = x")
+    for tape in drawn:
+        draw_tape(ax, tape, lo, hi)
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_aspect("equal")
@@ -201,7 +220,8 @@ def plot_all(runs: Sequence[RunData], output_dir: Path,
 
 def write_metrics(runs: Sequence[RunData], output_dir: Path) -> tuple[str, Path, Path]:
     """metrics.md and metrics.csv in ``output_dir``; returns (markdown, md path, csv path)."""
-    rows = [compute_metrics(run) for run in runs]
+    rows = [compute_metrics(run, path=run_path(run), robot=run.metadata.get("robot", ""))
+            for run in runs]
     md = markdown_table(rows)
     output_dir.mkdir(parents=True, exist_ok=True)
     md_path, csv_path = output_dir / "metrics.md", output_dir / "metrics.csv"

@@ -15,15 +15,16 @@
 """
 Curved-track evaluation (docs/curved_paths.md, "Track experiment"), from the bags alone.
 
-For a run on a curved path (sim_node ``path_type`` arc or waypoints) it reads
-``/sim/ground_truth/path_error`` (x = signed cross-track d [m], y = heading error [rad],
-z = arc length s [m]), the true pose and ``/controller/state``'s ``line_lost`` flag, and
-gives per case:
+For a run on a curved path it reads ``/sim/ground_truth/path_error`` (x = signed
+cross-track d [m], y = heading error [rad], z = arc length s [m]), the true pose and
+``/controller/state``'s ``line_lost`` flag (``experiment.bagdata.load_run``), and gives per
+case (the windows are ``core.run_metrics``'s, docs/experiment.md "Track metrics"):
 
-- RMS and max |d| over one lap from the moment the first bend is reached (the robot starts
-  off the tape, so this still holds the end of the approach and the adaptation's transient);
-- RMS and max |d| over one lap from the end of the first bend on (converged);
-- the time of that lap [s]; the number of line-lost events (0 -> 1 edges of ``line_lost``).
+- RMS and max |d| from the moment the first bend is reached over one lap (closed path) or
+  to the tape's end (open path) (the robot starts off the tape, so this still holds the end
+  of the approach and the adaptation's transient);
+- RMS and max |d| over the same span from the end of the first bend on (converged);
+- the time of that lap [s]; the number of line-lost events up to the tape's end.
 
 Figures: the path and every case's trace in the plane; d against the unwrapped arc length,
 with the bends shaded.
@@ -33,24 +34,21 @@ from __future__ import annotations
 import csv
 import io
 import math
+import tempfile
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path as FilePath
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from visionpf_ros.core.geometry.path import Path, path_from_parameters
+from visionpf_ros.core.run_metrics import (bends, first_bend, rms_max_cm, track_errors,
+                                           track_window, unwrapped_arc_length)
 
-from visionpf_ros import topics  # noqa: E402
-from visionpf_ros.core.geometry.path import Path, path_from_parameters  # noqa: E402
-from visionpf_ros.recording.bag_reader import read_bag  # noqa: E402
-
-PATH_ERROR_TOPIC = topics.absolute(topics.GROUND_TRUTH_PATH_ERROR)
-POSE_TOPIC = topics.absolute(topics.GROUND_TRUTH_POSE)
-STATE_TOPIC = topics.absolute(topics.CONTROLLER_STATE)
 FIGURES = {"track": "fig_track_paths.png", "cross_track": "fig_track_cross_track.png"}
+
+__all__ = ["bends", "TrackRun", "TrackMetrics", "track_metrics", "tape_path", "run_path",
+           "evaluate"]
 
 
 @dataclass(frozen=True)
@@ -59,11 +57,11 @@ class TrackRun:
 
     name: str
     t: np.ndarray          # [s] of the path-error samples
-    d: np.ndarray          # signed cross-track [m]
+    d: np.ndarray          # signed cross-track [m] (NaN past an open end)
     s: np.ndarray          # arc length, unwrapped on a closed path [m]
     x: np.ndarray          # true position [m] (pose samples)
     y: np.ndarray
-    line_lost_events: int
+    line_lost_events: int  # up to the tape's end
 
 
 @dataclass(frozen=True)
@@ -74,95 +72,78 @@ class TrackMetrics:
     rms_lap_cm: float        # the lap that starts at the end of the first bend
     max_lap_cm: float
     lap_time_s: float        # of the lap from the first bend
-    complete_lap: bool       # the lap after the first bend was completed
+    complete_lap: bool       # the lap after the first bend was completed (or the end reached)
     line_lost_events: int
 
 
 HEADERS = {
     "case": "case",
-    "rms_from_first_bend_cm": "RMS d, lap from 1st bend [cm]",
-    "max_from_first_bend_cm": "max abs d, lap from 1st bend [cm]",
-    "rms_lap_cm": "RMS d, lap after 1st bend [cm]",
-    "max_lap_cm": "max abs d, lap after 1st bend [cm]",
+    "rms_from_first_bend_cm": "RMS d, from 1st bend [cm]",
+    "max_from_first_bend_cm": "max abs d, from 1st bend [cm]",
+    "rms_lap_cm": "RMS d, after 1st bend [cm]",
+    "max_lap_cm": "max abs d, after 1st bend [cm]",
     "lap_time_s": "lap time [s]",
-    "complete_lap": "lap after 1st bend complete",
+    "complete_lap": "lap (or tape) after 1st bend complete",
     "line_lost_events": "line-lost events",
 }
 
 
-def _seconds(header) -> float:
-    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+def tape_path(sim_parameters: Mapping[str, Any]) -> Path | None:
+    """Return the tape the simulator's parameters lay (None: the paper's straight line)."""
+    return path_from_parameters(sim_parameters)
 
 
-def load_track_run(bag: str | FilePath, path: Path, name: str) -> TrackRun:
-    """Read the path error, the pose and the line-lost flag of one bag."""
-    error, pose, lost = [], [], []
-    for item in read_bag(bag, topics=[PATH_ERROR_TOPIC, POSE_TOPIC, STATE_TOPIC]):
-        msg = item.msg
-        if item.topic == PATH_ERROR_TOPIC:
-            error.append((_seconds(msg.header), msg.point.x, msg.point.z))
-        elif item.topic == POSE_TOPIC:
-            pose.append((_seconds(msg.header), msg.pose.position.x, msg.pose.position.y))
-        else:
-            values = dict(zip(msg.name, msg.position))
-            lost.append((_seconds(msg.header), values.get("line_lost", 0.0)))
-    error.sort()
-    pose.sort()
-    lost.sort()
-    e = np.asarray(error, dtype=float).reshape(-1, 3)
-    p = np.asarray(pose, dtype=float).reshape(-1, 3)
-    flags = np.asarray([v for _, v in lost], dtype=float) > 0.5
-    first = 1 if flags.size and flags[0] else 0
-    events = int(np.count_nonzero(flags[1:] & ~flags[:-1]) + first)
-    s = e[:, 2]
-    if path.closed and s.size:
-        s = np.unwrap(s, period=path.length)
-    t0 = e[0, 0] if e.size else 0.0
-    return TrackRun(name, e[:, 0] - t0, e[:, 1], s, p[:, 1], p[:, 2], events)
+def sim_parameters_of(metadata: Mapping[str, str]) -> dict[str, Any] | None:
+    """Return the sim_node parameters of a bag's run metadata (None when it holds none)."""
+    from visionpf_ros.bringup import params as paramfile
+
+    text = metadata.get("parameters_yaml", "")
+    if not text.strip():
+        return None
+    with tempfile.TemporaryDirectory(prefix="visionpf_run_") as folder:
+        file = FilePath(folder) / "params.yaml"
+        file.write_text(text, encoding="utf-8")
+        try:
+            tree = paramfile.load_parameter_file(file)
+        except (OSError, ValueError):
+            return None
+    return paramfile.node_parameters(tree, "sim_node")
 
 
-def bends(path: Path) -> list[tuple[float, float]]:
-    """(start, end) arc lengths [m] of the path's curved segments."""
-    out, s = [], 0.0
-    for g in path.segments:
-        if g.kappa != 0.0:
-            out.append((s, s + g.length))
-        s += g.length
-    return out
+def run_path(run: Any) -> Path | None:
+    """Return the tape of a recorded run (``RunData``), from its parameters; None: the line."""
+    sim = sim_parameters_of(getattr(run, "metadata", {}) or {})
+    if sim is None:
+        return None
+    try:
+        return tape_path(sim)
+    except ValueError:
+        return None
 
 
-def _rms_max(d: np.ndarray) -> tuple[float, float]:
-    if d.size == 0:
-        return math.nan, math.nan
-    return float(np.sqrt(np.mean(d * d)) * 100.0), float(np.max(np.abs(d)) * 100.0)
-
-
-def _window(run: TrackRun, s_start: float, length: float) -> tuple[np.ndarray, float, bool]:
-    """Sample d while s goes from its first pass at s_start over ``length`` metres."""
-    reached = np.flatnonzero(run.s >= s_start)
-    if reached.size == 0:
-        return np.empty(0), math.nan, False
-    i0 = int(reached[0])
-    done = np.flatnonzero(run.s[i0:] >= run.s[i0] + length)
-    i1 = i0 + int(done[0]) if done.size else run.s.size
-    lap_time = float(run.t[i1] - run.t[i0]) if done.size else math.nan
-    return run.d[i0:i1], lap_time, bool(done.size)
+def track_run(run: Any, path: Path) -> TrackRun:
+    """Return the track series of a recorded run (``RunData``) on ``path``."""
+    err = run.path_error
+    t = err.t if len(err) else np.zeros(0)
+    d = err["d"] if len(err) else np.zeros(0)
+    s = unwrapped_arc_length(err["s"], path) if len(err) else np.zeros(0)
+    x = run.pose["x"] if len(run.pose) else np.zeros(0)
+    y = run.pose["y"] if len(run.pose) else np.zeros(0)
+    return TrackRun(run.name, t, d, s, x, y, track_errors(run, path).line_lost_events)
 
 
 def track_metrics(run: TrackRun, path: Path) -> TrackMetrics:
     """Compute the metrics of the module docstring for one run."""
-    curved = bends(path)
-    s0 = float(run.s[0]) if run.s.size else 0.0
-    # the first bend ahead of the start, in the unwrapped arc length
-    starts = sorted(b for b in curved)
-    ahead = ([(a, b) for a, b in starts if a >= s0]
-             or [(a + path.length, b + path.length) for a, b in starts])
-    first_start, first_end = ahead[0] if ahead else (s0, s0)
+    finite = np.flatnonzero(np.isfinite(run.d))
+    s0 = float(run.s[finite[0]]) if finite.size else 0.0
+    first_start, first_end = first_bend(path, s0)
     lap = path.length if path.closed else max(path.length - first_start, 0.0)
-    d1, lap_time, _ = _window(run, first_start, lap)
-    d2, _, complete = _window(run, first_end, lap)
-    rms1, max1 = _rms_max(d1)
-    rms2, max2 = _rms_max(d2)
+    i0, i1, done = track_window(run.d, run.s, path, first_start, lap)
+    lap_time = float(run.t[i1] - run.t[i0]) if done and i1 < run.t.size else math.nan
+    lap2 = path.length if path.closed else max(path.length - first_end, 0.0)
+    j0, j1, complete = track_window(run.d, run.s, path, first_end, lap2)
+    rms1, max1 = rms_max_cm(run.d[i0:i1])
+    rms2, max2 = rms_max_cm(run.d[j0:j1])
     return TrackMetrics(run.name, rms1, max1, rms2, max2, lap_time, complete,
                         run.line_lost_events)
 
@@ -192,13 +173,26 @@ def csv_table(rows: Sequence[TrackMetrics]) -> str:
     return out.getvalue()
 
 
+def draw_tape(ax: Any, path: Path | None, lo: float = -2.0, hi: float = 2.0) -> None:
+    """Draw the tape on ``ax``: the path, or the paper's line y = x over [lo, hi]."""
+    if path is None:
+        s = np.array([lo, hi])
+        ax.plot(s, s, "k--", linewidth=0.8, alpha=0.7, label="desired path y = x")
+        return
+    px, py = path.points(np.linspace(0.0, path.length, 2000))
+    ax.plot(px, py, color="0.75", lw=6, label="tape (path)", solid_capstyle="butt", zorder=0)
+
+
 def plot_track(runs: Sequence[TrackRun], path: Path, output: FilePath) -> dict[str, FilePath]:
     """Write the two figures of the module docstring to ``output``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     output.mkdir(parents=True, exist_ok=True)
-    s = np.linspace(0.0, path.length, 2000)
-    px, py = path.points(s)
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(px, py, color="0.75", lw=6, label="tape (path)", solid_capstyle="butt")
+    draw_tape(ax, path)
     for run in runs:
         ax.plot(run.x, run.y, lw=1.2, label=run.name)
     if runs and runs[0].x.size:
@@ -214,8 +208,10 @@ def plot_track(runs: Sequence[TrackRun], path: Path, output: FilePath) -> dict[s
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
-    top = max([run.s[-1] for run in runs if run.s.size] + [path.length])
-    worst = max([float(np.max(np.abs(run.d))) for run in runs if run.d.size] + [0.05])
+    ends = [float(np.nanmax(run.s)) for run in runs if np.isfinite(run.s).any()]
+    top = max(ends + [path.length])
+    worst = max([float(np.nanmax(np.abs(run.d))) for run in runs
+                 if np.isfinite(run.d).any()] + [0.05])
     for ax, limit, title in ((axes[0], 1.1 * worst * 100.0, "all cases"),
                              (axes[1], 6.0, "zoom: +-6 cm")):
         for k in range(int(math.ceil(top / path.length)) + 1 if path.closed else 1):
@@ -228,7 +224,8 @@ def plot_track(runs: Sequence[TrackRun], path: Path, output: FilePath) -> dict[s
         ax.set_ylabel("cross-track d [cm]")
         ax.set_title(f"Cross-track error along the track, {title} (d > 0: path to the left)",
                      fontsize=10)
-    axes[1].set_xlim(min([float(run.s[0]) for run in runs if run.s.size] + [0.0]), top)
+    starts = [float(np.nanmin(run.s)) for run in runs if np.isfinite(run.s).any()]
+    axes[1].set_xlim(min(starts + [0.0]), top)
     axes[1].set_xlabel("arc length s [m] (bends shaded)")
     axes[0].legend(loc="best", fontsize=8)
     files["cross_track"] = output / FIGURES["cross_track"]
@@ -246,10 +243,12 @@ def evaluate(bags: Mapping[str, FilePath], sim_parameters: Mapping, output: File
     ``sim_parameters``: the sim_node section (path_* parameters, with the defaults filled in).
     Writes track_metrics.md and track_metrics.csv next to the figures.
     """
-    path = path_from_parameters(sim_parameters)
+    from visionpf_ros.experiment.bagdata import load_run
+
+    path = tape_path(sim_parameters)
     if path is None:
         return None
-    runs = [load_track_run(bag, path, name) for name, bag in bags.items()]
+    runs = [track_run(load_run(bag, name), path) for name, bag in bags.items()]
     rows = [track_metrics(run, path) for run in runs]
     md = markdown_table(rows)
     files = plot_track(runs, path, output)
