@@ -36,6 +36,7 @@ the simulator.
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, Callable, Mapping
 
@@ -139,14 +140,15 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
                                            step_bytes, cfg.encoding)
             found = pipeline.line(image, detector_intr, stamp, order or "rgb")
             trace.frames += 1
-            trace.frames_with_line += found.found
             # what the controller reads: line_features, or curve_features (published with
-            # curvature_enabled only)
+            # curvature_enabled only); a frame "with a line" is one whose features hold one
             features = Features.of_line(found)
             if curve_input:
                 features = (Features.of_curve(pipeline.curve_of(grey_of(image, order),
                                                                 detector_intr))
                             if pipeline.curvature.enabled else None)
+            trace.frames_with_line += features is not None and features.confidence > 0.0 \
+                and math.isfinite(features.rho)
             if features is not None:
                 supervisor.on_features(stamp, features.rho, features.theta, features.confidence,
                                        node_now, kappa=features.kappa)

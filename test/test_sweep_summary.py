@@ -64,5 +64,7 @@ def test_summary_text(tmp_path: Path) -> None:
     assert "| adaptive | 5 | 4 | 80.0 % (37.6-96.4) | 0 | 0 (0) | 1 |" in text
     assert "**adaptive settles faster than nonadaptive in 75.0 % of seeds** (3 of 4" in text
     assert "median ratio t_adaptive / t_nonadaptive is **0.5**" in text
-    assert "./run.sh sweep replay x/my.yaml --seed 3 --law adaptive --output" in text
+    # the command replays from the results folder, which holds the sweep as run
+    assert f"./run.sh sweep replay {tmp_path} --seed 3 --law adaptive --output " \
+        f"{tmp_path / 'replay' / 's3_adaptive'}`" in text
     assert (tmp_path / "summary.md").read_text(encoding="utf-8") == text

@@ -12,8 +12,9 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Track metrics of core.run_metrics: the window, the events, the overshoot (docs/experiment.md)."""
+"""Track metrics (core.run_metrics): the window, the events, the overshoot (docs/experiment.md)."""
 import math
+from pathlib import Path as FilePath
 
 import numpy as np
 import pytest
@@ -23,6 +24,8 @@ from visionpf_ros.core.run_metrics import (FALSE_LINE_BOUND, RunSeries, Series, 
                                            end_overshoot, track_errors)
 from visionpf_ros.experiment.metrics import csv_table
 from visionpf_ros.experiment.track import track_metrics, TrackRun
+
+REPO = FilePath(__file__).resolve().parents[1]
 
 
 def scurve() -> Path:
@@ -34,11 +37,10 @@ def run_of(t, d, s, lost_t=(), lost=(), saturated=(), x_end=0.0, y_end=0.0) -> R
     state = Series(np.asarray(lost_t, float), {"line_lost": np.asarray(lost, float)})
     if len(saturated):
         state.values["saturated"] = np.asarray(saturated, float)
-    return RunSeries("run", Series(np.array([0.0, t[-1]]), {"x": np.array([0.0, x_end]),
-                                                           "y": np.array([0.0, y_end]),
-                                                           "yaw": np.zeros(2)}),
-                     Series.empty(("rho", "theta")), state, Series.empty(("tau_left",
-                                                                          "tau_right")),
+    pose = Series(np.array([0.0, t[-1]]), {"x": np.array([0.0, x_end]),
+                                           "y": np.array([0.0, y_end]), "yaw": np.zeros(2)})
+    return RunSeries("run", pose, Series.empty(("rho", "theta")), state,
+                     Series.empty(("tau_left", "tau_right")),
                      Series(np.asarray(t, float), {"d": np.asarray(d, float),
                                                    "heading": np.zeros(len(t)),
                                                    "s": np.asarray(s, float)}))
@@ -122,3 +124,52 @@ def test_the_track_table_of_an_open_path_ends_at_the_tape():
     assert m.max_from_first_bend_cm == pytest.approx(1.0) and m.max_lap_cm == pytest.approx(1.0)
     assert m.complete_lap
     assert m.lap_time_s == pytest.approx((path.length - 1.0) / 0.5, abs=0.03)
+
+
+def test_on_curves_the_heading_transients_of_the_bends_do_not_unsettle_a_run():
+    oval = Path.from_waypoints([-2.5, -1, 2.5, -1, 2.5, 1, -2.5, 1], 1.0, closed=True)
+    t = np.arange(0.0, 25.0, 0.1)
+    rho = np.where(t < 3.0, 0.3, 0.02)              # on the tape within 2 cm from 3 s
+    theta = np.where(np.sin(t) > 0.95, 0.1, 0.01)   # a bend's transient every 2 pi s
+    run = RunSeries("bends", Series.empty(("x", "y", "yaw")),
+                    Series(t, {"rho": rho, "theta": theta}), Series.empty(),
+                    Series.empty(("tau_left", "tau_right")), Series.empty(("d", "heading", "s")))
+    line = compute_metrics(run)                      # the paper's band: the last transient
+    assert line.settling_time_s > 20.0
+    curve = compute_metrics(run, path=oval)
+    assert curve.settling_time_s == pytest.approx(3.0)
+    # travelling the tape the other way is no convergence on curves either
+    backwards = RunSeries("back", run.pose, Series(t, {"rho": rho, "theta": theta + np.pi}),
+                          run.state, run.torques, run.path_error)
+    assert math.isnan(compute_metrics(backwards, path=oval).settling_time_s)
+
+
+def _recorded(params_file: FilePath):
+    from visionpf_ros.experiment.bagdata import RunData
+
+    t = np.linspace(0.0, 1.0, 5)
+    pose = Series(t, {"x": -1.5 + 0.1 * t, "y": np.full(5, -1.25), "yaw": np.zeros(5)})
+    return RunData(name="case", pose=pose, true_features=Series.empty(("rho", "theta")),
+                   state=Series.empty(), torques=Series.empty(("tau_left", "tau_right")),
+                   path_error=Series.empty(("d", "heading", "s")), bag=FilePath("bag"),
+                   metadata={"parameters_yaml": params_file.read_text(encoding="utf-8")},
+                   features=Series.empty(("rho", "theta", "confidence")), t0_ns=0)
+
+
+@pytest.mark.parametrize("params, label", [("track.yaml", "tape (path)"),
+                                           ("paper.yaml", "desired path y = x")])
+def test_fig4_draws_the_tape_the_run_recorded(params, label, tmp_path, monkeypatch):
+    from visionpf_ros.experiment import plots
+
+    run = _recorded(REPO / "config" / params)
+    (tape,) = plots.tapes([run, run])
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    plots.plot_paths([run], tmp_path / "fig4.png")
+    labels = [text.get_text() for text in figures[0].axes[0].get_legend().get_texts()]
+    assert label in labels and not (label != "desired path y = x"
+                                    and "desired path y = x" in labels)
+    if params == "track.yaml":
+        assert tape.closed and tape.length == pytest.approx(6.0 + 2.0 * math.pi)
+    else:
+        assert tape == (1.0, 0.0)

@@ -37,7 +37,7 @@ from visionpf_ros.core.control.robot import RobotParams
 from visionpf_ros.core.run_metrics import compute_metrics
 from visionpf_ros.experiment.bagdata import RunData, load_run
 from visionpf_ros.experiment.metrics import csv_table, markdown_table
-from visionpf_ros.experiment.track import draw_tape, run_path
+from visionpf_ros.experiment.track import draw_tape, run_path, run_tape
 
 FIGURES = {
     4: "fig4_paths.png",
@@ -100,18 +100,24 @@ def _style(runs: Sequence[RunData]) -> list[dict]:
 
 
 def tapes(runs: Sequence[RunData]) -> list:
-    """The distinct tapes of the runs (a curved ``Path``, or None for the paper's line)."""
-    out: dict[str, Any] = {}
+    """The distinct tapes of the runs: a curved ``Path``, or (a, b) of a line y = a x + b."""
+    out: list = []
+    seen: set[str] = set()
     for run in runs:
         key = run.metadata.get("parameters_yaml", "")
-        if key not in out:
-            out[key] = run_path(run)
-    distinct: list = []
-    for path in out.values():
-        if not any(p is path or (p is not None and path is not None
-                                 and p.segments == path.segments) for p in distinct):
-            distinct.append(path)
-    return distinct
+        if key in seen:
+            continue
+        seen.add(key)
+        tape = run_tape(run)
+        if not any(_same_tape(tape, t) for t in out):
+            out.append(tape)
+    return out
+
+
+def _same_tape(a: Any, b: Any) -> bool:
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return a == b
+    return a.segments == b.segments and a.closed == b.closed
 
 
 def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
@@ -127,7 +133,7 @@ def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
         ys.append(y)
     drawn = tapes(runs)
     for tape in drawn:
-        if tape is not None:
+        if not isinstance(tape, tuple):
             px, py = tape.points(np.linspace(0.0, tape.length, 400))
             xs.append(px)
             ys.append(py)

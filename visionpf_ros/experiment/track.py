@@ -112,13 +112,20 @@ def sim_parameters_of(metadata: Mapping[str, str]) -> dict[str, Any] | None:
 
 def run_path(run: Any) -> Path | None:
     """Return the tape of a recorded run (``RunData``), from its parameters; None: the line."""
-    sim = sim_parameters_of(getattr(run, "metadata", {}) or {})
-    if sim is None:
-        return None
+    tape = run_tape(run)
+    return tape if isinstance(tape, Path) else None
+
+
+def run_tape(run: Any) -> Path | tuple[float, float]:
+    """Return a recorded run's tape: its path, or (a, b) of its line y = a x + b."""
+    sim = sim_parameters_of(getattr(run, "metadata", {}) or {}) or {}
     try:
-        return tape_path(sim)
+        path = tape_path(sim)
     except ValueError:
-        return None
+        path = None
+    if path is not None:
+        return path
+    return float(sim.get("line_a", 1.0)), float(sim.get("line_b", 0.0))
 
 
 def track_run(run: Any, path: Path) -> TrackRun:
@@ -173,11 +180,15 @@ def csv_table(rows: Sequence[TrackMetrics]) -> str:
     return out.getvalue()
 
 
-def draw_tape(ax: Any, path: Path | None, lo: float = -2.0, hi: float = 2.0) -> None:
-    """Draw the tape on ``ax``: the path, or the paper's line y = x over [lo, hi]."""
-    if path is None:
-        s = np.array([lo, hi])
-        ax.plot(s, s, "k--", linewidth=0.8, alpha=0.7, label="desired path y = x")
+def draw_tape(ax: Any, path: Path | tuple[float, float] | None, lo: float = -2.0,
+              hi: float = 2.0) -> None:
+    """Draw the tape on ``ax``: the path, or the line y = a x + b (None: y = x), x in [lo, hi]."""
+    if not isinstance(path, Path):
+        a, b = path or (1.0, 0.0)
+        x = np.array([lo, hi])
+        text = "x" if a == 1.0 else f"{a:g} x"
+        text += f" + {b:g}" if b > 0 else f" - {-b:g}" if b < 0 else ""
+        ax.plot(x, a * x + b, "k--", linewidth=0.8, alpha=0.7, label=f"desired path y = {text}")
         return
     px, py = path.points(np.linspace(0.0, path.length, 2000))
     ax.plot(px, py, color="0.75", lw=6, label="tape (path)", solid_capstyle="butt", zorder=0)

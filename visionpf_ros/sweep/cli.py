@@ -18,6 +18,7 @@
     ./run.sh sweep config/sweep.yaml [--workers 2 | --scheduler tcp://host:8786
                                       | --scheduler-file F] [--output DIR] [--runs N]
     ./run.sh sweep replay config/sweep.yaml --seed 17 --law adaptive [--output DIR]
+    ./run.sh sweep replay results/sweep_paper --seed 17 --law adaptive   (the folder's spec)
     ./run.sh sweep report DIR
 
 Re-running the same command resumes (finished runs are skipped); Ctrl-C stops cleanly and
@@ -38,7 +39,7 @@ from visionpf_ros.bringup.system_spec import SYSTEM
 from visionpf_ros.experiment.output_folder import OutputFolderInUse, claim_output_folder
 
 from .engine import EngineError, EngineOptions, dask_client, describe, run_jobs
-from .results import ResultsError, ResultStore, write_tables
+from .results import ResultsError, ResultStore, load_stored_spec, write_tables
 from .spec import (FIDELITIES, LAWS, SpecError, SweepSpec, load_spec, node_values, parse_spec,
                    run_id)
 from .worker import Job, warm_up
@@ -52,13 +53,15 @@ def _paramfile():
     return params
 
 
-def resolve_params_file(spec: SweepSpec) -> Path:
+def resolve_params_file(spec: SweepSpec, stored: Path | None = None) -> Path:
     """
     Find the spec's parameter file.
 
     A relative path is looked up beside the sweep file, then in the working folder;
-    "" = config/paper.yaml.
+    "" = config/paper.yaml. ``stored``: the one a results folder recorded (used if it exists).
     """
+    if stored is not None and stored.is_file():
+        return stored.resolve()
     if not spec.params_file:
         from visionpf_ros.bringup.system import default_params_file
 
@@ -73,8 +76,8 @@ def resolve_params_file(spec: SweepSpec) -> Path:
     return path.resolve()
 
 
-def build_jobs(spec: SweepSpec, closed_loop: plugins.ClosedLoop | None = None
-               ) -> tuple[Path, list[Job]]:
+def build_jobs(spec: SweepSpec, closed_loop: plugins.ClosedLoop | None = None,
+               stored_params: Path | None = None) -> tuple[Path, list[Job]]:
     """
     Every seed's job with the full parameter tree of each of its runs.
 
@@ -83,7 +86,7 @@ def build_jobs(spec: SweepSpec, closed_loop: plugins.ClosedLoop | None = None
     (default: the installed plug-in).
     """
     pf = _paramfile()
-    params_file = resolve_params_file(spec)
+    params_file = resolve_params_file(spec, stored_params)
     try:
         base = pf.load_parameter_file(params_file)
     except (OSError, ValueError) as exc:
@@ -160,7 +163,7 @@ def report(store: ResultStore, spec: SweepSpec, wall_time: float | None = None,
 def cmd_run(opts: argparse.Namespace, closed_loop: plugins.ClosedLoop | None = None) -> int:
     try:
         spec = _override(load_spec(opts.spec), runs=opts.runs, fidelity=opts.fidelity)
-        _, jobs = build_jobs(spec, closed_loop)
+        params_file, jobs = build_jobs(spec, closed_loop)
     except SpecError as exc:
         print(f"sweep: invalid sweep {opts.spec}: {exc}", file=sys.stderr)
         return 2
@@ -171,7 +174,7 @@ def cmd_run(opts: argparse.Namespace, closed_loop: plugins.ClosedLoop | None = N
     store = ResultStore(output)
     try:
         output_lock = claim_output_folder(output, f"sweep {spec.name}")  # held until we return
-        store.open(spec)
+        store.open(spec, params_file)
     except (OutputFolderInUse, OSError, ResultsError) as exc:
         print(f"sweep: {exc}", file=sys.stderr)
         return 2
@@ -247,15 +250,19 @@ def cmd_replay(opts: argparse.Namespace) -> int:
     from visionpf_ros.experiment.plots import plot_all, write_metrics
     from visionpf_ros.experiment.run import Case, Progress as CaseProgress, run_case
 
+    stored_params = None
     try:
-        spec = load_spec(opts.spec)
+        if opts.spec.is_dir():  # a results folder: the sweep as it was run
+            spec, stored_params = load_stored_spec(opts.spec)
+        else:
+            spec = load_spec(opts.spec)
         if opts.law not in LAWS:
             raise SpecError("--law", f"unknown law {opts.law!r} (known: {', '.join(LAWS)})")
         if opts.seed < 0:
             raise SpecError("--seed", f"must be >= 0, got {opts.seed}")
         spec = dataclasses.replace(spec, laws=(opts.law,), paired=True, seed=opts.seed, runs=1)
-        params_file, jobs = build_jobs(spec)
-    except (SpecError, OSError) as exc:
+        params_file, jobs = build_jobs(spec, stored_params=stored_params)
+    except (SpecError, OSError, ResultsError) as exc:
         print(f"sweep replay: {exc}", file=sys.stderr)
         return 2
     job = jobs[0]
@@ -289,20 +296,28 @@ def cmd_replay(opts: argparse.Namespace) -> int:
     md, _, _ = write_metrics([run], output)
     print(f"sweep replay: bag {result.bag_dir}; figures and metrics in {output}")
     print(md)
+    from visionpf_ros.experiment.track import evaluate
+
+    sim = pf.node_parameters(pf.merge_trees(base, overrides), "sim_node")
+    track = evaluate({name: result.bag_dir}, sim, output)  # None on the straight line
+    if track is not None:
+        print(f"\nTrack (curved path): {', '.join(str(p) for p in track[1].values())}\n")
+        print(track[0])
     output_lock.close()  # everything is written
     return 0 if result.completed else 1
 
 
 def cmd_report(opts: argparse.Namespace) -> int:
-    import yaml
-
-    folder = Path(opts.folder)
+    folder = Path(opts.folder).resolve()
     spec_file = folder / "spec.yaml"
     if not spec_file.is_file():
         print(f"sweep report: {folder} is no sweep results folder (no spec.yaml)", file=sys.stderr)
         return 2
-    stored = yaml.safe_load(spec_file.read_text(encoding="utf-8"))
-    spec = parse_spec(stored["sweep"], stored["sweep"].get("name", "sweep"))
+    try:
+        spec, _ = load_stored_spec(folder)
+    except (SpecError, ResultsError, OSError) as exc:
+        print(f"sweep report: {exc}", file=sys.stderr)
+        return 2
     store = ResultStore(folder)
     store.load()
     print(report(store, spec))
@@ -331,7 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--retry-failed", action="store_true", help="run failed runs again")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     replay = sub.add_parser("replay", help="replay one run with the ROS nodes and record a bag")
-    replay.add_argument("spec", type=Path)
+    replay.add_argument("spec", type=Path,
+                        help="the sweep YAML, or a sweep's results folder (its spec.yaml)")
     replay.add_argument("--seed", type=int, required=True)
     replay.add_argument("--law", required=True, help=f"one of {', '.join(LAWS)}")
     replay.add_argument("--output", type=Path, default=None)

@@ -18,7 +18,9 @@ The results folder of a sweep.
 One JSON line per finished run (append-only, so a sweep that is interrupted or killed keeps
 what it did), the runs table as CSV and Parquet, the spec.
 
-    <output>/spec.yaml          the sweep as run (checked against on resume)
+    <output>/spec.yaml          the sweep as run (checked against on resume), with the
+                                absolute paths of its file and its parameter file (so
+                                ``sweep replay <output>`` and ``sweep report`` find them)
     <output>/runs.jsonl         one row per run, written as each run finishes
     <output>/runs.csv, runs.parquet   the same rows as a table (rewritten at the end)
     <output>/summary.md, figures/*.png
@@ -57,8 +59,12 @@ class ResultStore:
     def jsonl(self) -> Path:
         return self.folder / "runs.jsonl"
 
-    def open(self, spec: SweepSpec) -> "ResultStore":
-        """Create the folder or resume it; ResultsError if it holds a different sweep."""
+    def open(self, spec: SweepSpec, params_file: str | Path = "") -> "ResultStore":
+        """
+        Create the folder or resume it; ResultsError if it holds a different sweep.
+
+        ``params_file``: the parameter file the runs use, stored absolute in spec.yaml.
+        """
         spec_file = self.folder / "spec.yaml"
         if spec_file.is_file():
             stored = yaml.safe_load(spec_file.read_text(encoding="utf-8")) or {}
@@ -71,9 +77,13 @@ class ResultStore:
                     f"{self.folder} holds a different sweep ({', '.join(diff)} differ); "
                     "give another --output to start a new one")
         self.folder.mkdir(parents=True, exist_ok=True)
-        spec_file.write_text(yaml.safe_dump({"sweep": spec.as_yaml(),
-                                             "identity": json.loads(json.dumps(spec.identity()))},
-                                            sort_keys=False), encoding="utf-8")
+        source = Path(spec.source)
+        spec_file.write_text(yaml.safe_dump({
+            "sweep": spec.as_yaml(),
+            "identity": json.loads(json.dumps(spec.identity())),
+            "source": str(source.resolve()) if source.is_file() else "",
+            "params_file": str(Path(params_file).resolve()) if params_file else ""},
+            sort_keys=False), encoding="utf-8")
         self.load()
         self._handle = self.jsonl.open("a", encoding="utf-8")
         return self
@@ -155,3 +165,21 @@ def _cell(value: Any) -> Any:
     if isinstance(value, float):
         return repr(value)
     return "" if value is None else value
+
+
+def load_stored_spec(folder: str | Path) -> tuple[SweepSpec, Path | None]:
+    """
+    The sweep a results folder holds and its parameter file (None: not recorded).
+
+    OSError when there is no spec.yaml, ResultsError when it is no sweep's.
+    """
+    from .spec import parse_spec
+
+    spec_file = Path(folder) / "spec.yaml"
+    stored = yaml.safe_load(spec_file.read_text(encoding="utf-8"))
+    if not isinstance(stored, dict) or not isinstance(stored.get("sweep"), dict):
+        raise ResultsError(f"{spec_file} holds no sweep")
+    source = stored.get("source") or str(spec_file)
+    spec = parse_spec(stored["sweep"], source)
+    params = stored.get("params_file") or ""
+    return spec, (Path(params) if params else None)

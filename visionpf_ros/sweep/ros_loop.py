@@ -59,7 +59,13 @@ def exclusive_domain() -> Iterator[int]:
         handle.close()  # releases the lock
 
 
-def _collector(context: Any, trace: RunTrace, end_ns: int) -> Any:
+def _collector(context: Any, trace: RunTrace, end_ns: int, curve_input: bool = False) -> Any:
+    """
+    Subscribe a node to what a trace needs.
+
+    The frames "with a line" are those of the features the controller reads
+    (curve_features when its ``feature_input`` is curve).
+    """
     from geometry_msgs.msg import PointStamped
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -87,7 +93,21 @@ def _collector(context: Any, trace: RunTrace, end_ns: int) -> Any:
             trace.torque_right.append(float(msg.data[1]))
 
     node.create_subscription(PointStamped, COLLECTED[0], on_truth, qos)
-    node.create_subscription(PointStamped, COLLECTED[1], on_features, qos)
+    if curve_input:
+        from visionpf_ros.nodes.messages import FEATURE_INPUTS
+
+        kind, topic, read = FEATURE_INPUTS["curve"]
+
+        def on_curve(msg: Any) -> None:
+            if stamp_ns(msg) < end_ns:
+                features = read(msg)
+                trace.frames += 1
+                trace.frames_with_line += int(features.confidence > 0.0
+                                              and math.isfinite(features.rho))
+
+        node.create_subscription(kind, topics.absolute(topic, "/"), on_curve, qos)
+    else:
+        node.create_subscription(PointStamped, COLLECTED[1], on_features, qos)
     node.create_subscription(Float64MultiArray, COLLECTED[2], on_torque, qos)
     return node
 
@@ -118,7 +138,8 @@ def run(tree: Mapping[str, Mapping[str, Any]], wall_timeout: float | None = None
                signal_handler_options=SignalHandlerOptions.NO)
     try:
         # The collector subscribes before the simulator exists, so it misses nothing.
-        collector = _collector(context, trace, end_ns)
+        feature_input = paramfile.node_parameters(tree, "controller").get("feature_input")
+        collector = _collector(context, trace, end_ns, feature_input == "curve")
         try:
             # the nodes read their parameters from a file, as with --params-file
             with tempfile.TemporaryDirectory(prefix="visionpf_sweep_") as folder:

@@ -27,6 +27,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from visionpf_ros.core.run_metrics import SETTLING_TOLERANCE
+
 from .spec import LAWS, SweepSpec
 
 PAIRS = (("adaptive", "nonadaptive"), ("adaptive", "exact"), ("nonadaptive", "exact"))
@@ -179,9 +181,14 @@ def worst_runs(rows: Sequence[dict[str, Any]], law: str, count: int = WORST) -> 
     return sorted(group, key=badness)[:count]
 
 
-def replay_command(spec_path: str, row: dict[str, Any], output: Path) -> str:
+def replay_command(row: dict[str, Any], output: Path) -> str:
+    """
+    Return the command that replays a run: from the results folder, which holds the spec.
+
+    The folder's spec.yaml is the sweep as run (the sweep file may have changed since).
+    """
     target = output / "replay" / row["run_id"]
-    return (f"./run.sh sweep replay {shlex.quote(spec_path)} --seed {row['seed']} --law "
+    return (f"./run.sh sweep replay {shlex.quote(str(output))} --seed {row['seed']} --law "
             f"{row['law']} --output {shlex.quote(str(target))}")
 
 
@@ -207,10 +214,15 @@ def write_summary(rows: Sequence[dict[str, Any]], spec: SweepSpec, output: Path,
               + ". Everything else is the parameter file's (config/paper.yaml by default).", "",
               "## Convergence per law", ""]
     lines += law_table(rows, laws)
-    lines += ["", "Converged: |rho| and |theta| (ground truth) below 0.05 from the settling time "
+    curved = any((r.get("heading_band_rad") or 0.0) > SETTLING_TOLERANCE for r in rows)
+    band = ("|rho| below 0.05 and |theta| below pi/2 (the curve criterion of docs/sweep.md: "
+            "on the tape, travelling along it; the 0.05 rad heading band breaks in every "
+            "bend's transient)" if curved else "|rho| and |theta| below 0.05")
+    lines += ["", f"Converged: {band} (ground truth) from the settling time "
               "to the end of the run. Reversed: settled onto the line but travelling it the "
               "other way (theta -> pi: the detector takes the direction the camera first "
-              "faces as the direction of travel). Line never seen: the detector found no line "
+              "faces as the direction of travel). Line never seen: the features the controller "
+              "reads (line_features, or curve_features on curves) held no line "
               "in any frame (the start is out of the camera's view, so the robot never moves). "
               "Failed: an "
               "exception, a wall timeout or NaN (see the `error` column of runs.csv).", ""]
@@ -230,7 +242,6 @@ def write_summary(rows: Sequence[dict[str, Any]], spec: SweepSpec, output: Path,
     lines += ["## Worst seeds", "",
               "Each command replays the run with the ROS nodes in lockstep and records its bag "
               "(figures 4-7 and metrics from the bag).", ""]
-    spec_path = spec.source or "SWEEP.yaml"
     for law in laws:
         lines.append(f"**{law}**")
         lines.append("")
@@ -249,7 +260,7 @@ def write_summary(rows: Sequence[dict[str, Any]], spec: SweepSpec, output: Path,
                 f"{k} {_fmt(row[k]) if isinstance(row.get(k), float) else row.get(k)}"
                 for k in spec.factors if k in row)
             lines.append(f"- seed {row['seed']}: {what}; {factors}  ")
-            lines.append(f"  `{replay_command(spec_path, row, output)}`")
+            lines.append(f"  `{replay_command(row, output)}`")
         lines.append("")
     text = "\n".join(lines)
     (output / "summary.md").write_text(text, encoding="utf-8")

@@ -32,7 +32,9 @@ from typing import Any
 
 from visionpf_ros import plugins
 from visionpf_ros.bringup.system_spec import SYSTEM
-from visionpf_ros.core.run_metrics import RunTrace, reversed_settling_time, trace_metrics
+from visionpf_ros.core.run_metrics import (RunTrace, reversed_settling_time, settling_band,
+                                           trace_metrics)
+from visionpf_ros.experiment.track import tape_path
 
 from .spec import node_values, run_id
 
@@ -135,9 +137,11 @@ def _row(job: Job, law: str, tree: dict[str, dict[str, Any]]) -> dict[str, Any]:
     metrics: dict[str, Any] = {}
     extra: dict[str, Any] = {}
     trace = RunTrace()
+    path = None
     try:
+        path = tape_path(node_values(tree, "sim_node"))  # the settling band follows the tape
         trace, extra = _run_trace(job, tree)
-        values = asdict(trace_metrics(trace, row["run_id"]))
+        values = asdict(trace_metrics(trace, row["run_id"], path))
         metrics = {k: values[k] for k in METRIC_COLUMNS}
         metrics.update({f"final_{k}": values[k] for k in ("gamma", "q1", "q2", "q3", "q4")})
         if not trace.completed:
@@ -156,9 +160,9 @@ def _row(job: Job, law: str, tree: dict[str, dict[str, Any]]) -> dict[str, Any]:
         verdict = "failed"
     elif math.isfinite(metrics["settling_time_s"]):
         verdict = "converged"
-    elif math.isfinite(reversed_settling_time(trace)):
+    elif math.isfinite(reversed_settling_time(trace, path)):
         verdict = "reversed"
-        metrics["reversed_settling_s"] = reversed_settling_time(trace)
+        metrics["reversed_settling_s"] = reversed_settling_time(trace, path)
     else:
         verdict = "not_converged"
     row.update({"verdict": verdict, "error": error})
@@ -169,6 +173,7 @@ def _row(job: Job, law: str, tree: dict[str, dict[str, Any]]) -> dict[str, Any]:
                 "cpu_time_s": time.process_time() - cpu, "started_at": started,
                 "finished_at": time.time(), "worker": f"{socket.gethostname()}:{os.getpid()}",
                 "ros_domain_id": extra.get("ros_domain_id", -1), **job.extra})
+    row["heading_band_rad"] = settling_band(path)  # the settling criterion's |theta| band
     return row
 
 
