@@ -4,6 +4,9 @@
 # with exact parameters (with feed-forward). Each case overrides sections of the parameter
 # file; the experiment adds lockstep timing, the duration, the seed and the recorder's output.
 # True robot: m = 10 kg, I = 1 kg m^2, camera 1 m high (gamma = 1 1/m).
+# The experiment's default duration for these cases (--duration overrides it): at 0.5 m/s the
+# lap after the first bend ends at about 40 s (30 s ends every case before it).
+duration: 45.0
 cases:
   adaptive_ff:
     label: adaptive, curvature feed-forward, estimates 50% off

@@ -135,16 +135,20 @@ class SensorMessages:
 class SensorOutputs:
     """One publisher and one reused message per topic the simulator publishes."""
 
-    def __init__(self, node: Any, intrinsics: CameraIntrinsics, encoding: str, qos: Any) -> None:
+    def __init__(self, node: Any, intrinsics: CameraIntrinsics, encoding: str, qos: Any,
+                 namespace: str = "") -> None:
+        """``namespace``: a fleet's robot: its topics in ``/namespace``, and no /clock."""
         # A reliable, volatile publisher matches every subscriber but a transient-local one,
         # so the publishers go without QoS-event handlers: each is one more entity in every
         # executor wait, which lockstep pays several times per control period.
         from rclpy.event_handler import PublisherEventCallbacks  # the core fidelity has no node
 
         no_events = PublisherEventCallbacks(use_default_callbacks=False)
-        self.publishers = {topic: node.create_publisher(msg_type, topic, qos,
-                                                        event_callbacks=no_events)
-                           for msg_type, topic in PUBLISHED}
+        where = "/" + namespace.strip("/")
+        self.publishers = {topic: node.create_publisher(
+            msg_type, topics.absolute(topic, where) if namespace else topic, qos,
+            event_callbacks=no_events)
+            for msg_type, topic in PUBLISHED if not (namespace and topic == topics.CLOCK)}
         self.messages = SensorMessages(intrinsics, encoding)
 
     def subscribers(self, topic: str) -> int:

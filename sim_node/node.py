@@ -40,11 +40,11 @@ from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node, spin_until_done
 
 from .config import PARAMETERS, SimConfig, seconds_to_ns
+from .fleet import fleet_robots, simulated_robots, startup_text, subscribe_each
 from .host import SimHost
 from .lockstep import Lockstep
-from .messages import SensorOutputs, stamp_ns
+from .messages import stamp_ns
 from .physics import DiffDrivePhysics
-from .simulation import Simulation
 from .start_gate import START_GATE_TIMEOUT_S, StartGate
 
 FINAL_DRAIN_S = 0.5  # [s] wall time main() keeps spinning after the run finished
@@ -67,21 +67,22 @@ class SimNode(Node):
         self.add_on_set_parameters_callback(self._keep_own_clock)
         self._params = NodeParameters(self, PARAMETERS, self._on_change)
         cfg: SimConfig = self._params.config
-        self._sim = Simulation(cfg)
         self.torque_messages = 0
         self.rejected_torque_messages = 0
 
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._out = SensorOutputs(self, cfg.intrinsics, cfg.encoding, reliable)
+        # one robot (topics in the node's namespace), or a world's fleet (one namespace each)
+        self._sim, self._gate, self._out, names = simulated_robots(self, cfg, reliable)
+        robots = names != ("",)
         self._out.messages.set_twist_variance(*self._sim.odometry.twist_variance)
-        self._sub_torque = self.create_subscription(Float64MultiArray, topics.WHEEL_TORQUES,
-                                                    self._on_torque, reliable)
+        self._subs_torque = subscribe_each(self, names, Float64MultiArray, topics.WHEEL_TORQUES,
+                                           self._on_torque, reliable)
         self._warnings = Warnings(self, WARN_PERIOD)
         # health: O(1) counters per period, read by a 1 Hz wall-clock diagnostics timer
         self._host = SimHost(self._sim, self._out, LockstepHealth(self._sim.t_ns),
                              self._warnings.warn, self.get_logger().info)
-        self._diagnostics = NodeDiagnostics(self, self._status,
-                                            single_publisher=topics.WHEEL_TORQUES)
+        self._diagnostics = NodeDiagnostics(self, self._status, single_publisher=None if robots
+                                            else topics.WHEEL_TORQUES)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         timing = cfg.timing
@@ -95,22 +96,15 @@ class SimNode(Node):
             self._lockstep.timer = self.create_timer(timing.lockstep_timeout,
                                                      self._lockstep.timer_fired, clock=steady,
                                                      autostart=False)
-            self._sub_features = self.create_subscription(
-                PointStamped, topics.LINE_FEATURES, self._on_features, reliable)
+            self._subs_features = subscribe_each(self, names, PointStamped, topics.LINE_FEATURES,
+                                                 self._on_features, reliable)
             self._startup_timer = self.create_timer(STARTUP_POLL_S, self._on_startup_tick,
                                                     clock=steady)
         else:
             self._realtime_timer = self.create_timer(timing.realtime_period,
                                                      self._host.realtime_tick, clock=steady)
             self._host.on_finished = self._realtime_timer.cancel
-        path = ("line y = {line_a} x + {line_b} (direction {line_direction})"
-                if cfg.path is None else
-                f"path {{path_type}} of {cfg.path.length:.2f} m "
-                f"({'closed' if cfg.path.closed else 'open'})")
-        text = ("sim_node: {timing_mode} mode, start ({start_x}, {start_y}) yaw {start_yaw}, "
-                + path + ", camera {image_width}x{image_height} {encoding} at h = "
-                "{camera_height} m")
-        self.get_logger().info(text.format(**self._params.values))
+        self.get_logger().info(startup_text(self._params.values, cfg, fleet_robots(cfg)))
 
     @property
     def finished(self) -> bool:
@@ -146,27 +140,28 @@ class SimNode(Node):
             self._lockstep.timeout = cfg.timing.lockstep_timeout
             self._lockstep.timer.timer_period_ns = seconds_to_ns(cfg.timing.lockstep_timeout)
 
-    def _on_torque(self, msg: Float64MultiArray) -> None:
+    def _on_torque(self, msg: Float64MultiArray, name: str = "") -> None:
         self.torque_messages += 1
-        if not self._sim.command(msg.data):
+        if not (self._sim.command(name, msg.data) if name else self._sim.command(msg.data)):
             self.rejected_torque_messages += 1
-            self._warnings.warn("torque", f"{self._sub_torque.topic_name} rejected (need 2 "
-                                f"finite values [tau_left, tau_right], got {list(msg.data)}); "
+            self._warnings.warn("torque", f"{self._subs_torque[name].topic_name} rejected (need "
+                                f"2 finite values [tau_left, tau_right], got {list(msg.data)}); "
                                 "holding the last valid torque")
-        if self._lockstep is not None:
+        if self._lockstep is not None and (self._gate is None or self._gate.torque(name)):
             self._lockstep.torques_arrived()
 
-    def _on_features(self, msg: PointStamped) -> None:
-        self._lockstep.features_arrived(stamp_ns(msg.header.stamp))
+    def _on_features(self, msg: PointStamped, name: str = "") -> None:
+        t = stamp_ns(msg.header.stamp)
+        if self._gate is None or self._gate.features(name, t):
+            self._lockstep.features_arrived(t)
 
     def _on_startup_tick(self) -> None:
         if self._startup_timer is None:
             return  # the EventsExecutor can still fire a timer just destroyed (under load)
         self._host.publish_clock()  # sim time 0, for late joiners
-        visible = (self.count_publishers(self._sub_torque.topic_name) > 0
-                   and self._out.subscribers(topics.CLOCK) > 0)
+        visible = self._heard(self._subs_torque) and self._out.subscribers(topics.CLOCK) > 0
         if self._lockstep.wait_for_features:
-            visible = (visible and self.count_publishers(self._sub_features.topic_name) > 0
+            visible = (visible and self._heard(self._subs_features)
                        and self._out.subscribers(topics.IMAGE) > 0)
         if not self._lockstep.peers_visible(visible):
             return
@@ -177,6 +172,9 @@ class SimNode(Node):
             self._startup_timer = None
             self.get_logger().info("lockstep: peers found, starting")
             self._lockstep.start()
+
+    def _heard(self, subscriptions: dict) -> bool:
+        return all(self.count_publishers(sub.topic_name) > 0 for sub in subscriptions.values())
 
     def _status(self, _now: float) -> list[Status]:
         return [self._host.health.status(

@@ -50,6 +50,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from visionpf_ros import plugins
 from visionpf_ros.bringup import params as paramfile
+from visionpf_ros.bringup.robots import (RobotsError, files_tree, node_key, robot_bag_dir,
+                                         tree_robots)
 from visionpf_ros.bringup.system_spec import SYSTEM
 from visionpf_ros.nodes.runner import (CONFIGURATION_ERRORS, DEFAULT_EXECUTOR, EXECUTORS,
                                        SignalStop, make_executor, spin_until)
@@ -115,24 +117,50 @@ class NodeConfigurationError(ValueError):
     """A node refused its parameters: the message names the node and the parameter."""
 
 
+def node_plan(names: Iterable[str], robots: Sequence[str] = (),
+              bag_dir: str = "") -> list[tuple[str, str, list[str]]]:
+    """
+    Return (key, node name, extra ROS arguments) of every node to start, in start order.
+
+    No ``robots``: each node once, in the root namespace. A fleet (``bringup.robots``): the
+    simulator once, then each robot's other nodes in its namespace (``-r __ns:=/robot1``),
+    its recorder writing ``<bag_dir>/<robot>``; their keys are ``robot1/controller``...
+    """
+    names = list(names)
+    if not robots:
+        return [(name, name, []) for name in names]
+    plan = [(name, name, []) for name in names if SYSTEM.node(name).clock_source]
+    for robot in robots:
+        for name in names:
+            if SYSTEM.node(name).clock_source:
+                continue
+            extra = ["-r", f"__ns:=/{robot}"]
+            if name == "recorder":
+                extra += ["-p", f"bag_dir:={robot_bag_dir(bag_dir, robot)}"]
+            plan.append((node_key(robot, name), name, extra))
+    return plan
+
+
 def create_nodes(context: Any, params_files: Sequence[str | os.PathLike[str]],
-                 names: Iterable[str] = ALL_NODES) -> dict[str, Any]:
+                 names: Iterable[str] = ALL_NODES, robots: Sequence[str] = (),
+                 bag_dir: str = "") -> dict[str, Any]:
     """
     Construct the node classes on ``context``, each reading ``params_files``.
 
     Later files win; rcl reads them, as ``--ros-args --params-file`` on each node's own
     command line would. On a failure the nodes made so far are destroyed before the error
     propagates; a node that refuses its parameters raises :class:`NodeConfigurationError`.
+    ``robots``: a fleet's robot names (:func:`node_plan`).
     """
     nodes: dict[str, Any] = {}
     cli_args = paramfile.ros_arguments(params_files)
     name = ""
     try:
-        for name in names:
+        for key, name, extra in node_plan(names, robots, bag_dir):
             spec = SYSTEM.node(name)
-            nodes[name] = node_class(name)(context=context, cli_args=cli_args)
+            nodes[key] = node_class(name)(context=context, cli_args=cli_args + extra)
             if spec.managed:
-                activate(nodes[name])
+                activate(nodes[key])
     except BaseException as exc:
         for node in nodes.values():
             node.destroy_node()
@@ -191,7 +219,9 @@ class InProcessSystem:
 
     Each node reads ``params_files`` (later files win). ``domain_id`` sets the ROS domain of
     the context made here (default: ROS_DOMAIN_ID). Use as a context manager; ``spin_until``
-    drives the executor.
+    drives the executor. A world file with several robots (sim_node's ``world_file``) starts
+    one simulator and each robot's nodes in its namespace (``robots``, keys
+    ``robot1/controller``...; :func:`node_plan`).
     """
 
     def __init__(self, params_files: Sequence[str | os.PathLike[str]],
@@ -199,6 +229,12 @@ class InProcessSystem:
                  context: Any = None, install_signal_handlers: bool = False,
                  log_level: str | None = None, executor: str = DEFAULT_EXECUTOR,
                  domain_id: int | None = None) -> None:
+        tree = files_tree(params_files)  # raises before any context exists
+        try:
+            self.robots = tree_robots(tree)
+        except RobotsError as exc:
+            raise NodeConfigurationError(f"sim_node: {exc}") from None
+        bag_dir = str(paramfile.node_parameters(tree, "recorder").get("bag_dir", ""))
         import rclpy
         from rclpy.context import Context
 
@@ -211,7 +247,7 @@ class InProcessSystem:
         names = list(names)
         self._previous_log_levels = {} if log_level is None else set_log_level(names, log_level)
         try:
-            self.nodes = create_nodes(self.context, params_files, names)
+            self.nodes = create_nodes(self.context, params_files, names, self.robots, bag_dir)
             self._apply_start_gates()
             self.executor = make_executor(executor, self.context)
             for node in self.nodes.values():
@@ -225,10 +261,12 @@ class InProcessSystem:
     def _apply_start_gates(self) -> None:
         """Hold a lockstep start until the nodes it waits for are ready (``SYSTEM``'s gates)."""
         for gate in SYSTEM.start_gates:
-            held, until = self.nodes.get(gate.held), self.nodes.get(gate.until)
-            if held is not None and until is not None:
-                held.hold_start_until(lambda ready=gate.ready, node=until: ready(node),
-                                      what=gate.what)
+            held = self.nodes.get(gate.held)
+            until = [node for key, node in self.nodes.items()
+                     if key == gate.until or key.endswith("/" + gate.until)]  # every robot's
+            if held is not None and until:
+                held.hold_start_until(lambda ready=gate.ready, nodes=until:
+                                      all(ready(node) for node in nodes), what=gate.what)
 
     def add_node(self, node: Any) -> None:
         self.executor.add_node(node)

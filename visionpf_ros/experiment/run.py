@@ -61,6 +61,21 @@ class Case:
         return self.overrides.get("controller", {})
 
 
+DEFAULT_DURATION = 30.0  # [sim s] per case, unless the cases file says its own
+
+
+def cases_duration(path: str | Path) -> float:
+    """Return the cases file's ``duration:`` [sim s] (what its cases need), else 30."""
+    path = Path(path)
+    document = paramfile.read_yaml(path, "cases file")
+    value = document.get("duration", DEFAULT_DURATION) if isinstance(document, dict) else None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not (value > 0.0 and math.isfinite(value)):
+        raise ValueError(f"{path}: duration must be a positive number of sim seconds, "
+                         f"got {value!r}")
+    return float(value)
+
+
 def load_cases(path: str | Path) -> dict[str, Case]:
     """Cases from a YAML file: ``cases: {<name>: {label: ..., overrides: {<node>: {...}}}}``."""
     path = Path(path)
@@ -245,8 +260,9 @@ def build_arg_parser() -> argparse.ArgumentParser:
         prog="experiment", description="Run the paper's three cases with the whole ROS system in "
         "lockstep sim time, record each to an MCAP bag, and draw figures 4-7 and a metrics "
         "table from the bags.")
-    parser.add_argument("--duration", type=float, default=30.0,
-                        help="sim seconds per case (default 30)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="sim seconds per case (default: the cases file's duration, "
+                             "else 30; config/track_cases.yaml: one lap)")
     parser.add_argument("--vd", type=float, default=None,
                         help="desired speed v_d [m/s] (default: the parameter file's, 0.5)")
     parser.add_argument("--cases", nargs="+", default=None, metavar="CASE",
@@ -274,7 +290,7 @@ def build_arg_parser() -> argparse.ArgumentParser:
 def main(args: Sequence[str] | None = None) -> int:
     parser = build_arg_parser()
     opts = parser.parse_args(args)
-    if not (opts.duration > 0.0 and math.isfinite(opts.duration)):
+    if opts.duration is not None and not (opts.duration > 0.0 and math.isfinite(opts.duration)):
         parser.error("--duration must be a positive number of sim seconds")
     if opts.vd is not None and not (opts.vd > 0.0 and math.isfinite(opts.vd)):
         parser.error("--vd must be a positive speed [m/s]")
@@ -285,8 +301,11 @@ def main(args: Sequence[str] | None = None) -> int:
         parser.error(f"parameter file not found: {params_file}")
     output = (opts.output or default_output()).resolve()
     base = paramfile.load_parameter_file(params_file)
+    cases_file = opts.cases_file or default_cases_file(params_file)
     try:
-        known = load_cases(opts.cases_file or default_cases_file(params_file))
+        known = load_cases(cases_file)
+        if opts.duration is None:
+            opts.duration = cases_duration(cases_file)
     except (OSError, ValueError) as exc:
         parser.error(f"{exc} (give one with --cases-file)")
     unknown = [c for c in (opts.cases or []) if c not in known]
