@@ -36,7 +36,7 @@ REPO = Path(__file__).resolve().parent.parent
 LAUNCH_FILE = REPO / "launch" / "paper.launch.py"
 EXPECTED_ARGUMENTS = {"params_file", "use_sim_time", "namespace", "log_level", "record",
                       "bag_dir", "sim", "visualize", "camera_topic", "camera_info_topic",
-                      "odom_topic", "torque_topic"}
+                      "odom_topic", "torque_topic", "world_file"}
 
 
 class _Recorded:
@@ -123,7 +123,8 @@ def test_every_argument_is_declared_with_a_description(launch):
 
 def test_a_params_file_that_does_not_exist_is_an_error(launch, tmp_path):
     module, actions, _ = launch
-    (check,) = [a for a in actions if _kind(a) == "OpaqueFunction"]
+    (check,) = [a for a in actions if _kind(a) == "OpaqueFunction"
+                and a.kwargs["function"] is module.check_params_file]
     assert actions.index(check) < min(actions.index(n) for n in _nodes(actions))
     function = check.kwargs["function"]
     missing = types.SimpleNamespace(
@@ -169,12 +170,17 @@ def test_optional_nodes_follow_their_arguments(launch):
     assert _evaluate(sim.kwargs["condition"].args[0], {"sim": "False"}) is False
     assert _evaluate(sim.kwargs["condition"].args[0], {"sim": "true"}) is True
     (vis,) = by_name["visualizer"]
-    assert _evaluate(vis.kwargs["condition"].args[0], {"visualize": "false"}) is False
-    assert "condition" not in by_name["line_detector"][0].kwargs
+    assert _evaluate(vis.kwargs["condition"].args[0], {"visualize": "false", "fleet": ""}) \
+        is False
+    assert _evaluate(vis.kwargs["condition"].args[0], {"visualize": "true", "fleet": ""})
+    # a world with several robots: the fleet's nodes replace the single robot's
+    (detector,) = by_name["line_detector"]
+    assert _evaluate(detector.kwargs["condition"].args[0], {"fleet": ""}) is True
+    assert _evaluate(detector.kwargs["condition"].args[0], {"fleet": "robot1 robot2"}) is False
     given, not_given = by_name["recorder"]
     for bag, record, started in (("", "true", (False, True)), ("b", "true", (True, False)),
                                  ("b", "false", (False, False))):
-        values = {"bag_dir": bag, "record": record}
+        values = {"bag_dir": bag, "record": record, "fleet": ""}
         assert (_evaluate(given.kwargs["condition"].args[0], values),
                 _evaluate(not_given.kwargs["condition"].args[0], values)) == started
     assert given.kwargs["parameters"][1]["bag_dir"].args == ("bag_dir",)
@@ -217,3 +223,34 @@ def test_the_simulators_exit_shuts_down_once(launch):
     (emit,) = on_exit(None, _Context(is_shutdown=False))
     assert _kind(emit.kwargs["event"]) == "Shutdown"
     assert on_exit(None, _Context(is_shutdown=True)) == []
+
+
+def test_a_world_with_two_robots_starts_each_robots_nodes_in_its_namespace(launch):
+    module, actions, _ = launch
+    (check,) = [a for a in actions if _kind(a) == "OpaqueFunction"
+                and a.kwargs["function"] is module.check_params_file]
+    configurations = {"params_file": str(REPO / "config" / "track.yaml"),
+                      "world_file": str(REPO / "config" / "worlds" / "two_robots.yaml"),
+                      "bag_dir": "out", "record": "true", "visualize": "false"}
+    context = types.SimpleNamespace(launch_configurations=configurations)
+    assert check.kwargs["function"](context) == []
+    assert configurations["fleet"] == "robot1 robot2"
+    world_params = Path(configurations["world_params"])
+    assert "two_robots.yaml" in world_params.read_text(encoding="utf-8")
+    world_params.unlink()
+    (fleet,) = [a for a in actions if _kind(a) == "OpaqueFunction"
+                and a.kwargs["function"] is not module.check_params_file]
+    started = fleet.kwargs["function"](context)
+    nodes = _nodes(started)
+    assert [(n.kwargs["namespace"], n.kwargs["executable"]) for n in nodes] == [
+        ("robot1", "line_detector"), ("robot1", "controller"), ("robot1", "recorder"),
+        ("robot2", "line_detector"), ("robot2", "controller"), ("robot2", "recorder")]
+    assert [n.kwargs["parameters"][1]["bag_dir"] for n in nodes
+            if n.kwargs["executable"] == "recorder"] == ["out/robot1", "out/robot2"]
+    # each controller is configured, then activated, by its own events
+    configures = [a.kwargs["event"] for a in started if _kind(a) == "EmitEvent"]
+    assert [e.kwargs["lifecycle_node_matcher"] for e in configures] == [
+        ("matches", n) for n in nodes if n.kwargs["executable"] == "controller"]
+    # the one simulator (static, with the world's file), no second one
+    (sim,) = [n for n in _nodes(actions) if n.kwargs["executable"] == "sim_node"]
+    assert sim.kwargs["parameters"][2].args == ("world_params",)

@@ -41,6 +41,7 @@ from typing import Any, Callable, Mapping, Sequence
 from visionpf_ros import plugins
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
+from visionpf_ros.bringup.robots import node_key, robot_bag_dir
 from visionpf_ros.bringup.system import (LOG_LEVELS, InProcessSystem, NodeConfigurationError,
                                          config_file, default_params_file)
 from visionpf_ros.core.control.laws import Estimates
@@ -137,6 +138,14 @@ class CaseResult:
     sim_time: float     # [s] simulated
     wall_time: float    # [s]
     completed: bool     # the simulator reached the duration
+    robots: tuple[str, ...] = ()  # a world's fleet: one bag per robot, <bag_dir>/<robot>
+
+    @property
+    def bags(self) -> dict[str, Path]:
+        """Return the bag of every robot ("" = the one robot, in the root namespace)."""
+        if not self.robots:
+            return {"": self.bag_dir}
+        return {robot: Path(robot_bag_dir(str(self.bag_dir), robot)) for robot in self.robots}
 
 
 def true_estimates(sim: Mapping[str, Any]) -> dict[str, float]:
@@ -232,15 +241,18 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
     progress.describe(case.name)
     started = time.monotonic()
     with InProcessSystem([params_file], log_level=log_level, domain_id=domain_id) as system:
-        sim, recorder = system.nodes["sim_node"], system.nodes["recorder"]
+        sim = system.nodes["sim_node"]
         truth = true_estimates(paramfile.node_parameters(tree, "sim_node"))
-        recorder.writer.add_metadata(EXPERIMENT_METADATA_NAME, {
-            "case": case.name, "case_label": case.label, "seed": str(seed),
-            "duration": repr(float(duration)),
-            **{f"{node}.{k}": str(v) for node, values in case.overrides.items()
-               for k, v in values.items()},
-            **{f"true_{k}": repr(v) for k, v in truth.items()},
-        })
+        for robot in system.robots or ("",):  # every robot's recorder, its own bag
+            system.nodes[node_key(robot, "recorder")].writer.add_metadata(
+                EXPERIMENT_METADATA_NAME, {
+                    "case": case.name, "case_label": case.label, "seed": str(seed),
+                    "duration": repr(float(duration)), "robot": robot,
+                    **{f"{node}.{k}": str(v) for node, values in case.overrides.items()
+                       for k, v in values.items()},
+                    **{f"true_{k}": repr(v) for k, v in truth.items()},
+                })
+        robots = system.robots
         completed = system.spin_until(
             lambda: sim.finished or stop_requested(), timeout=wall_timeout,
             on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9))
@@ -248,7 +260,8 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
         system.spin_until(lambda: False, timeout=0.3)
         sim_time = sim.sim_time_ns * 1e-9
     progress.advance_to(progress_offset + duration)
-    return CaseResult(case, bag_dir, params_file, sim_time, time.monotonic() - started, completed)
+    return CaseResult(case, bag_dir, params_file, sim_time, time.monotonic() - started, completed,
+                      robots)
 
 
 def default_output() -> Path:
@@ -385,7 +398,8 @@ def main(args: Sequence[str] | None = None) -> int:
     from visionpf_ros.experiment.bagdata import load_run
     from visionpf_ros.experiment.plots import plot_all, write_metrics
 
-    runs = [load_run(r.bag_dir) for r in results]
+    runs = [load_run(bag, namespace=robot or "/") for r in results
+            for robot, bag in r.bags.items()]
     figures = plot_all(runs, output)
     md, md_path, csv_path = write_metrics(runs, output)
     print(f"\nResults in {output}")
@@ -409,7 +423,8 @@ def _track_evaluation(results: Sequence[CaseResult], base: paramfile.ParameterTr
     from visionpf_ros.experiment.track import evaluate
 
     sim = paramfile.node_parameters(base, "sim_node")  # path_* missing: geometry.path's defaults
-    return evaluate({r.case.name: r.bag_dir for r in results}, sim, output)
+    return evaluate({node_key(robot, r.case.name): (bag, robot) for r in results
+                     for robot, bag in r.bags.items()}, sim, output)
 
 
 if __name__ == "__main__":

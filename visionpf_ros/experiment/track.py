@@ -89,8 +89,29 @@ HEADERS = {
 
 
 def tape_path(sim_parameters: Mapping[str, Any]) -> Path | None:
-    """Return the tape the simulator's parameters lay (None: the paper's straight line)."""
+    """
+    Return the tape the simulator's parameters lay (None: a straight line).
+
+    Its ``world_file``'s first tape (read through the ``world`` plug-in), else the path_*
+    parameters. ValueError for a world or path that cannot be used.
+    """
+    world = _world(sim_parameters)
+    if world is not None:
+        return world.main_tape.path
     return path_from_parameters(sim_parameters)
+
+
+def _world(sim_parameters: Mapping[str, Any]) -> Any:
+    """Return the world of sim_node's ``world_file`` (None without one)."""
+    file = sim_parameters.get("world_file") or ""
+    if not file:
+        return None
+    from visionpf_ros import plugins
+
+    try:
+        return plugins.world_files().load_world(file)
+    except plugins.PluginError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def sim_parameters_of(metadata: Mapping[str, str]) -> dict[str, Any] | None:
@@ -121,10 +142,14 @@ def run_tape(run: Any) -> Path | tuple[float, float]:
     sim = sim_parameters_of(getattr(run, "metadata", {}) or {}) or {}
     try:
         path = tape_path(sim)
-    except ValueError:
-        path = None
+        world = _world(sim)
+    except (ValueError, OSError):
+        path = world = None
     if path is not None:
         return path
+    if world is not None:
+        a, b, _ = world.main_tape.line_parameters
+        return float(a), float(b)
     return float(sim.get("line_a", 1.0)), float(sim.get("line_b", 0.0))
 
 
@@ -246,20 +271,30 @@ def plot_track(runs: Sequence[TrackRun], path: Path, output: FilePath) -> dict[s
     return files
 
 
-def evaluate(bags: Mapping[str, FilePath], sim_parameters: Mapping, output: FilePath
+def _bag_and_namespace(bag: Any) -> tuple[FilePath, str]:
+    if isinstance(bag, tuple):
+        return FilePath(bag[0]), bag[1] or "/"
+    return FilePath(bag), "/"
+
+
+def evaluate(bags: Mapping[str, Any], sim_parameters: Mapping, output: FilePath
              ) -> tuple[str, dict[str, FilePath]] | None:
     """
     Metrics table (markdown) and figures of the runs; None for the straight line.
 
     ``sim_parameters``: the sim_node section (path_* parameters, with the defaults filled in).
-    Writes track_metrics.md and track_metrics.csv next to the figures.
+    ``bags``: name -> bag, or (bag, robot namespace) for a fleet's robot. Writes
+    track_metrics.md and track_metrics.csv next to the figures.
     """
     from visionpf_ros.experiment.bagdata import load_run
 
     path = tape_path(sim_parameters)
     if path is None:
         return None
-    runs = [track_run(load_run(bag, name), path) for name, bag in bags.items()]
+    runs = []
+    for name, bag in bags.items():
+        folder, namespace = _bag_and_namespace(bag)
+        runs.append(track_run(load_run(folder, name, namespace=namespace), path))
     rows = [track_metrics(run, path) for run in runs]
     md = markdown_table(rows)
     files = plot_track(runs, path, output)
