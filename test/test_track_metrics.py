@@ -29,7 +29,7 @@ REPO = FilePath(__file__).resolve().parents[1]
 
 
 def scurve() -> Path:
-    """An open path: 1 m straight, a bend, 1 m straight (length 2 + pi / 2)."""
+    """Return an open path: 1 m straight, a bend, 1 m straight (length 2 + pi / 2)."""
     return Path.from_waypoints([0, 0, 2, 0, 2, 2], 1.0, closed=False)
 
 

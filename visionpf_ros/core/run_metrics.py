@@ -197,7 +197,7 @@ def first_bend(path: Path, s0: float) -> tuple[float, float]:
 
 
 def past_end(d: np.ndarray, s: np.ndarray, path: Path | None) -> np.ndarray:
-    """Samples past the open path's end: NaN (the ground truth's flag) or s at the end."""
+    """Flag the samples past the open path's end: NaN (the ground truth's flag) or s at it."""
     if path is None or path.closed:
         return np.zeros(np.shape(d), dtype=bool)
     return ~np.isfinite(d) | ~(np.asarray(s) < path.length - END_TOLERANCE)
@@ -232,7 +232,7 @@ def rms_max_cm(d: np.ndarray) -> tuple[float, float]:
 
 
 def rising_edges(flags: np.ndarray) -> int:
-    """Number of False -> True edges; a flag set at the first sample counts as one."""
+    """Count the False -> True edges; a flag set at the first sample counts as one."""
     flags = np.asarray(flags, dtype=bool)
     if flags.size == 0:
         return 0
@@ -240,7 +240,7 @@ def rising_edges(flags: np.ndarray) -> int:
 
 
 def held(t_from: np.ndarray, values: np.ndarray, t: np.ndarray, before: float) -> np.ndarray:
-    """The last of ``values`` at or before each time of ``t`` (``before`` until the first)."""
+    """Return the last of ``values`` at or before each time of ``t`` (``before`` until then)."""
     values = np.asarray(values, dtype=float)
     if values.size == 0:
         return np.full(np.shape(t), float(before))
@@ -318,7 +318,7 @@ def saturated_ticks_pct(state: Series) -> float:
 
 
 def settling_band(path: Path | None, tolerance: float = SETTLING_TOLERANCE) -> float:
-    """The |theta| band of the settling criterion: the curve band on a curved path."""
+    """Return the |theta| band of the settling criterion: the curve band on a curved path."""
     return CURVE_HEADING_BAND if is_curved(path) else tolerance
 
 

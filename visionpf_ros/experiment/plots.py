@@ -96,11 +96,12 @@ def _colors(n: int) -> list:
 def _style(runs: Sequence[RunData]) -> list[dict]:
     """Line style per run: colour from the cycle, dash pattern by experiment case."""
     return [{"color": c, "linestyle": CASE_LINESTYLES.get(run.metadata.get("case", ""), "-"),
-             "label": run.label} for run, c in zip(runs, _colors(len(runs)))]
+             "label": f"{run.metadata['robot']}, {run.label}" if run.metadata.get("robot")
+             else run.label} for run, c in zip(runs, _colors(len(runs)))]
 
 
 def tapes(runs: Sequence[RunData]) -> list:
-    """The distinct tapes of the runs: a curved ``Path``, or (a, b) of a line y = a x + b."""
+    """Return the distinct tapes of the runs: a ``Path``, or (a, b) of a line y = a x + b."""
     out: list = []
     seen: set[str] = set()
     for run in runs:

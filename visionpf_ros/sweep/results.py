@@ -169,7 +169,7 @@ def _cell(value: Any) -> Any:
 
 def load_stored_spec(folder: str | Path) -> tuple[SweepSpec, Path | None]:
     """
-    The sweep a results folder holds and its parameter file (None: not recorded).
+    Return the sweep a results folder holds and its parameter file (None: not recorded).
 
     OSError when there is no spec.yaml, ResultsError when it is no sweep's.
     """
