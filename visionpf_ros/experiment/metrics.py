@@ -82,7 +82,8 @@ def markdown_table(rows: Iterable[RunMetrics]) -> str:
             else:
                 cells.append(_format(v))
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", f"Settling: |rho| and |theta| below {SETTLING_TOLERANCE:g} from then to the end "
+    lines += ["", f"Settling: |rho| and |theta| below {SETTLING_TOLERANCE:g} (on a curved path "
+              "|theta| below pi/2: docs/sweep.md, \"Verdicts on curves\") from then to the end "
               "(ground truth). IAE: integral of |rho| dt. Torques: both wheels' samples of "
               "/wheel_torques. gamma, q1..q4: last estimates on /controller/state. Cross-track, "
               "line-lost and false-line events, end overshoot: ground truth over the track "
