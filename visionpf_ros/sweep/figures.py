@@ -161,7 +161,8 @@ def histograms(rows: Sequence[dict[str, Any]], spec: SweepSpec, path: Path) -> P
         ratios = [ada[s]["settling_time_s"] / non[s]["settling_time_s"]
                   for s in set(ada) & set(non)
                   if ada[s]["verdict"] == "converged" and non[s]["verdict"] == "converged"
-                  and non[s]["settling_time_s"] > 0]
+                  and non[s]["settling_time_s"] > 0 and ada[s]["settling_time_s"] > 0]
+        # (a run settled from its first sample, t = 0, has no ratio on a log axis)
         ax = axes.flat[1]
         if ratios:
             ax.hist(np.log2(ratios), bins=30, color="tab:purple", alpha=0.8)
