@@ -68,3 +68,13 @@ def test_summary_text(tmp_path: Path) -> None:
     assert f"./run.sh sweep replay {tmp_path} --seed 3 --law adaptive --output " \
         f"{tmp_path / 'replay' / 's3_adaptive'}`" in text
     assert (tmp_path / "summary.md").read_text(encoding="utf-8") == text
+
+
+def test_figures_take_a_run_settled_from_its_first_sample(tmp_path: Path) -> None:
+    from visionpf_ros.sweep.figures import draw_all
+
+    spec = parse_spec({"runs": 5, "laws": ["nonadaptive", "adaptive"],
+                       "factors": {"mass_ratio": {"uniform": [1.0, 5.0]}}}, "x/my.yaml")
+    rows = ROWS + [row(5, "adaptive", 0.0), row(5, "nonadaptive", 2.0)]  # on the tape at t = 0
+    figures = draw_all(rows, spec, tmp_path)
+    assert figures and all(path.is_file() for path in figures.values())
