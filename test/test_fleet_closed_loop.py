@@ -91,3 +91,31 @@ def test_two_robots_follow_the_oval_on_one_clock(tmp_path) -> None:
         s = np.unwrap([sample[2] for sample in samples], period=6.0 + 2.0 * math.pi)
         travelled = s[-1] - s[0]
         assert travelled > 2.0, (robot, travelled)  # and went along it
+
+
+def test_one_process_per_node_of_each_robot(monkeypatch, tmp_path):
+    from visionpf_ros.bringup import system as bringup
+
+    started = []
+
+    class Child:
+        pid = 1
+
+        def __init__(self, command, **kwargs):
+            started.append(command)
+
+        def poll(self):
+            return 0
+
+    monkeypatch.setattr(bringup.subprocess, "Popen", Child)
+    with paramfile.overlay_file({"sim_node": {"world_file": str(WORLD)},
+                                 "recorder": {"bag_dir": str(tmp_path / "bags")}}) as overlay:
+        processes = bringup.ProcessSystem([REPO / "config" / "track.yaml", overlay],
+                                          ("sim_node", "controller", "recorder"), tmp_path)
+    assert [p.name for p in processes.processes] == [
+        "sim_node", "robot1/controller", "robot1/recorder", "robot2/controller",
+        "robot2/recorder"]
+    assert "__ns:=/robot1" not in started[0] and started[1][-2:] == ["-r", "__ns:=/robot1"]
+    assert started[4][-1] == f"bag_dir:={tmp_path / 'bags' / 'robot2'}"
+    assert (tmp_path / "robot2_recorder.log").is_file()
+    processes.stop()

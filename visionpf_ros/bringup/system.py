@@ -366,7 +366,8 @@ class ProcessSystem:
     The nodes as child processes, each in its own session.
 
     Only this process decides when they get SIGINT (a terminal's Ctrl-C reaches this
-    process only).
+    process only). A world's fleet: each robot's nodes in its namespace (:func:`node_plan`;
+    names and logs ``robot1/controller``, ``robot1_controller.log``).
     """
 
     def __init__(self, params_files: Sequence[str | os.PathLike[str]],
@@ -374,18 +375,24 @@ class ProcessSystem:
                  log_level: str | None = None) -> None:
         self.params_files = list(params_files)
         self.processes: list[ManagedProcess] = []
+        tree = files_tree(self.params_files)
+        try:
+            robots = tree_robots(tree)  # a world's fleet: each robot's nodes in its namespace
+        except RobotsError as exc:
+            raise NodeConfigurationError(f"sim_node: {exc}") from None
+        bag_dir = str(paramfile.node_parameters(tree, "recorder").get("bag_dir", ""))
         env = child_environment()
         try:
-            for name in names:
+            for key, name, extra in node_plan(names, robots, bag_dir):
                 log = None
                 if log_dir is not None:
                     log_dir.mkdir(parents=True, exist_ok=True)
-                    log = open(log_dir / f"{name}.log", "wb")
-                command = node_command(name, self.params_files, log_level=log_level)
+                    log = open(log_dir / f"{key.replace('/', '_')}.log", "wb")
+                command = node_command(name, self.params_files, log_level=log_level) + extra
                 popen = subprocess.Popen(command, env=env,
                                          stdout=log, stderr=subprocess.STDOUT if log else None,
                                          start_new_session=True)
-                self.processes.append(ManagedProcess(name, popen, log))
+                self.processes.append(ManagedProcess(key, popen, log))
         except BaseException:
             self.stop()
             raise
