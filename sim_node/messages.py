@@ -142,30 +142,38 @@ class SensorMessages:
 class SensorOutputs:
     """One publisher and one reused message per topic the simulator publishes."""
 
-    def __init__(self, node: Any, config: SimConfig, qos: Any) -> None:
+    def __init__(self, node: Any, config: SimConfig, qos: Any, namespace: str = "") -> None:
+        """``namespace``: a fleet's robot: its topics in ``/namespace``, and no /clock."""
         # A reliable, volatile publisher matches every subscriber but a transient-local one,
         # so the publishers go without QoS-event handlers: each is one more entity in every
         # executor wait, which lockstep pays several times per control period.
         from rclpy.event_handler import PublisherEventCallbacks  # the core fidelity has no node
 
         no_events = PublisherEventCallbacks(use_default_callbacks=False)
+        where = "/" + namespace.strip("/")
+
+        def name(topic: str) -> str:  # a fleet robot's topics in its namespace
+            return topics.absolute(topic, where) if namespace else topic
+
         # image_transport compressed: the camera goes out as CompressedImage instead
         self.compressed_format = (config.compressed_format
                                   if config.image_transport == "compressed" else "")
         # image_transport's name: the (remapped) raw topic + /compressed
-        self.image_topic = (node.resolve_topic_name(topics.IMAGE) + "/compressed"
+        self.image_topic = (node.resolve_topic_name(name(topics.IMAGE)) + "/compressed"
                             if self.compressed_format else topics.IMAGE)
         published = PUBLISHED if not self.compressed_format else tuple(
             (CompressedImage, self.image_topic) if topic == topics.IMAGE else (msg_type, topic)
             for msg_type, topic in PUBLISHED)
-        self.publishers = {topic: node.create_publisher(msg_type, topic, qos,
+        self.publishers = {topic: node.create_publisher(msg_type, name(topic), qos,
                                                         event_callbacks=no_events)
-                           for msg_type, topic in published}
+                           for msg_type, topic in published
+                           if not (namespace and topic == topics.CLOCK)}
         self.messages = SensorMessages(config.intrinsics, config.encoding)
 
     def subscribers(self, topic: str) -> int:
-        """Return how many subscriptions ``topic`` has matched."""
-        return self.publishers[topic].get_subscription_count()
+        """Return how many subscriptions ``topic`` (the camera: as it goes out) has matched."""
+        key = self.image_topic if topic == topics.IMAGE else topic
+        return self.publishers[key].get_subscription_count()
 
     def clock(self, t_ns: int) -> None:
         """Publish /clock = ``t_ns``."""

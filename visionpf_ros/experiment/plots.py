@@ -15,7 +15,8 @@
 """
 The paper's figures 4-7 from recorded bags, and the ``plot`` command.
 
-fig 4: paths in the plane against the desired line; fig 5: rho and theta vs time;
+fig 4: paths in the plane against the tape that was there (the run's recorded parameters:
+the paper's line y = x, or the curved path); fig 5: rho and theta vs time;
 fig 6: parameter estimates vs time with their true values; fig 7: wheel torques vs time.
 Everything is drawn from what the bags hold (see bagdata.py).
 
@@ -36,6 +37,7 @@ from visionpf_ros.core.control.robot import RobotParams
 from visionpf_ros.core.run_metrics import compute_metrics
 from visionpf_ros.experiment.bagdata import RunData, load_run
 from visionpf_ros.experiment.metrics import csv_table, markdown_table
+from visionpf_ros.experiment.track import draw_tape, run_path, run_tape
 
 FIGURES = {
     4: "fig4_paths.png",
@@ -43,8 +45,6 @@ FIGURES = {
     6: "fig6_estimates.png",
     7: "fig7_torques.png",
 }
-# The desired path of the paper's scenario: the line y = x in the world frame.
-DESIRED_LINE = ((0.0, 0.0), (1.0, 1.0))  # two points on it
 ESTIMATE_LABELS = {
     "gamma": r"$\hat\gamma$ [1/m]",
     "q1": r"$\hat q_1$ [kg m$^2$]",
@@ -96,7 +96,29 @@ def _colors(n: int) -> list:
 def _style(runs: Sequence[RunData]) -> list[dict]:
     """Line style per run: colour from the cycle, dash pattern by experiment case."""
     return [{"color": c, "linestyle": CASE_LINESTYLES.get(run.metadata.get("case", ""), "-"),
-             "label": run.label} for run, c in zip(runs, _colors(len(runs)))]
+             "label": f"{run.metadata['robot']}, {run.label}" if run.metadata.get("robot")
+             else run.label} for run, c in zip(runs, _colors(len(runs)))]
+
+
+def tapes(runs: Sequence[RunData]) -> list:
+    """Return the distinct tapes of the runs: a ``Path``, or (a, b) of a line y = a x + b."""
+    out: list = []
+    seen: set[str] = set()
+    for run in runs:
+        key = run.metadata.get("parameters_yaml", "")
+        if key in seen:
+            continue
+        seen.add(key)
+        tape = run_tape(run)
+        if not any(_same_tape(tape, t) for t in out):
+            out.append(tape)
+    return out
+
+
+def _same_tape(a: Any, b: Any) -> bool:
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return a == b
+    return a.segments == b.segments and a.closed == b.closed
 
 
 def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
@@ -110,15 +132,19 @@ def plot_paths(runs: Sequence[RunData], path: Path) -> Path:
         ax.plot(x[:1], y[:1], "o", color=style["color"], markersize=5)
         xs.append(x)
         ys.append(y)
+    drawn = tapes(runs)
+    for tape in drawn:
+        if not isinstance(tape, tuple):
+            px, py = tape.points(np.linspace(0.0, tape.length, 400))
+            xs.append(px)
+            ys.append(py)
     if xs:
         lo = float(min(np.min(np.concatenate(xs)), np.min(np.concatenate(ys)))) - 0.5
         hi = float(max(np.max(np.concatenate(xs)), np.max(np.concatenate(ys)))) + 0.5
     else:
         lo, hi = -2.0, 2.0
-    (x0, y0), (x1, y1) = DESIRED_LINE
-    s = np.array([lo, hi])
-    ax.plot(x0 + (x1 - x0) * s, y0 + (y1 - y0) * s, "k--", linewidth=0.8, alpha=0.7,
-            label="desired path y = x")
+    for tape in drawn:
+        draw_tape(ax, tape, lo, hi)
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_aspect("equal")
@@ -201,7 +227,8 @@ def plot_all(runs: Sequence[RunData], output_dir: Path,
 
 def write_metrics(runs: Sequence[RunData], output_dir: Path) -> tuple[str, Path, Path]:
     """metrics.md and metrics.csv in ``output_dir``; returns (markdown, md path, csv path)."""
-    rows = [compute_metrics(run) for run in runs]
+    rows = [compute_metrics(run, path=run_path(run), robot=run.metadata.get("robot", ""))
+            for run in runs]
     md = markdown_table(rows)
     output_dir.mkdir(parents=True, exist_ok=True)
     md_path, csv_path = output_dir / "metrics.md", output_dir / "metrics.csv"

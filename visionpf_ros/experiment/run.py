@@ -41,6 +41,7 @@ from typing import Any, Callable, Mapping, Sequence
 from visionpf_ros import plugins
 from visionpf_ros.bringup import params as paramfile
 from visionpf_ros.bringup.domains import claim_ros_domain
+from visionpf_ros.bringup.robots import node_key, robot_bag_dir
 from visionpf_ros.bringup.system import (LOG_LEVELS, InProcessSystem, NodeConfigurationError,
                                          config_file, default_params_file)
 from visionpf_ros.core.control.laws import Estimates
@@ -60,6 +61,21 @@ class Case:
     @property
     def controller(self) -> Mapping[str, Any]:
         return self.overrides.get("controller", {})
+
+
+DEFAULT_DURATION = 30.0  # [sim s] per case, unless the cases file says its own
+
+
+def cases_duration(path: str | Path) -> float:
+    """Return the cases file's ``duration:`` [sim s] (what its cases need), else 30."""
+    path = Path(path)
+    document = paramfile.read_yaml(path, "cases file")
+    value = document.get("duration", DEFAULT_DURATION) if isinstance(document, dict) else None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not (value > 0.0 and math.isfinite(value)):
+        raise ValueError(f"{path}: duration must be a positive number of sim seconds, "
+                         f"got {value!r}")
+    return float(value)
 
 
 def load_cases(path: str | Path) -> dict[str, Case]:
@@ -123,6 +139,14 @@ class CaseResult:
     sim_time: float     # [s] simulated
     wall_time: float    # [s]
     completed: bool     # the simulator reached the duration
+    robots: tuple[str, ...] = ()  # a world's fleet: one bag per robot, <bag_dir>/<robot>
+
+    @property
+    def bags(self) -> dict[str, Path]:
+        """Return the bag of every robot ("" = the one robot, in the root namespace)."""
+        if not self.robots:
+            return {"": self.bag_dir}
+        return {robot: Path(robot_bag_dir(str(self.bag_dir), robot)) for robot in self.robots}
 
 
 def true_estimates(sim: Mapping[str, Any]) -> dict[str, float]:
@@ -225,18 +249,21 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
     progress.describe(case.name)
     started = time.monotonic()
     with InProcessSystem([params_file], log_level=log_level, domain_id=domain_id) as system:
-        sim, recorder = system.nodes["sim_node"], system.nodes["recorder"]
+        sim = system.nodes["sim_node"]
         if live is not None:  # a visionpf_ros.live.LiveBridge: Foxglove watches the run
             from visionpf_ros.nodes.live_view import LiveViewNode
             system.add_node(LiveViewNode(live, context=system.context))
         truth = true_estimates(paramfile.node_parameters(tree, "sim_node"))
-        recorder.writer.add_metadata(EXPERIMENT_METADATA_NAME, {
-            "case": case.name, "case_label": case.label, "seed": str(seed),
-            "duration": repr(float(duration)),
-            **{f"{node}.{k}": str(v) for node, values in case.overrides.items()
-               for k, v in values.items()},
-            **{f"true_{k}": repr(v) for k, v in truth.items()},
-        })
+        for robot in system.robots or ("",):  # every robot's recorder, its own bag
+            system.nodes[node_key(robot, "recorder")].writer.add_metadata(
+                EXPERIMENT_METADATA_NAME, {
+                    "case": case.name, "case_label": case.label, "seed": str(seed),
+                    "duration": repr(float(duration)), "robot": robot,
+                    **{f"{node}.{k}": str(v) for node, values in case.overrides.items()
+                       for k, v in values.items()},
+                    **{f"true_{k}": repr(v) for k, v in truth.items()},
+                })
+        robots = system.robots
         completed = system.spin_until(
             lambda: sim.finished or stop_requested(), timeout=wall_timeout,
             on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9))
@@ -244,7 +271,8 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
         system.spin_until(lambda: False, timeout=0.3)
         sim_time = sim.sim_time_ns * 1e-9
     progress.advance_to(progress_offset + duration)
-    return CaseResult(case, bag_dir, params_file, sim_time, time.monotonic() - started, completed)
+    return CaseResult(case, bag_dir, params_file, sim_time, time.monotonic() - started, completed,
+                      robots)
 
 
 def default_output() -> Path:
@@ -256,8 +284,9 @@ def build_arg_parser() -> argparse.ArgumentParser:
         prog="experiment", description="Run the paper's three cases with the whole ROS system in "
         "lockstep sim time, record each to an MCAP bag, and draw figures 4-7 and a metrics "
         "table from the bags.")
-    parser.add_argument("--duration", type=float, default=30.0,
-                        help="sim seconds per case (default 30)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="sim seconds per case (default: the cases file's duration, "
+                             "else 30; config/track_cases.yaml: one lap)")
     parser.add_argument("--vd", type=float, default=None,
                         help="desired speed v_d [m/s] (default: the parameter file's, 0.5)")
     parser.add_argument("--cases", nargs="+", default=None, metavar="CASE",
@@ -293,7 +322,7 @@ def build_arg_parser() -> argparse.ArgumentParser:
 def main(args: Sequence[str] | None = None) -> int:
     parser = build_arg_parser()
     opts = parser.parse_args(args)
-    if not (opts.duration > 0.0 and math.isfinite(opts.duration)):
+    if opts.duration is not None and not (opts.duration > 0.0 and math.isfinite(opts.duration)):
         parser.error("--duration must be a positive number of sim seconds")
     if opts.vd is not None and not (opts.vd > 0.0 and math.isfinite(opts.vd)):
         parser.error("--vd must be a positive speed [m/s]")
@@ -317,8 +346,11 @@ def main(args: Sequence[str] | None = None) -> int:
     base = paramfile.load_parameter_file(params_file)
     if world is not None:  # the simulator reads it again through its world_file parameter
         base = paramfile.merge_trees(base, {"sim_node": {"world_file": world.source}})
+    cases_file = opts.cases_file or default_cases_file(params_file)
     try:
-        known = load_cases(opts.cases_file or default_cases_file(params_file))
+        known = load_cases(cases_file)
+        if opts.duration is None:
+            opts.duration = cases_duration(cases_file)
     except (OSError, ValueError) as exc:
         parser.error(f"{exc} (give one with --cases-file)")
     unknown = [c for c in (opts.cases or []) if c not in known]
@@ -393,7 +425,8 @@ def main(args: Sequence[str] | None = None) -> int:
     from visionpf_ros.experiment.bagdata import load_run
     from visionpf_ros.experiment.plots import plot_all, write_metrics
 
-    runs = [load_run(r.bag_dir) for r in results]
+    runs = [load_run(bag, namespace=robot or "/") for r in results
+            for robot, bag in r.bags.items()]
     figures = plot_all(runs, output)
     md, md_path, csv_path = write_metrics(runs, output)
     print(f"\nResults in {output}")
@@ -417,7 +450,8 @@ def _track_evaluation(results: Sequence[CaseResult], base: paramfile.ParameterTr
     from visionpf_ros.experiment.track import evaluate
 
     sim = paramfile.node_parameters(base, "sim_node")  # path_* missing: geometry.path's defaults
-    return evaluate({r.case.name: r.bag_dir for r in results}, sim, output)
+    return evaluate({node_key(robot, r.case.name): (bag, robot) for r in results
+                     for robot, bag in r.bags.items()}, sim, output)
 
 
 if __name__ == "__main__":
