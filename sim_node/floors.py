@@ -37,6 +37,19 @@ geometry written from the camera model. The detector's tests and benchmark read 
 ``FloorFrames(seed, **NARROW)`` draws only narrow tapes (4.5-8 px) on 640x480 and 1280x720
 images (cameras up to 4 m high): the case where the detector's automatic pyramid level would
 otherwise process the full resolution.
+
+Scene frames, ``FloorFrames(seed, scenes=REALISTIC)`` (or ``NODE_SET``, or any ``Scenes``), are
+another set drawn from their own generators ``(seed, index, 28)``: tapes 1-6 cm wide (12, 19,
+24 and 50 mm common), downward cameras 0.3-1.5 m up and forward-tilted mounts (0.10-0.40 m up,
+20-60 deg down, up to 0.15 m ahead of base_link; a wall beyond the floor near the horizon),
+straight tapes, arcs of 0.3-3 m radius and S-bends (pieces of constant curvature,
+``TapePath``), tapes ending in view, on the same floors and through the same lighting, optics
+and sensor. Each frame tells the mount a user would set (``Frame.mount``: the parameters of
+``visionpf_ros.core.geometry.mount``; ``NODE_SET`` draws half its frames with the true camera
+1-2 deg and 0.5-1.5 cm off it) and its ``Truth``: the features (rho, theta) of the tape's
+tangent at the reference point and the curvature there, in the camera the docs define (the
+physical camera for a downward mount, the virtual downward camera for a tilted one; computed
+from the geometry), the width, whether and how far ahead the tape ends, its centre points.
 """
 from __future__ import annotations
 
@@ -82,14 +95,189 @@ class Frame:
     truth_px: tuple[tuple[float, float], tuple[float, float]] | None
     groups: tuple[str, ...]
     info: dict = field(default_factory=dict)
+    # scene frames (``FloorFrames(seed, scenes=...)``): the features' truth and the told mount
+    truth: Truth | None = None
+    mount: dict = field(default_factory=dict)   # MOUNT_PARAMETERS values a user would set
 
     @property
     def has_tape(self) -> bool:
-        return self.truth_px is not None
+        return self.truth_px is not None or self.truth is not None
+
+    @property
+    def tilted(self) -> bool:
+        """Tell whether the camera is a forward-tilted mount (features of the virtual camera)."""
+        return self.truth is not None and self.truth.camera == "virtual" or \
+            self.mount.get("camera_pitch", math.pi / 2) != math.pi / 2
 
     @property
     def step(self) -> int:
         return self.width * (1 if self.image.ndim == 2 else 3)
+
+
+# ---------------------------------------------------------------------------- scene frames
+COMMON_TAPE_WIDTHS = (0.012, 0.019, 0.024, 0.05)   # [m] 12 mm, electrical, masking, marking
+SHAPES = ("straight", "arc", "s-bend")
+SHIPPED_TAPE_WIDTH = 0.05   # config/paper.yaml's tape_width_m: the width-ratio groups' unit
+PATH_STEP = 0.002           # [m] between the path samples the truth is computed on
+LEAD = 8.0                  # [m] of straight tape before and after the curved part
+
+
+@dataclass(frozen=True)
+class Scenes:
+    """
+    What scene frames draw: any tape width, downward and forward-tilted mounts, curves, ends.
+
+    ``FloorFrames(seed, scenes=REALISTIC)`` (the floors benchmark) or ``NODE_SET`` (the node
+    benchmark: groups of ``group_size`` frames share one mount, 4 of 5 groups tilted).
+    """
+
+    tilted_fraction: float = 0.5
+    shape_weights: tuple[float, float, float] = (0.4, 0.35, 0.25)   # SHAPES
+    end_fraction: float = 0.2             # the tape ends ahead, in view
+    tape_width_m: tuple[float, float] = (0.01, 0.06)   # log-uniform, or a COMMON_TAPE_WIDTHS
+    common_width_fraction: float = 0.6
+    downward_height: tuple[float, float] = (0.3, 1.5)  # [m], log-uniform
+    tilted_height: tuple[float, float] = (0.10, 0.40)  # [m]
+    tilted_pitch_deg: tuple[float, float] = (20.0, 60.0)   # below the horizontal
+    tilted_offset: tuple[float, float] = (0.0, 0.15)   # [m] optical centre ahead of base_link
+    radius_m: tuple[float, float] = (0.3, 3.0)          # arcs, log-uniform
+    virtual_camera_height: float = 1.0   # h_v of the told mount (the tilted frames' features)
+    group_size: int = 1                  # > 1: frames in groups sharing one mount
+    mount_off_fraction: float = 0.0      # frames whose true mount is not the told one
+    min_width_px: float = 3.0            # a downward tape at least this wide at the centre
+
+
+REALISTIC = Scenes()
+NODE_SET = Scenes(tape_width_m=(0.01, 0.05), shape_weights=(0.3, 0.4, 0.3), group_size=5,
+                  mount_off_fraction=0.5)
+
+
+@dataclass(frozen=True)
+class Truth:
+    """
+    A scene frame's ground truth, in the features' camera of docs/camera_mount.md.
+
+    Downward mount: the physical camera ({Im} of ``geometry.camera``: the undistorted image
+    plane at unit focal length, x = image up, y = image left; ``floor`` metres have their
+    origin under the optical centre). Tilted mount: the virtual downward camera over
+    base_link's origin at h_v (``mount.VirtualCamera``; floor metres are base_link's).
+    (rho, theta, kappa) are the tangent's features at the reference point, the tape's point
+    nearest the optical axis (docs/curved_paths.md), kappa the image-plane curvature.
+    """
+
+    camera: str                       # "physical" | "virtual"
+    gamma: float                      # [1/m] image-plane units per floor metre
+    rho: float
+    theta: float                      # direction of travel [rad]
+    kappa: float                      # image-plane curvature (kappa_g / gamma), > 0: left
+    kappa_g: float                    # [1/m] the floor path's curvature there
+    reference_m: tuple[float, float]  # the reference point on the floor [m]
+    width_m: float
+    shape: str                        # SHAPES
+    ends_in_view: bool
+    end_distance_m: float             # along the tape from the reference point; inf: no end
+    visible_length_m: float           # tape seen in the image (before its end)
+    path_m: np.ndarray                # (N, 2) centre points along travel [m], PATH_STEP apart
+
+
+@dataclass(frozen=True)
+class TapePath:
+    """A tape's centre line: pieces of constant curvature from a start pose (x, y, heading)."""
+
+    start: tuple[float, float, float]
+    pieces: tuple[tuple[float, float], ...]   # (curvature [1/m], length [m])
+
+    @property
+    def length(self) -> float:
+        return float(sum(length for _, length in self.pieces))
+
+    def _piece_starts(self) -> list[tuple[float, float, float, float]]:
+        """Start (x, y, heading, s) of every piece."""
+        x, y, psi = self.start
+        out, s = [], 0.0
+        for kappa, length in self.pieces:
+            out.append((x, y, psi, s))
+            x, y, psi = _advance(x, y, psi, kappa, length)
+            s += length
+        return out
+
+    def poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(x, y, heading, curvature) at arc lengths ``s`` (clipped to the path)."""
+        s = np.clip(np.asarray(s, float), 0.0, self.length)
+        x, y, psi, kap = (np.zeros_like(s) for _ in range(4))
+        for (x0, y0, p0, s0), (kappa, length) in zip(self._piece_starts(), self.pieces):
+            sel = (s >= s0) & (s <= s0 + length)
+            xs, ys, ps = _advance(x0, y0, p0, kappa, s[sel] - s0)
+            x[sel], y[sel], psi[sel], kap[sel] = xs, ys, ps, kappa
+        return x, y, psi, kap
+
+    def coordinates(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length and signed offset (> 0 left of travel) of floor points (float32 arrays)."""
+        best = np.full(x.shape, np.inf, np.float32)
+        s_out = np.zeros(x.shape, np.float32)
+        d_out = np.zeros(x.shape, np.float32)
+        for (x0, y0, p0, s0), (kappa, length) in zip(self._piece_starts(), self.pieces):
+            c, sn = np.float32(math.cos(p0)), np.float32(math.sin(p0))
+            dx, dy = x - np.float32(x0), y - np.float32(y0)
+            if kappa == 0.0:
+                along = dx * c + dy * sn
+                lateral = -dx * sn + dy * c
+                inside = (along >= -1e-4) & (along <= length + 1e-4)
+            else:
+                r = 1.0 / abs(kappa)
+                sign = np.float32(math.copysign(1.0, kappa))
+                # the centre is on the left for a left turn; the start radius points back at it
+                vx, vy = dx + sn * sign * np.float32(r), dy - c * sign * np.float32(r)
+                rx, ry = sn * sign, -c * sign          # centre -> start point, unit
+                ang = np.arctan2(sign * (rx * vy - ry * vx), rx * vx + ry * vy)
+                along = ang * np.float32(r)     # in (-pi r, pi r]: the arc is < 180 deg
+                lateral = sign * (np.float32(r) - np.hypot(vx, vy))
+                inside = (along >= -1e-4) & (along <= length + 1e-4)
+            dist = np.where(inside, np.abs(lateral), np.inf)
+            take = dist < best
+            best = np.where(take, dist, best)
+            s_out = np.where(take, along + np.float32(s0), s_out)
+            d_out = np.where(take, lateral, d_out)
+        return s_out, d_out
+
+
+def _advance(x, y, psi, kappa: float, ds):
+    """Pose after ``ds`` [m] of constant curvature ``kappa`` from (x, y, psi)."""
+    if kappa == 0.0:
+        return x + ds * np.cos(psi), y + ds * np.sin(psi), psi + 0.0 * ds
+    p1 = psi + kappa * ds
+    return x + (np.sin(p1) - np.sin(psi)) / kappa, y - (np.cos(p1) - np.cos(psi)) / kappa, p1
+
+
+def _path_through(rng: np.random.Generator, shape: str, q: np.ndarray, heading: float,
+                  radius: tuple[float, float]) -> tuple[TapePath, float]:
+    """A ``shape`` path through the floor point ``q`` at ``heading``; and q's arc length."""
+    def draw_radius() -> float:
+        return math.exp(rng.uniform(math.log(radius[0]), math.log(radius[1])))
+    if shape == "straight":
+        curved: list[tuple[float, float]] = []
+    elif shape == "arc":
+        r = draw_radius()
+        curved = [(rng.choice([-1.0, 1.0]) / r, r * math.radians(rng.uniform(45.0, 160.0)))]
+    else:
+        sign = rng.choice([-1.0, 1.0])
+        r1, r2 = draw_radius(), draw_radius()
+        curved = [(sign / r1, r1 * math.radians(rng.uniform(30.0, 120.0))),
+                  (-sign / r2, r2 * math.radians(rng.uniform(30.0, 120.0)))]
+    pieces = [(0.0, LEAD)] + [(float(k), float(length)) for k, length in curved] + [(0.0, LEAD)]
+    total_curved = sum(length for _, length in curved)
+    s_q = LEAD + rng.uniform(0.2, 0.8) * total_curved if curved else LEAD
+    # the start pose: from q back to the start of its piece, then back along the earlier ones
+    x, y, psi = float(q[0]), float(q[1]), heading
+    s0 = 0.0
+    for index, (kappa, length) in enumerate(pieces):
+        if s0 + length >= s_q:
+            x, y, psi = _advance(x, y, psi, kappa, -(s_q - s0))
+            break
+        s0 += length
+    for kappa, length in reversed(pieces[:index]):
+        x, y, psi = _advance(x, y, psi, kappa, -length)
+    return TapePath((float(x), float(y), float(psi)), tuple(pieces)), s_q
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:
@@ -127,6 +315,27 @@ def _chips(rng: np.random.Generator) -> np.ndarray:
                                 (int(r[i]), max(1, int(r[i] * rng.uniform(0.5, 1.0)))),
                                 float(rng.uniform(0, 180)), 0, 360, col, -1, cv2.LINE_AA)
     return img
+
+
+def _lens(rng: np.random.Generator, size: tuple[int, int], nuisances: set[str], clean: bool,
+          hfov_deg: tuple[float, float]) -> tuple[float, float, float, tuple[float, ...]]:
+    """Draw a lens: focal length [px], principal point and plumb_bob distortion (or none)."""
+    w, h = size
+    hfov = (math.radians(rng.uniform(*hfov_deg)) if not clean
+            else math.radians(rng.uniform(70.0, 100.0)))
+    f = (w / 2.0) / math.tan(hfov / 2.0)
+    cx = (w - 1) / 2.0 + (0.0 if clean else rng.uniform(-0.02, 0.02) * w)
+    cy = (h - 1) / 2.0 + (0.0 if clean else rng.uniform(-0.02, 0.02) * h)
+    d: tuple[float, ...] = ()
+    if "distortion" in nuisances:
+        k1 = rng.uniform(-0.35, 0.05)
+        k2 = rng.uniform(0.0, 0.12) if k1 < 0 else rng.uniform(-0.02, 0.0)
+        d = (k1, k2, rng.uniform(-0.002, 0.002), rng.uniform(-0.002, 0.002), 0.0)
+        r_max = math.hypot(w, h) / 2.0 / f
+        # keep the radial map monotonic inside the image (a real calibration is)
+        while 1 + 3 * d[0] * r_max ** 2 + 5 * d[1] * r_max ** 4 <= 0.2:
+            d = (d[0] * 0.7,) + d[1:]
+    return f, cx, cy, d
 
 
 class _Textures:
@@ -233,8 +442,10 @@ class FloorFrames:
     def __init__(self, seed: int = DEV_SEED, no_tape_fraction: float = 0.1,
                  clean_fraction: float = 0.1, sizes: tuple = SIZES,
                  tape_width_px: tuple[float, float] = TAPE_WIDTH_PX,
-                 max_camera_height: float = MAX_CAMERA_HEIGHT) -> None:
+                 max_camera_height: float = MAX_CAMERA_HEIGHT,
+                 scenes: Scenes | None = None) -> None:
         self.seed = seed
+        self.scenes = scenes    # None: the straight-tape frames below; else scene frames
         self.no_tape_fraction = no_tape_fraction
         self.clean_fraction = clean_fraction
         self.sizes = tuple(sizes)
@@ -253,11 +464,15 @@ class FloorFrames:
     # ------------------------------------------------------------------ sampling
     def frame(self, index: int) -> Frame:
         """Draw and render frame ``index``."""
+        if self.scenes is not None:
+            return self._scene_frame(self._draw_scene(index))
         rng, cam, floor, tape, encoding, nuisances, clean = self._draw(index)
         return self._render(index, rng, cam, floor, tape, encoding, nuisances, clean)
 
     def camera(self, index: int) -> Camera:
         """Return the camera of frame ``index`` without rendering the frame."""
+        if self.scenes is not None:
+            return self._draw_scene(index)["cam"]
         return self._draw(index)[1]
 
     def _draw(self, index: int) -> tuple:
@@ -286,20 +501,7 @@ class FloorFrames:
     def _camera(self, rng: np.random.Generator, size: tuple[int, int], nuisances: set[str],
                 clean: bool) -> Camera:
         w, h = size
-        hfov = (math.radians(rng.uniform(60.0, 115.0)) if not clean
-                else math.radians(rng.uniform(70.0, 100.0)))
-        f = (w / 2.0) / math.tan(hfov / 2.0)
-        cx = (w - 1) / 2.0 + (0.0 if clean else rng.uniform(-0.02, 0.02) * w)
-        cy = (h - 1) / 2.0 + (0.0 if clean else rng.uniform(-0.02, 0.02) * h)
-        d: tuple[float, ...] = ()
-        if "distortion" in nuisances:
-            k1 = rng.uniform(-0.35, 0.05)
-            k2 = rng.uniform(0.0, 0.12) if k1 < 0 else rng.uniform(-0.02, 0.0)
-            d = (k1, k2, rng.uniform(-0.002, 0.002), rng.uniform(-0.002, 0.002), 0.0)
-            r_max = math.hypot(w, h) / 2.0 / f
-            # keep the radial map monotonic inside the image (a real calibration is)
-            while 1 + 3 * d[0] * r_max ** 2 + 5 * d[1] * r_max ** 4 <= 0.2:
-                d = (d[0] * 0.7,) + d[1:]
+        f, cx, cy, d = _lens(rng, size, nuisances, clean, (60.0, 115.0))
         # the tape is 4.5-40 px wide at the image centre; the height follows from f
         lo, hi = self.tape_width_px
         width_px = math.exp(rng.uniform(math.log(lo), math.log(hi)))
@@ -356,6 +558,302 @@ class FloorFrames:
             self._grids[key] = (xn, yn)
         return self._grids[key]
 
+    # ------------------------------------------------------------------ scene frames
+    def _draw_scene(self, index: int) -> dict:
+        """Draw what scene frame ``index`` shows: camera, mount, floor, tape and its path."""
+        sc = self.scenes
+        rng = np.random.default_rng((self.seed, index, 28))
+        kind = rng.uniform()
+        has_tape = kind >= self.no_tape_fraction
+        grouped = sc.group_size > 1
+        clean = has_tape and not grouped and kind < self.no_tape_fraction + self.clean_fraction
+        # the camera and its mount: per group of frames (one robot) or per frame
+        mrng = np.random.default_rng((self.seed, index // sc.group_size, 2800)) if grouped \
+            else rng
+        tilted = (index // sc.group_size) % 5 != 4 if grouped \
+            else mrng.uniform() < sc.tilted_fraction
+        size = (640, 480) if clean else SIZES[mrng.integers(len(SIZES))]
+        lens_nuisances = {"distortion"} if not clean and mrng.uniform() < 0.22 else set()
+        f, cx, cy, d = _lens(mrng, size, lens_nuisances, clean,
+                             (55.0, 100.0) if tilted else (60.0, 115.0))
+        if tilted:
+            height = mrng.uniform(*sc.tilted_height)
+            pitch = math.radians(mrng.uniform(*sc.tilted_pitch_deg))
+            offset = mrng.uniform(*sc.tilted_offset)
+        else:
+            height, pitch, offset = 0.0, math.pi / 2, 0.0   # height: below, from the tape
+        if clean:
+            floor, encoding, nuisances = str(rng.choice(["vinyl", "concrete"])), \
+                str(rng.choice(ENCODINGS)), set()
+        else:
+            floor = str(rng.choice(FLOORS))
+            encoding = str(rng.choice(ENCODINGS))
+            pool = [n for n in NUISANCES if n not in ("tilt", "end", "distortion")
+                    and (has_tape or n not in _TAPE_ONLY)]
+            nuisances = {n for n in pool if rng.uniform() < 0.22} | lens_nuisances
+        tape = str(rng.choice(TAPES, p=[0.4, 0.3, 0.3])) if has_tape else "none"
+        if tape == "colour" and encoding == "mono8" and rng.uniform() < 0.7:
+            encoding = str(rng.choice(["bgr8", "rgb8"]))
+        lo, hi = sc.tape_width_m
+        common = rng.uniform() < sc.common_width_fraction
+        width_m = (float(rng.choice(COMMON_TAPE_WIDTHS)) if common
+                   else math.exp(rng.uniform(math.log(lo), math.log(hi))))
+        width_m = float(np.clip(width_m, lo, hi))
+        if not tilted and grouped:   # one robot's camera: the height is the group's
+            height = math.exp(mrng.uniform(*np.log(sc.downward_height)))
+        elif not tilted:   # log-uniform, redrawn until the tape is visible and not huge
+            w_px_max = 0.25 * min(size)
+            for _ in range(30):
+                height = math.exp(rng.uniform(*np.log(sc.downward_height)))
+                if sc.min_width_px <= f * width_m / height <= w_px_max:
+                    break
+            else:
+                height = float(np.clip(f * width_m / sc.min_width_px, *sc.downward_height))
+        told = dict(camera_height=float(height), camera_d=float(offset), camera_phi=0.0,
+                    camera_beta=0.0, camera_pitch=float(pitch), camera_roll=0.0,
+                    virtual_camera_height=float(sc.virtual_camera_height))
+        mount_off = rng.uniform() < sc.mount_off_fraction
+        true_height, true_pitch, roll = height, pitch, 0.0
+        if mount_off:   # the robot's camera is not quite where the user says
+            true_height += rng.uniform(0.005, 0.015) * rng.choice([-1.0, 1.0])
+            true_pitch += math.radians(rng.uniform(0.5, 2.0)) * rng.choice([-1.0, 1.0])
+        tilt = math.pi / 2 - true_pitch
+        if not tilted and not clean:   # a downward camera is never exactly downward
+            tilt, roll = (math.radians(v) for v in rng.uniform(-2.0, 2.0, 2))
+        cam = Camera(size[0], size[1], float(f), float(cx), float(cy), d, float(true_height),
+                     float(tilt), float(roll))
+        out = dict(index=index, rng=rng, cam=cam, floor=floor, tape=tape, encoding=encoding,
+                   nuisances=nuisances, clean=clean, tilted=tilted, width_m=width_m, told=told,
+                   offset=float(offset), mount_off=mount_off, path=None)
+        if has_tape:
+            shape = "straight" if clean else str(rng.choice(SHAPES, p=sc.shape_weights))
+            end = not clean and rng.uniform() < sc.end_fraction
+            out.update(self._scene_path(rng, cam, tilted, float(offset), shape, end))
+        return out
+
+    def _to_features_floor(self, X, Y, offset: float):
+        """Camera world floor (x right, y image up) -> the features' floor frame (fwd, left)."""
+        return Y + offset, -X
+
+    def _from_features_floor(self, x, y, offset: float):
+        return -y, x - offset
+
+    def _path_samples(self, cam: Camera, path: TapePath, offset: float) -> dict:
+        """Path samples every PATH_STEP: floor points, visibility and image-plane points."""
+        s = np.arange(0.0, path.length, PATH_STEP)
+        x, y, psi, kap = path.poses(s)
+        wx, wy = self._from_features_floor(x, y, offset)
+        p = np.column_stack((wx, wy, np.full(len(s), -cam.height)))
+        c = p @ cam.rotation
+        front = c[:, 2] > 1e-6
+        xy = np.where(front[:, None], c[:, :2] / np.maximum(c[:, 2:3], 1e-6), 1e3)
+        uv = cam.distort_normalized(xy) if any(cam.d) else xy * cam.f + [cam.cx, cam.cy]
+        depression = cam.height / np.linalg.norm(p, axis=1)
+        # beyond the image's corners a distortion polynomial folds rays back into the image
+        corners = cam.undistort_px(np.array([[0, 0], [cam.width - 1, 0], [0, cam.height_px - 1],
+                                             [cam.width - 1, cam.height_px - 1]], float))
+        r_max = 1.02 * float(np.max(np.hypot(corners[:, 0], corners[:, 1])))
+        visible = front & (uv[:, 0] >= 0) & (uv[:, 0] <= cam.width - 1) & (uv[:, 1] >= 0) \
+            & (uv[:, 1] <= cam.height_px - 1) & (np.hypot(xy[:, 0], xy[:, 1]) < r_max) \
+            & (depression > math.sin(math.radians(4.0)))
+        return dict(s=s, x=x, y=y, psi=psi, kappa=kap, visible=visible, xy_n=xy, uv=uv)
+
+    def _scene_path(self, rng, cam: Camera, tilted: bool, offset: float, shape: str,
+                    end: bool) -> dict:
+        """Draw a path seen by ``cam`` whose reference point is on a visible piece."""
+        sc = self.scenes
+        w, h = cam.width, cam.height_px
+        for attempt in range(40):
+            kind = shape if attempt < 30 else "straight"
+            u = rng.uniform(0.3, 0.7) * w
+            v = rng.uniform(0.45, 0.85) * h if tilted else rng.uniform(0.3, 0.7) * h
+            n = cam.undistort_px(np.array([[u, v]]))[0]
+            qx, qy, down = cam.ray_to_floor(np.array(n[0]), np.array(n[1]))
+            if float(down) / math.sqrt(1 + n @ n) < math.sin(math.radians(8.0)):
+                continue
+            q = np.array(self._to_features_floor(float(qx), float(qy), offset))
+            heading = math.radians(rng.uniform(-35.0, 35.0) if tilted else rng.uniform(-80, 80))
+            path, s_q = _path_through(rng, kind, q, heading, sc.radius_m)
+            smp = self._path_samples(cam, path, offset)
+            ref = self._reference(cam, path, smp, tilted, offset)
+            if ref is None:
+                continue
+            vis = smp["visible"]
+            i_q = int(round(s_q / PATH_STEP))
+            if not vis[min(i_q, len(vis) - 1)]:
+                continue
+            lo = hi = i_q   # the visible run through q
+            while lo > 0 and vis[lo - 1]:
+                lo -= 1
+            while hi < len(vis) - 1 and vis[hi + 1]:
+                hi += 1
+            run_px = float(np.linalg.norm(np.diff(smp["uv"][lo:hi + 1], axis=0), axis=1).sum())
+            if run_px < 0.3 * min(w, h):
+                continue
+            # the reference point's piece must be seen (a detector cannot know the rest)
+            starts = np.cumsum([0.0] + [length for _, length in path.pieces])
+            piece = int(np.searchsorted(starts, ref["s"], side="right") - 1)
+            seen = vis & (smp["s"] >= starts[piece]) & (smp["s"] <= starts[piece + 1])
+            if not seen.any():
+                continue
+            s_a, s_b = float(smp["s"][lo]), float(smp["s"][hi])
+            s_end = math.inf
+            if end:
+                e_lo = max(s_a + 0.3 * (s_b - s_a), ref["s"] + 0.05)
+                e_hi = s_a + 0.75 * (s_b - s_a)
+                if e_lo < e_hi:
+                    s_end = float(rng.uniform(e_lo, e_hi))
+            return dict(path=path, shape=kind, s_q=s_q, q=q, ref=ref, samples=smp,
+                        visible_run=(s_a, min(s_b, s_end)), s_end=s_end)
+        raise RuntimeError("no visible tape path")   # a straight line through q always is
+
+    def _reference(self, cam: Camera, path: TapePath, smp: dict, tilted: bool,
+                   offset: float) -> dict | None:
+        """Tangent features and curvature at the path's point nearest the optical axis."""
+        def image_plane(s: np.ndarray) -> np.ndarray:
+            """Features' image-plane points of arc lengths ``s``."""
+            x, y, _, _ = path.poses(s)
+            if tilted:
+                return np.column_stack((x, y)) / self.scenes.virtual_camera_height
+            wx, wy = self._from_features_floor(x, y, offset)
+            c = np.column_stack((wx, wy, np.full(len(x), -cam.height))) @ cam.rotation
+            return np.column_stack((-c[:, 1] / c[:, 2], -c[:, 0] / c[:, 2]))   # {Im}
+        s = smp["s"]
+        if tilted:
+            dist = np.hypot(smp["x"], smp["y"])
+        else:
+            front = smp["xy_n"][:, 0] < 1e2
+            dist = np.where(front, np.hypot(smp["xy_n"][:, 0], smp["xy_n"][:, 1]), np.inf)
+        i = int(np.argmin(dist))
+        if i == 0 or i == len(s) - 1 or not np.isfinite(dist[i]):
+            return None
+        fine = np.linspace(s[i - 1], s[i + 1], 401)
+        s_ref = float(fine[np.argmin(np.hypot(*image_plane(fine).T))])
+        step = 1e-4
+        p_m, p_0, p_p = image_plane(np.array([s_ref - step, s_ref, s_ref + step]))
+        d1 = (p_p - p_m) / (2 * step)
+        d2 = (p_p - 2 * p_0 + p_m) / step ** 2
+        theta = math.atan2(d1[1], d1[0])
+        rho = -math.sin(theta) * p_0[0] + math.cos(theta) * p_0[1]
+        kappa = float((d1[0] * d2[1] - d1[1] * d2[0]) / np.hypot(*d1) ** 3)
+        x, y, _, kappa_g = path.poses(np.array([s_ref]))
+        gamma = 1.0 / (self.scenes.virtual_camera_height if tilted else cam.height)
+        return dict(s=s_ref, rho=float(rho), theta=float(theta), kappa=kappa,
+                    kappa_g=float(kappa_g[0]), point=(float(x[0]), float(y[0])), gamma=gamma,
+                    p_im=p_0, t_im=d1 / np.hypot(*d1))
+
+    def _scene_frame(self, draw: dict) -> Frame:
+        """Render a drawn scene frame and its truth."""
+        rng, cam = draw["rng"], draw["cam"]
+        w, h = cam.width, cam.height_px
+        xn, yn = self._normalized_grid(cam)
+        X, Y, down = cam.ray_to_floor(xn, yn)
+        down_unit = down / np.sqrt(1 + xn * xn + yn * yn)
+        X = np.clip(X, -50.0, 50.0).astype(np.float32)   # rays at or above the horizon
+        Y = np.clip(Y, -50.0, 50.0).astype(np.float32)
+        footprint = np.minimum(cam.height / (cam.f * np.power(np.maximum(down, 1e-3), 1.5)),
+                               0.5).astype(np.float32)
+        floor_px = down_unit > math.sin(math.radians(4.0))
+        fp_med = float(np.median(footprint[floor_px][::8])) if floor_px.any() else 0.01
+        ang = rng.uniform(0, 2 * math.pi)
+        ca, sa = math.cos(ang), math.sin(ang)
+        ox, oy = rng.uniform(0, 2.048, 2)
+        fx_ = (ca * X + sa * Y + np.float32(ox)).astype(np.float32)
+        fy_ = (-sa * X + ca * Y + np.float32(oy)).astype(np.float32)
+        tape, floor, nuisances = draw["tape"], draw["floor"], draw["nuisances"]
+        tape_rgb, floor_rgb = self._colours(rng, tape)
+        albedo = self._floor(rng, floor, fx_, fy_, footprint, fp_med, floor_rgb, draw["clean"])
+        info: dict = dict(floor=floor, tape=tape, tilt_deg=math.degrees(cam.tilt), f=cam.f,
+                          camera_height=cam.height,
+                          luma_polarity="dark" if tape_rgb @ LUMA < floor_rgb @ LUMA else "light",
+                          luma_contrast=float(tape_rgb @ LUMA - floor_rgb @ LUMA))
+        truth = truth_px = None
+        width_px = 0.0
+        width_m = draw["width_m"]
+        if tape != "none":
+            albedo, truth, truth_px, width_px = self._scene_tape(rng, draw, X, Y, footprint,
+                                                                 albedo, tape_rgb, info)
+        if "occlusion" in nuisances and tape == "none":
+            albedo = self._box(rng, cam, X, Y, albedo, None)
+        if draw["tilted"]:   # a wall beyond the floor near the horizon
+            wall = np.float32(rng.uniform(0.5, 1.1)) * floor_rgb.astype(np.float32)
+            keep = _smoothstep((down_unit - np.float32(math.sin(math.radians(1.5))))
+                               / np.float32(math.sin(math.radians(3.0))))[..., None]
+            albedo = albedo * keep + wall[None, None, :] * (1 - keep)
+        img = self._camera_image(rng, cam, albedo, floor, draw["encoding"], nuisances,
+                                 draw["clean"], info)
+        groups = ["all", f"floor:{floor}", f"size:{w}x{h}", f"enc:{draw['encoding']}"]
+        groups.append("no tape" if tape == "none" else f"tape:{tape}")
+        if draw["clean"]:
+            groups.append("clean")
+        groups.extend(sorted(nuisances))
+        groups += _scene_groups(draw, truth)
+        info.update(shape=draw.get("shape", ""), mount_off=draw["mount_off"])
+        return Frame(draw["index"], img, draw["encoding"], w, h, cam.k, cam.d, cam.height,
+                     width_m, width_px, truth_px, tuple(groups), info, truth, draw["told"])
+
+    def _scene_tape(self, rng, draw: dict, X, Y, footprint, albedo, tape_rgb, info):
+        """Draw the tape along its path; its truth."""
+        cam, path, offset = draw["cam"], draw["path"], draw["offset"]
+        width_m, ref, smp = draw["width_m"], draw["ref"], draw["samples"]
+        fx, fy = self._to_features_floor(X, Y, np.float32(offset))
+        along, lateral = path.coordinates(fx.astype(np.float32), fy.astype(np.float32))
+        half_l = half_r = np.float32(width_m / 2)
+        fp = float(np.median(footprint))
+        if "wear" in draw["nuisances"]:
+            amp = np.float32(rng.uniform(0.05, 0.15) * width_m)
+            half_l = half_l + amp * self._tex.sample("small", along * 3.0, lateral * 0 + 0.3, fp)
+            half_r = half_r + amp * self._tex.sample("small", along * 3.0, lateral * 0 + 1.1, fp)
+        cover = np.minimum(np.clip(0.5 + (half_l + lateral) / footprint, 0, 1),
+                           np.clip(0.5 + (half_r - lateral) / footprint, 0, 1))
+        if "wear" in draw["nuisances"]:
+            worn = self._tex.sample("medium", X * 0.7 + 0.5, Y * 0.7, fp)
+            thr = np.float32(rng.uniform(0.6, 1.3))
+            cover = cover * (1 - np.float32(rng.uniform(0.4, 0.8))
+                             * _smoothstep((worn - thr) * 2.0))
+        s_end = draw["s_end"]
+        if math.isfinite(s_end):
+            cover = cover * np.clip(0.5 + (np.float32(s_end) - along) / footprint, 0, 1)
+        cover = cover.astype(np.float32)
+        tape_tex = 1 + np.float32(0.03) * self._tex.sample("small", X, Y, fp)
+        tape_alb = tape_tex[..., None] * tape_rgb.astype(np.float32)
+        albedo = albedo + cover[..., None] * (tape_alb - albedo)
+        # a straight distractor and a box, placed along the tape's visible run
+        s_a, s_b = draw["visible_run"]
+        s_q = draw["s_q"]
+        x_q, y_q, psi_q, _ = path.poses(np.array([s_q]))
+        q_w = np.array(self._from_features_floor(x_q[0], y_q[0], offset))
+        t_w = np.array([-math.sin(psi_q[0]), math.cos(psi_q[0])])   # (fwd, left) -> (X, Y)
+        if "distractor" in draw["nuisances"]:
+            albedo = self._distractor(rng, cam, X, Y, footprint, albedo, q_w, t_w, s_a - s_q,
+                                      s_b - s_q, width_m, tape_rgb, info)
+        if "occlusion" in draw["nuisances"]:
+            s_c = rng.uniform(s_a + 0.2 * (s_b - s_a), s_b - 0.2 * (s_b - s_a))
+            xc, yc, psi_c, _ = path.poses(np.array([s_c]))
+            centre = np.array(self._from_features_floor(xc[0], yc[0], offset))
+            t_c = np.array([-math.sin(psi_c[0]), math.cos(psi_c[0])])
+            albedo = self._box(rng, cam, X, Y, albedo, (centre, t_c, s_b - s_a, width_m))
+        keep = smp["s"] <= s_end
+        truth = Truth("virtual" if draw["tilted"] else "physical", ref["gamma"], ref["rho"],
+                      ref["theta"], ref["kappa"], ref["kappa_g"], ref["point"], width_m,
+                      draw["shape"], math.isfinite(s_end), s_end - ref["s"], s_b - s_a,
+                      np.column_stack((smp["x"], smp["y"]))[keep][::int(0.005 / PATH_STEP)])
+        # the tape's width in pixels where it is measured: the reference point (downward) or q
+        s_w = ref["s"] if not draw["tilted"] else s_q
+        xw, yw, psi_w, _ = path.poses(np.array([s_w]))
+        nrm = np.array([-math.sin(psi_w[0]), math.cos(psi_w[0])]) * width_m / 2
+        edges = np.array([[xw[0], yw[0]] - nrm, [xw[0], yw[0]] + nrm])
+        e = cam.floor_to_undistorted_px(np.column_stack(self._from_features_floor(
+            edges[:, 0], edges[:, 1], offset)))
+        width_px = float(np.linalg.norm(e[1] - e[0]))
+        truth_px = None
+        if not draw["tilted"]:   # the tangent at the reference point in undistorted pixels
+            pts = np.array([ref["p_im"] - 0.05 * ref["t_im"], ref["p_im"] + 0.05 * ref["t_im"]])
+            truth_px = tuple((float(cam.f * -p[1] + cam.cx), float(cam.f * -p[0] + cam.cy))
+                             for p in pts)
+        info.update(reference_s=ref["s"], curvature_g=ref["kappa_g"])
+        return albedo, truth, truth_px, width_px
+
     # ------------------------------------------------------------------ rendering
     def _render(self, index: int, rng: np.random.Generator, cam: Camera, floor: str, tape: str,
                 encoding: str, nuisances: set[str], clean: bool) -> Frame:
@@ -390,6 +888,19 @@ class FloorFrames:
                                                     tape_width_m, nuisances, info)
         if "occlusion" in nuisances and tape == "none":
             albedo = self._box(rng, cam, X, Y, albedo, None)
+        img = self._camera_image(rng, cam, albedo, floor, encoding, nuisances, clean, info)
+        groups = ["all", f"floor:{floor}", f"size:{w}x{h}", f"enc:{encoding}"]
+        groups.append("no tape" if tape == "none" else f"tape:{tape}")
+        if clean:
+            groups.append("clean")
+        groups.extend(sorted(nuisances))
+        return Frame(index, img, encoding, w, h, cam.k, cam.d, cam.height, tape_width_m, width_px,
+                     truth_px, tuple(groups), info)
+
+    def _camera_image(self, rng, cam: Camera, albedo, floor: str, encoding: str,
+                      nuisances: set[str], clean: bool, info: dict) -> np.ndarray:
+        """Light, optics, sensor and codec: the albedo seen by the camera (uint8 image)."""
+        w, h = cam.width, cam.height_px
         light = self._lighting(rng, w, h, nuisances, floor, cam)
         img = albedo * light[..., None]
         if "specular" in nuisances:
@@ -404,16 +915,8 @@ class FloorFrames:
             q = int(rng.integers(25, 75))
             ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, q])
             img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED if img.ndim == 2 else cv2.IMREAD_COLOR)
-            if encoding == "rgb8":
-                pass  # the codec treats the three channels alike apart from chroma subsampling
-            info["jpeg_quality"] = q
-        groups = ["all", f"floor:{floor}", f"size:{w}x{h}", f"enc:{encoding}"]
-        groups.append("no tape" if tape == "none" else f"tape:{tape}")
-        if clean:
-            groups.append("clean")
-        groups.extend(sorted(nuisances))
-        return Frame(index, img, encoding, w, h, cam.k, cam.d, cam.height, tape_width_m, width_px,
-                     truth_px, tuple(groups), info)
+            info["jpeg_quality"] = q   # (rgb8: the codec treats the channels alike)
+        return img
 
     def _colours(self, rng: np.random.Generator, tape: str) -> tuple[np.ndarray, np.ndarray]:
         """(tape RGB, floor RGB) in [0, 255] of a well exposed frame."""
@@ -723,6 +1226,33 @@ class FloorFrames:
         start = int(rng.integers(0, self._noise.size - n))
         img = img + sigma * self._noise[start:start + n].reshape(img.shape)
         return np.clip(img + 0.5, 0, 255).astype(np.uint8)
+
+
+def _bin(value: float, edges: tuple[float, ...], fmt: str = "{:g}") -> str:
+    """Label of the bin of ``value`` between consecutive ``edges`` (open at both ends)."""
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        if value < hi:
+            return f"{fmt.format(lo)}-{fmt.format(hi)}"
+    return f">{fmt.format(edges[-1])}"
+
+
+def _scene_groups(draw: dict, truth: Truth | None) -> list[str]:
+    """A scene frame's groups: mount, path shape, end, width ratio, height, pitch."""
+    told = draw["told"]
+    groups = ["mount:tilted" if draw["tilted"] else "mount:downward"]
+    if draw["tilted"]:
+        groups.append("height:" + _bin(told["camera_height"], (0.1, 0.2, 0.3, 0.4), "{:.2f}"))
+        groups.append("pitch:" + _bin(math.degrees(told["camera_pitch"]), (20, 35, 50, 60)))
+    else:
+        groups.append("height:" + _bin(draw["cam"].height, (0.3, 0.5, 0.8, 1.2, 1.5)))
+    groups.append("mount:off" if draw["mount_off"] else "mount:as told")
+    if truth is not None:
+        groups.append(f"path:{truth.shape}")
+        groups.append("width:x" + _bin(truth.width_m / SHIPPED_TAPE_WIDTH,
+                                       (0.0, 0.25, 0.33, 0.5, 0.7, 1.2)))
+        if truth.ends_in_view:
+            groups.append("end")
+    return groups
 
 
 def truth_features(frame: Frame) -> tuple[float, float] | None:
