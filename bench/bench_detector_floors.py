@@ -78,9 +78,15 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from sim_node.floors import DEV_SEED, FINAL_SEED, NARROW, FloorFrames, Frame  # noqa: E402
-from visionpf_ros.core.geometry.camera import CameraIntrinsics  # noqa: E402
-from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
+from sim_node.floors import (DEV_SEED, FINAL_SEED, NARROW, NODE_SET, REALISTIC,  # noqa: E402
+                             FloorFrames, Frame)
+from visionpf_ros.core import line_detection as ld  # noqa: E402
+from visionpf_ros.core.geometry.camera import (  # noqa: E402
+    CameraIntrinsics, features_from_points, wrap_angle)
+from visionpf_ros.core.geometry.mount import (CameraExtrinsics, GroundProjection,  # noqa: E402
+                                              VirtualCamera)
+
+SCENE_SETS = {"realistic": REALISTIC, "node": NODE_SET}
 
 HIT_DEG, HIT_PX = 1.0, 3.0
 Line = tuple[np.ndarray, np.ndarray]        # point, unit direction (undistorted px)
@@ -127,9 +133,12 @@ def undistort_points(uv: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
     return np.column_stack((intr.fx * n[:, 0] + intr.cx, intr.fy * n[:, 1] + intr.cy))
 
 
-def to_gray(frame: Frame, channel: str = "gray") -> np.ndarray:
-    return ld.image_to_gray(frame.image.tobytes(), frame.width, frame.height, frame.step,
-                            frame.encoding, False, channel)
+def to_gray(frame: Frame) -> np.ndarray:
+    """Return the frame's luma (what the OpenCV baselines read)."""
+    if frame.image.ndim == 2:
+        return frame.image
+    code = cv2.COLOR_RGB2GRAY if frame.encoding == "rgb8" else cv2.COLOR_BGR2GRAY
+    return cv2.cvtColor(frame.image, code)
 
 
 # ---------------------------------------------------------------------------- methods
@@ -449,28 +458,30 @@ def _make(index: int) -> Frame:
     return _GEN.frame(index)
 
 
-def generate(seed: int, n: int, jobs: int, cache: str = "", narrow: bool = False) -> list[Frame]:
+def generate(seed: int, n: int, jobs: int, cache: str = "", narrow: bool = False,
+             scenes: str = "") -> list[Frame]:
     """
     Frames 0..n-1 of ``seed``; with ``cache`` (a folder) stored once per generator version.
 
-    ``narrow``: only narrow tapes on big images (``floors.NARROW``).
+    ``narrow``: only narrow tapes on big images (``floors.NARROW``); ``scenes``: the scene set
+    of that name (``SCENE_SETS``) instead of the straight-tape frames.
     """
     if cache:
         import hashlib
         import pickle
 
         version = hashlib.sha256((ROOT / "sim_node" / "floors.py").read_bytes()).hexdigest()[:12]
-        kind = "narrow_" if narrow else ""
+        kind = f"{scenes}_" if scenes else "narrow_" if narrow else ""
         path = Path(cache) / f"floors_{kind}{seed}_{n}_{version}.pickle"
         if path.exists():
             with open(path, "rb") as f:
                 return pickle.load(f)
-        frames = generate(seed, n, jobs, narrow=narrow)
+        frames = generate(seed, n, jobs, narrow=narrow, scenes=scenes)
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(path, "wb") as f:
             pickle.dump(frames, f, protocol=pickle.HIGHEST_PROTOCOL)
         return frames
-    options = NARROW if narrow else {}
+    options = dict(scenes=SCENE_SETS[scenes]) if scenes else NARROW if narrow else {}
     if jobs <= 1:
         gen = FloorFrames(seed, **options)
         return list(gen.frames(n))
@@ -688,7 +699,370 @@ def fit_calibration(samples: list) -> tuple[float, ...]:
     return tuple(float(round(b, 3)) for b in beta)
 
 
+# ---------------------------------------------------------------------------- scene benchmark
+SCENE_DEV_SEED = 1          # tune on this one (docs/benchmarks.md); the lead draws the final
+TILTED_HIT_DEG, TILTED_HIT_M = 2.0, 0.01   # a tilted mount's virtual features: 2 deg / 1 cm
+FAR_FACTOR = 5.0            # a line beyond 5 x the hit tolerance is a false line
+DETECTORS_DEFAULT = "today=e2858bd,new=tree"
+
+
+def detector_tree(rev: str) -> Path:
+    """Return a folder with visionpf_ros/ and config/ of git revision ``rev`` ('tree': here)."""
+    if rev == "tree":
+        return ROOT
+    import io
+    import tarfile
+
+    folder = Path(tempfile.mkdtemp(prefix=f"detector_{rev}_"))
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "visionpf_ros", "config"],
+                             check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder, filter="data")
+    return folder
+
+
+def run_detector(tree: Path, frames_file: Path, mode: str, threads: int) -> list[dict]:
+    """Run a tree's detector on the pickled frames in a child (bench/detector_worker.py)."""
+    import pickle
+
+    out = frames_file.with_suffix(f".{os.getpid()}.{mode}.out")
+    subprocess.run([sys.executable, str(ROOT / "bench" / "detector_worker.py"), str(tree),
+                    str(frames_file), str(out), "--mode", mode, "--threads", str(threads)],
+                   check=True)
+    with open(out, "rb") as f:
+        rows = pickle.load(f)
+    out.unlink()
+    return rows
+
+
+def projection_of(frame: Frame) -> GroundProjection:
+    """Return the told mount's ground projection (a tilted frame's virtual features)."""
+    m = frame.mount
+    return GroundProjection(CameraExtrinsics(m["camera_d"], 0.0, m["camera_height"],
+                                             m["camera_roll"], m["camera_pitch"],
+                                             m["camera_beta"]), intrinsics(frame))
+
+
+def line_to_features(line: Line, frame: Frame) -> tuple[float, float] | None:
+    """An undistorted pixel line -> the features of the frame's truth camera (travel forward)."""
+    p, t = line
+    k = frame.k
+    ideal = CameraIntrinsics(frame.width, frame.height, k[0], k[4], k[2], k[5])
+    if not frame.tilted:
+        q = ideal.pixels_to_image_plane(np.array([p, p + 50.0 * t]))
+        rho, theta = features_from_points(q[0], q[1])
+        if abs(theta) > math.pi / 2:   # travel up the image
+            rho, theta = -rho, wrap_angle(theta + math.pi)
+        return rho, theta
+    projection = projection_of(frame)
+    c = np.array([(frame.width - 1) / 2.0, (frame.height - 1) / 2.0])
+    foot = p + ((c - p) @ t) * t
+    uv = foot + np.linspace(-0.5, 0.5, 41)[:, None] * frame.height * t
+    n = np.column_stack(((uv[:, 0] - k[2]) / k[0], (uv[:, 1] - k[5]) / k[4]))
+    ground, hits = projection.normalized_to_ground_points(n)
+    ground = ground[hits & (np.hypot(*(ground - [frame.mount["camera_d"], 0]).T) < 5.0)]
+    if len(ground) < 2:
+        return None
+    a, b = ground[0], ground[-1]
+    if b[0] < a[0]:
+        a, b = b, a
+    return VirtualCamera(frame.mount["virtual_camera_height"]).features_from_ground_points(a, b)
+
+
+def feature_errors(rho: float, theta: float, frame: Frame) -> tuple[float, float]:
+    """
+    (direction error [deg], offset at the reference point) of features against the truth.
+
+    The offset is measured along the true tangent's normal through the reference point (the
+    foot of the image-plane origin on it), in pixels for a downward camera, metres for a
+    tilted mount's virtual camera. Reversed travel is a 180 deg error.
+    """
+    truth = frame.truth
+    n_true = np.array([-math.sin(truth.theta), math.cos(truth.theta)])
+    n = np.array([-math.sin(theta), math.cos(theta)])
+    ang = abs(math.degrees(wrap_angle(theta - truth.theta)))
+    denom = float(n @ n_true)
+    if abs(denom) < 1e-9:
+        return ang, math.inf
+    offset = abs((rho - truth.rho * float(n @ n_true)) / denom)   # image-plane units
+    return ang, offset * (frame.k[0] if truth.camera == "physical" else 1.0 / truth.gamma)
+
+
+def tolerance(frame: Frame) -> tuple[float, float]:
+    """Return the hit tolerance (deg, offset unit of :func:`feature_errors`) of a frame."""
+    return (TILTED_HIT_DEG, TILTED_HIT_M) if frame.tilted else (HIT_DEG, HIT_PX)
+
+
+def score(frame: Frame, found: bool, rho: float = math.nan, theta: float = math.nan,
+          line: Line | None = None) -> dict:
+    """Score one reported line (features, or an undistorted pixel line) against the truth."""
+    row = dict(found=found, hit=False, far=False)
+    if not found or not frame.has_tape:
+        return row
+    if frame.truth is None:   # the straight-tape set: its pixel-line truth
+        line = line if line is not None else features_to_line(rho, theta, frame)
+        ang, off = errors(line, frame)
+    else:
+        if line is not None:
+            feats = line_to_features(line, frame)
+            if feats is None:
+                return dict(row, far=True, ang=math.inf, off=math.inf)
+            rho, theta = feats
+        ang, off = feature_errors(rho, theta, frame)
+    deg, dist = tolerance(frame)
+    return dict(row, ang=ang, off=off, hit=ang <= deg and off <= dist,
+                far=ang > FAR_FACTOR * deg or off > FAR_FACTOR * dist)
+
+
+def mode_of(frame: Frame) -> str:
+    return "tilted" if frame.tilted else "downward"
+
+
+def scene_rows(frames: list[Frame], results: list[dict]) -> list[dict]:
+    """Join a detector's per-frame results with the frames' groups and scores."""
+    rows = []
+    for frame, r in zip(frames, results):
+        row = dict(r, groups=frame.groups, tape=frame.has_tape, mode=mode_of(frame),
+                   size=(frame.width, frame.height),
+                   conf=r["confidence"] if r["found"] else 0.0)
+        row.update(score(frame, r["found"], r["rho"], r["theta"]))
+        rows.append(row)
+    return rows
+
+
+def baseline_rows(frames: list[Frame], method: Callable[[Frame], Result]) -> list[dict]:
+    """Run an OpenCV baseline in this process on every frame, timed on one thread."""
+    rows = []
+    for frame in frames:
+        t0, c0 = time.perf_counter(), time.thread_time()
+        line, conf = method(frame)[:2]
+        ms, cpu = (time.perf_counter() - t0) * 1e3, (time.thread_time() - c0) * 1e3
+        row = dict(index=frame.index, found=line is not None, confidence=conf,
+                   conf=conf if line is not None else 0.0, cold_ms=ms, cold_cpu_ms=cpu,
+                   tracking_ms=ms, groups=frame.groups, tape=frame.has_tape,
+                   mode=mode_of(frame), size=(frame.width, frame.height), features=(),
+                   candidates=[], reason="")
+        row.update(score(frame, line is not None, line=line))
+        rows.append(row)
+    return rows
+
+
+def group_order(groups: list[str]) -> list[str]:
+    prefixes = ("mount:", "path:", "width:", "height:", "pitch:", "floor:", "tape:", "size:",
+                "enc:")
+    order = [g for g in ("all", "clean", "end", "no tape") if g in groups]
+    for prefix in prefixes:
+        order += sorted(g for g in groups if g.startswith(prefix))
+    return order + sorted(g for g in groups if g not in order)
+
+
+def scene_group_table(results: dict[str, list[dict]], frames: list[Frame],
+                      split_mount: bool = True) -> list[str]:
+    """Per group: hit % / false % (a line on a no-tape frame, or far off) of every method."""
+    names = list(results)
+    groups = group_order(sorted({g for f in frames for g in f.groups}))
+    head = ["group", "frames"] + [f"{m} hit / false %" for m in names]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    modes = [("", None)] + ([(" (downward)", "downward"), (" (tilted)", "tilted")]
+                            if split_mount else [])
+    for g in groups:
+        for suffix, mode in modes:
+            if mode is not None and (g.startswith(("mount:", "pitch:")) or g == "clean"):
+                continue
+            if mode is not None and g not in ("all", "no tape") and not g.startswith("path:"):
+                continue
+            cells, count = [], ""
+            for m in names:
+                rows = [r for r in results[m] if g in r["groups"]
+                        and (mode is None or r["mode"] == mode)]
+                tape = [r for r in rows if r["tape"]]
+                none = [r for r in rows if not r["tape"]]
+                if not rows:
+                    break
+                hit = f"{100.0 * np.mean([r['hit'] for r in tape]):.1f}" if tape else "-"
+                false = (100.0 * (sum(r["found"] for r in none) + sum(r["far"] for r in tape))
+                         / len(rows))
+                cells.append(f"{hit} / {false:.1f}")
+                count = f"{len(tape)}+{len(none)}" if none else f"{len(tape)}"
+            if len(cells) == len(names):
+                lines.append("| " + " | ".join([g + suffix, count] + cells) + " |")
+    return lines
+
+
+def scene_error_table(results: dict[str, list[dict]]) -> list[str]:
+    """Error percentiles of the reported lines on clean frames and on all frames, per mode."""
+    head = ["method", "frames", "reported", "angle deg p50 / p90", "offset p50 / p90"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m, rows in results.items():
+        for group in ("clean", "all"):
+            for mode, unit, scale in (("downward", "px", 1.0), ("tilted", "mm", 1e3)):
+                sel = [r for r in rows if group in r["groups"] and r["tape"]
+                       and r["mode"] == mode]
+                rep = [r for r in sel if r["found"] and "ang" in r]
+                if not sel:
+                    continue
+                ang = [r["ang"] for r in rep]
+                off = [r["off"] * scale for r in rep if math.isfinite(r["off"])]
+                lines.append(f"| {m} | {group} {mode} | {len(rep)}/{len(sel)} | "
+                             f"{pct(ang, 50):.3f} / {pct(ang, 90):.2f} | "
+                             f"{pct(off, 50):.3f} / {pct(off, 90):.2f} {unit} |")
+    return lines
+
+
+def scene_timing_table(results: dict[str, list[dict]]) -> list[str]:
+    """Frame time on one core: 640x480 cold and tracking p50 / p99, 1280x720 cold p99 [ms]."""
+    head = ["method", "mode", "640x480 cold p50 / p99", "640x480 tracking p50 / p99",
+            "1280x720 cold p99", "all cold p50 / p99"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m, rows in results.items():
+        for mode in ("downward", "tilted", "all"):
+            sel = [r for r in rows if mode in ("all", r["mode"])]
+            vga = [r for r in sel if r["size"] == (640, 480)]
+            hd = [r["cold_ms"] for r in sel if r["size"] == (1280, 720)]
+            cold, track = [r["cold_ms"] for r in vga], [r["tracking_ms"] for r in vga]
+            every = [r["cold_ms"] for r in sel]
+            lines.append(f"| {m} | {mode} | {pct(cold, 50):.2f} / {pct(cold, 99):.2f} | "
+                         f"{pct(track, 50):.2f} / {pct(track, 99):.2f} | {pct(hd, 99):.2f} | "
+                         f"{pct(every, 50):.2f} / {pct(every, 99):.2f} |")
+    return lines
+
+
+def scene_reliability(results: dict[str, list[dict]], methods: list[str]) -> list[str]:
+    """Confidence vs accuracy of the reported lines per camera mode, and the ECE."""
+    lines = []
+    edges = np.linspace(0.0, 1.0, 11)
+    for m in methods:
+        for mode in ("downward", "tilted"):
+            rep = [r for r in results[m] if r["found"] and r["mode"] == mode]
+            if not rep:
+                continue
+            lines += [f"{m}, {mode}: {len(rep)} reported lines (on a no-tape frame: a miss)", "",
+                      "| confidence | lines | mean confidence | hit rate |", "|---|---|---|---|"]
+            ece = 0.0
+            for lo, hi in zip(edges[:-1], edges[1:]):
+                b = [r for r in rep if lo <= r["conf"] < hi or (hi == 1.0 and r["conf"] == 1.0)]
+                if not b:
+                    continue
+                rate = float(np.mean([r["hit"] for r in b]))
+                mean_conf = float(np.mean([r["conf"] for r in b]))
+                ece += len(b) * abs(rate - mean_conf)
+                lines.append(f"| {lo:.1f}-{hi:.1f} | {len(b)} | {mean_conf:.2f} | "
+                             f"{100 * rate:.0f} % |")
+            lines += ["", f"expected calibration error {ece / len(rep):.3f}", ""]
+    return lines
+
+
+def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]],
+                  detectors: list[str]) -> int:
+    """Write every examined line's evidence and label (hit) as CSV; return the row count."""
+    import csv
+
+    by_index = {f.index: f for f in frames}
+    count = 0
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "confidence",
+                         "evidence..."])
+        for m in detectors:
+            for row in results[m]:
+                frame = by_index[row["index"]]
+                if row["found"] and row["features"]:
+                    writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
+                                     "reported", int(row["hit"]), f"{row['conf']:.6f}",
+                                     *(f"{v:.6g}" for v in row["features"])])
+                    count += 1
+                for a, b, evidence in row["candidates"]:
+                    if isinstance(a, tuple):   # centre and direction in undistorted pixels
+                        s = score(frame, True, line=(np.array(a), np.array(b)))
+                    else:                      # rho, theta of the features' camera
+                        s = score(frame, True, a, b)
+                    writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
+                                     "candidate", int(s["hit"]), "",
+                                     *(f"{v:.6g}" for v in evidence)])
+                    count += 1
+    return count
+
+
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--frames", type=int, default=300)
+    parser.add_argument("--seed", default="dev",
+                        help=f"dev (= {SCENE_DEV_SEED}) or an integer: the final seed is "
+                             "drawn once by the lead; never tune on it")
+    parser.add_argument("--set", default="realistic", choices=("realistic", "straight"),
+                        help="scene frames (default) or the straight-tape frames")
+    parser.add_argument("--detectors", default=DETECTORS_DEFAULT,
+                        help="name=REV,...: a git revision's detector, or 'tree' (this tree's)")
+    parser.add_argument("--modes", default="unknown,told")
+    parser.add_argument("--baselines", default="otsu_fitline,otsu_hough")
+    parser.add_argument("--jobs", type=int, default=2, help="processes generating frames")
+    parser.add_argument("--threads", type=int, default=1, help="cv2.setNumThreads while timing")
+    parser.add_argument("--cache", default="", help="folder keeping generated frames")
+    parser.add_argument("--dump-evidence", default="",
+                        help="CSV of every examined line's evidence and label (dev seed only)")
+    parser.add_argument("--legacy", action="store_true",
+                        help="the old in-process benchmark (its own options, see legacy_main)")
+    args = parser.parse_args()
+    seed = SCENE_DEV_SEED if args.seed == "dev" else int(args.seed)
+    if args.dump_evidence and seed != SCENE_DEV_SEED:
+        parser.error("--dump-evidence fits a calibration: only on the dev seed")
+    import pickle
+
+    t0 = time.perf_counter()
+    frames = generate(seed, args.frames, args.jobs, args.cache,
+                      scenes="realistic" if args.set == "realistic" else "")
+    t_gen = time.perf_counter() - t0
+    cv2.setNumThreads(args.threads)
+    results: dict[str, list[dict]] = {}
+    detectors = [d.split("=", 1) for d in args.detectors.split(",") if d]
+    modes = [m for m in args.modes.split(",") if m]
+    with tempfile.TemporaryDirectory(prefix="bench_floors_") as tmp:
+        frames_file = Path(tmp) / "frames.pickle"
+        with open(frames_file, "wb") as f:
+            pickle.dump(frames, f, protocol=pickle.HIGHEST_PROTOCOL)
+        for name, rev in detectors:
+            tree = detector_tree(rev)
+            for mode in modes:
+                results[f"{name} {mode}"] = scene_rows(
+                    frames, run_detector(tree, frames_file, mode, args.threads))
+    baselines = {"otsu_fitline": otsu_fitline, "otsu_hough": otsu_hough}
+    for name in [b for b in args.baselines.split(",") if b]:
+        results[name] = baseline_rows(frames, baselines[name])
+    n_none = sum(not f.has_tape for f in frames)
+    n_tilted = sum(f.tilted for f in frames)
+    print(f"seed {args.seed} ({seed}), {args.set} set: {len(frames)} frames ({n_tilted} tilted, "
+          f"{n_none} without tape) generated in {t_gen:.0f} s; detectors "
+          f"{', '.join(f'{n} = {r}' for n, r in detectors)}; OpenCV {cv2.__version__} on "
+          f"{args.threads} thread(s); load average {os.getloadavg()[0]:.1f}")
+    print(f"hit: downward (the physical camera) angle <= {HIT_DEG} deg and offset <= {HIT_PX} px"
+          f" at the reference point; tilted (the virtual camera) <= {TILTED_HIT_DEG} deg and "
+          f"<= {TILTED_HIT_M * 100:.0f} cm; false: a line on a no-tape frame or beyond "
+          f"{FAR_FACTOR:g} x the tolerance (% of the group's frames); 'unknown' = "
+          "config/paper.yaml as shipped (a tilted frame's mount told), 'told' = + the true "
+          "tape width and camera height\n")
+    for line in scene_group_table(results, frames):
+        print(line)
+    print("\nerrors of the reported lines (offset: px downward, mm tilted)\n")
+    for line in scene_error_table(results):
+        print(line)
+    print(f"\nframe time [ms] on {args.threads} thread(s): cold = a new camera's first image "
+          "(CameraInfo prepared before), tracking = the same image 0.1 s later\n")
+    for line in scene_timing_table({k: v for k, v in results.items()
+                                    if k.endswith("unknown") or k in baselines}):
+        print(line)
+    print()
+    for line in scene_reliability(results, [k for k in results if k not in baselines]):
+        print(line)
+    if args.dump_evidence:
+        count = dump_evidence(Path(args.dump_evidence), frames, results,
+                              [k for k in results if k not in baselines])
+        print(f"{args.dump_evidence}: {count} lines' evidence and labels")
+    return 0
+
+
+def legacy_main(argv: list[str]) -> int:
+    """Run the straight-tape benchmark of the old detector in this process (``--legacy``)."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, default=300)
@@ -712,7 +1086,7 @@ def main() -> int:
     parser.add_argument("--cache", default="",
                         help="folder keeping generated frames "
                              "(per seed, count, generator version)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     seed = {"dev": DEV_SEED, "final": FINAL_SEED}.get(args.seed)
     seed = int(args.seed) if seed is None else seed
     t0 = time.perf_counter()
@@ -780,4 +1154,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
+    if "--legacy" in sys.argv:
+        raise SystemExit(legacy_main([a for a in sys.argv[1:] if a != "--legacy"]))
     raise SystemExit(main())

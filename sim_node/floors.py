@@ -624,7 +624,8 @@ class FloorFrames:
                      float(tilt), float(roll))
         out = dict(index=index, rng=rng, cam=cam, floor=floor, tape=tape, encoding=encoding,
                    nuisances=nuisances, clean=clean, tilted=tilted, width_m=width_m, told=told,
-                   offset=float(offset), mount_off=mount_off, path=None)
+                   offset=float(offset), mount_off=mount_off,
+                   mount_checked=sc.mount_off_fraction > 0, path=None)
         if has_tape:
             shape = "straight" if clean else str(rng.choice(SHAPES, p=sc.shape_weights))
             end = not clean and rng.uniform() < sc.end_fraction
@@ -1245,7 +1246,8 @@ def _scene_groups(draw: dict, truth: Truth | None) -> list[str]:
         groups.append("pitch:" + _bin(math.degrees(told["camera_pitch"]), (20, 35, 50, 60)))
     else:
         groups.append("height:" + _bin(draw["cam"].height, (0.3, 0.5, 0.8, 1.2, 1.5)))
-    groups.append("mount:off" if draw["mount_off"] else "mount:as told")
+    if draw["mount_checked"]:
+        groups.append("mount:off" if draw["mount_off"] else "mount:as told")
     if truth is not None:
         groups.append(f"path:{truth.shape}")
         groups.append("width:x" + _bin(truth.width_m / SHIPPED_TAPE_WIDTH,
