@@ -744,7 +744,7 @@ def projection_of(frame: Frame) -> GroundProjection:
 
 
 def line_to_features(line: Line, frame: Frame) -> tuple[float, float] | None:
-    """An undistorted pixel line -> the features of the frame's truth camera (travel forward)."""
+    """Map an undistorted pixel line to the features of the frame's truth camera (forward)."""
     p, t = line
     k = frame.k
     ideal = CameraIntrinsics(frame.width, frame.height, k[0], k[4], k[2], k[5])
@@ -789,7 +789,7 @@ def feature_errors(rho: float, theta: float, frame: Frame) -> tuple[float, float
 
 
 def tolerance(frame: Frame) -> tuple[float, float]:
-    """Return the hit tolerance (deg, offset unit of :func:`feature_errors`) of a frame."""
+    """Return a frame's hit tolerance: degrees, and the offset unit of feature_errors."""
     return (TILTED_HIT_DEG, TILTED_HIT_M) if frame.tilted else (HIT_DEG, HIT_PX)
 
 

@@ -251,7 +251,7 @@ def _advance(x, y, psi, kappa: float, ds):
 
 def _path_through(rng: np.random.Generator, shape: str, q: np.ndarray, heading: float,
                   radius: tuple[float, float]) -> tuple[TapePath, float]:
-    """A ``shape`` path through the floor point ``q`` at ``heading``; and q's arc length."""
+    """Draw a ``shape`` path through the floor point ``q`` at ``heading``; q's arc length."""
     def draw_radius() -> float:
         return math.exp(rng.uniform(math.log(radius[0]), math.log(radius[1])))
     if shape == "straight":
@@ -1238,7 +1238,7 @@ def _bin(value: float, edges: tuple[float, ...], fmt: str = "{:g}") -> str:
 
 
 def _scene_groups(draw: dict, truth: Truth | None) -> list[str]:
-    """A scene frame's groups: mount, path shape, end, width ratio, height, pitch."""
+    """List a scene frame's groups: mount, path shape, end, width ratio, height, pitch."""
     told = draw["told"]
     groups = ["mount:tilted" if draw["tilted"] else "mount:downward"]
     if draw["tilted"]:

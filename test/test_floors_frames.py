@@ -284,3 +284,20 @@ def test_the_told_mount_is_the_generators_camera() -> None:
         assert hits.all()
         np.testing.assert_allclose(ground, expected, atol=1e-6)
     assert seen == {True, False}
+
+
+def test_the_benchmark_scores_the_truth_a_hit_and_a_turned_line_a_miss() -> None:
+    from bench import bench_detector_floors as bench
+
+    for frame, _ in _plain_frames(floors.REALISTIC, "tilted", 2) \
+            + _plain_frames(floors.REALISTIC, "downward", 2):
+        truth = frame.truth
+        assert bench.score(frame, True, truth.rho, truth.theta)["hit"]
+        deg, dist = bench.tolerance(frame)
+        turned = bench.score(frame, True, truth.rho, truth.theta + math.radians(1.5 * deg))
+        assert not turned["hit"] and turned["ang"] == pytest.approx(1.5 * deg)
+        # shifted sideways by twice the tolerance (px: / f, m: * gamma)
+        shift = 2 * dist / frame.k[0] if truth.camera == "physical" else 2 * dist * truth.gamma
+        shifted = bench.score(frame, True, truth.rho + shift, truth.theta)
+        assert not shifted["hit"] and shifted["off"] == pytest.approx(2 * dist)
+        assert not bench.score(frame, True, truth.rho, truth.theta + math.pi)["hit"]
