@@ -839,7 +839,7 @@ def baseline_rows(frames: list[Frame], method: Callable[[Frame], Result]) -> lis
         ms, cpu = (time.perf_counter() - t0) * 1e3, (time.thread_time() - c0) * 1e3
         row = dict(index=frame.index, found=line is not None, confidence=conf,
                    conf=conf if line is not None else 0.0, cold_ms=ms, cold_cpu_ms=cpu,
-                   tracking_ms=ms, groups=frame.groups, tape=frame.has_tape,
+                   tracking_ms=ms, tracking_cpu_ms=cpu, groups=frame.groups, tape=frame.has_tape,
                    mode=mode_of(frame), size=(frame.width, frame.height), features=(),
                    candidates=[], reason="")
         row.update(score(frame, line is not None, line=line))
@@ -910,20 +910,29 @@ def scene_error_table(results: dict[str, list[dict]]) -> list[str]:
 
 
 def scene_timing_table(results: dict[str, list[dict]]) -> list[str]:
-    """Frame time on one core: 640x480 cold and tracking p50 / p99, 1280x720 cold p99 [ms]."""
+    """
+    Frame time on one core: 640x480 cold and tracking p50 / p99, 1280x720 cold p99 [ms].
+
+    Wall time, and in brackets this thread's CPU time (what a busy machine's scheduling and
+    steal do not inflate).
+    """
     head = ["method", "mode", "640x480 cold p50 / p99", "640x480 tracking p50 / p99",
-            "1280x720 cold p99", "all cold p50 / p99"]
+            "1280x720 cold p99"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def two(rows: list[dict], key: str) -> str:
+        wall, cpu = [r[key + "_ms"] for r in rows], [r[key + "_cpu_ms"] for r in rows]
+        return (f"{pct(wall, 50):.2f} / {pct(wall, 99):.2f} "
+                f"({pct(cpu, 50):.2f} / {pct(cpu, 99):.2f})")
     for m, rows in results.items():
         for mode in ("downward", "tilted", "all"):
             sel = [r for r in rows if mode in ("all", r["mode"])]
             vga = [r for r in sel if r["size"] == (640, 480)]
-            hd = [r["cold_ms"] for r in sel if r["size"] == (1280, 720)]
-            cold, track = [r["cold_ms"] for r in vga], [r["tracking_ms"] for r in vga]
-            every = [r["cold_ms"] for r in sel]
-            lines.append(f"| {m} | {mode} | {pct(cold, 50):.2f} / {pct(cold, 99):.2f} | "
-                         f"{pct(track, 50):.2f} / {pct(track, 99):.2f} | {pct(hd, 99):.2f} | "
-                         f"{pct(every, 50):.2f} / {pct(every, 99):.2f} |")
+            hd = [r for r in sel if r["size"] == (1280, 720)]
+            hd_text = (f"{pct([r['cold_ms'] for r in hd], 99):.2f} "
+                       f"({pct([r['cold_cpu_ms'] for r in hd], 99):.2f})")
+            lines.append(f"| {m} | {mode} | {two(vga, 'cold')} | {two(vga, 'tracking')} | "
+                         f"{hd_text} |")
     return lines
 
 

@@ -163,7 +163,7 @@ class Runner:
         if hasattr(detector, "evidence_hook"):
             detector.evidence_hook = None
         once(0.1)
-        t2 = time.perf_counter()
+        t2, c2 = time.perf_counter(), time.thread_time()
         features = tuple(float(v) for v in (getattr(m, "features", ()) or
                                             getattr(m, "evidence", ()) or ()))
         return dict(index=frame.index, found=bool(m.found), rho=float(m.rho),
@@ -176,7 +176,7 @@ class Runner:
                                  else float(a[1]),
                                  tuple(float(v) for v in a[2])) for a in candidates],
                     cold_ms=(t1 - t0) * 1e3, cold_cpu_ms=(c1 - c0) * 1e3,
-                    tracking_ms=(t2 - t1) * 1e3, path=kind)
+                    tracking_ms=(t2 - t1) * 1e3, tracking_cpu_ms=(c2 - c1) * 1e3, path=kind)
 
 
 def main() -> int:
