@@ -14,9 +14,24 @@
 # limitations under the License.
 
 """
-Line detector on realistic floors it has never seen, against two OpenCV baselines, in one run.
+Line detectors on realistic floors they have never seen, against two OpenCV baselines, in one run.
 
-    .venv/bin/python bench/bench_detector_floors.py [--frames 300] [--seed dev|final|N]
+    .venv/bin/python bench/bench_detector_floors.py [--frames 300] [--seed dev|N]
+        [--detectors today=e2858bd,new=tree] [--modes unknown,told]
+        [--baselines otsu_fitline,otsu_hough] [--cache DIR] [--dump-evidence CSV]
+
+The scene set (``sim_node/floors.py``'s ``REALISTIC`` frames: tapes 1-6 cm, downward and
+forward-tilted mounts, arcs, S-bends, tape ends), dev seed 1 (``SCENE_DEV_SEED``; the final
+seed is the lead's, given as ``--seed N``). Each detector is a git revision's code or this
+tree's, run in a child process (``bench/detector_worker.py``), with the width and height
+unknown (config/paper.yaml as shipped) and told. Truth, tolerances and what is timed:
+docs/benchmarks.md section 7; :func:`score`. Tables: per group hit / false %, errors on clean
+frames, frame time on one core, reliability per camera mode. ``--dump-evidence CSV`` writes
+every examined line's evidence with its label (hit) for the calibration fit.
+
+The straight-tape benchmark of the old detector, in this process (``--legacy``):
+
+    .venv/bin/python bench/bench_detector_floors.py --legacy [--frames 300] [--seed dev|final|N]
         [--methods shipped,noheight,told,following,otsu_fitline,otsu_hough] [--previous REV]
         [--jobs 2] [--dump DIR] [--markdown] [--narrow]
 
