@@ -219,13 +219,15 @@ def table(results: dict[str, list[dict]]) -> list[str]:
                                  for g in r["groups"]}))
     groups = [g for g in groups if g.startswith(("all", "mount:", "path:", "end", "no tape",
                                                  "width:", "height:", "pitch:"))]
+    groups[1:1] = ["tilted, as told", "downward, as told"]   # the targets
     head = ["group", "frames"] + [f"{n} {t}" for n in names
                                   for t in ("line hit / false %", "curve hit / false %")]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g in groups:
         cells, count = [], ""
         for n in names:
-            rows = [r for r in results[n] if g in r["groups"]]
+            rows = [r for r in results[n] if g in r["groups"] or (
+                "," in g and {"mount:" + g.split(",")[0], "mount:as told"} <= set(r["groups"]))]
             tape = [r for r in rows if r["tape"]]
             none = [r for r in rows if not r["tape"]]
             count = f"{len(tape)}+{len(none)}" if none else f"{len(tape)}"
