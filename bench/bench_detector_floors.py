@@ -78,6 +78,7 @@ import argparse
 import importlib.util
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -1050,6 +1051,8 @@ def main() -> int:
             for mode in modes:
                 results[f"{name} {mode}"] = scene_rows(
                     frames, run_detector(tree, frames_file, mode, args.threads))
+            if tree != ROOT:
+                shutil.rmtree(tree)
     baselines = {"otsu_fitline": otsu_fitline, "otsu_hough": otsu_hough}
     for name in [b for b in args.baselines.split(",") if b]:
         results[name] = baseline_rows(frames, baselines[name])

@@ -43,6 +43,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -285,6 +286,8 @@ def main() -> int:
                 group = frames[start:start + 5]
                 rows += run_group(bench, tree, group, 10.0 + start * STAMP_STEP, args.timeout)
             results[name] = rows
+            if tree != ROOT:
+                shutil.rmtree(tree)
     finally:
         bench.close()
     n_tilted = sum(f.tilted for f in frames)
