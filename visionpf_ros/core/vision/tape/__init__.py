@@ -14,6 +14,7 @@
 
 """The tape finder: a tape of unknown width in a metric top-down view of the floor."""
 
-from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning, find_tape
+from .finder import find_tape
+from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning
 
 __all__ = ['FloorView', 'TapeCurve', 'TapePrior', 'Track', 'TUNING', 'Tuning', 'find_tape']

@@ -71,7 +71,11 @@ class TapeCurve:
 
 @dataclass(frozen=True)
 class Track:
-    """The tracker's state between frames (immutable; None means no track)."""
+    """The tracker's state between frames (immutable; None means no track).
+
+    The width is learned while tracking; polarity and channel are kept; ``points_m`` is the
+    last centreline, around which the next frame looks first.
+    """
 
     points_m: np.ndarray
     width_m: float
@@ -83,16 +87,58 @@ class Track:
 
 @dataclass(frozen=True)
 class Tuning:
-    """Every constant of the tape finder."""
+    """Every constant of the tape finder (pixel values are in the floor view's pixels)."""
 
-    min_width_px: float = 3.0
-    max_width_fraction: float = 0.25
+    # multi-scale ridge response (one Gaussian scale per pyramid octave)
+    sigma_px: float = 1.5             # Gaussian scale at every pyramid level
+    min_level_side_px: int = 12       # the coarsest level's smaller side
+    min_width_px: float = 3.0         # narrowest tape looked for
+    max_width_fraction: float = 0.25  # widest tape looked for, of the view's smaller side
+    # candidates
+    ridge_noise_k: float = 4.0        # ridge threshold over the response's robust noise
+    ridge_min_response: float = 2.0   # grey levels (scale-normalised response)
+    min_ridge_px: int = 4             # smallest ridge component at its level
+    candidates_per_scale: int = 6
+    merge_angle_deg: float = 8.0      # ridge pieces on one line are joined (wear, occlusion)
+    merge_offset_widths: float = 0.75
+    # robust curve fit
+    max_degree: int = 3
+    degree_gain: float = 0.8          # a higher degree must cut the residual by this factor
+    robust_k: float = 2.5             # Tukey-like cut-off [robust sigmas]
+    robust_iterations: int = 2
+    min_residual_px: float = 0.3
+    # evidence
+    stations: int = 12
+    profile_level_drop: int = 2       # profiles are read this many octaves finer than found
+    profile_samples: int = 25
+    profile_half_widths: float = 1.6  # profile extent on each side [tape widths]
+    inside_half_widths: float = 0.3
+    outside_from_widths: float = 0.8
+    edge_noise_k: float = 3.0         # an edge is there when its step exceeds k noise
+    noise_floor: float = 1.0          # grey levels
+    # score and selection
+    refined_candidates: int = 4       # the most promising few get the robust curve fit
+    structure_coverage: float = 0.5   # candidates this well covered count for the rejectors
+    colour_probe_level: int = 2       # the colour channel to search is chosen at this level
+    accept: float = 0.5               # lowest confidence reported as a tape
+    early_accept: float = 0.9         # the prior's search stops here
+    confidence_file: str = 'confidence.json'
+    # rejectors of floor structure
+    reject_twins: bool = True         # a parallel twin of the same width and contrast: seams
+    reject_grid: bool = True          # two crossing families of such lines: tiles, grout
+    twin_angle_deg: float = 5.0
+    twin_width_ratio: float = 1.35
+    twin_contrast_ratio: float = 1.6
+    twin_min_separation_widths: float = 2.5
+    grid_angle_deg: float = 12.0
+    # tape end and tracker
+    end_margin_widths: float = 1.5
+    end_margin_px: float = 4.0
+    roi_margin_widths: float = 3.0
+    roi_margin_fraction: float = 0.12  # of the view's smaller side (motion between frames)
+    track_scale_octaves: float = 1.0   # scales searched around the learned width
+    width_learning_rate: float = 0.3
+    max_misses: int = 3
 
 
 TUNING = Tuning()
-
-
-def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tuning = TUNING,
-              forward_hint: float = 0.0) -> tuple[TapeCurve | None, Track | None, str]:
-    """Find the tape in a floor view (None and a reason when there is none); the new track."""
-    raise NotImplementedError('find_tape: under construction (issue 28)')

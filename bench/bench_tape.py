@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Tape finder (``visionpf_ros.core.vision.tape``) on the realistic floors, beside today's detector.
+
+    .venv/bin/python bench/bench_tape.py [--frames 300] [--seed dev|N] [--methods tape,told,
+        shipped] [--csv evidence.csv] [--jobs 2]
+
+Each frame's camera image, undistorted, is the floor view (mpx = camera height / f, origin at
+the principal point): what the rectification gives for a downward camera. Methods: ``tape``
+(no prior), ``told`` (the tape's width and polarity told), ``shipped`` (today's LineDetector, as
+in bench_detector_floors.py). Scoring as in bench_detector_floors.py (1 deg, 3 px at the image
+centre). Times: ``cold`` is a first frame, ``ms`` the next frame of a stream (the frame after a
+small camera motion) while tracking. ``--csv`` writes the evidence of the best candidate of every
+frame and whether it was a hit, for ``visionpf_ros/core/vision/tape/fit_confidence.py``.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+import bench_detector_floors as bfl  # noqa: E402
+from sim_node.floors import DEV_SEED, Frame  # noqa: E402
+from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
+from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape  # noqa: E402
+from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
+
+
+def floor_view(frame: Frame, image: np.ndarray | None = None) -> FloorView:
+    """Return the frame's undistorted camera image as the floor view of a downward camera."""
+    img = frame.image if image is None else image
+    if frame.encoding == "rgb8":
+        img = img[..., ::-1]
+    img = np.ascontiguousarray(img)
+    k = np.array(frame.k).reshape(3, 3)
+    valid = np.ones(img.shape[:2], np.uint8)
+    if any(frame.d):
+        img = cv2.undistort(img, k, np.array(frame.d))
+        valid = cv2.undistort(valid * 255, k, np.array(frame.d))
+    mpx = frame.camera_height / frame.k[0]
+    return FloorView(img, valid > 127, mpx, (frame.k[5] * mpx, frame.k[2] * mpx))
+
+
+def curve_line(view: FloorView, points_m: np.ndarray):
+    """Return the pixel line (point, direction) of a straight centreline."""
+    px = view.to_pixels(points_m)
+    centre = px.mean(axis=0)
+    _, _, vt = np.linalg.svd(px - centre)
+    return centre, vt[0]
+
+
+def make_tape(told: bool, rows: list | None = None):
+    tuning = replace(TUNING, accept=0.0) if rows is not None else TUNING
+
+    def run(frame: Frame):
+        prior = TapePrior()
+        if told:
+            prior = TapePrior(width_m=frame.tape_width_m,
+                              polarity=frame.info.get("luma_polarity", "dark"))
+        view = floor_view(frame)
+        t0 = time.perf_counter()
+        curve, track, _ = find_tape(view, prior, None, tuning)
+        cold = (time.perf_counter() - t0) * 1e3
+        moved, motion = bfl.moved_frame(frame)
+        view2 = floor_view(frame, moved)
+        t1 = time.perf_counter()
+        find_tape(view2, prior, track, tuning)
+        ms = (time.perf_counter() - t1) * 1e3
+        if curve is None:
+            return None, 0.0, (ms, cold, ms, 0)
+        line = curve_line(view, curve.points_m)
+        if rows is not None:
+            ok = False
+            if frame.has_tape:
+                ang, off = bfl.errors(line, frame)
+                ok = ang <= bfl.HIT_DEG and off <= bfl.HIT_PX
+            rows.append(list(curve.evidence) + [int(ok), frame.index])
+        if curve.confidence < TUNING.accept:
+            return None, 0.0, (ms, cold, ms, 0)
+        return line, curve.confidence, (ms, cold, ms, 0)
+    return run
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
+    ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--start", type=int, default=0)
+    ap.add_argument("--seed", default="dev")
+    ap.add_argument("--methods", default="tape,told,shipped")
+    ap.add_argument("--csv", default="")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--cache", default="/tmp/visionpf_floors")
+    a = ap.parse_args()
+    seed = DEV_SEED if a.seed == "dev" else int(a.seed)
+    if seed >= 1000:
+        print("bench_tape: tune on the dev seed; seeds >= 1000 are held out", file=sys.stderr)
+    cv2.setNumThreads(1)
+    frames = bfl.generate(seed, a.start + a.frames, a.jobs, a.cache)[a.start:]
+    rows: list | None = [] if a.csv else None
+    methods = {}
+    for name in a.methods.split(","):
+        if name == "tape":
+            methods[name] = make_tape(False, rows)
+        elif name == "told":
+            methods[name] = make_tape(True)
+        elif name == "shipped":
+            methods[name] = bfl.make_detector(ld, bfl.load_yaml_section(
+                ROOT / "config" / "paper.yaml"))
+    results = bfl.evaluate(frames, methods, None)
+    for line in bfl.group_table(results, False) + bfl.error_table(results, False) \
+            + bfl.timing_table(results, False) + bfl.reliability(results, False):
+        print(line)
+    if rows is not None:
+        with open(a.csv, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(list(FEATURES) + ["hit", "frame"])
+            w.writerows(rows[1:])      # the first row is the warm-up's
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

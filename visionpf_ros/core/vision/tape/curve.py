@@ -1,0 +1,167 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Stage 4: the robust low-order curve through a tape's centre points.
+
+The centreline is a polynomial d(s) of the distance s along its principal direction (the
+chord): an arc that turns by up to about 120 deg, an S-bend and a straight tape are all
+single-valued there. Points are weighted by their response and re-weighted (Tukey's biweight)
+against outliers; the degree rises only while it cuts the residual.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Centreline:
+    """A fitted centreline: d(s) = polyval(coeffs, s) in the frame (origin, tangent, normal)."""
+
+    origin: np.ndarray    # (2,)
+    tangent: np.ndarray   # (2,) unit, the chord's direction
+    coeffs: np.ndarray    # polynomial in s, highest power first
+    s_range: tuple[float, float]
+    residual: float       # robust RMS distance of the points from the curve
+    inlier_fraction: float
+
+    def sample(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``count`` points evenly spread along s and their unit tangents."""
+        s = np.linspace(self.s_range[0], self.s_range[1], count)
+        d = np.polyval(self.coeffs, s)
+        slope = np.polyval(np.polyder(self.coeffs), s) if len(self.coeffs) > 1 \
+            else np.zeros_like(s)
+        n = np.array([-self.tangent[1], self.tangent[0]])
+        pts = self.origin + s[:, None] * self.tangent + d[:, None] * n
+        tan = self.tangent[None, :] + slope[:, None] * n[None, :]
+        return pts, tan / np.linalg.norm(tan, axis=1, keepdims=True)
+
+    def length(self) -> float:
+        """Return the arc length of the fitted curve."""
+        pts, _ = self.sample(32)
+        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def _weighted_poly(s, d, w, degree):
+    vander = s[:, None] ** np.arange(degree, -1, -1)[None, :]
+    a = vander.T @ (vander * w[:, None])
+    b = vander.T @ (w * d)
+    try:
+        return np.linalg.solve(a + 1e-9 * np.eye(degree + 1), b)
+    except np.linalg.LinAlgError:
+        return np.zeros(degree + 1)
+
+
+def _bins(s, d, w, count):
+    """Return the weighted means of (s, d) in ``count`` bins along s (few points to fit)."""
+    if len(s) <= count:
+        return s, d, w
+    edges = np.linspace(s.min(), s.max() + 1e-9, count + 1)
+    idx = np.searchsorted(edges, s, side='right') - 1
+    sw = np.bincount(idx, weights=w, minlength=count)
+    ok = sw > 0
+    ms = np.bincount(idx, weights=w * s, minlength=count)[ok] / sw[ok]
+    md = np.bincount(idx, weights=w * d, minlength=count)[ok] / sw[ok]
+    return ms, md, sw[ok]
+
+
+def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
+                   degree_gain: float = 0.8, robust_k: float = 2.5, iterations: int = 2,
+                   min_residual: float = 0.3, bins: int = 48) -> Centreline:
+    """Fit a robust polynomial centreline through (N, 2) points (any units) with weights.
+
+    Points are first averaged in bins along the chord. The highest degree is fitted with
+    Tukey's biweight; the lowest degree whose residual, under those weights, is within
+    1 / ``degree_gain`` of it is kept.
+    """
+    pts = np.asarray(points, float)
+    w0 = np.maximum(np.asarray(weights, float), 1e-9)
+    origin = np.average(pts, axis=0, weights=w0)
+    rel = pts - origin
+    cov = (rel * w0[:, None]).T @ rel
+    tangent = np.linalg.eigh(cov)[1][:, 1]
+    normal = np.array([-tangent[1], tangent[0]])
+    s_all = rel @ tangent
+    s, d, w = _bins(s_all, rel @ normal, w0, bins)
+    span = max(float(np.abs(s).max()), 1e-9)
+    unit = s / span                                   # well conditioned powers
+    top = int(min(max_degree, max(len(s) // 3 - 1, 0)))
+    weights = w
+    coeffs = _weighted_poly(unit, d, weights, top)
+    for _ in range(iterations):
+        r = d - np.polyval(coeffs, unit)
+        scale = max(1.4826 * float(np.median(np.abs(r))), min_residual)
+        u = np.clip(r / (robust_k * scale), -1.0, 1.0)
+        weights = w * (1.0 - u * u) ** 2 + 1e-12
+        coeffs = _weighted_poly(unit, d, weights, top)
+
+    def rms(c):
+        r = d - np.polyval(c, unit)
+        return float(np.sqrt(np.average(r * r, weights=weights)))
+    best, best_rms = coeffs, rms(coeffs)
+    for degree in range(top - 1, -1, -1):
+        c = _weighted_poly(unit, d, weights, degree)
+        if rms(c) * degree_gain > best_rms:
+            break
+        best = c
+    best = best / span ** np.arange(len(best) - 1, -1, -1)
+    inlier = weights > 0.1 * w
+    s_in = s[inlier] if inlier.any() else s
+    return Centreline(origin, tangent, best, (float(s_in.min()), float(s_in.max())),
+                      rms(coeffs), float(np.average(inlier, weights=w)))
+
+
+def line_fits(points: list[np.ndarray], weights: list[np.ndarray]) -> list[Centreline]:
+    """Fit weighted principal-axis lines to many point sets at once (a first, cheap look)."""
+    sizes = np.array([len(p) for p in points])
+    lab = np.repeat(np.arange(len(points)), sizes)
+    pts = np.vstack(points)
+    w = np.maximum(np.concatenate(weights), 1e-9)
+    n = len(points)
+
+    def total(x):
+        return np.bincount(lab, weights=x, minlength=n)
+    sw = total(w)
+    mean = np.column_stack((total(w * pts[:, 0]), total(w * pts[:, 1]))) / sw[:, None]
+    rel = pts - mean[lab]
+    cxx, cyy = total(w * rel[:, 0] ** 2), total(w * rel[:, 1] ** 2)
+    cxy = total(w * rel[:, 0] * rel[:, 1])
+    angle = 0.5 * np.arctan2(2 * cxy, cxx - cyy)
+    tangent = np.column_stack((np.cos(angle), np.sin(angle)))
+    s = np.einsum('ij,ij->i', rel, tangent[lab])
+    d = rel[:, 0] * -tangent[lab, 1] + rel[:, 1] * tangent[lab, 0]
+    residual = np.sqrt(total(w * d * d) / sw)
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    s_min, s_max = np.minimum.reduceat(s, starts), np.maximum.reduceat(s, starts)
+    return [Centreline(mean[i], tangent[i], np.zeros(2), (float(s_min[i]), float(s_max[i])),
+                       float(residual[i]), 1.0) for i in range(n)]
+
+
+def sample_many(curves: list[Centreline], count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return (C, count, 2) points evenly spread along each curve and their unit tangents."""
+    degree = max(len(c.coeffs) for c in curves) - 1
+    coeffs = np.array([np.pad(c.coeffs, (degree + 1 - len(c.coeffs), 0)) for c in curves])
+    lo = np.array([c.s_range[0] for c in curves])
+    hi = np.array([c.s_range[1] for c in curves])
+    s = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, count)[None, :]
+    powers = s[:, :, None] ** np.arange(degree, -1, -1)[None, None, :]
+    d = np.einsum('ckp,cp->ck', powers, coeffs)
+    dcoef = coeffs[:, :-1] * np.arange(degree, 0, -1)[None, :]
+    slope = np.einsum('ckp,cp->ck', powers[:, :, 1:], dcoef) if degree > 0 else np.zeros_like(s)
+    t = np.array([c.tangent for c in curves])[:, None, :]
+    n = np.concatenate((-t[..., 1:], t[..., :1]), axis=2)
+    origin = np.array([c.origin for c in curves])[:, None, :]
+    pts = origin + s[..., None] * t + d[..., None] * n
+    tan = t + slope[..., None] * n
+    return pts, tan / np.linalg.norm(tan, axis=2, keepdims=True)

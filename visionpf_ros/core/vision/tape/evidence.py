@@ -1,0 +1,174 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Stages 5-6: evidence for all candidates at once, the calibrated score and the rejectors.
+
+Every candidate's centreline is sampled at the same number of stations; at each station a
+cross-section profile of the same number of samples (scaled to the candidate's width) is read
+with one remap per pyramid level. From these profiles come, for all candidates at once: both
+edges, the width and its consistency, the contrast to noise, the coverage of the curve and the
+curve's length against the visible chord of the view. A logistic model (coefficients in
+``confidence.json``, fitted by ``fit_confidence.py``) turns them into a probability.
+"""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .view import Tuning
+
+FEATURES = ('log_cnr', 'coverage', 'length_ratio', 'width_spread', 'residual', 'relative_contrast',
+            'edge_balance')
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """The evidence of C candidates (arrays of length C) and their refined geometry."""
+
+    features: np.ndarray   # (C, len(FEATURES))
+    width_px: np.ndarray   # refined from the cross-section edges
+    contrast: np.ndarray   # grey levels, positive for the candidate's polarity
+    offsets: np.ndarray    # (C, K) centre correction along the normal [px]
+    valid_stations: np.ndarray  # (C, K) bool: both edges seen
+
+
+def profiles(levels: list[np.ndarray], level_of: np.ndarray, centres: np.ndarray,
+             normals: np.ndarray, widths: np.ndarray, tuning: Tuning) -> np.ndarray:
+    """Return (C, K, M) cross-section profiles, each read at its candidate's pyramid level."""
+    m = tuning.profile_samples
+    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
+    pts = (centres[:, :, None, :]
+           + offs[None, None, :, None] * widths[:, None, None, None] * normals[:, :, None, :])
+    out = np.empty(pts.shape[:3], np.float32)
+    for level in np.unique(level_of):
+        sel = level_of == level
+        p = (pts[sel] / 2.0 ** level).astype(np.float32)
+        c, k = p.shape[:2]
+        flat = p.reshape(c * k, m, 2)
+        out[sel] = cv2.remap(levels[level], flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REPLICATE).reshape(c, k, m)
+    return out
+
+
+def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: np.ndarray,
+             length: np.ndarray, chord: np.ndarray, tuning: Tuning) -> Evidence:
+    """Measure the evidence of all candidates from their profiles (vectorised)."""
+    m = prof.shape[2]
+    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
+    inside = np.abs(offs) <= tuning.inside_half_widths
+    left = offs <= -tuning.outside_from_widths
+    right = offs >= tuning.outside_from_widths
+    p = -prof * signs[:, None, None]              # the tape up, the floor down, either polarity
+    inn = p[:, :, inside].mean(axis=2)
+    lft = p[:, :, left].mean(axis=2)
+    rgt = p[:, :, right].mean(axis=2)
+    noise = np.maximum(0.5 * (p[:, :, left].std(axis=2) + p[:, :, right].std(axis=2)),
+                       tuning.noise_floor)
+    noise_c = np.median(noise, axis=1)
+    step_l, step_r = inn - lft, inn - rgt
+    both = (step_l > tuning.edge_noise_k * noise_c[:, None]) \
+        & (step_r > tuning.edge_noise_k * noise_c[:, None])
+    contrast_k = np.minimum(step_l, step_r)
+    contrast = np.median(contrast_k, axis=1)
+    coverage = both.mean(axis=1)
+    # width and centre by the area above the floor level, between half-contrast samples
+    floor = 0.5 * (lft + rgt)
+    frac = np.minimum((p - floor[:, :, None]) / np.maximum(inn - floor, 1e-6)[:, :, None], 1)
+    core = np.abs(offs) <= 0.5 * (1 + tuning.outside_from_widths)
+    frac = frac * core
+    step = (offs[1] - offs[0]) * widths
+    area = frac.sum(axis=2)
+    width_k = area * step[:, None]
+    centre_k = (frac * offs).sum(axis=2) / np.maximum(area, 1e-6) * widths[:, None]
+    width = np.where(both.any(axis=1), masked_median(width_k, both), widths)
+    spread = np.where(both.sum(axis=1) >= 2,
+                      masked_median(np.abs(width_k - width[:, None]), both) / width, 1.0)
+    base = np.maximum(np.abs(0.5 * (lft + rgt)).mean(axis=1), 8.0)
+    balance = np.median(np.minimum(step_l, step_r) / np.maximum(np.maximum(step_l, step_r),
+                                                                 1e-6), axis=1)
+    feats = np.column_stack((
+        np.log1p(np.maximum(contrast, 0) / noise_c),
+        coverage,
+        np.clip(length / np.maximum(chord, 1.0), 0, 1.5),
+        np.clip(np.nan_to_num(spread, nan=1.0), 0, 1),
+        np.clip(residual / np.maximum(width, 1.0), 0, 2),
+        np.clip(contrast / base, -1, 2),
+        np.clip(balance, -1, 1)))
+    return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
+
+
+def masked_median(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Return the median of each row's masked values (nan where a row has none)."""
+    v = np.sort(np.where(mask, values, np.inf), axis=1)
+    count = mask.sum(axis=1)
+    lo = np.clip((count - 1) // 2, 0, None)
+    hi = np.clip(count // 2, 0, None)
+    rows = np.arange(len(v))
+    mid = 0.5 * (v[rows, lo] + v[rows, np.minimum(hi, v.shape[1] - 1)])
+    return np.where(count > 0, mid, np.nan)
+
+
+def load_model(path: Path) -> tuple[np.ndarray, float]:
+    """Return the logistic model's weights (per feature) and bias from its JSON file."""
+    data = json.loads(Path(path).read_text())
+    names = tuple(data['features'])
+    if names != FEATURES:
+        raise ValueError(f'{path}: features {names} are not {FEATURES}')
+    return np.array(data['weights'], float), float(data['bias'])
+
+
+def confidence(features: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndarray:
+    """Return the calibrated probability of each candidate's being the tape."""
+    weights, bias = model
+    return 1.0 / (1.0 + np.exp(-(features @ weights + bias)))
+
+
+def floor_structure(directions: np.ndarray, centres: np.ndarray, widths: np.ndarray,
+                    contrast: np.ndarray, signs: np.ndarray, strong: np.ndarray,
+                    tuning: Tuning) -> np.ndarray:
+    """Name the candidates that look like floor structure ('' for none).
+
+    ``twin``: another strong line of the same polarity, width and contrast runs parallel at
+    least a few widths away (plank seams, sheet seams: the tape is one of a kind).
+    ``grid``: lines of the same width and contrast cross it (tile grout).
+    """
+    n = len(widths)
+    names = np.full(n, '', dtype=object)
+    if n < 2:
+        return names
+    cos = np.abs(directions @ directions.T)
+    ratio_w = np.maximum(widths[:, None], widths[None, :]) / np.minimum(widths[:, None],
+                                                                       widths[None, :])
+    c = np.maximum(contrast, 1e-6)
+    ratio_c = np.maximum(c[:, None], c[None, :]) / np.minimum(c[:, None], c[None, :])
+    alike = (ratio_w <= tuning.twin_width_ratio) & (ratio_c <= tuning.twin_contrast_ratio) \
+        & (signs[:, None] == signs[None, :]) & strong[None, :] & strong[:, None]
+    np.fill_diagonal(alike, False)
+    rel = centres[None, :, :] - centres[:, None, :]
+    normals = np.column_stack((-directions[:, 1], directions[:, 0]))
+    apart = np.abs(np.einsum('ijk,ik->ij', rel, normals)) \
+        >= tuning.twin_min_separation_widths * np.maximum(widths[:, None], widths[None, :])
+    parallel = cos >= np.cos(np.radians(tuning.twin_angle_deg))
+    across = cos <= np.sin(np.radians(tuning.grid_angle_deg))
+    if tuning.reject_twins:
+        names[(alike & parallel & apart).any(axis=1)] = 'twin'
+    if tuning.reject_grid:
+        crossing = alike & across
+        grid = crossing.any(axis=1) & ((alike & parallel & apart).any(axis=1)
+                                       | (crossing.sum(axis=1) >= 2))
+        names[grid] = 'grid'
+    return names

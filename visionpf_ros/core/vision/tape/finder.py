@@ -1,0 +1,295 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Stage 7 and the entry point: candidates to a tape, and the tracker.
+
+``find_tape`` searches the prior's channel, polarity and scales first and stops there when it
+is sure; otherwise it searches every channel, both polarities and every scale and keeps the
+best candidate, so a prior orders the search and never gates it. While tracking it looks in a
+region around the last centreline, at scales around the learned width, with the tracked
+channel and polarity; when that fails the whole view is searched again (re-acquisition).
+"""
+
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .curve import Centreline, fit_centreline, line_fits, sample_many
+from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
+from .ridges import (channel_image, channel_order, DARK, LIGHT, level_sigma, merge_collinear,
+                     pyramid, ridge_components, ridge_points, ridge_response)
+from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning
+
+POLARITY_SIGN = {'dark': DARK, 'light': LIGHT}
+SIGN_POLARITY = {DARK: 'dark', LIGHT: 'light'}
+
+
+@lru_cache(maxsize=4)
+def _model(name: str):
+    return load_model(Path(__file__).with_name(name))
+
+
+@dataclass(frozen=True)
+class _Scored:
+    curve: Centreline
+    width_px: float
+    sign: int
+    channel: str
+    confidence: float
+    features: np.ndarray
+    rejected: str
+
+
+class _Search:
+    """One frame's search: pyramids and responses are computed once, on demand."""
+
+    def __init__(self, image: np.ndarray, valid: np.ndarray, tuning: Tuning) -> None:
+        self.image, self.valid, self.tuning = image, valid, tuning
+        self.pyramids: dict[str, list[np.ndarray]] = {}
+        self.responses: dict[tuple[str, int], object] = {}
+        self.scored: list[_Scored] = []
+
+    def levels(self, channel: str) -> list[np.ndarray]:
+        if channel not in self.pyramids:
+            self.pyramids[channel] = pyramid(channel_image(self.image, channel),
+                                             self.tuning.min_level_side_px)
+        return self.pyramids[channel]
+
+    def response(self, channel: str, level: int):
+        key = (channel, level)
+        if key not in self.responses:
+            self.responses[key] = ridge_response(self.levels(channel)[level], level,
+                                                 self.tuning.sigma_px)
+        return self.responses[key]
+
+    def level_widths(self) -> np.ndarray:
+        """Return the tape width [px] each pyramid level's scale is tuned to."""
+        n = len(pyramid_shape_levels(self.image.shape[:2], self.tuning.min_level_side_px))
+        return np.array([2.0 * level_sigma(lv, self.tuning.sigma_px) * 2 ** lv
+                         for lv in range(n)])
+
+    def run(self, channel: str, levels, signs) -> None:
+        """Score the candidates of one channel, some levels and polarities; keep them."""
+        t = self.tuning
+        ridges = []
+        for level in levels:
+            resp = self.response(channel, level)
+            for sign in signs:
+                mask = ridge_points(resp, sign, t.ridge_noise_k, t.ridge_min_response)
+                found = ridge_components(mask, resp, sign, channel, t.min_ridge_px,
+                                         t.candidates_per_scale)
+                ridges += merge_collinear(found, t.merge_angle_deg, t.merge_offset_widths)
+        if ridges:
+            self.scored += self._score(ridges, channel)
+
+    def _measure(self, ridges, curves, widths, channel):
+        t = self.tuning
+        centres, tangents = sample_many(curves, t.stations)
+        normals = np.dstack((-tangents[..., 1], tangents[..., 0]))
+        level_of = np.array([r.level for r in ridges])
+        prof = profiles(self.levels(channel), np.maximum(level_of - t.profile_level_drop, 0),
+                        centres, normals, widths, t)
+        residual = np.array([c.residual for c in curves])
+        length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
+        chord = _chords(self.valid, centres.mean(axis=1), tangents.mean(axis=1))
+        signs = np.array([r.sign for r in ridges])
+        return evidence(prof, signs, widths, residual, length, chord, t), centres, normals
+
+    def _score(self, ridges, channel) -> list[_Scored]:
+        t = self.tuning
+        model = _model(t.confidence_file)
+        curves = line_fits([r.points for r in ridges], [r.weights for r in ridges])
+        ev, centres, normals = self._measure(ridges, curves, np.array([r.width_px
+                                                                       for r in ridges]),
+                                             channel)
+        first = confidence(ev.features, model)
+        # the most promising few get the robust curve, the centre and width from their edges
+        sel = [int(i) for i in np.argsort(first)[::-1][:t.refined_candidates]]
+        curves = list(curves)
+        widths = ev.width_px.copy()
+        for i in sel:
+            r = ridges[i]
+            curves[i] = fit_centreline(r.points, r.weights, t.max_degree, t.degree_gain,
+                                       t.robust_k, t.robust_iterations, t.min_residual_px)
+        ev1, centres1, normals1 = self._measure([ridges[i] for i in sel],
+                                                [curves[i] for i in sel], widths[sel], channel)
+        for j, i in enumerate(sel):
+            ok = ev1.valid_stations[j]
+            if ok.sum() >= 3:
+                moved = centres1[j][ok] + ev1.offsets[j][ok, None] * normals1[j][ok]
+                refit = fit_centreline(moved, np.ones(len(moved)), t.max_degree, t.degree_gain,
+                                       t.robust_k, t.robust_iterations, t.min_residual_px)
+                curves[i] = replace(refit, s_range=_project_range(curves[i], refit),
+                                    residual=curves[i].residual)
+                widths[i] = ev1.width_px[j]
+        ev2, centres2, _ = self._measure([ridges[i] for i in sel], [curves[i] for i in sel],
+                                         widths[sel], channel)
+        features = ev.features.copy()
+        features[sel] = ev2.features
+        conf = first.copy()
+        conf[sel] = confidence(ev2.features, model)
+        widths[sel] = ev2.width_px
+        contrast = ev.contrast.copy()
+        contrast[sel] = ev2.contrast
+        mid = centres.mean(axis=1)
+        mid[sel] = centres2.mean(axis=1)
+        dirs = np.array([c.tangent for c in curves])
+        strong = features[:, FEATURES.index('coverage')] >= t.structure_coverage
+        names = floor_structure(dirs, mid, widths, contrast, np.array([r.sign for r in ridges]),
+                                strong, t)
+        return [_Scored(curves[i], float(widths[i]), ridges[i].sign, channel, float(conf[i]),
+                        features[i], str(names[i])) for i in sel]
+
+    def best(self) -> _Scored | None:
+        ok = [s for s in self.scored if not s.rejected]
+        return max(ok, key=lambda s: s.confidence) if ok else None
+
+
+def pyramid_shape_levels(shape, min_side: int) -> list[tuple[int, int]]:
+    """Return the shapes of the pyramid levels of an image of ``shape``."""
+    shapes = [tuple(shape)]
+    while min(shapes[-1]) // 2 >= min_side:
+        h, w = shapes[-1]
+        shapes.append(((h + 1) // 2, (w + 1) // 2))
+    return shapes
+
+
+def _chords(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray) -> np.ndarray:
+    """Return the length of each line's chord through the valid part of the view [px]."""
+    h, w = valid.shape
+    reach = float(np.hypot(h, w))
+    s = np.linspace(-reach, reach, 129)
+    tangents = tangents / np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-9)
+    pts = origins[:, None, :] + s[None, :, None] * tangents[:, None, :]
+    u, v = np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    ok = inside & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    return ok.sum(axis=1) * (s[1] - s[0])
+
+
+def _project_range(old: Centreline, new: Centreline) -> tuple[float, float]:
+    """Return the s range of ``new`` covering the ends of ``old``."""
+    pts, _ = old.sample(2)
+    s = (pts - new.origin) @ new.tangent
+    return float(s.min()), float(s.max())
+
+
+def _levels_for(widths: np.ndarray, lo: float, hi: float) -> list[int]:
+    return [lv for lv, w in enumerate(widths) if lo / np.sqrt(2) <= w <= hi * np.sqrt(2)]
+
+
+def _result(best: _Scored, view: FloorView, offset, forward_hint: float, tuning: Tuning,
+            track: Track | None):
+    pts, tan = best.curve.sample(max(tuning.stations, 2))
+    pts = pts + offset
+    forward = np.array([-np.sin(forward_hint), -np.cos(forward_hint)])   # (u, v) of travel
+    if (pts[-1] - pts[0]) @ forward < 0:
+        pts, tan = pts[::-1], -tan[::-1]
+    h, w = view.valid.shape
+    probe = pts[-1] + tan[-1] * (tuning.end_margin_widths * best.width_px + tuning.end_margin_px)
+    u, v = int(round(probe[0])), int(round(probe[1]))
+    ends = bool(0 <= u < w and 0 <= v < h and view.valid[v, u])
+    width_m = best.width_px * view.metres_per_px
+    polarity = SIGN_POLARITY[best.sign]
+    curve = TapeCurve(view.to_floor(pts), width_m, best.confidence, ends, polarity,
+                      best.channel, tuple(float(f) for f in best.features))
+    if track is not None and track.channel == best.channel and track.polarity == polarity:
+        rate = tuning.width_learning_rate
+        learned = (1 - rate) * track.width_m + rate * width_m
+        new = Track(curve.points_m, learned, polarity, best.channel, track.frames + 1, 0)
+    else:
+        new = Track(curve.points_m, width_m, polarity, best.channel)
+    return curve, new
+
+
+def _tracked(view: FloorView, track: Track, tuning: Tuning):
+    """Search the region around the tracked centreline; return (best, offset) or None."""
+    h, w = view.valid.shape
+    width_px = track.width_m / view.metres_per_px
+    uv = view.to_pixels(track.points_m)
+    margin = tuning.roi_margin_widths * width_px + tuning.roi_margin_fraction * min(h, w)
+    u0, v0 = np.maximum(np.floor(uv.min(axis=0) - margin), 0).astype(int)
+    u1, v1 = np.minimum(np.ceil(uv.max(axis=0) + margin), [w, h]).astype(int)
+    if min(u1 - u0, v1 - v0) < 4 * tuning.min_level_side_px:
+        return None
+    search = _Search(view.image[v0:v1, u0:u1], view.valid[v0:v1, u0:u1], tuning)
+    lo = max(tuning.min_width_px, width_px * 2.0 ** -tuning.track_scale_octaves)
+    hi = width_px * 2.0 ** tuning.track_scale_octaves
+    search.run(track.channel, _levels_for(search.level_widths(), lo, hi),
+               [POLARITY_SIGN[track.polarity]])
+    best = search.best()
+    if best is None or best.confidence < tuning.accept:
+        return None
+    return best, np.array([u0, v0], float)
+
+
+def _stages(search: _Search, prior: TapePrior, mpx: float):
+    """Yield (channel, levels, signs) in the order the prior suggests; every one at the end."""
+    t = search.tuning
+    widths = search.level_widths()
+    every = _levels_for(widths, t.min_width_px, t.max_width_fraction
+                        * min(search.image.shape[:2]))
+    channels = channel_order(search.image, prior.channel)
+    signs = [POLARITY_SIGN[prior.polarity]] if prior.polarity in POLARITY_SIGN else [DARK, LIGHT]
+    if prior.width_m:
+        near = _levels_for(widths, *(prior.width_m / mpx * 2.0 ** np.array([-1.0, 1.0])))
+        first = [lv for lv in every if lv in near]
+    else:
+        first = [lv for lv in every if lv > 0] or every     # coarse to fine
+    rest = [lv for lv in every if lv not in first]
+    yield channels[0], first, signs
+    yield channels[0], rest, signs
+    others = [s for s in (DARK, LIGHT) if s not in signs]
+    if others:
+        yield channels[0], every, others
+    if len(channels) > 1:     # the colour channel that shows the most at a coarse level
+        probe = min(t.colour_probe_level, len(widths) - 1)
+        peak = {c: float(np.abs(search.response(c, probe).strength).max()
+                         / max(search.response(c, probe).noise, 1e-6)) for c in channels[1:]}
+        yield max(peak, key=peak.get), every, [DARK, LIGHT]
+
+
+def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tuning = TUNING,
+              forward_hint: float = 0.0) -> tuple[TapeCurve | None, Track | None, str]:
+    """Find the tape in a floor view (None and a reason when there is none); the new track."""
+    image = np.asarray(view.image)
+    if image.dtype != np.uint8 or image.ndim not in (2, 3) or min(image.shape[:2]) < \
+            4 * tuning.min_level_side_px or not view.metres_per_px > 0:
+        return None, track, (f'bad floor view: {image.dtype} {image.shape}, '
+                             f'{view.metres_per_px} m/px')
+    if track is not None:
+        found = _tracked(view, track, tuning)
+        if found is not None:
+            curve, new = _result(found[0], view, found[1], forward_hint, tuning, track)
+            return curve, new, 'tracked'
+    search = _Search(image, view.valid, tuning)
+    for channel, levels, signs in _stages(search, prior, view.metres_per_px):
+        if levels:
+            search.run(channel, levels, signs)
+        best = search.best()
+        if best is not None and best.confidence >= tuning.early_accept:
+            break
+    best = search.best()
+    if best is None or best.confidence < tuning.accept:
+        lost = None if track is None or track.misses + 1 > tuning.max_misses \
+            else replace(track, misses=track.misses + 1)
+        if best is None:
+            why = ('floor structure: ' + ', '.join(sorted({s.rejected for s in search.scored}))
+                   if search.scored else 'no ridge')
+            return None, lost, f'no tape ({why})'
+        return None, lost, f'no tape (best confidence {best.confidence:.2f} < {tuning.accept})'
+    curve, new = _result(best, view, np.zeros(2), forward_hint, tuning, track)
+    return curve, new, 'found'

@@ -1,0 +1,194 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Stages 1-2: colour channels and the multi-scale ridge (bar) response over a pyramid.
+
+A tape is a bar: across it the scale-normalised second derivative sigma^2 L_nn of the
+Gaussian-smoothed image peaks at sigma = width / 2 with 0.48 times the contrast, whatever the
+width (Lindeberg's scale selection with gamma = 1). One scale per pyramid octave loses at most
+15 % of that peak, so the pyramid's levels are the scales: a tape from 3 px to a quarter of the
+view is found at the level where it is 3-6 px wide.
+"""
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .curve import line_fits
+
+CHANNELS = ('gray', 'red', 'green', 'blue')
+_BGR_INDEX = {'blue': 0, 'green': 1, 'red': 2}
+DARK, LIGHT = 1, -1       # sign of the response: a dark tape has positive curvature across
+
+
+def channel_image(image: np.ndarray, channel: str) -> np.ndarray:
+    """Return one channel of a grey or BGR uint8 image as float32."""
+    if image.ndim == 2:
+        return image.astype(np.float32)
+    if channel == 'gray':
+        return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY).astype(np.float32)
+    return image[..., _BGR_INDEX[channel]].astype(np.float32)
+
+
+def channel_order(image: np.ndarray, preferred: str) -> list[str]:
+    """Return the channels to search, the preferred one first (grey images have only grey)."""
+    if image.ndim == 2:
+        return ['gray']
+    first = 'gray' if preferred == 'auto' else preferred
+    return [first] + [c for c in CHANNELS if c != first]
+
+
+def pyramid(image: np.ndarray, min_side: int) -> list[np.ndarray]:
+    """Return the Gaussian pyramid of ``image`` down to a smaller side of ``min_side``."""
+    levels = [image]
+    while min(levels[-1].shape[:2]) // 2 >= min_side:
+        levels.append(cv2.pyrDown(levels[-1]))
+    return levels
+
+
+def level_sigma(level: int, sigma: float) -> float:
+    """Effective Gaussian scale at ``level`` in that level's pixels (pyrDown adds 1/3 px^2)."""
+    return float(np.sqrt(sigma ** 2 + (1.0 - 4.0 ** -level) / 3.0))
+
+
+@dataclass(frozen=True)
+class Response:
+    """The signed ridge strength at one level (+ dark bar, - light bar) and its Hessian."""
+
+    level: int
+    sigma: float          # effective scale in level pixels
+    strength: np.ndarray  # sigma^2 times the across curvature with the along one removed
+    half: np.ndarray      # (Lxx - Lyy) / 2, for the normal's direction at the ridge points
+    lxy: np.ndarray
+    noise: float          # robust spread of the strength over the level
+
+    def normals(self, vs: np.ndarray, us: np.ndarray) -> np.ndarray:
+        """Return the unit normals (across the ridge) at the given pixels (half-angle form)."""
+        half, lxy = self.half[vs, us], self.lxy[vs, us]
+        r = np.maximum(np.hypot(half, lxy), 1e-12)
+        cos2 = half / r
+        cu = np.sqrt(np.clip(0.5 * (1 + cos2), 0, 1))
+        su = np.sqrt(np.clip(0.5 * (1 - cos2), 0, 1)) * np.where(lxy < 0, -1.0, 1.0)
+        light = self.strength[vs, us] < 0      # the other eigenvector: rotate by 90 deg
+        return np.column_stack((np.where(light, -su, cu), np.where(light, cu, su)))
+
+
+def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
+    """Return the scale-normalised ridge response of one pyramid level.
+
+    With A = (Lxx + Lyy) / 2 and B = sqrt(((Lxx - Lyy) / 2)^2 + Lxy^2) the Hessian's
+    eigenvalues are A +- B; |A + B| - |A - B| = 2 sign(A) min(|A|, B) is the across
+    curvature of a ridge and vanishes on blobs (both curvatures alike) and saddles.
+    """
+    smooth = cv2.GaussianBlur(image, (0, 0), sigma)
+    lxx = cv2.Sobel(smooth, cv2.CV_32F, 2, 0, ksize=3, scale=0.25)
+    lyy = cv2.Sobel(smooth, cv2.CV_32F, 0, 2, ksize=3, scale=0.25)
+    lxy = cv2.Sobel(smooth, cv2.CV_32F, 1, 1, ksize=3, scale=0.25)
+    s = level_sigma(level, sigma)
+    a = cv2.addWeighted(lxx, 0.5, lyy, 0.5, 0.0)
+    half = cv2.addWeighted(lxx, 0.5, lyy, -0.5, 0.0)
+    b = cv2.magnitude(half, lxy)
+    strength = np.copysign(np.minimum(np.abs(a), b), a)
+    strength *= np.float32(2.0 * s * s)
+    noise = 1.4826 * float(np.median(np.abs(strength[::4, ::4])))
+    return Response(level, s, strength, half, lxy, noise)
+
+
+def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
+    """Return a mask of the ridge's centre points of one polarity (non-maximum suppression)."""
+    mag = resp.strength if sign > 0 else -resp.strength
+    mask = mag > max(min_response, noise_k * resp.noise)
+    mask[:1] = mask[-1:] = False
+    mask[:, :1] = mask[:, -1:] = False
+    vs, us = np.nonzero(mask)
+    if len(vs) == 0:
+        return mask
+    n = resp.normals(vs, us)
+    du = np.rint(n[:, 0]).astype(np.intp)
+    dv = np.rint(n[:, 1]).astype(np.intp)
+    here = mag[vs, us]
+    keep = (here >= mag[vs + dv, us + du]) & (here > mag[vs - dv, us - du])
+    mask[vs[~keep], us[~keep]] = False
+    return mask
+
+
+@dataclass(frozen=True)
+class Ridge:
+    """A candidate: ridge centre points of one polarity at one scale, in view pixels."""
+
+    points: np.ndarray    # (N, 2) (u, v)
+    weights: np.ndarray   # (N,) response
+    width_px: float       # from the scale: the response peaks at sigma = width / 2
+    level: int
+    sign: int
+    channel: str
+
+
+def ridge_components(mask: np.ndarray, resp: Response, sign: int, channel: str,
+                     min_px: int, keep: int) -> list[Ridge]:
+    """Return the strongest connected ridge lines of a non-maximum-suppressed mask."""
+    count, labels = cv2.connectedComponents(mask.view(np.uint8), connectivity=8)
+    if count <= 1:
+        return []
+    vs, us = np.nonzero(mask)
+    lab = labels[vs, us]
+    mag = resp.strength[vs, us] * sign
+    size = np.bincount(lab, minlength=count)
+    total = np.bincount(lab, weights=mag, minlength=count)
+    total[size < min_px] = 0.0
+    total[0] = 0.0
+    best = [i for i in np.argsort(total)[::-1][:keep] if total[i] > 0]
+    scale = 2.0 ** resp.level
+    order = np.argsort(lab, kind='stable')
+    starts = np.searchsorted(lab[order], np.arange(count + 1))
+    out = []
+    for i in best:
+        idx = order[starts[i]:starts[i + 1]]
+        pts = np.column_stack((us[idx], vs[idx])).astype(float) * scale
+        out.append(Ridge(pts, mag[idx], 2.0 * resp.sigma * scale, resp.level, sign, channel))
+    return out
+
+
+def merge_collinear(ridges: list[Ridge], angle_deg: float, offset_widths: float) -> list[Ridge]:
+    """Join pieces of one polarity and scale that lie on one line (wear, occlusion, crossings)."""
+    if len(ridges) < 2:
+        return ridges
+    lines = line_fits([r.points for r in ridges], [r.weights for r in ridges])
+    cen = np.array([c.origin for c in lines])
+    dirs = np.array([c.tangent for c in lines])
+    width = np.array([r.width_px for r in ridges])
+    same = (np.array([r.sign for r in ridges])[:, None] == np.array([r.sign for r in ridges])) \
+        & (np.array([r.level for r in ridges])[:, None] == np.array([r.level for r in ridges]))
+    parallel = np.abs(dirs @ dirs.T) > np.cos(np.radians(angle_deg))
+    rel = cen[None, :, :] - cen[:, None, :]
+    normals = np.column_stack((-dirs[:, 1], dirs[:, 0]))
+    offset = np.abs(np.einsum('ijk,ik->ij', rel, normals))
+    near = offset <= offset_widths * np.maximum(width[:, None], width[None, :])
+    link = same & parallel & near & near.T
+    group = np.arange(len(ridges))
+    for i, j in zip(*np.nonzero(np.triu(link, 1))):
+        gi, gj = group[i], group[j]
+        group[group == gj] = gi
+    out = []
+    for g in np.unique(group):
+        members = [ridges[i] for i in np.nonzero(group == g)[0]]
+        if len(members) == 1:
+            out.append(members[0])
+            continue
+        first = members[0]
+        out.append(Ridge(np.vstack([m.points for m in members]),
+                         np.concatenate([m.weights for m in members]), first.width_px,
+                         first.level, first.sign, first.channel))
+    return out
