@@ -47,7 +47,12 @@ import bench_detector_floors as bfl  # noqa: E402
 from sim_node.floors import DEV_SEED, Frame  # noqa: E402
 from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
 from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape  # noqa: E402
+from visionpf_ros.core.vision.tape.finder import all_candidates  # noqa: E402
 from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
+
+
+CPU = True         # time = the thread's CPU time (the machine is shared); --wall for wall time
+TAPE_DEG = 3.0     # a candidate on the tape (for ranking), hit or not
 
 
 def floor_view(frame: Frame, image: np.ndarray | None = None) -> FloorView:
@@ -57,10 +62,10 @@ def floor_view(frame: Frame, image: np.ndarray | None = None) -> FloorView:
         img = img[..., ::-1]
     img = np.ascontiguousarray(img)
     k = np.array(frame.k).reshape(3, 3)
-    valid = np.ones(img.shape[:2], np.uint8)
+    valid = np.full(img.shape[:2], 255, np.uint8)
     if any(frame.d):
         img = cv2.undistort(img, k, np.array(frame.d))
-        valid = cv2.undistort(valid * 255, k, np.array(frame.d))
+        valid = cv2.undistort(valid, k, np.array(frame.d))
     mpx = frame.camera_height / frame.k[0]
     return FloorView(img, valid > 127, mpx, (frame.k[5] * mpx, frame.k[2] * mpx))
 
@@ -82,14 +87,14 @@ def make_tape(told: bool, rows: list | None = None):
             prior = TapePrior(width_m=frame.tape_width_m,
                               polarity=frame.info.get("luma_polarity", "dark"))
         view = floor_view(frame)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         curve, track, _ = find_tape(view, prior, None, tuning)
-        cold = (time.perf_counter() - t0) * 1e3
-        moved, motion = bfl.moved_frame(frame)
+        cold = (time.thread_time() - c0) * 1e3 if CPU else (time.perf_counter() - t0) * 1e3
+        moved, _ = bfl.moved_frame(frame)
         view2 = floor_view(frame, moved)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         find_tape(view2, prior, track, tuning)
-        ms = (time.perf_counter() - t1) * 1e3
+        ms = (time.thread_time() - c1) * 1e3 if CPU else (time.perf_counter() - t1) * 1e3
         if curve is None:
             return None, 0.0, (ms, cold, ms, 0)
         line = curve_line(view, curve.points_m)
@@ -105,6 +110,22 @@ def make_tape(told: bool, rows: list | None = None):
     return run
 
 
+def write_candidates(frames: list[Frame], path: str) -> None:
+    """Write every candidate's evidence and whether it is the tape (hit tolerance)."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(list(FEATURES) + ["tape", "hit", "frame", "rejected"])
+        for frame in frames:
+            view = floor_view(frame)
+            for curve, rejected in all_candidates(view):
+                tape = ok = False
+                if frame.has_tape:
+                    ang, off = bfl.errors(curve_line(view, curve.points_m), frame)
+                    ok = ang <= bfl.HIT_DEG and off <= bfl.HIT_PX
+                    tape = ang <= TAPE_DEG and off <= max(bfl.HIT_PX, 0.5 * frame.tape_width_px)
+                w.writerow(list(curve.evidence) + [int(tape), int(ok), frame.index, rejected])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
     ap.add_argument("--frames", type=int, default=300)
@@ -112,14 +133,21 @@ def main() -> int:
     ap.add_argument("--seed", default="dev")
     ap.add_argument("--methods", default="tape,told,shipped")
     ap.add_argument("--csv", default="")
+    ap.add_argument("--candidates", default="",
+                    help="write the evidence of every candidate (not only the best) here")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--wall", action="store_true", help="wall-clock times instead of CPU")
     ap.add_argument("--cache", default="/tmp/visionpf_floors")
     a = ap.parse_args()
+    global CPU
+    CPU = not a.wall
     seed = DEV_SEED if a.seed == "dev" else int(a.seed)
     if seed >= 1000:
         print("bench_tape: tune on the dev seed; seeds >= 1000 are held out", file=sys.stderr)
     cv2.setNumThreads(1)
     frames = bfl.generate(seed, a.start + a.frames, a.jobs, a.cache)[a.start:]
+    if a.candidates:
+        write_candidates(frames, a.candidates)
     rows: list | None = [] if a.csv else None
     methods = {}
     for name in a.methods.split(","):
@@ -132,7 +160,7 @@ def main() -> int:
                 ROOT / "config" / "paper.yaml"))
     results = bfl.evaluate(frames, methods, None)
     for line in bfl.group_table(results, False) + bfl.error_table(results, False) \
-            + bfl.timing_table(results, False) + bfl.reliability(results, False):
+            + bfl.timing_table(results, False) + bfl.reliability(results, False, list(results)):
         print(line)
     if rows is not None:
         with open(a.csv, "w", newline="") as f:

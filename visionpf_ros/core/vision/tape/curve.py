@@ -117,7 +117,10 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
         best = c
     best = best / span ** np.arange(len(best) - 1, -1, -1)
     inlier = weights > 0.1 * w
-    s_in = s[inlier] if inlier.any() else s
+    # the extent: every point near the curve (bins would shorten it by half a bin)
+    r_all = np.abs(rel @ normal - np.polyval(best, s_all))
+    near = r_all <= robust_k * max(1.4826 * float(np.median(r_all)), min_residual)
+    s_in = s_all[near] if near.any() else s_all
     return Centreline(origin, tangent, best, (float(s_in.min()), float(s_in.max())),
                       rms(coeffs), float(np.average(inlier, weights=w)))
 

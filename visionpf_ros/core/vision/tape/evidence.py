@@ -97,9 +97,9 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
     width = np.where(both.any(axis=1), masked_median(width_k, both), widths)
     spread = np.where(both.sum(axis=1) >= 2,
                       masked_median(np.abs(width_k - width[:, None]), both) / width, 1.0)
-    base = np.maximum(np.abs(0.5 * (lft + rgt)).mean(axis=1), 8.0)
-    balance = np.median(np.minimum(step_l, step_r) / np.maximum(np.maximum(step_l, step_r),
-                                                                 1e-6), axis=1)
+    base = np.maximum(np.abs(floor).mean(axis=1), tuning.contrast_base_floor)
+    stronger = np.maximum(np.maximum(step_l, step_r), 1e-6)
+    balance = np.median(np.minimum(step_l, step_r) / stronger, axis=1)
     feats = np.column_stack((
         np.log1p(np.maximum(contrast, 0) / noise_c),
         coverage,
@@ -145,14 +145,18 @@ def floor_structure(directions: np.ndarray, centres: np.ndarray, widths: np.ndar
     ``twin``: another strong line of the same polarity, width and contrast runs parallel at
     least a few widths away (plank seams, sheet seams: the tape is one of a kind).
     ``grid``: lines of the same width and contrast cross it (tile grout).
+    ``thin``: narrower, measured at its edges, than the narrowest tape looked for (a crack,
+    a seam).
     """
     n = len(widths)
     names = np.full(n, '', dtype=object)
+    if tuning.reject_thin:
+        names[widths < tuning.thin_fraction * tuning.min_width_px] = 'thin'
     if n < 2:
         return names
     cos = np.abs(directions @ directions.T)
-    ratio_w = np.maximum(widths[:, None], widths[None, :]) / np.minimum(widths[:, None],
-                                                                       widths[None, :])
+    wide, narrow = np.maximum.outer(widths, widths), np.minimum.outer(widths, widths)
+    ratio_w = wide / narrow
     c = np.maximum(contrast, 1e-6)
     ratio_c = np.maximum(c[:, None], c[None, :]) / np.minimum(c[:, None], c[None, :])
     alike = (ratio_w <= tuning.twin_width_ratio) & (ratio_c <= tuning.twin_contrast_ratio) \

@@ -25,12 +25,14 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from .curve import Centreline, fit_centreline, line_fits, sample_many
 from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
-from .ridges import (channel_image, channel_order, DARK, LIGHT, level_sigma, merge_collinear,
-                     pyramid, ridge_components, ridge_points, ridge_response)
+from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
+                     merge_collinear, Pyramid, Ridge, ridge_components, ridge_points,
+                     ridge_response)
 from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning
 
 POLARITY_SIGN = {'dark': DARK, 'light': LIGHT}
@@ -51,6 +53,7 @@ class _Scored:
     confidence: float
     features: np.ndarray
     rejected: str
+    level: int = 0
 
 
 class _Search:
@@ -58,14 +61,13 @@ class _Search:
 
     def __init__(self, image: np.ndarray, valid: np.ndarray, tuning: Tuning) -> None:
         self.image, self.valid, self.tuning = image, valid, tuning
-        self.pyramids: dict[str, list[np.ndarray]] = {}
+        self.pyramids: dict[str, Pyramid] = {}
         self.responses: dict[tuple[str, int], object] = {}
         self.scored: list[_Scored] = []
 
-    def levels(self, channel: str) -> list[np.ndarray]:
+    def levels(self, channel: str) -> Pyramid:
         if channel not in self.pyramids:
-            self.pyramids[channel] = pyramid(channel_image(self.image, channel),
-                                             self.tuning.min_level_side_px)
+            self.pyramids[channel] = Pyramid(channel_image(self.image, channel))
         return self.pyramids[channel]
 
     def response(self, channel: str, level: int):
@@ -77,7 +79,7 @@ class _Search:
 
     def level_widths(self) -> np.ndarray:
         """Return the tape width [px] each pyramid level's scale is tuned to."""
-        n = len(pyramid_shape_levels(self.image.shape[:2], self.tuning.min_level_side_px))
+        n = level_count(self.image.shape[:2], self.tuning.min_level_side_px)
         return np.array([2.0 * level_sigma(lv, self.tuning.sigma_px) * 2 ** lv
                          for lv in range(n)])
 
@@ -151,20 +153,11 @@ class _Search:
         names = floor_structure(dirs, mid, widths, contrast, np.array([r.sign for r in ridges]),
                                 strong, t)
         return [_Scored(curves[i], float(widths[i]), ridges[i].sign, channel, float(conf[i]),
-                        features[i], str(names[i])) for i in sel]
+                        features[i], str(names[i]), ridges[i].level) for i in sel]
 
     def best(self) -> _Scored | None:
         ok = [s for s in self.scored if not s.rejected]
         return max(ok, key=lambda s: s.confidence) if ok else None
-
-
-def pyramid_shape_levels(shape, min_side: int) -> list[tuple[int, int]]:
-    """Return the shapes of the pyramid levels of an image of ``shape``."""
-    shapes = [tuple(shape)]
-    while min(shapes[-1]) // 2 >= min_side:
-        h, w = shapes[-1]
-        shapes.append(((h + 1) // 2, (w + 1) // 2))
-    return shapes
 
 
 def _chords(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray) -> np.ndarray:
@@ -199,7 +192,9 @@ def _result(best: _Scored, view: FloorView, offset, forward_hint: float, tuning:
     if (pts[-1] - pts[0]) @ forward < 0:
         pts, tan = pts[::-1], -tan[::-1]
     h, w = view.valid.shape
-    probe = pts[-1] + tan[-1] * (tuning.end_margin_widths * best.width_px + tuning.end_margin_px)
+    # a ridge fades within a few pixels of its level before the view's edge
+    margin = tuning.end_margin_widths * best.width_px + tuning.end_margin_px * 2 ** best.level
+    probe = pts[-1] + tan[-1] * margin
     u, v = int(round(probe[0])), int(round(probe[1]))
     ends = bool(0 <= u < w and 0 <= v < h and view.valid[v, u])
     width_m = best.width_px * view.metres_per_px
@@ -215,25 +210,76 @@ def _result(best: _Scored, view: FloorView, offset, forward_hint: float, tuning:
     return curve, new
 
 
-def _tracked(view: FloorView, track: Track, tuning: Tuning):
-    """Search the region around the tracked centreline; return (best, offset) or None."""
+def _strip_ridge(view: FloorView, track: Track, tuning: Tuning):
+    """Look for the tape across a strip that follows the tracked centreline.
+
+    The strip (stations along the predicted curve, samples along its normals) is read from
+    the image with one remap; at each station a bar filter of the learned width (centre box
+    against both flanks, by cumulative sums) gives the tape's centre. Returns a candidate
+    (ridge points and responses, view pixels) or None.
+    """
+    t = tuning
     h, w = view.valid.shape
-    width_px = track.width_m / view.metres_per_px
+    width = track.width_m / view.metres_per_px
     uv = view.to_pixels(track.points_m)
-    margin = tuning.roi_margin_widths * width_px + tuning.roi_margin_fraction * min(h, w)
-    u0, v0 = np.maximum(np.floor(uv.min(axis=0) - margin), 0).astype(int)
-    u1, v1 = np.minimum(np.ceil(uv.max(axis=0) + margin), [w, h]).astype(int)
-    if min(u1 - u0, v1 - v0) < 4 * tuning.min_level_side_px:
+    prev = fit_centreline(uv, np.ones(len(uv)), t.max_degree, t.degree_gain, t.robust_k,
+                          t.robust_iterations, t.min_residual_px)
+    band = t.roi_margin_widths * width + t.roi_margin_fraction * min(h, w)
+    lo, hi = prev.s_range
+    prev = replace(prev, s_range=(lo - band, hi + band))
+    centres, tangents = sample_many([prev], t.track_stations)
+    normals = np.column_stack((-tangents[0, :, 1], tangents[0, :, 0]))
+    step = max(width / t.track_samples_per_width, 2.0 * band / t.track_max_samples)
+    offs = np.arange(-band, band + step, step)
+    pts = centres[0][:, None, :] + offs[None, :, None] * normals[:, None, :]
+    inside = (pts[..., 0] >= 0) & (pts[..., 0] <= w - 1) & (pts[..., 1] >= 0) \
+        & (pts[..., 1] <= h - 1)
+    strip = cv2.remap(view.image, pts[..., 0].astype(np.float32), pts[..., 1].astype(np.float32),
+                      cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    q = -POLARITY_SIGN[track.polarity] * channel_image(strip, track.channel)
+    n = max(int(round(width / step)), 1)
+    half = max(n // 2, 1)
+    c = np.concatenate((np.zeros((len(q), 1)), np.cumsum(q, axis=1)), axis=1)
+
+    def box(start, size):   # mean of q[:, start:start + size] for every start
+        return (c[:, start + size] - c[:, start]) / size
+    m = q.shape[1]
+    centre_idx = np.arange(half + n // 2, m - half - n + n // 2 + 1)
+    if len(centre_idx) < 3:
         return None
+    left = box(centre_idx - n // 2 - half, half)
+    mid = box(centre_idx - n // 2, n)
+    right = box(centre_idx - n // 2 + n, half)
+    resp = np.minimum(mid - left, mid - right)
+    resp[~inside[:, centre_idx]] = -np.inf
+    best = np.argmax(resp, axis=1)
+    peak = resp[np.arange(len(q)), best]
+    noise = 1.4826 * np.median(np.abs(np.diff(q, axis=1)), axis=1) / np.sqrt(2) + t.noise_floor
+    ok = np.isfinite(peak) & (peak > t.edge_noise_k * noise / np.sqrt(half))
+    if ok.sum() < t.track_min_stations:
+        return None
+    where = offs[0] + (centre_idx[best[ok]] - n // 2 + (n - 1) / 2) * step
+    found = centres[0][ok] + where[:, None] * normals[ok]
+    return Ridge(found, peak[ok], width, 0, POLARITY_SIGN[track.polarity], track.channel)
+
+
+def _tracked(view: FloorView, track: Track, tuning: Tuning):
+    """Search a strip around the tracked centreline; return (best, offset) or None."""
+    ridge = _strip_ridge(view, track, tuning)
+    if ridge is None:
+        return None
+    h, w = view.valid.shape
+    pad = 2.0 * ridge.width_px + 4
+    u0, v0 = np.maximum(np.floor(ridge.points.min(axis=0) - pad), 0).astype(int)
+    u1, v1 = np.minimum(np.ceil(ridge.points.max(axis=0) + pad), [w, h]).astype(int)
+    origin = np.array([u0, v0], float)
     search = _Search(view.image[v0:v1, u0:u1], view.valid[v0:v1, u0:u1], tuning)
-    lo = max(tuning.min_width_px, width_px * 2.0 ** -tuning.track_scale_octaves)
-    hi = width_px * 2.0 ** tuning.track_scale_octaves
-    search.run(track.channel, _levels_for(search.level_widths(), lo, hi),
-               [POLARITY_SIGN[track.polarity]])
+    search.scored += search._score([replace(ridge, points=ridge.points - origin)],
+                                   track.channel)
     best = search.best()
     if best is None or best.confidence < tuning.accept:
         return None
-    return best, np.array([u0, v0], float)
+    return best, origin
 
 
 def _stages(search: _Search, prior: TapePrior, mpx: float):
@@ -260,6 +306,20 @@ def _stages(search: _Search, prior: TapePrior, mpx: float):
         peak = {c: float(np.abs(search.response(c, probe).strength).max()
                          / max(search.response(c, probe).noise, 1e-6)) for c in channels[1:]}
         yield max(peak, key=peak.get), every, [DARK, LIGHT]
+
+
+def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
+                   tuning: Tuning = TUNING) -> list[tuple[TapeCurve, str]]:
+    """Return every scored candidate of every stage and its rejector's name ('' for none).
+
+    For calibration and inspection: ``find_tape`` reports the best of these.
+    """
+    search = _Search(np.asarray(view.image), view.valid, tuning)
+    for channel, levels, signs in _stages(search, prior, view.metres_per_px):
+        if levels:
+            search.run(channel, levels, signs)
+    return [(_result(s, view, np.zeros(2), 0.0, tuning, None)[0], s.rejected)
+            for s in search.scored]
 
 
 def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tuning = TUNING,
@@ -291,5 +351,5 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
                    if search.scored else 'no ridge')
             return None, lost, f'no tape ({why})'
         return None, lost, f'no tape (best confidence {best.confidence:.2f} < {tuning.accept})'
-    curve, new = _result(best, view, np.zeros(2), forward_hint, tuning, track)
+    curve, new = _result(best, view, np.zeros(2), forward_hint, tuning, None)   # a new track
     return curve, new, 'found'

@@ -50,12 +50,24 @@ def channel_order(image: np.ndarray, preferred: str) -> list[str]:
     return [first] + [c for c in CHANNELS if c != first]
 
 
-def pyramid(image: np.ndarray, min_side: int) -> list[np.ndarray]:
-    """Return the Gaussian pyramid of ``image`` down to a smaller side of ``min_side``."""
-    levels = [image]
-    while min(levels[-1].shape[:2]) // 2 >= min_side:
-        levels.append(cv2.pyrDown(levels[-1]))
-    return levels
+class Pyramid:
+    """A Gaussian pyramid whose levels are computed when first asked for."""
+
+    def __init__(self, base: np.ndarray) -> None:
+        self.images = [base]
+
+    def __getitem__(self, level: int) -> np.ndarray:
+        while len(self.images) <= level:
+            self.images.append(cv2.pyrDown(self.images[-1]))
+        return self.images[level]
+
+
+def level_count(shape: tuple[int, int], min_side: int) -> int:
+    """Return how many pyramid levels an image of ``shape`` has down to ``min_side``."""
+    count, side = 1, min(shape)
+    while side // 2 >= min_side:
+        count, side = count + 1, (side + 1) // 2
+    return count
 
 
 def level_sigma(level: int, sigma: float) -> float:

@@ -116,16 +116,19 @@ class Tuning:
     outside_from_widths: float = 0.8
     edge_noise_k: float = 3.0         # an edge is there when its step exceeds k noise
     noise_floor: float = 1.0          # grey levels
+    contrast_base_floor: float = 8.0  # grey levels: relative contrast on a black floor
     # score and selection
     refined_candidates: int = 4       # the most promising few get the robust curve fit
     structure_coverage: float = 0.5   # candidates this well covered count for the rejectors
     colour_probe_level: int = 2       # the colour channel to search is chosen at this level
     accept: float = 0.5               # lowest confidence reported as a tape
-    early_accept: float = 0.9         # the prior's search stops here
+    early_accept: float = 0.85        # a search stage this sure ends the search
     confidence_file: str = 'confidence.json'
     # rejectors of floor structure
     reject_twins: bool = True         # a parallel twin of the same width and contrast: seams
     reject_grid: bool = True          # two crossing families of such lines: tiles, grout
+    reject_thin: bool = True          # narrower than any tape looked for: cracks, seams
+    thin_fraction: float = 0.7        # of min_width_px
     twin_angle_deg: float = 5.0
     twin_width_ratio: float = 1.35
     twin_contrast_ratio: float = 1.6
@@ -136,8 +139,11 @@ class Tuning:
     end_margin_px: float = 4.0
     roi_margin_widths: float = 3.0
     roi_margin_fraction: float = 0.12  # of the view's smaller side (motion between frames)
-    track_scale_octaves: float = 1.0   # scales searched around the learned width
     width_learning_rate: float = 0.3
+    track_stations: int = 24
+    track_samples_per_width: float = 4.0
+    track_max_samples: int = 160
+    track_min_stations: int = 6
     max_misses: int = 3
 
 
