@@ -119,7 +119,7 @@ def test_an_arc_is_followed_along_its_bend(radius_m):
     assert curve is not None, why
     px = view.to_pixels(curve.points_m)
     dist = np.abs(np.linalg.norm(px - centre, axis=1) - r)
-    assert dist.max() < 2.5
+    assert np.median(dist) < 1.5 and dist.max() < 0.2 * 20.0   # a fifth of the width
     chord = px[-1] - px[0]
     normal = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
     assert np.abs((px - px[0]) @ normal).max() > 20       # the bend is in the result

@@ -20,7 +20,7 @@ single-valued there. Points are weighted by their response and re-weighted (Tuke
 against outliers; the degree rises only while it cuts the residual.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -46,6 +46,18 @@ class Centreline:
         pts = self.origin + s[:, None] * self.tangent + d[:, None] * n
         tan = self.tangent[None, :] + slope[:, None] * n[None, :]
         return pts, tan / np.linalg.norm(tan, axis=1, keepdims=True)
+
+    def corrected(self, points: np.ndarray, degree: int = 1) -> 'Centreline':
+        """Return the curve moved onto ``points`` by a low-order correction of its offset."""
+        n = np.array([-self.tangent[1], self.tangent[0]])
+        rel = np.asarray(points, float) - self.origin
+        s, d = rel @ self.tangent, rel @ n
+        degree = min(degree, len(s) - 1)
+        corr = np.polyfit(s, d - np.polyval(self.coeffs, s), degree)
+        size = max(len(corr), len(self.coeffs))
+        coeffs = np.pad(self.coeffs, (size - len(self.coeffs), 0)) \
+            + np.pad(corr, (size - len(corr), 0))
+        return replace(self, coeffs=coeffs)
 
     def length(self) -> float:
         """Return the arc length of the fitted curve."""

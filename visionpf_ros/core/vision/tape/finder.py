@@ -124,18 +124,14 @@ class _Search:
         widths = ev.width_px.copy()
         for i in sel:
             r = ridges[i]
-            curves[i] = fit_centreline(r.points, r.weights, t.max_degree, t.degree_gain,
-                                       t.robust_k, t.robust_iterations, t.min_residual_px)
+            curves[i] = _fit(r.points, r.weights, r.width_px, t)
         ev1, centres1, normals1 = self._measure([ridges[i] for i in sel],
                                                 [curves[i] for i in sel], widths[sel], channel)
         for j, i in enumerate(sel):
             ok = ev1.valid_stations[j]
             if ok.sum() >= 3:
                 moved = centres1[j][ok] + ev1.offsets[j][ok, None] * normals1[j][ok]
-                refit = fit_centreline(moved, np.ones(len(moved)), t.max_degree, t.degree_gain,
-                                       t.robust_k, t.robust_iterations, t.min_residual_px)
-                curves[i] = replace(refit, s_range=_project_range(curves[i], refit),
-                                    residual=curves[i].residual)
+                curves[i] = curves[i].corrected(moved, t.correction_degree)
                 widths[i] = ev1.width_px[j]
         ev2, centres2, _ = self._measure([ridges[i] for i in sel], [curves[i] for i in sel],
                                          widths[sel], channel)
@@ -160,6 +156,13 @@ class _Search:
         return max(ok, key=lambda s: s.confidence) if ok else None
 
 
+def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Centreline:
+    """Fit a centreline; points within a fraction of the tape's width of it are on the tape."""
+    return fit_centreline(points, weights, t.max_degree, t.degree_gain, t.robust_k,
+                          t.robust_iterations, max(t.min_residual_px, t.fit_tolerance_widths
+                                                   * width))
+
+
 def _chords(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray) -> np.ndarray:
     """Return the length of each line's chord through the valid part of the view [px]."""
     h, w = valid.shape
@@ -171,13 +174,6 @@ def _chords(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray) -> np.
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     ok = inside & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
     return ok.sum(axis=1) * (s[1] - s[0])
-
-
-def _project_range(old: Centreline, new: Centreline) -> tuple[float, float]:
-    """Return the s range of ``new`` covering the ends of ``old``."""
-    pts, _ = old.sample(2)
-    s = (pts - new.origin) @ new.tangent
-    return float(s.min()), float(s.max())
 
 
 def _levels_for(widths: np.ndarray, lo: float, hi: float) -> list[int]:
@@ -222,8 +218,7 @@ def _strip_ridge(view: FloorView, track: Track, tuning: Tuning):
     h, w = view.valid.shape
     width = track.width_m / view.metres_per_px
     uv = view.to_pixels(track.points_m)
-    prev = fit_centreline(uv, np.ones(len(uv)), t.max_degree, t.degree_gain, t.robust_k,
-                          t.robust_iterations, t.min_residual_px)
+    prev = _fit(uv, np.ones(len(uv)), width, t)
     band = t.roi_margin_widths * width + t.roi_margin_fraction * min(h, w)
     lo, hi = prev.s_range
     prev = replace(prev, s_range=(lo - band, hi + band))

@@ -114,7 +114,9 @@ def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
     b = cv2.magnitude(half, lxy)
     strength = np.copysign(np.minimum(np.abs(a), b), a)
     strength *= np.float32(2.0 * s * s)
-    noise = 1.4826 * float(np.median(np.abs(strength[::4, ::4])))
+    # the lower quartile of |response| / 0.319 is the spread of Gaussian noise, and stays so
+    # when a wide tape covers much of a coarse level (the median would not)
+    noise = float(np.percentile(np.abs(strength[::4, ::4]), 25)) / 0.319
     return Response(level, s, strength, half, lxy, noise)
 
 

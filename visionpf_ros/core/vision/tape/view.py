@@ -107,6 +107,8 @@ class Tuning:
     robust_k: float = 2.5             # Tukey-like cut-off [robust sigmas]
     robust_iterations: int = 2
     min_residual_px: float = 0.3
+    correction_degree: int = 1        # of the centre correction measured at the edges
+    fit_tolerance_widths: float = 0.1  # the robust scale is at least this fraction of the width
     # evidence
     stations: int = 12
     profile_level_drop: int = 2       # profiles are read this many octaves finer than found
