@@ -1,0 +1,144 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The features of a tape's centre line: (rho, theta, kappa) at the reference point and its ends.
+
+Input: the ordered centre points [m] of the floor frame of the features camera (see
+``floor_view``: gamma = 1 / its height, a floor point (x, y) is the image-plane point
+gamma (x, y)). The reference point is the point of the centre line nearest that frame's
+origin (the optical axis of the features camera), extrapolated along the fitted curve when
+it is out of view (a forward camera: the robot's centre). docs/line_detector.md, "Features".
+
+1. the points within ``window_m`` of arc length of the polyline point nearest the origin;
+2. a circle in tangent form (rho, theta, kappa) [m, rad, 1/m]: tangent to the line (rho,
+   theta) at its foot rho n(theta), which is then the circle's point nearest the origin, so
+   the parameters are the features (docs/curved_paths.md). Exact signed distance, stable
+   for kappa -> 0: d = 2 f / (1 + sqrt(1 - 2 kappa f)), f = w - kappa (u^2 + w^2) / 2 with
+   u = t . p, w = n . p - rho. Start: the chord's line; Gauss-Newton. A span shorter than
+   ``MIN_BEND_SPAN_WIDTHS`` tape widths cannot show a bend: kappa = 0, with the variance of
+   half a turn over the span;
+3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
+   1 / tape width (tighter, the tape folds on itself);
+4. covariance: residual variance (at least a quarter pixel squared) times the number of
+   points per tape width (neighbours share their pixels) times (J^T J)^-1;
+5. the visible length ahead of the reference point and, when the tape ends in view, the arc
+   length from the reference point to its end (else +inf).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+# a bend needs at least this many tape widths of span to be resolved (else a straight fit)
+MIN_BEND_SPAN_WIDTHS = 4.0
+NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
+
+
+@dataclass(frozen=True)
+class CurveFeatures:
+    """The centre line at the reference point, image-plane units of the features camera."""
+
+    rho: float
+    theta: float                    # direction of travel [rad], wrapped
+    kappa: float                    # image-plane curvature (floor curvature / gamma)
+    covariance: np.ndarray          # of (rho, theta, kappa), 3 x 3
+    visible_length_m: float         # arc length of the tape in view ahead of the reference
+    end_distance_m: float           # arc length from the reference to a visible end, or inf
+    reference_m: tuple[float, float]  # the reference point on the floor [m]
+
+
+def _arc_lengths(points: np.ndarray) -> np.ndarray:
+    steps = np.hypot(*np.diff(points, axis=0).T)
+    return np.concatenate(([0.0], np.cumsum(steps)))
+
+
+def circle_distances(points: np.ndarray, rho: float, theta: float,
+                     kappa: float) -> np.ndarray:
+    """Return the signed distances (positive: left) of points to the circle (rho, theta, kappa)."""
+    s, c = math.sin(theta), math.cos(theta)
+    u = c * points[:, 0] + s * points[:, 1]
+    w = -s * points[:, 0] + c * points[:, 1] - rho
+    f = w - 0.5 * kappa * (u * u + w * w)
+    return 2.0 * f / (1.0 + np.sqrt(np.maximum(1.0 - 2.0 * kappa * f, 0.0)))
+
+
+def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
+                kappa_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Newton on the first ``free`` of (rho, theta, kappa); the Jacobian at the end."""
+    params = start.astype(float).copy()
+    jac = np.zeros((len(points), free))
+    for _ in range(NEWTON_STEPS):
+        base = circle_distances(points, *params)
+        for k in range(free):
+            d = np.zeros(3)
+            d[k] = 1e-7
+            jac[:, k] = (circle_distances(points, *(params + d)) - base) / 1e-7
+        step, *_ = np.linalg.lstsq(jac, -base, rcond=None)
+        params[:free] += step
+        params[2] = max(-kappa_max, min(kappa_max, params[2]))
+        if np.max(np.abs(step)) < 1e-10:
+            break
+    return params, jac
+
+
+def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
+                        ends_in_view: bool, window_m: float,
+                        metres_per_px: float) -> CurveFeatures | None:
+    """Fit the centre line (ordered along travel) and return its features, None if degenerate."""
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) < 2:
+        return None
+    s = _arc_lengths(pts)
+    if s[-1] <= 0.0:
+        return None
+    near = int(np.argmin(np.hypot(pts[:, 0], pts[:, 1])))
+    sel = np.abs(s - s[near]) <= 0.5 * window_m
+    if np.count_nonzero(sel) < 2:
+        sel = np.zeros(len(pts), bool)
+        sel[max(0, near - 1):near + 2] = True
+    local = pts[sel]
+    chord = local[-1] - local[0]
+    if math.hypot(*chord) <= 0.0:
+        return None
+    t = chord / math.hypot(*chord)
+    theta0 = math.atan2(t[1], t[0])
+    centre = local.mean(axis=0)
+    span = float(np.ptp(local @ t))
+    free = 3 if span >= MIN_BEND_SPAN_WIDTHS * width_m and len(local) >= 4 else 2
+    kappa_max = min(1.0 / width_m, math.pi / max(span, width_m))
+    start = np.array([-math.sin(theta0) * centre[0] + math.cos(theta0) * centre[1], theta0, 0.0])
+    params, jac = _fit_circle(local, start, free, kappa_max)
+    resid = circle_distances(local, *params)
+    dof = max(1, len(local) - free)
+    spacing = span / max(1, len(local) - 1)
+    per_width = max(1.0, width_m / spacing) if spacing > 0 else 1.0
+    sigma2 = max(float(resid @ resid) / dof, (0.25 * metres_per_px) ** 2) * per_width
+    cov = np.zeros((3, 3))
+    cov[:free, :free] = sigma2 * np.linalg.pinv(jac.T @ jac)
+    if free < 3:  # a bend the span cannot show: kappa 0 +- half a turn over the span
+        cov[2, 2] = (0.5 * math.pi / max(span, width_m)) ** 2
+    rho, theta, kappa = params
+    n = np.array([-math.sin(theta), math.cos(theta)])
+    ref = rho * n
+    s_ref = s[near] + float((ref - pts[near]) @ t)
+    visible = max(float(s[-1] - max(s_ref, 0.0)), 0.0)
+    end = float(max(s[-1] - s_ref, 0.0)) if ends_in_view else math.inf
+    scale = np.diag([gamma, 1.0, 1.0 / gamma])  # floor -> image plane of the features camera
+    return CurveFeatures(gamma * rho, math.remainder(theta, 2 * math.pi), kappa / gamma,
+                         scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])))
