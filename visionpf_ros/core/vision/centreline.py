@@ -97,9 +97,13 @@ def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
 
 
 def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
-                        ends_in_view: bool, window_m: float,
-                        metres_per_px: float) -> CurveFeatures | None:
-    """Fit the centre line (ordered along travel) and return its features, None if degenerate."""
+                        ends_in_view: bool, window_m: float, metres_per_px: float,
+                        bend: bool = True) -> CurveFeatures | None:
+    """
+    Fit the centre line (ordered along travel) and return its features, None if degenerate.
+
+    ``bend`` False: a straight line (kappa 0, the variance of half a turn over the span).
+    """
     pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts) < 2:
@@ -120,7 +124,7 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     theta0 = math.atan2(t[1], t[0])
     centre = local.mean(axis=0)
     span = float(np.ptp(local @ t))
-    free = 3 if span >= MIN_BEND_SPAN_WIDTHS * width_m and len(local) >= 4 else 2
+    free = 3 if bend and span >= MIN_BEND_SPAN_WIDTHS * width_m and len(local) >= 4 else 2
     kappa_max = min(1.0 / width_m, math.pi / max(span, width_m))
     start = np.array([-math.sin(theta0) * centre[0] + math.cos(theta0) * centre[1], theta0, 0.0])
     params, jac = _fit_circle(local, start, free, kappa_max)

@@ -23,6 +23,8 @@ directly, so both read a frame the same way.
 """
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
@@ -31,18 +33,37 @@ from .curvature import (CURVATURE_PARAMETERS, CurvatureConfig, CurvatureSettings
                         CurveMeasurement)
 from .ground_detection import NODE_PARAMETERS as MOUNTED_PARAMETERS
 from .ground_detection import GroundLineDetector, MountedDetectorSettings
+from .centreline import CurveFeatures
+from .detector import FloorMount
+from .detector import LineDetector as FloorLineDetector
 from .line_detection import LineDetector, LineMeasurement, decode_frame
 from .line_detection.params import LineDetectorSettings
-from ..parameters import merge_sets, pick
+from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
+
+PIPELINES = ("floor", "legacy")
+PIPELINE_PARAMETERS: ParameterSet[str] = ParameterSet((
+    ParamSpec("detector_pipeline", "legacy", "floor: ground plane first (any mount, the tape's "
+              "width found, curve features from the same fit); legacy: the straight-line, "
+              "ground-projection and curvature detectors", choices=PIPELINES, read_only=True),
+), lambda v: v["detector_pipeline"])
 
 # the node's parameters: the line detector's with the believed mount, and the curvature
 # output's
 NODE_PARAMETERS = merge_sets(
-    MOUNTED_PARAMETERS, CURVATURE_PARAMETERS,
+    MOUNTED_PARAMETERS, CURVATURE_PARAMETERS, PIPELINE_PARAMETERS,
     builder=lambda v: (MOUNTED_PARAMETERS.builder(pick(v, MOUNTED_PARAMETERS.names)),
-                       CURVATURE_PARAMETERS.builder(pick(v, CURVATURE_PARAMETERS.names))))
+                       CURVATURE_PARAMETERS.builder(pick(v, CURVATURE_PARAMETERS.names)),
+                       v["detector_pipeline"]))
 
-PipelineConfig = tuple[MountedDetectorSettings, CurvatureSettings]
+PipelineConfig = tuple[MountedDetectorSettings, CurvatureSettings, str]
+
+
+def floor_mount(mounted: MountedDetectorSettings, curvature: CurvatureSettings) -> FloorMount:
+    """Return the floor detector's mount: the believed one with ground_projection, else down."""
+    g = mounted.ground
+    if not g.enabled:
+        return FloorMount(window=curvature.window)
+    return FloorMount(g.extrinsics, g.virtual_height, g.max_lookahead, curvature.window)
 
 
 def curve_config(settings: LineDetectorSettings, curvature: CurvatureSettings) -> CurvatureConfig:
@@ -56,13 +77,16 @@ class FeaturePipeline:
     """The line (downward camera or any mount) and, when enabled, the curve of each frame."""
 
     def __init__(self, config: PipelineConfig) -> None:
-        mounted, curvature = config
+        mounted, curvature, kind = config
         self._mounted = mounted
         self.curvature = curvature
-        self.detector = LineDetector(mounted.detector.detector)
+        self.floor = (FloorLineDetector(mounted.detector.detector,
+                                        floor_mount(mounted, curvature))
+                      if kind == "floor" else None)
+        self.detector = self.floor or LineDetector(mounted.detector.detector)
         # any rigid mount: the tape mapped to the floor, the virtual camera's features
         self.ground = (GroundLineDetector(mounted.ground, mounted.detector.detector)
-                       if mounted.ground.enabled else None)
+                       if mounted.ground.enabled and self.floor is None else None)
         self.curve = CurveEstimator(curve_config(mounted.detector, curvature))
 
     @property
@@ -71,9 +95,15 @@ class FeaturePipeline:
 
     def reconfigure(self, config: PipelineConfig, changed: frozenset[str]) -> None:
         """Apply new parameters from the next frame on (the tracking state is kept)."""
-        mounted, self.curvature = config
+        mounted, self.curvature, _kind = config  # the pipeline is read-only
         self._mounted = mounted
         settings = mounted.detector
+        if self.floor is not None:
+            self.floor.config = settings.detector
+            self.floor.mount = floor_mount(mounted, self.curvature)
+            if "forward_direction" in changed:
+                self.reset()
+            return
         self.curve.config = curve_config(settings, self.curvature)
         if "forward_direction" in changed or "curvature_enabled" in changed:
             self.curve.reset()
@@ -95,6 +125,13 @@ class FeaturePipeline:
 
         Returns '' or why the believed mount does not fit this camera (then no line).
         """
+        if self.floor is not None:
+            g = self._mounted.ground
+            if g.image_width and (g.image_width, g.image_height) != (intrinsics.width,
+                                                                     intrinsics.height):
+                return (f"the believed mount is for {g.image_width}x{g.image_height} images, "
+                        f"CameraInfo says {intrinsics.width}x{intrinsics.height}")
+            return self.floor.prepare(intrinsics)
         if self.ground is None:
             self.detector.prepare(intrinsics)
             return ""
@@ -120,9 +157,33 @@ class FeaturePipeline:
         """Return the camera height the tracked tape implies (downward camera only), or None."""
         return None if self.ground is not None else self.detector.camera_height_hint()
 
+    def view_problem(self) -> str:
+        """Return why the camera's floor view cannot hold the configured tape ('' if it can)."""
+        return "" if self.floor is None else self.floor.view_problem()
+
     def curve_of(self, gray: np.ndarray, intrinsics: CameraIntrinsics) -> CurveMeasurement:
         """Measure the tape's curve in the frame's grey image (``curvature_enabled``)."""
+        if self.floor is not None:
+            return curve_measurement(self.floor.last_curve, self.floor.last_tape)
         return self.curve.process(gray, intrinsics)
+
+    def tape_end(self) -> tuple[float, float]:
+        """Return (arc length to the visible end or inf, visible length ahead); NaN: no tape."""
+        curve = None if self.floor is None else self.floor.last_curve
+        if curve is None:
+            return math.nan, 0.0
+        return curve.end_distance_m, curve.visible_length_m
+
+
+def curve_measurement(curve: CurveFeatures | None, tape) -> CurveMeasurement:
+    """Return the floor detector's curve as the curvature estimator's measurement."""
+    if curve is None:
+        return CurveMeasurement.none("no line")
+    path_end = curve.end_distance_m < tape.width_m
+    if path_end:
+        return CurveMeasurement.none("the tape ends before the reference point", path_end=True)
+    return CurveMeasurement(True, curve.rho, curve.theta, curve.kappa, float(tape.confidence),
+                            curve.covariance, support=len(tape.points_m))
 
 
 def grey_of(image: np.ndarray, order: str) -> np.ndarray:
