@@ -21,7 +21,8 @@ gamma (x, y)). The reference point is the point of the centre line nearest that 
 origin (the optical axis of the features camera), extrapolated along the fitted curve when
 it is out of view (a forward camera: the robot's centre). docs/line_detector.md, "Features".
 
-1. the points within ``window_m`` of arc length of the polyline point nearest the origin;
+1. the ``window_m`` of arc length of the tape centred on its point nearest the origin
+   (shifted to lie within the tape: a forward camera's window starts at the near edge);
 2. a circle in tangent form (rho, theta, kappa) [m, rad, 1/m]: tangent to the line (rho,
    theta) at its foot rho n(theta), which is then the circle's point nearest the origin, so
    the parameters are the features (docs/curved_paths.md). Exact signed distance, stable
@@ -46,6 +47,13 @@ import numpy as np
 
 # a bend needs at least this many tape widths of span to be resolved (else a straight fit)
 MIN_BEND_SPAN_WIDTHS = 4.0
+# fewer points in the window: the nearest this many along the tape (a circle needs 3, and some
+# redundancy against a sample's error)
+MIN_WINDOW_POINTS = 5
+# how precisely a centre point is known across the tape [view px]: a bend must cut the squared
+# residual by BEND_SIGNIFICANCE such variances (3 sigma) to be kept
+LATERAL_PRECISION_PX = 1.0
+BEND_SIGNIFICANCE = 9.0
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 
 
@@ -112,10 +120,13 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     if s[-1] <= 0.0:
         return None
     near = int(np.argmin(np.hypot(pts[:, 0], pts[:, 1])))
-    sel = np.abs(s - s[near]) <= 0.5 * window_m
-    if np.count_nonzero(sel) < 2:
+    # the window_m of tape centred on the nearest point, shifted to lie within the tape
+    lo = min(max(s[near] - 0.5 * window_m, 0.0), max(s[-1] - window_m, 0.0))
+    sel = (s >= lo) & (s <= lo + window_m)
+    if np.count_nonzero(sel) < MIN_WINDOW_POINTS:  # sparse samples: the nearest few
+        order = np.argsort(np.abs(s - s[near]), kind="stable")[:MIN_WINDOW_POINTS]
         sel = np.zeros(len(pts), bool)
-        sel[max(0, near - 1):near + 2] = True
+        sel[order] = True
     local = pts[sel]
     chord = local[-1] - local[0]
     if math.hypot(*chord) <= 0.0:
@@ -129,10 +140,17 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     start = np.array([-math.sin(theta0) * centre[0] + math.cos(theta0) * centre[1], theta0, 0.0])
     params, jac = _fit_circle(local, start, free, kappa_max)
     resid = circle_distances(local, *params)
-    dof = max(1, len(local) - free)
     spacing = span / max(1, len(local) - 1)
     per_width = max(1.0, width_m / spacing) if spacing > 0 else 1.0
-    sigma2 = max(float(resid @ resid) / dof, (0.25 * metres_per_px) ** 2) * per_width
+    floor2 = (LATERAL_PRECISION_PX * metres_per_px) ** 2
+    if free == 3:  # keep the bend only where it explains more than the centre's precision
+        straight, straight_jac = _fit_circle(local, start, 2, kappa_max)
+        gain = float(np.sum(circle_distances(local, *straight) ** 2) - resid @ resid)
+        if gain < BEND_SIGNIFICANCE * floor2 * per_width:
+            free, params, jac = 2, straight, straight_jac
+            resid = circle_distances(local, *params)
+    dof = max(1, len(local) - free)
+    sigma2 = max(float(resid @ resid) / dof, floor2) * per_width
     cov = np.zeros((3, 3))
     cov[:free, :free] = sigma2 * np.linalg.pinv(jac.T @ jac)
     if free < 3:  # a bend the span cannot show: kappa 0 +- half a turn over the span

@@ -190,11 +190,13 @@ class LineDetector:
         if line is None:
             self._track = None
             return self._none(why, tape)
-        self._theta = reference + wrap_angle(line.theta - reference)
+        # the direction of travel: the tangent at the reference point
+        self._theta = reference + wrap_angle(curve.theta - reference)
         if stamp is not None:
             self._seen = stamp
         self.last_curve, self.last_tape = curve, tape
-        theta = self._theta if cfg.unwrap_theta else line.theta
+        theta = (reference + wrap_angle(line.theta - reference) if cfg.unwrap_theta
+                 else line.theta)
         return LineMeasurement(True, line.rho, theta, float(tape.confidence),
                                endpoints_px=_endpoints(plan, tape.points_m),
                                support_px=line.visible_length_m / plan.metres_per_px,
@@ -215,6 +217,7 @@ class LineDetector:
 
         line = fit(math.inf, False)
         if line is not None and abs(wrap_angle(line.theta - reference)) > 0.5 * math.pi:
+            # (the whole tape's direction decides: a short window's could be across it)
             # travelled the other way: the end in view is then the tape's start behind
             points, ends = points[::-1], False
             line = fit(math.inf, False)
@@ -223,11 +226,12 @@ class LineDetector:
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
-        jump = abs(wrap_angle(line.theta - reference))
+        curve = fit(self._mount.window / plan.gamma, True) or line
+        jump = abs(wrap_angle(curve.theta - reference))
         if self._theta is not None and jump > cfg.max_jump_theta:
             return None, None, (f"direction jumps {math.degrees(jump):.0f} deg from the tracked "
                                 f"one (max_jump_theta {cfg.max_jump_theta:g} rad)")
-        return line, fit(self._mount.window / plan.gamma, True), ""
+        return line, curve, ""
 
     def _continuity(self, stamp: float | None) -> None:
         if stamp is None:
