@@ -60,6 +60,7 @@ RECORDED: dict[str, str] = {
     GROUND_TRUTH_FEATURES: "geometry_msgs/msg/PointStamped",
     GROUND_TRUTH_PATH_ERROR: "geometry_msgs/msg/PointStamped",
     CURVE_FEATURES: "geometry_msgs/msg/TwistWithCovarianceStamped",
+    TAPE_END: "sensor_msgs/msg/Range",  # with detector_pipeline: floor
     CLOCK: "rosgraph_msgs/msg/Clock",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
     MARKERS_ODOM: "visualization_msgs/msg/MarkerArray",

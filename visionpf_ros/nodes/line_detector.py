@@ -13,19 +13,16 @@
 # limitations under the License.
 
 """
-line_detector: sensor_msgs/Image + CameraInfo in, the line's image-plane features out.
+line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane features out.
 
-Subscribes ``camera/image_raw`` and ``camera/camera_info``; publishes one ``line_features``
-per image with the image's header (no line, or an unusable frame: NaN, NaN, 0), and with
-``curvature_enabled`` first one ``curve_features`` (rho, theta, kappa of the tape's tangent at
-its point nearest the optical axis; docs/curved_paths.md). The layouts are
-``visionpf_ros.nodes.messages``'s. A frame stamped before the last one used is dropped without
-an output, keeping the tracking state (``visionpf_ros.core.vision.frame_order``). Optional
-``~/debug_image`` (bgr8; ``/line_detector/debug_image`` under the default name).
-
-The processing (line, ground projection, curve) is ``visionpf_ros.core.vision.feature_pipeline``,
-the same objects the sweep's core fidelity calls; what the node warns about and when is
-``visionpf_ros.core.vision.detector_hints``; see docs/line_detector.md.
+Subscribes ``camera/image_raw`` and ``camera/camera_info``; publishes per image, with its header:
+``tape_end`` (``detector_pipeline: floor``: arc length to a visible end of the tape), with
+``curvature_enabled`` ``curve_features`` (rho, theta, kappa at the reference point), then
+``line_features`` (no line or an unusable frame: NaN, NaN, 0). Layouts:
+``visionpf_ros.nodes.messages``; frames of the features: docs/line_detector.md. A frame stamped
+before the last one used is dropped, keeping the tracking state (``core.vision.frame_order``).
+Optional ``~/debug_image`` (bgr8). The processing is ``core.vision.feature_pipeline``'s (the
+sweep's core fidelity calls it too); the warnings' texts ``core.vision.detector_hints``'s.
 """
 from __future__ import annotations
 
@@ -37,11 +34,11 @@ from geometry_msgs.msg import PointStamped, TwistWithCovarianceStamped
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, Range
 
 from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
-from visionpf_ros.core.monitoring.health import DetectorHealth, Status
+from visionpf_ros.core.monitoring.health import DetectorHealth, Status, StatusBuilder
 from visionpf_ros.core.vision import detector_hints as hints
 from visionpf_ros.core.vision.detector_input import CameraInput, FrameInput
 from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeaturePipeline,
@@ -49,7 +46,8 @@ from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeatureP
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
-from visionpf_ros.nodes.messages import curve_features_msg, line_features_msg, stamp_seconds
+from visionpf_ros.nodes.messages import (curve_features_msg, line_features_msg, stamp_seconds,
+                                         tape_end_msg)
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -79,6 +77,8 @@ class LineDetectorNode(Node):
         self._pub = self.create_publisher(PointStamped, topics.LINE_FEATURES, QoSProfile(depth=10))
         self._curve_pub = self.create_publisher(TwistWithCovarianceStamped,
                                                 topics.CURVE_FEATURES, QoSProfile(depth=10))
+        self._end_pub = (self.create_publisher(Range, topics.TAPE_END, QoSProfile(depth=10))
+                         if self._pipeline.floor is not None else None)
         self._debug_pub = None
         self._on_change(self._params.config, frozenset({"publish_debug_image"}))
         reliable = settings.image_qos_reliability == "reliable"
@@ -152,19 +152,29 @@ class LineDetectorNode(Node):
         self._health.frame(self.get_clock().now().nanoseconds * 1e-9,
                            time.perf_counter() - started, line.found, line.confidence,
                            line.reason)
-        if self._pipeline.curvature.enabled:  # before line_features: the lockstep waits for it
-            curve, warning = self._input.curve(frame)
-            self._warn("curve", warning)
-            self._curve_pub.publish(curve_features_msg(msg.header, curve))
-        self._pub.publish(line_features_msg(msg.header, Features.of_line(line)))
+        self._publish(msg.header, frame)
         if line.found:  # after the features: nothing delays them
             self._warn("camera_height", hints.camera_height_advice(
                 self._pipeline.detector.config, self._pipeline.camera_height_hint()),
                 hints.HINT_PERIOD)
 
+    def _publish(self, header: Any, frame: Any) -> None:
+        if self._end_pub is not None:
+            self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
+        if self._pipeline.curvature.enabled:  # before line_features: the lockstep waits for it
+            curve, warning = self._input.curve(frame)
+            self._warn("curve", warning)
+            self._curve_pub.publish(curve_features_msg(header, curve))
+        self._pub.publish(line_features_msg(header, Features.of_line(frame.line)))
+
     def _status(self, now: float) -> list[Status]:
-        return [self._health.status(status_name(self, "line detection"), now,
-                                    self._camera.problem, hardware_id(self))]
+        statuses = [self._health.status(status_name(self, "line detection"), now,
+                                        self._camera.problem, hardware_id(self))]
+        if self._pipeline.floor is not None:  # does the tape fit the camera's floor view
+            view = StatusBuilder(status_name(self, "floor view"), hardware_id(self))
+            problem = self._pipeline.view_problem()
+            statuses.append((view.warn(problem) if problem else view).build("the tape fits"))
+        return statuses
 
     def _in_order(self, msg: Image) -> bool:
         """Return False for a frame older than the last one used (dropped: tracking kept)."""

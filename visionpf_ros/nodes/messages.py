@@ -34,7 +34,7 @@ from typing import Any, Callable, Iterable, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PointStamped, TwistStamped, TwistWithCovarianceStamped
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, Range
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import Marker
 
@@ -108,6 +108,17 @@ FEATURE_INPUTS: dict[str, tuple[type, str, Callable[[Any], Features]]] = {
 
 
 # ---- the controller's outputs -----------------------------------------------------------------
+def tape_end_msg(header: Any, distance: float, visible: float) -> Range:
+    """
+    Build a ``tape_end`` message (docs/ros_interfaces.md).
+
+    range: arc length from the reference point to the tape's visible end, +inf when the tape
+    runs on out of view, NaN without a tape; max_range: the visible length ahead [m].
+    """
+    return Range(header=header, radiation_type=Range.INFRARED, field_of_view=0.0,
+                 min_range=0.0, max_range=float(visible), range=float(distance))
+
+
 def torques_msg(torques: Iterable[float]) -> Float64MultiArray:
     """Build a ``wheel_torques`` message [tau_left, tau_right]."""
     return Float64MultiArray(data=[float(t) for t in torques])

@@ -75,10 +75,13 @@ class CameraInput:
             problem = self._pipeline.prepare(self.intrinsics)
         except Exception as exc:  # a detector bug must not take the node down
             return "detect", f"preparing the camera failed: {type(exc).__name__}: {exc}", False
-        fresh = problem and problem != self._mount_problem  # once per distinct problem
-        self._mount_problem = problem
+        view = "" if problem else self._pipeline.view_problem()
+        fresh = (problem or view) and (problem or view) != self._mount_problem  # once each
+        self._mount_problem = problem or view
         if not fresh:
             return "", "", False
+        if view:
+            return "view", f"{self._topic} {key[0]}x{key[1]}: {view}", False
         return "mount", (f"{self._topic} {key[0]}x{key[1]}: the believed camera mount does "
                          f"not fit: {problem}; publishing no line"), True
 
