@@ -33,7 +33,6 @@ last direction is kept until the timeout). No rclpy here.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -46,7 +45,7 @@ from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
 from .line_detection.config import DetectorConfig, LineMeasurement
 from .line_detection.decoding import decode_frame
-from .tape import TapeCurve, TapePrior, Track, find_tape
+from .tape import FloorView, TapeCurve, TapePrior, Track, find_tape
 
 # the curve fit's window when none is configured, in image-plane units of the features camera
 DEFAULT_WINDOW = 0.8
@@ -130,7 +129,7 @@ class LineDetector:
         except ValueError as exc:
             self._plan_problem = str(exc)
             return self._plan_problem
-        self._plan = _with_roi(plan, self._config.roi_in(intrinsics.width, intrinsics.height))
+        self._plan = plan.with_roi(self._config.roi_in(intrinsics.width, intrinsics.height))
         self._track = None  # a track is in the old view's pixels
         return ""
 
@@ -251,27 +250,12 @@ class LineDetector:
                                     channel=tape.channel, features=tuple(tape.evidence))
 
 
-def _with_roi(plan: FloorPlan, roi: tuple[int, int, int, int]) -> FloorPlan:
-    """Return the plan with view pixels outside the camera image's ROI marked invalid."""
-    x0, y0, x1, y1 = roi
-    intr = plan.intrinsics
-    if (x0, y0, x1, y1) == (0, 0, intr.width, intr.height):
-        return plan
-    if plan.maps is None:
-        valid = np.zeros_like(plan.valid)
-        valid[y0:y1, x0:x1] = plan.valid[y0:y1, x0:x1]
-    else:
-        map_x, map_y = cv2.convertMaps(plan.maps[0], plan.maps[1], cv2.CV_32FC1)
-        valid = plan.valid & (map_x >= x0) & (map_x < x1) & (map_y >= y0) & (map_y < y1)
-    return dataclasses.replace(plan, valid=valid)
-
-
 def _endpoints(plan: FloorPlan, points_m: np.ndarray
                ) -> tuple[tuple[float, float], tuple[float, float]] | None:
     """Return the tape's first and last centre points in camera pixels (identity view only)."""
     if plan.maps is not None:
         return None
-    from .tape import FloorView
+    x0, y0 = plan.crop[:2] if plan.crop is not None else (0, 0)
     view = FloorView(plan.valid, plan.valid, plan.metres_per_px, plan.origin_m)
-    uv = view.to_pixels(np.asarray(points_m, float)[[0, -1]])
+    uv = view.to_pixels(np.asarray(points_m, float)[[0, -1]]) + [x0, y0]
     return (float(uv[0, 0]), float(uv[0, 1])), (float(uv[1, 0]), float(uv[1, 1]))

@@ -29,7 +29,7 @@ image up, y along image left, origin under the optical centre, gamma = 1 / camer
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -61,6 +61,7 @@ class FloorPlan:
     gamma: float                               # of the features camera [1/m]
     across_m: float                            # floor width seen at mid depth [m]
     depth_m: tuple[float, float]               # nearest and farthest floor x in view [m]
+    crop: tuple[int, int, int, int] | None = None  # identity view: image columns/rows kept
 
     @property
     def is_identity(self) -> bool:
@@ -68,11 +69,29 @@ class FloorPlan:
         return self.maps is None
 
     def view(self, image: np.ndarray) -> FloorView:
-        """Return the frame's floor view (one remap, or the image itself)."""
+        """Return the frame's floor view (one remap, or the image itself or a crop of it)."""
         if self.maps is not None:
             image = cv2.remap(image, self.maps[0], self.maps[1], cv2.INTER_LINEAR,
                               borderMode=cv2.BORDER_REPLICATE)
+        elif self.crop is not None:
+            x0, y0, x1, y1 = self.crop
+            image = image[y0:y1, x0:x1]
         return FloorView(image, self.valid, self.metres_per_px, self.origin_m)
+
+    def with_roi(self, roi: tuple[int, int, int, int]) -> "FloorPlan":
+        """Return the plan restricted to the camera pixels (x0, y0, x1, y1) (x1, y1 exclusive)."""
+        x0, y0, x1, y1 = roi
+        intr = self.intrinsics
+        if (x0, y0, x1, y1) == (0, 0, intr.width, intr.height):
+            return self
+        if self.maps is None:  # the image is the view: crop it, shift the origin
+            ox, oy = self.origin_m
+            mpx = self.metres_per_px
+            return replace(self, crop=roi, valid=self.valid[y0:y1, x0:x1],
+                           origin_m=(ox - y0 * mpx, oy - x0 * mpx), shape=(y1 - y0, x1 - x0))
+        map_x, map_y = cv2.convertMaps(self.maps[0], self.maps[1], cv2.CV_32FC1)
+        inside = (map_x >= x0) & (map_x < x1) & (map_y >= y0) & (map_y < y1)
+        return replace(self, valid=self.valid & inside)
 
     def tape_problem(self, tape_width_m: float) -> str:
         """Return why this view cannot hold a tape this wide ('' if it can)."""
