@@ -29,7 +29,8 @@ from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, Image
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from sensor_msgs.msg import CameraInfo, Image, Range
 
 from _detector_helpers import (PAPER_LINE, PX_PER_UNIT, angle_error, pose_for_features, render,
                                true_features)
@@ -347,6 +348,47 @@ def test_a_wrong_camera_height_is_told_once_with_the_height_the_tape_implies(
     try:
         r.send(image_msg(render(*pose_for_features(0.1, 0.3)), stamp=1))
         assert not [w for w in r.warnings if "looks about" in w]
+    finally:
+        r.close()
+
+
+def test_the_floor_pipeline_publishes_where_the_tape_ends_with_the_frames_header(
+        ros_module_context) -> None:
+    r = Rig(ros_module_context, overrides=[Parameter("detector_pipeline", value="floor")])
+    ends: list[Range] = []
+    r.driver.create_subscription(Range, "/tape_end", ends.append, 10)
+    try:
+        frame = render(*pose_for_features(0.1, 0.0))
+        out = r.send(image_msg(frame, stamp=3))
+        assert r.spin_until(lambda: len(ends) == 1, 2.0)
+        assert ends[0].header.stamp.sec == 3 and abs(out.point.x - 0.1) * PX_PER_UNIT < 1.0
+        assert math.isinf(ends[0].range) and ends[0].max_range > 1.0   # runs on out of view
+        ended = frame.copy()
+        ended[:160] = np.median(frame[:160])   # the tape ends 80 px (0.5 m) ahead
+        r.send(image_msg(ended, stamp=4))
+        assert r.spin_until(lambda: len(ends) == 2, 2.0)
+        assert ends[1].range == pytest.approx(0.5, abs=0.1)
+        assert ends[1].max_range == pytest.approx(ends[1].range, abs=0.05)
+    finally:
+        r.close()
+
+
+def test_a_view_too_narrow_for_the_tape_is_logged_and_on_diagnostics(ros_module_context) -> None:
+    # 0.10 m up, 55 deg down, a 35 deg lens: about 0.12 m of floor across for a 5 cm tape
+    mount = dict(detector_pipeline="floor", ground_projection=True, camera_height=0.1,
+                 camera_pitch=math.radians(55.0), tape_width_m=0.05)
+    r = Rig(ros_module_context, overrides=[Parameter(k, value=v) for k, v in mount.items()])
+    statuses: list[DiagnosticStatus] = []
+    r.driver.create_subscription(DiagnosticArray, "/diagnostics",
+                                 lambda m: statuses.extend(m.status), 10)
+    try:
+        narrow = camera_info(k=(1000.0, 0.0, 319.5, 0.0, 1000.0, 239.5, 0.0, 0.0, 1.0))
+        r.send(image_msg(np.full((480, 640), 170, np.uint8), stamp=1), info=narrow)
+        told = [w for w in r.warnings if "needs 3 widths" in w]
+        assert len(told) == 1 and "0.050 m tape" in told[0] and "m of floor across" in told[0]
+        assert r.spin_until(lambda: any(s.name.endswith("floor view") for s in statuses), 3.0)
+        view = [s for s in statuses if s.name.endswith("floor view")][-1]
+        assert view.level == DiagnosticStatus.WARN and "needs 3 widths" in view.message
     finally:
         r.close()
 
