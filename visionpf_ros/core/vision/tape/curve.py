@@ -52,7 +52,7 @@ class Centreline:
         n = np.array([-self.tangent[1], self.tangent[0]])
         rel = np.asarray(points, float) - self.origin
         s, d = rel @ self.tangent, rel @ n
-        degree = min(degree, len(s) - 1)
+        degree = min(degree, len(s) // 4)              # four stations a coefficient
         corr = np.polyfit(s, d - np.polyval(self.coeffs, s), degree)
         size = max(len(corr), len(self.coeffs))
         coeffs = np.pad(self.coeffs, (size - len(self.coeffs), 0)) \
@@ -76,24 +76,28 @@ def _weighted_poly(s, d, w, degree):
 
 
 def _bins(s, d, w, count):
-    """Return the weighted means of (s, d) in ``count`` bins along s (few points to fit)."""
+    """Return the median point of each of ``count`` bins along s and the bins' weights.
+
+    Medians, not means: an outlier inside a bin does not move it.
+    """
     if len(s) <= count:
         return s, d, w
     edges = np.linspace(s.min(), s.max() + 1e-9, count + 1)
     idx = np.searchsorted(edges, s, side='right') - 1
-    sw = np.bincount(idx, weights=w, minlength=count)
-    ok = sw > 0
-    ms = np.bincount(idx, weights=w * s, minlength=count)[ok] / sw[ok]
-    md = np.bincount(idx, weights=w * d, minlength=count)[ok] / sw[ok]
-    return ms, md, sw[ok]
+    order = np.lexsort((d, idx))
+    starts = np.searchsorted(idx[order], np.arange(count))
+    sizes = np.diff(np.append(starts, len(s)))
+    full = sizes > 0
+    mid = order[starts[full] + sizes[full] // 2]
+    return s[mid], d[mid], np.bincount(idx, weights=w, minlength=count)[full]
 
 
 def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
-                   degree_gain: float = 0.8, robust_k: float = 2.5, iterations: int = 2,
+                   degree_gain: float = 0.8, robust_k: float = 2.5, iterations: int = 4,
                    min_residual: float = 0.3, bins: int = 48) -> Centreline:
     """Fit a robust polynomial centreline through (N, 2) points (any units) with weights.
 
-    Points are first averaged in bins along the chord. The highest degree is fitted with
+    The points are first reduced to the medians of bins along the chord. The highest degree is fitted with
     Tukey's biweight; the lowest degree whose residual, under those weights, is within
     1 / ``degree_gain`` of it is kept.
     """
@@ -108,7 +112,7 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     s, d, w = _bins(s_all, rel @ normal, w0, bins)
     span = max(float(np.abs(s).max()), 1e-9)
     unit = s / span                                   # well conditioned powers
-    top = int(min(max_degree, max(len(s) // 3 - 1, 0)))
+    top = int(min(max_degree, max(len(s) // 5 - 1, 0)))   # five points a coefficient
     weights = w
     coeffs = _weighted_poly(unit, d, weights, top)
     for _ in range(iterations):
@@ -129,7 +133,7 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
         best = c
     best = best / span ** np.arange(len(best) - 1, -1, -1)
     inlier = weights > 0.1 * w
-    # the extent: every point near the curve (bins would shorten it by half a bin)
+    # the extent: every point near the curve
     r_all = np.abs(rel @ normal - np.polyval(best, s_all))
     near = r_all <= robust_k * max(1.4826 * float(np.median(r_all)), min_residual)
     s_in = s_all[near] if near.any() else s_all

@@ -101,9 +101,10 @@ class _Search:
         t = self.tuning
         centres, tangents = sample_many(curves, t.stations)
         normals = np.dstack((-tangents[..., 1], tangents[..., 0]))
-        level_of = np.array([r.level for r in ridges])
-        prof = profiles(self.levels(channel), np.maximum(level_of - t.profile_level_drop, 0),
-                        centres, normals, widths, t)
+        # each profile is read at the coarsest level where the tape is still a few samples wide
+        level_of = np.clip(np.floor(np.log2(np.maximum(widths, 1e-6) / t.profile_min_width_px)),
+                           0, level_count(self.image.shape[:2], t.min_level_side_px) - 1)
+        prof = profiles(self.levels(channel), level_of.astype(int), centres, normals, widths, t)
         residual = np.array([c.residual for c in curves])
         length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
         chord = _chords(self.valid, centres.mean(axis=1), tangents.mean(axis=1))

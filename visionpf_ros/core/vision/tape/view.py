@@ -102,16 +102,16 @@ class Tuning:
     merge_angle_deg: float = 8.0      # ridge pieces on one line are joined (wear, occlusion)
     merge_offset_widths: float = 0.75
     # robust curve fit
-    max_degree: int = 3
+    max_degree: int = 4               # an arc turning by 120 deg needs the fourth power
     degree_gain: float = 0.8          # a higher degree must cut the residual by this factor
     robust_k: float = 2.5             # Tukey-like cut-off [robust sigmas]
-    robust_iterations: int = 2
+    robust_iterations: int = 4
     min_residual_px: float = 0.3
-    correction_degree: int = 1        # of the centre correction measured at the edges
+    correction_degree: int = 3        # of the centre correction measured at the edges
     fit_tolerance_widths: float = 0.1  # the robust scale is at least this fraction of the width
     # evidence
-    stations: int = 12
-    profile_level_drop: int = 2       # profiles are read this many octaves finer than found
+    stations: int = 16
+    profile_min_width_px: float = 16.0 # profiles are read where the tape is this wide
     profile_samples: int = 25
     profile_half_widths: float = 1.6  # profile extent on each side [tape widths]
     inside_half_widths: float = 0.3
