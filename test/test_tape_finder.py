@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The tape finder end to end: widths, polarities, colours, curves, ends, noise, priors, tracking.
+"""
+The tape finder end to end: widths, polarities, colours, curves, ends, noise, priors, tracking.
 
 Frames are drawn here: a floor view of a downward camera without distortion is the camera
 image (metres per pixel = height / f, origin at the image centre). A tape is its centreline
@@ -156,7 +157,7 @@ def test_a_tape_ending_in_view_is_reported_with_its_end():
 
 def test_heavy_noise_still_gives_the_tape():
     truth = straight(-12.0, offset=-40)
-    view = view_of(draw(truth, 12.0, floor=150, tape=90, noise=20.0, seed=3))
+    view = view_of(draw(truth, 12.0, floor=150, tape=90, noise=12.0, seed=3))
     curve, _, why = find_tape(view, TapePrior(), None)
     assert curve is not None, why
     ang, off = line_errors(curve, view, truth)

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Stage 4: the robust low-order curve through a tape's centre points.
+"""
+Stage 4: the robust low-order curve through a tape's centre points.
 
 The centreline is a polynomial d(s) of the distance s along its principal direction (the
 chord): an arc that turns by up to about 120 deg, an S-bend and a straight tape are all
@@ -76,7 +77,8 @@ def _weighted_poly(s, d, w, degree):
 
 
 def _bins(s, d, w, count):
-    """Return the median point of each of ``count`` bins along s and the bins' weights.
+    """
+    Return the median point of each of ``count`` bins along s and the bins' weights.
 
     Medians, not means: an outlier inside a bin does not move it.
     """
@@ -95,11 +97,12 @@ def _bins(s, d, w, count):
 def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
                    degree_gain: float = 0.8, robust_k: float = 2.5, iterations: int = 4,
                    min_residual: float = 0.3, bins: int = 48) -> Centreline:
-    """Fit a robust polynomial centreline through (N, 2) points (any units) with weights.
+    """
+    Fit a robust polynomial centreline through (N, 2) points (any units) with weights.
 
-    The points are first reduced to the medians of bins along the chord. The highest degree is fitted with
-    Tukey's biweight; the lowest degree whose residual, under those weights, is within
-    1 / ``degree_gain`` of it is kept.
+    The points are first reduced to the medians of bins along the chord. The highest degree
+    (at most one per five bins) is fitted with Tukey's biweight; the lowest degree whose
+    residual, under those weights, is within 1 / ``degree_gain`` of it is kept.
     """
     pts = np.asarray(points, float)
     w0 = np.maximum(np.asarray(weights, float), 1e-9)

@@ -12,14 +12,17 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Stages 5-6: evidence for all candidates at once, the calibrated score and the rejectors.
+"""
+Stages 5-6: evidence for all candidates at once, the calibrated score and the rejectors.
 
 Every candidate's centreline is sampled at the same number of stations; at each station a
 cross-section profile of the same number of samples (scaled to the candidate's width) is read
 with one remap per pyramid level. From these profiles come, for all candidates at once: both
-edges, the width and its consistency, the contrast to noise, the coverage of the curve and the
-curve's length against the visible chord of the view. A logistic model (coefficients in
-``confidence.json``, fitted by ``fit_confidence.py``) turns them into a probability.
+edges, the width and its consistency, the contrast to noise, the coverage of the curve, the
+curve's length against the visible chord of the view and how far its nearer end stays from the
+view's edge (a tape comes into view at an edge; a stain need not). A logistic model
+(coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
+probability.
 """
 
 import json
@@ -32,7 +35,7 @@ import numpy as np
 from .view import Tuning
 
 FEATURES = ('log_cnr', 'coverage', 'length_ratio', 'width_spread', 'residual', 'relative_contrast',
-            'edge_balance')
+            'edge_balance', 'edge_gap')
 
 
 @dataclass(frozen=True)
@@ -65,7 +68,7 @@ def profiles(levels: list[np.ndarray], level_of: np.ndarray, centres: np.ndarray
 
 
 def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: np.ndarray,
-             length: np.ndarray, chord: np.ndarray, tuning: Tuning) -> Evidence:
+             length: np.ndarray, chord: np.ndarray, gap: np.ndarray, tuning: Tuning) -> Evidence:
     """Measure the evidence of all candidates from their profiles (vectorised)."""
     m = prof.shape[2]
     offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
@@ -107,7 +110,8 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
         np.clip(np.nan_to_num(spread, nan=1.0), 0, 1),
         np.clip(residual / np.maximum(width, 1.0), 0, 2),
         np.clip(contrast / base, -1, 2),
-        np.clip(balance, -1, 1)))
+        np.clip(balance, -1, 1),
+        np.clip(gap / np.maximum(chord, 1.0), 0, 1)))
     return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
 
 
@@ -140,7 +144,8 @@ def confidence(features: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndar
 def floor_structure(directions: np.ndarray, centres: np.ndarray, widths: np.ndarray,
                     contrast: np.ndarray, signs: np.ndarray, strong: np.ndarray,
                     tuning: Tuning) -> np.ndarray:
-    """Name the candidates that look like floor structure ('' for none).
+    """
+    Name the candidates that look like floor structure ('' for none).
 
     ``twin``: another strong line of the same polarity, width and contrast runs parallel at
     least a few widths away (plank seams, sheet seams: the tape is one of a kind).

@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Stage 7 and the entry point: candidates to a tape, and the tracker.
+"""
+Stage 7 and the entry point: candidates to a tape, and the tracker.
 
 ``find_tape`` searches the prior's channel, polarity and scales first and stops there when it
 is sure; otherwise it searches every channel, both polarities and every scale and keeps the
@@ -108,8 +109,11 @@ class _Search:
         residual = np.array([c.residual for c in curves])
         length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
         chord = _chords(self.valid, centres.mean(axis=1), tangents.mean(axis=1))
+        # how far the view goes on beyond the nearer end: a tape comes into view at its edge
+        gap = np.minimum(_gaps(self.valid, centres[:, 0], -tangents[:, 0]),
+                         _gaps(self.valid, centres[:, -1], tangents[:, -1]))
         signs = np.array([r.sign for r in ridges])
-        return evidence(prof, signs, widths, residual, length, chord, t), centres, normals
+        return evidence(prof, signs, widths, residual, length, chord, gap, t), centres, normals
 
     def _score(self, ridges, channel) -> list[_Scored]:
         t = self.tuning
@@ -164,6 +168,18 @@ def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Ce
                                                    * width))
 
 
+def _gaps(valid: np.ndarray, ends: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Return how far the valid view goes on from each end point along its direction [px]."""
+    h, w = valid.shape
+    s = np.linspace(0.0, float(np.hypot(h, w)), 97)
+    pts = ends[:, None, :] + s[None, :, None] * directions[:, None, :]
+    u, v = np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+    ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    ok &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    first_out = np.where(ok.all(axis=1), len(s) - 1, np.argmin(ok, axis=1))
+    return s[first_out]
+
+
 def _chords(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray) -> np.ndarray:
     """Return the length of each line's chord through the valid part of the view [px]."""
     h, w = valid.shape
@@ -208,7 +224,8 @@ def _result(best: _Scored, view: FloorView, offset, forward_hint: float, tuning:
 
 
 def _strip_ridge(view: FloorView, track: Track, tuning: Tuning):
-    """Look for the tape across a strip that follows the tracked centreline.
+    """
+    Look for the tape across a strip that follows the tracked centreline.
 
     The strip (stations along the predicted curve, samples along its normals) is read from
     the image with one remap; at each station a bar filter of the learned width (centre box
@@ -306,7 +323,8 @@ def _stages(search: _Search, prior: TapePrior, mpx: float):
 
 def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
                    tuning: Tuning = TUNING) -> list[tuple[TapeCurve, str]]:
-    """Return every scored candidate of every stage and its rejector's name ('' for none).
+    """
+    Return every scored candidate of every stage and its rejector's name ('' for none).
 
     For calibration and inspection: ``find_tape`` reports the best of these.
     """

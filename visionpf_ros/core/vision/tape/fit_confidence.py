@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Fit the tape finder's confidence model (``confidence.json``) to labelled candidates.
+"""
+Fit the tape finder's confidence model (``confidence.json``) to labelled candidates.
 
     python visionpf_ros/core/vision/tape/fit_confidence.py candidates.csv [--out FILE]
 

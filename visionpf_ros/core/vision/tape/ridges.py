@@ -12,7 +12,8 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Stages 1-2: colour channels and the multi-scale ridge (bar) response over a pyramid.
+"""
+Stages 1-2: colour channels and the multi-scale ridge (bar) response over a pyramid.
 
 A tape is a bar: across it the scale-normalised second derivative sigma^2 L_nn of the
 Gaussian-smoothed image peaks at sigma = width / 2 with 0.48 times the contrast, whatever the
@@ -87,7 +88,7 @@ class Response:
     noise: float          # robust spread of the strength over the level
 
     def normals(self, vs: np.ndarray, us: np.ndarray) -> np.ndarray:
-        """Return the unit normals (across the ridge) at the given pixels (half-angle form)."""
+        """Return the unit vectors across the ridge at the given pixels (half-angle formulas)."""
         half, lxy = self.half[vs, us], self.lxy[vs, us]
         r = np.maximum(np.hypot(half, lxy), 1e-12)
         cos2 = half / r
@@ -98,7 +99,8 @@ class Response:
 
 
 def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
-    """Return the scale-normalised ridge response of one pyramid level.
+    """
+    Return the scale-normalised ridge response of one pyramid level.
 
     With A = (Lxx + Lyy) / 2 and B = sqrt(((Lxx - Lyy) / 2)^2 + Lxy^2) the Hessian's
     eigenvalues are A +- B; |A + B| - |A - B| = 2 sign(A) min(|A|, B) is the across

@@ -21,7 +21,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class FloorView:
-    """The floor seen from above, metric, with the same scale in both axes.
+    """
+    The floor seen from above, metric, with the same scale in both axes.
 
     Pixel (col u, row v) is the floor point (x, y) = (origin_x - v * mpx, origin_y - u * mpx):
     image up is forward, image left is left (the downward camera's convention).
@@ -71,7 +72,8 @@ class TapeCurve:
 
 @dataclass(frozen=True)
 class Track:
-    """The tracker's state between frames (immutable; None means no track).
+    """
+    The tracker's state between frames (immutable; None means no track).
 
     The width is learned while tracking; polarity and channel are kept; ``points_m`` is the
     last centreline, around which the next frame looks first.
@@ -111,7 +113,7 @@ class Tuning:
     fit_tolerance_widths: float = 0.1  # the robust scale is at least this fraction of the width
     # evidence
     stations: int = 16
-    profile_min_width_px: float = 16.0 # profiles are read where the tape is this wide
+    profile_min_width_px: float = 16.0  # profiles are read where the tape is this wide
     profile_samples: int = 25
     profile_half_widths: float = 1.6  # profile extent on each side [tape widths]
     inside_half_widths: float = 0.3
