@@ -21,11 +21,14 @@ Tape finder (``visionpf_ros.core.vision.tape``) on the realistic floors, beside 
 
 Each frame's camera image, undistorted, is the floor view (mpx = camera height / f, origin at
 the principal point): what the rectification gives for a downward camera. Methods: ``tape``
-(no prior), ``told`` (the tape's width and polarity told), ``shipped`` (today's LineDetector, as
-in bench_detector_floors.py). Scoring as in bench_detector_floors.py (1 deg, 3 px at the image
-centre). Times: ``cold`` is a first frame, ``ms`` the next frame of a stream (the frame after a
-small camera motion) while tracking. ``--csv`` writes the evidence of the best candidate of every
-frame and whether it was a hit, for ``visionpf_ros/core/vision/tape/fit_confidence.py``.
+(no prior), ``told`` (the tape's width and polarity told), ``following`` (the next image of a
+stream, after a small camera motion, tracked from the first image's result; "hypotheses" is 1
+when it was tracked), ``shipped`` (today's LineDetector, as in bench_detector_floors.py).
+Scoring as in bench_detector_floors.py (1 deg, 3 px at the image centre). Times (CPU time of
+the thread; ``--wall`` for wall time): ``cold`` is a first frame, ``ms`` the next frame of a
+stream (the frame after a small camera motion) while tracking. ``--csv`` writes the evidence
+of the best candidate of every frame and whether it was a hit; ``--candidates`` that of every
+candidate, for ``visionpf_ros/core/vision/tape/fit_confidence.py``.
 """
 from __future__ import annotations
 
@@ -76,6 +79,24 @@ def curve_line(view: FloorView, points_m: np.ndarray):
     centre = px.mean(axis=0)
     _, _, vt = np.linalg.svd(px - centre)
     return centre, vt[0]
+
+
+def make_following(frame_prior=TapePrior()):
+    """Score the tracked frame: the next image of a stream, tracked from the first's result."""
+    def run(frame: Frame):
+        view = floor_view(frame)
+        _, track, _ = find_tape(view, frame_prior, None)
+        moved, motion = bfl.moved_frame(frame)
+        view2 = floor_view(frame, moved)
+        t0 = time.thread_time()
+        curve, _, why = find_tape(view2, frame_prior, track)
+        ms = (time.thread_time() - t0) * 1e3
+        if curve is None:
+            return None, 0.0, (ms, ms, ms, 0)
+        p, t = curve_line(view2, curve.points_m)
+        rot, offset = motion[:, :2], motion[:, 2]
+        return ((p - offset) @ rot, t @ rot), curve.confidence, (ms, ms, ms, int(why == "tracked"))
+    return run
 
 
 def make_tape(told: bool, rows: list | None = None):
@@ -153,6 +174,8 @@ def main() -> int:
     for name in a.methods.split(","):
         if name == "tape":
             methods[name] = make_tape(False, rows)
+        elif name == "following":
+            methods[name] = make_following()
         elif name == "told":
             methods[name] = make_tape(True)
         elif name == "shipped":
