@@ -55,6 +55,7 @@ class _Scored:
     features: np.ndarray
     rejected: str
     level: int = 0
+    index: int = 0        # into _Search.lines
 
 
 class _Search:
@@ -65,6 +66,7 @@ class _Search:
         self.pyramids: dict[str, Pyramid] = {}
         self.responses: dict[tuple[str, int], object] = {}
         self.scored: list[_Scored] = []
+        self.lines: list[tuple] = []      # every candidate's line, for the rejectors
 
     def levels(self, channel: str) -> Pyramid:
         if channel not in self.pyramids:
@@ -151,12 +153,18 @@ class _Search:
         mid[sel] = centres2.mean(axis=1)
         dirs = np.array([c.tangent for c in curves])
         strong = features[:, FEATURES.index('coverage')] >= t.structure_coverage
-        names = floor_structure(dirs, mid, widths, contrast, np.array([r.sign for r in ridges]),
-                                strong, t)
+        # the rejectors see every line of every stage so far (a grid seen partly at each level)
+        base = len(self.lines)
+        self.lines += [(d, m, w, c, r.sign, s) for d, m, w, c, r, s in
+                       zip(dirs, mid, widths, contrast, ridges, strong)]
         return [_Scored(curves[i], float(widths[i]), ridges[i].sign, channel, float(conf[i]),
-                        features[i], str(names[i]), ridges[i].level) for i in sel]
+                        features[i], '', ridges[i].level, base + i) for i in sel]
 
     def best(self) -> _Scored | None:
+        if self.lines:
+            d, m, w, c, sign, strong = (np.array(v) for v in zip(*self.lines))
+            names = floor_structure(d, m, w, c, sign, strong, self.tuning)
+            self.scored = [replace(s, rejected=str(names[s.index])) for s in self.scored]
         ok = [s for s in self.scored if not s.rejected]
         return max(ok, key=lambda s: s.confidence) if ok else None
 
@@ -332,6 +340,7 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
     for channel, levels, signs in _stages(search, prior, view.metres_per_px):
         if levels:
             search.run(channel, levels, signs)
+    search.best()                                 # names the floor structure
     return [(_result(s, view, np.zeros(2), 0.0, tuning, None)[0], s.rejected)
             for s in search.scored]
 
