@@ -186,10 +186,10 @@ def main() -> int:
             + bfl.timing_table(results, False) + bfl.reliability(results, False, list(results)):
         print(line)
     print(f"{'CPU' if CPU else 'wall'} ms p50 / p99: cold (a first frame), tracking (the next)")
-    for name, rows in results.items():
-        for size in sorted({r["size"] for r in rows}):
-            cold = [r["cold"] for r in rows if r["size"] == size]
-            track = [r["ms"] for r in rows if r["size"] == size]
+    for name, done in results.items():
+        for size in sorted({r["size"] for r in done}):
+            cold = [r["cold"] for r in done if r["size"] == size]
+            track = [r["ms"] for r in done if r["size"] == size]
             print(f"  {name:8s} {size[0]}x{size[1]}: cold {bfl.pct(cold, 50):.2f} / "
                   f"{bfl.pct(cold, 99):.2f}, tracking {bfl.pct(track, 50):.2f} / "
                   f"{bfl.pct(track, 99):.2f}")
