@@ -1,0 +1,154 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The interface of the tape finder: the floor view, the prior, the result, the track."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FloorView:
+    """
+    The floor seen from above, metric, with the same scale in both axes.
+
+    Pixel (col u, row v) is the floor point (x, y) = (origin_x - v * mpx, origin_y - u * mpx):
+    image up is forward, image left is left (the downward camera's convention).
+    """
+
+    image: np.ndarray
+    valid: np.ndarray
+    metres_per_px: float
+    origin_m: tuple[float, float]
+
+    def to_floor(self, uv: np.ndarray) -> np.ndarray:
+        """Map (N, 2) pixel coordinates (u, v) to (N, 2) floor points (x, y) in metres."""
+        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
+        ox, oy = self.origin_m
+        return np.column_stack((ox - uv[:, 1] * self.metres_per_px,
+                                oy - uv[:, 0] * self.metres_per_px))
+
+    def to_pixels(self, xy: np.ndarray) -> np.ndarray:
+        """Map (N, 2) floor points (x, y) in metres to (N, 2) pixel coordinates (u, v)."""
+        xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+        ox, oy = self.origin_m
+        return np.column_stack(((oy - xy[:, 1]) / self.metres_per_px,
+                                (ox - xy[:, 0]) / self.metres_per_px))
+
+
+@dataclass(frozen=True)
+class TapePrior:
+    """What is expected of the tape: priors order the search, they never gate it."""
+
+    width_m: float | None = None
+    polarity: str = 'auto'
+    channel: str = 'auto'
+
+
+@dataclass(frozen=True)
+class TapeCurve:
+    """The tape one frame found: ordered centre points along travel and its evidence."""
+
+    points_m: np.ndarray
+    width_m: float
+    confidence: float
+    ends_in_view: bool
+    polarity: str
+    channel: str
+    evidence: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Track:
+    """
+    The tracker's state between frames (immutable; None means no track).
+
+    The width is learned while tracking; polarity and channel are kept; ``points_m`` is the
+    last centreline, around which the next frame looks first.
+    """
+
+    points_m: np.ndarray
+    width_m: float
+    polarity: str
+    channel: str
+    frames: int = 1
+    misses: int = 0
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """Every constant of the tape finder (pixel values are in the floor view's pixels)."""
+
+    # multi-scale ridge response (one Gaussian scale per pyramid octave)
+    sigma_px: float = 1.5             # Gaussian scale at every pyramid level
+    min_level_side_px: int = 12       # the coarsest level's smaller side
+    min_width_px: float = 3.0         # narrowest tape looked for
+    max_width_fraction: float = 0.25  # widest tape looked for, of the view's smaller side
+    # candidates
+    ridge_noise_k: float = 4.0        # ridge threshold over the response's robust noise
+    ridge_min_response: float = 2.0   # grey levels (scale-normalised response)
+    min_ridge_px: int = 4             # smallest ridge component at its level
+    candidates_per_scale: int = 6
+    merge_angle_deg: float = 8.0      # ridge pieces on one line are joined (wear, occlusion)
+    merge_offset_widths: float = 0.75
+    # robust curve fit
+    max_degree: int = 4               # an arc turning by 120 deg needs the fourth power
+    degree_gain: float = 0.8          # a higher degree must cut the residual by this factor
+    robust_k: float = 2.5             # Tukey-like cut-off [robust sigmas]
+    robust_iterations: int = 4
+    min_residual_px: float = 0.3
+    correction_degree: int = 3        # of the centre correction measured at the edges
+    fit_tolerance_widths: float = 0.1  # the robust scale is at least this fraction of the width
+    # evidence
+    stations: int = 16
+    profile_min_width_px: float = 16.0  # profiles are read where the tape is this wide
+    profile_samples: int = 25
+    profile_half_widths: float = 1.6  # profile extent on each side [tape widths]
+    inside_half_widths: float = 0.3
+    outside_from_widths: float = 0.8
+    edge_noise_k: float = 3.0         # an edge is there when its step exceeds k noise
+    noise_floor: float = 1.0          # grey levels
+    contrast_base_floor: float = 8.0  # grey levels: relative contrast on a black floor
+    # score and selection
+    refined_candidates: int = 4       # the most promising few get the robust curve fit
+    structure_coverage: float = 0.5   # candidates this well covered count for the rejectors
+    colour_probe_level: int = 2       # the colour channel to search is chosen at this level
+    accept: float = 0.5               # lowest confidence reported as a tape
+    early_accept: float = 0.85        # a search stage this sure ends the search
+    confidence_file: str = 'confidence.json'
+    # rejectors of floor structure
+    reject_twins: bool = True         # a parallel twin of the same width and contrast: seams
+    reject_grid: bool = True          # two crossing families of such lines: tiles, grout
+    reject_thin: bool = True          # narrower than any tape looked for: cracks, seams
+    thin_fraction: float = 0.7        # of min_width_px
+    twin_angle_deg: float = 5.0
+    twin_width_ratio: float = 1.35
+    twin_contrast_ratio: float = 1.6
+    twin_min_separation_widths: float = 2.5
+    grid_angle_deg: float = 12.0
+    # tape end and tracker
+    end_margin_widths: float = 1.5
+    end_margin_px: float = 4.0
+    roi_margin_widths: float = 3.0
+    roi_margin_fraction: float = 0.12  # of the view's smaller side (motion between frames)
+    width_learning_rate: float = 0.3
+    track_stations: int = 24
+    track_samples_per_width: float = 4.0
+    track_max_samples: int = 160
+    track_min_stations: int = 6
+    max_misses: int = 3
+
+
+TUNING = Tuning()
