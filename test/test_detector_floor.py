@@ -224,3 +224,11 @@ def test_roi_limits_the_search_to_its_pixels() -> None:
     assert not m.found
     full = LineDetector(dataclasses.replace(config, roi=(0, 0, 0, 0)))
     assert full.process(render(*pose, "default"), PAPER, 1.0).found
+
+
+def test_docs_table_of_the_pipeline_choice_is_generated_from_its_spec() -> None:
+    from visionpf_ros.core.vision.feature_pipeline import PIPELINE_PARAMETERS
+
+    text = (REPO / "docs" / "line_detector.md").read_text()
+    assert PIPELINE_PARAMETERS.markdown_table() in text, \
+        "regenerate docs/line_detector.md's table: PIPELINE_PARAMETERS.markdown_table()"
