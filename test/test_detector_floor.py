@@ -232,3 +232,14 @@ def test_docs_table_of_the_pipeline_choice_is_generated_from_its_spec() -> None:
     text = (REPO / "docs" / "line_detector.md").read_text()
     assert PIPELINE_PARAMETERS.markdown_table() in text, \
         "regenerate docs/line_detector.md's table: PIPELINE_PARAMETERS.markdown_table()"
+
+
+def test_old_parameters_without_an_effect_under_floor_are_accepted_and_named_once() -> None:
+    from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS, FeaturePipeline
+
+    old = {"downsample": 2, "line_filter": True, "ground_method": "points"}
+    floor = FeaturePipeline(NODE_PARAMETERS.build({**old, "detector_pipeline": "floor"}))
+    assert all(name in floor.notice for name in old) and "no effect" in floor.notice
+    assert "min_confidence" not in floor.notice
+    assert FeaturePipeline(NODE_PARAMETERS.build(old)).notice == ""           # legacy: used
+    assert FeaturePipeline(NODE_PARAMETERS.build({"detector_pipeline": "floor"})).notice == ""

@@ -15,14 +15,12 @@
 """
 line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane features out.
 
-Subscribes ``camera/image_raw`` and ``camera/camera_info``; publishes per image, with its header:
-``tape_end`` (``detector_pipeline: floor``: arc length to a visible end of the tape), with
-``curvature_enabled`` ``curve_features`` (rho, theta, kappa at the reference point), then
-``line_features`` (no line or an unusable frame: NaN, NaN, 0). Layouts:
-``visionpf_ros.nodes.messages``; frames of the features: docs/line_detector.md. A frame stamped
-before the last one used is dropped, keeping the tracking state (``core.vision.frame_order``).
-Optional ``~/debug_image`` (bgr8). The processing is ``core.vision.feature_pipeline``'s (the
-sweep's core fidelity calls it too); the warnings' texts ``core.vision.detector_hints``'s.
+Per image, with its header: ``tape_end`` (``detector_pipeline: floor``), ``curve_features``
+(``curvature_enabled``), then ``line_features`` (no line or an unusable frame: NaN, NaN, 0);
+layouts ``visionpf_ros.nodes.messages``, frames of the features docs/line_detector.md. A frame
+stamped before the last one used is dropped, keeping the tracking (``core.vision.frame_order``).
+Optional ``~/debug_image``. Processing: ``core.vision.feature_pipeline`` (also the sweep's core
+fidelity); warnings' texts: ``core.vision.detector_hints``.
 """
 from __future__ import annotations
 
@@ -66,6 +64,8 @@ class LineDetectorNode(Node):
         self._warn = self._warnings.warn
         self._params = NodeParameters(self, NODE_PARAMETERS, self._on_change)
         self._pipeline = FeaturePipeline(self._params.config)
+        if self._pipeline.notice:
+            self.get_logger().warning(self._pipeline.notice)
         settings = self._pipeline.settings
         self._order = FrameOrder()
         self._camera = CameraInput(self._pipeline, topics.CAMERA_INFO)

@@ -47,15 +47,28 @@ PIPELINE_PARAMETERS: ParameterSet[str] = ParameterSet((
               "ground-projection and curvature detectors", choices=PIPELINES, read_only=True),
 ), lambda v: v["detector_pipeline"])
 
-# the node's parameters: the line detector's with the believed mount, and the curvature
-# output's
-NODE_PARAMETERS = merge_sets(
-    MOUNTED_PARAMETERS, CURVATURE_PARAMETERS, PIPELINE_PARAMETERS,
-    builder=lambda v: (MOUNTED_PARAMETERS.builder(pick(v, MOUNTED_PARAMETERS.names)),
-                       CURVATURE_PARAMETERS.builder(pick(v, CURVATURE_PARAMETERS.names)),
-                       v["detector_pipeline"]))
+# the legacy detectors' own parameters: accepted under ``floor`` (old files keep working),
+# without an effect there
+LEGACY_ONLY = ("tape_width_search", "downsample", "smoothing_sigma", "background_kernel_factor",
+               "normalize_illumination", "line_filter", "threshold", "noise_factor",
+               "min_contrast", "max_jump_rho", "ground_method", "ground_resolution",
+               "curvature_end_margin", "curvature_min_pixels")
 
-PipelineConfig = tuple[MountedDetectorSettings, CurvatureSettings, str]
+
+def _build(v) -> tuple:
+    kind = v["detector_pipeline"]
+    ignored = tuple(n for n in LEGACY_ONLY if kind == "floor" and v[n] != _DEFAULTS[n])
+    return (MOUNTED_PARAMETERS.builder(pick(v, MOUNTED_PARAMETERS.names)),
+            CURVATURE_PARAMETERS.builder(pick(v, CURVATURE_PARAMETERS.names)), kind, ignored)
+
+
+# the node's parameters: the line detector's with the believed mount, the curvature output's
+# and the pipeline's
+NODE_PARAMETERS = merge_sets(MOUNTED_PARAMETERS, CURVATURE_PARAMETERS, PIPELINE_PARAMETERS,
+                             builder=_build)
+_DEFAULTS = NODE_PARAMETERS.defaults()
+
+PipelineConfig = tuple[MountedDetectorSettings, CurvatureSettings, str, tuple[str, ...]]
 
 
 def floor_mount(mounted: MountedDetectorSettings, curvature: CurvatureSettings) -> FloorMount:
@@ -77,8 +90,11 @@ class FeaturePipeline:
     """The line (downward camera or any mount) and, when enabled, the curve of each frame."""
 
     def __init__(self, config: PipelineConfig) -> None:
-        mounted, curvature, kind = config
+        mounted, curvature, kind, ignored = config
         self._mounted = mounted
+        # said once, at start: what an old parameter file sets to no effect
+        self.notice = (f"detector_pipeline floor: {', '.join(ignored)} belong to the legacy "
+                       "detectors and have no effect (docs/line_detector.md)" if ignored else "")
         self.curvature = curvature
         self.floor = (FloorLineDetector(mounted.detector.detector,
                                         floor_mount(mounted, curvature))
@@ -95,7 +111,7 @@ class FeaturePipeline:
 
     def reconfigure(self, config: PipelineConfig, changed: frozenset[str]) -> None:
         """Apply new parameters from the next frame on (the tracking state is kept)."""
-        mounted, self.curvature, _kind = config  # the pipeline is read-only
+        mounted, self.curvature = config[:2]  # the pipeline is read-only
         self._mounted = mounted
         settings = mounted.detector
         if self.floor is not None:
