@@ -55,6 +55,7 @@ MIN_WINDOW_POINTS = 5
 LATERAL_PRECISION_PX = 1.0
 BEND_SIGNIFICANCE = 9.0
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
+JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
 
 
 @dataclass(frozen=True)
@@ -75,10 +76,13 @@ def _arc_lengths(points: np.ndarray) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(steps)))
 
 
-def circle_distances(points: np.ndarray, rho: float, theta: float,
-                     kappa: float) -> np.ndarray:
-    """Return the signed distances (positive: left) of points to the circle (rho, theta, kappa)."""
-    s, c = math.sin(theta), math.cos(theta)
+def circle_distances(points: np.ndarray, rho, theta, kappa) -> np.ndarray:
+    """
+    Return the signed distances (positive: left) of points to the circle (rho, theta, kappa).
+
+    Parameters may be (K, 1) arrays: K circles at once, a (K, N) result.
+    """
+    s, c = np.sin(theta), np.cos(theta)
     u = c * points[:, 0] + s * points[:, 1]
     w = -s * points[:, 0] + c * points[:, 1] - rho
     f = w - 0.5 * kappa * (u * u + w * w)
@@ -89,17 +93,16 @@ def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
                 kappa_max: float) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Newton on the first ``free`` of (rho, theta, kappa); the Jacobian at the end."""
     params = start.astype(float).copy()
-    jac = np.zeros((len(points), free))
+    probes = np.vstack((np.zeros(3), JACOBIAN_STEP * np.eye(3)[:free]))  # (free + 1, 3)
     for _ in range(NEWTON_STEPS):
-        base = circle_distances(points, *params)
-        for k in range(free):
-            d = np.zeros(3)
-            d[k] = 1e-7
-            jac[:, k] = (circle_distances(points, *(params + d)) - base) / 1e-7
-        step, *_ = np.linalg.lstsq(jac, -base, rcond=None)
+        p = params + probes
+        d = circle_distances(points, p[:, :1], p[:, 1:2], p[:, 2:])
+        jac = ((d[1:] - d[0]) / JACOBIAN_STEP).T                        # (N, free)
+        normal = jac.T @ jac
+        step = np.linalg.solve(normal + 1e-12 * np.trace(normal) * np.eye(free), -jac.T @ d[0])
         params[:free] += step
         params[2] = max(-kappa_max, min(kappa_max, params[2]))
-        if np.max(np.abs(step)) < 1e-10:
+        if np.max(np.abs(step)) < 1e-9:
             break
     return params, jac
 
