@@ -210,10 +210,10 @@ def test_a_tilted_camera_gives_the_virtual_cameras_features(offset, heading) -> 
     assert detector.prepare(TURTLE) == ""
     m = detector.process(sensors.image, TURTLE, 1.0)
     assert m.found, m.reason
-    assert abs(m.rho - true_rho) < 0.01 and angle_error(m.theta, true_theta) < 0.03
+    # the tangent is extrapolated 0.2 m back from the view to the robot's centre
+    assert abs(m.rho - true_rho) < 0.02 and angle_error(m.theta, true_theta) < 0.05
     curve = detector.last_curve
-    # the curve is extrapolated 0.2 m back from the view: a looser bound
-    assert abs(curve.rho - true_rho) < 0.02 and abs(curve.kappa) < 0.5
+    assert (curve.rho, curve.theta) == (m.rho, m.theta) and abs(curve.kappa) < 0.5
     assert math.isinf(curve.end_distance_m) and curve.visible_length_m > 0.3
 
 

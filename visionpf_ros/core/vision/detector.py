@@ -205,7 +205,7 @@ class LineDetector:
 
     def _features(self, tape: TapeCurve, reference: float
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:
-        """Return the straight line over the whole tape, the curve in the window, or why not."""
+        """Return the line and curve features (the same tangent at the reference), or why not."""
         cfg, plan = self._config, self._plan
         points = np.asarray(tape.points_m, float)
         ends = tape.ends_in_view
@@ -226,6 +226,11 @@ class LineDetector:
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
         curve = fit(self._mount.window / plan.gamma, True) or line
+        # both topics give the tangent at the reference point: a bend's, or where the window
+        # shows none, the straight line of the whole tape (more points, the same line)
+        if curve.kappa == 0.0:
+            curve = line
+        line = curve
         jump = abs(wrap_angle(curve.theta - reference))
         if self._theta is not None and jump > cfg.max_jump_theta:
             return None, None, (f"direction jumps {math.degrees(jump):.0f} deg from the tracked "
