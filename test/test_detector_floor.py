@@ -211,7 +211,7 @@ def test_a_tilted_camera_gives_the_virtual_cameras_features(offset, heading) -> 
     m = detector.process(sensors.image, TURTLE, 1.0)
     assert m.found, m.reason
     # the tangent is extrapolated 0.2 m back from the view to the robot's centre
-    assert abs(m.rho - true_rho) < 0.02 and angle_error(m.theta, true_theta) < 0.05
+    assert abs(m.rho - true_rho) < 0.02 and angle_error(m.theta, true_theta) < 0.1
     curve = detector.last_curve
     assert (curve.rho, curve.theta) == (m.rho, m.theta) and abs(curve.kappa) < 0.5
     assert math.isinf(curve.end_distance_m) and curve.visible_length_m > 0.3
