@@ -102,30 +102,35 @@ class Tuning:
     merge_angle_deg: float = 8.0      # ridge pieces on one line are joined (wear, occlusion)
     merge_offset_widths: float = 0.75
     # robust curve fit
-    max_degree: int = 3
+    max_degree: int = 4               # an arc turning by 120 deg needs the fourth power
     degree_gain: float = 0.8          # a higher degree must cut the residual by this factor
     robust_k: float = 2.5             # Tukey-like cut-off [robust sigmas]
-    robust_iterations: int = 2
+    robust_iterations: int = 4
     min_residual_px: float = 0.3
+    correction_degree: int = 3        # of the centre correction measured at the edges
+    fit_tolerance_widths: float = 0.1  # the robust scale is at least this fraction of the width
     # evidence
-    stations: int = 12
-    profile_level_drop: int = 2       # profiles are read this many octaves finer than found
+    stations: int = 16
+    profile_min_width_px: float = 16.0 # profiles are read where the tape is this wide
     profile_samples: int = 25
     profile_half_widths: float = 1.6  # profile extent on each side [tape widths]
     inside_half_widths: float = 0.3
     outside_from_widths: float = 0.8
     edge_noise_k: float = 3.0         # an edge is there when its step exceeds k noise
     noise_floor: float = 1.0          # grey levels
+    contrast_base_floor: float = 8.0  # grey levels: relative contrast on a black floor
     # score and selection
     refined_candidates: int = 4       # the most promising few get the robust curve fit
     structure_coverage: float = 0.5   # candidates this well covered count for the rejectors
     colour_probe_level: int = 2       # the colour channel to search is chosen at this level
     accept: float = 0.5               # lowest confidence reported as a tape
-    early_accept: float = 0.9         # the prior's search stops here
+    early_accept: float = 0.85        # a search stage this sure ends the search
     confidence_file: str = 'confidence.json'
     # rejectors of floor structure
     reject_twins: bool = True         # a parallel twin of the same width and contrast: seams
     reject_grid: bool = True          # two crossing families of such lines: tiles, grout
+    reject_thin: bool = True          # narrower than any tape looked for: cracks, seams
+    thin_fraction: float = 0.7        # of min_width_px
     twin_angle_deg: float = 5.0
     twin_width_ratio: float = 1.35
     twin_contrast_ratio: float = 1.6
@@ -136,8 +141,11 @@ class Tuning:
     end_margin_px: float = 4.0
     roi_margin_widths: float = 3.0
     roi_margin_fraction: float = 0.12  # of the view's smaller side (motion between frames)
-    track_scale_octaves: float = 1.0   # scales searched around the learned width
     width_learning_rate: float = 0.3
+    track_stations: int = 24
+    track_samples_per_width: float = 4.0
+    track_max_samples: int = 160
+    track_min_stations: int = 6
     max_misses: int = 3
 
 
