@@ -73,13 +73,17 @@ def test_transport_hint_once_and_only_for_large_best_effort_frames_without_a_pro
 class Pipeline:
     """The part of FeaturePipeline that CameraInput calls."""
 
-    def __init__(self, problem: str = "") -> None:
+    def __init__(self, problem: str = "", view: str = "") -> None:
         self.problem = problem
+        self.view = view
         self.prepared = 0
 
     def prepare(self, _intrinsics) -> str:
         self.prepared += 1
         return self.problem
+
+    def view_problem(self) -> str:
+        return self.view
 
 
 KEY = (640, 480, (160.0, 0.0, 319.5, 0.0, 160.0, 239.5, 0.0, 0.0, 1.0), (0.0,) * 5,
@@ -108,6 +112,15 @@ def test_camera_input_reports_a_mount_that_does_not_fit_once() -> None:
     assert (kind, error) == ("mount", True) and "does not fit: the floor is behind" in text
     other = KEY[:1] + (481,) + KEY[2:]
     assert camera.update(other)[1] == ""  # the same problem again: said once
+
+
+def test_camera_input_warns_once_about_a_view_too_narrow_for_the_tape() -> None:
+    camera = CameraInput(Pipeline(view="the camera sees 0.120 m of floor across"),
+                         "camera/camera_info")
+    kind, text, error = camera.update(KEY)
+    assert (kind, error) == ("view", False) and "0.120 m of floor across" in text
+    assert camera.intrinsics is not None and camera.problem == ""  # frames are still measured
+    assert camera.update(KEY[:1] + (481,) + KEY[2:])[1] == ""  # the same problem: said once
 
 
 def test_start_gate_opens_when_ready_or_after_its_timeout_with_a_warning() -> None:

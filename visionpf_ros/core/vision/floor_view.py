@@ -69,7 +69,7 @@ class FloorPlan:
         return self.maps is None
 
     def view(self, image: np.ndarray) -> FloorView:
-        """Return the frame's floor view (one remap, or the image itself or a crop of it)."""
+        """Return the frame seen as the floor: one remap, or the image itself or a crop of it."""
         if self.maps is not None:
             image = cv2.remap(image, self.maps[0], self.maps[1], cv2.INTER_LINEAR,
                               borderMode=cv2.BORDER_REPLICATE)
