@@ -33,6 +33,7 @@ last direction is kept until the timeout). No rclpy here.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -45,7 +46,7 @@ from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
 from .line_detection.config import DetectorConfig, LineMeasurement
 from .line_detection.decoding import decode_frame
-from .tape import FloorView, TapeCurve, TapePrior, Track, find_tape
+from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
 
 # the curve fit's window when none is configured, in image-plane units of the features camera
 DEFAULT_WINDOW = 0.8
@@ -177,8 +178,10 @@ class LineDetector:
                    else cfg.tape_width_m)
         prior = TapePrior(width_m, cfg.polarity, cfg.color_channel)
         reference = cfg.forward_direction if self._theta is None else self._theta
-        tape, track, reason = find_tape(plan.view(image), prior, self._track,
-                                        forward_hint=wrap_angle(reference))
+        # min_confidence is the one gate: the finder reports what reaches it
+        tuning = dataclasses.replace(TUNING, accept=cfg.min_confidence)
+        tape, track, reason = find_tape(plan.view(image), prior, self._track, tuning,
+                                        wrap_angle(reference))
         self._track = track
         if tape is None:
             return self._none(reason or "no tape")
