@@ -210,10 +210,10 @@ def test_a_tilted_camera_gives_the_virtual_cameras_features(offset, heading) -> 
     assert detector.prepare(TURTLE) == ""
     m = detector.process(sensors.image, TURTLE, 1.0)
     assert m.found, m.reason
-    assert abs(m.rho - true_rho) < 0.01 and angle_error(m.theta, true_theta) < 0.03
+    # the tangent is extrapolated 0.2 m back from the view to the robot's centre
+    assert abs(m.rho - true_rho) < 0.02 and angle_error(m.theta, true_theta) < 0.1
     curve = detector.last_curve
-    # the curve is extrapolated 0.2 m back from the view: a looser bound
-    assert abs(curve.rho - true_rho) < 0.02 and abs(curve.kappa) < 0.5
+    assert (curve.rho, curve.theta) == (m.rho, m.theta) and abs(curve.kappa) < 0.5
     assert math.isinf(curve.end_distance_m) and curve.visible_length_m > 0.3
 
 
@@ -224,3 +224,22 @@ def test_roi_limits_the_search_to_its_pixels() -> None:
     assert not m.found
     full = LineDetector(dataclasses.replace(config, roi=(0, 0, 0, 0)))
     assert full.process(render(*pose, "default"), PAPER, 1.0).found
+
+
+def test_docs_table_of_the_pipeline_choice_is_generated_from_its_spec() -> None:
+    from visionpf_ros.core.vision.feature_pipeline import PIPELINE_PARAMETERS
+
+    text = (REPO / "docs" / "line_detector.md").read_text()
+    assert PIPELINE_PARAMETERS.markdown_table() in text, \
+        "regenerate docs/line_detector.md's table: PIPELINE_PARAMETERS.markdown_table()"
+
+
+def test_old_parameters_without_an_effect_under_floor_are_accepted_and_named_once() -> None:
+    from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS, FeaturePipeline
+
+    old = {"downsample": 2, "line_filter": True, "ground_method": "points"}
+    floor = FeaturePipeline(NODE_PARAMETERS.build({**old, "detector_pipeline": "floor"}))
+    assert all(name in floor.notice for name in old) and "no effect" in floor.notice
+    assert "min_confidence" not in floor.notice
+    assert FeaturePipeline(NODE_PARAMETERS.build(old)).notice == ""           # legacy: used
+    assert FeaturePipeline(NODE_PARAMETERS.build({"detector_pipeline": "floor"})).notice == ""

@@ -64,6 +64,8 @@ class LineDetectorNode(Node):
         self._warn = self._warnings.warn
         self._params = NodeParameters(self, NODE_PARAMETERS, self._on_change)
         self._pipeline = FeaturePipeline(self._params.config)
+        if self._pipeline.notice:
+            self.get_logger().warning(self._pipeline.notice)
         settings = self._pipeline.settings
         self._order = FrameOrder()
         self._camera = CameraInput(self._pipeline, topics.CAMERA_INFO)

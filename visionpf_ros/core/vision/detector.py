@@ -33,6 +33,7 @@ last direction is kept until the timeout). No rclpy here.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -45,7 +46,7 @@ from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
 from .line_detection.config import DetectorConfig, LineMeasurement
 from .line_detection.decoding import decode_frame
-from .tape import FloorView, TapeCurve, TapePrior, Track, find_tape
+from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
 
 # the curve fit's window when none is configured, in image-plane units of the features camera
 DEFAULT_WINDOW = 0.8
@@ -177,8 +178,10 @@ class LineDetector:
                    else cfg.tape_width_m)
         prior = TapePrior(width_m, cfg.polarity, cfg.color_channel)
         reference = cfg.forward_direction if self._theta is None else self._theta
-        tape, track, reason = find_tape(plan.view(image), prior, self._track,
-                                        forward_hint=wrap_angle(reference))
+        # min_confidence is the one gate: the finder reports what reaches it
+        tuning = dataclasses.replace(TUNING, accept=cfg.min_confidence)
+        tape, track, reason = find_tape(plan.view(image), prior, self._track, tuning,
+                                        wrap_angle(reference))
         self._track = track
         if tape is None:
             return self._none(reason or "no tape")
@@ -205,7 +208,7 @@ class LineDetector:
 
     def _features(self, tape: TapeCurve, reference: float
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:
-        """Return the straight line over the whole tape, the curve in the window, or why not."""
+        """Return the line and curve features (the same tangent at the reference), or why not."""
         cfg, plan = self._config, self._plan
         points = np.asarray(tape.points_m, float)
         ends = tape.ends_in_view
@@ -226,6 +229,11 @@ class LineDetector:
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
         curve = fit(self._mount.window / plan.gamma, True) or line
+        # both topics give the tangent at the reference point: a bend's, or where the window
+        # shows none, the straight line of the whole tape (more points, the same line)
+        if curve.kappa == 0.0:
+            curve = line
+        line = curve
         jump = abs(wrap_angle(curve.theta - reference))
         if self._theta is not None and jump > cfg.max_jump_theta:
             return None, None, (f"direction jumps {math.degrees(jump):.0f} deg from the tracked "
