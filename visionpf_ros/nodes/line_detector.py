@@ -18,9 +18,8 @@ line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane feature
 Subscribes ``camera/image_raw`` (or its ``/compressed``) and ``camera/camera_info``; publishes
 per image, with its header: ``tape_end`` (``detector_pipeline: floor``), ``curve_features``
 (``curvature_enabled``), then ``line_features`` (no line: NaN, NaN, 0); optional
-``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md. A frame
-stamped before the last one used is dropped, keeping the tracking (``core.vision.frame_order``).
-Processing: ``core.vision.feature_pipeline`` (the sweep's core fidelity calls it too).
+``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md; late
+frames dropped: ``core.vision.frame_order``; processing: ``core.vision.feature_pipeline``.
 """
 from __future__ import annotations
 
@@ -64,8 +63,7 @@ class LineDetectorNode(Node):
         self._warn = self._warnings.warn
         self._params = NodeParameters(self, NODE_PARAMETERS, self._on_change)
         self._pipeline = FeaturePipeline(self._params.config)
-        if self._pipeline.notice:
-            self.get_logger().warning(self._pipeline.notice)
+        self._warn("parameters", self._pipeline.notice)  # e.g. parameters that mean nothing now
         settings = self._pipeline.settings
         self._order = FrameOrder()
         self._camera = CameraInput(self._pipeline, topics.CAMERA_INFO)
