@@ -508,8 +508,16 @@ class Path:
         Among the nearest points of every segment within ``tolerance`` [m] of the nearest
         distance: at a crossing, the branch the robot heads along.
         """
+        candidates = self._projections(x, y)
+        nearest = min(abs(c[1]) for c in candidates)
+        close = [c for c in candidates if abs(c[1]) <= nearest + tolerance]
+        return self._path_point(*max(close, key=lambda c: (math.cos(
+            self.segments[c[0]].heading_at(c[2]) - yaw), -abs(c[1]))))
+
+    def _projections(self, x: float, y: float) -> list[tuple[int, float, float, float]]:
+        """(segment, signed distance, s on it, distance beyond an open end) for each segment."""
         px, py = np.array([float(x)]), np.array([float(y)])
-        candidates = []
+        out = []
         last = len(self.segments) - 1
         for i, g in enumerate(self.segments):
             signed, s, along = g.project(px, py)
@@ -519,11 +527,10 @@ class Path:
                 beyond = -along
             if not self.closed and i == last and along > g.length:
                 beyond = along - g.length
-            candidates.append((i, d, s, beyond))
-        nearest = min(abs(c[1]) for c in candidates)
-        close = [c for c in candidates if abs(c[1]) <= nearest + tolerance]
-        i, d, s, beyond = max(close, key=lambda c: (math.cos(
-            self.segments[c[0]].heading_at(c[2]) - yaw), -abs(c[1])))
+            out.append((i, d, s, beyond))
+        return out
+
+    def _path_point(self, i: int, d: float, s: float, beyond: float) -> PathPoint:
         g = self.segments[i]
         qx, qy = g.point(s)
         return PathPoint(float(self._starts[i] + s), float(qx), float(qy),
@@ -531,23 +538,12 @@ class Path:
 
     def nearest(self, x: float, y: float) -> PathPoint:
         """Return the nearest path point to (x, y)."""
-        px, py = np.array([float(x)]), np.array([float(y)])
-        best: PathPoint | None = None
-        last = len(self.segments) - 1
-        for i, g in enumerate(self.segments):
-            signed, s, along = g.project(px, py)
-            d, s, along = float(signed[0]), float(s[0]), float(along[0])
-            beyond = 0.0
-            if not self.closed and i == 0 and along < 0.0:
-                beyond = -along
-            if not self.closed and i == last and along > g.length:
-                beyond = along - g.length
-            if best is None or abs(d) < abs(best.distance) - 1e-12:
-                qx, qy = g.point(s)
-                best = PathPoint(float(self._starts[i] + s), float(qx), float(qy),
-                                 float(g.heading_at(s)), g.kappa, d, beyond)
+        best = None
+        for candidate in self._projections(x, y):  # the first of equally near ones
+            if best is None or abs(candidate[1]) < abs(best[1]) - 1e-12:
+                best = candidate
         assert best is not None
-        return best
+        return self._path_point(*best)
 
     def features(self, x: float, y: float, yaw: float,
                  mount: CameraMount = CameraMount()) -> tuple[float, float, float, PathPoint]:
