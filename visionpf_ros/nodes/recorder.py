@@ -95,7 +95,7 @@ class RecorderNode(Node):
     def _sync_subscriptions(self) -> None:
         if self._closed:
             return
-        self.session.tick(self.unmatched_topics(), len(self._subs), self.count_publishers)
+        self.session.tick(self.unmatched_topics(), list(self._subs), self.count_publishers)
         if self.session.stopped_on_failure:  # nothing can be written any more
             for sub, _ in self._subs.values():
                 self.destroy_subscription(sub)

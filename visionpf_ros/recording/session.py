@@ -35,6 +35,7 @@ from .bag_writer import BagWriter, BagWriteError
 from .losses import MIDDLEWARE, SEQUENCE_GAP, LossMonitor
 
 LOSS_LOG_PERIOD = 5.0  # [s] wall time between "dropped so far" lines while losses grow
+CONNECTED_SETTLE_S = 2.0  # [s] a "connected" with topics nobody publishes must hold this long
 Log = Callable[[str, str], None]  # (level: "info" | "warning" | "error", text)
 
 
@@ -59,7 +60,10 @@ class RecorderSession:
         self._messages = RateTracker()  # O(1) per message, read by the 1 Hz diagnostics
         self._bytes_received = 0
         self._lost_reported = 0
-        self._connected: tuple[str, ...] | None = None  # unpublished topics when last logged
+        # "connected" said for: the listed topics nothing publishes (None: not connected)
+        self._connected: tuple[str, ...] | None = None
+        self._state: tuple[str, ...] | None = None
+        self._state_since = 0.0
         self._waiting_logged: set[str] = set()  # topics whose WAIT was said
         self._logged_at: dict[str, float] = {}  # level -> last throttled line (monotonic)
         self.writer: BagWriter | None = None  # None while the bag is being opened
@@ -143,14 +147,15 @@ class RecorderSession:
         else:
             self.log("warning", text)
 
-    def tick(self, unmatched: list[str], subscribed: int,
+    def tick(self, unmatched: list[str], subscribed: Collection[str],
              publishers: Callable[[str], int] = lambda topic: 1) -> None:
         """
         On the discovery timer: log what changed; sets ``stopped_on_failure`` after a failure.
 
         ``unmatched``: the recorded topics without a matched publisher; ``publishers(topic)``:
         how many the graph has. A listed topic that nothing publishes (a debug image switched
-        off, say) does not keep "connected" from being said: the line names it.
+        off, say) does not keep "connected" from being said: the line names it, once that
+        state has held ``CONNECTED_SETTLE_S`` (the nodes of a launch come up one by one).
         """
         if self.writer.failed and not self.stopped_on_failure:
             self.stopped_on_failure = True
@@ -162,12 +167,19 @@ class RecorderSession:
         if self.stopped_on_failure:
             return
         waiting = tuple(t for t in unmatched if not publishers(t))
-        connected = waiting if subscribed and len(waiting) == len(unmatched) else None
-        if connected is not None and connected != self._connected:
-            self.log("info", f"all {subscribed} topics connected" if not connected else
-                     f"all {subscribed} published topics connected (nothing publishes "
-                     f"{', '.join(connected)} yet)")
-        self._connected = connected
+        state = waiting if subscribed and len(waiting) == len(unmatched) else None
+        now = time.monotonic()
+        if state != self._state:  # nodes come up one by one: say a state that holds
+            self._state, self._state_since = state, now
+        held = now - self._state_since >= CONNECTED_SETTLE_S or not state
+        if state is not None and held and state != self._connected:
+            connected = sum(1 for t in subscribed if t not in unmatched)
+            self.log("info", f"all {connected} topics connected" if not state else
+                     f"all {connected} published topics connected (nothing publishes "
+                     f"{', '.join(state)} yet)")
+            self._connected = state
+        elif state is None:
+            self._connected = None
 
     def status(self, now: float, name: str, subscribed: int, closed: bool,
                hardware_id: str) -> Status:
