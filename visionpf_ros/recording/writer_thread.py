@@ -25,9 +25,9 @@ barriers, so ``flush()`` and ``close()`` return at once.
 """
 from __future__ import annotations
 
+import collections
 import contextlib
 import errno
-import queue
 import threading
 import time
 from dataclasses import dataclass
@@ -41,6 +41,8 @@ from .storage import McapStorage
 
 DEFAULT_MAX_QUEUE_BYTES = 128 << 20  # ~2.5 s of camera images at the zstd writer's rate
 MESSAGE_OVERHEAD = 64  # bytes counted per queued message on top of its payload
+BATCH_PERIOD = 0.05  # [s] longest the writer thread sleeps while messages are queued
+WAKE_FRACTION = 0.25  # a queue this full wakes the writer at once
 
 
 def describe_os_error(exc: BaseException) -> str:
@@ -93,11 +95,18 @@ class Barrier:
 
 
 class WriteQueue:
-    """FIFO from the callers to the writer thread; messages bounded to ``max_bytes`` in total."""
+    """
+    FIFO from the callers to the writer thread; messages bounded to ``max_bytes`` in total.
+
+    The writer takes what is queued in batches: a message does not wake it (a wake-up per
+    message made the callers' thread wait for the GIL while the writer ran), it looks every
+    ``BATCH_PERIOD`` or as soon as a control item comes or the queue is ``WAKE_FRACTION`` full.
+    """
 
     def __init__(self, max_bytes: int = DEFAULT_MAX_QUEUE_BYTES):
         self.max_bytes = int(max_bytes)
-        self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._items: collections.deque[Any] = collections.deque()  # append/popleft: atomic
+        self._wake = threading.Event()
         self._enqueued = self._dequeued = 0
         self._bytes_in = 0  # caller side only (the caller serialises its offers)
         self._bytes_out = 0  # writer thread only: queued bytes = in - out, no lock needed
@@ -115,24 +124,38 @@ class WriteQueue:
     def offer(self, topic: str, data: bytes, log_time: int, publish_time: int) -> bool:
         """Queue a message if it fits; False (not queued) otherwise. Callers hold one lock."""
         size = len(data) + MESSAGE_OVERHEAD
-        if self.queued_bytes + size > self.max_bytes:
+        queued = self.queued_bytes + size
+        if queued > self.max_bytes:
             return False
         self._bytes_in += size
         self._enqueued += 1
-        self._queue.put(QueuedMessage(topic, bytes(data), log_time, publish_time))
+        self._items.append(QueuedMessage(topic, bytes(data), log_time, publish_time))
+        if queued > self.max_bytes * WAKE_FRACTION:
+            self._wake.set()  # drain before the bound refuses messages
         return True
 
     def put(self, item: AddTopic | AddMetadata | Barrier) -> None:
-        """Queue a control item (never refused)."""
-        self._queue.put(item)
+        """Queue a control item (never refused) and wake the writer."""
+        self._items.append(item)
+        self._wake.set()
 
-    def get(self, timeout: float | None) -> Any:
-        """Take the next item (writer thread); raises queue.Empty after ``timeout``."""
-        item = self._queue.get(timeout=timeout)
-        if isinstance(item, QueuedMessage):
-            self._dequeued += 1
-            self._bytes_out += item.size
-        return item
+    def take(self, timeout: float | None) -> collections.deque[Any]:
+        """
+        Wait, then return every item queued, in order (writer thread; may be empty).
+
+        Waits ``BATCH_PERIOD`` (or ``timeout`` if shorter), less when woken.
+        """
+        self._wake.wait(BATCH_PERIOD if timeout is None else min(timeout, BATCH_PERIOD))
+        self._wake.clear()  # before draining: an item put after this wakes the next take
+        batch: collections.deque[Any] = collections.deque()
+        items = self._items
+        while items:
+            item = items.popleft()
+            if isinstance(item, QueuedMessage):
+                self._dequeued += 1
+                self._bytes_out += item.size
+            batch.append(item)
+        return batch
 
 
 class WriterThread:
@@ -151,6 +174,7 @@ class WriterThread:
         self._warn = warn
         self._closing: Barrier | None = None  # the close being served
         self._converters: dict[str, Callable[[bytes], bytes]] = {}  # topic -> its conversion
+        self._pending: collections.deque[Any] = collections.deque()  # taken, not yet handled
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
     def start(self) -> None:
@@ -186,36 +210,37 @@ class WriterThread:
 
     def _serve(self) -> None:
         storage = self.storage
+        pending = self._pending
         while True:
             timeout = None
             if storage.open_since is not None:
                 timeout = max(0.0, storage.open_since + self.flush_period - time.monotonic())
-            try:
-                item = self.items.get(timeout)
-            except queue.Empty:
-                self._cut_chunk()
-                continue
-            if isinstance(item, QueuedMessage):
-                data = self._converted(item)
-                if data is not None and storage.write(item.topic, data, item.log_time,
-                                                      item.publish_time):
-                    self.metadata.write_if_due(storage.durable)
-            elif isinstance(item, AddTopic):
-                if item.convert is not None:
-                    self._converters[item.info.name] = item.convert
-                storage.register(item.info)
-                self.metadata.add_topic(item.info)
-            elif isinstance(item, AddMetadata):
-                storage.add_metadata(item.name, item.data)
-            elif isinstance(item, Barrier):
-                if item.close:
-                    self._closing = item
-                    self._finish()
+            pending.extend(self.items.take(timeout))
+            while pending:
+                item = pending.popleft()  # a failure here: _fail counts it, the drain the rest
+                if isinstance(item, QueuedMessage):
+                    data = self._converted(item)
+                    if data is not None and storage.write(item.topic, data, item.log_time,
+                                                          item.publish_time):
+                        self.metadata.write_if_due(storage.durable)
+                elif isinstance(item, AddTopic):
+                    if item.convert is not None:
+                        self._converters[item.info.name] = item.convert
+                    storage.register(item.info)
+                    self.metadata.add_topic(item.info)
+                elif isinstance(item, AddMetadata):
+                    storage.add_metadata(item.name, item.data)
+                elif isinstance(item, Barrier):
+                    if item.close:
+                        self._closing = item
+                        self._finish()
+                        item.done.set()
+                        return
+                    self._cut_chunk(force_metadata=True)
                     item.done.set()
-                    return
-                self._cut_chunk(force_metadata=True)
-                item.done.set()
-                continue
+                if (storage.open_since is not None
+                        and time.monotonic() >= storage.open_since + self.flush_period):
+                    self._cut_chunk()
             if (storage.open_since is not None
                     and time.monotonic() >= storage.open_since + self.flush_period):
                 self._cut_chunk()
@@ -263,8 +288,12 @@ class WriterThread:
 
     def _drain_after_failure(self) -> None:
         """Serve the queue without writing: count the drops, release every barrier."""
+        pending = self._pending
         while True:
-            item = self.items.get(None)
+            if not pending:
+                pending.extend(self.items.take(None))
+                continue
+            item = pending.popleft()
             if isinstance(item, QueuedMessage):
                 self._ledger.add(item.topic, WRITE_FAILED, 1)
             elif isinstance(item, AddTopic):
