@@ -19,12 +19,26 @@ Speed of the experiment's lockstep loop (whole ROS system in one process).
 Side by side: recording camera images or not. Prints sim/wall ratio and bag size per variant.
 
     ./run.sh python bench/bench_experiment.py [--duration 10] [--case adaptive]
+
+End to end, before/after: ``--trees BASE_DIR .`` runs the whole ``python -m
+visionpf_ros.experiment`` (all cases, figures, metrics) from each source tree in turn,
+alternating the trees ``--repeat`` times so that both see the same machine load, and prints
+each run's wall time, CPU time and load average, then the medians per tree (with images, and
+``--no-images`` too unless ``--images-only``). A tree is a checkout, e.g. ``git worktree add``
+or ``git archive <commit> | tar -x -C DIR``.
+
+    ./run.sh python bench/bench_experiment.py --trees /tmp/base . --repeat 3 --duration 30
 """
 from __future__ import annotations
 
 import argparse
+import os
+import resource
+import statistics
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -34,11 +48,61 @@ from visionpf_ros.bringup import params as paramfile  # noqa: E402
 from visionpf_ros.bringup.system import default_params_file  # noqa: E402
 
 
+def children_cpu() -> float:
+    """Return the CPU seconds (user + system) of the finished child processes so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_tree(tree: Path, duration: float, images: bool, out: Path) -> tuple[float, float, str]:
+    """Run the whole experiment from ``tree``; return wall [s], CPU [s], the load before."""
+    load = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    env = dict(os.environ, PYTHONPATH=f"{tree}{os.pathsep}{os.environ.get('PYTHONPATH', '')}")
+    cmd = [sys.executable, "-m", "visionpf_ros.experiment", "--duration", f"{duration:g}",
+           "--no-progress", "--output", str(out)] + ([] if images else ["--no-images"])
+    cpu, start = children_cpu(), time.perf_counter()
+    subprocess.run(cmd, cwd=tree, env=env, check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - start, children_cpu() - cpu, load
+
+
+def compare_trees(trees: list[Path], duration: float, repeat: int, images_only: bool) -> int:
+    """Alternate whole experiment runs from each tree; print every run and the medians."""
+    print(f"whole experiment, {duration:g} sim s per case, trees alternated {repeat} times")
+    print(f"{'tree':<28}{'images':>7}{'wall [s]':>10}{'CPU [s]':>9}  load average before")
+    walls: dict[tuple[str, bool], list[float]] = {}
+    cpus: dict[tuple[str, bool], list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for rep in range(repeat):
+            for images in (True,) if images_only else (True, False):
+                for i, tree in enumerate(trees):
+                    out = Path(tmp) / f"run{rep}_{i}_{int(images)}"
+                    wall, cpu, load = run_tree(tree, duration, images, out)
+                    key = (str(tree), images)
+                    walls.setdefault(key, []).append(wall)
+                    cpus.setdefault(key, []).append(cpu)
+                    print(f"{str(tree)[-28:]:<28}{'on' if images else 'off':>7}{wall:>10.1f}"
+                          f"{cpu:>9.1f}  {load}", flush=True)
+    print("medians")
+    for (tree, images), values in walls.items():
+        print(f"{tree[-28:]:<28}{'on' if images else 'off':>7}"
+              f"{statistics.median(values):>10.1f}{statistics.median(cpus[tree, images]):>9.1f}")
+    return 0
+
+
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--case", choices=list(experiment.CASES), default="adaptive")
+    parser.add_argument("--trees", type=Path, nargs="+", default=None, metavar="DIR",
+                        help="compare whole experiment runs from these source trees")
+    parser.add_argument("--repeat", type=int, default=3, help="alternations with --trees")
+    parser.add_argument("--images-only", action="store_true", help="with --trees: no "
+                        "--no-images runs")
     opts = parser.parse_args()
+    if opts.trees:
+        return compare_trees([t.resolve() for t in opts.trees], opts.duration, opts.repeat,
+                             opts.images_only)
     base = paramfile.load_parameter_file(default_params_file())
     case = experiment.CASES[opts.case]
     print(f"case {case.name}, {opts.duration:g} sim s per variant")

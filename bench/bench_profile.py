@@ -26,12 +26,26 @@ recorder's writer thread (compression, zstd, disk) is measured by its CPU clock.
 is read back into figures as ``experiment.main`` does. Rows are per sim second, so they add up
 to what one sim second costs; start-up and the figures are per case. cProfile slows
 Python-heavy parts (each call costs ~0.1-1 us more): compare rows and runs with each other.
+
+The recorder's cost to the executor thread, before/after, alone (no ROS, little noise):
+
+    ./run.sh python bench/bench_profile.py --handoff BASE_DIR . [--repeat 5]
+
+runs, from each source tree in turn (alternated, in child processes), a thread that does the
+executor's kind of work (pure Python, ``WORK_PER_MESSAGE``) between messages, releases the GIL
+once per message (as the executor's wait does) and hands the
+experiment's message mix (``HANDOFF_MIX`` per sim second) to that tree's ``BagWriter``; it
+prints the wall time per sim second with the writer and without it (the difference is what
+recording costs that thread: the hand-off and the GIL the writer thread holds).
 """
 from __future__ import annotations
 
 import argparse
 import cProfile
+import os
 import pstats
+import statistics
+import subprocess
 import sys
 import tempfile
 import threading
@@ -128,6 +142,62 @@ class WriterClock:
         self._thread.join()
 
 
+# the experiment's recorded messages per sim second (images: jpeg q35 as stored), bytes each
+HANDOFF_MIX = ((490, 250), (20, 2000), (10, 30000), (10, 30000))
+HANDOFF_SIM_SECONDS = 20
+WORK_PER_MESSAGE = 200  # loop iterations (~10-20 us of Python) the executor does per message
+HANDOFF_CHILD = r"""
+import sys, tempfile, time
+sys.path.insert(0, sys.argv[1])
+from visionpf_ros.recording.bag_writer import BagWriter
+mix, seconds, work, record = eval(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
+plan = []
+for kind, (count, size) in enumerate(mix):
+    plan += [(f"/t{kind}", bytes(size))] * count
+plan.sort(key=lambda m: hash(m[0]) % 7)  # interleave the topics
+with tempfile.TemporaryDirectory() as tmp:
+    writer = BagWriter(tmp + "/bag") if record == "1" else None
+    for kind in range(len(mix)):
+        if writer: writer.add_topic(f"/t{kind}", "std_msgs/msg/String")
+    start, stamp = time.perf_counter(), 0
+    for _ in range(seconds):
+        for topic, data in plan:
+            x = 0
+            for i in range(work):
+                x += i * i
+            time.sleep(0)  # releases the GIL, as the executor's wait for the next event does
+            stamp += 1000
+            if writer: writer.write(topic, data, stamp)
+    wall = time.perf_counter() - start
+    if writer: writer.close()
+print(wall / seconds)
+"""
+
+
+def handoff(trees: list[Path], repeat: int) -> int:
+    """Print the executor-like thread's wall per sim second, with/without each tree's writer."""
+    per_s = sum(n for n, _ in HANDOFF_MIX)
+    print(f"recording hand-off: {per_s} messages per sim s, {HANDOFF_SIM_SECONDS} sim s per run, "
+          f"trees alternated {repeat} times; load average {os.getloadavg()[0]:.1f} at start")
+    results: dict[tuple[str, str], list[float]] = {}
+    for _ in range(repeat):
+        for tree in trees:
+            for record in ("0", "1"):
+                out = subprocess.run(
+                    [sys.executable, "-c", HANDOFF_CHILD, str(tree), repr(HANDOFF_MIX),
+                     str(HANDOFF_SIM_SECONDS), str(WORK_PER_MESSAGE), record],
+                    check=True, capture_output=True, text=True).stdout
+                results.setdefault((str(tree), record), []).append(float(out))
+    print(f"{'tree':<28}{'no writer':>12}{'writer':>12}{'recording cost':>16}  "
+          "(ms per sim s, medians)")
+    for tree in trees:
+        bare = 1e3 * statistics.median(results[str(tree), "0"])
+        recorded = 1e3 * statistics.median(results[str(tree), "1"])
+        print(f"{str(tree)[-28:]:<28}{bare:>12.1f}{recorded:>12.1f}{recorded - bare:>16.1f}")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -135,7 +205,12 @@ def main() -> int:
     parser.add_argument("--case", choices=list(experiment.CASES), default="adaptive")
     parser.add_argument("--no-images", action="store_true")
     parser.add_argument("--top", type=int, default=0, help="also print the N costliest functions")
+    parser.add_argument("--handoff", type=Path, nargs="+", default=None, metavar="DIR",
+                        help="measure the recorder's cost to the executor thread per tree")
+    parser.add_argument("--repeat", type=int, default=5, help="alternations with --handoff")
     opts = parser.parse_args()
+    if opts.handoff:
+        return handoff([t.resolve() for t in opts.handoff], opts.repeat)
     base = paramfile.load_parameter_file(default_params_file())
     case = experiment.CASES[opts.case]
     from visionpf_ros.experiment.bagdata import load_run

@@ -17,7 +17,8 @@ The writer thread: a queue bounded in bytes, and the one thread that writes the 
 
 Callers (subscription callbacks) ``offer`` serialized messages to ``WriteQueue`` and never block
 on compression or disk: what does not fit is refused (the caller counts it). ``WriterThread``
-takes the items off the queue in order and drives the layers below: ``McapStorage`` (the file),
+takes the items off the queue in order, a batch at a time (every ``BATCH_PERIOD``, at once for
+control items), and drives the layers below: ``McapStorage`` (the file),
 ``MetadataFile`` (metadata.yaml), ``LossLedger`` and ``DiskReserve``. It cuts the open chunk
 when its first record is ``flush_period`` old. When a write fails it stops writing, keeps what
 is on disk readable, counts every later message as ``write_failed`` and keeps releasing the
