@@ -34,6 +34,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
@@ -42,10 +43,9 @@ sys.path.insert(0, str(REPO))
 from sim_node.world import load_world  # noqa: E402
 
 COLUMNS = ("world", "mount", "v_d", "duration_s", "tape_done", "cross_track_rms_cm",
-           "cross_track_max_cm", "line_lost_events", "false_line_events", "end_overshoot_m",
-           "saturated_ticks_pct")
+           "cross_track_max_cm", "line_lost_events", "false_line_events", "end_overshoot_m")
 HEADER = ("world", "mount", "v_d [m/s]", "sim s", "lap / tape done", "cross-track RMS [cm]",
-          "max [cm]", "line lost", "false line", "end overshoot [m]", "saturated [%]")
+          "max [cm]", "line lost", "false line", "end overshoot [m]")
 
 
 def duration(table: dict, world_file: Path, v_d: float) -> float:
@@ -54,7 +54,12 @@ def duration(table: dict, world_file: Path, v_d: float) -> float:
     path, start = world.tapes[0].path, world.robots[0]
     if path is None:
         return float(table["line_duration"])
-    ahead = path.length - path.nearest(start.x, start.y).s + 1.5  # past the first bend's run-in
+    from visionpf_ros.core.run_metrics import first_bend
+
+    s0 = path.nearest(start.x, start.y).s
+    # the track window: from the first bend over one lap, or to the open end (and 0.5 m on)
+    ahead = (first_bend(path, s0)[0] - s0 + path.length if path.closed
+             else path.length - s0) + 0.5
     return min(float(table["max_duration"]), math.ceil(ahead / v_d) + float(table["start_margin"]))
 
 
@@ -76,6 +81,52 @@ def command(table: dict, config: Path, world: str, mount: str, v_d: float,
     if setup.get("cases_file"):
         cmd += ["--cases-file", str(config.parent / setup["cases_file"])]
     return cmd
+
+
+def run_core(cmd: list[str], output: Path) -> None:
+    """
+    Run one case of ``cmd`` in core fidelity (docs/sweep.md) and write its metrics.csv.
+
+    The experiment's parameters (its base file, world, case, lockstep timing, v_d, duration,
+    seed 0) through the simulator's closed loop without ROS, about ten times cheaper; the
+    metrics are the experiment's functions (``visionpf_ros.core.run_metrics``).
+    """
+    from visionpf_ros import plugins
+    from visionpf_ros.bringup import params as paramfile
+    from visionpf_ros.bringup.system_spec import SYSTEM
+    from visionpf_ros.core.run_metrics import (first_bend, trace_metrics, track_window,
+                                               unwrapped_arc_length)
+    from visionpf_ros.experiment import metrics as table
+    from visionpf_ros.experiment import run as experiment
+    from visionpf_ros.experiment.track import tape_path
+    from visionpf_ros.sweep.spec import node_values
+
+    flags = [a for a in cmd if a.startswith("--")]
+    opts = {k: cmd[cmd.index(k) + 1] for k in flags if k not in ("--no-images", "--no-progress")}
+    world = load_world(opts["--world"]) if "--world" in opts else None
+    params = Path(opts.get("--params-file") or (world.params_file if world and world.params_file
+                                                else experiment.default_params_file()))
+    base = paramfile.load_parameter_file(params)
+    if world is not None:
+        base = paramfile.merge_trees(base, {"sim_node": {"world_file": world.source}})
+    cases_file = opts.get("--cases-file") or experiment.default_cases_file(params)
+    case = experiment.load_cases(cases_file)[opts["--cases"]]
+    tree = experiment.case_tree(base, case, output / "bags", float(opts["--duration"]), 0,
+                                float(opts["--vd"]))
+    sim = node_values(tree, "sim_node")
+    trace = plugins.closed_loop().run(*(node_values(tree, n) for n in SYSTEM.closed_loop))
+    path = tape_path(sim)
+    result = trace_metrics(trace, case.name, path)
+    output.mkdir(parents=True, exist_ok=True)
+    if path is not None:  # the track window of run_metrics.track_errors: covered or not
+        d, s = np.asarray(trace.path_d), unwrapped_arc_length(np.asarray(trace.path_s), path)
+        s0 = float(s[np.flatnonzero(np.isfinite(d))[0]])
+        start, _ = first_bend(path, s0)
+        length = path.length if path.closed else max(path.length - start, 0.0)
+        done = track_window(d, s, path, start, length)[2]
+        (output / "track_metrics.csv").write_text(f"case,complete_lap\n{case.name},{done}\n",
+                                                  encoding="utf-8")
+    (output / "metrics.csv").write_text(table.csv_table([result]), encoding="utf-8")
 
 
 def _first_row(file: Path) -> dict[str, str]:
@@ -109,6 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--speeds", nargs="+", type=float, default=None)
     parser.add_argument("--worlds", nargs="+", default=None)
     parser.add_argument("--output", type=Path, default=Path("results/worlds_table"))
+    parser.add_argument("--fidelity", choices=("core", "ros"), default="core",
+                        help="core: the simulator's closed loop without ROS (default, about ten "
+                             "times cheaper); ros: ./run.sh experiment per case")
     opts = parser.parse_args(argv)
     config = opts.table.resolve()
     table = yaml.safe_load(config.read_text(encoding="utf-8"))
@@ -124,11 +178,16 @@ def main(argv: list[str] | None = None) -> int:
                 cmd = command(table, config, world, mount, v_d, output)
                 if cmd and not (output / "metrics.csv").exists():
                     started = time.monotonic()
-                    done = subprocess.run(cmd, capture_output=True, text=True)
-                    print(f"{mount} {world} v_d {v_d:g}: exit {done.returncode}, "
+                    if opts.fidelity == "core":
+                        run_core(cmd, output)
+                        status = "core"
+                    else:
+                        done = subprocess.run(cmd, capture_output=True, text=True)
+                        status = f"exit {done.returncode}"
+                        if done.returncode:
+                            status += f" ({done.stderr.strip().splitlines()[-1:]})"
+                    print(f"{mount} {world} v_d {v_d:g}: {status}, "
                           f"{time.monotonic() - started:.0f} s wall", flush=True)
-                    if done.returncode:
-                        print(done.stderr.strip().splitlines()[-1:] or [""], flush=True)
                 rows.append(row(world, mount, v_d, output))
     rows.sort(key=lambda r: (table["worlds"].index(r["world"]), mounts.index(r["mount"]),
                              float(r["v_d"])))

@@ -1,14 +1,16 @@
 # How the robot does in each world (docs/worlds.md): every example world x camera mount x v_d,
-# one `./run.sh experiment` per case (the ROS nodes in lockstep, the default detector), the
-# track metrics of its metrics.csv gathered into one table:
+# each case as `./run.sh experiment` runs it (core fidelity by default: the simulator's closed
+# loop without ROS, the same numbers, docs/sweep.md; --fidelity ros: the experiment itself),
+# the track metrics of its metrics.csv gathered into one table:
 #   ./run.sh python bench/worlds_table.py config/worlds_table.yaml --output results/worlds_table
 # A finished case (its metrics.csv) is not run again: rerun the command to resume.
 worlds: [paper, oval, scurve, tight_loop, office, warehouse, autorace, two_robots]  # worlds/<name>.yaml
 speeds: [0.5, 1.0, 0.3]        # v_d [m/s]
-# sim seconds per case: the tape from the start to its end (or one lap) at v_d, plus start_margin,
-# at most max_duration (longer tracks at low speed are measured over a part of the lap)
+# sim seconds per case: the track window (from the first bend over one lap, or to the open end,
+# and 0.5 m on) at v_d, plus start_margin, at most max_duration (a longer window is measured in
+# part: "lap / tape done" no)
 start_margin: 5.0              # [s] from rest onto the tape
-max_duration: 30.0             # [s]
+max_duration: 90.0             # [s]
 line_duration: 20.0            # [s] on a straight line (the paper world)
 # a mount: the parameter file, cases file and case for a straight line (line) and for curved
 # tape (curve); params_file '' = the world's own params_file (config/track.yaml for curves);

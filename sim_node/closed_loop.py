@@ -94,6 +94,16 @@ def detector_intrinsics(intr: CameraIntrinsics) -> CameraIntrinsics:
                                 info.binning_x, info.binning_y, info.roi.width, info.roi.height)
 
 
+def _record_truth(trace: RunTrace, t_ns: int, sensors) -> None:
+    """Append the ground truth the simulator publishes with odometry (pose, path error)."""
+    trace.truth_t_ns.append(t_ns)
+    for name, value in zip(("pose_x", "pose_y", "pose_yaw"), sensors.pose):
+        getattr(trace, name).append(float(value))
+    error = sensors.path_error or (math.nan, math.nan, math.nan)
+    for name, value in zip(("path_d", "path_heading", "path_s"), error):
+        getattr(trace, name).append(float(value))
+
+
 def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping[str, Any],
         wall_timeout: float | None = None,
         should_stop: Callable[[], bool] = lambda: False) -> RunTrace:
@@ -116,7 +126,7 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
     pipeline.prepare(detector_intr)  # as the node does on the first CameraInfo
     step_bytes = intr.width * (1 if cfg.encoding == "mono8" else 3)
     ctrl_ns = cfg.timing.control_ns
-    trace = RunTrace()
+    trace = RunTrace(control_period=ctrl_ns / NS_PER_S)
     started = time.monotonic()
     while True:
         final = simulation.reached_end()
@@ -128,6 +138,7 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
         sensors = simulation.sensors()
         if sensors.odometry is not None:
             supervisor.on_odometry(stamp, sensors.odometry.v, sensors.odometry.w, node_now)
+            _record_truth(trace, t, sensors)
         if sensors.image is not None:
             rho, theta = sensors.features
             trace.true_t_ns.append(t)
@@ -162,6 +173,7 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
             simulation.command(torques)
             trace.torque_left.append(float(torques[0]))
             trace.torque_right.append(float(torques[1]))
+            trace.line_lost.append(supervisor.line_lost)
         simulation.step()
     trace.sim_time = simulation.t_ns / NS_PER_S
     trace.completed = simulation.finished

@@ -370,11 +370,21 @@ class RunTrace:
     torque_left: list[float] = field(default_factory=list)  # one per controller tick
     torque_right: list[float] = field(default_factory=list)
     estimates: dict[str, float] = field(default_factory=dict)  # after the last tick
+    line_lost: list[bool] = field(default_factory=list)     # the controller's flag, per tick
+    # ground truth at every odometry sample: the pose and the error to the followed tape
+    truth_t_ns: list[int] = field(default_factory=list)
+    pose_x: list[float] = field(default_factory=list)
+    pose_y: list[float] = field(default_factory=list)
+    pose_yaw: list[float] = field(default_factory=list)
+    path_d: list[float] = field(default_factory=list)        # cross-track [m] (NaN off an end)
+    path_heading: list[float] = field(default_factory=list)
+    path_s: list[float] = field(default_factory=list)
     frames: int = 0            # detector frames before the end
     frames_with_line: int = 0  # of which the detector found a line
     sim_time: float = 0.0      # [s] simulated
     completed: bool = False    # reached the duration
     loop_wall_time: float = 0.0  # [s] wall time of the closed loop alone (no start-up)
+    control_period: float = 0.01  # [s] between the controller's ticks
 
 
 def reversed_settling_time(trace: RunTrace, path: Path | None = None) -> float:
@@ -395,12 +405,24 @@ def trace_metrics(trace: RunTrace, name: str = "run", path: Path | None = None) 
     """Compute a trace's metrics, as the experiment computes a bag's (``path``: the tape's)."""
     t = np.asarray(trace.true_t_ns, dtype=np.int64) * 1e-9
     n = len(trace.torque_left)
+    # the controller's ticks: t = k T_control, k = 1..n (its timer's first fires one period in)
+    ticks = np.arange(1, n + 1) * trace.control_period
+    state = {k: np.full(max(n, 1), np.nan) for k in trace.estimates}
+    for k, v in trace.estimates.items():
+        state[k][-1] = v
+    if len(trace.line_lost) == n and n:
+        state["line_lost"] = np.asarray(trace.line_lost, dtype=float)
+    truth_t = np.asarray(trace.truth_t_ns, dtype=np.int64) * 1e-9
     run = RunSeries(
-        name=name, pose=Series.empty(("x", "y", "yaw")),
+        name=name, pose=Series(truth_t, {"x": np.asarray(trace.pose_x, dtype=float),
+                                         "y": np.asarray(trace.pose_y, dtype=float),
+                                         "yaw": np.asarray(trace.pose_yaw, dtype=float)}),
         true_features=Series(t, {"rho": np.asarray(trace.true_rho, dtype=float),
                                  "theta": np.asarray(trace.true_theta, dtype=float)}),
-        state=Series(np.zeros(1), {k: np.asarray([v]) for k, v in trace.estimates.items()}),
+        state=Series(ticks if n else np.zeros(1), state),
         torques=Series(np.zeros(n), {"tau_left": np.asarray(trace.torque_left, dtype=float),
                                      "tau_right": np.asarray(trace.torque_right, dtype=float)}),
-        path_error=Series.empty(("d", "heading", "s")))
+        path_error=Series(truth_t, {"d": np.asarray(trace.path_d, dtype=float),
+                                    "heading": np.asarray(trace.path_heading, dtype=float),
+                                    "s": np.asarray(trace.path_s, dtype=float)}))
     return compute_metrics(run, path=path)
