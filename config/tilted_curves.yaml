@@ -1,25 +1,13 @@
 # config/tilted_track.yaml with the default (legacy) detector pipeline and config/tilted.yaml's
 # detector settings: the forward camera of config/tilted.yaml (0.15 m high, 0.1 m ahead of the
-# axle, pitched 40 deg down) on curved tape with the curvature feed-forward, the detector being
-# the one every other parameter file runs (docs/worlds.md, "How the robot does in each world").
-#   ./run.sh experiment --world config/worlds/oval.yaml --params-file config/tilted_curves.yaml \
-#       --cases-file config/tilted_track_cases.yaml --cases adaptive_ff
-# A forward camera on a curved track (issue 28): config/tilted.yaml's TurtleBot-class mount
-# (optical centre 0.15 m above the floor, 0.1 m ahead of the axle, pitched 40 deg down,
-# 640 x 480, 62 deg horizontal field of view: the floor from 0.17 m to 0.63 m ahead of
-# base_link) on config/track.yaml's oval (two 3 m straights, two half circles of 1 m
-# radius), counter-clockwise at 0.5 m/s. The robot starts 2 cm outside the bottom straight,
-# at rest. The detector rectifies the floor with the believed mount and publishes the
-# virtual downward camera's features (1 m over base_link, gamma = 1), curvature included
-# (curve_features), so the controller runs the curvature feed-forward on a forward camera.
-#   ./run.sh experiment --params-file config/tilted_track.yaml
-# The first section is read by every node: the camera mount, written once (the
-# simulator's camera, the detector's believed mount, the camera of the controller's and
-# the visualizer's features). Then each node's own section, owned by that node, written
-# /**/<node> so that it applies under any namespace (-r __ns:=/robot1); what it repeats
-# overrides the first section (rcl applies sections in the order they first appear).
-# The first is /**/* (every node), not /**: rcl puts -p and launch overrides into /**,
-# which must come after the node sections to win over them.
+# axle, pitched 40 deg down) on curved tape, the detector being the one every other parameter
+# file runs (docs/worlds.md, "How the robot does in each world"). That pipeline finds the tape
+# on this mount (line_features) but its curvature estimator gives no curve_features here (no
+# frame with a line in 4 s on config/worlds/scurve.yaml), so the controller reads
+# line_features without the curvature feed-forward (config/tilted_track.yaml has both, with
+# detector_pipeline: floor).
+#   ./run.sh experiment --world config/worlds/scurve.yaml --params-file config/tilted_curves.yaml \
+#       --cases adaptive
 /**/*:
   ros__parameters:
     # the camera mount (docs/camera_mount.md)
@@ -136,7 +124,7 @@
     image_qos_depth: 5
     # curvature (docs/curved_paths.md): curve_features with rho, theta and kappa of the tape's
     # tangent at its point nearest the optical axis, from a circle fitted within the window
-    curvature_enabled: true
+    curvature_enabled: false     # the legacy pipeline gives no curve_features on this mount
     curvature_window: 0.4        # image-plane units (m at h = 1 m)
     curvature_end_margin: 0.06
     curvature_min_pixels: 60
@@ -169,14 +157,14 @@
     torque_limit: 20.0           # per wheel [N m]
     estimate_min_ratio: 0.05     # projection bounds relative to the nominal values
     estimate_max_ratio: 20.0
-    curvature_feedforward: true  # the path's turn rate fed forward in the law
+    curvature_feedforward: false # no curvature measured (line features only)
     # the features are the virtual camera's: at the robot's centre, aligned with the body
     camera_d: 0.0
     camera_phi: 0.0
     camera_beta: 0.0
     yaw_pivot_x: 0.1             # optical centre / virtual_camera_height
     yaw_pivot_y: 0.0
-    feature_input: curve         # rho, theta and curvature from curve_features
+    feature_input: line          # rho and theta from line_features
     feature_timeout: 0.5         # [s] of the node's clock
     odometry_timeout: 0.1
     confidence_threshold: 0.5

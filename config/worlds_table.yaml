@@ -23,8 +23,7 @@ mounts:
     curve: {params_file: "", cases_file: "", case: adaptive_ff}
   tilted:
     line: {params_file: tilted.yaml, cases_file: "", case: adaptive, world: false}
-    curve: {params_file: tilted_curves.yaml, cases_file: tilted_track_cases.yaml,
-            case: adaptive_ff}
+    curve: {params_file: tilted_curves.yaml, cases_file: "", case: adaptive}  # no feed-forward
   tilted_floor:                # the same mount with detector_pipeline: floor (curves only: no
     line: null                 # parameter file has it on the paper's line; null = not run)
     curve: {params_file: tilted_track.yaml, cases_file: tilted_track_cases.yaml,
