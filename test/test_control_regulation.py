@@ -123,12 +123,19 @@ def test_unregulated_is_the_profile_bit_for_bit() -> None:
     assert v[-1] == pytest.approx(-0.2)
 
 
-def line_loop(values, seconds, end_at=2.0, visible=1.5):
-    """Core supervisor and reference plant on the x axis; the tape ends at x = end_at."""
-    sup = ControllerSupervisor(PARAMETERS.build(values))
+def line_loop(values, seconds, end_at=2.0, visible=1.5, *, end_hidden_from=math.inf,
+              then=None):
+    """
+    Core supervisor and reference plant on the x axis; the tape ends at x = end_at.
+
+    From ``end_hidden_from`` [s] on the detector no longer sees the end (range inf, the line
+    still seen); ``then``: (sup, state, t0) to go on from.
+    """
+    sup, state, t0 = then or (ControllerSupervisor(PARAMETERS.build(values)),
+                              np.array([0.0, 0.02, 0.0, 0.0, 0.0]), 0.0)
     plant = ReferencePlant(RobotParams())
-    state = np.array([0.0, 0.02, 0.0, 0.0, 0.0])
-    for k in range(int(round(seconds / 0.01))):
+    start = int(round(t0 / 0.01))
+    for k in range(start, start + int(round(seconds / 0.01))):
         now = k * 0.01
         if k % 2 == 0:
             assert sup.on_odometry(now, state[3], state[4], now) is None
@@ -137,7 +144,8 @@ def line_loop(values, seconds, end_at=2.0, visible=1.5):
             if x < end_at + 0.3:  # the tape under the camera
                 assert sup.on_features(now, -y, -yaw, 1.0, now) is None
             ahead = end_at - x
-            assert sup.on_tape_end(now, max(ahead, 0.0) if ahead <= visible else math.inf,
+            seen = ahead <= visible and now < end_hidden_from
+            assert sup.on_tape_end(now, max(ahead, 0.0) if seen else math.inf,
                                    visible, now) is None
         r = sup.step(now)
         state = plant.step(state, *r.torques, 0.01)
@@ -152,6 +160,40 @@ def test_the_robot_stops_at_the_tape_end_under_control(v_d) -> None:
     assert abs(state[0] - 2.0) < 0.05, state[0]
     assert -0.005 < state[3] < 0.02  # at rest, or creeping the last millimetres
     assert sup.mode == "control"  # a stop of the law, not the safety stop
+
+
+def test_the_stop_at_the_tape_end_latches_until_released() -> None:
+    # stopped at the end, the detector loses the end (range inf) but still sees the line:
+    # the robot stays (it used to set off again, the end out of view)
+    values = {"v_d": 0.5, "regulate_tape_end": True, "mass": 5.0, "inertia": 0.5,
+              "gamma": 0.5}
+    sup, state = line_loop(values, 10.0)
+    stopped_at = state[0]
+    assert abs(stopped_at - 2.0) < 0.05, stopped_at
+    sup, state = line_loop(values, 10.0, end_hidden_from=0.0, then=(sup, state, 10.0))
+    assert abs(state[0] - stopped_at) < 0.01, (stopped_at, state[0])
+    assert abs(state[3]) < 0.01
+    assert sup.mode == "control"
+    # the operator's new start (the node's activate): it goes on along the visible line
+    sup.release_tape_end()
+    sup, state = line_loop(values, 3.0, end_hidden_from=0.0, then=(sup, state, 20.0))
+    assert state[0] > stopped_at + 0.1, (stopped_at, state[0])
+
+
+def test_a_reached_end_holds_the_profile_at_zero_through_restarts() -> None:
+    reg = RegulatedSpeed(RegulationSettings(regulate_tape_end=True))
+    ref = Reference(0.5)
+    assert reg.step(ref, math.inf, 0.01).v_d == 0.5
+    for _ in range(100):  # the end reached: down to zero at 2 regulation_decel
+        out = reg.step(ref, 0.0, 0.01, end_reached=True)
+    assert out.v_d == 0.0 and reg.stopped_at_end
+    for _ in range(100):  # the end out of view, then a mode change (restart): still zero
+        assert reg.step(ref, math.inf, 0.01).v_d == 0.0
+    reg.restart()
+    assert reg.step(ref, math.inf, 0.01) == Reference(0.0, 0.0)
+    reg.release()
+    assert not reg.stopped_at_end
+    assert reg.step(ref, math.inf, 0.01) is ref
 
 
 def test_without_the_flag_the_robot_passes_the_end() -> None:

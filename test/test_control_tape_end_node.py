@@ -45,6 +45,7 @@ class TapeEndLoop(PlantLoop):
         super().__init__(*args, **kwargs)
         self.end_pub = self.driver.create_publisher(Range, topics.TAPE_END, 10)
         self.sent = 0
+        self.end_hidden = False  # the detector no longer sees the end (range inf)
 
     def along(self) -> float:
         return (self.state[0] + self.state[1]) / math.sqrt(2.0)
@@ -55,7 +56,8 @@ class TapeEndLoop(PlantLoop):
             msg = Range(radiation_type=Range.INFRARED, min_range=0.0, max_range=VISIBLE)
             msg.header.stamp = time_msg(self.k * 10_000_000)
             msg.header.frame_id = "base_link"
-            msg.range = max(ahead, 0.0) if ahead <= VISIBLE else math.inf
+            seen = ahead <= VISIBLE and not self.end_hidden
+            msg.range = max(ahead, 0.0) if seen else math.inf
             self.end_pub.publish(msg)
             self.sent += 1
         super().step(out)
@@ -93,6 +95,17 @@ def test_the_node_stops_at_the_tape_end(rig) -> None:
     v_d = np.array([s["v_d"] for s in run.states])
     print(f"\nstopped {100 * (along - END):+.1f} cm from the tape's end, v {loop.state[3]:.4f}")
     assert abs(along - END) < 0.05
-    assert 0.0 <= loop.state[3] < 0.02  # at rest, or creeping the last millimetres
-    assert v_d.max() == pytest.approx(0.5) and 0.0 <= v_d[-1] < 0.02  # down to the end
+    assert abs(loop.state[3]) < 0.005  # at rest: the stop latched, no creep
+    assert v_d.max() == pytest.approx(0.5) and v_d[-1] == 0.0  # down to the end
     assert all(s["active"] == 1.0 and s["braking"] == 0.0 for s in run.states)  # the law
+    # the end leaves the view (range inf), the line still seen: the robot stays
+    loop.end_hidden = True
+    run = loop.run(3.0)
+    assert abs(loop.along() - along) < 0.01, (along, loop.along())
+    assert all(s["v_d"] == 0.0 for s in run.states)
+    # re-activated (the operator's new start): it sets off along the line again
+    from rclpy.lifecycle import TransitionCallbackReturn
+    assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    loop.run(3.0)
+    assert loop.along() > along + 0.1, (along, loop.along())

@@ -20,8 +20,7 @@ converts messages (``nodes.messages``: features, odometry, the tape's end), decl
 parameters (``supervisor.PARAMETERS``) and, while active, publishes exactly one
 ``wheel_torques`` per tick (the lockstep simulator waits for it), ``cmd_vel`` and ``~/state``.
 A second timer (steady clock) publishes the clock watchdog's zero torque while the node's
-clock stands still (no /clock). Health: ``/diagnostics``. Topics and parameters:
-docs/controller.md; the lifecycle: docs/ros_interfaces.md.
+clock stands still (no /clock). Health: ``/diagnostics``. Docs: controller.md, ros_interfaces.md.
 """
 from __future__ import annotations
 
@@ -104,6 +103,7 @@ class ControllerNode(ManagedNode):
             self._torque_pub = self.create_publisher(Float64MultiArray, topics.WHEEL_TORQUES, 10)
             self._cmd_vel_pub = self.create_publisher(TwistStamped, topics.CMD_VEL, 10)
             self._state_pub = self.create_publisher(JointState, STATE_TOPIC, 10)
+        self.supervisor.release_tape_end()  # an activation is the operator's new start
         self._control = ControlTimers(self, self.supervisor.settings.control_period,
                                       self._on_timer, self._on_watchdog,
                                       lambda: self._supervisor.on_clock(time.monotonic()))

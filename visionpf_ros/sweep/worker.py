@@ -43,6 +43,9 @@ from .spec import node_values, run_id
 VERDICTS = ("converged", "reversed", "not_converged", "failed")
 METRIC_COLUMNS = ("settling_time_s", "iae_rho_s", "final_rho", "final_theta_rad",
                   "peak_torque_nm", "rms_torque_nm")
+# the track metrics of curved worlds (NaN on the paper's line; end_overshoot_m: open tapes)
+TRACK_COLUMNS = ("cross_track_rms_cm", "cross_track_max_cm", "end_overshoot_m",
+                 "saturated_ticks_pct")
 ESTIMATE_COLUMNS = ("final_gamma", "final_q1", "final_q2", "final_q3", "final_q4")
 
 
@@ -142,7 +145,7 @@ def _row(job: Job, law: str, tree: dict[str, dict[str, Any]]) -> dict[str, Any]:
         path = tape_path(node_values(tree, "sim_node"))  # the settling band follows the tape
         trace, extra = _run_trace(job, tree)
         values = asdict(trace_metrics(trace, row["run_id"], path))
-        metrics = {k: values[k] for k in METRIC_COLUMNS}
+        metrics = {k: values[k] for k in (*METRIC_COLUMNS, *TRACK_COLUMNS)}
         metrics.update({f"final_{k}": values[k] for k in ("gamma", "q1", "q2", "q3", "q4")})
         if not trace.completed:
             error = f"incomplete: stopped at sim t = {trace.sim_time:.2f} s"
@@ -166,7 +169,7 @@ def _row(job: Job, law: str, tree: dict[str, dict[str, Any]]) -> dict[str, Any]:
     else:
         verdict = "not_converged"
     row.update({"verdict": verdict, "error": error})
-    columns = (*METRIC_COLUMNS, "reversed_settling_s", *ESTIMATE_COLUMNS)
+    columns = (*METRIC_COLUMNS, "reversed_settling_s", *ESTIMATE_COLUMNS, *TRACK_COLUMNS)
     row.update({k: metrics.get(k, math.nan) for k in columns})
     row.update({"line_frames": trace.frames_with_line, "frames": trace.frames,
                 "sim_time_s": trace.sim_time, "wall_time_s": time.time() - started,

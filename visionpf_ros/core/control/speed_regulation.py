@@ -23,7 +23,11 @@ ROS-free. One flag per heuristic, as Nav2's Regulated Pure Pursuit:
   |v| <= sqrt(a_lat / |kappa_b| + 2 a_dec d_b): the bend's speed is reached at the bend;
 - ``regulate_tape_end``: a visible tape end at arc length d ahead is a stop at it,
   |v| <= sqrt(2 a_dec max(d - end_margin, 0)) (the robot comes to rest AT the end); with
-  no end in view, d is the visible length (an end can appear no nearer than that);
+  no end in view, d is the visible length (an end can appear no nearer than that). The stop
+  at the end latches: once d - end_margin <= 0 with the robot slower than END_LATCH_SPEED,
+  v_d goes to zero and stays there (an end that leaves the view, range inf, or a line lost
+  and seen again does not restart the robot) until :meth:`RegulatedSpeed.release` (the
+  controller re-activated, its regulation reconfigured, or the clock restarted);
 - ``regulate_confidence``: below ``confidence_full_speed`` the speed falls linearly to
   ``min_regulated_speed`` at the detector's confidence threshold.
 
@@ -158,13 +162,26 @@ def allowed_speed(v_max: float, settings: RegulationSettings, *, kappa: float = 
     return limit
 
 
+# [m/s] the robot is AT the tape's end once the end is within end_margin (at the speed
+# loop's lag) and it moves slower than this: the last creep, not the braking from speed
+# (latched earlier, a fast robot would stop short of the end)
+END_LATCH_SPEED = 0.02
+
+
+def tape_end_reached(settings: RegulationSettings, end_distance: float, speed: float) -> bool:
+    """Tell whether the robot, at ``speed`` [m/s], reached the tape's end (the stop latches)."""
+    return (settings.regulate_tape_end and math.isfinite(end_distance)
+            and end_distance - settings.end_margin <= 0.0 and abs(speed) < END_LATCH_SPEED)
+
+
 # --- the profile -----------------------------------------------------------------------
 
 class RegulatedSpeed:
     """
     v_d following the allowed speed: down at once (rate-limited), up jerk-limited.
 
-    The only state: the current |v_d| and its rate. :meth:`restart` after every stop.
+    The state: the current |v_d|, its rate, and the latched stop at the tape's end.
+    :meth:`restart` after every stop (keeps the latch); :meth:`release` clears the latch.
     """
 
     def __init__(self, settings: RegulationSettings) -> None:
@@ -172,24 +189,40 @@ class RegulatedSpeed:
         self._speed: float | None = None   # |v_d| [m/s]
         self._rate = 0.0                   # d|v_d|/dt of the rise [m/s^2]
         self._on_profile = False           # the last output was the profile's own
+        self._at_end = False               # the tape's end was reached: v_d stays zero
 
     def restart(self) -> None:
-        """Start again from the profile's own v_d at the next step."""
+        """Start again from the profile's own v_d at the next step (a reached end stays)."""
         self._speed, self._rate, self._on_profile = None, 0.0, False
+
+    def release(self) -> None:
+        """Forget a reached tape end (the operator's new start), then :meth:`restart`."""
+        self._at_end = False
+        self.restart()
 
     @property
     def speed(self) -> float | None:
         return self._speed
 
-    def step(self, profile: Reference, allowed: float, dt: float) -> Reference:
+    @property
+    def stopped_at_end(self) -> bool:
+        """Tell whether the stop at the tape's end is latched (v_d zero until release)."""
+        return self._at_end
+
+    def step(self, profile: Reference, allowed: float, dt: float,
+             end_reached: bool = False) -> Reference:
         """
         Return the regulated reference for this period: profile's v_d capped by ``allowed``.
 
         ``allowed`` >= 0 from :func:`allowed_speed`; dt [s] > 0 the period. The sign of the
         profile's v_d is kept (backwards travel regulates |v_d|). While nothing limits it,
-        the profile's own reference is returned as it is.
+        the profile's own reference is returned as it is. ``end_reached``
+        (:func:`tape_end_reached`) latches the stop: from then on the cap is zero.
         """
         require_finite(dt=dt)
+        self._at_end = self._at_end or end_reached
+        if self._at_end:
+            allowed = 0.0
         v_profile = abs(profile.v_d)
         before = self._speed
         if allowed >= v_profile and (before is None or self._on_profile):

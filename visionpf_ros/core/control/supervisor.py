@@ -68,7 +68,7 @@ from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
 from .robot import saturate_torques
 from .speed_regulation import (REGULATION_PARAMETERS, RegulatedSpeed, RegulationSettings,
-                               allowed_speed)
+                               allowed_speed, tape_end_reached)
 from .stopping import StopSpeedLoop
 from .timebase import TimeBaseCheck
 from .watchdogs import ClockWatchdog, FeatureWatchdog, OdometryWatchdog
@@ -250,8 +250,12 @@ class ControllerSupervisor:
         self._confidence = math.nan               # of the newest valid frame
         self._preview: tuple[float, float, float] | None = None  # (stamp, kappa, distance)
         self._tape_end: tuple[float, float, float] | None = None  # (stamp, range, visible)
-        self._regulated.restart()
+        self._regulated.release()
         self._stop_loop.reset()
+
+    def release_tape_end(self) -> None:
+        """Let a robot stopped at the tape's end go again (the node's activate)."""
+        self._regulated.release()
 
     # --- read-only views -----------------------------------------------------------------
     @property
@@ -337,7 +341,7 @@ class ControllerSupervisor:
         self._clock_watch.timeout = settings.clock_timeout
         if config.regulation != self._config.regulation:
             self._regulated.settings = config.regulation
-            self._regulated.restart()
+            self._regulated.release()
         self._config = config
         return config.controller != old
 
@@ -448,7 +452,8 @@ class ControllerSupervisor:
             ref.v_d, self._config.regulation, kappa=kappa * self._controller.estimates.gamma,
             preview=preview, visible_length=visible, end_distance=end,
             confidence=self._confidence, confidence_threshold=self.settings.confidence_threshold)
-        return self._regulated.step(ref, allowed, dt if dt > 0.0 else self.settings.control_period)
+        return self._regulated.step(ref, allowed, dt if dt > 0.0 else self.settings.control_period,
+                                    tape_end_reached(self._config.regulation, end, v))
 
     # --- the clock watchdog --------------------------------------------------------------
     def on_clock(self, wall: float) -> None:
