@@ -128,6 +128,8 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
         sensors = simulation.sensors()
         if sensors.odometry is not None:
             supervisor.on_odometry(stamp, sensors.odometry.v, sensors.odometry.w, node_now)
+            if sensors.path_error is not None:  # the track metrics (cross-track, end)
+                trace.path_error.append((t, *sensors.path_error))
         if sensors.image is not None:
             rho, theta = sensors.features
             trace.true_t_ns.append(t)
@@ -149,6 +151,8 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
                             if pipeline.curvature.enabled else None)
             trace.frames_with_line += features is not None and features.confidence > 0.0 \
                 and math.isfinite(features.rho)
+            if pipeline.floor is not None:  # detector_pipeline floor: /tape_end, as the node
+                supervisor.on_tape_end(stamp, *pipeline.tape_end(), node_now)
             if features is not None:
                 supervisor.on_features(stamp, features.rho, features.theta, features.confidence,
                                        node_now, kappa=features.kappa)
@@ -158,11 +162,16 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
                 raise TimeoutError(f"run exceeded the wall timeout of {wall_timeout:g} s at "
                                    f"sim t = {t / NS_PER_S:.2f} s")
         if t > 0:  # the controller's timer first fires one period after start
-            torques = supervisor.step(t * 1e-9).torques
+            result = supervisor.step(t * 1e-9)
+            torques = result.torques
             simulation.command(torques)
+            trace.state_t_ns.append(t)
+            trace.saturated.append(float(result.state["saturated"]))
+            trace.line_lost.append(float(result.state["line_lost"]))
             trace.torque_left.append(float(torques[0]))
             trace.torque_right.append(float(torques[1]))
         simulation.step()
+    trace.final_pose = tuple(float(c) for c in sensors.pose)  # where the robot came to rest
     trace.sim_time = simulation.t_ns / NS_PER_S
     trace.completed = simulation.finished
     trace.loop_wall_time = time.monotonic() - started

@@ -370,6 +370,12 @@ class RunTrace:
     torque_left: list[float] = field(default_factory=list)  # one per controller tick
     torque_right: list[float] = field(default_factory=list)
     estimates: dict[str, float] = field(default_factory=dict)  # after the last tick
+    state_t_ns: list[int] = field(default_factory=list)    # per tick: the state's flags
+    saturated: list[float] = field(default_factory=list)
+    line_lost: list[float] = field(default_factory=list)
+    # with the odometry: (t_ns, cross-track d [m], heading error [rad], arc length s [m])
+    path_error: list[tuple[int, float, float, float]] = field(default_factory=list)
+    final_pose: tuple[float, float, float] | None = None  # x [m], y [m], yaw [rad] at the end
     frames: int = 0            # detector frames before the end
     frames_with_line: int = 0  # of which the detector found a line
     sim_time: float = 0.0      # [s] simulated
@@ -396,11 +402,33 @@ def trace_metrics(trace: RunTrace, name: str = "run", path: Path | None = None) 
     t = np.asarray(trace.true_t_ns, dtype=np.int64) * 1e-9
     n = len(trace.torque_left)
     run = RunSeries(
-        name=name, pose=Series.empty(("x", "y", "yaw")),
+        name=name, pose=(Series.empty(("x", "y", "yaw")) if trace.final_pose is None else
+                         Series(np.zeros(1), {k: np.asarray([v]) for k, v
+                                              in zip(("x", "y", "yaw"), trace.final_pose)})),
         true_features=Series(t, {"rho": np.asarray(trace.true_rho, dtype=float),
                                  "theta": np.asarray(trace.true_theta, dtype=float)}),
-        state=Series(np.zeros(1), {k: np.asarray([v]) for k, v in trace.estimates.items()}),
+        state=_trace_state(trace),
         torques=Series(np.zeros(n), {"tau_left": np.asarray(trace.torque_left, dtype=float),
                                      "tau_right": np.asarray(trace.torque_right, dtype=float)}),
-        path_error=Series.empty(("d", "heading", "s")))
+        path_error=_trace_path_error(trace))
     return compute_metrics(run, path=path)
+
+
+def _trace_state(trace: RunTrace) -> Series:
+    """Return the per-tick flags with the final estimates as the last sample."""
+    n = len(trace.state_t_ns)
+    if n == 0 or len(trace.saturated) != n or len(trace.line_lost) != n:
+        return Series(np.zeros(1), {k: np.asarray([v]) for k, v in trace.estimates.items()})
+    columns = {"saturated": np.asarray(trace.saturated, dtype=float),
+               "line_lost": np.asarray(trace.line_lost, dtype=float)}
+    for name, value in trace.estimates.items():
+        columns[name] = np.full(n, math.nan)
+        columns[name][-1] = value
+    return Series(np.asarray(trace.state_t_ns, dtype=np.int64) * 1e-9, columns)
+
+
+def _trace_path_error(trace: RunTrace) -> Series:
+    if not trace.path_error:
+        return Series.empty(("d", "heading", "s"))
+    rows = np.asarray(trace.path_error, dtype=float)
+    return Series(rows[:, 0] * 1e-9, {"d": rows[:, 1], "heading": rows[:, 2], "s": rows[:, 3]})
