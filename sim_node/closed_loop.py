@@ -160,6 +160,8 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
                             if pipeline.curvature.enabled else None)
             trace.frames_with_line += features is not None and features.confidence > 0.0 \
                 and math.isfinite(features.rho)
+            if pipeline.floor is not None:  # detector_pipeline floor: /tape_end, as the node
+                supervisor.on_tape_end(stamp, *pipeline.tape_end(), node_now)
             if features is not None:
                 supervisor.on_features(stamp, features.rho, features.theta, features.confidence,
                                        node_now, kappa=features.kappa)
@@ -169,11 +171,13 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
                 raise TimeoutError(f"run exceeded the wall timeout of {wall_timeout:g} s at "
                                    f"sim t = {t / NS_PER_S:.2f} s")
         if t > 0:  # the controller's timer first fires one period after start
-            torques = supervisor.step(t * 1e-9).torques
+            result = supervisor.step(t * 1e-9)
+            torques = result.torques
             simulation.command(torques)
             trace.torque_left.append(float(torques[0]))
             trace.torque_right.append(float(torques[1]))
             trace.line_lost.append(supervisor.line_lost)
+            trace.saturated.append(bool(result.state["saturated"]))
         simulation.step()
     trace.sim_time = simulation.t_ns / NS_PER_S
     trace.completed = simulation.finished

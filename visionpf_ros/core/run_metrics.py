@@ -370,7 +370,8 @@ class RunTrace:
     torque_left: list[float] = field(default_factory=list)  # one per controller tick
     torque_right: list[float] = field(default_factory=list)
     estimates: dict[str, float] = field(default_factory=dict)  # after the last tick
-    line_lost: list[bool] = field(default_factory=list)     # the controller's flag, per tick
+    line_lost: list[bool] = field(default_factory=list)     # the controller's flags, per tick
+    saturated: list[bool] = field(default_factory=list)
     # ground truth at every odometry sample: the pose and the error to the followed tape
     truth_t_ns: list[int] = field(default_factory=list)
     pose_x: list[float] = field(default_factory=list)
@@ -410,8 +411,9 @@ def trace_metrics(trace: RunTrace, name: str = "run", path: Path | None = None) 
     state = {k: np.full(max(n, 1), np.nan) for k in trace.estimates}
     for k, v in trace.estimates.items():
         state[k][-1] = v
-    if len(trace.line_lost) == n and n:
-        state["line_lost"] = np.asarray(trace.line_lost, dtype=float)
+    for flag in ("line_lost", "saturated"):
+        if len(getattr(trace, flag)) == n and n:
+            state[flag] = np.asarray(getattr(trace, flag), dtype=float)
     truth_t = np.asarray(trace.truth_t_ns, dtype=np.int64) * 1e-9
     run = RunSeries(
         name=name, pose=Series(truth_t, {"x": np.asarray(trace.pose_x, dtype=float),
