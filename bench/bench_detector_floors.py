@@ -94,6 +94,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from bench.detector_worker import load_yaml_section  # noqa: E402  (one reader of the YAML)
 from sim_node.floors import (DEV_SEED, FINAL_SEED, NARROW, NODE_SET, REALISTIC,  # noqa: E402
                              FloorFrames, Frame)
 from visionpf_ros.core import line_detection as ld  # noqa: E402
@@ -158,14 +159,6 @@ def to_gray(frame: Frame) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- methods
-def load_yaml_section(path: Path) -> dict:
-    with open(path) as f:
-        document = yaml.safe_load(f)
-    own = document.get("/**/line_detector") or document["line_detector"]
-    every = document.get("/**/*") or document.get("/**") or {}
-    return {**every.get("ros__parameters", {}), **own["ros__parameters"]}
-
-
 def _config_from_yaml(module, values: dict, **overrides):
     """Build the module's detector config from a line_detector YAML section (+ per-frame)."""
     params = getattr(module, "PARAMETERS", None)
