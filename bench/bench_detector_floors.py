@@ -85,7 +85,7 @@ import tempfile
 import time
 from dataclasses import fields, replace
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -730,13 +730,22 @@ def detector_tree(rev: str) -> Path:
     return folder
 
 
-def run_detector(tree: Path, frames_file: Path, mode: str, threads: int) -> list[dict]:
+def split_detector(spec: str) -> tuple[str, str, list[str]]:
+    """Split ``name=REV[:key=value:...]`` into the name, the revision and its overrides."""
+    name, rest = spec.split("=", 1)
+    rev, *overrides = rest.split(":")
+    return name, rev, overrides
+
+
+def run_detector(tree: Path, frames_file: Path, mode: str, threads: int,
+                 overrides: Sequence[str] = ()) -> list[dict]:
     """Run a tree's detector on the pickled frames in a child (bench/detector_worker.py)."""
     import pickle
 
     out = frames_file.with_suffix(f".{os.getpid()}.{mode}.out")
     subprocess.run([sys.executable, str(ROOT / "bench" / "detector_worker.py"), str(tree),
-                    str(frames_file), str(out), "--mode", mode, "--threads", str(threads)],
+                    str(frames_file), str(out), "--mode", mode, "--threads", str(threads),
+                    *(f"--set={o}" for o in overrides)],
                    check=True)
     with open(out, "rb") as f:
         rows = pickle.load(f)
@@ -1011,7 +1020,9 @@ def main() -> int:
     parser.add_argument("--set", default="realistic", choices=("realistic", "straight"),
                         help="scene frames (default) or the straight-tape frames")
     parser.add_argument("--detectors", default=DETECTORS_DEFAULT,
-                        help="name=REV,...: a git revision's detector, or 'tree' (this tree's)")
+                        help="name=REV[:key=value...],...: a git revision's detector, or 'tree' "
+                             "(this tree's), with line_detector parameters set over its "
+                             "config/paper.yaml (e.g. floor=tree:detector_pipeline=floor)")
     parser.add_argument("--modes", default="unknown,told")
     parser.add_argument("--baselines", default="otsu_fitline,otsu_hough")
     parser.add_argument("--jobs", type=int, default=2, help="processes generating frames")
@@ -1033,17 +1044,17 @@ def main() -> int:
     t_gen = time.perf_counter() - t0
     cv2.setNumThreads(args.threads)
     results: dict[str, list[dict]] = {}
-    detectors = [d.split("=", 1) for d in args.detectors.split(",") if d]
+    detectors = [split_detector(d) for d in args.detectors.split(",") if d]
     modes = [m for m in args.modes.split(",") if m]
     with tempfile.TemporaryDirectory(prefix="bench_floors_") as tmp:
         frames_file = Path(tmp) / "frames.pickle"
         with open(frames_file, "wb") as f:
             pickle.dump(frames, f, protocol=pickle.HIGHEST_PROTOCOL)
-        for name, rev in detectors:
+        for name, rev, overrides in detectors:
             tree = detector_tree(rev)
             for mode in modes:
                 results[f"{name} {mode}"] = scene_rows(
-                    frames, run_detector(tree, frames_file, mode, args.threads))
+                    frames, run_detector(tree, frames_file, mode, args.threads, overrides))
             if tree != ROOT:
                 shutil.rmtree(tree)
     baselines = {"otsu_fitline": otsu_fitline, "otsu_hough": otsu_hough}
@@ -1053,7 +1064,8 @@ def main() -> int:
     n_tilted = sum(f.tilted for f in frames)
     print(f"seed {args.seed} ({seed}), {args.set} set: {len(frames)} frames ({n_tilted} tilted, "
           f"{n_none} without tape) generated in {t_gen:.0f} s; detectors "
-          f"{', '.join(f'{n} = {r}' for n, r in detectors)}; OpenCV {cv2.__version__} on "
+          f"{', '.join(n + ' = ' + ':'.join([r, *o]) for n, r, o in detectors)}; OpenCV "
+          f"{cv2.__version__} on "
           f"{args.threads} thread(s); load average {os.getloadavg()[0]:.1f}")
     print(f"hit: downward (the physical camera) angle <= {HIT_DEG} deg and offset <= {HIT_PX} px"
           f" at the reference point; tilted (the virtual camera) <= {TILTED_HIT_DEG} deg and "

@@ -187,13 +187,19 @@ def main() -> int:
     parser.add_argument("out")
     parser.add_argument("--mode", choices=("unknown", "told"), default="unknown")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="a line_detector parameter over config/paper.yaml's (YAML value)")
     args = parser.parse_args()
     tree = Path(args.tree).resolve()
     sys.path[:0] = [str(tree)] + ([str(ROOT)] if tree != ROOT else [])
     cv2.setNumThreads(args.threads)
     with open(args.frames, "rb") as f:
         frames = pickle.load(f)
-    runner = Runner(load_yaml_section(tree / "config" / "paper.yaml"), args.mode)
+    values = load_yaml_section(tree / "config" / "paper.yaml")
+    for item in args.set:
+        key, _, value = item.partition("=")
+        values[key] = yaml.safe_load(value)
+    runner = Runner(values, args.mode)
     runner.run(frames[0])   # warm-up: imports, caches
     rows = [runner.run(frame) for frame in frames]
     with open(args.out, "wb") as f:
