@@ -120,7 +120,10 @@ class Runner:
 
     def _get(self, frame):
         over = self._overrides(frame)
-        use_pipeline = frame.tilted and self.pipeline_module is not None
+        # a tilted frame needs the pipeline's ground projection; the floor pipeline is the
+        # pipeline's own (LineDetector is the legacy one before it became the default)
+        use_pipeline = self.pipeline_module is not None and (
+            frame.tilted or self.values.get("detector_pipeline", "legacy") != "legacy")
         key = (use_pipeline, tuple(sorted(over.items())))
         if key not in self.cache:
             if len(self.cache) > 32:
@@ -129,7 +132,7 @@ class Runner:
                 params = self.pipeline_module.NODE_PARAMETERS
                 names = set(params.names)
                 values = {k: v for k, v in {**self.values, **over}.items() if k in names}
-                values["ground_projection"] = True
+                values["ground_projection"] = bool(frame.tilted)
                 pipeline = self.pipeline_module.FeaturePipeline(params.validate(values)[1])
                 self.cache[key] = ("pipeline", pipeline)
             else:
