@@ -48,6 +48,7 @@ from visionpf_ros.core.control.laws import Estimates
 from visionpf_ros.core.scenario import world_of
 from visionpf_ros.experiment.bagdata import EXPERIMENT_METADATA_NAME
 from visionpf_ros.experiment.output_folder import OutputFolderInUse, claim_output_folder
+from visionpf_ros.experiment import parallel
 from visionpf_ros.live import LIVE_DEFAULT
 from visionpf_ros.nodes.runner import SignalStop
 
@@ -315,8 +316,21 @@ def build_arg_parser() -> argparse.ArgumentParser:
     parser.add_argument("--log-level", choices=LOG_LEVELS, default="warn",
                         help="log level of the nodes "
                              "(default warn, so the progress bar stays readable)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help="cases run side by side, one process and private ROS domain "
+                             "each (default: one per core, at most one per case; 1 with "
+                             "--live or a given ROS_DOMAIN_ID); the same bags and metrics")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
+
+
+def case_workers(requested: int | None, cases: int, live: bool) -> int:
+    """Return how many cases run at once: one per core by default, one when they must share."""
+    if live or "ROS_DOMAIN_ID" in os.environ:   # one bridge / the user's domain: one system
+        return 1
+    if requested is not None:
+        return max(1, min(requested, cases))
+    return max(1, min(os.cpu_count() or 1, cases))
 
 
 def main(args: Sequence[str] | None = None) -> int:
@@ -328,6 +342,8 @@ def main(args: Sequence[str] | None = None) -> int:
         parser.error("--vd must be a positive speed [m/s]")
     if opts.seed < 0:
         parser.error("--seed must be >= 0")
+    if opts.jobs is not None and opts.jobs < 1:
+        parser.error("--jobs must be >= 1")
     world = None
     if opts.world is not None:
         try:
@@ -365,10 +381,13 @@ def main(args: Sequence[str] | None = None) -> int:
 
     # A private ROS domain unless one is given: experiments and test sessions running at the
     # same time on this machine must not hear each other (the nodes are all in this process).
+    workers = case_workers(opts.jobs, len(cases), opts.live is not None)
     domain_id, domain_lock = None, None  # the lock is held until main() returns
-    if "ROS_DOMAIN_ID" not in os.environ:
+    if "ROS_DOMAIN_ID" not in os.environ and workers == 1:
         domain_id, domain_lock = claim_ros_domain()
-    if domain_id is None:
+    if workers > 1:
+        domain = f"{workers} cases at a time, a private ROS domain each"
+    elif domain_id is None:
         domain = f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} (given)"
     elif domain_lock is None:
         domain = (f"ROS domain {domain_id} (WARNING: every domain 1..100 is held by another "
@@ -390,10 +409,19 @@ def main(args: Sequence[str] | None = None) -> int:
               flush=True)
     progress = Progress(opts.duration * len(cases), enabled=not opts.no_progress)
     results: list[CaseResult] = []
+    runs: list[Any] | None = None   # read back by the children when they ran the cases
     # Ctrl-C / SIGTERM only set a flag that ends the spin (see SignalStop).
     with SignalStop() as stop:
         try:
-            for i, case in enumerate(cases):
+            if workers > 1:
+                jobs = [parallel.CaseJob(case, base, output, opts.duration, opts.seed, opts.vd,
+                                         wall_timeout, opts.log_level, not opts.no_images)
+                        for case in cases]
+                ended = parallel.run_cases(jobs, workers, progress.advance_to,
+                                           lambda: stop.requested)
+                results = [result for result, _ in ended]
+                runs = [run for _, case_runs in ended for run in case_runs]
+            for i, case in enumerate(cases if workers == 1 else ()):
                 results.append(run_case(case, base, output, opts.duration, opts.seed, opts.vd,
                                         progress, i * opts.duration, wall_timeout,
                                         opts.log_level, not opts.no_images,
@@ -406,6 +434,10 @@ def main(args: Sequence[str] | None = None) -> int:
         except plugins.PluginError as exc:
             print(f"\nexperiment: {exc}", file=sys.stderr)
             return 2
+        except parallel.CaseFailed as exc:   # a parallel case: the child's one line
+            where = f"invalid parameters ({params_file}): " if exc.kind == "parameters" else ""
+            print(f"\nexperiment: {where}{exc}", file=sys.stderr)
+            return 2 if exc.kind in ("parameters", "plugin") else 1
         finally:
             progress.close()
             if live is not None:
@@ -425,8 +457,9 @@ def main(args: Sequence[str] | None = None) -> int:
     from visionpf_ros.experiment.bagdata import load_run
     from visionpf_ros.experiment.plots import plot_all, write_metrics
 
-    runs = [load_run(bag, namespace=robot or "/") for r in results
-            for robot, bag in r.bags.items()]
+    if runs is None:
+        runs = [load_run(bag, namespace=robot or "/") for r in results
+                for robot, bag in r.bags.items()]
     figures = plot_all(runs, output)
     md, md_path, csv_path = write_metrics(runs, output)
     print(f"\nResults in {output}")

@@ -1,0 +1,156 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The experiment's cases side by side, one process per case (``experiment --jobs N``).
+
+The cases are independent lockstep runs, so each one gives the same bag and the same metrics
+in its own process as one after another in this one. Each child claims its own private ROS
+domain (the cases must not hear each other), records its bag and reads it back
+(``load_run``), so the parent only draws the figures. Children are spawned, not forked: the
+parent may already hold rclpy or Dask threads. Ctrl-C reaches every child of the terminal's
+process group; a SIGTERM to the parent is passed on. Either way each child closes its bag.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+POLL_S = 0.05   # how often the parent looks at its children
+
+
+@dataclass(frozen=True)
+class CaseJob:
+    """What a child needs to run one case (picklable)."""
+
+    case: Any
+    base: Any
+    output: Path
+    duration: float
+    seed: int
+    v_d: float | None
+    wall_timeout: float
+    log_level: str
+    record_images: bool
+
+
+class CaseFailed(Exception):
+    """A child could not run its case: ``kind`` is 'parameters', 'plugin' or 'crash'."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+class _SharedProgress:
+    """The ``Progress`` interface of ``run_case``, written into a shared double."""
+
+    def __init__(self, value: Any) -> None:
+        self._value = value
+
+    def describe(self, text: str) -> None:
+        pass
+
+    def advance_to(self, done: float) -> None:
+        self._value.value = done
+
+
+def _child(job: CaseJob, conn: Any, done: Any) -> None:
+    # first of all: a stop that comes while this process still imports ends the case cleanly
+    stop: list[int] = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, _frame: stop.append(number))
+    from visionpf_ros import plugins
+    from visionpf_ros.bringup.domains import claim_ros_domain
+    from visionpf_ros.bringup.system import NodeConfigurationError
+    from visionpf_ros.experiment.bagdata import load_run
+    from visionpf_ros.experiment.run import run_case
+
+    try:
+        domain, lock = claim_ros_domain()   # held until this process ends
+        if lock is None:
+            conn.send(("crash", "no free private ROS domain for a parallel case: every "
+                       "domain 1..100 is held (run with --jobs 1)"))
+            return
+        result = run_case(job.case, job.base, job.output, job.duration, job.seed, job.v_d,
+                          _SharedProgress(done), 0.0, job.wall_timeout, job.log_level,
+                          job.record_images, lambda: bool(stop), domain)
+        runs = [load_run(bag, namespace=robot or "/") for robot, bag in result.bags.items()]
+        conn.send(("ok", (result, runs)))
+    except NodeConfigurationError as exc:
+        conn.send(("parameters", str(exc)))
+    except plugins.PluginError as exc:
+        conn.send(("plugin", str(exc)))
+    except Exception as exc:  # noqa: BLE001 - reported by the parent in one line
+        conn.send(("crash", f"{type(exc).__name__}: {exc}"))
+
+
+def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float], None],
+              stop_requested: Callable[[], bool]) -> list[tuple[Any, list[Any]]]:
+    """
+    Run every job, at most ``workers`` at once; return (CaseResult, [RunData]) in job order.
+
+    When a stop is requested no case starts any more and the running ones are told to stop
+    (their bags are closed); the cases that ended are returned. Raises CaseFailed for the first
+    case (in order) whose child failed, once every child has ended.
+    """
+    context = multiprocessing.get_context("spawn")
+    waiting = list(range(len(jobs)))
+    running: dict[int, tuple[Any, Any]] = {}
+    done = [context.Value("d", 0.0, lock=False) for _ in jobs]
+    answers: dict[int, tuple[str, Any]] = {}
+    told_to_stop = False
+    while waiting or running:
+        while waiting and len(running) < workers and not stop_requested():
+            index = waiting.pop(0)
+            receive, send = context.Pipe(duplex=False)
+            process = context.Process(target=_child, args=(jobs[index], send, done[index]),
+                                      name=f"experiment-case-{index}", daemon=False)
+            process.start()
+            send.close()
+            running[index] = (process, receive)
+        if stop_requested():
+            waiting.clear()
+            if not told_to_stop:
+                for process, _ in running.values():
+                    if process.pid is not None:
+                        os.kill(process.pid, signal.SIGINT)
+                told_to_stop = True
+        for index, (process, receive) in list(running.items()):
+            alive = process.is_alive()   # before the poll: an answer sent before exit stays
+            answer = None
+            if receive.poll():
+                try:
+                    answer = receive.recv()
+                except EOFError:
+                    answer = None
+            if answer is None and alive:
+                continue
+            process.join()
+            receive.close()
+            answers[index] = answer or ("crash", f"its process ended with code {process.exitcode}")
+            del running[index]
+        advance_to(sum(d.value for d in done))
+        if running:
+            time.sleep(POLL_S)
+    for index in sorted(answers):
+        kind, payload = answers[index]
+        if kind != "ok":
+            raise CaseFailed(kind, f"case {jobs[index].case.name}: {payload}")
+    return [answers[i][1] for i in sorted(answers)]
