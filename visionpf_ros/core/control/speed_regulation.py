@@ -43,6 +43,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .laws import Reference
 from ..parameters import ParameterSet, ParamSpec, spec_defaults
 from ..validation import require_finite
@@ -160,6 +162,51 @@ def allowed_speed(v_max: float, settings: RegulationSettings, *, kappa: float = 
         limit = min(limit, braking_speed_limit(distance - settings.end_margin,
                                                settings.regulation_decel))
     return limit
+
+
+# the bend preview: curvature is dyaw/ds over this much arc [m] (four widths of a 5 cm tape:
+# what a circle fit of the features resolves, centreline.MIN_BEND_SPAN_WIDTHS), at most
+# PREVIEW_MAX_TURN over it (a sharper turn is the tape folding, or noise)
+PREVIEW_WINDOW = 0.2
+PREVIEW_MAX_TURN = 0.5 * math.pi
+PREVIEW_STEP = 0.02  # [m] the path is read every this much arc
+# below this |kappa| [1/m] (radius 50 m) a bend limits no speed this robot reaches: none
+PREVIEW_MIN_KAPPA = 0.02
+
+
+def bend_preview(path_xyyaw: np.ndarray, settings: RegulationSettings,
+                 window: float = PREVIEW_WINDOW) -> tuple[float, float] | None:
+    """
+    Return the bend in view that limits the speed most: (kappa [1/m], distance ahead [m]).
+
+    ``path_xyyaw``: (N, 3) poses x, y [m], yaw [rad] along the tape from the reference point
+    (``/tape_path``). The curvature of the window of arc [d, d + w] is its turn over w,
+    bounded by PREVIEW_MAX_TURN / w; its distance is its start d (where such a bend begins
+    at the latest). The bend chosen minimises the speed :func:`allowed_speed` allows for it
+    now, sqrt(v_bend^2 + 2 a_dec d). None: no bend (a straight, fewer than two poses, or a
+    path shorter than the window).
+    """
+    path = np.asarray(path_xyyaw, dtype=float).reshape(-1, 3)
+    path = path[np.all(np.isfinite(path), axis=1)]
+    if len(path) < 2:
+        return None
+    s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(path[:, :2], axis=0).T))))
+    keep = np.concatenate(([True], np.diff(s) > 0.0))
+    s, yaw = s[keep], np.unwrap(path[keep, 2])
+    if len(s) < 2 or s[-1] < window:
+        return None
+    start = np.append(np.arange(0.0, s[-1] - window, min(PREVIEW_STEP, window / 4.0)),
+                      s[-1] - window)
+    turn = np.interp(start + window, s, yaw) - np.interp(start, s, yaw)
+    kappa = np.clip(turn, -PREVIEW_MAX_TURN, PREVIEW_MAX_TURN) / window
+    bends = np.abs(kappa) >= PREVIEW_MIN_KAPPA
+    if not np.any(bends):
+        return None
+    lateral, floor = settings.max_lateral_accel, settings.min_regulated_speed
+    v_bend = np.maximum(np.sqrt(lateral / np.maximum(np.abs(kappa), 1e-12)), floor)
+    need = np.where(bends, v_bend * v_bend + 2.0 * settings.regulation_decel * start, np.inf)
+    i = int(np.argmin(need))
+    return float(abs(kappa[i])), float(start[i])
 
 
 # [m/s] the robot is AT the tape's end once the end is within end_margin (at the speed

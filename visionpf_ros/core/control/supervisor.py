@@ -68,7 +68,7 @@ from .predictor import FeaturePredictor
 from .reference import PROFILE_PARAMETERS, ProfileKind, SpeedProfile
 from .robot import saturate_torques
 from .speed_regulation import (REGULATION_PARAMETERS, RegulatedSpeed, RegulationSettings,
-                               allowed_speed, tape_end_reached)
+                               allowed_speed, bend_preview, tape_end_reached)
 from .stopping import StopSpeedLoop
 from .timebase import TimeBaseCheck
 from .watchdogs import ClockWatchdog, FeatureWatchdog, OdometryWatchdog
@@ -414,7 +414,29 @@ class ControllerSupervisor:
         self._line_lost = False
         self._last_rho = rho0
         self._confidence = confidence
-        self._preview = None if preview is None else (stamp, *preview)
+        if preview is not None:
+            self._preview = (stamp, *preview)
+        return None
+
+    def on_tape_path(self, stamp: float, points: Any, now: float) -> str | None:
+        """
+        Take the tape in view (``/tape_path``): (N, 3) x, y [m], yaw [rad] in ``base_link``.
+
+        From the reference point on, as the detector saw it at ``stamp``; its sharpest bend
+        (``speed_regulation.bend_preview``) is the curvature regulation's preview until
+        ``feature_timeout`` old; no poses: no bend known. Returns None if accepted, else why
+        it was ignored.
+        """
+        self._observe(now)
+        if not math.isfinite(stamp):
+            return f"tape path ignored: stamp {stamp}"
+        if self._preview is not None and stamp < self._preview[0]:
+            return f"tape path ignored: stamp {stamp:.3f} s older than the last one"
+        try:
+            bend = bend_preview(points, self._config.regulation)
+        except ValueError as err:
+            return f"tape path ignored: {err}"
+        self._preview = (stamp, 0.0, math.inf) if bend is None else (stamp, *bend)
         return None
 
     def on_tape_end(self, stamp: float, distance: float, visible: float,
@@ -445,7 +467,7 @@ class ControllerSupervisor:
             stamp, end, visible = self._tape_end
             # travelled since the stamp, and what the speed loop's lag adds after v_d = 0
             end -= v * max(now - stamp, 0.0) + v / self._controller.config.gains.k_v
-        if self._preview is not None:
+        if self._preview is not None and now - self._preview[0] <= self.settings.feature_timeout:
             stamp, bend, distance = self._preview
             preview = (bend, distance - v * max(now - stamp, 0.0))
         allowed = allowed_speed(
