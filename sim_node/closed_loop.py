@@ -160,8 +160,9 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
                             if pipeline.curvature.enabled else None)
             trace.frames_with_line += features is not None and features.confidence > 0.0 \
                 and math.isfinite(features.rho)
-            if pipeline.floor is not None:  # detector_pipeline floor: /tape_end, as the node
+            if pipeline.floor is not None:  # detector_pipeline floor: /tape_path, /tape_end
                 supervisor.on_tape_end(stamp, *pipeline.tape_end(), node_now)
+                supervisor.on_tape_path(stamp, pipeline.tape_path(), node_now)
             if features is not None:
                 supervisor.on_features(stamp, features.rho, features.theta, features.confidence,
                                        node_now, kappa=features.kappa)

@@ -37,6 +37,8 @@ CURVE_FEATURES = "curve_features"  # TwistWithCovarianceStamped: rho, theta, cur
 # sensor_msgs/Range: arc length from the reference point to the tape's visible end; +inf
 # when the tape runs on out of view (REP 117), max_range = the visible length ahead
 TAPE_END = "tape_end"
+# nav_msgs/Path in base_link: the tape in view, reference point to far end, yaw = tangent's
+TAPE_PATH = "tape_path"
 # image_transport's convention: the compressed stream beside the raw one
 IMAGE_COMPRESSED = "camera/image_raw/compressed"  # sensor_msgs/CompressedImage
 CLOCK = "/clock"                         # rosgraph_msgs/Clock
@@ -61,6 +63,7 @@ RECORDED: dict[str, str] = {
     GROUND_TRUTH_PATH_ERROR: "geometry_msgs/msg/PointStamped",
     CURVE_FEATURES: "geometry_msgs/msg/TwistWithCovarianceStamped",
     TAPE_END: "sensor_msgs/msg/Range",  # with detector_pipeline: floor
+    TAPE_PATH: "nav_msgs/msg/Path",     # with detector_pipeline: floor
     CLOCK: "rosgraph_msgs/msg/Clock",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
     MARKERS_ODOM: "visualization_msgs/msg/MarkerArray",

@@ -16,8 +16,8 @@
 Controller node: wheel torques at 100 Hz from line features and odometry.
 
 A thin shell over the ROS-free ``ControllerSupervisor`` (core/control/supervisor.py). It
-converts messages (``nodes.messages``: features, odometry, the tape's end), declares the
-parameters (``supervisor.PARAMETERS``) and, while active, publishes exactly one
+converts messages (``nodes.messages``: features, odometry, the tape's end, the tape in view),
+declares the parameters (``supervisor.PARAMETERS``) and, while active, publishes exactly one
 ``wheel_torques`` per tick (the lockstep simulator waits for it), ``cmd_vel`` and ``~/state``.
 A second timer (steady clock) publishes the clock watchdog's zero torque while the node's
 clock stands still (no /clock). Health: ``/diagnostics``. Docs: controller.md, ros_interfaces.md.
@@ -29,7 +29,7 @@ from functools import partial
 from typing import Any
 
 from geometry_msgs.msg import TwistStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import Odometry, Path
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState, Range
 from std_msgs.msg import Float64MultiArray
@@ -38,11 +38,9 @@ from visionpf_ros import topics
 from visionpf_ros.core.control.supervisor import (PARAMETERS, STATE_NAMES, ControllerSupervisor,
                                                   StepResult, SupervisorConfig)
 from visionpf_ros.core.monitoring.health import ControllerHealth, Status
-from visionpf_ros.core.vision.features import Features
 from visionpf_ros.nodes import messages, realtime
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.lifecycle import ManagedNode
-from visionpf_ros.nodes.realtime import ControlTimers
 from visionpf_ros.nodes.parameters import NodeParameters
 
 NODE_NAME = "controller"
@@ -68,7 +66,7 @@ class ControllerNode(ManagedNode):
         self._supervisor: ControllerSupervisor | None = None
         self._subs: list[Any] = []  # while configured
         self._torque_pub = self._cmd_vel_pub = self._state_pub = None
-        self._control: ControlTimers | None = None  # while active
+        self._control: realtime.ControlTimers | None = None  # while active
         self._warnings = Warnings(self, WARN_PERIOD)
         self._health = ControllerHealth()  # O(1) per tick, read by the 1 Hz diagnostics timer
         self._diagnostics = NodeDiagnostics(self, self._status,
@@ -86,11 +84,11 @@ class ControllerNode(ManagedNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         config: SupervisorConfig = self._params.config
         self._supervisor = ControllerSupervisor(config)
-        msg_type, topic, read = messages.FEATURE_INPUTS[config.settings.feature_input]
-        self._subs = [self.create_subscription(msg_type, topic,
-                                               partial(self._on_features, read), 10),
+        kind, topic, read = messages.FEATURE_INPUTS[config.settings.feature_input]
+        self._subs = [self.create_subscription(kind, topic, partial(self._on_features, read), 10),
                       self.create_subscription(Odometry, topics.ODOM, self._on_odometry, 10),
-                      self.create_subscription(Range, topics.TAPE_END, self._on_tape_end, 10)]
+                      self.create_subscription(Range, topics.TAPE_END, self._on_tape_end, 10),
+                      self.create_subscription(Path, topics.TAPE_PATH, self._on_tape_path, 10)]
         law, profile = config.controller, config.profile
         self.get_logger().info(
             f"controller configured: mode {law.mode.value}, v_d {profile.v_d} m/s "
@@ -104,9 +102,9 @@ class ControllerNode(ManagedNode):
             self._cmd_vel_pub = self.create_publisher(TwistStamped, topics.CMD_VEL, 10)
             self._state_pub = self.create_publisher(JointState, STATE_TOPIC, 10)
         self.supervisor.release_tape_end()  # an activation is the operator's new start
-        self._control = ControlTimers(self, self.supervisor.settings.control_period,
-                                      self._on_timer, self._on_watchdog,
-                                      lambda: self._supervisor.on_clock(time.monotonic()))
+        self._control = realtime.ControlTimers(self, self.supervisor.settings.control_period,
+                                               self._on_timer, self._on_watchdog,
+                                               lambda: self._supervisor.on_clock(time.monotonic()))
         self.get_logger().info("controller active: publishing torques")
         return SUCCESS
 
@@ -150,15 +148,13 @@ class ControllerNode(ManagedNode):
 
     def _on_odometry(self, msg: Odometry) -> None:
         twist = msg.twist.twist
-        frames = self._supervisor.check_odometry_frames(msg.header.frame_id, msg.child_frame_id)
-        if frames is not None:
-            self.get_logger().warning(frames)
-        self._warnings.warn("odometry", self._supervisor.on_odometry(
-            messages.stamp_seconds(msg.header.stamp), twist.linear.x, twist.angular.z,
-            self._now()))
+        self._warnings.warn("frames", self._supervisor.check_odometry_frames(  # once
+            msg.header.frame_id, msg.child_frame_id))
+        self._warnings.warn("odometry", self._supervisor.on_odometry(messages.stamp_seconds(
+            msg.header.stamp), twist.linear.x, twist.angular.z, self._now()))
 
     def _on_features(self, read: Any, msg: Any) -> None:
-        f: Features = read(msg)
+        f = read(msg)  # Features
         self._warnings.warn("features", self._supervisor.on_features(
             messages.stamp_seconds(msg.header.stamp), f.rho, f.theta, f.confidence, self._now(),
             kappa=f.kappa))
@@ -166,6 +162,10 @@ class ControllerNode(ManagedNode):
     def _on_tape_end(self, msg: Range) -> None:
         self._warnings.warn("tape_end", self._supervisor.on_tape_end(
             messages.stamp_seconds(msg.header.stamp), *messages.tape_end_of(msg), self._now()))
+
+    def _on_tape_path(self, msg: Path) -> None:
+        self._warnings.warn("tape_path", self._supervisor.on_tape_path(
+            messages.stamp_seconds(msg.header.stamp), messages.tape_path_of(msg), self._now()))
 
     def _on_timer(self) -> None:
         """Exactly one wheel_torques per tick, whatever happens."""

@@ -16,9 +16,9 @@
 line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane features out.
 
 Subscribes ``camera/image_raw`` (or its ``/compressed``) and ``camera/camera_info``; publishes
-per image, with its header: ``tape_end`` (``detector_pipeline: floor``), ``curve_features``
-(``curvature_enabled``), then ``line_features`` (no line: NaN, NaN, 0); optional
-``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md; late
+per image, with its header: ``tape_end`` and ``tape_path`` (``detector_pipeline: floor``),
+``curve_features`` (``curvature_enabled``), then ``line_features`` (no line: NaN, NaN, 0);
+optional ``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md; late
 frames dropped: ``core.vision.frame_order``; processing: ``core.vision.feature_pipeline``.
 """
 from __future__ import annotations
@@ -28,6 +28,7 @@ import time
 from typing import Any
 
 from geometry_msgs.msg import PointStamped, TwistWithCovarianceStamped
+from nav_msgs.msg import Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -44,7 +45,8 @@ from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.messages import (curve_features_msg, image_of_compressed,
-                                         line_features_msg, stamp_seconds, tape_end_msg)
+                                         line_features_msg, stamp_seconds, tape_end_msg,
+                                         tape_path_msg)
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -74,12 +76,12 @@ class LineDetectorNode(Node):
         self._pending: Image | None = None  # an image that came before the first CameraInfo
         self._health = DetectorHealth()  # O(1) per frame, read by the 1 Hz diagnostics timer
         self._diagnostics = NodeDiagnostics(self, self._status)
-
-        self._pub = self.create_publisher(PointStamped, topics.LINE_FEATURES, QoSProfile(depth=10))
+        self._pub = self.create_publisher(PointStamped, topics.LINE_FEATURES, 10)  # depth 10
         self._curve_pub = self.create_publisher(TwistWithCovarianceStamped,
-                                                topics.CURVE_FEATURES, QoSProfile(depth=10))
-        self._end_pub = (self.create_publisher(Range, topics.TAPE_END, QoSProfile(depth=10))
-                         if self._pipeline.floor is not None else None)
+                                                topics.CURVE_FEATURES, 10)
+        floor = self._pipeline.floor is not None  # /tape_end, /tape_path: floor pipeline only
+        self._end_pub = self.create_publisher(Range, topics.TAPE_END, 10) if floor else None
+        self._path_pub = self.create_publisher(Path, topics.TAPE_PATH, 10) if floor else None
         self._debug_pub = None
         self._on_change(self._params.config, frozenset({"publish_debug_image"}))
         reliable = settings.image_qos_reliability == "reliable"
@@ -93,11 +95,10 @@ class LineDetectorNode(Node):
         # Same reliability as the image: a camera driver publishes both with one QoS.
         self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info,
                                  QoSProfile(depth=5, reliability=policy), event_callbacks=events)
-        self.get_logger().info(
-            f"line_detector: {self.resolve_topic_name(image_topic)} "
-            f"({settings.image_qos_reliability}, depth {image_qos.depth}) + "
-            f"{self.resolve_topic_name(topics.CAMERA_INFO)} -> "
-            f"{self.resolve_topic_name(topics.LINE_FEATURES)}")
+        self.get_logger().info(f"line_detector: {self.resolve_topic_name(image_topic)} "
+                               f"({settings.image_qos_reliability}, depth {image_qos.depth}) + "
+                               f"{self.resolve_topic_name(topics.CAMERA_INFO)} -> "
+                               f"{self.resolve_topic_name(topics.LINE_FEATURES)}")
 
     @property
     def intrinsics(self) -> CameraIntrinsics | None:
@@ -108,11 +109,9 @@ class LineDetectorNode(Node):
         self._pipeline.reconfigure(config, changed)
         wanted = self._pipeline.settings.publish_debug_image
         if "publish_debug_image" in changed and wanted != (self._debug_pub is not None):
-            if wanted:
-                self._debug_pub = self.create_publisher(Image, DEBUG_IMAGE, QoSProfile(depth=2))
-            else:
+            if self._debug_pub is not None:
                 self.destroy_publisher(self._debug_pub)
-                self._debug_pub = None
+            self._debug_pub = self.create_publisher(Image, DEBUG_IMAGE, 2) if wanted else None
 
     def _on_incompatible_qos(self, _info: Any) -> None:
         self._warn("qos", hints.incompatible_qos_advice(
@@ -163,6 +162,7 @@ class LineDetectorNode(Node):
     def _publish(self, header: Any, frame: Any) -> None:
         if self._end_pub is not None:
             self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
+            self._path_pub.publish(tape_path_msg(header, self._pipeline.tape_path()))
         if self._pipeline.curvature.enabled:  # before line_features: the lockstep waits for it
             curve, warning = self._input.curve(frame)
             self._warn("curve", warning)

@@ -22,6 +22,8 @@ The package's own message layouts, converted in one place (README, "Topics and m
   3 x 3 block is that of (rho, theta, kappa); no line: NaN and confidence 0.
 - ``tape_end`` (sensor_msgs/Range): range = arc length to the tape's visible end, +inf when
   the tape runs on out of view; max_range = the visible length ahead.
+- ``tape_path`` (nav_msgs/Path, frame ``base_link``): the tape in view from the reference
+  point to its far end, orientation = the tangent's yaw; no poses without a line.
 - ``wheel_torques`` (std_msgs/Float64MultiArray [tau_left, tau_right]), ``cmd_vel``
   (geometry_msgs/TwistStamped) and ``controller/state`` (sensor_msgs/JointState: labelled
   scalars in ``position``).
@@ -37,9 +39,12 @@ import math
 from typing import Any, Callable, Iterable, Sequence
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, PointStamped, TwistStamped, TwistWithCovarianceStamped
+from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternion, TwistStamped,
+                               TwistWithCovarianceStamped)
+from nav_msgs.msg import Path
+import numpy as np
 from sensor_msgs.msg import CompressedImage, Image, JointState, Range
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
 from visualization_msgs.msg import Marker
 
 from visionpf_ros import topics
@@ -111,6 +116,13 @@ def tape_end_of(msg: Range) -> tuple[float, float]:
     return float(msg.range), float(msg.max_range)
 
 
+def tape_path_of(msg: Path) -> np.ndarray:
+    """Read a ``tape_path`` message: (N, 3) x, y [m], yaw [rad] of its poses."""
+    return np.array([(p.pose.position.x, p.pose.position.y,
+                      2.0 * math.atan2(p.pose.orientation.z, p.pose.orientation.w))
+                     for p in msg.poses], dtype=float).reshape(-1, 3)
+
+
 # the controller's ``feature_input`` -> (message type, topic, reader)
 FEATURE_INPUTS: dict[str, tuple[type, str, Callable[[Any], Features]]] = {
     "line": (PointStamped, topics.LINE_FEATURES, line_features_of),
@@ -128,6 +140,16 @@ def tape_end_msg(header: Any, distance: float, visible: float) -> Range:
     """
     return Range(header=header, radiation_type=Range.INFRARED, field_of_view=0.0,
                  min_range=0.0, max_range=float(visible), range=float(distance))
+
+
+def tape_path_msg(header: Any, path_xyyaw: np.ndarray, frame_id: str = "base_link") -> Path:
+    """Build a ``tape_path`` message: poses (x, y, yaw) in ``frame_id``, the image's stamp."""
+    header = Header(stamp=header.stamp, frame_id=frame_id)
+    poses = [PoseStamped(header=header, pose=Pose(
+        position=Point(x=float(x), y=float(y)),
+        orientation=Quaternion(z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))))
+        for x, y, yaw in path_xyyaw]
+    return Path(header=header, poses=poses)
 
 
 def torques_msg(torques: Iterable[float]) -> Float64MultiArray:

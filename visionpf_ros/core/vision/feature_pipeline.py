@@ -38,6 +38,7 @@ from .detector import FloorMount
 from .detector import LineDetector as FloorLineDetector
 from .line_detection import LineDetector, LineMeasurement, decode_frame
 from .line_detection.params import LineDetectorSettings
+from .tape_path import EMPTY_PATH, detected_path
 from ..parameters import ParameterSet, ParamSpec, merge_sets, pick
 
 PIPELINES = ("floor", "legacy")
@@ -189,6 +190,12 @@ class FeaturePipeline:
         if curve is None:
             return math.nan, 0.0
         return curve.end_distance_m, curve.visible_length_m
+
+    def tape_path(self) -> np.ndarray:
+        """Return the tape in view as (N, 3) x, y, yaw in base_link (tape_path.py); empty: none."""
+        if self.floor is None:
+            return EMPTY_PATH
+        return detected_path(self.floor, self._mounted.ground.extrinsics)
 
 
 def curve_measurement(curve: CurveFeatures | None, tape) -> CurveMeasurement:
