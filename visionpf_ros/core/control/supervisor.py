@@ -298,6 +298,11 @@ class ControllerSupervisor:
         return self._line_lost
 
     @property
+    def preview(self) -> tuple[float, float, float] | None:
+        """(stamp [s], kappa [1/m], distance [m]) of the newest bend preview (kappa 0: none)."""
+        return self._preview
+
+    @property
     def unsafe_reason(self) -> str | None:
         """Why the last period did not run the law (None: it did, or no period yet)."""
         return self._unsafe_reason
