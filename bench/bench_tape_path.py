@@ -21,6 +21,13 @@ supervisor) on config/worlds/scurve.yaml and tight_loop.yaml over their track.ya
 not handed to the supervisor (what the controller did before it subscribed /tape_path).
 
     .venv/bin/python bench/bench_tape_path.py [--cases scurve:0.3 tight_loop:1.0 ...]
+        [--floor-contrast 6]
+
+``--ideal``: instead, bench_controller.py's core supervisor and reference plant with
+ground-truth features (no camera), the preview taken three ways: off, the path's true
+curvature (bench_controller's ``bend_preview``) and ``speed_regulation.bend_preview`` of
+the true tape in view sampled as the detector's 16 centre points with central-difference
+yaws (what /tape_path would carry from a perfect detector).
 """
 from __future__ import annotations
 
@@ -98,6 +105,43 @@ def run_case(world: str, v_d: float, preview: bool, duration: float,
     return out
 
 
+def ideal(duration: float) -> None:
+    """Print issue 30's cases with a perfect detector: the preview off, true, from poses."""
+    sys.path.insert(0, str(REPO / "bench"))
+    import bench_controller as bc
+    from visionpf_ros.core.control import speed_regulation as sr
+
+    truth = bc.bend_preview
+
+    def from_poses(path, s, decel, lateral, ahead=bc.VISIBLE_LENGTH, floor=0.1):
+        d = np.linspace(0.0, ahead, 16)
+        if not path.closed:
+            d = d[s + d <= path.length]
+        if len(d) < 2:
+            return None
+        x, y = path.points(s + d)
+        yaw = np.unwrap(np.arctan2(np.gradient(y, d), np.gradient(x, d)))
+        settings = sr.RegulationSettings(regulate_curvature=True, max_lateral_accel=lateral,
+                                         regulation_decel=decel, min_regulated_speed=floor)
+        return sr.bend_preview(np.column_stack((x, y, yaw)), settings)
+
+    cases = [(bc.scurve_path(), v, None) for v in (0.3, 0.5, 1.0)]
+    cases.append((bc.tight_loop_path(), 1.0, duration))
+    for path, v_d, seconds in cases:
+        name = "tight loop" if path.closed else "S-curve"
+        for label, preview in (("off", None), ("true", truth), ("/tape_path", from_poses)):
+            bc.bend_preview = preview or truth
+            r = bc.run_track(path, bc.track_values(v_d=v_d), seconds or path.length / v_d + 12.0,
+                             preview=preview is not None)
+            f = bc.track_figures(r, path, settle=5.0 if path.closed else 0.0)
+            tail = (f"lap {f.get('lap_s', math.nan):5.2f} s ({len(r['laps'])} laps)"
+                    if path.closed else f"overshoot {f['overshoot_cm']:5.1f} cm")
+            print(f"{name:10s} {v_d:3.1f} m/s preview {label:10s} x-track RMS "
+                  f"{f['xt_rms_cm']:5.2f} max {f['xt_max_cm']:5.2f} cm  sat {f['sat_pct']:5.2f} %"
+                  f"  tau RMS {f['tau_rms']:5.2f} N m  {tail}", flush=True)
+    bc.bend_preview = truth
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the cases with the preview on and off."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
@@ -106,7 +150,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--floor-contrast", type=float, default=None,
                         help="texture std of the worlds' uniform floor [grey levels] (default: "
                         "the world's, 25)")
+    parser.add_argument("--ideal", action="store_true", help="a perfect detector instead "
+                        "(bench_controller's core loop), the preview off, true, from poses")
     args = parser.parse_args(argv)
+    if args.ideal:
+        ideal(args.duration or 40.0)
+        return 0
     for case in args.cases:
         world, v = case.split(":")
         v_d = float(v)
