@@ -23,6 +23,8 @@ path shows one.
 """
 from __future__ import annotations
 
+from pathlib import Path as FilePath
+
 import numpy as np
 import pytest
 from nav_msgs.msg import Path
@@ -109,3 +111,34 @@ def test_the_controller_slows_before_a_bend_it_sees(rig) -> None:
     # the bend comes nearer between frames by what the robot travels (0.1 s at most)
     assert max(slowed[-50:]) <= allowed + 1e-9
     assert min(slowed[-50:]) >= speed_for(kappa, distance - 0.1 * allowed) - 1e-9
+
+
+@pytest.mark.slow  # one core and one ROS run of a sweep job
+def test_the_core_loop_feeds_the_preview_as_the_nodes_do(tmp_path) -> None:
+    import dataclasses
+
+    import yaml
+
+    from _sweep_helpers import write_spec
+    from visionpf_ros.sweep import cli
+    from visionpf_ros.sweep.spec import load_spec
+    from visionpf_ros.sweep.worker import execute
+
+    config = FilePath(__file__).resolve().parent.parent / "config"
+    # the S-curve on a calm floor (the floor pipeline finds the tape there), at 1 m/s: the
+    # first bend's preview slows the robot from the start
+    world = yaml.safe_load((config / "worlds" / "scurve.yaml").read_text())
+    world["params_file"] = str(config / "track.yaml")
+    world["floor"] = {"type": "uniform", "contrast": 6.0}
+    (tmp_path / "scurve_calm.yaml").write_text(yaml.safe_dump(world))
+    spec = write_spec(tmp_path, name="preview", runs=1, laws=["adaptive"], duration=3.0,
+                      params_file=str(config / "track.yaml"), factors={
+                          "world": {"value": "scurve_calm.yaml"}, "v_d": {"value": 1.0},
+                          "line_detector.detector_pipeline": {"value": "floor"}})
+    (job,) = cli.build_jobs(load_spec(spec))[1]
+    (core,) = execute(dataclasses.replace(job, fidelity="core"))
+    (ros,) = execute(dataclasses.replace(job, fidelity="ros"))
+    assert core["error"] == ros["error"] == ""
+    assert core["frames"] == ros["frames"] == 30 and core["line_frames"] == ros["line_frames"] > 0
+    for column in ("iae_rho_s", "peak_torque_nm", "rms_torque_nm", "final_gamma", "final_q1"):
+        assert core[column] == pytest.approx(ros[column], rel=1e-9), column
