@@ -150,12 +150,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--floor-contrast", type=float, default=None,
                         help="texture std of the worlds' uniform floor [grey levels] (default: "
                         "the world's, 25)")
+    parser.add_argument("--keep-twins", action="store_true", help="the tape finder's twin and "
+                        "grid rejectors off (a closed loop's parallel sides in view are twins)")
     parser.add_argument("--ideal", action="store_true", help="a perfect detector instead "
                         "(bench_controller's core loop), the preview off, true, from poses")
     args = parser.parse_args(argv)
     if args.ideal:
         ideal(args.duration or 40.0)
         return 0
+    if args.keep_twins:
+        import dataclasses
+
+        from visionpf_ros.core.vision import detector
+
+        detector.TUNING = dataclasses.replace(detector.TUNING, reject_twins=False,
+                                              reject_grid=False)
     for case in args.cases:
         world, v = case.split(":")
         v_d = float(v)

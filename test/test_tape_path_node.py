@@ -39,6 +39,18 @@ from visionpf_ros.core.control.speed_regulation import bend_preview
 from visionpf_ros.nodes import messages
 
 
+def test_a_path_message_carries_the_poses_and_their_yaw() -> None:
+    poses = straight_then_arc(0.2, 0.3, turn=3.0 * np.pi / 2, step=0.05)  # yaw past pi
+    msg = messages.tape_path_msg(Header(stamp=time_msg(1_500_000_000)), poses)
+    assert msg.header.frame_id == "base_link" and msg.header.stamp.nanosec == 500_000_000
+    back = messages.tape_path_of(msg)
+    np.testing.assert_allclose(back[:, :2], poses[:, :2], atol=1e-12)
+    np.testing.assert_allclose(np.unwrap(back[:, 2]), poses[:, 2], atol=1e-12)
+    assert bend_preview(back, ON) == pytest.approx(bend_preview(poses, ON))
+    assert messages.tape_path_of(messages.tape_path_msg(msg.header, np.zeros((0, 3)))).shape \
+        == (0, 3)
+
+
 def test_the_detector_publishes_the_tape_in_view_as_a_path(ros_module_context) -> None:
     r = Rig(ros_module_context, overrides=[Parameter("detector_pipeline", value="floor")])
     paths: list[Path] = []
