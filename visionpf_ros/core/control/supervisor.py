@@ -299,7 +299,7 @@ class ControllerSupervisor:
 
     @property
     def preview(self) -> tuple[float, float, float] | None:
-        """Return the newest bend preview (stamp [s], kappa [1/m], distance [m]); kappa 0: none."""
+        """Return the bend preview, (stamp [s], kappa [1/m], distance [m]); kappa 0: none."""
         return self._preview
 
     @property
