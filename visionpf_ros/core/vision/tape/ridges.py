@@ -124,20 +124,28 @@ def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
 
 def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
     """Return a mask of the ridge's centre points of one polarity (non-maximum suppression)."""
-    mag = resp.strength if sign > 0 else -resp.strength
-    mask = mag > max(min_response, noise_k * resp.noise)
+    strength = resp.strength
+    level = max(min_response, noise_k * resp.noise)
+    mask = strength > level if sign > 0 else strength < -level
     mask[:1] = mask[-1:] = False
     mask[:, :1] = mask[:, -1:] = False
-    vs, us = np.nonzero(mask)
+    vs, us = mask_points(mask)
     if len(vs) == 0:
         return mask
     n = resp.normals(vs, us)
     du = np.rint(n[:, 0]).astype(np.intp)
     dv = np.rint(n[:, 1]).astype(np.intp)
-    here = mag[vs, us]
-    keep = (here >= mag[vs + dv, us + du]) & (here > mag[vs - dv, us - du])
+    here = strength[vs, us] * sign
+    keep = (here >= strength[vs + dv, us + du] * sign) \
+        & (here > strength[vs - dv, us - du] * sign)
     mask[vs[~keep], us[~keep]] = False
     return mask
+
+
+def mask_points(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the rows and columns of a 2-D mask's set pixels in row-major order (np.nonzero's)."""
+    # np.nonzero of a 2-D mask costs four times the flat search and one division
+    return np.divmod(np.flatnonzero(mask), mask.shape[1])
 
 
 @dataclass(frozen=True)
@@ -158,7 +166,7 @@ def ridge_components(mask: np.ndarray, resp: Response, sign: int, channel: str,
     count, labels = cv2.connectedComponents(mask.view(np.uint8), connectivity=8)
     if count <= 1:
         return []
-    vs, us = np.nonzero(mask)
+    vs, us = mask_points(mask)
     lab = labels[vs, us]
     mag = resp.strength[vs, us] * sign
     size = np.bincount(lab, minlength=count)
