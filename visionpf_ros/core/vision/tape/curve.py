@@ -66,14 +66,14 @@ class Centreline:
         return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
 
 
-def _weighted_poly(s, d, w, degree):
-    vander = s[:, None] ** np.arange(degree, -1, -1)[None, :]
+def _weighted_poly(vander, d, w):
+    """Return the weighted least-squares polynomial of the powers in ``vander``'s columns."""
     a = vander.T @ (vander * w[:, None])
     b = vander.T @ (w * d)
     try:
-        return np.linalg.solve(a + 1e-9 * np.eye(degree + 1), b)
+        return np.linalg.solve(a + 1e-9 * np.eye(len(a)), b)
     except np.linalg.LinAlgError:
-        return np.zeros(degree + 1)
+        return np.zeros(len(a))
 
 
 def _bins(s, d, w, count):
@@ -116,21 +116,23 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     span = max(float(np.abs(s).max()), 1e-9)
     unit = s / span                                   # well conditioned powers
     top = int(min(max_degree, max(len(s) // 5 - 1, 0)))   # five points a coefficient
+    # the powers once: a lower degree's are the last columns of the highest's
+    vander = unit[:, None] ** np.arange(top, -1, -1)[None, :]
     weights = w
-    coeffs = _weighted_poly(unit, d, weights, top)
+    coeffs = _weighted_poly(vander, d, weights)
     for _ in range(iterations):
         r = d - np.polyval(coeffs, unit)
         scale = max(1.4826 * float(np.median(np.abs(r))), min_residual)
         u = np.clip(r / (robust_k * scale), -1.0, 1.0)
         weights = w * (1.0 - u * u) ** 2 + 1e-12
-        coeffs = _weighted_poly(unit, d, weights, top)
+        coeffs = _weighted_poly(vander, d, weights)
 
     def rms(c):
         r = d - np.polyval(c, unit)
         return float(np.sqrt(np.average(r * r, weights=weights)))
     best, best_rms = coeffs, rms(coeffs)
     for degree in range(top - 1, -1, -1):
-        c = _weighted_poly(unit, d, weights, degree)
+        c = _weighted_poly(np.ascontiguousarray(vander[:, top - degree:]), d, weights)
         if rms(c) * degree_gain > best_rms:
             break
         best = c
@@ -173,9 +175,10 @@ def line_fits(points: list[np.ndarray], weights: list[np.ndarray]) -> list[Centr
 def sample_many(curves: list[Centreline], count: int) -> tuple[np.ndarray, np.ndarray]:
     """Return (C, count, 2) points evenly spread along each curve and their unit tangents."""
     degree = max(len(c.coeffs) for c in curves) - 1
-    coeffs = np.array([np.pad(c.coeffs, (degree + 1 - len(c.coeffs), 0)) for c in curves])
-    lo = np.array([c.s_range[0] for c in curves])
-    hi = np.array([c.s_range[1] for c in curves])
+    coeffs = np.zeros((len(curves), degree + 1))
+    for row, c in zip(coeffs, curves):
+        row[degree + 1 - len(c.coeffs):] = c.coeffs
+    lo, hi = np.array([c.s_range for c in curves]).T
     s = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, count)[None, :]
     powers = s[:, :, None] ** np.arange(degree, -1, -1)[None, None, :]
     d = np.einsum('ckp,cp->ck', powers, coeffs)

@@ -112,8 +112,9 @@ class _Search:
         length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
         chord = _chords(self.valid, centres.mean(axis=1), tangents.mean(axis=1))
         # how far the view goes on beyond the nearer end: a tape comes into view at its edge
-        gap = np.minimum(_gaps(self.valid, centres[:, 0], -tangents[:, 0]),
-                         _gaps(self.valid, centres[:, -1], tangents[:, -1]))
+        both = _gaps(self.valid, np.concatenate((centres[:, 0], centres[:, -1])),
+                     np.concatenate((-tangents[:, 0], tangents[:, -1])))
+        gap = np.minimum(both[:len(centres)], both[len(centres):])
         signs = np.array([r.sign for r in ridges])
         return evidence(prof, signs, widths, residual, length, chord, gap, t), centres, normals
 
