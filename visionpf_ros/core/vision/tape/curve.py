@@ -76,6 +76,16 @@ def _weighted_poly(vander, d, w):
         return np.zeros(len(a))
 
 
+def _median(values: np.ndarray) -> float:
+    """Return the median of a 1-D array (np.median's value, without its generality)."""
+    n = len(values)
+    half = n // 2
+    if n % 2:
+        return float(np.partition(values, half)[half])
+    part = np.partition(values, (half - 1, half))
+    return float((part[half - 1] + part[half]) / 2)
+
+
 def _bins(s, d, w, count):
     """
     Return the median point of each of ``count`` bins along s and the bins' weights.
@@ -122,14 +132,14 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     coeffs = _weighted_poly(vander, d, weights)
     for _ in range(iterations):
         r = d - np.polyval(coeffs, unit)
-        scale = max(1.4826 * float(np.median(np.abs(r))), min_residual)
-        u = np.clip(r / (robust_k * scale), -1.0, 1.0)
+        scale = max(1.4826 * _median(np.abs(r)), min_residual)
+        u = np.minimum(np.maximum(r / (robust_k * scale), -1.0), 1.0)
         weights = w * (1.0 - u * u) ** 2 + 1e-12
         coeffs = _weighted_poly(vander, d, weights)
 
     def rms(c):
         r = d - np.polyval(c, unit)
-        return float(np.sqrt(np.average(r * r, weights=weights)))
+        return float(np.sqrt((r * r * weights).sum() / weights.sum()))
     best, best_rms = coeffs, rms(coeffs)
     for degree in range(top - 1, -1, -1):
         c = _weighted_poly(np.ascontiguousarray(vander[:, top - degree:]), d, weights)
@@ -140,7 +150,7 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     inlier = weights > 0.1 * w
     # the extent: every point near the curve
     r_all = np.abs(rel @ normal - np.polyval(best, s_all))
-    near = r_all <= robust_k * max(1.4826 * float(np.median(r_all)), min_residual)
+    near = r_all <= robust_k * max(1.4826 * _median(r_all), min_residual)
     s_in = s_all[near] if near.any() else s_all
     return Centreline(origin, tangent, best, (float(s_in.min()), float(s_in.max())),
                       rms(coeffs), float(np.average(inlier, weights=w)))
