@@ -106,15 +106,19 @@ def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
     eigenvalues are A +- B; |A + B| - |A - B| = 2 sign(A) min(|A|, B) is the across
     curvature of a ridge and vanishes on blobs (both curvatures alike) and saddles.
     """
+    # five level-sized arrays, the rest in place: a large array costs its page faults on
+    # every frame (the allocator hands fresh pages), often more than the filter itself
     smooth = cv2.GaussianBlur(image, (0, 0), sigma)
     lxx = cv2.Sobel(smooth, cv2.CV_32F, 2, 0, ksize=3, scale=0.25)
     lyy = cv2.Sobel(smooth, cv2.CV_32F, 0, 2, ksize=3, scale=0.25)
     lxy = cv2.Sobel(smooth, cv2.CV_32F, 1, 1, ksize=3, scale=0.25)
     s = level_sigma(level, sigma)
-    a = cv2.addWeighted(lxx, 0.5, lyy, 0.5, 0.0)
-    half = cv2.addWeighted(lxx, 0.5, lyy, -0.5, 0.0)
-    b = cv2.magnitude(half, lxy)
-    strength = np.copysign(np.minimum(np.abs(a), b), a)
+    a = cv2.addWeighted(lxx, 0.5, lyy, 0.5, 0.0, dst=smooth)
+    half = cv2.addWeighted(lxx, 0.5, lyy, -0.5, 0.0, dst=lxx)
+    b = cv2.magnitude(half, lxy, magnitude=lyy)
+    strength = np.abs(a)
+    np.minimum(strength, b, out=strength)
+    np.copysign(strength, a, out=strength)
     strength *= np.float32(2.0 * s * s)
     # the lower quartile of |response| / 0.319 is the spread of Gaussian noise, and stays so
     # when a wide tape covers much of a coarse level (the median would not)
