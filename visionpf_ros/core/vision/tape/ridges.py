@@ -128,22 +128,46 @@ def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
 
 def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
     """Return a mask of the ridge's centre points of one polarity (non-maximum suppression)."""
+    return ridge_masks(resp, (sign,), noise_k, min_response)[sign]
+
+
+def ridge_masks(resp: Response, signs, noise_k: float,
+                min_response: float) -> dict[int, np.ndarray]:
+    """
+    Return :func:`ridge_points`' mask of each polarity in ``signs``, in one pass for both.
+
+    A point is kept when its strength, in its own polarity, is at least its neighbour's
+    across the ridge on one side and above it on the other.
+    """
     strength = resp.strength
     level = max(min_response, noise_k * resp.noise)
-    mask = strength > level if sign > 0 else strength < -level
+    if len(signs) == 1:
+        mask = strength > level if signs[0] > 0 else strength < -level
+    else:
+        mask = (strength > level) | (strength < -level)
     mask[:1] = mask[-1:] = False
     mask[:, :1] = mask[:, -1:] = False
     vs, us = mask_points(mask)
     if len(vs) == 0:
-        return mask
+        return {sg: mask if len(signs) == 1 else mask.copy() for sg in signs}
     n = resp.normals(vs, us)
     du = np.rint(n[:, 0]).astype(np.intp)
     dv = np.rint(n[:, 1]).astype(np.intp)
-    here = strength[vs, us] * sign
-    keep = (here >= strength[vs + dv, us + du] * sign) \
-        & (here > strength[vs - dv, us - du] * sign)
+    here = strength[vs, us]
+    own = np.where(here > 0, 1.0, -1.0).astype(np.float32)
+    here = here * own
+    keep = (here >= strength[vs + dv, us + du] * own) \
+        & (here > strength[vs - dv, us - du] * own)
     mask[vs[~keep], us[~keep]] = False
-    return mask
+    if len(signs) == 1:
+        return {signs[0]: mask}
+    out = {}
+    for sg in signs:
+        m = np.zeros_like(mask)
+        sel = keep & (own == sg)
+        m[vs[sel], us[sel]] = True
+        out[sg] = m
+    return out
 
 
 def mask_points(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -167,11 +191,16 @@ class Ridge:
 def ridge_components(mask: np.ndarray, resp: Response, sign: int, channel: str,
                      min_px: int, keep: int) -> list[Ridge]:
     """Return the strongest connected ridge lines of a non-maximum-suppressed mask."""
-    count, labels = cv2.connectedComponents(mask.view(np.uint8), connectivity=8)
-    if count <= 1:
-        return []
     vs, us = mask_points(mask)
-    lab = labels[vs, us]
+    if len(vs) == 0:
+        return []
+    # the labels of the set pixels' bounding box (raster order, so the same numbers)
+    v0, v1 = int(vs[0]), int(vs[-1]) + 1
+    u0, u1 = int(us.min()), int(us.max()) + 1
+    box = np.ascontiguousarray(mask[v0:v1, u0:u1]).view(np.uint8)
+    count, labels = cv2.connectedComponents(
+        box, connectivity=8, ltype=cv2.CV_16U if len(vs) < 65535 else cv2.CV_32S)
+    lab = labels[vs - v0, us - u0].astype(np.intp)
     mag = resp.strength[vs, us] * sign
     size = np.bincount(lab, minlength=count)
     total = np.bincount(lab, weights=mag, minlength=count)
