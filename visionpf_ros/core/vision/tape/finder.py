@@ -89,14 +89,15 @@ class _Search:
     def run(self, channel: str, levels, signs) -> None:
         """Score the candidates of one channel, some levels and polarities; keep them."""
         t = self.tuning
-        ridges = []
+        found = []
         for level in levels:
             resp = self.response(channel, level)
             masks = ridge_masks(resp, tuple(signs), t.ridge_noise_k, t.ridge_min_response)
             for sign in signs:
-                found = ridge_components(masks[sign], resp, sign, channel, t.min_ridge_px,
-                                         t.candidates_per_scale)
-                ridges += merge_collinear(found, t.merge_angle_deg, t.merge_offset_widths)
+                found += ridge_components(masks[sign], resp, sign, channel, t.min_ridge_px,
+                                          t.candidates_per_scale)
+        # one pass for every level and polarity: pieces join only within theirs
+        ridges = merge_collinear(found, t.merge_angle_deg, t.merge_offset_widths)
         if ridges:
             self.scored += self._score(ridges, channel)
 
