@@ -194,12 +194,13 @@ def ridge_components(mask: np.ndarray, resp: Response, sign: int, channel: str,
     vs, us = mask_points(mask)
     if len(vs) == 0:
         return []
-    # the labels of the set pixels' bounding box (raster order, so the same numbers)
+    # the labels of the set pixels' bounding box (raster order, so the same numbers); a
+    # 16-bit label per pixel when the provisional labels (at most one a point) fit
     v0, v1 = int(vs[0]), int(vs[-1]) + 1
     u0, u1 = int(us.min()), int(us.max()) + 1
     box = np.ascontiguousarray(mask[v0:v1, u0:u1]).view(np.uint8)
     count, labels = cv2.connectedComponents(
-        box, connectivity=8, ltype=cv2.CV_16U if len(vs) < 65535 else cv2.CV_32S)
+        box, connectivity=8, ltype=cv2.CV_16U if len(vs) < 65000 else cv2.CV_32S)
     lab = labels[vs - v0, us - u0].astype(np.intp)
     mag = resp.strength[vs, us] * sign
     size = np.bincount(lab, minlength=count)
