@@ -17,7 +17,7 @@
 Tape finder (``visionpf_ros.core.vision.tape``) on the realistic floors, beside today's detector.
 
     .venv/bin/python bench/bench_tape.py [--frames 300] [--seed dev|N] [--methods tape,told,
-        shipped] [--csv evidence.csv] [--jobs 2]
+        shipped] [--csv evidence.csv] [--jobs 2] [--repeat 3] [--stages]
 
 Each frame's camera image, undistorted, is the floor view (mpx = camera height / f, origin at
 the principal point): what the rectification gives for a downward camera. Methods: ``tape``
@@ -26,9 +26,11 @@ stream, after a small camera motion, tracked from the first image's result; "hyp
 when it was tracked), ``shipped`` (today's LineDetector, as in bench_detector_floors.py).
 Scoring as in bench_detector_floors.py (1 deg, 3 px at the image centre). Times (CPU time of
 the thread; ``--wall`` for wall time): ``cold`` is a first frame, ``ms`` the next frame of a
-stream (the frame after a small camera motion) while tracking. ``--csv`` writes the evidence
-of the best candidate of every frame and whether it was a hit; ``--candidates`` that of every
-candidate, for ``visionpf_ros/core/vision/tape/fit_confidence.py``.
+stream (the frame after a small camera motion) while tracking; ``--repeat N`` times each N times
+and keeps the least (other load only adds); ``--stages`` also prints where the tape finder's
+milliseconds go (CPU time per frame of each stage, cold and tracking). ``--csv`` writes the
+evidence of the best candidate of every frame and whether it was a hit; ``--candidates`` that of
+every candidate, for ``visionpf_ros/core/vision/tape/fit_confidence.py``.
 """
 from __future__ import annotations
 
@@ -55,6 +57,7 @@ from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
 
 
 CPU = True         # time = the thread's CPU time (the machine is shared); --wall for wall time
+REPEAT = 1         # --repeat: time each call this many times, keep the least
 TAPE_DEG = 3.0     # a candidate on the tape (for ranking), hit or not
 
 
@@ -99,6 +102,67 @@ def make_following(frame_prior=TapePrior()):
     return run
 
 
+def timed(call, phase: str):
+    """Return the call's result and its least time over REPEAT calls [ms]."""
+    best = float("inf")
+    for _ in range(REPEAT):
+        STAGES.phase = phase
+        t0, c0 = time.perf_counter(), time.thread_time()
+        out = call()
+        best = min(best, (time.thread_time() - c0) * 1e3 if CPU
+                   else (time.perf_counter() - t0) * 1e3)
+    STAGES.phase = ""
+    return out, best
+
+
+class Stages:
+    """CPU time of the tape finder's stages (``--stages``): each function wrapped once."""
+
+    NAMES = {"ridges": ("ridge_response", "ridge_masks", "ridge_components", "merge_collinear"),
+             "finder": ("_fit", "_strip_ridge", "_tracked", "_chords", "_gaps", "profiles",
+                        "evidence", "sample_many", "line_fits", "floor_structure",
+                        "channel_image"),
+             "search": ("_score", "_measure", "best", "run")}
+
+    def __init__(self) -> None:
+        self.phase = ""
+        self.total: dict[tuple[str, str], float] = {}
+        self.calls: dict[str, int] = {}
+
+    def install(self) -> None:
+        from visionpf_ros.core.vision.tape import finder
+        for name in self.NAMES["ridges"] + self.NAMES["finder"]:
+            setattr(finder, name, self._wrap(getattr(finder, name), name))
+        for name in self.NAMES["search"]:
+            setattr(finder._Search, name, self._wrap(getattr(finder._Search, name),
+                                                     "_Search." + name))
+
+    def _wrap(self, fn, name):
+        def wrapped(*args, **kwargs):
+            if not self.phase:
+                return fn(*args, **kwargs)
+            c0 = time.thread_time()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                key = (self.phase, name)
+                self.total[key] = self.total.get(key, 0.0) + time.thread_time() - c0
+        return wrapped
+
+    def table(self, frames: int) -> list[str]:
+        lines = ["", f"CPU ms per frame in each stage (inclusive; {frames} frames, each timed "
+                 f"{REPEAT} time(s))", "", "| stage | cold | tracking |", "|---|---|---|"]
+        names = sorted({n for _, n in self.total}, key=lambda n: -self.total.get(("cold", n), 0))
+        per = frames * REPEAT
+        for n in names:
+            lines.append(f"| {n} | {1e3 * self.total.get(('cold', n), 0) / per:.2f} | "
+                         f"{1e3 * self.total.get(('tracking', n), 0) / per:.2f} |")
+        return lines
+
+
+STAGES = Stages()
+
+
 def make_tape(told: bool, rows: list | None = None):
     tuning = replace(TUNING, accept=0.0) if rows is not None else TUNING
 
@@ -108,14 +172,10 @@ def make_tape(told: bool, rows: list | None = None):
             prior = TapePrior(width_m=frame.tape_width_m,
                               polarity=frame.info.get("luma_polarity", "dark"))
         view = floor_view(frame)
-        t0, c0 = time.perf_counter(), time.thread_time()
-        curve, track, _ = find_tape(view, prior, None, tuning)
-        cold = (time.thread_time() - c0) * 1e3 if CPU else (time.perf_counter() - t0) * 1e3
+        (curve, track, _), cold = timed(lambda: find_tape(view, prior, None, tuning), "cold")
         moved, _ = bfl.moved_frame(frame)
         view2 = floor_view(frame, moved)
-        t1, c1 = time.perf_counter(), time.thread_time()
-        find_tape(view2, prior, track, tuning)
-        ms = (time.thread_time() - c1) * 1e3 if CPU else (time.perf_counter() - t1) * 1e3
+        _, ms = timed(lambda: find_tape(view2, prior, track, tuning), "tracking")
         if curve is None:
             return None, 0.0, (ms, cold, ms, 0)
         line = curve_line(view, curve.points_m)
@@ -158,10 +218,17 @@ def main() -> int:
                     help="write the evidence of every candidate (not only the best) here")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--wall", action="store_true", help="wall-clock times instead of CPU")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="time each call this many times and keep the least")
+    ap.add_argument("--stages", action="store_true",
+                    help="print the CPU time per frame of each stage of the tape finder")
     ap.add_argument("--cache", default="/tmp/visionpf_floors")
     a = ap.parse_args()
-    global CPU
+    global CPU, REPEAT
     CPU = not a.wall
+    REPEAT = max(1, a.repeat)
+    if a.stages:
+        STAGES.install()
     seed = DEV_SEED if a.seed == "dev" else int(a.seed)
     if seed >= 1000:
         print("bench_tape: tune on the dev seed; seeds >= 1000 are held out", file=sys.stderr)
@@ -193,6 +260,9 @@ def main() -> int:
             print(f"  {name:8s} {size[0]}x{size[1]}: cold {bfl.pct(cold, 50):.2f} / "
                   f"{bfl.pct(cold, 99):.2f}, tracking {bfl.pct(track, 50):.2f} / "
                   f"{bfl.pct(track, 99):.2f}")
+    if a.stages:
+        for line in STAGES.table(len(frames)):
+            print(line)
     if rows is not None:
         with open(a.csv, "w", newline="") as f:
             w = csv.writer(f)
