@@ -118,7 +118,8 @@ def timed(call, phase: str):
 class Stages:
     """CPU time of the tape finder's stages (``--stages``): each function wrapped once."""
 
-    NAMES = {"ridges": ("ridge_response", "ridge_masks", "ridge_components", "merge_collinear"),
+    NAMES = {"ridges": ("ridge_response", "ridge_masks", "ridge_points", "ridge_components",
+                        "merge_collinear"),
              "finder": ("_fit", "_strip_ridge", "_tracked", "_chords", "_gaps", "profiles",
                         "evidence", "sample_many", "line_fits", "floor_structure",
                         "channel_image"),
@@ -132,7 +133,8 @@ class Stages:
     def install(self) -> None:
         from visionpf_ros.core.vision.tape import finder
         for name in self.NAMES["ridges"] + self.NAMES["finder"]:
-            setattr(finder, name, self._wrap(getattr(finder, name), name))
+            if hasattr(finder, name):      # (an older tree's finder has other helpers)
+                setattr(finder, name, self._wrap(getattr(finder, name), name))
         for name in self.NAMES["search"]:
             setattr(finder._Search, name, self._wrap(getattr(finder._Search, name),
                                                      "_Search." + name))
