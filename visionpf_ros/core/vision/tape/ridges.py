@@ -144,7 +144,7 @@ def ridge_masks(resp: Response, signs, noise_k: float,
     if len(signs) == 1:
         mask = strength > level if signs[0] > 0 else strength < -level
     else:
-        mask = (strength > level) | (strength < -level)
+        mask = np.abs(strength) > level
     mask[:1] = mask[-1:] = False
     mask[:, :1] = mask[:, -1:] = False
     vs, us = mask_points(mask)
@@ -240,8 +240,10 @@ def merge_collinear(ridges: list[Ridge], angle_deg: float, offset_widths: float)
         gi, gj = group[i], group[j]
         group[group == gj] = gi
     out = []
-    for g in np.unique(group):
-        members = [ridges[i] for i in np.nonzero(group == g)[0]]
+    order = np.argsort(group, kind='stable')      # by group, each in its members' order
+    starts = np.flatnonzero(np.diff(group[order], prepend=-1))
+    for lo, hi in zip(starts, np.append(starts[1:], len(order))):
+        members = [ridges[i] for i in order[lo:hi]]
         if len(members) == 1:
             out.append(members[0])
             continue
