@@ -178,12 +178,18 @@ def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Ce
                                                    * width))
 
 
+def _pixels(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the nearest pixel columns and rows of (..., 2) points (NaN: out of any view)."""
+    with np.errstate(invalid='ignore'):     # a degenerate curve's NaN becomes a far pixel
+        return np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+
+
 def _gaps(valid: np.ndarray, ends: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """Return how far the valid view goes on from each end point along its direction [px]."""
     h, w = valid.shape
     s = np.linspace(0.0, float(np.hypot(h, w)), 97)
     pts = ends[:, None, :] + s[None, :, None] * directions[:, None, :]
-    u, v = np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+    u, v = _pixels(pts)
     ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     ok &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
     first_out = np.where(ok.all(axis=1), len(s) - 1, np.argmin(ok, axis=1))
@@ -197,7 +203,7 @@ def _chords(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray) -> np.
     s = np.linspace(-reach, reach, 129)
     tangents = tangents / np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-9)
     pts = origins[:, None, :] + s[None, :, None] * tangents[:, None, :]
-    u, v = np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+    u, v = _pixels(pts)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     ok = inside & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
     return ok.sum(axis=1) * (s[1] - s[0])
