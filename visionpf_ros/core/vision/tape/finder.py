@@ -32,7 +32,7 @@ import numpy as np
 from .curve import Centreline, fit_centreline, line_fits, sample_many
 from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
-                     merge_collinear, Pyramid, Ridge, ridge_components, ridge_points,
+                     merge_collinear, Pyramid, Ridge, ridge_components, ridge_masks,
                      ridge_response)
 from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning
 
@@ -89,14 +89,15 @@ class _Search:
     def run(self, channel: str, levels, signs) -> None:
         """Score the candidates of one channel, some levels and polarities; keep them."""
         t = self.tuning
-        ridges = []
+        found = []
         for level in levels:
             resp = self.response(channel, level)
+            masks = ridge_masks(resp, tuple(signs), t.ridge_noise_k, t.ridge_min_response)
             for sign in signs:
-                mask = ridge_points(resp, sign, t.ridge_noise_k, t.ridge_min_response)
-                found = ridge_components(mask, resp, sign, channel, t.min_ridge_px,
-                                         t.candidates_per_scale)
-                ridges += merge_collinear(found, t.merge_angle_deg, t.merge_offset_widths)
+                found += ridge_components(masks[sign], resp, sign, channel, t.min_ridge_px,
+                                          t.candidates_per_scale)
+        # one pass for every level and polarity: pieces join only within theirs
+        ridges = merge_collinear(found, t.merge_angle_deg, t.merge_offset_widths)
         if ridges:
             self.scored += self._score(ridges, channel)
 
@@ -112,8 +113,9 @@ class _Search:
         length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
         chord = _chords(self.valid, centres.mean(axis=1), tangents.mean(axis=1))
         # how far the view goes on beyond the nearer end: a tape comes into view at its edge
-        gap = np.minimum(_gaps(self.valid, centres[:, 0], -tangents[:, 0]),
-                         _gaps(self.valid, centres[:, -1], tangents[:, -1]))
+        both = _gaps(self.valid, np.concatenate((centres[:, 0], centres[:, -1])),
+                     np.concatenate((-tangents[:, 0], tangents[:, -1])))
+        gap = np.minimum(both[:len(centres)], both[len(centres):])
         signs = np.array([r.sign for r in ridges])
         return evidence(prof, signs, widths, residual, length, chord, gap, t), centres, normals
 
@@ -176,12 +178,18 @@ def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Ce
                                                    * width))
 
 
+def _pixels(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the nearest pixel columns and rows of (..., 2) points (NaN: out of any view)."""
+    with np.errstate(invalid='ignore'):     # a degenerate curve's NaN becomes a far pixel
+        return np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+
+
 def _gaps(valid: np.ndarray, ends: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """Return how far the valid view goes on from each end point along its direction [px]."""
     h, w = valid.shape
     s = np.linspace(0.0, float(np.hypot(h, w)), 97)
     pts = ends[:, None, :] + s[None, :, None] * directions[:, None, :]
-    u, v = np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+    u, v = _pixels(pts)
     ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     ok &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
     first_out = np.where(ok.all(axis=1), len(s) - 1, np.argmin(ok, axis=1))
@@ -195,7 +203,7 @@ def _chords(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray) -> np.
     s = np.linspace(-reach, reach, 129)
     tangents = tangents / np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-9)
     pts = origins[:, None, :] + s[None, :, None] * tangents[:, None, :]
-    u, v = np.rint(pts[..., 0]).astype(int), np.rint(pts[..., 1]).astype(int)
+    u, v = _pixels(pts)
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     ok = inside & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
     return ok.sum(axis=1) * (s[1] - s[0])

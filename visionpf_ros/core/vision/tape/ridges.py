@@ -106,15 +106,19 @@ def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
     eigenvalues are A +- B; |A + B| - |A - B| = 2 sign(A) min(|A|, B) is the across
     curvature of a ridge and vanishes on blobs (both curvatures alike) and saddles.
     """
+    # five level-sized arrays, the rest in place: a large array costs its page faults on
+    # every frame (the allocator hands fresh pages), often more than the filter itself
     smooth = cv2.GaussianBlur(image, (0, 0), sigma)
     lxx = cv2.Sobel(smooth, cv2.CV_32F, 2, 0, ksize=3, scale=0.25)
     lyy = cv2.Sobel(smooth, cv2.CV_32F, 0, 2, ksize=3, scale=0.25)
     lxy = cv2.Sobel(smooth, cv2.CV_32F, 1, 1, ksize=3, scale=0.25)
     s = level_sigma(level, sigma)
-    a = cv2.addWeighted(lxx, 0.5, lyy, 0.5, 0.0)
-    half = cv2.addWeighted(lxx, 0.5, lyy, -0.5, 0.0)
-    b = cv2.magnitude(half, lxy)
-    strength = np.copysign(np.minimum(np.abs(a), b), a)
+    a = cv2.addWeighted(lxx, 0.5, lyy, 0.5, 0.0, dst=smooth)
+    half = cv2.addWeighted(lxx, 0.5, lyy, -0.5, 0.0, dst=lxx)
+    b = cv2.magnitude(half, lxy, magnitude=lyy)
+    strength = np.abs(a)
+    np.minimum(strength, b, out=strength)
+    np.copysign(strength, a, out=strength)
     strength *= np.float32(2.0 * s * s)
     # the lower quartile of |response| / 0.319 is the spread of Gaussian noise, and stays so
     # when a wide tape covers much of a coarse level (the median would not)
@@ -124,20 +128,52 @@ def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
 
 def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
     """Return a mask of the ridge's centre points of one polarity (non-maximum suppression)."""
-    mag = resp.strength if sign > 0 else -resp.strength
-    mask = mag > max(min_response, noise_k * resp.noise)
+    return ridge_masks(resp, (sign,), noise_k, min_response)[sign]
+
+
+def ridge_masks(resp: Response, signs, noise_k: float,
+                min_response: float) -> dict[int, np.ndarray]:
+    """
+    Return :func:`ridge_points`' mask of each polarity in ``signs``, in one pass for both.
+
+    A point is kept when its strength, in its own polarity, is at least its neighbour's
+    across the ridge on one side and above it on the other.
+    """
+    strength = resp.strength
+    level = max(min_response, noise_k * resp.noise)
+    if len(signs) == 1:
+        mask = strength > level if signs[0] > 0 else strength < -level
+    else:
+        mask = np.abs(strength) > level
     mask[:1] = mask[-1:] = False
     mask[:, :1] = mask[:, -1:] = False
-    vs, us = np.nonzero(mask)
+    vs, us = mask_points(mask)
     if len(vs) == 0:
-        return mask
+        return {sg: mask if len(signs) == 1 else mask.copy() for sg in signs}
     n = resp.normals(vs, us)
     du = np.rint(n[:, 0]).astype(np.intp)
     dv = np.rint(n[:, 1]).astype(np.intp)
-    here = mag[vs, us]
-    keep = (here >= mag[vs + dv, us + du]) & (here > mag[vs - dv, us - du])
+    here = strength[vs, us]
+    own = np.where(here > 0, 1.0, -1.0).astype(np.float32)
+    here = here * own
+    keep = (here >= strength[vs + dv, us + du] * own) \
+        & (here > strength[vs - dv, us - du] * own)
     mask[vs[~keep], us[~keep]] = False
-    return mask
+    if len(signs) == 1:
+        return {signs[0]: mask}
+    out = {}
+    for sg in signs:
+        m = np.zeros_like(mask)
+        sel = keep & (own == sg)
+        m[vs[sel], us[sel]] = True
+        out[sg] = m
+    return out
+
+
+def mask_points(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the rows and columns of a 2-D mask's set pixels in row-major order (np.nonzero's)."""
+    # np.nonzero of a 2-D mask costs four times the flat search and one division
+    return np.divmod(np.flatnonzero(mask), mask.shape[1])
 
 
 @dataclass(frozen=True)
@@ -155,11 +191,17 @@ class Ridge:
 def ridge_components(mask: np.ndarray, resp: Response, sign: int, channel: str,
                      min_px: int, keep: int) -> list[Ridge]:
     """Return the strongest connected ridge lines of a non-maximum-suppressed mask."""
-    count, labels = cv2.connectedComponents(mask.view(np.uint8), connectivity=8)
-    if count <= 1:
+    vs, us = mask_points(mask)
+    if len(vs) == 0:
         return []
-    vs, us = np.nonzero(mask)
-    lab = labels[vs, us]
+    # the labels of the set pixels' bounding box (raster order, so the same numbers); a
+    # 16-bit label per pixel when the provisional labels (at most one a point) fit
+    v0, v1 = int(vs[0]), int(vs[-1]) + 1
+    u0, u1 = int(us.min()), int(us.max()) + 1
+    box = np.ascontiguousarray(mask[v0:v1, u0:u1]).view(np.uint8)
+    count, labels = cv2.connectedComponents(
+        box, connectivity=8, ltype=cv2.CV_16U if len(vs) < 65000 else cv2.CV_32S)
+    lab = labels[vs - v0, us - u0].astype(np.intp)
     mag = resp.strength[vs, us] * sign
     size = np.bincount(lab, minlength=count)
     total = np.bincount(lab, weights=mag, minlength=count)
@@ -198,8 +240,10 @@ def merge_collinear(ridges: list[Ridge], angle_deg: float, offset_widths: float)
         gi, gj = group[i], group[j]
         group[group == gj] = gi
     out = []
-    for g in np.unique(group):
-        members = [ridges[i] for i in np.nonzero(group == g)[0]]
+    order = np.argsort(group, kind='stable')      # by group, each in its members' order
+    starts = np.flatnonzero(np.diff(group[order], prepend=-1))
+    for lo, hi in zip(starts, np.append(starts[1:], len(order))):
+        members = [ridges[i] for i in order[lo:hi]]
         if len(members) == 1:
             out.append(members[0])
             continue
