@@ -48,8 +48,9 @@ from .line_detection.config import DetectorConfig, LineMeasurement
 from .line_detection.decoding import decode_frame
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
 
-# the curve fit's window when none is configured, in image-plane units of the features camera
-DEFAULT_WINDOW = 0.8
+# the curve fit window's radius (curvature_window: the tape within it on either side of the
+# reference point) when none is configured, in image-plane units of the features camera
+DEFAULT_WINDOW = 0.4
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ class FloorMount:
     extrinsics: CameraExtrinsics | None = None   # None: straight down at camera_height
     virtual_height: float | None = None          # None: the physical camera's features
     max_lookahead: float = 0.0                   # [m] ahead of base_link; 0 = all in view
-    window: float = DEFAULT_WINDOW               # curve fit window [image-plane units]
+    window: float = DEFAULT_WINDOW               # fit window radius [image-plane units]
 
 
 class LineDetector:
@@ -228,10 +229,11 @@ class LineDetector:
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
-        curve = fit(self._mount.window / plan.gamma, True) or line
+        curve = fit(2.0 * self._mount.window / plan.gamma, True) or line
         # both topics give the tangent at the reference point: a bend's, or where the window
-        # shows none, the straight line of the whole tape (more points, the same line)
-        if curve.kappa == 0.0:
+        # shows none, the straight line of the window; of the whole tape (more points, the
+        # same line) only when it shows no bend either (a bend ahead would tilt that line)
+        if curve.kappa == 0.0 and fit(math.inf, True).kappa == 0.0:
             curve = line
         line = curve
         jump = abs(wrap_angle(curve.theta - reference))
