@@ -109,11 +109,13 @@ def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
 
 def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
                         ends_in_view: bool, window_m: float, metres_per_px: float,
-                        bend: bool = True) -> CurveFeatures | None:
+                        bend: bool = True, end_beyond_m: float = 0.0) -> CurveFeatures | None:
     """
     Fit the centre line (ordered along travel) and return its features, None if degenerate.
 
     ``bend`` False: a straight line (kappa 0, the variance of half a turn over the span).
+    ``end_beyond_m``: the tape goes on this far past its last point (negative: stops short of
+    it), as a refined end measured in the image says.
     """
     pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
@@ -162,8 +164,9 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     n = np.array([-math.sin(theta), math.cos(theta)])
     ref = rho * n
     s_ref = s[near] + float((ref - pts[near]) @ t)
-    visible = max(float(s[-1] - max(s_ref, 0.0)), 0.0)
-    end = float(max(s[-1] - s_ref, 0.0)) if ends_in_view else math.inf
+    last = s[-1] + end_beyond_m
+    visible = max(float(last - max(s_ref, 0.0)), 0.0)
+    end = float(max(last - s_ref, 0.0)) if ends_in_view else math.inf
     scale = np.diag([gamma, 1.0, 1.0 / gamma])  # floor -> image plane of the features camera
     return CurveFeatures(gamma * rho, math.remainder(theta, 2 * math.pi), kappa / gamma,
                          scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])))

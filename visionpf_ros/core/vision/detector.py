@@ -47,10 +47,19 @@ from .floor_view import FloorPlan, plan_floor
 from .line_detection.config import DetectorConfig, LineMeasurement
 from .line_detection.decoding import decode_frame
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
+from .tape.ridges import channel_image
 
 # the curve fit window's radius (curvature_window: the tape within it on either side of the
 # reference point) when none is configured, in image-plane units of the features camera
 DEFAULT_WINDOW = 0.4
+# the tape's end ahead, read along its centre past the last centre point: up to this many tape
+# widths on (the finder's last station falls short of a real end by up to a few widths; tape
+# still there that far on goes on, out of view or out of the tracked strip), across the middle
+# END_CORE_WIDTHS of the tape, against the floor END_SIDE_WIDTHS from its centre
+END_SEARCH_WIDTHS = 3.0
+END_CORE_WIDTHS = 0.6
+END_SIDE_WIDTHS = 1.5
+END_MIN_CONTRAST = 4.0  # tape against floor [noise sigmas] to read the end; else the finder's
 
 
 @dataclass(frozen=True)
@@ -181,15 +190,15 @@ class LineDetector:
         reference = cfg.forward_direction if self._theta is None else self._theta
         # min_confidence is the one gate: the finder reports what reaches it
         tuning = dataclasses.replace(TUNING, accept=cfg.min_confidence)
-        tape, track, reason = find_tape(plan.view(image), prior, self._track, tuning,
-                                        wrap_angle(reference))
+        view = plan.view(image)
+        tape, track, reason = find_tape(view, prior, self._track, tuning, wrap_angle(reference))
         self._track = track
         if tape is None:
             return self._none(reason or "no tape")
         if tape.confidence < cfg.min_confidence:
             return self._none(f"confidence {tape.confidence:.2f} < min_confidence "
                               f"{cfg.min_confidence:g}", tape)
-        line, curve, why = self._features(tape, reference)
+        line, curve, why = self._features(tape, reference, view)
         if line is None:
             self._track = None
             return self._none(why, tape)
@@ -207,25 +216,28 @@ class LineDetector:
                                width_px=tape.width_m / plan.metres_per_px,
                                inliers=len(tape.points_m), features=tuple(tape.evidence))
 
-    def _features(self, tape: TapeCurve, reference: float
+    def _features(self, tape: TapeCurve, reference: float, view: FloorView
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:
         """Return the line and curve features (the same tangent at the reference), or why not."""
         cfg, plan = self._config, self._plan
         points = np.asarray(tape.points_m, float)
-        ends = tape.ends_in_view
+        ends, beyond = tape.ends_in_view, 0.0
 
         def fit(window: float, bend: bool) -> CurveFeatures | None:
             return centreline_features(points, plan.gamma, tape.width_m, ends, window,
-                                       plan.metres_per_px, bend)
+                                       plan.metres_per_px, bend, beyond)
 
         line = fit(math.inf, False)
         if line is not None and abs(wrap_angle(line.theta - reference)) > 0.5 * math.pi:
             # (the whole tape's direction decides: a short window's could be across it)
-            # travelled the other way: the end in view is then the tape's start behind
+            # travelled the other way: the finder's end is then the tape's start behind
             points, ends = points[::-1], False
             line = fit(math.inf, False)
         if line is None:
             return None, None, "degenerate tape"
+        ends, beyond = _end_ahead(view, tape, points, ends)
+        if ends or beyond or tape.ends_in_view:   # the line's end distance with the end read
+            line = fit(math.inf, False) or line
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
@@ -258,6 +270,80 @@ class LineDetector:
             return LineMeasurement.none(reason)
         return LineMeasurement.none(reason, confidence=0.0, polarity=tape.polarity,
                                     channel=tape.channel, features=tuple(tape.evidence))
+
+
+def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: bool
+               ) -> tuple[bool, float]:
+    """
+    Return whether the tape ends ahead in view and how far [m] past its last point it does.
+
+    Read along the centre line (ordered along travel; on past its last point along its last
+    direction) from its point nearest the reference: the end is where the centre's grey level
+    crosses half way from the tape's to the floor's beside it (before the last point too: the
+    finder's curve can run on past an end). Tape up to the view's edge, or on for
+    ``END_SEARCH_WIDTHS`` past the last point, has no end in view. Too little contrast to
+    tell: the finder's ``ends`` and no correction. Negative: the end is before the last point.
+    """
+    mpx = view.metres_per_px
+    width = tape.width_m / mpx
+    uv = view.to_pixels(points_m)
+    steps = np.hypot(*np.diff(uv, axis=0).T)
+    arc = np.concatenate(([0.0], np.cumsum(steps)))
+    if not (width > 0.0 and arc[-1] > 0.0 and steps[-1] > 0.0):
+        return ends, 0.0
+    start = arc[int(np.argmin(np.hypot(*points_m.T)))]
+    lo = max(start - 2.0 * width, 0.0)             # the tape and the floor are read from here
+    k = np.arange(lo, arc[-1] + END_SEARCH_WIDTHS * width, 1.0)        # px of arc
+    centre = np.column_stack([np.interp(k, arc, uv[:, i]) for i in (0, 1)])
+    tangent = np.column_stack([np.interp(k, arc[1:], np.diff(uv[:, i]) / steps)
+                               for i in (0, 1)])
+    tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    past = k > arc[-1]
+    centre[past] = uv[-1] + (k[past, None] - arc[-1]) * tangent[past]  # on along the last one
+    normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
+    across = np.linspace(-0.5, 0.5, 5) * END_CORE_WIDTHS * width
+    core = centre[:, None, :] + across[None, :, None] * normal[:, None, :]
+    first = k <= lo + 2.0 * width
+    sides = (centre[first, None, :] + np.array([-1.0, 1.0])[None, :, None]
+             * END_SIDE_WIDTHS * width * normal[first, None, :])
+    h, w = view.valid.shape
+
+    def inside(p: np.ndarray) -> np.ndarray:
+        u, v = np.rint(p[..., 0]).astype(int), np.rint(p[..., 1]).astype(int)
+        ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        return ok & view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+
+    image = channel_image(view.image, tape.channel)
+
+    def grey(p: np.ndarray) -> np.ndarray:
+        return cv2.remap(image, p[..., 0].astype(np.float32), p[..., 1].astype(np.float32),
+                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+    seen = inside(core).all(axis=1)
+    if not (seen[first].all() and inside(sides).all()):
+        return ends, 0.0
+    level = grey(core).mean(axis=1)
+    floor = grey(sides)
+    floor_level = float(np.median(floor))
+    contrast = float(np.median(level[first])) - floor_level
+    noise = 1.4826 * float(np.median(np.abs(floor - floor_level))) + 1.0
+    if abs(contrast) < END_MIN_CONTRAST * noise:
+        return ends, 0.0
+    share = (level - floor_level) / contrast        # 1 on the tape, 0 on the floor
+    on = share > 0.5
+    # from the reference on: off the tape for two samples in a row (a dark speck of floor is
+    # no tape, nor a bright one a gap), or out of view
+    walk = np.flatnonzero(k >= start)
+    walk = walk[:-1]
+    off = walk[(~on[walk] & ~on[walk + 1]) | ~seen[walk]]
+    if off.size == 0 or off[0] == walk[0]:
+        return (False, 0.0) if off.size == 0 else (ends, 0.0)
+    i = int(off[0])
+    if not seen[i]:
+        return False, 0.0                          # on tape to the view's edge
+    a, b = share[i - 1], share[i]
+    crossing = k[i - 1] + (a - 0.5) / max(a - b, 1e-9)
+    return True, float((crossing - arc[-1]) * mpx)
 
 
 def _endpoints(plan: FloorPlan, points_m: np.ndarray
