@@ -59,6 +59,10 @@ DEFAULT_WINDOW = 0.4
 END_SEARCH_WIDTHS = 3.0
 END_CORE_WIDTHS = 0.6
 END_SIDE_WIDTHS = 1.5
+# each centre point re-measured across the tape, from END_SIDE_WIDTHS on either side: the
+# middle between its edges (where the grey level is half way from the floor's to the tape's);
+# the finder's low-order curve is off by a few mm on a bend (a quarter turn in view)
+CENTRE_STEP_PX = 0.25
 END_MIN_CONTRAST = 4.0  # tape against floor [noise sigmas] to read the end; else the finder's
 
 
@@ -235,9 +239,9 @@ class LineDetector:
             line = fit(math.inf, False)
         if line is None:
             return None, None, "degenerate tape"
+        points = _recentred(view, tape, points)
         ends, beyond = _end_ahead(view, tape, points, ends)
-        if ends or beyond or tape.ends_in_view:   # the line's end distance with the end read
-            line = fit(math.inf, False) or line
+        line = fit(math.inf, False) or line       # on the re-measured points, the end read
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
@@ -270,6 +274,51 @@ class LineDetector:
             return LineMeasurement.none(reason)
         return LineMeasurement.none(reason, confidence=0.0, polarity=tape.polarity,
                                     channel=tape.channel, features=tuple(tape.evidence))
+
+
+def _recentred(view: FloorView, tape: TapeCurve, points_m: np.ndarray) -> np.ndarray:
+    """Return the centre points moved to the middle between the tape's edges (CENTRE_STEP_PX)."""
+    mpx = view.metres_per_px
+    width = tape.width_m / mpx
+    uv = view.to_pixels(points_m)
+    if len(uv) < 3 or not width > 0.0:
+        return points_m
+    tangent = np.gradient(uv, axis=0)
+    tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
+    reach = END_SIDE_WIDTHS * width
+    offsets = np.arange(-reach, reach + CENTRE_STEP_PX, CENTRE_STEP_PX)
+    across = uv[:, None, :] + offsets[None, :, None] * normal[:, None, :]
+    h, w = view.valid.shape
+    u, v = np.rint(across[..., 0]).astype(int), np.rint(across[..., 1]).astype(int)
+    seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    seen &= view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    image = channel_image(view.image, tape.channel)
+    grey = cv2.remap(image, across[..., 0].astype(np.float32), across[..., 1].astype(np.float32),
+                     cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    outside = np.abs(offsets) >= 0.9 * reach
+    floor = np.median(grey[:, outside], axis=1)
+    core = np.abs(offsets) <= 0.25 * width
+    contrast = np.median(grey[:, core], axis=1) - floor
+    noise = 1.4826 * np.median(np.abs(grey[:, outside] - floor[:, None]), axis=1) + 1.0
+    share = (grey - floor[:, None]) / np.where(contrast == 0.0, 1.0, contrast)[:, None]
+    mid = len(offsets) // 2
+    moved = uv.copy()
+    for i in np.flatnonzero(seen.all(axis=1) & (np.abs(contrast) >= END_MIN_CONTRAST * noise)):
+        on = share[i] > 0.5
+        if not on[mid]:
+            continue
+        if on[:mid + 1].all() or on[mid:].all():
+            continue                                       # no edge within reach
+        left = mid - int(np.argmin(on[mid::-1]))          # the first off sample either side
+        right = mid + int(np.argmin(on[mid:]))
+        a = offsets[left] + (0.5 - share[i, left]) / max(share[i, left + 1] - share[i, left],
+                                                         1e-9) * CENTRE_STEP_PX
+        b = offsets[right - 1] + (share[i, right - 1] - 0.5) / max(
+            share[i, right - 1] - share[i, right], 1e-9) * CENTRE_STEP_PX
+        if abs(b - a - width) <= 0.5 * width:              # the tape's own edges
+            moved[i] = uv[i] + 0.5 * (a + b) * normal[i]
+    return view.to_floor(moved)
 
 
 def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: bool
