@@ -53,17 +53,18 @@ from .tape.ridges import channel_image
 # reference point) when none is configured, in image-plane units of the features camera
 DEFAULT_WINDOW = 0.4
 # the tape's end ahead, read along its centre past the last centre point: up to this many tape
-# widths on (the finder's last station falls short of a real end by up to a few widths; tape
+# widths on (the finder's last station can fall short of a real end by several widths; tape
 # still there that far on goes on, out of view or out of the tracked strip), across the middle
 # END_CORE_WIDTHS of the tape, against the floor END_SIDE_WIDTHS from its centre
-END_SEARCH_WIDTHS = 3.0
+END_SEARCH_WIDTHS = 8.0
+END_CURL_POINTS = 4
 END_CORE_WIDTHS = 0.6
 END_SIDE_WIDTHS = 1.5
 # each centre point re-measured across the tape, from END_SIDE_WIDTHS on either side: the
 # middle between its edges (where the grey level is half way from the floor's to the tape's);
 # the finder's low-order curve is off by a few mm on a bend (a quarter turn in view)
 CENTRE_STEP_PX = 0.25
-END_MIN_CONTRAST = 4.0  # tape against floor [noise sigmas] to read the end; else the finder's
+END_MIN_CONTRAST = 2.5  # tape against floor [noise sigmas] to read the end; else the finder's
 
 
 @dataclass(frozen=True)
@@ -239,8 +240,8 @@ class LineDetector:
             line = fit(math.inf, False)
         if line is None:
             return None, None, "degenerate tape"
-        points = _recentred(view, tape, points)
         ends, beyond = _end_ahead(view, tape, points, ends)
+        points = _recentred(view, tape, points)
         line = fit(math.inf, False) or line       # on the re-measured points, the end read
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
@@ -347,8 +348,21 @@ def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: boo
     tangent = np.column_stack([np.interp(k, arc[1:], np.diff(uv[:, i]) / steps)
                                for i in (0, 1)])
     tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    # past the last point: on along the curve's last direction and curvature (the heading's
+    # change over its last END_CURL_POINTS points)
     past = k > arc[-1]
-    centre[past] = uv[-1] + (k[past, None] - arc[-1]) * tangent[past]  # on along the last one
+    back = max(len(uv) - 1 - END_CURL_POINTS, 0)
+    heading = np.unwrap(np.arctan2(*np.diff(uv, axis=0)[:, ::-1].T))
+    curl = (heading[-1] - heading[back]) / max(arc[-1] - arc[back + 1], 1e-9) \
+        if back < len(heading) - 1 else 0.0
+    d = k[past] - arc[-1]
+    phi = heading[-1] + curl * d
+    if abs(curl) > 1e-9:
+        centre[past] = uv[-1] + np.column_stack((np.sin(phi) - math.sin(heading[-1]),
+                                                 math.cos(heading[-1]) - np.cos(phi))) / curl
+    else:
+        centre[past] = uv[-1] + d[:, None] * [math.cos(heading[-1]), math.sin(heading[-1])]
+    tangent[past] = np.column_stack((np.cos(phi), np.sin(phi)))
     normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
     across = np.linspace(-0.5, 0.5, 5) * END_CORE_WIDTHS * width
     core = centre[:, None, :] + across[None, :, None] * normal[:, None, :]
