@@ -85,6 +85,9 @@
 /**/line_detector:
   ros__parameters:
     use_sim_time: true
+    # ground plane first: the tape's width found, the curve features and the tape's end from
+    # one fit (docs/line_detector.md)
+    detector_pipeline: floor
     # Tape: 0.05 m wide (any polarity or colour, decided per frame), camera 1 m above the
     # floor: with CameraInfo's f = 160 px that is 8 px (tape_width_px > 0 would override it).
     polarity: auto
@@ -103,10 +106,13 @@
     min_contrast: 8.0
     min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
     min_confidence: 0.5        # calibrated: the probability that the line is right
-    roi_x: 0
-    roi_y: 0
-    roi_width: 0               # 0 = whole image
-    roi_height: 0
+    # the floor pipeline looks 0.75 m around the robot (240 x 240 px in the middle): the whole
+    # 4 m x 3 m view also shows the oval's far side and the bend behind, which one low-order
+    # curve cannot follow
+    roi_x: 200
+    roi_y: 120
+    roi_width: 240             # 0 = whole image
+    roi_height: 240
     # Direction of travel: first frame within +-90 deg of the camera's forward axis (image up),
     # then continuous with the previous frame.
     forward_direction: 0.0
