@@ -36,7 +36,7 @@ PAPER = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 PX_PER_M = 160.0
 
 
-def floor(seed: int, texture: float = 25.0) -> np.ndarray:
+def textured_floor(seed: int, texture: float = 25.0) -> np.ndarray:
     """Return a 640 x 480 textured floor (grey 170, blobs of this std, noise 3)."""
     rng = np.random.default_rng(seed)
     blobs = cv2.GaussianBlur(rng.normal(0.0, 1.0, (480, 640)), (0, 0), 4.0)
@@ -50,7 +50,7 @@ def finish(image: np.ndarray) -> np.ndarray:
 
 def straight_tape(end_ahead_m: float | None, seed: int, offset_m: float = 0.02) -> np.ndarray:
     """Return a frame of a tape along the robot's axis, offset left, ending this far ahead."""
-    image = floor(seed)
+    image = textured_floor(seed)
     u = 319.5 - offset_m * PX_PER_M
     top = 0.0 if end_ahead_m is None else 239.5 - end_ahead_m * PX_PER_M
     mask = np.zeros((480 * 4, 640 * 4), np.uint8)   # drawn at 4x for sub-pixel edges
@@ -94,7 +94,7 @@ def test_a_tape_leaving_the_region_of_interest_has_no_end(seed) -> None:
 
 def arc_tape(radius_m: float, seed: int) -> np.ndarray:
     """Return a frame of a left bend of this radius through the optical axis, heading up."""
-    image = floor(seed, texture=12.0)
+    image = textured_floor(seed, texture=12.0)
     scale = 4
     mask = np.zeros((480 * scale, 640 * scale), np.uint8)
     # centre of the bend radius_m left of the axis; image left is the robot's left

@@ -15,7 +15,7 @@
 """
 The line detector: a camera frame -> the tape's features, ground plane first.
 
-Three stages, one job each (docs/line_detector.md):
+Four stages, one job each (docs/line_detector.md):
 
 1. ``floor_view``: the frame remapped to a metric top-down view of the floor (tables made in
    :meth:`LineDetector.prepare`, when CameraInfo or the mount changes; the downward
@@ -23,7 +23,10 @@ Three stages, one job each (docs/line_detector.md):
 2. ``tape.find_tape``: the tape of unknown width in that view, ordered centre points, a
    calibrated confidence and the tracker's state (kept here, passed back, reset after
    ``continuity_timeout`` without a line or on a new camera or mount);
-3. ``centreline``: (rho, theta, kappa) at the reference point, covariance, visible length and
+3. the tape's end and centre read in the view: the end along the centre line past the
+   finder's last point (``_end_ahead``), each centre point re-measured between the tape's
+   edges (``_recentred``);
+4. ``centreline``: (rho, theta, kappa) at the reference point, covariance, visible length and
    the distance to a visible end, in the features camera's image plane.
 
 The direction of travel: the first frame (or after ``continuity_timeout``) within +-90 deg of
