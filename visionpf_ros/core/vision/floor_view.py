@@ -90,8 +90,18 @@ class FloorPlan:
             return replace(self, crop=roi, valid=self.valid[y0:y1, x0:x1],
                            origin_m=(ox - y0 * mpx, oy - x0 * mpx), shape=(y1 - y0, x1 - x0))
         map_x, map_y = cv2.convertMaps(self.maps[0], self.maps[1], cv2.CV_32FC1)
-        inside = (map_x >= x0) & (map_x < x1) & (map_y >= y0) & (map_y < y1)
-        return replace(self, valid=self.valid & inside)
+        valid = self.valid & (map_x >= x0) & (map_x < x1) & (map_y >= y0) & (map_y < y1)
+        rows, cols = np.flatnonzero(valid.any(axis=1)), np.flatnonzero(valid.any(axis=0))
+        if rows.size == 0:
+            return replace(self, valid=valid)
+        # the view cut to the ROI's floor (the finder searches the whole view), origin shifted
+        r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+        ox, oy = self.origin_m
+        mpx = self.metres_per_px
+        maps = tuple(np.ascontiguousarray(m[r0:r1, c0:c1]) for m in self.maps)
+        return replace(self, maps=maps,
+                       valid=valid[r0:r1, c0:c1], shape=(r1 - r0, c1 - c0),
+                       origin_m=(ox - r0 * mpx, oy - c0 * mpx))
 
     def tape_problem(self, tape_width_m: float) -> str:
         """Return why this view cannot hold a tape this wide ('' if it can)."""
