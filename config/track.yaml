@@ -106,13 +106,13 @@
     min_contrast: 8.0
     min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
     min_confidence: 0.5        # calibrated: the probability that the line is right
-    # the floor pipeline looks 0.75 m around the robot (240 x 240 px in the middle): the whole
-    # 4 m x 3 m view also shows the oval's far side and the bend behind, which one low-order
+    # the floor pipeline looks 0.5 m around the robot (160 x 160 px in the middle): the whole
+    # 4 m x 3 m view also shows the far side of a loop and the bends behind, which one low-order
     # curve cannot follow
-    roi_x: 200
-    roi_y: 120
-    roi_width: 240             # 0 = whole image
-    roi_height: 240
+    roi_x: 240
+    roi_y: 160
+    roi_width: 160             # 0 = whole image
+    roi_height: 160
     # Direction of travel: first frame within +-90 deg of the camera's forward axis (image up),
     # then continuous with the previous frame.
     forward_direction: 0.0

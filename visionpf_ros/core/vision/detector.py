@@ -60,6 +60,8 @@ DEFAULT_WINDOW = 0.4
 # still there that far on goes on, out of view or out of the tracked strip), across the middle
 # END_CORE_WIDTHS of the tape, against the floor END_SIDE_WIDTHS from its centre
 END_SEARCH_WIDTHS = 8.0
+END_SEARCH_M = 0.25         # and at least this far [m]: a thin tape's gap (a doorway) is no end
+END_GAP_RESUME_WIDTHS = 2.0  # tape again for this many widths past a gap: the tape goes on
 END_CURL_POINTS = 4
 END_CORE_WIDTHS = 0.6
 END_SIDE_WIDTHS = 1.5
@@ -346,7 +348,8 @@ def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: boo
         return ends, 0.0
     start = arc[int(np.argmin(np.hypot(*points_m.T)))]
     lo = max(start - 2.0 * width, 0.0)             # the tape and the floor are read from here
-    k = np.arange(lo, arc[-1] + END_SEARCH_WIDTHS * width, 1.0)        # px of arc
+    reach = max(END_SEARCH_WIDTHS * width, END_SEARCH_M / mpx)
+    k = np.arange(lo, arc[-1] + reach, 1.0)                          # px of arc
     centre = np.column_stack([np.interp(k, arc, uv[:, i]) for i in (0, 1)])
     tangent = np.column_stack([np.interp(k, arc[1:], np.diff(uv[:, i]) / steps)
                                for i in (0, 1)])
@@ -407,6 +410,10 @@ def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: boo
     i = int(off[0])
     if not seen[i]:
         return False, 0.0                          # on tape to the view's edge
+    resumed = on[i:] & seen[i:]
+    run = max(int(round(END_GAP_RESUME_WIDTHS * width)), 2)
+    if resumed.size >= run and np.convolve(resumed, np.ones(run), "valid").max() >= run:
+        return False, 0.0                          # a gap in the tape (a doorway), no end
     a, b = share[i - 1], share[i]
     crossing = k[i - 1] + (a - 0.5) / max(a - b, 1e-9)
     return True, float((crossing - arc[-1]) * mpx)
