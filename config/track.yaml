@@ -188,7 +188,7 @@
     regulation_accel: 0.5        # [m/s^2] coming back up
     regulation_jerk: 2.0         # [m/s^3]
     min_regulated_speed: 0.1     # [m/s]
-    confidence_full_speed: 0.9
+    confidence_full_speed: 0.7    # the floor pipeline's calibrated confidence: 0.75-0.9 on clean frames
     end_margin: 0.0              # [m]
 
 /**/recorder:
