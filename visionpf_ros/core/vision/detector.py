@@ -15,7 +15,7 @@
 """
 The line detector: a camera frame -> the tape's features, ground plane first.
 
-Three stages, one job each (docs/line_detector.md):
+Four stages, one job each (docs/line_detector.md):
 
 1. ``floor_view``: the frame remapped to a metric top-down view of the floor (tables made in
    :meth:`LineDetector.prepare`, when CameraInfo or the mount changes; the downward
@@ -23,7 +23,10 @@ Three stages, one job each (docs/line_detector.md):
 2. ``tape.find_tape``: the tape of unknown width in that view, ordered centre points, a
    calibrated confidence and the tracker's state (kept here, passed back, reset after
    ``continuity_timeout`` without a line or on a new camera or mount);
-3. ``centreline``: (rho, theta, kappa) at the reference point, covariance, visible length and
+3. the tape's end and centre read in the view: the end along the centre line past the
+   finder's last point (``_end_ahead``), each centre point re-measured between the tape's
+   edges (``_recentred``);
+4. ``centreline``: (rho, theta, kappa) at the reference point, covariance, visible length and
    the distance to a visible end, in the features camera's image plane.
 
 The direction of travel: the first frame (or after ``continuity_timeout``) within +-90 deg of
@@ -47,9 +50,26 @@ from .floor_view import FloorPlan, plan_floor
 from .line_detection.config import DetectorConfig, LineMeasurement
 from .line_detection.decoding import decode_frame
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
+from .tape.ridges import channel_image
 
-# the curve fit's window when none is configured, in image-plane units of the features camera
-DEFAULT_WINDOW = 0.8
+# the curve fit window's radius (curvature_window: the tape within it on either side of the
+# reference point) when none is configured, in image-plane units of the features camera
+DEFAULT_WINDOW = 0.4
+# the tape's end ahead, read along its centre past the last centre point: up to this many tape
+# widths on (the finder's last station can fall short of a real end by several widths; tape
+# still there that far on goes on, out of view or out of the tracked strip), across the middle
+# END_CORE_WIDTHS of the tape, against the floor END_SIDE_WIDTHS from its centre
+END_SEARCH_WIDTHS = 8.0
+END_SEARCH_M = 0.25         # and at least this far [m]: a thin tape's gap (a doorway) is no end
+END_GAP_RESUME_WIDTHS = 2.0  # tape again for this many widths past a gap: the tape goes on
+END_CURL_POINTS = 4
+END_CORE_WIDTHS = 0.6
+END_SIDE_WIDTHS = 1.5
+# each centre point re-measured across the tape, from END_SIDE_WIDTHS on either side: the
+# middle between its edges (where the grey level is half way from the floor's to the tape's);
+# the finder's low-order curve is off by a few mm on a bend (a quarter turn in view)
+CENTRE_STEP_PX = 0.25
+END_MIN_CONTRAST = 2.5  # tape against floor [noise sigmas] to read the end; else the finder's
 
 
 @dataclass(frozen=True)
@@ -59,7 +79,7 @@ class FloorMount:
     extrinsics: CameraExtrinsics | None = None   # None: straight down at camera_height
     virtual_height: float | None = None          # None: the physical camera's features
     max_lookahead: float = 0.0                   # [m] ahead of base_link; 0 = all in view
-    window: float = DEFAULT_WINDOW               # curve fit window [image-plane units]
+    window: float = DEFAULT_WINDOW               # fit window radius [image-plane units]
 
 
 class LineDetector:
@@ -180,15 +200,15 @@ class LineDetector:
         reference = cfg.forward_direction if self._theta is None else self._theta
         # min_confidence is the one gate: the finder reports what reaches it
         tuning = dataclasses.replace(TUNING, accept=cfg.min_confidence)
-        tape, track, reason = find_tape(plan.view(image), prior, self._track, tuning,
-                                        wrap_angle(reference))
+        view = plan.view(image)
+        tape, track, reason = find_tape(view, prior, self._track, tuning, wrap_angle(reference))
         self._track = track
         if tape is None:
             return self._none(reason or "no tape")
         if tape.confidence < cfg.min_confidence:
             return self._none(f"confidence {tape.confidence:.2f} < min_confidence "
                               f"{cfg.min_confidence:g}", tape)
-        line, curve, why = self._features(tape, reference)
+        line, curve, why = self._features(tape, reference, view)
         if line is None:
             self._track = None
             return self._none(why, tape)
@@ -206,32 +226,36 @@ class LineDetector:
                                width_px=tape.width_m / plan.metres_per_px,
                                inliers=len(tape.points_m), features=tuple(tape.evidence))
 
-    def _features(self, tape: TapeCurve, reference: float
+    def _features(self, tape: TapeCurve, reference: float, view: FloorView
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:
         """Return the line and curve features (the same tangent at the reference), or why not."""
         cfg, plan = self._config, self._plan
         points = np.asarray(tape.points_m, float)
-        ends = tape.ends_in_view
+        ends, beyond = tape.ends_in_view, 0.0
 
         def fit(window: float, bend: bool) -> CurveFeatures | None:
             return centreline_features(points, plan.gamma, tape.width_m, ends, window,
-                                       plan.metres_per_px, bend)
+                                       plan.metres_per_px, bend, beyond)
 
         line = fit(math.inf, False)
         if line is not None and abs(wrap_angle(line.theta - reference)) > 0.5 * math.pi:
             # (the whole tape's direction decides: a short window's could be across it)
-            # travelled the other way: the end in view is then the tape's start behind
+            # travelled the other way: the finder's end is then the tape's start behind
             points, ends = points[::-1], False
             line = fit(math.inf, False)
         if line is None:
             return None, None, "degenerate tape"
+        ends, beyond = _end_ahead(view, tape, points, ends)
+        points = _recentred(view, tape, points)
+        line = fit(math.inf, False) or line       # on the re-measured points, the end read
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
-        curve = fit(self._mount.window / plan.gamma, True) or line
+        curve = fit(2.0 * self._mount.window / plan.gamma, True) or line
         # both topics give the tangent at the reference point: a bend's, or where the window
-        # shows none, the straight line of the whole tape (more points, the same line)
-        if curve.kappa == 0.0:
+        # shows none, the straight line of the window; of the whole tape (more points, the
+        # same line) only when it shows no bend either (a bend ahead would tilt that line)
+        if curve.kappa == 0.0 and fit(math.inf, True).kappa == 0.0:
             curve = line
         line = curve
         jump = abs(wrap_angle(curve.theta - reference))
@@ -256,6 +280,143 @@ class LineDetector:
             return LineMeasurement.none(reason)
         return LineMeasurement.none(reason, confidence=0.0, polarity=tape.polarity,
                                     channel=tape.channel, features=tuple(tape.evidence))
+
+
+def _recentred(view: FloorView, tape: TapeCurve, points_m: np.ndarray) -> np.ndarray:
+    """Return the centre points moved to the middle between the tape's edges (CENTRE_STEP_PX)."""
+    mpx = view.metres_per_px
+    width = tape.width_m / mpx
+    uv = view.to_pixels(points_m)
+    if len(uv) < 3 or not width > 0.0:
+        return points_m
+    tangent = np.gradient(uv, axis=0)
+    tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
+    reach = END_SIDE_WIDTHS * width
+    offsets = np.arange(-reach, reach + CENTRE_STEP_PX, CENTRE_STEP_PX)
+    across = uv[:, None, :] + offsets[None, :, None] * normal[:, None, :]
+    h, w = view.valid.shape
+    u, v = np.rint(across[..., 0]).astype(int), np.rint(across[..., 1]).astype(int)
+    seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    seen &= view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    image = channel_image(view.image, tape.channel)
+    grey = cv2.remap(image, across[..., 0].astype(np.float32), across[..., 1].astype(np.float32),
+                     cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    outside = np.abs(offsets) >= 0.9 * reach
+    floor = np.median(grey[:, outside], axis=1)
+    core = np.abs(offsets) <= 0.25 * width
+    contrast = np.median(grey[:, core], axis=1) - floor
+    noise = 1.4826 * np.median(np.abs(grey[:, outside] - floor[:, None]), axis=1) + 1.0
+    share = (grey - floor[:, None]) / np.where(contrast == 0.0, 1.0, contrast)[:, None]
+    mid = len(offsets) // 2
+    moved = uv.copy()
+    for i in np.flatnonzero(seen.all(axis=1) & (np.abs(contrast) >= END_MIN_CONTRAST * noise)):
+        on = share[i] > 0.5
+        if not on[mid]:
+            continue
+        if on[:mid + 1].all() or on[mid:].all():
+            continue                                       # no edge within reach
+        left = mid - int(np.argmin(on[mid::-1]))          # the first off sample either side
+        right = mid + int(np.argmin(on[mid:]))
+        a = offsets[left] + (0.5 - share[i, left]) / max(share[i, left + 1] - share[i, left],
+                                                         1e-9) * CENTRE_STEP_PX
+        b = offsets[right - 1] + (share[i, right - 1] - 0.5) / max(
+            share[i, right - 1] - share[i, right], 1e-9) * CENTRE_STEP_PX
+        if abs(b - a - width) <= 0.5 * width:              # the tape's own edges
+            moved[i] = uv[i] + 0.5 * (a + b) * normal[i]
+    return view.to_floor(moved)
+
+
+def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: bool
+               ) -> tuple[bool, float]:
+    """
+    Return whether the tape ends ahead in view and how far [m] past its last point it does.
+
+    Read along the centre line (ordered along travel; on past its last point along its last
+    direction) from its point nearest the reference: the end is where the centre's grey level
+    crosses half way from the tape's to the floor's beside it (before the last point too: the
+    finder's curve can run on past an end). Tape up to the view's edge, or on for
+    ``END_SEARCH_WIDTHS`` past the last point, has no end in view. Too little contrast to
+    tell: the finder's ``ends`` and no correction. Negative: the end is before the last point.
+    """
+    mpx = view.metres_per_px
+    width = tape.width_m / mpx
+    uv = view.to_pixels(points_m)
+    steps = np.hypot(*np.diff(uv, axis=0).T)
+    arc = np.concatenate(([0.0], np.cumsum(steps)))
+    if not (width > 0.0 and arc[-1] > 0.0 and steps[-1] > 0.0):
+        return ends, 0.0
+    start = arc[int(np.argmin(np.hypot(*points_m.T)))]
+    lo = max(start - 2.0 * width, 0.0)             # the tape and the floor are read from here
+    reach = max(END_SEARCH_WIDTHS * width, END_SEARCH_M / mpx)
+    k = np.arange(lo, arc[-1] + reach, 1.0)                          # px of arc
+    centre = np.column_stack([np.interp(k, arc, uv[:, i]) for i in (0, 1)])
+    tangent = np.column_stack([np.interp(k, arc[1:], np.diff(uv[:, i]) / steps)
+                               for i in (0, 1)])
+    tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    # past the last point: on along the curve's last direction and curvature (the heading's
+    # change over its last END_CURL_POINTS points)
+    past = k > arc[-1]
+    back = max(len(uv) - 1 - END_CURL_POINTS, 0)
+    heading = np.unwrap(np.arctan2(*np.diff(uv, axis=0)[:, ::-1].T))
+    curl = (heading[-1] - heading[back]) / max(arc[-1] - arc[back + 1], 1e-9) \
+        if back < len(heading) - 1 else 0.0
+    d = k[past] - arc[-1]
+    phi = heading[-1] + curl * d
+    if abs(curl) > 1e-9:
+        centre[past] = uv[-1] + np.column_stack((np.sin(phi) - math.sin(heading[-1]),
+                                                 math.cos(heading[-1]) - np.cos(phi))) / curl
+    else:
+        centre[past] = uv[-1] + d[:, None] * [math.cos(heading[-1]), math.sin(heading[-1])]
+    tangent[past] = np.column_stack((np.cos(phi), np.sin(phi)))
+    normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
+    across = np.linspace(-0.5, 0.5, 5) * END_CORE_WIDTHS * width
+    core = centre[:, None, :] + across[None, :, None] * normal[:, None, :]
+    first = k <= lo + 2.0 * width
+    sides = (centre[first, None, :] + np.array([-1.0, 1.0])[None, :, None]
+             * END_SIDE_WIDTHS * width * normal[first, None, :])
+    h, w = view.valid.shape
+
+    def inside(p: np.ndarray) -> np.ndarray:
+        u, v = np.rint(p[..., 0]).astype(int), np.rint(p[..., 1]).astype(int)
+        ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        return ok & view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+
+    image = channel_image(view.image, tape.channel)
+
+    def grey(p: np.ndarray) -> np.ndarray:
+        return cv2.remap(image, p[..., 0].astype(np.float32), p[..., 1].astype(np.float32),
+                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+    seen = inside(core).all(axis=1)
+    if not (seen[first].all() and inside(sides).all()):
+        return ends, 0.0
+    level = grey(core).mean(axis=1)
+    floor = grey(sides)
+    floor_level = float(np.median(floor))
+    contrast = float(np.median(level[first])) - floor_level
+    noise = 1.4826 * float(np.median(np.abs(floor - floor_level))) + 1.0
+    if abs(contrast) < END_MIN_CONTRAST * noise:
+        return ends, 0.0
+    share = (level - floor_level) / contrast        # 1 on the tape, 0 on the floor
+    on = share > 0.5
+    # from the reference on: off the tape for two samples in a row (a dark speck of floor is
+    # no tape, nor a bright one a gap), or out of view
+    walk = np.flatnonzero(k >= start)
+    walk = walk[:-1]
+    off = walk[(~on[walk] & ~on[walk + 1]) | ~seen[walk]]
+    if off.size == 0 or off[0] == walk[0]:
+        return (False, 0.0) if off.size == 0 else (ends, 0.0)
+    i = int(off[0])
+    if not seen[i]:
+        return False, 0.0                          # on tape to the view's edge
+    resumed = on[i:] & seen[i:]
+    run = max(int(round(END_GAP_RESUME_WIDTHS * width)), 2)
+    if resumed.size >= run and np.convolve(resumed, np.ones(run), "valid").max() >= run:
+        return False, 0.0                          # a gap in the tape (a doorway), no end
+    a, b = share[i - 1], share[i]
+    crossing = k[i - 1] + (a - 0.5) / max(a - b, 1e-9)
+    return True, float((crossing - arc[-1]) * mpx)
 
 
 def _endpoints(plan: FloorPlan, points_m: np.ndarray
