@@ -40,6 +40,8 @@ import math
 import time
 from typing import Any, Callable, Mapping
 
+import numpy as np
+
 from visionpf_ros.core.geometry.camera import CameraIntrinsics, validate_camera_info
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS as DETECTOR_PARAMETERS
@@ -92,6 +94,17 @@ def detector_intrinsics(intr: CameraIntrinsics) -> CameraIntrinsics:
     info = camera_info(intr)
     return validate_camera_info(info.width, info.height, info.k, info.d, info.distortion_model,
                                 info.binning_x, info.binning_y, info.roi.width, info.roi.height)
+
+
+def _as_range(distance: float, visible: float) -> tuple[float, float]:
+    """Return what sensor_msgs/Range carries of them (float32 fields), as the node reads it."""
+    return float(np.float32(distance)), float(np.float32(visible))
+
+
+def _as_path(poses: np.ndarray) -> np.ndarray:
+    """Return what nav_msgs/Path carries of (x, y, yaw): yaw through its half-angle quaternion."""
+    return np.array([(x, y, 2.0 * math.atan2(math.sin(0.5 * yaw), math.cos(0.5 * yaw)))
+                     for x, y, yaw in poses], dtype=float).reshape(-1, 3)
 
 
 def _record_truth(trace: RunTrace, t_ns: int, sensors) -> None:
@@ -161,8 +174,8 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
             trace.frames_with_line += features is not None and features.confidence > 0.0 \
                 and math.isfinite(features.rho)
             if pipeline.floor is not None:  # detector_pipeline floor: /tape_path, /tape_end
-                supervisor.on_tape_end(stamp, *pipeline.tape_end(), node_now)
-                supervisor.on_tape_path(stamp, pipeline.tape_path(), node_now)
+                supervisor.on_tape_end(stamp, *_as_range(*pipeline.tape_end()), node_now)
+                supervisor.on_tape_path(stamp, _as_path(pipeline.tape_path()), node_now)
             if features is not None:
                 supervisor.on_features(stamp, features.rho, features.theta, features.confidence,
                                        node_now, kappa=features.kappa)
