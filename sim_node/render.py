@@ -482,18 +482,13 @@ class FloorRenderer:
         """
         path = self.path if path is None else path
         cx, cy, psi = self.camera_pose(x, y, yaw)
-        c, s = math.cos(psi), math.sin(psi)
         half = 0.5 * (self.appearance.tape_width if width is None else width)
-        view = (cx, cy, self._view_radius)
-        coarse = path.distance_field(cx + c * self._block_cx - s * self._block_cy,
-                                     cy + s * self._block_cx + c * self._block_cy,
-                                     half, view, gaps)
-        near = coarse <= self._block_r + half + 2.0 * self._block_margin
-        px, py = self._block_px[near], self._block_py[near]
-        fine = path.distance_field(cx + c * px - s * py, cy + s * px + c * py, half, view, gaps)
+        # exact where a pixel can be covered (under half a width plus a pixel footprint)
+        field = path.block_distance_field(
+            self._block_px, self._block_py, (self._block_cx, self._block_cy, self._block_r),
+            (cx, cy, psi), half, half + 2.0 * self._block_margin, gaps)
+        blocks = np.minimum(field, 1e3).astype(np.float32)
         k, (h, w) = self._block, self.shape
-        blocks = np.full((h // k * (w // k), k * k), 1e3, dtype=np.float32)
-        blocks[near] = fine
         return np.ascontiguousarray(
             blocks.reshape(h // k, w // k, k, k).transpose(0, 2, 1, 3).reshape(h, w))
 

@@ -60,6 +60,9 @@ TOLERANCE = 1e-9
 CLOTHOID_STEP = 0.02  # [m] longest arc of a clothoid's stepped-curvature approximation
 CLOTHOID_STEPS = 8    # fewest arcs per clothoid
 CURVE_STEP = 0.05     # [m] chord of the arc spline through SVG Bezier curves and ellipses
+FAR_FIELD = 1e6       # [m] distance field value where no segment is near
+FIELD_CHUNK = 1 << 18  # point-segment pairs evaluated at once by Path.distance_field
+CHAIN = 8             # consecutive segments culled together first by the distance field
 
 
 @dataclass(frozen=True)
@@ -171,6 +174,7 @@ class Path:
         self._starts = np.concatenate(([0.0], np.cumsum([g.length for g in self.segments])))
         self._check_continuity()
         self._crossings: tuple[tuple[float, float], ...] | None = None
+        self._segment_table: _SegmentTable | None = None
 
     @property
     def starts(self) -> np.ndarray:
@@ -401,7 +405,8 @@ class Path:
 
     def distance_field(self, px: np.ndarray, py: np.ndarray, half_width: float,
                        view: tuple[float, float, float] | None = None,
-                       gaps: Sequence[tuple[float, float]] = ()) -> np.ndarray:
+                       gaps: Sequence[tuple[float, float]] = (),
+                       below: float | None = None) -> np.ndarray:
         """
         Unsigned distance [m] of every point to the tape's centre line, for rendering.
 
@@ -411,35 +416,169 @@ class Path:
         segments farther than that (plus a margin) are skipped. Points far from every
         segment get a large value. ``gaps``: intervals (s0, s1) of arc length without tape
         (square ends as at an open end; on a closed path s is taken modulo its length).
+
+        Evaluated on all points and segments at once; a segment is evaluated at a point only
+        where its bounding circle could hold the nearest (the result is the same min).
+        ``below``: only values under it are needed; the value is then exact where it is under
+        ``below`` and at least ``below`` elsewhere (``FAR_FIELD`` where no segment is near;
+        ``view`` is then not needed); :meth:`block_distance_field` does it for groups of
+        points.
         """
-        best = np.full(np.shape(px), 1e6, dtype=np.float64)
+        px, py = np.asarray(px, dtype=float), np.asarray(py, dtype=float)
         intervals = self.gap_intervals(gaps)
-        for i in range(len(self.segments)):
-            if view is not None:
-                bx, by, br = self.bounding_circle(i)
-                if math.hypot(bx - view[0], by - view[1]) > br + view[2] + 4.0 * half_width:
-                    continue
-            np.minimum(best, self.segment_distance(i, px, py, half_width, intervals), out=best)
-        return best
+        table = self._table
+        keep = np.arange(len(self.segments))
+        if view is not None:
+            keep = keep[np.hypot(table.bx - view[0], table.by - view[1])
+                        <= table.br + view[2] + 4.0 * half_width]
+        if below is not None:  # every point a group of one
+            flat_x, flat_y = px.reshape(-1, 1), py.reshape(-1, 1)
+            return self._field_below(
+                flat_x[:, 0], flat_y[:, 0], np.zeros(flat_x.shape[0]),
+                lambda rows: (flat_x[rows], flat_y[rows]), flat_x.shape, half_width,
+                intervals, float(below)).reshape(px.shape)
+        shape = px.shape
+        px, py = px.ravel(), py.ravel()
+        best = np.full(px.shape, FAR_FIELD, dtype=np.float64)
+        if keep.size == 0 or px.size == 0:
+            return best.reshape(shape)
+        if keep.size == 1:
+            index = np.full(px.size, keep[0], dtype=np.intp)
+            d = self.pair_distance(index, px, py, half_width, intervals)
+            return np.minimum(best, d, out=best).reshape(shape)
+        chunk = max(1, FIELD_CHUNK // keep.size)
+        for lo in range(0, px.size, chunk):
+            qx, qy = px[lo:lo + chunk], py[lo:lo + chunk]
+            # lower bound of every segment's value: the distance to its bounding circle
+            bound = np.hypot(qx[:, None] - table.bx[keep], qy[:, None] - table.by[keep]) \
+                - table.br[keep]
+            first = keep[np.argmin(bound, axis=1)]
+            limit = self.pair_distance(first, qx, qy, half_width, intervals)
+            pick, col = np.nonzero(bound <= limit[:, None] + TOLERANCE)
+            values = np.full(bound.shape, np.inf)
+            values[pick, col] = self.pair_distance(keep[col], qx[pick], qy[pick], half_width,
+                                                   intervals)
+            np.minimum(best[lo:lo + chunk], values.min(axis=1), out=best[lo:lo + chunk])
+        return best.reshape(shape)
+
+    def block_distance_field(self, px: np.ndarray, py: np.ndarray,
+                             centres: tuple[np.ndarray, np.ndarray, np.ndarray],
+                             pose: tuple[float, float, float], half_width: float, below: float,
+                             gaps: Sequence[tuple[float, float]] = ()) -> np.ndarray:
+        """
+        :meth:`distance_field` with ``below`` of G groups of K points (G x K) in a moving frame.
+
+        ``px``, ``py`` and ``centres`` = (x, y, radius) of a circle around each group are in
+        a frame at ``pose`` = (x, y, yaw) in the world (a camera's pixel blocks); only the
+        groups a segment can reach are placed in the world.
+        """
+        x, y, yaw = pose
+        c, s = math.cos(yaw), math.sin(yaw)
+        lx, ly, radius = centres
+        gx, gy = x + c * lx - s * ly, y + s * lx + c * ly
+
+        def place(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            qx, qy = px[rows], py[rows]
+            return x + c * qx - s * qy, y + s * qx + c * qy
+
+        return self._field_below(gx, gy, radius, place, px.shape, half_width,
+                                 self.gap_intervals(gaps), float(below))
+
+    def _field_below(self, gx: np.ndarray, gy: np.ndarray, radius: np.ndarray, place,
+                     shape: tuple[int, int], half_width: float,
+                     intervals: list[tuple[float, float]], below: float) -> np.ndarray:
+        """:meth:`distance_field` exact under ``below`` of groups (circles gx, gy, radius)."""
+        out = np.full(shape, FAR_FIELD, dtype=np.float64)
+        if out.size == 0:
+            return out
+        t = self._table
+        # groups a segment can reach: by its chain's bounding circle, its own, then by the
+        # distance of the group's centre (squared distances: no square roots)
+        reach = radius + (below + TOLERANCE)
+        group, chain = np.nonzero((gx[:, None] - t.chain_x) ** 2 + (gy[:, None] - t.chain_y) ** 2
+                                  <= (reach[:, None] + t.chain_r) ** 2)
+        size = t.chain_size[chain]
+        group = np.repeat(group, size)
+        index = np.repeat(t.chain_first[chain] - np.cumsum(size) + size, size) \
+            + np.arange(group.size)
+        near = (gx[group] - t.bx[index]) ** 2 + (gy[group] - t.by[index]) ** 2 \
+            <= (reach[group] + t.br[index]) ** 2
+        group, index = group[near], index[near]
+        near = self.pair_project(index, gx[group], gy[group], signed=False)[0] <= reach[group]
+        group, index = group[near], index[near]
+        if group.size == 0:
+            return out
+        # the pairs come sorted by group: one min per group over its segments
+        starts = np.flatnonzero(np.r_[True, group[1:] != group[:-1]])
+        rows = group[starts]
+        qx, qy = place(rows)
+        k = shape[1]
+        member = np.tile(np.arange(k), group.size)
+        where = np.repeat(np.searchsorted(rows, group), k) * k + member
+        values = self.pair_distance(np.repeat(index, k), qx.ravel()[where], qy.ravel()[where],
+                                    half_width, intervals).reshape(-1, k)
+        out[rows] = np.minimum(np.minimum.reduceat(values, starts, axis=0), FAR_FIELD)
+        return out
 
     def segment_distance(self, i: int, px: np.ndarray, py: np.ndarray, half_width: float,
                          intervals: Sequence[tuple[float, float]] = ()) -> np.ndarray:
         """Segment ``i``'s part of :meth:`distance_field` (``intervals``: its gaps, split)."""
-        g = self.segments[i]
-        signed, _, along = g.project(px, py)
-        d = np.abs(signed)
-        if not self.closed and i == 0:
-            d = np.maximum(d, half_width - along)
-        if not self.closed and i == len(self.segments) - 1:
-            d = np.maximum(d, half_width + along - g.length)
-        start, end = self._starts[i], self._starts[i + 1]
-        for a, b in intervals:
-            if b < start - 4.0 * half_width or a > end + 4.0 * half_width:
-                continue
+        px, py = np.asarray(px, dtype=float), np.asarray(py, dtype=float)
+        index = np.full(px.size, i, dtype=np.intp)
+        return self.pair_distance(index, px.ravel(), py.ravel(), half_width,
+                                  intervals).reshape(px.shape)
+
+    def pair_distance(self, index: np.ndarray, px: np.ndarray, py: np.ndarray,
+                      half_width: float,
+                      intervals: Sequence[tuple[float, float]] = ()) -> np.ndarray:
+        """
+        Segment ``index[k]``'s part of :meth:`distance_field` at point k (1-D arrays).
+
+        The unsigned distance, raised at an open path's square ends and in the gaps
+        ``intervals`` (:meth:`gap_intervals`).
+        """
+        t = self._table
+        d, _, along = self.pair_project(index, px, py, signed=False)
+        length = t.length[index]
+        if not self.closed:
+            last = len(self.segments) - 1
+            d = np.where(index == 0, np.maximum(d, half_width - along), d)
+            d = np.where(index == last, np.maximum(d, half_width + along - length), d)
+        if intervals:
+            start = t.start[index]
             s = start + along
-            inside = (s > a) & (s < b)
-            d = np.where(inside, np.maximum(d, half_width + np.minimum(s - a, b - s)), d)
+            end = start + length
+            for a, b in intervals:
+                near = ~((b < start - 4.0 * half_width) | (a > end + 4.0 * half_width))
+                inside = near & (s > a) & (s < b)
+                d = np.where(inside, np.maximum(d, half_width + np.minimum(s - a, b - s)), d)
         return d
+
+    def pair_project(self, index: np.ndarray, px: np.ndarray, py: np.ndarray,
+                     signed: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        :meth:`Segment.project` of point k on segment ``index[k]`` (1-D arrays).
+
+        With ``signed`` False the distance is unsigned (cheaper).
+        """
+        t = self._table
+        signed_ = signed
+        index = np.asarray(index, dtype=np.intp)
+        signed, s, along = (np.empty(index.shape) for _ in range(3))
+        arc = t.arc[index]
+        for mask, kernel in ((~arc, _project_lines), (arc, _project_arcs)):
+            if mask.all():
+                signed, s, along = kernel(t, index, px, py, signed=signed_)
+            elif mask.any():
+                signed[mask], s[mask], along[mask] = kernel(t, index[mask], px[mask], py[mask],
+                                                            signed=signed_)
+        return signed, s, along
+
+    @property
+    def _table(self) -> "_SegmentTable":
+        if self._segment_table is None:
+            self._segment_table = _SegmentTable(self)
+        return self._segment_table
 
     def gap_intervals(self, gaps: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
         """Gaps as intervals of the path's own arc length (a closed path's wrap split)."""
@@ -516,19 +655,16 @@ class Path:
 
     def _projections(self, x: float, y: float) -> list[tuple[int, float, float, float]]:
         """(segment, signed distance, s on it, distance beyond an open end) for each segment."""
-        px, py = np.array([float(x)]), np.array([float(y)])
-        out = []
-        last = len(self.segments) - 1
-        for i, g in enumerate(self.segments):
-            signed, s, along = g.project(px, py)
-            d, s, along = float(signed[0]), float(s[0]), float(along[0])
-            beyond = 0.0
-            if not self.closed and i == 0 and along < 0.0:
-                beyond = -along
-            if not self.closed and i == last and along > g.length:
-                beyond = along - g.length
-            out.append((i, d, s, beyond))
-        return out
+        n = len(self.segments)
+        signed, s, along = self.pair_project(np.arange(n), np.full(n, float(x)),
+                                             np.full(n, float(y)))
+        beyond = np.zeros(n)
+        if not self.closed:
+            if along[0] < 0.0:
+                beyond[0] = -along[0]
+            if along[-1] > self._table.length[-1]:
+                beyond[-1] = along[-1] - self._table.length[-1]
+        return list(zip(range(n), signed.tolist(), s.tolist(), beyond.tolist()))
 
     def _path_point(self, i: int, d: float, s: float, beyond: float) -> PathPoint:
         g = self.segments[i]
@@ -558,6 +694,87 @@ class Path:
         p = self.nearest(cam_x, cam_y)
         return (mount.gamma * p.distance, wrap_angle(p.heading - yaw - mount.beta),
                 p.kappa / mount.gamma, p)
+
+
+class _SegmentTable:
+    """A path's segments as arrays, for :meth:`Path.pair_project` (the same arithmetic)."""
+
+    def __init__(self, path: Path) -> None:
+        segs = path.segments
+        self.x0 = np.array([g.x0 for g in segs])
+        self.y0 = np.array([g.y0 for g in segs])
+        self.heading = np.array([g.heading for g in segs])
+        self.cos = np.array([math.cos(g.heading) for g in segs])
+        self.sin = np.array([math.sin(g.heading) for g in segs])
+        self.length = np.array([g.length for g in segs])
+        self.kappa = np.array([g.kappa for g in segs])
+        self.arc = self.kappa != 0.0
+        self.start = np.asarray(path.starts[:-1], dtype=float)
+        centres = [g.centre if g.kappa != 0.0 else (0.0, 0.0) for g in segs]
+        self.cx = np.array([c[0] for c in centres])
+        self.cy = np.array([c[1] for c in centres])
+        self.r = np.array([1.0 / abs(g.kappa) if g.kappa != 0.0 else 1.0 for g in segs])
+        self.u0x = (self.x0 - self.cx) / self.r
+        self.u0y = (self.y0 - self.cy) / self.r
+        self.sign = np.where(self.kappa > 0.0, 1.0, -1.0)
+        self.span = self.length / self.r
+        circles = [path.bounding_circle(i) for i in range(len(segs))]
+        self.bx = np.array([c[0] for c in circles])
+        self.by = np.array([c[1] for c in circles])
+        self.br = np.array([c[2] for c in circles])
+        # runs of CHAIN consecutive segments and a circle around each (a coarse cull first)
+        first = np.arange(0, len(segs), CHAIN)
+        self.chain_first = first
+        self.chain_size = np.minimum(first + CHAIN, len(segs)) - first
+        self.chain_x = np.array([self.bx[a:a + CHAIN].mean() for a in first])
+        self.chain_y = np.array([self.by[a:a + CHAIN].mean() for a in first])
+        self.chain_r = np.array([
+            np.max(np.hypot(self.bx[a:a + CHAIN] - x, self.by[a:a + CHAIN] - y)
+                   + self.br[a:a + CHAIN])
+            for a, x, y in zip(first, self.chain_x, self.chain_y)]) * 1.0001 + 1e-9
+
+
+def _project_lines(t: _SegmentTable, i: np.ndarray, px: np.ndarray, py: np.ndarray,
+                   signed: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segment.project of straight segments ``i`` (one per point); unsigned if not ``signed``."""
+    c, sn, x0, y0 = t.cos[i], t.sin[i], t.x0[i], t.y0[i]
+    dx, dy = px - x0, py - y0
+    along = c * dx + sn * dy
+    s = np.clip(along, 0.0, t.length[i])
+    qx, qy = x0 + c * s, y0 + sn * s
+    dist = np.hypot(qx - px, qy - py)
+    if not signed:
+        return dist, s, along
+    lateral = -sn * (qx - px) + c * (qy - py)
+    return np.where(lateral >= 0.0, dist, -dist), s, along
+
+
+def _project_arcs(t: _SegmentTable, i: np.ndarray, px: np.ndarray, py: np.ndarray,
+                  signed: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segment.project of arcs ``i`` (one per point); unsigned if not ``signed``."""
+    r, kappa, length = t.r[i], t.kappa[i], t.length[i]
+    rx, ry = px - t.cx[i], py - t.cy[i]
+    u0x, u0y = t.u0x[i], t.u0y[i]
+    ang = np.arctan2(t.sign[i] * (u0x * ry - u0y * rx), u0x * rx + u0y * ry)
+    half_span = 0.5 * t.span[i]
+    ang = np.mod(ang - half_span + math.pi, 2.0 * math.pi) - math.pi + half_span
+    along = ang * r
+    s = np.clip(along, 0.0, length)
+    c, sn = t.cos[i], t.sin[i]
+    a = np.sin(kappa * s) / kappa
+    b = (1.0 - np.cos(kappa * s)) / kappa
+    qx, qy = t.x0[i] + c * a - sn * b, t.y0[i] + sn * a + c * b
+    ex, ey = qx - px, qy - py
+    dist = np.hypot(ex, ey)
+    if not signed:
+        return dist, s, along
+    # inside the circle the path is on the right for kappa > 0 (Segment.project)
+    left = (np.hypot(rx, ry) < r) != (kappa > 0.0)
+    on_arc = (along >= 0.0) & (along <= length)
+    h = t.heading[i] + kappa * s
+    lateral = -np.sin(h) * ex + np.cos(h) * ey
+    left = np.where(on_arc, left, lateral >= 0.0)
+    return np.where(left, dist, -dist), s, along
 
 
 PATH_TYPES = ("line", "arc", "waypoints")
