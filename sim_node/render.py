@@ -52,8 +52,8 @@ from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection
 from visionpf_ros.core.validation import require_finite, require_non_negative, require_positive
 
 from .world import World
-from .world_render import (FAR, Grid, baked_floor, baked_light, baked_tape_distance,
-                           grid_over, tape_extent, world_extent)
+from .world_render import (FAR, Grid, baked_floor, baked_light, baked_tape_distance, floor_key,
+                           grid_over, path_key, stored, tape_extent, world_extent)
 
 ENCODINGS = ("mono8", "bgr8", "rgb8")
 TAPE_TEXEL = 0.002  # [m] finest texel of a world's tape distance fields
@@ -208,12 +208,17 @@ CACHED_GEOMETRIES = 4
 CACHED_TEXTURES = 2  # 16 MB each
 
 
-def _cached(cache: OrderedDict, size: int, key: Hashable, make: Callable[[], Any]) -> Any:
-    """Return ``make()`` for ``key``, kept for the ``size`` most recently used keys."""
+def _cached(cache: OrderedDict, size: int, key: Hashable, make: Callable[[], Any],
+            disk: bool = False) -> Any:
+    """
+    Return ``make()`` for ``key``, kept for the ``size`` most recently used keys.
+
+    ``disk``: also kept on disk (``world_render.stored``; ``repr(key)`` names it exactly).
+    """
     if key in cache:
         cache.move_to_end(key)
         return cache[key]
-    value = make()
+    value = stored(repr(key), make) if disk else make()
     for array in value if isinstance(value, tuple) else (value,):
         if isinstance(array, np.ndarray):
             array.flags.writeable = False
@@ -245,6 +250,15 @@ def _floor_geometry(intrinsics: CameraIntrinsics, mount: CameraMount,
     return (x_m, y_m, xs.astype(np.float32), ys.astype(np.float32), sky, footprint,
             x_m.astype(np.float32), y_m.astype(np.float32),
             (1.0 / np.maximum(footprint, 1e-9)).astype(np.float32))
+
+
+def _wear_layer(seed: int, grid: Grid) -> np.ndarray:
+    """Return the tapes' wear pattern (periodic smooth noise) sampled on ``grid``."""
+    pattern = periodic_texture(512, WEAR_TEXEL, 0.01, 1.0, 0.0, 0.0, seed + 7)
+    gx, gy = grid.coordinates()
+    return cv2.remap(pattern, (gx / WEAR_TEXEL).astype(np.float32),
+                     (gy / WEAR_TEXEL).astype(np.float32), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_WRAP)
 
 
 def _channels_of(rgb: np.ndarray, order: tuple[int, ...] | None) -> np.ndarray:
@@ -320,8 +334,8 @@ class FloorRenderer:
         relative_contrast = a.floor_contrast / a.floor_intensity if a.floor_intensity > 0 else 0.0
         texture = (self.TEXTURE_SIZE, self.texel, a.texture_scale, relative_contrast, 1.0,
                    a.tile_size, a.seed)
-        self._texture = _cached(_TEXTURES, CACHED_TEXTURES, texture,
-                                lambda: periodic_texture(*texture))
+        self._texture = _cached(_TEXTURES, CACHED_TEXTURES, ("periodic_texture",) + texture,
+                                lambda: periodic_texture(*texture), disk=True)
         cols = np.arange(self.shape[1], dtype=np.float32)
         gain_row = 1.0 + a.brightness_gradient * ((cols - intrinsics.cx) / intrinsics.width)
         self._gain = None if a.brightness_gradient == 0.0 else np.broadcast_to(
@@ -372,21 +386,20 @@ class FloorRenderer:
         grid = self._smooth_grid = grid_over(extent, self.texel)
         layers: list[tuple[str, np.ndarray]] = []
         if world.floor.type != "uniform":
-            rgb = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("floor", world.floor, grid),
-                          lambda: baked_floor(world, grid))
+            rgb = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS,
+                          ("floor", floor_key(world.floor), grid),
+                          lambda: baked_floor(world, grid), disk=True)
             floor = _channels_of(rgb, order)
             layers += [(f"floor{i}", floor if floor.ndim == 2 else floor[..., i])
                        for i in range(1 if floor.ndim == 2 else floor.shape[2])]
         if any(t.wear > 0.0 for t in world.tapes):
-            pattern = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("wear", 512, a.seed),
-                              lambda: periodic_texture(512, WEAR_TEXEL, 0.01, 1.0, 0.0, 0.0,
-                                                       a.seed + 7))
-            gx, gy = grid.coordinates()
-            layers.append(("wear", cv2.remap(pattern, (gx / WEAR_TEXEL).astype(np.float32),
-                                             (gy / WEAR_TEXEL).astype(np.float32),
-                                             cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)))
+            layers.append(("wear", _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS,
+                                           ("wear", 512, a.seed, grid),
+                                           lambda: _wear_layer(a.seed, grid), disk=True)))
         if not world.lighting.is_uniform:
-            gain, spec = baked_light(world.lighting, grid)
+            gain, spec = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS,
+                                 ("light", world.lighting, grid),
+                                 lambda: baked_light(world.lighting, grid), disk=True)
             layers.append(("gain", gain))
             if spec is not None:
                 layers.append(("spec", spec))
@@ -403,8 +416,9 @@ class FloorRenderer:
             grid = field = None
             if tape.path is not None:  # its own grid: the tape's extent, TAPE_TEXEL texels
                 grid = grid_over(tape_extent(tape), max(min(self.texel, 0.005), TAPE_TEXEL))
-                field = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS, ("tape", tape, grid),
-                                lambda: baked_tape_distance(tape, grid))
+                field = _cached(_WORLD_LAYERS, CACHED_WORLD_LAYERS,
+                                ("tape", path_key(tape.path), tape.width, tape.gaps, grid),
+                                lambda: baked_tape_distance(tape, grid), disk=True)
             self._tapes.append((tape, levels, grid, field))
         if self._tapes and any(t.path is not None for t in world.tapes):
             self._init_path_blocks(self._x_m.astype(np.float64), self._y_m.astype(np.float64))

@@ -19,12 +19,21 @@ Everything in a world is static, so the floor (a procedural kind or an image) an
 (gradient, shadows, specular spots) are baked into textures in world coordinates over the
 world's extent (its tapes and robots plus the camera's view); a frame then samples them with
 one ``cv2.remap`` each. The tapes stay exact per pixel (``FloorRenderer``).
+
+What is baked (these layers and the uniform floor's periodic texture) is also kept on disk
+(:func:`stored`), so that a new process (an experiment, a sweep's worker) starting a world seen
+before reads it instead of computing it again.
 """
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import tempfile
+import zipfile
 from dataclasses import dataclass
-from typing import Optional
+from pathlib import Path
+from typing import Any, Callable, Optional
 
 import cv2
 import numpy as np
@@ -34,6 +43,11 @@ from .world import Lighting, Tape, World
 
 MAX_BAKE_TEXELS = 4096  # per side; a larger world gets coarser texels
 MARGIN = 1.0            # [m] around what the camera can see from the tapes and the starts
+CACHE_ENV = "VISIONPF_CACHE_DIR"  # the bake cache's folder; set empty: no cache on disk
+CACHE_LIMIT = 1 << 30   # [bytes] on disk; the least recently used bakes go beyond it
+# a bake depends on these files' code (and numpy's, OpenCV's): any change makes new keys
+BAKING_SOURCES = ("render.py", "world_render.py", "floors.py", "world.py",
+                  "../visionpf_ros/core/geometry/path.py")
 
 
 @dataclass(frozen=True)
@@ -169,3 +183,111 @@ def tape_extent(tape: Tape) -> tuple[float, float, float, float]:
     px, py = tape.path.points(s)
     m = 0.5 * tape.width + 0.05
     return float(px.min()) - m, float(py.min()) - m, float(px.max()) + m, float(py.max()) + m
+
+
+def cache_folder() -> Optional[Path]:
+    """Folder of the bakes on disk: ``$VISIONPF_CACHE_DIR``, else ~/.cache/visionpf_ros/bakes."""
+    value = os.environ.get(CACHE_ENV)
+    if value is not None:
+        return Path(value) if value.strip() else None
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "visionpf_ros" / "bakes"
+
+
+_code_digest: Optional[str] = None
+
+
+def _code_version() -> str:
+    """Digest of the baking code and of numpy's and OpenCV's versions."""
+    global _code_digest
+    if _code_digest is None:
+        h = hashlib.sha256(f"numpy {np.__version__} cv2 {cv2.__version__}".encode())
+        here = Path(__file__).resolve().parent
+        for name in BAKING_SOURCES:
+            try:
+                h.update((here / name).read_bytes())
+            except OSError:
+                h.update(name.encode())
+        _code_digest = h.hexdigest()
+    return _code_digest
+
+
+def stored(key: str, make: Callable[[], Any]) -> Any:
+    """
+    Return ``make()`` (an array or a tuple of arrays and None), from the disk cache if there.
+
+    ``key`` must name everything the result depends on besides the baking code (``repr`` of
+    the parameters: Python floats print exactly). The arrays come back bit for bit; an
+    unreadable entry is made again, and a cache that cannot be written is skipped.
+    """
+    folder = cache_folder()
+    if folder is None:
+        return make()
+    name = hashlib.sha256(f"{_code_version()}\n{key}".encode()).hexdigest()[:40]
+    file = folder / f"{name}.npz"
+    try:
+        with np.load(file, allow_pickle=False) as entry:
+            count = int(entry["count"])
+            value = tuple(entry[f"a{i}"] if f"a{i}" in entry else None for i in range(count))
+            single = bool(entry["single"])
+        os.utime(file)  # recently used
+        return value[0] if single else value
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+        pass
+    value = make()
+    arrays = (value,) if isinstance(value, np.ndarray) else tuple(value)
+    temporary = None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, suffix=".tmp", delete=False) as out:
+            temporary = out.name
+            np.savez(out, count=len(arrays), single=isinstance(value, np.ndarray),
+                     **{f"a{i}": a for i, a in enumerate(arrays) if a is not None})
+        os.replace(temporary, file)  # whole or not at all, for concurrent processes
+        temporary = None
+        _prune(folder)
+    except OSError:
+        pass
+    finally:
+        if temporary is not None:
+            try:
+                os.unlink(temporary)
+            except OSError:
+                pass
+    return value
+
+
+def _prune(folder: Path) -> None:
+    """Delete the least recently used bakes beyond ``CACHE_LIMIT`` bytes."""
+    entries = []
+    for file in folder.glob("*.npz"):
+        try:
+            st = file.stat()
+        except OSError:
+            continue
+        entries.append((st.st_mtime, st.st_size, file))
+    total = sum(size for _, size, _ in entries)
+    for _, size, file in sorted(entries):
+        if total <= CACHE_LIMIT:
+            break
+        try:
+            file.unlink()
+        except OSError:
+            pass
+        total -= size
+
+
+def path_key(path) -> str:
+    """Text naming a path's geometry exactly (its segments), for :func:`stored` keys."""
+    return repr((path.segments, path.closed, path.sharp_corners))
+
+
+def floor_key(floor) -> str:
+    """Text naming a world floor exactly (an image floor's file by its size and time too)."""
+    if floor.type == "image" and floor.image:
+        try:
+            st = os.stat(floor.image)
+            return repr((floor, st.st_size, st.st_mtime_ns))
+        except OSError:
+            pass
+    return repr(floor)
