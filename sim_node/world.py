@@ -492,15 +492,32 @@ def parse_world(data: Any, source: str) -> World:
     return World(source, name, floor, tapes, lighting, effects, robots, params_file)
 
 
+_LOADED: dict[tuple[str, str], World] = {}  # (file, its text) -> its world (the last few)
+LOADED_WORLDS = 16
+
+
 def load_world(file: str | FilePath) -> World:
-    """Read and check a world file; WorldError (one line) if it cannot be used."""
+    """
+    Read and check a world file; WorldError (one line) if it cannot be used.
+
+    A file read before with the same text gives the same (immutable) World, parsed once.
+    """
     source = str(file)
     try:
         text = FilePath(file).read_text(encoding="utf-8")
     except OSError as exc:
         raise WorldError(f"{source}: cannot read the world file ({exc.strerror})") from None
+    key = (source, text)
+    if key not in _LOADED:
+        _LOADED[key] = _parse_world_text(text, source)
+        while len(_LOADED) > LOADED_WORLDS:
+            del _LOADED[next(iter(_LOADED))]
+    return _LOADED[key]
+
+
+def _parse_world_text(text: str, source: str) -> World:
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""

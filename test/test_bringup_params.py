@@ -221,3 +221,16 @@ def test_set_option_parser() -> None:
     assert parsed == {"controller": {"mass": 5.0, "mode": "dynamic"}, "sim_node": {"duration": 3}}
     with pytest.raises(ValueError, match="node.parameter=value"):
         parse_set(["mass=5"])
+
+
+def test_a_file_read_again_is_the_same_tree_and_an_edit_is_read_anew(tmp_path):
+    file = tmp_path / "params.yaml"
+    file.write_text("controller:\n  ros__parameters:\n    gamma: 0.5\n", encoding="utf-8")
+    first = paramfile.load_parameter_file(file)
+    first["controller"]["gamma"] = 9.0  # the caller's copy: the next read is not changed
+    assert paramfile.load_parameter_file(file) == {"controller": {"gamma": 0.5}}
+    file.write_text("controller:\n  ros__parameters:\n    gamma: 0.75\n", encoding="utf-8")
+    assert paramfile.load_parameter_file(file) == {"controller": {"gamma": 0.75}}
+    file.write_text("controller: [1, 2\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        paramfile.load_parameter_file(file)

@@ -150,3 +150,18 @@ def test_experiment_refuses_a_bad_world_in_one_line_before_starting(tmp_path, ca
     assert len(err.splitlines()) == 1
     assert "tapes[0].direction: must be +1 or -1, got 2" in err
     assert not (tmp_path / "out").exists()  # nothing started
+
+
+def test_a_world_file_read_again_is_parsed_once_and_an_edit_is_read_anew(tmp_path):
+    file = tmp_path / "world.yaml"
+    tape = {"type": "waypoints", "points": [[0, 0], [2, 0], [2, 2]], "radius": 0.5}
+    file.write_text(yaml.safe_dump({"tapes": [tape]}), encoding="utf-8")
+    first = load_world(file)
+    assert load_world(file) is first  # immutable: shared, with its path's lookup tables
+    tape["radius"] = 0.3
+    file.write_text(yaml.safe_dump({"tapes": [tape]}), encoding="utf-8")
+    edited = load_world(file)
+    assert edited.tapes[0].path.length != first.tapes[0].path.length
+    file.write_text("tapes: [\n", encoding="utf-8")
+    with pytest.raises(WorldError, match="not valid YAML"):
+        load_world(file)

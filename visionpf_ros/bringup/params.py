@@ -49,11 +49,17 @@ WILDCARD = ANY_NODE
 ParameterTree = dict[str, dict[str, Any]]
 
 
+# libyaml's parser when PyYAML has it (the same documents, about ten times faster)
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_PARSED: dict[str, ParameterTree] = {}  # file text -> its tree (the last few files)
+PARSED_FILES = 8
+
+
 def read_yaml(path: str | os.PathLike[str], what: str) -> Any:
     """Load a YAML document; a missing file or bad YAML is an error naming ``what`` it is."""
     path = Path(path)
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
+        return yaml.load(path.read_text(encoding="utf-8"), Loader=SAFE_LOADER)
     except FileNotFoundError:
         raise FileNotFoundError(f"{what} not found: {path}") from None
     except yaml.YAMLError as exc:
@@ -66,7 +72,22 @@ def load_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
 
     The tree's keys are the sections' names as written (``/**``, ``/**/controller``,
     ``controller``), in the file's order; :func:`node_parameters` applies rcl's rules.
+    A file whose text was read before in this process is not parsed again (a copy of its
+    tree is returned).
     """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise FileNotFoundError(f"parameter file not found: {Path(path)}") from None
+    if text not in _PARSED:
+        tree = _parse_parameter_file(path)
+        _PARSED[text] = tree
+        while len(_PARSED) > PARSED_FILES:
+            del _PARSED[next(iter(_PARSED))]
+    return copy.deepcopy(_PARSED[text])
+
+
+def _parse_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
     from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
 
     document = read_yaml(path, "parameter file")

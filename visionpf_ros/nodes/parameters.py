@@ -152,7 +152,8 @@ def missing_section_warning(node_fqn: str, files: Sequence[str]) -> Optional[str
     for path in files:
         try:
             with open(path, encoding="utf-8") as stream:
-                names = section_names(yaml.safe_load(stream))
+                names = section_names(yaml.load(  # libyaml's parser when there
+                    stream, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)))
         except (OSError, UnicodeDecodeError, yaml.YAMLError):
             return None  # rcl read it; whatever this reader cannot, it does not judge
         if any(section_applies(n, node_fqn) and not is_wildcard_only(n) for n in names):
