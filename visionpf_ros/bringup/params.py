@@ -15,9 +15,10 @@
 """
 ROS 2 parameter files: read with rclpy, merged, and written for the nodes' ``--params-file``.
 
-Reading is rclpy's own (:func:`rclpy.parameter.parameter_dict_from_yaml_file`, section by
-section), and the nodes always get their parameters from files through rcl (``--params-file``
-in their ``cli_args`` or on their command line), so a file behaves as with ``ros2 run`` and
+Reading types every value as rclpy does (:func:`rclpy.parameter.get_parameter_value`, what
+``parameter_dict_from_yaml_file`` does per section, for all sections of one parse), and the
+nodes always get their parameters from files through rcl (``--params-file`` in their
+``cli_args`` or on their command line), so a file behaves as with ``ros2 run`` and
 ``ros2 launch``. What is here besides: a tree of plain values per node section, merging
 overrides into it, and writing it (or an overlay of overrides) as a parameter file.
 
@@ -88,7 +89,23 @@ def load_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
 
 
 def _parse_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
-    from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
+    """
+    Parse a parameter file once, each value typed by rclpy as it reads a file.
+
+    What :func:`rclpy.parameter.parameter_dict_from_yaml_file` does for one section (nested
+    names joined with dots, every value re-read from its ``str()`` by
+    :func:`rclpy.parameter.get_parameter_value`), for all sections of one parse.
+    """
+    from rclpy.parameter import (PARAMETER_SEPARATOR_STRING, get_parameter_value,
+                                 parameter_value_to_python)
+
+    def leaves(prefix: str, values: Mapping[str, Any]) -> Iterator[tuple[str, Any]]:
+        for name, value in values.items():
+            full = prefix + name  # TypeError for a name that is no string, as in rclpy
+            if isinstance(value, dict):
+                yield from leaves(full + PARAMETER_SEPARATOR_STRING, value)
+            else:
+                yield full, value
 
     document = read_yaml(path, "parameter file")
     if document is None:
@@ -97,16 +114,19 @@ def _parse_parameter_file(path: str | os.PathLike[str]) -> ParameterTree:
         raise ValueError(f"{path}: expected a mapping of node names, "
                          f"got {type(document).__name__}")
     tree: ParameterTree = {}
-    for section in document:
+    for section, content in document.items():
         try:
-            messages = parameter_dict_from_yaml_file(str(path), target_nodes=[section])
-        except (RuntimeError, TypeError, AttributeError) as exc:
-            # rclpy raises RuntimeError for a section without ros__parameters, and fails
-            # with TypeError/AttributeError where a section or its parameters is no mapping.
+            if not isinstance(content, dict) or "ros__parameters" not in content:
+                raise RuntimeError(f"YAML file is not a valid ROS parameter file for node "
+                                   f"{section}")
+            if not isinstance(content["ros__parameters"], dict):
+                raise TypeError("ros__parameters is no mapping")
+            tree[str(section)] = {
+                name: parameter_value_to_python(get_parameter_value(str(value)))
+                for name, value in leaves("", content["ros__parameters"])}
+        except (RuntimeError, TypeError) as exc:
             raise ValueError(f"{path}: section {section!r} is not a ROS parameter section "
                              f"({exc})") from exc
-        tree[str(section)] = {name: parameter_value_to_python(msg.value)
-                              for name, msg in messages.items()}
     return tree
 
 
