@@ -126,6 +126,17 @@ def reference_tape_distance(renderer, path, x: float, y: float, yaw: float) -> n
     return blocks.reshape(h // k, w // k, k, k).transpose(0, 2, 1, 3).reshape(h, w)
 
 
+def reference_nearest(path, x: float, y: float) -> float:
+    """Signed distance of the nearest point as before the vectorisation (one segment a call)."""
+    best = None
+    px, py = np.array([x]), np.array([y])
+    for g in path.segments:
+        d = float(g.project(px, py)[0][0])
+        if best is None or abs(d) < abs(best) - 1e-12:
+            best = d
+    return best
+
+
 def _cpu_ms(call, items, repeat: int = 3) -> float:
     """Median CPU milliseconds of ``call(item)`` over ``items`` (best of ``repeat`` rounds)."""
     best = float("inf")
@@ -175,11 +186,12 @@ def bench_frame_cost(worlds: list[str]) -> None:
         new = _cpu_ms(lambda p: r.tape_distance_to_path(*p), poses)
         render = _cpu_ms(lambda p: r.render(*p), poses)
         truth = _cpu_ms(lambda p: path.nearest(p[0] + 0.02, p[1]), poses)
+        old_truth = _cpu_ms(lambda p: reference_nearest(path, p[0] + 0.02, p[1]), poses)
         sim_s, wall, cpu = core_run(world)
         print(f"  {world}: {len(path.segments)} segments; tape distance {new:.2f} ms "
               f"(per-segment loop {old:.2f} ms, {old / new:.0f}x); render {render:.2f} ms; "
-              f"nearest point {truth:.3f} ms; core run {sim_s:g} sim s in {wall:.1f} s wall, "
-              f"{cpu:.1f} s CPU: {sim_s / wall:.1f}x real time ({sim_s / cpu:.1f}x of CPU)")
+              f"nearest point {truth:.3f} ms (per segment {old_truth:.3f} ms); core run "
+              f"{sim_s:g} sim s in {wall:.1f} s wall, {cpu:.1f} s CPU: {sim_s / wall:.1f}x real time ({sim_s / cpu:.1f}x of CPU)")
 
 
 def startup_child(output: str) -> None:
