@@ -191,7 +191,8 @@ def bench_frame_cost(worlds: list[str]) -> None:
         print(f"  {world}: {len(path.segments)} segments; tape distance {new:.2f} ms "
               f"(per-segment loop {old:.2f} ms, {old / new:.0f}x); render {render:.2f} ms; "
               f"nearest point {truth:.3f} ms (per segment {old_truth:.3f} ms); core run "
-              f"{sim_s:g} sim s in {wall:.1f} s wall, {cpu:.1f} s CPU: {sim_s / wall:.1f}x real time ({sim_s / cpu:.1f}x of CPU)")
+              f"{sim_s:g} sim s in {wall:.1f} s wall, {cpu:.1f} s CPU: "
+              f"{sim_s / wall:.1f}x real time ({sim_s / cpu:.1f}x of CPU)")
 
 
 def startup_child(output: str) -> None:
