@@ -498,10 +498,10 @@ class FloorRenderer:
         cx, cy, psi = self.camera_pose(x, y, yaw)
         half = 0.5 * (self.appearance.tape_width if width is None else width)
         # exact where a pixel can be covered (under half a width plus a pixel footprint)
-        field = path.block_distance_field(
+        blocks = path.block_distance_field(
             self._block_px, self._block_py, (self._block_cx, self._block_cy, self._block_r),
-            (cx, cy, psi), half, half + 2.0 * self._block_margin, gaps)
-        blocks = np.minimum(field, 1e3).astype(np.float32)
+            (cx, cy, psi), half, half + 2.0 * self._block_margin, gaps, far=1e3,
+            dtype=np.float32)
         k, (h, w) = self._block, self.shape
         return np.ascontiguousarray(
             blocks.reshape(h // k, w // k, k, k).transpose(0, 2, 1, 3).reshape(h, w))

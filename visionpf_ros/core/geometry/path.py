@@ -464,13 +464,15 @@ class Path:
     def block_distance_field(self, px: np.ndarray, py: np.ndarray,
                              centres: tuple[np.ndarray, np.ndarray, np.ndarray],
                              pose: tuple[float, float, float], half_width: float, below: float,
-                             gaps: Sequence[tuple[float, float]] = ()) -> np.ndarray:
+                             gaps: Sequence[tuple[float, float]] = (), far: float = FAR_FIELD,
+                             dtype: type = np.float64) -> np.ndarray:
         """
         :meth:`distance_field` with ``below`` of G groups of K points (G x K) in a moving frame.
 
         ``px``, ``py`` and ``centres`` = (x, y, radius) of a circle around each group are in
         a frame at ``pose`` = (x, y, yaw) in the world (a camera's pixel blocks); only the
-        groups a segment can reach are placed in the world.
+        groups a segment can reach are placed in the world. Values are capped at ``far``
+        (and are ``far`` where no segment is near), returned as ``dtype``.
         """
         x, y, yaw = pose
         c, s = math.cos(yaw), math.sin(yaw)
@@ -482,13 +484,14 @@ class Path:
             return x + c * qx - s * qy, y + s * qx + c * qy
 
         return self._field_below(gx, gy, radius, place, px.shape, half_width,
-                                 self.gap_intervals(gaps), float(below))
+                                 self.gap_intervals(gaps), float(below), far, dtype)
 
     def _field_below(self, gx: np.ndarray, gy: np.ndarray, radius: np.ndarray, place,
                      shape: tuple[int, int], half_width: float,
-                     intervals: list[tuple[float, float]], below: float) -> np.ndarray:
+                     intervals: list[tuple[float, float]], below: float,
+                     far: float = FAR_FIELD, dtype: type = np.float64) -> np.ndarray:
         """:meth:`distance_field` exact under ``below`` of groups (circles gx, gy, radius)."""
-        out = np.full(shape, FAR_FIELD, dtype=np.float64)
+        out = np.full(shape, far, dtype=dtype)
         if out.size == 0:
             return out
         t = self._table
@@ -517,7 +520,7 @@ class Path:
         where = np.repeat(np.searchsorted(rows, group), k) * k + member
         values = self.pair_distance(np.repeat(index, k), qx.ravel()[where], qy.ravel()[where],
                                     half_width, intervals).reshape(-1, k)
-        out[rows] = np.minimum(np.minimum.reduceat(values, starts, axis=0), FAR_FIELD)
+        out[rows] = np.minimum(np.minimum.reduceat(values, starts, axis=0), far)
         return out
 
     def segment_distance(self, i: int, px: np.ndarray, py: np.ndarray, half_width: float,
