@@ -93,7 +93,7 @@ def bench_render(frames: int, encoding: str = "mono8") -> tuple[float, float]:
 
 
 def reference_tape_distance(renderer, path, x: float, y: float, yaw: float) -> np.ndarray:
-    """The renderer's tape distance as before the vectorisation: a loop over the segments."""
+    """Compute the renderer's tape distance as before the vectorisation (segment by segment)."""
     cx, cy, psi = renderer.camera_pose(x, y, yaw)
     c, s = math.cos(psi), math.sin(psi)
     half = 0.5 * renderer.appearance.tape_width
