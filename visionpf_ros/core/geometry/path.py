@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -486,11 +486,16 @@ class Path:
         return self._field_below(gx, gy, radius, place, px.shape, half_width,
                                  self.gap_intervals(gaps), float(below), far, dtype)
 
-    def _field_below(self, gx: np.ndarray, gy: np.ndarray, radius: np.ndarray, place,
-                     shape: tuple[int, int], half_width: float,
+    def _field_below(self, gx: np.ndarray, gy: np.ndarray, radius: np.ndarray,
+                     place: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], shape: tuple[int, int], half_width: float,
                      intervals: list[tuple[float, float]], below: float,
                      far: float = FAR_FIELD, dtype: type = np.float64) -> np.ndarray:
-        """:meth:`distance_field` exact under ``below`` of groups (circles gx, gy, radius)."""
+        """
+        Compute :meth:`distance_field` exact under ``below`` for groups of points (G x K).
+
+        The groups lie in circles (gx, gy, radius) in the world; ``place(rows)`` gives the
+        world coordinates of those groups' points (len(rows) x K).
+        """
         out = np.full(shape, far, dtype=dtype)
         if out.size == 0:
             return out
