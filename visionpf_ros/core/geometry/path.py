@@ -487,7 +487,8 @@ class Path:
                                  self.gap_intervals(gaps), float(below), far, dtype)
 
     def _field_below(self, gx: np.ndarray, gy: np.ndarray, radius: np.ndarray,
-                     place: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], shape: tuple[int, int], half_width: float,
+                     place: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                     shape: tuple[int, int], half_width: float,
                      intervals: list[tuple[float, float]], below: float,
                      far: float = FAR_FIELD, dtype: type = np.float64) -> np.ndarray:
         """
