@@ -78,10 +78,12 @@ def test_saturation_keeps_limits_and_steering_first(u_com, u_dif, limit):
     tau_l, tau_r, saturated = saturate_torques(u_com, u_dif, limit)
     assert abs(tau_l) <= limit * (1 + 1e-12) and abs(tau_r) <= limit * (1 + 1e-12)
     com, dif = commands_from_torques(tau_l, tau_r)
-    if abs(u_com) / 2 + abs(u_dif) / 2 <= limit:
+    need = abs(u_com) / 2 + abs(u_dif) / 2   # the larger wheel's torque, unsaturated
+    if need <= limit * (1 - 1e-12):
         assert not saturated and (com, dif) == pytest.approx((u_com, u_dif), abs=1e-9)
-    else:
+    elif need > limit * (1 + 1e-12):
         assert saturated
+    # within a rounding of the limit either answer is right (0.05 + 0.05000000000000001)
     if abs(u_dif) <= 2 * limit:
         assert dif == pytest.approx(u_dif, abs=1e-9)  # the steering part is kept whole
         assert com * u_com >= 0  # forward part only reduced, never reversed
