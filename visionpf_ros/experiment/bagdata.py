@@ -28,13 +28,13 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from visionpf_ros import topics
 from visionpf_ros.core.run_metrics import RunSeries, Series
-from visionpf_ros.recording import RUN_METADATA_NAME, read_bag, read_mcap_metadata
+from visionpf_ros.recording import RUN_METADATA_NAME, read_mcap_metadata
+from visionpf_ros.recording.bag_reader import find_mcap, read_bag_fields
 
 EXPERIMENT_METADATA_NAME = "visionpf_ros.experiment"  # written by run.py
 # what metrics and plots read (relative names: resolved in the run's namespace)
@@ -58,12 +58,8 @@ class RunData(RunSeries):
         return f"{self.name}: {label}" if label else self.name
 
 
-def _stamp_ns(header: Any) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-
-
-def _yaw(q: Any) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+def _yaw(x: float, y: float, z: float, w: float) -> float:
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def load_run(bag: str | os.PathLike[str], name: str | None = None,
@@ -81,30 +77,31 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None,
     true_features: list[tuple[int, float, float]] = []
     features: list[tuple[int, float, float, float]] = []
     state_t: list[int] = []
-    state_rows: list[dict[str, float]] = []
+    state_rows: list[tuple[tuple[str, ...], tuple[float, ...]]] = []  # names, positions
     torques: list[tuple[int, float, float]] = []
     path_error: list[tuple[int, float, float, float]] = []
-    for item in read_bag(bag, topics=wanted):
-        msg = item.msg
+    # the fields only, read from the CDR bytes (recording.cdr_fields; same values as decoding)
+    mcap = find_mcap(bag)  # once: it may parse metadata.yaml
+    for item in read_bag_fields(mcap, topics=wanted):
+        f = item.msg
         if item.topic == pose_topic:
-            p = msg.pose.position
-            pose.append((_stamp_ns(msg.header), p.x, p.y, _yaw(msg.pose.orientation)))
+            _, x, y, _z, qx, qy, qz, qw = f
+            pose.append((f[0], x, y, _yaw(qx, qy, qz, qw)))
         elif item.topic == true_topic:
-            true_features.append((_stamp_ns(msg.header), msg.point.x, msg.point.y))
+            true_features.append(f[:3])
         elif item.topic == features_topic:
-            features.append((_stamp_ns(msg.header), msg.point.x, msg.point.y, msg.point.z))
+            features.append(f)
         elif item.topic == state_topic:
-            state_t.append(_stamp_ns(msg.header))
-            state_rows.append(dict(zip(msg.name, (float(v) for v in msg.position))))
+            state_t.append(f[0])
+            state_rows.append((f[1], f[2]))
         elif item.topic == error_topic:
-            p = msg.point
-            path_error.append((_stamp_ns(msg.header), p.x, p.y, p.z))
+            path_error.append(f)
         elif item.topic == torques_topic:
-            data = list(msg.data)
+            data = f[0]
             if len(data) >= 2:
-                torques.append((item.log_time_ns, float(data[0]), float(data[1])))
+                torques.append((item.log_time_ns, data[0], data[1]))
     try:
-        records = read_mcap_metadata(bag)
+        records = read_mcap_metadata(mcap)
     except Exception:  # noqa: BLE001 - a bag without metadata still plots
         records = {}
     metadata = {**records.get(RUN_METADATA_NAME, {}), **records.get(EXPERIMENT_METADATA_NAME, {})}
@@ -129,11 +126,19 @@ def load_run(bag: str | os.PathLike[str], name: str | None = None,
 
     state = Series.empty()
     if state_rows:
-        fields_seen = list(dict.fromkeys(k for row in state_rows for k in row))
         order = np.argsort(np.asarray(state_t, dtype=np.int64), kind="stable")
-        state = Series((np.asarray(state_t, dtype=np.int64)[order] - t0) * 1e-9,
-                       {f: np.asarray([state_rows[i].get(f, math.nan) for i in order])
-                        for f in fields_seen})
+        names = state_rows[0][0]
+        if (len(set(names)) == len(names) and all(
+                row[0] == names and len(row[1]) == len(names) for row in state_rows)):
+            # the same labels in every message (the controller's case): one array
+            table = np.asarray([row[1] for row in state_rows], dtype=float)[order]
+            columns = {n: table[:, j].copy() for j, n in enumerate(names)}
+        else:
+            rows = [dict(zip(*row)) for row in state_rows]
+            fields_seen = list(dict.fromkeys(k for row in rows for k in row))
+            columns = {f: np.asarray([rows[i].get(f, math.nan) for i in order], dtype=float)
+                       for f in fields_seen}
+        state = Series((np.asarray(state_t, dtype=np.int64)[order] - t0) * 1e-9, columns)
     run_name = name or metadata.get("case") or (bag.name if bag.is_dir() else bag.parent.name)
     return RunData(name=run_name, pose=series(pose, ("x", "y", "yaw")),
                    true_features=series(true_features, ("rho", "theta")), state=state,

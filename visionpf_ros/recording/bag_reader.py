@@ -23,19 +23,25 @@ arrival order (log_time non-decreasing per topic).
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import shutil
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, NamedTuple
 
-from mcap.records import Channel, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import EndOfFile
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import CRCValidationError, StreamReader, get_chunk_data_stream
 from mcap.writer import CompressionType, Writer
 import yaml
 from mcap_ros2.decoder import DecoderFactory
 
-from . import bag_metadata
+from . import bag_metadata, cdr_fields
 from .bag_metadata import (CLOCK_JUMPS_METADATA_NAME, LOSSES_METADATA_NAME, RUN_METADATA_NAME,
                            TopicInfo)
 from .disk_reserve import reserve_file_name
@@ -107,28 +113,92 @@ def find_mcap(bag: str | os.PathLike[str]) -> Path:
     return found[0]
 
 
-def _iter_records(path: Path, result: ScanResult, emit_chunks: bool = False) -> Iterator[Any]:
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode, length
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel_id, sequence, log_time, publish_time
+
+
+class _StreamReaderWithoutIndexes(StreamReader):
+    """``StreamReader`` that skips MessageIndex records unparsed (nothing here reads them)."""
+
+    def _read_record(self, opcode: int, length: int) -> Any:
+        if opcode == Opcode.MESSAGE_INDEX:
+            self._stream.read(length)
+            return None
+        return super()._read_record(opcode, length)
+
+
+def _chunk_data(chunk: Chunk) -> bytes:
+    """Return a chunk's records, decompressed and checked against its CRC."""
+    if chunk.compression not in ("", "zstd"):  # lz4 and others: the library's own path
+        stream, _ = get_chunk_data_stream(chunk, validate_crc=True)
+        return stream.read(chunk.uncompressed_size)
+    data = chunk.data
+    if chunk.compression == "zstd":
+        import zstandard
+        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise CRCValidationError(expected=chunk.uncompressed_crc, actual=zlib.crc32(data),
+                                 record=chunk)
+    return data
+
+
+def _split_chunk(chunk: Chunk) -> list[Any]:
+    """
+    Return a chunk's Schema, Channel and Message records (``mcap``'s ``breakup_chunk``, faster).
+
+    Messages are sliced out with ``struct`` instead of the library's per-field stream reads;
+    like the library, a torn record fails the whole chunk.
+    """
+    data = _chunk_data(chunk)
+    records: list[Any] = []
+    pos, end = 0, len(data)
+    while pos < end:
+        if pos + 9 > end:
+            raise EndOfFile()
+        opcode, length = _RECORD_HEAD.unpack_from(data, pos)
+        body, pos = pos + 9, pos + 9 + length
+        if pos > end:
+            raise EndOfFile()
+        if opcode == Opcode.MESSAGE:
+            if length < 22:
+                raise EndOfFile()
+            channel_id, sequence, log_time, publish_time = _MESSAGE_HEAD.unpack_from(data, body)
+            records.append(Message(channel_id=channel_id, log_time=log_time,
+                                   data=data[body + 22:pos], publish_time=publish_time,
+                                   sequence=sequence))
+        elif opcode in (Opcode.CHANNEL, Opcode.SCHEMA):
+            stream = ReadDataStream(io.BytesIO(data[body:pos]))
+            records.append((Channel if opcode == Opcode.CHANNEL else Schema).read(stream))
+    return records
+
+
+def _iter_records(path: Path, result: ScanResult, emit_chunks: bool = False,
+                  fast: bool = False) -> Iterator[Any]:
     """
     Yield the records in file order; stop quietly at a truncated tail, noting why in ``result``.
 
     With ``emit_chunks`` chunks come out whole (not decompressed): a fast pass for top-level
-    records such as Metadata.
+    records such as Metadata. ``fast``: the same records, chunks split by ``_split_chunk``.
+    MessageIndex records are skipped (the summary's indexes are for seeking readers).
     """
     with open(path, "rb") as stream:
-        reader = StreamReader(stream, emit_chunks=emit_chunks, validate_crcs=True)
+        reader = _StreamReaderWithoutIndexes(stream, emit_chunks=emit_chunks or fast,
+                                             validate_crcs=True)
         try:
-            for record in reader.records:
-                if isinstance(record, Header):
-                    result.header = record
-                elif isinstance(record, Schema):
-                    result.schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    result.channels[record.id] = record
-                elif isinstance(record, Metadata):
-                    result.metadata.append(record)
-                elif isinstance(record, Footer):
-                    result.complete = True
-                yield record
+            for top in reader.records:
+                for record in (_split_chunk(top) if fast and isinstance(top, Chunk)
+                               else (top,)):
+                    if isinstance(record, Header):
+                        result.header = record
+                    elif isinstance(record, Schema):
+                        result.schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        result.channels[record.id] = record
+                    elif isinstance(record, Metadata):
+                        result.metadata.append(record)
+                    elif isinstance(record, Footer):
+                        result.complete = True
+                    yield record
         except Exception as exc:  # noqa: BLE001 - any torn record ends the readable part
             result.error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
     if not result.complete and not result.error:
@@ -138,7 +208,7 @@ def _iter_records(path: Path, result: ScanResult, emit_chunks: bool = False) -> 
 def _iter_messages(bag: str | os.PathLike[str], topics: Iterable[str] | None,
                    result: ScanResult) -> Iterator[tuple[Channel, Schema | None, Message]]:
     wanted = set(topics) if topics is not None else None
-    for record in _iter_records(find_mcap(bag), result):
+    for record in _iter_records(find_mcap(bag), result, fast=True):
         if not isinstance(record, Message):
             continue
         channel = result.channels.get(record.channel_id)
@@ -170,6 +240,33 @@ def read_bag(bag: str | os.PathLike[str],
                          decoder(message.data))
 
 
+def read_bag_fields(bag: str | os.PathLike[str],
+                    topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+    """
+    Like ``read_bag`` but ``msg`` is the tuple of fields ``cdr_fields`` reads for its type.
+
+    Read from the CDR bytes where it can, else through the generic decoder (same values);
+    a topic of a type ``cdr_fields`` does not read raises ValueError naming it.
+    """
+    factory = DecoderFactory()
+    decoders: dict[int, Callable[[bytes], Any]] = {}
+    result = ScanResult(Path(bag), complete=False)
+    for channel, schema, message in _iter_messages(bag, topics, result):
+        type_name = schema.name if schema else ""
+        if type_name not in cdr_fields.READERS:
+            raise ValueError(f"cannot read fields of topic {channel.topic}: type "
+                             f"{type_name!r} is none of {sorted(cdr_fields.READERS)}")
+        decoder = decoders.get(channel.id)
+        if decoder is None:
+            found = factory.decoder_for(channel.message_encoding, schema)
+            if found is None:
+                raise ValueError(f"cannot decode topic {channel.topic}: encoding "
+                                 f"{channel.message_encoding!r}")
+            decoder = decoders[channel.id] = found
+        yield BagMessage(channel.topic, type_name, message.log_time,
+                         cdr_fields.fields(type_name, message.data, decoder))
+
+
 def read_bag_raw(bag: str | os.PathLike[str],
                  topics: Iterable[str] | None = None) -> Iterator[RawBagMessage]:
     """Like ``read_bag`` but yields the serialized CDR bytes (no decoding)."""
@@ -183,7 +280,7 @@ def scan_bag(bag: str | os.PathLike[str]) -> ScanResult:
     """Read the whole file once: schemas, channels, metadata records, per-topic counts, times."""
     path = find_mcap(bag)
     result = ScanResult(path, complete=False)
-    for record in _iter_records(path, result):
+    for record in _iter_records(path, result, fast=True):
         if isinstance(record, Message):
             channel = result.channels.get(record.channel_id)
             if channel is None:

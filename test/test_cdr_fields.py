@@ -1,0 +1,166 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The fast field readers give what the generic CDR decoder gives, on a real bag and odd messages.
+
+The real bag is one the whole system recorded (the experiment, one short case with images):
+every message of every topic metrics and figures read goes through both readers, and
+``load_run`` with the fast readers switched off gives the same run to the bit.
+"""
+from __future__ import annotations
+
+import io
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap_ros2.decoder import DecoderFactory
+
+from visionpf_ros.experiment import run as experiment
+from visionpf_ros.experiment.bagdata import TOPICS, load_run
+from visionpf_ros.recording import cdr_fields
+from visionpf_ros.recording.bag_reader import (find_mcap, read_bag, read_bag_fields,
+                                               read_bag_raw)
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("cdr") / "run"
+    capture = pytest.MonkeyPatch()
+    capture.setattr(sys, "stdout", io.StringIO())
+    stderr = io.StringIO()
+    capture.setattr(sys, "stderr", stderr)
+    try:
+        code = experiment.main(["--duration", "1.5", "--cases", "exact", "--output", str(out),
+                                "--seed", "3", "--no-progress"])
+    finally:
+        capture.undo()
+    assert code == 0, stderr.getvalue()[-3000:]
+    return out / "bags" / "exact"
+
+
+def _generic_decoders(bag: Path) -> dict[str, object]:
+    from mcap.reader import make_reader
+
+    factory = DecoderFactory()
+    with open(find_mcap(bag), "rb") as f:
+        summary = make_reader(f).get_summary()
+    return {c.topic: factory.decoder_for(c.message_encoding, summary.schemas[c.schema_id])
+            for c in summary.channels.values()}
+
+
+def test_every_recorded_message_reads_the_same_both_ways(bag: Path) -> None:
+    wanted = ["/" + t for t in TOPICS]
+    decoders = _generic_decoders(bag)
+    seen: dict[str, int] = {}
+    for item in read_bag_raw(bag, wanted):
+        reader = cdr_fields.READERS[item.type_name]
+        fast = reader.fast(item.data)
+        generic = reader.generic(decoders[item.topic](item.data))
+        assert fast == generic, item.topic
+        assert [type(v) for v in fast] == [type(v) for v in generic], item.topic
+        seen[item.topic] = seen.get(item.topic, 0) + 1
+    assert set(seen) == set(wanted)  # every topic the metrics use was recorded and compared
+    assert seen["/controller/state"] >= 100
+
+
+def test_load_run_is_the_same_without_the_fast_readers(bag: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    fast = load_run(bag)
+
+    def not_readable(_data: object) -> tuple:
+        raise cdr_fields.NotReadable("switched off")
+
+    for name, reader in cdr_fields.READERS.items():
+        monkeypatch.setitem(cdr_fields.READERS, name, reader._replace(fast=not_readable))
+    generic = load_run(bag)
+    assert len(fast.state) > 100 and len(fast.pose) > 50 and len(fast.torques) > 100
+    for part in ("pose", "true_features", "state", "torques", "path_error", "features"):
+        a, b = getattr(fast, part), getattr(generic, part)
+        assert np.array_equal(a.t, b.t), part
+        assert list(a.values) == list(b.values), part
+        for column in a.values:
+            assert np.array_equal(a[column], b[column], equal_nan=True), (part, column)
+    assert fast.t0_ns == generic.t0_ns
+    assert (fast.metadata, fast.name) == (generic.metadata, generic.name)
+
+
+def _serialize(msg: object) -> bytes:
+    from rclpy.serialization import serialize_message
+    return serialize_message(msg)
+
+
+@pytest.mark.parametrize("frame", ["", "a", "odom", "world12", "base_link_x"])
+def test_every_alignment_of_the_header(frame: str) -> None:
+    from geometry_msgs.msg import PointStamped, PoseStamped
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    factory = DecoderFactory()
+    point = PointStamped()
+    point.header.frame_id = frame
+    point.header.stamp.sec, point.header.stamp.nanosec = 12, 345
+    point.point.x, point.point.y, point.point.z = 1.5, -2.25, 1e-300
+    pose = PoseStamped()
+    pose.header.frame_id = frame
+    pose.pose.position.x, pose.pose.orientation.z, pose.pose.orientation.w = 3.0, 0.6, 0.8
+    state = JointState()
+    state.header.frame_id = frame
+    state.name = [frame + "x" * k for k in range(5)] + ["été"]
+    state.position = [float(k) / 3 for k in range(6)]
+    state.velocity = [1.0]
+    torques = Float64MultiArray()
+    torques.layout.dim = [MultiArrayDimension(label=frame, size=2, stride=2)]
+    torques.data = [0.1, -0.2]
+    empty = Float64MultiArray()
+    for schema_id, msg in enumerate((point, pose, state, JointState(), torques, empty), 1):
+        type_name = f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
+        data = _serialize(msg)
+        reader = cdr_fields.READERS[type_name]
+        schema = _schema(type_name, schema_id)  # the factory caches decoders by schema id
+        generic = reader.generic(factory.decoder_for("cdr", schema)(data))
+        assert reader.fast(data) == generic, type_name
+
+
+def _schema(type_name: str, schema_id: int) -> object:
+    from mcap.records import Schema
+    from visionpf_ros.recording.msgdefs import message_definition
+
+    return Schema(id=schema_id, name=type_name, encoding="ros2msg",
+                  data=message_definition(type_name).encode())
+
+
+def test_what_the_fast_reader_cannot_read_goes_to_the_generic_decoder() -> None:
+    calls = []
+
+    def decode(data: bytes) -> object:
+        calls.append(data)
+        raise ValueError("torn message")
+
+    # big-endian encapsulation: not read fast, handed on
+    with pytest.raises(ValueError, match="torn message"):
+        cdr_fields.fields("geometry_msgs/msg/PointStamped", b"\x00\x00\x00\x00" + bytes(40),
+                          decode)
+    # torn: too short for its header; the generic decoder's error is what the caller sees
+    with pytest.raises(ValueError, match="torn message"):
+        cdr_fields.fields("sensor_msgs/msg/JointState", b"\x00\x01\x00\x00\x01", decode)
+    assert len(calls) == 2
+
+
+def test_a_topic_of_another_type_is_named(bag: Path) -> None:
+    with pytest.raises(ValueError, match="/camera/camera_info.*sensor_msgs/msg/CameraInfo"):
+        next(iter(read_bag_fields(bag, ["/camera/camera_info"])))
+    assert next(iter(read_bag(bag, ["/camera/camera_info"]))).msg.width > 0
