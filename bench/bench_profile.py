@@ -205,12 +205,17 @@ def main() -> int:
     parser.add_argument("--case", choices=list(experiment.CASES), default="adaptive")
     parser.add_argument("--no-images", action="store_true")
     parser.add_argument("--top", type=int, default=0, help="also print the N costliest functions")
+    parser.add_argument("--messages", action="store_true",
+                        help="also print each topic's messages and each callback's calls "
+                             "per sim second")
     parser.add_argument("--handoff", type=Path, nargs="+", default=None, metavar="DIR",
                         help="measure the recorder's cost to the executor thread per tree")
     parser.add_argument("--repeat", type=int, default=5, help="alternations with --handoff")
     opts = parser.parse_args()
     if opts.handoff:
         return handoff([t.resolve() for t in opts.handoff], opts.repeat)
+    from visionpf_ros.recording.bag_reader import scan_bag
+
     base = paramfile.load_parameter_file(default_params_file())
     case = experiment.CASES[opts.case]
     from visionpf_ros.experiment.bagdata import load_run
@@ -231,6 +236,7 @@ def main() -> int:
         plot_all([load_run(result.bag_dir)], Path(tmp))
         plotting = time.perf_counter() - t
         bag_mb = sum(p.stat().st_size for p in result.bag_dir.iterdir()) / 1e6
+        recorded = scan_bag(result.bag_dir).counts
 
     stats = pstats.Stats(profile)
     own: dict[str, float] = {}
@@ -257,7 +263,25 @@ def main() -> int:
             for tottime, calls, key in sorted(entries, reverse=True)[:opts.top]:
                 print(f"   {1e3 * tottime / sim:8.1f} ms/sim s {calls:8d} calls  "
                       f"{Path(key[0]).name}:{key[1]}({key[2]})")
+    if opts.messages:
+        print_messages(stats, recorded, sim)
     return 0
+
+
+def print_messages(stats: pstats.Stats, recorded: dict[str, int], sim: float) -> None:
+    """Print each recorded topic's messages and the package's busiest functions per sim s."""
+    print(f"-- messages per sim s, by topic (the bag's counts: what is published), "
+          f"{sum(recorded.values()) / sim:.0f} in all")
+    for topic, count in sorted(recorded.items(), key=lambda kv: -kv[1]):
+        print(f"   {count / sim:8.1f}  {topic}")
+    print("-- calls per sim s of the package's and rclpy's busiest functions "
+          "(callbacks, publish, timers)")
+    calls = [(n, key) for key, (_, n, _, _, _) in stats.stats.items()
+             if any(part in key[0] for part in ("visionpf_ros/nodes", "sim_node/",
+                                                "rclpy/publisher", "rclpy/timer",
+                                                "rclpy/experimental", "recording/"))]
+    for n, key in sorted(calls, reverse=True)[:25]:
+        print(f"   {n / sim:8.1f}  {Path(key[0]).name}:{key[1]}({key[2]})")
 
 
 if __name__ == "__main__":

@@ -75,6 +75,32 @@ def test_in_process_runs_the_loop_and_stops_cleanly(tmp_path: Path) -> None:
     assert counts["/visualizer/markers/world"] >= 3  # the visualizer, every 0.1 s of sim time
 
 
+def test_in_process_nodes_take_the_clock_once_and_all_follow_it(tmp_path: Path) -> None:
+    """One time source's /clock subscription sets every sim-time node's clock."""
+    files = [default_params_file(), overlay(tmp_path, {
+        "sim_node": {"timing_mode": "lockstep", "duration": 0.5},
+        "recorder": {"bag_dir": str(tmp_path / "bag")},
+    })]
+    domain, lock = claim_ros_domain()
+    with lock, InProcessSystem(files, log_level="warn", domain_id=domain) as system:
+        sim = system.nodes["sim_node"]
+        sim_timed = [n for n in system.nodes.values()
+                     if n.get_parameter("use_sim_time").value]
+        assert len(sim_timed) >= 3
+        # no node takes /clock twice (before: its time source's and its own, recorder and
+        # controller), and the visualizer, which only needs the time, not at all
+        takers = [i.node_name for i in sim.get_subscriptions_info_by_topic("/clock")]
+        assert len(takers) == len(set(takers)) and "visualizer" not in takers, takers
+        assert len(takers) <= len(sim_timed)
+        assert system.spin_until(lambda: sim.finished, timeout=60.0)
+        assert sim.sim_time_ns == 500_000_000
+
+        def clocks() -> set[int]:
+            return {n.get_clock().now().nanoseconds for n in sim_timed}
+        # every node at the sim's last /clock (the time of the last step, 10 ms before its end)
+        assert system.spin_until(lambda: clocks() == {490_000_000}, timeout=10.0), clocks()
+
+
 def test_in_process_failure_destroys_what_was_built(tmp_path: Path) -> None:
     bag_dir = tmp_path / "bag"
     files = [default_params_file(), overlay(tmp_path, {

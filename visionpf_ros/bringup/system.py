@@ -213,6 +213,31 @@ def restore_log_levels(previous: Mapping[str, Any]) -> None:
         set_logger_level(name, severity)
 
 
+def share_sim_clock(nodes: Iterable[Any]) -> int:
+    """
+    Set the sim-time clocks of nodes in one process from one ``/clock`` subscription.
+
+    Each rclpy node with ``use_sim_time`` subscribes ``/clock`` itself: in one process that is,
+    per clock message (~100 per sim s), one take, deserialisation and callback per node, all
+    for the same value. The first such node's TimeSource now sets every clock; the others
+    drop their subscriptions (a node turning ``use_sim_time`` off still gets its system
+    clock back). Returns the number of subscriptions saved.
+    """
+    host = None
+    saved = 0
+    for node in nodes:
+        source = getattr(node, "_time_source", None)  # rclpy's, one per node
+        if source is None or not source.ros_time_is_active:
+            continue
+        if host is None:
+            host = source
+            continue
+        source.detach_node()
+        host.attach_clock(node.get_clock())
+        saved += 1
+    return saved
+
+
 class InProcessSystem:
     """
     The nodes in one process on their own rclpy Context and one executor.
@@ -249,6 +274,7 @@ class InProcessSystem:
         try:
             self.nodes = create_nodes(self.context, params_files, names, self.robots, bag_dir)
             self._apply_start_gates()
+            self.shared_clocks = share_sim_clock(self.nodes.values())
             self.executor = make_executor(executor, self.context)
             for node in self.nodes.values():
                 self.executor.add_node(node)
