@@ -28,6 +28,13 @@ each run's wall time, CPU time and load average, then the medians per tree (with
 or ``git archive <commit> | tar -x -C DIR``.
 
     ./run.sh python bench/bench_experiment.py --trees /tmp/base . --repeat 3 --duration 30
+
+The figures step alone, before/after: ``--read RESULTS_DIR --trees BASE_DIR .`` reads the bags
+of an experiment's results folder (``load_run``, what metrics and figures read) and draws
+figures 4-7 from them, with each tree's code in a child process, alternated; it prints the
+medians of the reading and of the drawing.
+
+    ./run.sh python bench/bench_experiment.py --read /tmp/run --trees /tmp/base . --repeat 5
 """
 from __future__ import annotations
 
@@ -65,6 +72,46 @@ def run_tree(tree: Path, duration: float, images: bool, out: Path) -> tuple[floa
     return time.perf_counter() - start, children_cpu() - cpu, load
 
 
+READ_CHILD = r"""
+import sys, tempfile, time
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot  # imported before the clock starts: the same in every tree
+from visionpf_ros.experiment.bagdata import load_run
+from visionpf_ros.experiment.plots import plot_all
+bags = sorted(p for p in (Path(sys.argv[2]) / "bags").iterdir() if p.is_dir())
+start = time.perf_counter()
+runs = [load_run(bag) for bag in bags]
+read = time.perf_counter() - start
+with tempfile.TemporaryDirectory() as tmp:
+    start = time.perf_counter()
+    plot_all(runs, Path(tmp))
+    draw = time.perf_counter() - start
+print(len(bags), read, draw)
+"""
+
+
+def compare_reading(results: Path, trees: list[Path], repeat: int) -> int:
+    """Alternate reading the bags of ``results`` and drawing the figures, per tree."""
+    print(f"figures step on {results}, trees alternated {repeat} times, "
+          f"load average {os.getloadavg()[0]:.1f} at start")
+    times: dict[str, list[tuple[float, float]]] = {}
+    for _ in range(repeat):
+        for tree in trees:
+            out = subprocess.run([sys.executable, "-c", READ_CHILD, str(tree), str(results)],
+                                 cwd=tree, check=True, capture_output=True, text=True).stdout
+            count, read, draw = out.split()
+            times.setdefault(str(tree), []).append((float(read), float(draw)))
+    print(f"{'tree':<28}{'read [s]':>10}{'figures [s]':>13}  (medians, {count} bags)")
+    for tree, values in times.items():
+        print(f"{tree[-28:]:<28}{statistics.median(v[0] for v in values):>10.2f}"
+              f"{statistics.median(v[1] for v in values):>13.2f}")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    return 0
+
+
 def compare_trees(trees: list[Path], duration: float, repeat: int, images_only: bool) -> int:
     """Alternate whole experiment runs from each tree; print every run and the medians."""
     print(f"whole experiment, {duration:g} sim s per case, trees alternated {repeat} times")
@@ -99,7 +146,13 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3, help="alternations with --trees")
     parser.add_argument("--images-only", action="store_true", help="with --trees: no "
                         "--no-images runs")
+    parser.add_argument("--read", type=Path, default=None, metavar="RESULTS_DIR",
+                        help="with --trees: time reading this experiment's bags and drawing "
+                             "its figures")
     opts = parser.parse_args()
+    if opts.read and opts.trees:
+        return compare_reading(opts.read.resolve(), [t.resolve() for t in opts.trees],
+                               opts.repeat)
     if opts.trees:
         return compare_trees([t.resolve() for t in opts.trees], opts.duration, opts.repeat,
                              opts.images_only)
