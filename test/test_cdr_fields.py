@@ -164,3 +164,70 @@ def test_a_topic_of_another_type_is_named(bag: Path) -> None:
     with pytest.raises(ValueError, match="/camera/camera_info.*sensor_msgs/msg/CameraInfo"):
         next(iter(read_bag_fields(bag, ["/camera/camera_info"])))
     assert next(iter(read_bag(bag, ["/camera/camera_info"]))).msg.width > 0
+
+
+@pytest.mark.parametrize("fraction", [0.05, 0.3, 0.6, 0.97])
+def test_a_truncated_or_damaged_bag_reads_as_a_prefix(bag: Path, tmp_path: Path,
+                                                      fraction: float) -> None:
+    """Cut the recorded file, or flip a byte there: what reads is the start of the run."""
+    small = _rechunked(find_mcap(bag), tmp_path / "small_chunks.mcap")
+    whole = load_run(small)
+    assert len(whole.state) == len(load_run(bag).state)
+    data = small.read_bytes()
+    cut = int(len(data) * fraction)
+    for name, damaged in (("cut", data[:cut]),
+                          ("flipped", data[:cut] + bytes([data[cut] ^ 0xFF]) + data[cut + 1:])):
+        path = tmp_path / f"{name}.mcap"
+        path.write_bytes(damaged)
+        part = load_run(path)
+        for series in ("pose", "state", "torques"):
+            a, b = getattr(whole, series), getattr(part, series)
+            assert len(b) <= len(a), (name, series)
+            n = len(b)
+            if n:  # times from the same t0 when the first messages survived
+                assert np.array_equal(a.t[:n] - a.t[0], b.t - b.t[0]), (name, series)
+                for column in a.values:
+                    assert np.array_equal(a[column][:n], b[column], equal_nan=True)
+        # as many as the mcap library's own stream reader reads before the damage
+        assert len(part.state) == _library_count(path, "/controller/state"), name
+        if 0.3 <= fraction < 0.9:
+            assert 0 < len(part.state) < len(whole.state), name
+
+
+def _library_count(path: Path, topic: str) -> int:
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    channels, count = {}, 0
+    with open(path, "rb") as f:
+        try:
+            for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Message) and channels.get(record.channel_id) == topic:
+                    count += 1
+        except Exception:  # noqa: BLE001 - the damage ends the readable part
+            pass
+    return count
+
+
+def _rechunked(source: Path, target: Path) -> Path:
+    """Copy a bag into 16 kB chunks (the recorder's 1 MB holds a whole short run)."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType, Writer
+
+    with open(source, "rb") as f, open(target, "wb") as out:
+        reader = make_reader(f)
+        writer = Writer(out, chunk_size=16384, compression=CompressionType.ZSTD)
+        writer.start()
+        summary = reader.get_summary()
+        schemas = {i: writer.register_schema(s.name, s.encoding, s.data)
+                   for i, s in summary.schemas.items()}
+        channels = {i: writer.register_channel(c.topic, c.message_encoding,
+                                               schemas[c.schema_id], dict(c.metadata))
+                    for i, c in summary.channels.items()}
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            writer.add_message(channels[channel.id], message.log_time, message.data,
+                               message.publish_time, message.sequence)
+        writer.finish()
+    return target
