@@ -95,15 +95,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from bench.detector_worker import load_yaml_section  # noqa: E402  (one reader of the YAML)
-from sim_node.floors import (DEV_SEED, FINAL_SEED, NARROW, NODE_SET, REALISTIC,  # noqa: E402
-                             FloorFrames, Frame)
+from sim_node.floors import (DEV_SEED, DOWNWARD, FINAL_SEED, NARROW, NODE_SET,  # noqa: E402
+                             REALISTIC, FloorFrames, Frame)
 from visionpf_ros.core import line_detection as ld  # noqa: E402
 from visionpf_ros.core.geometry.camera import (  # noqa: E402
     CameraIntrinsics, features_from_points, wrap_angle)
 from visionpf_ros.core.geometry.mount import (CameraExtrinsics, GroundProjection,  # noqa: E402
                                               VirtualCamera)
 
-SCENE_SETS = {"realistic": REALISTIC, "node": NODE_SET}
+SCENE_SETS = {"realistic": REALISTIC, "node": NODE_SET, "downward": DOWNWARD}
 
 HIT_DEG, HIT_PX = 1.0, 3.0
 Line = tuple[np.ndarray, np.ndarray]        # point, unit direction (undistorted px)
@@ -1017,8 +1017,10 @@ def main() -> int:
     parser.add_argument("--seed", default="dev",
                         help=f"dev (= {SCENE_DEV_SEED}) or an integer: the final seed is "
                              "drawn once by the lead; never tune on it")
-    parser.add_argument("--set", default="realistic", choices=("realistic", "straight"),
-                        help="scene frames (default) or the straight-tape frames")
+    parser.add_argument("--set", default="realistic",
+                        choices=("realistic", "downward", "straight"),
+                        help="scene frames (default), downward scene frames like issue 28's "
+                             "held-out set 1 (floors.DOWNWARD) or the straight-tape frames")
     parser.add_argument("--detectors", default=DETECTORS_DEFAULT,
                         help="name=REV[:key=value...],...: a git revision's detector, or 'tree' "
                              "(this tree's), with line_detector parameters set over its "
@@ -1040,7 +1042,7 @@ def main() -> int:
 
     t0 = time.perf_counter()
     frames = generate(seed, args.frames, args.jobs, args.cache,
-                      scenes="realistic" if args.set == "realistic" else "")
+                      scenes="" if args.set == "straight" else args.set)
     t_gen = time.perf_counter() - t0
     cv2.setNumThreads(args.threads)
     results: dict[str, list[dict]] = {}

@@ -128,7 +128,8 @@ class Scenes:
     What scene frames draw: any tape width, downward and forward-tilted mounts, curves, ends.
 
     ``FloorFrames(seed, scenes=REALISTIC)`` (the floors benchmark) or ``NODE_SET`` (the node
-    benchmark: groups of ``group_size`` frames share one mount, 4 of 5 groups tilted).
+    benchmark: groups of ``group_size`` frames share one mount, 4 of 5 groups tilted) or
+    ``DOWNWARD`` (downward cameras only, like issue 28's held-out set 1).
     """
 
     tilted_fraction: float = 0.5
@@ -150,6 +151,9 @@ class Scenes:
 REALISTIC = Scenes()
 NODE_SET = Scenes(tape_width_m=(0.01, 0.05), shape_weights=(0.3, 0.4, 0.3), group_size=5,
                   mount_off_fraction=0.5)
+# like issue 28's held-out set 1: downward cameras 0.4-1.2 m up, tapes 1-5 cm, mostly straight
+DOWNWARD = Scenes(tilted_fraction=0.0, shape_weights=(0.85, 0.15, 0.0), end_fraction=0.1,
+                  tape_width_m=(0.01, 0.05), downward_height=(0.4, 1.2), radius_m=(1.5, 4.0))
 
 
 @dataclass(frozen=True)

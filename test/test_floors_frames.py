@@ -249,6 +249,21 @@ def test_the_node_set_has_groups_of_one_mount_four_of_five_tilted() -> None:
     assert 20.0 <= min(pitches) and max(pitches) <= 60.0
 
 
+def test_the_downward_set_is_like_the_held_out_set_one() -> None:
+    """DOWNWARD: downward cameras 0.4-1.2 m up, tapes 1-5 cm, mostly straight, some without."""
+    gen = floors.FloorFrames(1, scenes=floors.DOWNWARD)
+    draws = [gen._draw_scene(i) for i in range(120)]
+    assert not any(d["tilted"] for d in draws)
+    heights = [d["told"]["camera_height"] for d in draws]
+    assert 0.4 <= min(heights) and max(heights) <= 1.2
+    taped = [d for d in draws if d["tape"] != "none"]
+    assert 0.8 * len(draws) <= len(taped) < len(draws)
+    assert all(0.01 <= d["width_m"] <= 0.05 for d in taped)
+    shapes = [d["shape"] for d in taped]
+    assert shapes.count("s-bend") == 0 and 0 < shapes.count("arc") < shapes.count("straight")
+    assert len({d["floor"] for d in draws}) == len(floors.FLOORS)
+
+
 def test_the_straight_tape_frames_are_unchanged_by_the_scene_option() -> None:
     """FloorFrames(seed) draws what it drew before scene frames existed (other tests rely)."""
     frame = floors.FloorFrames(1).frame(182)
