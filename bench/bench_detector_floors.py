@@ -988,14 +988,15 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
     count = 0
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "confidence",
+        writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "far", "confidence",
                          "evidence..."])
         for m in detectors:
             for row in results[m]:
                 frame = by_index[row["index"]]
                 if row["found"] and row["features"]:
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
-                                     "reported", int(row["hit"]), f"{row['conf']:.6f}",
+                                     "reported", int(row["hit"]),
+                                     int(row["far"] or not frame.has_tape), f"{row['conf']:.6f}",
                                      *(f"{v:.6g}" for v in row["features"])])
                     count += 1
                 for a, b, evidence in row["candidates"]:
@@ -1004,7 +1005,8 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
                     else:                      # rho, theta of the features' camera
                         s = score(frame, True, a, b)
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
-                                     "candidate", int(s["hit"]), "",
+                                     "candidate", int(s["hit"]),
+                                     int(s["far"] or not frame.has_tape), "",
                                      *(f"{v:.6g}" for v in evidence)])
                     count += 1
     return count

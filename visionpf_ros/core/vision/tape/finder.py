@@ -152,19 +152,26 @@ class _Search:
         mid = centres.mean(axis=1)
         mid[sel] = centres2.mean(axis=1)
         dirs = np.array([c.tangent for c in curves])
-        strong = features[:, FEATURES.index('coverage')] >= t.structure_coverage
+        # the tape lies on the floor the camera sees: beyond the view's edge the remap only
+        # repeats the border (streaks of perfect, constant-width lines)
+        on_view = _on_view(self.valid, centres)
+        on_view[sel] = _on_view(self.valid, centres2)
+        off_view = t.reject_off_view & (on_view < t.min_on_view)
+        strong = (features[:, FEATURES.index('coverage')] >= t.structure_coverage) & ~off_view
         # the rejectors see every line of every stage so far (a grid seen partly at each level)
         base = len(self.lines)
         self.lines += [(d, m, w, c, r.sign, s) for d, m, w, c, r, s in
                        zip(dirs, mid, widths, contrast, ridges, strong)]
         return [_Scored(curves[i], float(widths[i]), ridges[i].sign, channel, float(conf[i]),
-                        features[i], '', ridges[i].level, base + i) for i in sel]
+                        features[i], 'off_view' if off_view[i] else '', ridges[i].level,
+                        base + i) for i in sel]
 
     def best(self) -> _Scored | None:
         if self.lines:
             d, m, w, c, sign, strong = (np.array(v) for v in zip(*self.lines))
             names = floor_structure(d, m, w, c, sign, strong, self.tuning)
-            self.scored = [replace(s, rejected=str(names[s.index])) for s in self.scored]
+            self.scored = [replace(s, rejected=s.rejected or str(names[s.index]))
+                           for s in self.scored]
         ok = [s for s in self.scored if not s.rejected]
         return max(ok, key=lambda s: s.confidence) if ok else None
 
@@ -174,6 +181,15 @@ def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Ce
     return fit_centreline(points, weights, t.max_degree, t.degree_gain, t.robust_k,
                           t.robust_iterations, max(t.min_residual_px, t.fit_tolerance_widths
                                                    * width))
+
+
+def _on_view(valid: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Return the fraction of each candidate's (C, K, 2) stations on the valid view."""
+    h, w = valid.shape
+    u = np.rint(np.nan_to_num(centres[..., 0], nan=-1.0)).astype(int)
+    v = np.rint(np.nan_to_num(centres[..., 1], nan=-1.0)).astype(int)
+    ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    return (ok & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]).mean(axis=1)
 
 
 def _gaps(valid: np.ndarray, ends: np.ndarray, directions: np.ndarray) -> np.ndarray:

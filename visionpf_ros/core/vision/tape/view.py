@@ -149,6 +149,9 @@ class Tuning:
     track_max_samples: int = 160
     track_min_stations: int = 6
     max_misses: int = 3
+    # the tape is on the floor the camera sees
+    reject_off_view: bool = True      # stations off the valid view: the remap's border streaks
+    min_on_view: float = 0.8          # fraction of a candidate's stations on the valid view
 
 
 TUNING = Tuning()
