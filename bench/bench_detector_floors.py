@@ -980,7 +980,7 @@ def scene_reliability(results: dict[str, list[dict]], methods: list[str]) -> lis
 
 
 def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]],
-                  detectors: list[str]) -> int:
+                  detectors: list[str], set_name: str = "") -> int:
     """Write every examined line's evidence and label (hit) as CSV; return the row count."""
     import csv
 
@@ -989,7 +989,7 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "far", "confidence",
-                         "evidence..."])
+                         "evidence...", "set"])
         for m in detectors:
             for row in results[m]:
                 frame = by_index[row["index"]]
@@ -997,7 +997,7 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
                                      "reported", int(row["hit"]),
                                      int(row["far"] or not frame.has_tape), f"{row['conf']:.6f}",
-                                     *(f"{v:.6g}" for v in row["features"])])
+                                     *(f"{v:.6g}" for v in row["features"]), set_name])
                     count += 1
                 for a, b, evidence in row["candidates"]:
                     if isinstance(a, tuple):   # centre and direction in undistorted pixels
@@ -1007,7 +1007,7 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
                                      "candidate", int(s["hit"]),
                                      int(s["far"] or not frame.has_tape), "",
-                                     *(f"{v:.6g}" for v in evidence)])
+                                     *(f"{v:.6g}" for v in evidence), set_name])
                     count += 1
     return count
 
@@ -1092,7 +1092,7 @@ def main() -> int:
         print(line)
     if args.dump_evidence:
         count = dump_evidence(Path(args.dump_evidence), frames, results,
-                              [k for k in results if k not in baselines])
+                              [k for k in results if k not in baselines], args.set)
         print(f"{args.dump_evidence}: {count} lines' evidence and labels")
     return 0
 

@@ -26,6 +26,8 @@ import cv2
 import numpy as np
 
 from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape
+from visionpf_ros.core.vision.tape.evidence import FEATURES
+from visionpf_ros.core.vision.tape.finder import all_candidates
 
 MPX = 0.002
 SHAPE = (480, 640)
@@ -75,17 +77,26 @@ def spots_on_the_view_edge(img: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return img
 
 
+def on_valid(curve, view: FloorView) -> float:
+    """Return the fraction of a found curve's points on the view's valid floor."""
+    uv = np.rint(view.to_pixels(curve.points_m)).astype(int)
+    h, w = view.valid.shape
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
+    return float(np.mean(inside & view.valid[np.clip(uv[:, 1], 0, h - 1),
+                                             np.clip(uv[:, 0], 0, w - 1)]))
+
+
 def test_the_view_edge_streaks_are_no_tape_and_rejected_as_off_view():
     valid = wedge()
     view = tilted_view(spots_on_the_view_edge(floor(), valid), valid)
     curve, _, why = find_tape(view, TapePrior(), None)
     assert curve is None, why
     blind = dataclasses.replace(TUNING, reject_off_view=False)
-    streak, _, _ = find_tape(view, TapePrior(), None, blind)
-    assert streak is not None        # without the rejector a streak is taken for the tape
-    uv = view.to_pixels(streak.points_m)
-    assert valid[np.clip(np.rint(uv[:, 1]).astype(int), 0, SHAPE[0] - 1),
-                 np.clip(np.rint(uv[:, 0]).astype(int), 0, SHAPE[1] - 1)].mean() < 0.5
+    streaks = [c for c, rejected in all_candidates(view, TapePrior(), blind)
+               if not rejected and on_valid(c, view) < 0.5]
+    assert streaks       # without the rejector the streaks are candidates like any line
+    assert not [c for c, rejected in all_candidates(view, TapePrior(), TUNING)
+                if not rejected and on_valid(c, view) < TUNING.min_on_view]
 
 
 def test_a_tape_on_the_floor_of_a_tilted_view_passes_beside_the_streaks():
@@ -98,3 +109,22 @@ def test_a_tape_on_the_floor_of_a_tilted_view_passes_beside_the_streaks():
     truth_u = 330.0 + (uv[:, 1] + 50.0) / (SHAPE[0] + 100.0) * (320.0 - 330.0)
     assert np.abs(uv[:, 0] - truth_u).max() < 2.0
     assert abs(curve.width_m / MPX - 12.0) < 2.0
+
+
+def smooth_bump(img: np.ndarray, u0: float, width_px: float, peak: float) -> np.ndarray:
+    """Add a vertical Gaussian ridge (a light streak, a penumbra) as wide as a bar's area."""
+    sigma = width_px / np.sqrt(2 * np.pi)      # the same area under it as a bar of width_px
+    u = np.arange(img.shape[1])
+    return img + peak * np.exp(-0.5 * ((u - u0) / sigma) ** 2)[None, :]
+
+
+def test_a_smooth_bump_has_no_flat_top_and_a_bar_does():
+    flat = FEATURES.index('flat_top')
+    everything = dataclasses.replace(TUNING, accept=0.0)
+    bar, _, _ = find_tape(tilted_view(with_tape(floor(), 320.0, 320.0, 20.0, tape=230.0),
+                                      np.ones(SHAPE, bool)), TapePrior(), None, everything)
+    bump, _, _ = find_tape(tilted_view(smooth_bump(floor(), 320.0, 20.0, 60.0),
+                                       np.ones(SHAPE, bool)), TapePrior(), None, everything)
+    assert bar is not None and bump is not None
+    assert bar.evidence[flat] > 0.85 and bump.evidence[flat] < 0.75
+    assert bar.confidence >= TUNING.accept and bump.confidence < bar.confidence

@@ -19,8 +19,9 @@ Every candidate's centreline is sampled at the same number of stations; at each 
 cross-section profile of the same number of samples (scaled to the candidate's width) is read
 with one remap per pyramid level. From these profiles come, for all candidates at once: both
 edges, the width and its consistency, the contrast to noise, the coverage of the curve, the
-curve's length against the visible chord of the view and how far its nearer end stays from the
-view's edge (a tape comes into view at an edge; a stain need not). A logistic model
+curve's length against the visible chord of the view, how far its nearer end stays from the
+view's edge (a tape comes into view at an edge; a stain need not) and how flat the profile's
+top is (a tape is a bar; a light spot or a penumbra is a smooth bump). A logistic model
 (coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
 probability.
 """
@@ -35,7 +36,7 @@ import numpy as np
 from .view import Tuning
 
 FEATURES = ('log_cnr', 'coverage', 'length_ratio', 'width_spread', 'residual', 'relative_contrast',
-            'edge_balance', 'edge_gap')
+            'edge_balance', 'edge_gap', 'flat_top')
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,12 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
     base = np.maximum(np.abs(floor).mean(axis=1), tuning.contrast_base_floor)
     stronger = np.maximum(np.maximum(step_l, step_r), 1e-6)
     balance = np.median(np.minimum(step_l, step_r) / stronger, axis=1)
+    # a tape is a bar: as bright (dark) just inside its edges as at its centre; a light spot,
+    # a penumbra or a stain is a smooth bump that falls off from its centre
+    shoulder = (np.abs(offs) > tuning.inside_half_widths) \
+        & (np.abs(offs) <= tuning.shoulder_widths)
+    flat = np.median((p[:, :, shoulder].mean(axis=2) - floor) / np.maximum(inn - floor, 1e-6),
+                     axis=1) if shoulder.any() else np.ones(len(p))
     feats = np.column_stack((
         np.log1p(np.maximum(contrast, 0) / noise_c),
         coverage,
@@ -111,7 +118,8 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
         np.clip(residual / np.maximum(width, 1.0), 0, 2),
         np.clip(contrast / base, -1, 2),
         np.clip(balance, -1, 1),
-        np.clip(gap / np.maximum(chord, 1.0), 0, 1)))
+        np.clip(gap / np.maximum(chord, 1.0), 0, 1),
+        np.clip(flat, -1, 1.5)))
     return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
 
 

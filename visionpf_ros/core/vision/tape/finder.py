@@ -120,6 +120,11 @@ class _Search:
     def _score(self, ridges, channel) -> list[_Scored]:
         t = self.tuning
         model = _model(t.confidence_file)
+        if t.reject_off_view:   # the tape lies on the floor the view sees
+            ridges = [r for r in (_on_floor(r, self.valid) for r in ridges)
+                      if len(r.points) >= max(t.min_ridge_px, 2)]
+            if not ridges:
+                return []
         curves = line_fits([r.points for r in ridges], [r.weights for r in ridges])
         ev, centres, normals = self._measure(ridges, curves, np.array([r.width_px
                                                                        for r in ridges]),
@@ -181,6 +186,16 @@ def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Ce
     return fit_centreline(points, weights, t.max_degree, t.degree_gain, t.robust_k,
                           t.robust_iterations, max(t.min_residual_px, t.fit_tolerance_widths
                                                    * width))
+
+
+def _on_floor(ridge: Ridge, valid: np.ndarray) -> Ridge:
+    """Return the ridge without its points off the valid view (seen at the view's level)."""
+    h, w = valid.shape
+    u, v = np.rint(ridge.points[:, 0]).astype(int), np.rint(ridge.points[:, 1]).astype(int)
+    ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    ok[ok] = valid[v[ok], u[ok]]
+    return ridge if ok.all() else replace(ridge, points=ridge.points[ok],
+                                          weights=ridge.weights[ok])
 
 
 def _on_view(valid: np.ndarray, centres: np.ndarray) -> np.ndarray:

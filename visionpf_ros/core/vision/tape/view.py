@@ -152,6 +152,7 @@ class Tuning:
     # the tape is on the floor the camera sees
     reject_off_view: bool = True      # stations off the valid view: the remap's border streaks
     min_on_view: float = 0.8          # fraction of a candidate's stations on the valid view
+    shoulder_widths: float = 0.45     # a bar's top reaches this far from its centre [widths]
 
 
 TUNING = Tuning()
