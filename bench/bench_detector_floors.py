@@ -95,15 +95,15 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from bench.detector_worker import load_yaml_section  # noqa: E402  (one reader of the YAML)
-from sim_node.floors import (DEV_SEED, FINAL_SEED, NARROW, NODE_SET, REALISTIC,  # noqa: E402
-                             FloorFrames, Frame)
+from sim_node.floors import (DEV_SEED, DOWNWARD, FINAL_SEED, NARROW, NODE_SET,  # noqa: E402
+                             REALISTIC, FloorFrames, Frame)
 from visionpf_ros.core import line_detection as ld  # noqa: E402
 from visionpf_ros.core.geometry.camera import (  # noqa: E402
     CameraIntrinsics, features_from_points, wrap_angle)
 from visionpf_ros.core.geometry.mount import (CameraExtrinsics, GroundProjection,  # noqa: E402
                                               VirtualCamera)
 
-SCENE_SETS = {"realistic": REALISTIC, "node": NODE_SET}
+SCENE_SETS = {"realistic": REALISTIC, "node": NODE_SET, "downward": DOWNWARD}
 
 HIT_DEG, HIT_PX = 1.0, 3.0
 Line = tuple[np.ndarray, np.ndarray]        # point, unit direction (undistorted px)
@@ -980,7 +980,7 @@ def scene_reliability(results: dict[str, list[dict]], methods: list[str]) -> lis
 
 
 def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]],
-                  detectors: list[str]) -> int:
+                  detectors: list[str], set_name: str = "") -> int:
     """Write every examined line's evidence and label (hit) as CSV; return the row count."""
     import csv
 
@@ -988,15 +988,16 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
     count = 0
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "confidence",
-                         "evidence..."])
+        writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "far", "confidence",
+                         "evidence...", "set"])
         for m in detectors:
             for row in results[m]:
                 frame = by_index[row["index"]]
                 if row["found"] and row["features"]:
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
-                                     "reported", int(row["hit"]), f"{row['conf']:.6f}",
-                                     *(f"{v:.6g}" for v in row["features"])])
+                                     "reported", int(row["hit"]),
+                                     int(row["far"] or not frame.has_tape), f"{row['conf']:.6f}",
+                                     *(f"{v:.6g}" for v in row["features"]), set_name])
                     count += 1
                 for a, b, evidence in row["candidates"]:
                     if isinstance(a, tuple):   # centre and direction in undistorted pixels
@@ -1004,8 +1005,9 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
                     else:                      # rho, theta of the features' camera
                         s = score(frame, True, a, b)
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
-                                     "candidate", int(s["hit"]), "",
-                                     *(f"{v:.6g}" for v in evidence)])
+                                     "candidate", int(s["hit"]),
+                                     int(s["far"] or not frame.has_tape), "",
+                                     *(f"{v:.6g}" for v in evidence), set_name])
                     count += 1
     return count
 
@@ -1017,8 +1019,10 @@ def main() -> int:
     parser.add_argument("--seed", default="dev",
                         help=f"dev (= {SCENE_DEV_SEED}) or an integer: the final seed is "
                              "drawn once by the lead; never tune on it")
-    parser.add_argument("--set", default="realistic", choices=("realistic", "straight"),
-                        help="scene frames (default) or the straight-tape frames")
+    parser.add_argument("--set", default="realistic",
+                        choices=("realistic", "downward", "straight"),
+                        help="scene frames (default), downward scene frames like issue 28's "
+                             "held-out set 1 (floors.DOWNWARD) or the straight-tape frames")
     parser.add_argument("--detectors", default=DETECTORS_DEFAULT,
                         help="name=REV[:key=value...],...: a git revision's detector, or 'tree' "
                              "(this tree's), with line_detector parameters set over its "
@@ -1040,7 +1044,7 @@ def main() -> int:
 
     t0 = time.perf_counter()
     frames = generate(seed, args.frames, args.jobs, args.cache,
-                      scenes="realistic" if args.set == "realistic" else "")
+                      scenes="" if args.set == "straight" else args.set)
     t_gen = time.perf_counter() - t0
     cv2.setNumThreads(args.threads)
     results: dict[str, list[dict]] = {}
@@ -1088,7 +1092,7 @@ def main() -> int:
         print(line)
     if args.dump_evidence:
         count = dump_evidence(Path(args.dump_evidence), frames, results,
-                              [k for k in results if k not in baselines])
+                              [k for k in results if k not in baselines], args.set)
         print(f"{args.dump_evidence}: {count} lines' evidence and labels")
     return 0
 

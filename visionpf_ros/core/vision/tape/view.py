@@ -126,7 +126,7 @@ class Tuning:
     structure_coverage: float = 0.5   # candidates this well covered count for the rejectors
     colour_probe_level: int = 2       # the colour channel to search is chosen at this level
     accept: float = 0.5               # lowest confidence reported as a tape
-    early_accept: float = 0.85        # a search stage this sure ends the search
+    early_accept: float = 0.6         # a search stage this sure ends the search (calibrated)
     confidence_file: str = 'confidence.json'
     # rejectors of floor structure
     reject_twins: bool = True         # a parallel twin of the same width and contrast: seams
@@ -149,6 +149,10 @@ class Tuning:
     track_max_samples: int = 160
     track_min_stations: int = 6
     max_misses: int = 3
+    # the tape is on the floor the camera sees
+    reject_off_view: bool = True      # stations off the valid view: the remap's border streaks
+    min_on_view: float = 0.8          # fraction of a candidate's stations on the valid view
+    shoulder_widths: float = 0.45     # a bar's top reaches this far from its centre [widths]
 
 
 TUNING = Tuning()
