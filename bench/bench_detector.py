@@ -24,7 +24,7 @@ Per condition: median / p99 error of rho (image-plane units and pixels, x 160) a
 gross failures (no line, or theta error > 2 deg), median / p99 time per frame [ms].
 Errors are measured for the line itself (direction of travel matched to the truth for all
 methods). Methods:
-  detector      visionpf_ros.core.vision.line_detection.LineDetector (paper.yaml defaults)
+  detector      visionpf_ros.core.line_detection.LineDetector (paper.yaml defaults)
   detector+lf   the same with line_filter: true
   hough         GaussianBlur 5x5 + Canny(50, 150) + cv2.HoughLines(1 px, 1 deg), strongest line
                 (the textbook use: it finds one edge of the tape, not its centre)
@@ -50,7 +50,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from sim_node.render import FloorAppearance, FloorRenderer  # noqa: E402
 from visionpf_ros.core.geometry.camera import (  # noqa: E402
     CameraIntrinsics, CameraMount, GroundLine, features_from_points, line_features, wrap_angle)
-from visionpf_ros.core.vision.line_detection import DetectorConfig, LineDetector  # noqa: E402
+from visionpf_ros.core.line_detection import DetectorConfig, LineDetector  # noqa: E402
 
 INTR = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 MOUNT = CameraMount(height=1.0)

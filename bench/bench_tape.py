@@ -48,7 +48,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 import bench_detector_floors as bfl  # noqa: E402
 from sim_node.floors import DEV_SEED, Frame  # noqa: E402
-from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
+from visionpf_ros.core import line_detection as ld  # noqa: E402
 from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape  # noqa: E402
 from visionpf_ros.core.vision.tape.finder import all_candidates  # noqa: E402
 from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402

@@ -39,7 +39,7 @@ from bench.bench_detector_floors import (HIT_DEG, HIT_PX, _config_from_yaml, err
                                          features_to_line, generate, intrinsics,
                                          load_yaml_section)
 from sim_node.floors import FINAL_SEED, Frame  # noqa: E402
-from visionpf_ros.core.vision import line_detection as ld  # noqa: E402
+from visionpf_ros.core import line_detection as ld  # noqa: E402
 
 # what the picture shows, in order: the first frame of the seed in each group
 WANTED = ("floor:wood", "floor:tiles", "floor:carpet", "floor:concrete", "floor:terrazzo",

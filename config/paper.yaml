@@ -88,23 +88,13 @@
 /**/line_detector:
   ros__parameters:
     use_sim_time: true
-    # Tape: 0.05 m wide (any polarity or colour, decided per frame), camera 1 m above the
-    # floor: with CameraInfo's f = 160 px that is 8 px (tape_width_px > 0 would override it).
+    # Tape: about 0.05 m wide (any polarity or colour, decided per frame), camera about 1 m
+    # above the floor: priors that order the search, never gates (the width is measured).
     polarity: auto
     tape_width_m: 0.05
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
-    # Processing: auto = pyrDown levels keeping the tape >= 4 px wide (here: half resolution),
-    # then a Gaussian against sensor noise.
-    downsample: -1
-    smoothing_sigma: 1.0
-    background_kernel_factor: 3.0
-    normalize_illumination: true
-    line_filter: false         # true: oriented line filters for heavily textured floors
-    threshold: 0.0             # 0 = automatic: max(Otsu, median + noise_factor * sigma, min_contrast)
-    noise_factor: 4.0
-    min_contrast: 8.0
-    min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
+    min_length_px: 0.0         # 0 = no minimum beyond the tape finder's own
     min_confidence: 0.5        # calibrated: the probability that the line is right
     roi_x: 0
     roi_y: 0
@@ -114,8 +104,7 @@
     # then continuous with the previous frame.
     forward_direction: 0.0
     continuity_timeout: 1.0
-    max_jump_theta: 0.5
-    max_jump_rho: 0.3
+    max_jump_theta: 0.5        # a direction jump larger than this is no line
     unwrap_theta: false
     publish_debug_image: false
     image_qos_reliability: reliable

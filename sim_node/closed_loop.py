@@ -18,8 +18,8 @@ The closed loop without DDS: physics, camera, detector, predictor and law called
 The ``core`` fidelity of the sweep (docs/sweep.md). It builds what the three nodes build
 from the same parameter values (``sim_node``, ``line_detector`` and ``controller`` sections of
 a parameter tree, checked by the nodes' parameter sets): the simulator's :class:`Simulation`,
-the detector node's :class:`FeaturePipeline` (the line detector, the ground projection of a
-tilted mount, the curvature of curved tape) and the :class:`ControllerSupervisor`, and calls
+the detector node's :class:`FeaturePipeline` (the line detector of any mount, its curve and
+the tape's visible end) and the :class:`ControllerSupervisor`, and calls
 them in the order of the lockstep protocol of docs/interfaces.md, with the same
 integer-nanosecond clock and the same stamp conversions as the messages:
 
@@ -43,7 +43,7 @@ from typing import Any, Callable, Mapping
 from visionpf_ros.core.geometry.camera import CameraIntrinsics, validate_camera_info
 from visionpf_ros.core.control.controller import ESTIMATE_NAMES
 from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS as DETECTOR_PARAMETERS
-from visionpf_ros.core.vision.feature_pipeline import FeaturePipeline, PipelineConfig, grey_of
+from visionpf_ros.core.vision.feature_pipeline import FeaturePipeline, NodeSettings
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.control.supervisor import PARAMETERS as SUPERVISOR_PARAMETERS
 from visionpf_ros.core.control.supervisor import ControllerSupervisor
@@ -75,7 +75,7 @@ def sim_config(values: Mapping[str, Any]) -> SimConfig:
     return _validated(SIM_PARAMETERS, values, "sim_node")
 
 
-def detector_config(values: Mapping[str, Any]) -> PipelineConfig:
+def detector_config(values: Mapping[str, Any]) -> NodeSettings:
     """Build the line detector node's configuration (mount, curvature) from its parameters."""
     return _validated(DETECTOR_PARAMETERS, values, "line_detector")
 
@@ -155,13 +155,11 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
             # curvature_enabled only); a frame "with a line" is one whose features hold one
             features = Features.of_line(found)
             if curve_input:
-                features = (Features.of_curve(pipeline.curve_of(grey_of(image, order),
-                                                                detector_intr))
+                features = (Features.of_curve(pipeline.curve())
                             if pipeline.curvature.enabled else None)
             trace.frames_with_line += features is not None and features.confidence > 0.0 \
                 and math.isfinite(features.rho)
-            if pipeline.floor is not None:  # detector_pipeline floor: /tape_end, as the node
-                supervisor.on_tape_end(stamp, *pipeline.tape_end(), node_now)
+            supervisor.on_tape_end(stamp, *pipeline.tape_end(), node_now)  # as the node
             if features is not None:
                 supervisor.on_features(stamp, features.rho, features.theta, features.confidence,
                                        node_now, kappa=features.kappa)

@@ -27,9 +27,8 @@ import numpy as np
 import pytest
 from std_msgs.msg import Header
 
-from visionpf_ros.core.vision.curvature import CurveMeasurement
+from visionpf_ros.core.line_detection import CurveMeasurement, LineMeasurement
 from visionpf_ros.core.vision.features import NO_LINE, Features
-from visionpf_ros.core.vision.line_detection import LineMeasurement
 from visionpf_ros.nodes import messages
 
 

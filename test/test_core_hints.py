@@ -25,7 +25,7 @@ from visionpf_ros.core.monitoring.health import (ControllerHealth, DetectorHealt
                                                  LockstepHealth, WarningThrottle, key_values)
 from visionpf_ros.core.vision import detector_hints as hints
 from visionpf_ros.core.vision.detector_input import CameraInput
-from visionpf_ros.core.vision.line_detection import DetectorConfig
+from visionpf_ros.core.line_detection import DetectorConfig
 
 
 class FakeClock:

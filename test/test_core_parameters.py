@@ -121,9 +121,9 @@ def test_the_supervisors_settings_are_the_specs() -> None:
 
 
 def test_the_detectors_config_is_the_specs_and_keeps_its_automatic_zero() -> None:
-    from visionpf_ros.core.vision.line_detection import DetectorConfig
-    from visionpf_ros.core.vision.line_detection.config import DETECTOR_PARAMETERS
-    from visionpf_ros.core.vision.line_detection.params import LINE_DETECTOR_PARAMETERS
+    from visionpf_ros.core.line_detection import DetectorConfig
+    from visionpf_ros.core.vision.config import DETECTOR_PARAMETERS
+    from visionpf_ros.core.vision.settings import LINE_DETECTOR_PARAMETERS
 
     assert DETECTOR_PARAMETERS.build() == DetectorConfig()
     assert LINE_DETECTOR_PARAMETERS.build().detector == DetectorConfig()
@@ -136,8 +136,8 @@ def test_the_detectors_config_is_the_specs_and_keeps_its_automatic_zero() -> Non
             config(tape_width_px=250.0)
         with pytest.raises(ValueError, match="min_length_px must be 0"):
             config(min_length_px=1.0)
-    with pytest.raises(ParameterError, match="downsample: must be in"):
-        DetectorConfig(downsample=4)
+    with pytest.raises(ParameterError, match="max_jump_theta: must be in"):
+        DetectorConfig(max_jump_theta=4.0)
     with pytest.raises(ParameterError, match="roi_y: must be in"):
         DetectorConfig(roi=(0, -1, 0, 0))
 

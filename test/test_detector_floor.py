@@ -38,7 +38,7 @@ from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection
 from visionpf_ros.core.vision.centreline import centreline_features
 from visionpf_ros.core.vision.detector import FloorMount, LineDetector
 from visionpf_ros.core.vision.floor_view import plan_floor
-from visionpf_ros.core.vision.line_detection import DetectorConfig
+from visionpf_ros.core.line_detection import DetectorConfig
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
@@ -226,20 +226,35 @@ def test_roi_limits_the_search_to_its_pixels() -> None:
     assert full.process(render(*pose, "default"), PAPER, 1.0).found
 
 
-def test_docs_table_of_the_pipeline_choice_is_generated_from_its_spec() -> None:
-    from visionpf_ros.core.vision.feature_pipeline import PIPELINE_PARAMETERS
+def test_docs_table_of_the_node_parameters_is_generated_from_their_specs() -> None:
+    from visionpf_ros.core.vision.settings import NODE_PARAMETERS
 
     text = (REPO / "docs" / "line_detector.md").read_text()
-    assert PIPELINE_PARAMETERS.markdown_table() in text, \
-        "regenerate docs/line_detector.md's table: PIPELINE_PARAMETERS.markdown_table()"
+    assert NODE_PARAMETERS.markdown_table() in text, \
+        "regenerate docs/line_detector.md's table: settings.NODE_PARAMETERS.markdown_table()"
 
 
-def test_old_parameters_without_an_effect_under_floor_are_accepted_and_named_once() -> None:
+def test_retired_parameters_are_accepted_without_an_effect_and_named_once() -> None:
     from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS, FeaturePipeline
 
     old = {"downsample": 2, "line_filter": True, "ground_method": "points"}
-    floor = FeaturePipeline(NODE_PARAMETERS.build({**old, "detector_pipeline": "floor"}))
-    assert all(name in floor.notice for name in old) and "no effect" in floor.notice
-    assert "min_confidence" not in floor.notice
-    assert FeaturePipeline(NODE_PARAMETERS.build(old)).notice == ""           # legacy: used
+    pipeline = FeaturePipeline(NODE_PARAMETERS.build({**old, "detector_pipeline": "floor"}))
+    assert all(name in pipeline.notice for name in old) and "no effect" in pipeline.notice
+    assert "min_confidence" not in pipeline.notice
     assert FeaturePipeline(NODE_PARAMETERS.build({"detector_pipeline": "floor"})).notice == ""
+    # a retired value reads the frame exactly as without it
+    frame = render(*pose_for_features(0.05, 0.1), "default")
+    plain = FeaturePipeline(NODE_PARAMETERS.build())
+    for p in (pipeline, plain):
+        p.prepare(PAPER)
+    a, b = pipeline.line(frame, PAPER, 1.0), plain.line(frame, PAPER, 1.0)
+    assert a.found and (a.rho, a.theta, a.confidence) == (b.rho, b.theta, b.confidence)
+
+
+def test_the_legacy_pipeline_is_refused_with_what_to_do() -> None:
+    from visionpf_ros.core.parameters import ParameterError
+    from visionpf_ros.core.vision.settings import NODE_PARAMETERS
+
+    with pytest.raises(ParameterError, match="detector_pipeline: legacy: the legacy detectors "
+                       "were removed .*delete the line"):
+        NODE_PARAMETERS.build({"detector_pipeline": "legacy"})

@@ -22,7 +22,7 @@ import pytest
 
 from sim_node.config import PARAMETERS as SIM_PARAMETERS
 from visionpf_ros.bringup import params as paramfile
-from visionpf_ros.core.vision.ground_detection import NODE_PARAMETERS as DETECTOR_PARAMETERS
+from visionpf_ros.core.vision.settings import NODE_PARAMETERS as DETECTOR_PARAMETERS
 from visionpf_ros.core.geometry.mount import MOUNT_PARAMETERS, GroundProjection
 from visionpf_ros.core.control.supervisor import PARAMETERS as CONTROLLER_PARAMETERS
 from visionpf_ros.experiment.run import load_cases, true_estimates
@@ -63,12 +63,12 @@ def test_tilted_yaml_is_the_issues_scenario() -> None:
     assert sim.line.signed_distance(sim.start.x, sim.start.y) == pytest.approx(0.2)
     assert math.degrees(sim.start.yaw - sim.line.heading) == pytest.approx(20.0)
     _, det = DETECTOR_PARAMETERS.validate(s["line_detector"])
-    assert det.ground.enabled and det.ground.extrinsics == e  # believed = true here
+    assert det.mount.enabled and det.mount.extrinsics == e  # believed = true here
     near, far = GroundProjection(e, sim.intrinsics).visible_ground_range()
-    assert near < det.ground.max_lookahead < far
+    assert near < det.mount.max_lookahead < far
     _, ctl = CONTROLLER_PARAMETERS.validate(s["controller"])
     assert ctl.profile.v_d == pytest.approx(0.3) and not ctl.controller.yaw_estimate
-    assert ctl.controller.yaw_pivot_x == pytest.approx(e.x / det.ground.virtual_height)
+    assert ctl.controller.yaw_pivot_x == pytest.approx(e.x / det.mount.virtual_height)
     assert true_estimates(s["sim_node"])["gamma"] == pytest.approx(1.0 / sim.virtual.height)
 
 

@@ -16,7 +16,7 @@
 ROS-free algorithms, one subpackage per concern; nothing here imports rclpy.
 
 - ``geometry``: the camera model, the camera mount, paths on the floor;
-- ``vision``: the line detector, curvature, the ground-plane detector, frame order;
+- ``vision``: the floor view, the tape finder, the line detector, frame order;
 - ``control``: the robot model, feature dynamics, the laws, the predictor, the supervisor;
 - ``viz``: what the 3D view shows;
 - ``monitoring``: node health for ``/diagnostics``;

@@ -16,7 +16,7 @@
 line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane features out.
 
 Subscribes ``camera/image_raw`` (or its ``/compressed``) and ``camera/camera_info``; publishes
-per image, with its header: ``tape_end`` (``detector_pipeline: floor``), ``curve_features``
+per image, with its header: ``tape_end``, ``curve_features``
 (``curvature_enabled``), then ``line_features`` (no line: NaN, NaN, 0); optional
 ``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md; late
 frames dropped: ``core.vision.frame_order``; processing: ``core.vision.feature_pipeline``.
@@ -39,7 +39,7 @@ from visionpf_ros.core.monitoring.health import DetectorHealth, Status, StatusBu
 from visionpf_ros.core.vision import detector_hints as hints
 from visionpf_ros.core.vision.detector_input import CameraInput, FrameInput
 from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeaturePipeline,
-                                                       PipelineConfig)
+                                                       NodeSettings)
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
@@ -78,8 +78,7 @@ class LineDetectorNode(Node):
         self._pub = self.create_publisher(PointStamped, topics.LINE_FEATURES, QoSProfile(depth=10))
         self._curve_pub = self.create_publisher(TwistWithCovarianceStamped,
                                                 topics.CURVE_FEATURES, QoSProfile(depth=10))
-        self._end_pub = (self.create_publisher(Range, topics.TAPE_END, QoSProfile(depth=10))
-                         if self._pipeline.floor is not None else None)
+        self._end_pub = self.create_publisher(Range, topics.TAPE_END, QoSProfile(depth=10))
         self._debug_pub = None
         self._on_change(self._params.config, frozenset({"publish_debug_image"}))
         reliable = settings.image_qos_reliability == "reliable"
@@ -104,7 +103,7 @@ class LineDetectorNode(Node):
         """Return the camera of the latest CameraInfo; None before the first or while unusable."""
         return self._camera.intrinsics
 
-    def _on_change(self, config: PipelineConfig, changed: frozenset[str]) -> None:
+    def _on_change(self, config: NodeSettings, changed: frozenset[str]) -> None:
         self._pipeline.reconfigure(config, changed)
         wanted = self._pipeline.settings.publish_debug_image
         if "publish_debug_image" in changed and wanted != (self._debug_pub is not None):
@@ -161,8 +160,7 @@ class LineDetectorNode(Node):
                 hints.HINT_PERIOD)
 
     def _publish(self, header: Any, frame: Any) -> None:
-        if self._end_pub is not None:
-            self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
+        self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
         if self._pipeline.curvature.enabled:  # before line_features: the lockstep waits for it
             curve, warning = self._input.curve(frame)
             self._warn("curve", warning)
@@ -172,10 +170,10 @@ class LineDetectorNode(Node):
     def _status(self, now: float) -> list[Status]:
         statuses = [self._health.status(status_name(self, "line detection"), now,
                                         self._camera.problem, hardware_id(self))]
-        if self._pipeline.floor is not None:  # does the tape fit the camera's floor view
-            view = StatusBuilder(status_name(self, "floor view"), hardware_id(self))
-            problem = self._pipeline.view_problem()
-            statuses.append((view.warn(problem) if problem else view).build("the tape fits"))
+        # does the tape fit the camera's floor view
+        view = StatusBuilder(status_name(self, "floor view"), hardware_id(self))
+        problem = self._pipeline.view_problem()
+        statuses.append((view.warn(problem) if problem else view).build("the tape fits"))
         return statuses
 
     def _in_order(self, msg: Image) -> bool:

@@ -74,7 +74,7 @@ def node_values(tree: Mapping[str, Mapping[str, Any]], node: str) -> dict[str, A
     if node == "controller":
         from visionpf_ros.core.control.supervisor import PARAMETERS as declared
     elif node == "line_detector":
-        from visionpf_ros.core.vision.ground_detection import NODE_PARAMETERS as declared
+        from visionpf_ros.core.vision.settings import NODE_PARAMETERS as declared
     return node_parameters(tree, node, declared=declared)
 
 
@@ -403,10 +403,10 @@ class SweepSpec:
         """
         tilted = sorted(TILTED_ONLY & set(self.factors))
         if tilted and detector is not None:
-            from visionpf_ros.core.vision.ground_detection import GROUND_PARAMETERS
+            from visionpf_ros.core.vision.settings import MOUNT_PARAMETERS
 
             if not detector.get("ground_projection",
-                                GROUND_PARAMETERS["ground_projection"].default):
+                                MOUNT_PARAMETERS["ground_projection"].default):
                 raise SpecError(f"factors.{tilted[0]}", "a tilted mount needs a params_file "
                                 "whose line_detector has ground_projection: true (e.g. "
                                 "config/tilted.yaml)")

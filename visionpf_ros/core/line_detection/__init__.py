@@ -15,8 +15,18 @@
 """
 The line detector's stable entry point, kept where benchmark scripts outside the package import it.
 
-The code lives in :mod:`visionpf_ros.core.vision.line_detection`; this name re-exports its
-public API (``LineDetector(DetectorConfig(...))``, ``prepare``, ``process_image``).
+The code lives in :mod:`visionpf_ros.core.vision` (``detector``, ``config``, ``decoding``,
+``drawing``); this name re-exports its public API: ``LineDetector(DetectorConfig(...))``,
+``prepare(intrinsics)``, ``process_image(data, width, height, step, encoding, intrinsics,
+stamp)``.
 """
-from ..vision.line_detection import *  # noqa: F401,F403
-from ..vision.line_detection import __all__  # noqa: F401
+from ..vision.config import (CHANNELS, POLARITIES, CurveMeasurement, DetectorConfig,
+                             LineMeasurement)
+from ..vision.decoding import (SUPPORTED_ENCODINGS, ImageFormatError, decode_frame, decode_image,
+                               image_to_gray)
+from ..vision.detector import FloorMount, LineDetector
+from ..vision.drawing import draw_detection
+
+__all__ = ["CHANNELS", "POLARITIES", "SUPPORTED_ENCODINGS", "CurveMeasurement", "DetectorConfig",
+           "FloorMount", "ImageFormatError", "LineDetector", "LineMeasurement", "decode_frame",
+           "decode_image", "draw_detection", "image_to_gray"]

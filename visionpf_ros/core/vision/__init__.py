@@ -12,4 +12,4 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Perception: the line detector, curvature, the ground-plane detector, frame order."""
+"""Perception: the floor view, the tape finder, the line detector and its node's processing."""

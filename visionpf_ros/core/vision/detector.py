@@ -44,8 +44,8 @@ from ..geometry.camera import CameraIntrinsics, wrap_angle
 from ..geometry.mount import CameraExtrinsics
 from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
-from .line_detection.config import DetectorConfig, LineMeasurement
-from .line_detection.decoding import decode_frame
+from .config import DetectorConfig, LineMeasurement
+from .decoding import decode_frame
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
 
 # the curve fit's window when none is configured, in image-plane units of the features camera

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from typing import Mapping, Optional
 
-from .line_detection import DetectorConfig
+from .config import DetectorConfig
 
 WARN_PERIOD = 2.0  # [s] per warning kind
 HINT_PERIOD = 30.0  # [s] between camera_height hints: a setting to change, not a fault
@@ -49,8 +49,8 @@ def camera_height_advice(config: DetectorConfig, implied_height: Optional[float]
     return (f"the tape is tracked {config.camera_height / implied_height:.2f}x as wide as "
             f"tape_width_m {config.tape_width_m} m gives at camera_height "
             f"{config.camera_height} m: the camera looks about {implied_height:.2f} m above the "
-            "floor. Set camera_height (or the camera mount) to it: with a wrong height every "
-            "new line takes a second look, and a seam of the expected width can pass for tape")
+            "floor. Set camera_height (or the camera mount) to it: with a wrong height the "
+            "search starts at the wrong width and the evidence expects the wrong tape")
 
 
 class TransportHint:

@@ -16,8 +16,8 @@
 The line detector node's input side without ROS: CameraInfo and image buffers to measurements.
 
 :class:`CameraInput` keeps the intrinsics of the latest CameraInfo and says what is wrong with
-it; :class:`FrameInput` turns one image buffer into the line's measurement, its grey image and
-the warnings to log, never raising: any problem is a warning and "no line", never stale
+it; :class:`FrameInput` turns one image buffer into the line's measurement and the
+warnings to log, never raising: any problem is a warning and "no line", never stale
 numbers. The node converts messages and logs; the processing is ``FeaturePipeline``'s.
 """
 from __future__ import annotations
@@ -28,11 +28,12 @@ from typing import Any, Mapping, Optional
 import numpy as np
 
 from ..geometry.camera import CameraIntrinsics, validate_camera_info
-from .curvature import CurveMeasurement
 from .detector_hints import TransportHint
-from .feature_pipeline import FeaturePipeline, grey_of
+from .config import CurveMeasurement, LineMeasurement
+from .decoding import ImageFormatError
+from .drawing import draw_detection
+from .feature_pipeline import FeaturePipeline
 from .features import Features
-from .line_detection import ImageFormatError, LineMeasurement, draw_detection
 
 
 class CameraInput:
@@ -97,13 +98,13 @@ class CameraInput:
 
 @dataclass
 class Frame:
-    """One measured frame: the line, the grey image (None if unusable), warnings to log."""
+    """One frame: the line, warnings to log, the decoded image (None: no detection run)."""
 
     line: LineMeasurement
-    gray: Optional[np.ndarray] = None
     warnings: list[tuple[str, str]] = field(default_factory=list)  # (kind, text)
     image: Optional[np.ndarray] = None
     order: str = ""
+    measured: bool = False  # the detector ran to its end: its curve is this frame's
 
 
 class FrameInput:
@@ -122,35 +123,34 @@ class FrameInput:
         """Measure one sensor_msgs/Image buffer stamped ``stamp`` [s]."""
         if self._camera.intrinsics is None:
             problem = self._camera.problem
-            return Frame(LineMeasurement.none(problem), None, [("info",
-                                                                f"dropping frame: {problem}")])
+            return Frame(LineMeasurement.none(problem), [("info", f"dropping frame: {problem}")])
         try:
             image, order = self._pipeline.decode(data, width, height, step, encoding,
                                                  is_bigendian)
         except ImageFormatError as exc:
-            return Frame(LineMeasurement.none(str(exc)), None,
+            return Frame(LineMeasurement.none(str(exc)),
                          [(f"image:{exc.kind}", f"{self._topic}: unusable image: {exc}")])
         warnings = [("transport", self._transport.check(
             len(data), self._pipeline.settings.image_qos_reliability, self._environ))]
         reason = self._camera.frame_problem(width, height)
         if reason:
             warnings.append(("size", f"{self._topic}: {reason}"))
-            return Frame(LineMeasurement.none(reason), None, warnings)
+            return Frame(LineMeasurement.none(reason), warnings)
         try:
             line = self._pipeline.line(image, self._camera.intrinsics, stamp, order or "rgb")
         except Exception as exc:  # a detector bug must not take the node down
             warnings.append(("detect", f"detection failed: {type(exc).__name__}: {exc}"))
             line = LineMeasurement.none(f"detection failed: {exc}")
-            return Frame(line, grey_of(image, order), warnings)
-        return Frame(line, grey_of(image, order), warnings, image, order)
+            return Frame(line, warnings)
+        return Frame(line, warnings, image, order, measured=True)
 
     def curve(self, frame: Frame) -> tuple[Features, str]:
         """Return the frame's ``curve_features`` and a warning ('' if none)."""
         curve = CurveMeasurement.none("no usable image")
         warning = ""
-        if frame.gray is not None:
+        if frame.measured:
             try:
-                curve = self._pipeline.curve_of(frame.gray, self._camera.intrinsics)
+                curve = self._pipeline.curve()
             except Exception as exc:  # an estimator bug must not take the node down
                 warning = f"curvature failed: {type(exc).__name__}: {exc}"
         return Features.of_curve(curve), warning

@@ -27,8 +27,7 @@ import math
 from dataclasses import dataclass
 from typing import Optional, Sequence
 
-from .curvature import CurveMeasurement
-from .line_detection import LineMeasurement
+from .config import CurveMeasurement, LineMeasurement
 
 NAN3X3 = (math.nan,) * 9
 
