@@ -130,7 +130,12 @@ class LineDetector:
         except ValueError as exc:
             self._plan_problem = str(exc)
             return self._plan_problem
-        self._plan = plan.with_roi(self._config.roi_in(intrinsics.width, intrinsics.height))
+        x0, y0, x1, y1 = self._config.roi_in(intrinsics.width, intrinsics.height)
+        if x1 <= x0 or y1 <= y0:
+            self._plan_problem = (f"the region of interest {self._config.roi} holds no pixel of "
+                                  f"the {intrinsics.width}x{intrinsics.height} image")
+            return self._plan_problem
+        self._plan = plan.with_roi((x0, y0, x1, y1))
         self._track = None  # a track is in the old view's pixels
         return ""
 
