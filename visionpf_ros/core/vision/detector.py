@@ -115,6 +115,7 @@ class LineDetector:
         self._theta: float | None = None      # last published direction, unwrapped [rad]
         self._seen: float | None = None       # stamp of the last frame with a line [s]
         self._last_stamp: float | None = None
+        self.last_curve, self.last_tape = None, None
 
     def prepare(self, intrinsics: CameraIntrinsics) -> str:
         """
