@@ -17,10 +17,10 @@ Curvature from rendered arcs: accuracy against the truth and time per frame.
 
 Renders arcs of radius 0.5-5 m (the paper's camera: 640 x 480, f = 160 px, h = 1 m, floor
 texture and sensor noise of the simulator's defaults, and a noisier set) from poses up to
-0.15 m off the tape and 0.3 rad off its heading, runs ``core.vision.curvature.CurveEstimator`` on
-each frame and reports, per radius, the median and 90th percentile of |kappa - kappa_true| /
-|kappa_true|, the rho and theta errors and the time per frame. Target (issue 10): median
-relative curvature error <= 5 %.
+0.15 m off the tape and 0.3 rad off its heading, runs the line detector node's
+``FeaturePipeline`` on each frame (its ``curve_features``) and reports, per radius, the
+median and 90th percentile of |kappa - kappa_true| / |kappa_true|, the rho and theta errors
+and the time per frame. Target (issue 10): median relative curvature error <= 5 %.
 
     ./run.sh python bench/bench_curvature.py [--poses 20] [--seed 0]
 """
@@ -39,7 +39,8 @@ sys.path.insert(0, str(FilePath(__file__).resolve().parents[1]))
 from sim_node.render import FloorAppearance, FloorRenderer  # noqa: E402
 from visionpf_ros.core.geometry.camera import (  # noqa: E402
     CameraIntrinsics, CameraMount, GroundLine, wrap_angle)
-from visionpf_ros.core.vision.curvature import CurveEstimator  # noqa: E402
+from visionpf_ros.core.vision.feature_pipeline import (  # noqa: E402
+    NODE_PARAMETERS, FeaturePipeline)
 from visionpf_ros.core.geometry.path import Path  # noqa: E402
 
 CAMERA = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
@@ -69,11 +70,14 @@ def run(poses: int, seed: int) -> bool:
                 pose = (r * math.cos(angle), r * math.sin(angle),
                         angle + direction * math.pi / 2 + rng.uniform(-0.3, 0.3))
                 img = renderer.render(*pose)
-                estimator = CurveEstimator()
-                t0 = time.perf_counter()
-                m = estimator.process(img, CAMERA)
-                times.append(time.perf_counter() - t0)
                 rho, theta, kappa, _ = path.features(*pose)
+                pipeline = FeaturePipeline(NODE_PARAMETERS.build(
+                    {"curvature_enabled": True, "forward_direction": wrap_angle(theta)}))
+                pipeline.prepare(CAMERA)
+                t0 = time.perf_counter()
+                pipeline.line(img, CAMERA, 0.0)
+                m = pipeline.curve()
+                times.append(time.perf_counter() - t0)
                 if not m.valid:
                     continue
                 valid += 1
@@ -81,11 +85,15 @@ def run(poses: int, seed: int) -> bool:
                 rho_err.append(abs(m.rho - rho) * 1e3)
                 theta_err.append(abs(math.degrees(wrap_angle(m.theta - theta))))
             all_errors += errors if look_name == "default" else []
+            if not errors:
+                print(f"| {look_name} | {radius} | - | - | - | - | 0/{poses} | "
+                      f"{np.median(times) * 1e3:.1f} |")
+                continue
             print(f"| {look_name} | {radius} | {np.median(errors) * 100:.2f} % | "
                   f"{np.percentile(errors, 90) * 100:.2f} % | {np.median(rho_err):.2f} | "
                   f"{np.median(theta_err):.3f} | {valid}/{poses} | "
                   f"{np.median(times) * 1e3:.1f} |")
-    overall = float(np.median(all_errors))
+    overall = float(np.median(all_errors)) if all_errors else math.inf
     print(f"\noverall median relative curvature error (default look): {overall * 100:.2f} % "
           "(target <= 5 %)")
     return overall <= 0.05

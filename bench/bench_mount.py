@@ -22,9 +22,9 @@ Tape centreline on the floor from tilted views: bird's-eye rectification vs imag
 Frames of known pose rendered by sim_node's FloorRenderer for the TurtleBot-class mount of
 config/tilted.yaml (h = 0.15 m, 0.1 m ahead of the axle, pitched 40 deg down, 640x480,
 62 deg HFOV), the line crossing the floor searched (X from the nearest visible floor to
-``--lookahead`` ahead of base_link) at random offsets and angles. Per method of
-visionpf_ros.core.vision.ground_detection (``rectify``: cv2.warpPerspective to a bird's-eye image,
-``points``: fit in the image, map the end points): detection rate, median / p90 of the
+``--lookahead`` ahead of base_link) at random offsets and angles. The line detector
+(``visionpf_ros.core.vision.detector.LineDetector`` with the believed mount: the metric
+floor view, the virtual camera's features): detection rate, median / p90 of the
 centreline's distance error over the searched floor [mm] (the larger of the two ends) and
 of its angle error [deg], median time per frame [ms]. Target (issue 11): median <= 2 mm and
 <= 0.3 deg up to 0.4 m ahead.
@@ -49,9 +49,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from sim_node.render import FloorAppearance, FloorRenderer  # noqa: E402
 from visionpf_ros.core.geometry.camera import (  # noqa: E402
     CameraIntrinsics, CameraMount, GroundLine)
-from visionpf_ros.core.vision.ground_detection import (  # noqa: E402
-    GROUND_METHODS, GroundDetectorConfig, GroundLineDetector)
-from visionpf_ros.core.vision.line_detection import DetectorConfig  # noqa: E402
+from visionpf_ros.core.line_detection import (  # noqa: E402
+    DetectorConfig, FloorMount, LineDetector)
 from visionpf_ros.core.geometry.mount import (  # noqa: E402
     CameraExtrinsics, GroundProjection, VirtualCamera)
 
@@ -139,31 +138,31 @@ def main() -> int:
              for _ in range(opts.frames)]
     print(f"mount h = {MOUNT.z} m, x = {MOUNT.x} m, pitch {math.degrees(MOUNT.pitch):.0f} deg; "
           f"floor searched X in [{near:.3f}, {opts.lookahead:.3f}] m; {opts.frames} frames")
-    print("| condition | method | found | median mm | p90 mm | median deg | p90 deg | ms |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| condition | found | median mm | p90 mm | median deg | p90 deg | ms |")
+    print("|---|---|---|---|---|---|---|")
     for name, look in CONDITIONS.items():
         renderer = FloorRenderer(INTR, CameraMount(MOUNT.z), LINE, FloorAppearance(**look),
                                  "mono8", extrinsics=MOUNT)
         frames = [renderer.render(*pose) for pose in poses]
-        for method in GROUND_METHODS:
-            cfg = GroundDetectorConfig(True, MOUNT, VIRTUAL.height, opts.lookahead, method)
-            det = GroundLineDetector(cfg, DetectorConfig())
-            dist, ang, times = [], [], []
-            for pose, img in zip(poses, frames):
-                det.reset()
-                t0 = time.perf_counter()
-                res = det.process(img, INTR)
-                times.append(time.perf_counter() - t0)
-                if res.found:
-                    d, a = errors(res.rho, res.theta, pose, near, opts.lookahead)
-                    dist.append(d)
-                    ang.append(a)
-            dist_mm, ang_deg = 1e3 * np.array(dist + [math.nan]), np.degrees(ang + [math.nan])
-            dist_mm, ang_deg = dist_mm[:-1] if dist else dist_mm, ang_deg[:-1] if ang else ang_deg
-            print(f"| {name} | {method} | {len(dist)}/{len(poses)} | "
-                  f"{np.median(dist_mm):.2f} | {np.percentile(dist_mm, 90):.2f} | "
-                  f"{np.median(ang_deg):.3f} | {np.percentile(ang_deg, 90):.3f} | "
-                  f"{1e3 * np.median(times):.1f} |")
+        det = LineDetector(DetectorConfig(camera_height=MOUNT.z),
+                           FloorMount(MOUNT, VIRTUAL.height, opts.lookahead))
+        det.prepare(INTR)
+        dist, ang, times = [], [], []
+        for pose, img in zip(poses, frames):
+            det.reset()
+            t0 = time.perf_counter()
+            res = det.process(img, INTR)
+            times.append(time.perf_counter() - t0)
+            if res.found:
+                d, a = errors(res.rho, res.theta, pose, near, opts.lookahead)
+                dist.append(d)
+                ang.append(a)
+        dist_mm, ang_deg = 1e3 * np.array(dist + [math.nan]), np.degrees(ang + [math.nan])
+        dist_mm, ang_deg = dist_mm[:-1] if dist else dist_mm, ang_deg[:-1] if ang else ang_deg
+        print(f"| {name} | {len(dist)}/{len(poses)} | "
+              f"{np.median(dist_mm):.2f} | {np.percentile(dist_mm, 90):.2f} | "
+              f"{np.median(ang_deg):.3f} | {np.percentile(ang_deg, 90):.3f} | "
+              f"{1e3 * np.median(times):.1f} |")
     return 0
 
 
