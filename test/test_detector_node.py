@@ -37,8 +37,8 @@ from _detector_helpers import (PAPER_LINE, PX_PER_UNIT, angle_error, pose_for_fe
 from conftest import make_executor, spin_until
 from visionpf_ros.bringup.params import load_parameter_file, node_parameters
 from visionpf_ros.core.geometry.camera import GroundLine, validate_camera_info
-from visionpf_ros.core.vision.line_detection.params import (LINE_DETECTOR_PARAMETERS,
-                                                            LineDetectorSettings)
+from visionpf_ros.core.vision.settings import (LINE_DETECTOR_PARAMETERS, NODE_PARAMETERS,
+                                               LineDetectorSettings)
 from visionpf_ros.nodes.line_detector import LineDetectorNode
 
 REPO = Path(__file__).resolve().parent.parent
@@ -262,8 +262,8 @@ def set_params(node: Node, **values):
 
 
 def test_parameter_validation_rejects_with_a_reason(rig: Rig) -> None:
-    cases = {"polarity": "grey", "color_channel": "hue", "min_confidence": 1.5, "downsample": 7,
-             "tape_width_px": 0.5,
+    cases = {"polarity": "grey", "color_channel": "hue", "min_confidence": 1.5,
+             "max_jump_theta": 0.0, "tape_width_px": 0.5, "detector_pipeline": "legacy",
              "image_qos_reliability": "best_effort", "image_qos_depth": 3}
     for name, value in cases.items():
         before = rig.node.get_parameter(name).value
@@ -280,9 +280,9 @@ def test_valid_parameter_changes_take_effect_without_restart(rig: Rig) -> None:
     assert not math.isnan(rig.send(img).point.x)
     assert all(r.successful for r in set_params(rig.node, roi_x=400))
     assert_no_line(rig.send(img))
-    assert all(r.successful for r in set_params(rig.node, roi_x=0, polarity="light"))
-    assert_no_line(rig.send(img))
-    assert all(r.successful for r in set_params(rig.node, polarity="dark",
+    assert all(r.successful for r in set_params(rig.node, roi_x=0, min_confidence=1.0))
+    assert_no_line(rig.send(img))   # (polarity is a prior of the floor pipeline: not a gate)
+    assert all(r.successful for r in set_params(rig.node, min_confidence=0.5,
                                                 forward_direction=math.pi))
     out = rig.send(img)
     assert angle_error(out.point.y, math.pi) < 0.01
@@ -416,22 +416,31 @@ def test_invalid_startup_parameter_is_a_clear_error(ros_module_context) -> None:
                                                         value="sometimes")])
 
 
+def test_the_legacy_pipeline_at_startup_is_one_clear_error_naming_what_to_do(
+        ros_module_context) -> None:
+    with pytest.raises(Exception, match="detector_pipeline: legacy: the legacy detectors were "
+                       "removed .*delete the line"):
+        LineDetectorNode(context=ros_module_context,
+                         parameter_overrides=[Parameter("detector_pipeline", value="legacy")])
+
+
 # ------------------------------------------------------------------------------------- specs
 def test_docs_table_is_generated_from_the_specs() -> None:
     text = (REPO / "docs" / "line_detector.md").read_text(encoding="utf-8")
-    table = LINE_DETECTOR_PARAMETERS.markdown_table()
+    table = NODE_PARAMETERS.markdown_table()
     assert table in text, "regenerate the table in docs/line_detector.md:\n" + table
 
 
 def test_paper_yaml_section_is_known_valid_and_typed_as_declared() -> None:
     section = node_parameters(load_parameter_file(PAPER_YAML), "line_detector",
-                              declared=LINE_DETECTOR_PARAMETERS)
+                              declared=NODE_PARAMETERS)
     assert section.pop("use_sim_time") is True  # rclpy's own parameter
-    values, settings = LINE_DETECTOR_PARAMETERS.validate(section)
-    assert settings == LINE_DETECTOR_PARAMETERS.build()  # the paper's set-up is the default one
+    values, settings = NODE_PARAMETERS.validate(section)
+    assert settings == NODE_PARAMETERS.build()  # the paper's set-up is the default one
+    assert not settings.retired   # the shipped file sets no retired parameter
     for name, value in section.items():
         # rclpy refuses an integer for a double parameter (write 8.0, not 8)
-        assert type(value) is YAML_TYPES[LINE_DETECTOR_PARAMETERS[name].type], (name, value)
+        assert type(value) is YAML_TYPES[NODE_PARAMETERS[name].type], (name, value)
 
 
 def test_specs_build_the_detector_config() -> None:
