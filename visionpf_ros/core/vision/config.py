@@ -33,7 +33,8 @@ ROI = ("roi_x", "roi_y", "roi_width", "roi_height")
 DETECTOR_PARAMETERS: ParameterSet[DetectorConfig] = ParameterSet((
     ParamSpec("polarity", "auto",
               "'auto': decided per frame (kept while tracking); 'dark': tape darker than the "
-              "floor; 'light': brighter", choices=POLARITIES),
+              "floor, 'light': brighter (searched first, the other polarity after it)",
+              choices=POLARITIES),
     ParamSpec("tape_width_m", 0.05,
               "the tape's expected width: a prior that orders the search and tightens the "
               "evidence, never a gate (the width is measured, and learned while tracking)",
@@ -43,8 +44,9 @@ DETECTOR_PARAMETERS: ParameterSet[DetectorConfig] = ParameterSet((
               "expected tape width in the floor view's pixels; 0 = from tape_width_m, > 0 "
               "overrides it (at least 1)", "px", 0.0, 200.0),
     ParamSpec("color_channel", "auto",
-              "colour images: 'auto' (the channel where the tape stands out most, per frame), "
-              "'gray' (luma) or one channel (orange on grey: blue)", choices=CHANNELS),
+              "colour images: 'auto' (luma, then the colour channel where the tape stands out "
+              "most), 'gray' (luma) or one channel (orange on grey: blue) searched first",
+              choices=CHANNELS),
     ParamSpec("min_length_px", 0.0,
               "shortest tape (along its centreline, floor-view pixels) accepted as a line; "
               "0 = no minimum beyond the finder's own, else at least 2", "px", 0.0, 10000.0),
