@@ -338,7 +338,7 @@ def test_a_blob_far_along_a_short_tape_does_not_turn_its_line() -> None:
 
 
 def _broken_tape_and_branch() -> np.ndarray:
-    """A tape broken into pieces (worn, or crossed by things) and a clean branch off it."""
+    """Draw a tape broken into pieces (worn, or crossed by things) and a clean branch off it."""
     rng = np.random.default_rng(4)
     img = np.clip(rng.normal(170.0, 3.0, (480, 640)), 0, 255)
     along, across = _strip_coordinates((319.5, 239.5), 20.0)

@@ -115,7 +115,7 @@ class FeaturePipeline:
         return self.detector.view_problem()
 
     def curve(self) -> CurveMeasurement:
-        """Return the last frame's curve (``curve_features``) from the same centreline fit."""
+        """Return the last frame's curve_features measurement, from the same centreline fit."""
         curve, tape = self.detector.last_curve, self.detector.last_tape
         if curve is None:
             return CurveMeasurement.none("no line")
