@@ -315,7 +315,8 @@ def make_follower(module, yaml_values: dict) -> Callable[[Frame], Result]:
         m = det.process_image(second, frame.width, frame.height, frame.step, frame.encoding,
                               intr, stamp=0.1)
         t2, c2 = time.perf_counter(), time.thread_time()
-        timing = ((t2 - t1) * 1e3, (t1 - t0) * 1e3, (c2 - c1) * 1e3, int(m.hypotheses))
+        timing = ((t2 - t1) * 1e3, (t1 - t0) * 1e3, (c2 - c1) * 1e3,
+                  int(getattr(m, "hypotheses", 0)))
         if not m.found:
             return None, 0.0, timing
         p, t = features_to_line(m.rho, m.theta, frame)
@@ -348,7 +349,8 @@ def make_stream(module, yaml_values: dict) -> Callable[[Frame], Result]:
         m = det.process_image(frame.image.tobytes(), frame.width, frame.height, frame.step,
                               frame.encoding, intr, stamp=stamp)
         t1, c1 = time.perf_counter(), time.thread_time()
-        timing = ((t1 - t0) * 1e3, (t1 - t0) * 1e3, (c1 - c0) * 1e3, int(m.hypotheses))
+        timing = ((t1 - t0) * 1e3, (t1 - t0) * 1e3, (c1 - c0) * 1e3,
+                  int(getattr(m, "hypotheses", 0)))
         if not m.found:
             return None, 0.0, timing
         return features_to_line(m.rho, m.theta, frame), float(m.confidence), timing

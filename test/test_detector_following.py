@@ -17,7 +17,7 @@ The floors benchmark's "following" method: a frame, then the same floor after a 
 
 The moved frame's ground truth is the frame's, carried by the motion: a wrong motion (its sign,
 its centre, the distortion applied the wrong way) shows as the rotation's or the shift's size in
-the errors. While the line is tracked, the tracked hypothesis alone finds it (nearly always).
+the errors. While the line is tracked, the tracker alone finds it (nearly always).
 """
 from __future__ import annotations
 
@@ -25,13 +25,26 @@ import numpy as np
 import pytest
 
 from bench import bench_detector_floors as bench
+from visionpf_ros.core.line_detection import DetectorConfig, LineDetector
 
 pytestmark = pytest.mark.slow  # hundreds of benchmark floor frames
 
 YAML = bench.load_yaml_section(bench.ROOT / "config" / "paper.yaml")
 
 
-def test_a_moved_frame_keeps_its_ground_truth_and_the_tracked_hypothesis_finds_it() -> None:
+def tracked(frame) -> bool:
+    """Tell whether the tracker alone finds the line in the moved frame (paper.yaml's set-up)."""
+    det = LineDetector(DetectorConfig(camera_height=frame.camera_height))
+    intr = bench.intrinsics(frame)
+    det.prepare(intr)
+    det.process_image(frame.image.tobytes(), frame.width, frame.height, frame.step,
+                      frame.encoding, intr, stamp=0.0)
+    image, _ = bench.moved_frame(frame)
+    return det.process_image(image.tobytes(), frame.width, frame.height, frame.step,
+                             frame.encoding, intr, stamp=0.1).tracked
+
+
+def test_a_moved_frame_keeps_its_ground_truth_and_the_tracker_finds_it() -> None:
     gen = bench.FloorFrames(bench.DEV_SEED)
     single, following = bench.make_detector(bench.ld, YAML), bench.make_follower(bench.ld, YAML)
     checked = distorted = tracked_alone = 0
@@ -45,17 +58,17 @@ def test_a_moved_frame_keeps_its_ground_truth_and_the_tracked_hypothesis_finds_i
         angle, offset = bench.errors(line, frame)
         if angle > 0.2 or offset > 0.5:
             continue    # only frames read accurately on their own
-        moved_line, _, (_, _, _, hypotheses) = following(frame)
+        moved_line, _, _ = following(frame)
         assert moved_line is not None, frame.index
         moved_angle, moved_offset = bench.errors(moved_line, frame)
         # the motion is up to 2 deg and 3 px: a wrong one would show in full
         assert moved_angle <= 0.3 and moved_offset <= 0.75, (frame.index, moved_angle,
                                                              moved_offset)
-        tracked_alone += hypotheses == 1
+        tracked_alone += tracked(frame)
         checked += 1
         distorted += any(frame.d)
     assert checked >= 20 and distorted >= 2
-    # a tracked line that is no longer convincing (below GOOD_ENOUGH) sends the search on
+    # a tracked line that is no longer convincing sends the search on to the whole view
     assert tracked_alone >= 0.9 * checked, (tracked_alone, checked)
 
 

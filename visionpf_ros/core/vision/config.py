@@ -131,6 +131,7 @@ class LineMeasurement:
     channel: str = ""                  # the channel it was found in: "gray", "red", ...
     width_px: float = 0.0              # measured tape width [floor-view px]
     features: tuple[float, ...] = ()   # evidence behind the confidence (tape.evidence order)
+    tracked: bool = False              # found by the tracker, in the strip along the last tape
 
     @staticmethod
     def none(reason: str, **diag) -> "LineMeasurement":

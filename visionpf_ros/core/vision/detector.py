@@ -210,7 +210,8 @@ class LineDetector:
                                support_px=line.visible_length_m / plan.metres_per_px,
                                polarity=tape.polarity, channel=tape.channel,
                                width_px=tape.width_m / plan.metres_per_px,
-                               inliers=len(tape.points_m), features=tuple(tape.evidence))
+                               inliers=len(tape.points_m), features=tuple(tape.evidence),
+                               tracked=reason == "tracked")
 
     def _features(self, tape: TapeCurve, reference: float
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:
