@@ -57,9 +57,9 @@ def _poses():
 
 @pytest.mark.parametrize("height", [TOO_LOW, TOO_HIGH])
 def test_a_tape_wider_or_narrower_than_expected_is_found_at_its_width(height: float) -> None:
-    for pose in _poses():
+    for i, pose in enumerate(_poses()):
         theta = true_features(*pose)[1]
-        img = render(*pose, "default")
+        img = render(*pose, "default", seed=70 + i)   # the same frames whatever ran before
         det = LineDetector(DetectorConfig(camera_height=height, forward_direction=theta))
         result = det.process(img, PAPER_INTRINSICS)
         assert result.found, (height, pose, result.reason)
