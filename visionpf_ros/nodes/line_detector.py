@@ -16,9 +16,9 @@
 line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane features out.
 
 Subscribes ``camera/image_raw`` (or its ``/compressed``) and ``camera/camera_info``; publishes
-per image, with its header: ``tape_end`` and ``tape_path`` (``detector_pipeline: floor``),
-``curve_features`` (``curvature_enabled``), then ``line_features`` (no line: NaN, NaN, 0);
-optional ``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md; late
+per image, with its header: ``tape_end``, ``tape_path``, ``curve_features``
+(``curvature_enabled``), then ``line_features`` (no line: NaN, NaN, 0); optional
+``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md; late
 frames dropped: ``core.vision.frame_order``; processing: ``core.vision.feature_pipeline``.
 """
 from __future__ import annotations
@@ -40,7 +40,7 @@ from visionpf_ros.core.monitoring.health import DetectorHealth, Status, StatusBu
 from visionpf_ros.core.vision import detector_hints as hints
 from visionpf_ros.core.vision.detector_input import CameraInput, FrameInput
 from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeaturePipeline,
-                                                       PipelineConfig)
+                                                       NodeSettings)
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
@@ -79,9 +79,8 @@ class LineDetectorNode(Node):
         self._pub = self.create_publisher(PointStamped, topics.LINE_FEATURES, 10)  # depth 10
         self._curve_pub = self.create_publisher(TwistWithCovarianceStamped,
                                                 topics.CURVE_FEATURES, 10)
-        floor = self._pipeline.floor is not None  # /tape_end, /tape_path: floor pipeline only
-        self._end_pub = self.create_publisher(Range, topics.TAPE_END, 10) if floor else None
-        self._path_pub = self.create_publisher(Path, topics.TAPE_PATH, 10) if floor else None
+        self._end_pub = self.create_publisher(Range, topics.TAPE_END, 10)
+        self._path_pub = self.create_publisher(Path, topics.TAPE_PATH, 10)
         self._debug_pub = None
         self._on_change(self._params.config, frozenset({"publish_debug_image"}))
         reliable = settings.image_qos_reliability == "reliable"
@@ -105,7 +104,7 @@ class LineDetectorNode(Node):
         """Return the camera of the latest CameraInfo; None before the first or while unusable."""
         return self._camera.intrinsics
 
-    def _on_change(self, config: PipelineConfig, changed: frozenset[str]) -> None:
+    def _on_change(self, config: NodeSettings, changed: frozenset[str]) -> None:
         self._pipeline.reconfigure(config, changed)
         wanted = self._pipeline.settings.publish_debug_image
         if "publish_debug_image" in changed and wanted != (self._debug_pub is not None):
@@ -160,9 +159,8 @@ class LineDetectorNode(Node):
                 hints.HINT_PERIOD)
 
     def _publish(self, header: Any, frame: Any) -> None:
-        if self._end_pub is not None:
-            self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
-            self._path_pub.publish(tape_path_msg(header, self._pipeline.tape_path()))
+        self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
+        self._path_pub.publish(tape_path_msg(header, self._pipeline.tape_path()))
         if self._pipeline.curvature.enabled:  # before line_features: the lockstep waits for it
             curve, warning = self._input.curve(frame)
             self._warn("curve", warning)
@@ -172,10 +170,10 @@ class LineDetectorNode(Node):
     def _status(self, now: float) -> list[Status]:
         statuses = [self._health.status(status_name(self, "line detection"), now,
                                         self._camera.problem, hardware_id(self))]
-        if self._pipeline.floor is not None:  # does the tape fit the camera's floor view
-            view = StatusBuilder(status_name(self, "floor view"), hardware_id(self))
-            problem = self._pipeline.view_problem()
-            statuses.append((view.warn(problem) if problem else view).build("the tape fits"))
+        # does the tape fit the camera's floor view
+        view = StatusBuilder(status_name(self, "floor view"), hardware_id(self))
+        problem = self._pipeline.view_problem()
+        statuses.append((view.warn(problem) if problem else view).build("the tape fits"))
         return statuses
 
     def _in_order(self, msg: Image) -> bool:

@@ -47,8 +47,8 @@ from ..geometry.camera import CameraIntrinsics, wrap_angle
 from ..geometry.mount import CameraExtrinsics
 from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
-from .line_detection.config import DetectorConfig, LineMeasurement
-from .line_detection.decoding import decode_frame
+from .config import DetectorConfig, LineMeasurement
+from .decoding import decode_frame
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
 from .tape.ridges import channel_image
 
@@ -135,6 +135,7 @@ class LineDetector:
         self._theta: float | None = None      # last published direction, unwrapped [rad]
         self._seen: float | None = None       # stamp of the last frame with a line [s]
         self._last_stamp: float | None = None
+        self.last_curve, self.last_tape = None, None
 
     def prepare(self, intrinsics: CameraIntrinsics) -> str:
         """
@@ -150,7 +151,12 @@ class LineDetector:
         except ValueError as exc:
             self._plan_problem = str(exc)
             return self._plan_problem
-        self._plan = plan.with_roi(self._config.roi_in(intrinsics.width, intrinsics.height))
+        x0, y0, x1, y1 = self._config.roi_in(intrinsics.width, intrinsics.height)
+        if x1 <= x0 or y1 <= y0:
+            self._plan_problem = (f"the region of interest {self._config.roi} holds no pixel of "
+                                  f"the {intrinsics.width}x{intrinsics.height} image")
+            return self._plan_problem
+        self._plan = plan.with_roi((x0, y0, x1, y1))
         self._track = None  # a track is in the old view's pixels
         return ""
 
@@ -224,7 +230,8 @@ class LineDetector:
                                support_px=line.visible_length_m / plan.metres_per_px,
                                polarity=tape.polarity, channel=tape.channel,
                                width_px=tape.width_m / plan.metres_per_px,
-                               inliers=len(tape.points_m), features=tuple(tape.evidence))
+                               inliers=len(tape.points_m), features=tuple(tape.evidence),
+                               tracked=reason == "tracked")
 
     def _features(self, tape: TapeCurve, reference: float, view: FloorView
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:
