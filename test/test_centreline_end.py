@@ -30,7 +30,7 @@ import pytest
 
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
 from visionpf_ros.core.vision.detector import LineDetector
-from visionpf_ros.core.vision.line_detection import DetectorConfig
+from visionpf_ros.core.vision.config import DetectorConfig
 
 PAPER = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
 PX_PER_M = 160.0

@@ -58,12 +58,9 @@ def test_the_core_loop_on_the_scurve_world_measures_its_track_to_the_tape_end():
     tree = paramfile.merge_trees(paramfile.load_parameter_file(REPO / "config" / "track.yaml"),
                                  {"sim_node": {"world_file": str(world), "duration": 12.0,
                                                "timing_mode": "lockstep"},
-                                  "controller": {"v_d": 1.0},
-                                  # the legacy detector sees no end: the robot rolls past it
-                                  # (the floor pipeline's stop: test_floor_closed_loop.py)
-                                  "line_detector": {"detector_pipeline": "legacy", "roi_x": 0,
-                                                    "roi_y": 0, "roi_width": 0,
-                                                    "roi_height": 0}})
+                                  # no stop at the end it sees: the robot rolls past it
+                                  # (the stop at the end: test_floor_closed_loop.py)
+                                  "controller": {"v_d": 1.0, "regulate_tape_end": False}})
     trace = plugins.closed_loop().run(*(node_values(tree, n) for n in SYSTEM.closed_loop))
     path = tape_path(node_values(tree, "sim_node"))
     assert path.length == pytest.approx(load_world(world).tapes[0].path.length)

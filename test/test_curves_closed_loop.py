@@ -111,12 +111,9 @@ def test_three_nodes_follow_a_circle_with_curvature_feed_forward(ros_context) ->
 
 def test_the_robot_stops_past_the_end_of_an_open_arc(ros_context) -> None:
     """The path's end is a lost line: the law stops, the safety stop (brake) brings it to rest."""
-    # an arc of radius 1.5 m from 0.3 rad behind the robot: the tape ends 2.36 m ahead; the
-    # legacy detector, which sees no end (the floor pipeline's stop at the end:
-    # test_floor_closed_loop.py)
-    legacy = {"detector_pipeline": "legacy", "roi_x": 0, "roi_y": 0, "roi_width": 0,
-              "roi_height": 0}
-    observer, _ = run_system(ros_context, 12.0, legacy, path_type="arc", path_circle_radius=1.5,
+    # an arc of radius 1.5 m from 0.3 rad behind the robot: the tape ends 2.36 m ahead (how
+    # near the end it stops: test_floor_closed_loop.py)
+    observer, _ = run_system(ros_context, 12.0, {}, path_type="arc", path_circle_radius=1.5,
                              path_circle_center=[0.0, 0.0], path_arc_start=-math.pi / 2 - 0.3,
                              path_arc_angle=math.pi / 2 + 0.3, start_x=0.0, start_y=-1.5,
                              start_yaw=0.0)

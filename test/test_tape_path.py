@@ -36,7 +36,7 @@ from visionpf_ros.core.geometry.camera import CameraIntrinsics
 from visionpf_ros.core.geometry.mount import CameraExtrinsics
 from visionpf_ros.core.vision.centreline import CurveFeatures
 from visionpf_ros.core.vision.detector import FloorMount, LineDetector
-from visionpf_ros.core.vision.line_detection import DetectorConfig
+from visionpf_ros.core.vision.config import DetectorConfig
 from visionpf_ros.core.vision.tape import TapeCurve
 from visionpf_ros.core.vision.tape_path import detected_path, floor_frame, tape_path
 
