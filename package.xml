@@ -27,6 +27,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
   <!-- figures and progress bar of the experiment only (visionpf_ros/experiment/, imported
        lazily): the nodes and the bring-up never load them -->
   <exec_depend>python3-matplotlib</exec_depend>

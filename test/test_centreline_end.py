@@ -66,10 +66,10 @@ def detector(**config) -> LineDetector:
     return d
 
 
-SHORT_ON_TEXTURE = pytest.mark.xfail(strict=True, reason="finding (issue 28): on this floor "
-                                      "texture a tape ending 0.05-0.2 m ahead scores 0.48-0.49, "
-                                      "below min_confidence 0.5, with the calibration of the dev "
-                                      "seed's frames")
+SHORT_ON_TEXTURE = pytest.mark.xfail(
+    strict=True, reason="finding (issue 28): on this floor texture a tape ending 0.05-0.2 m "
+    "ahead scores 0.48-0.49, below min_confidence 0.5, with the calibration of the dev seed's "
+    "frames")
 
 
 @pytest.mark.parametrize("end_ahead_m, seed", [

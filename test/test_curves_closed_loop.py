@@ -59,7 +59,7 @@ class Observer(Node):
 
 
 def run_system(ros_context, duration: float, detector: dict | None = None,
-               **sim_params) -> tuple[Observer, object]:
+               controller: dict | None = None, **sim_params) -> tuple[Observer, object]:
     from sim_node.node import SimNode
     from visionpf_ros.nodes.controller import ControllerNode
     from visionpf_ros.nodes.line_detector import LineDetectorNode
@@ -72,7 +72,9 @@ def run_system(ros_context, duration: float, detector: dict | None = None,
         nodes.append(observer)
         nodes.append(LineDetectorNode(context=ros_context, cli_args=cli, parameter_overrides=[
             Parameter(k, value=v) for k, v in (detector or {}).items()]))
-        nodes.append(ControllerNode(context=ros_context, cli_args=cli, autostart=True))
+        nodes.append(ControllerNode(context=ros_context, cli_args=cli, autostart=True,
+                                    parameter_overrides=[Parameter(k, value=v) for k, v in
+                                                         (controller or {}).items()]))
         values = {"timing_mode": "lockstep", "duration": duration, "lockstep_timeout": 2.0,
                   **sim_params}
         sim = SimNode(context=ros_context, cli_args=cli,
@@ -111,9 +113,10 @@ def test_three_nodes_follow_a_circle_with_curvature_feed_forward(ros_context) ->
 
 def test_the_robot_stops_past_the_end_of_an_open_arc(ros_context) -> None:
     """The path's end is a lost line: the law stops, the safety stop (brake) brings it to rest."""
-    # an arc of radius 1.5 m from 0.3 rad behind the robot: the tape ends 2.36 m ahead (how
-    # near the end it stops: test_floor_closed_loop.py)
-    observer, _ = run_system(ros_context, 12.0, {}, path_type="arc", path_circle_radius=1.5,
+    # an arc of radius 1.5 m from 0.3 rad behind the robot: the tape ends 2.36 m ahead; no
+    # stop at the end it sees (that stop: test_floor_closed_loop.py), so the line is lost
+    observer, _ = run_system(ros_context, 12.0, {}, {"regulate_tape_end": False},
+                             path_type="arc", path_circle_radius=1.5,
                              path_circle_center=[0.0, 0.0], path_arc_start=-math.pi / 2 - 0.3,
                              path_arc_angle=math.pi / 2 + 0.3, start_x=0.0, start_y=-1.5,
                              start_yaw=0.0)

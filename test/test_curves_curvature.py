@@ -131,7 +131,6 @@ def test_tape_end_is_the_arc_length_to_the_visible_end():
     assert math.isnan(p.tape_end()[0])   # no tape
 
 
-@finding("/tape_end is 0.459 m for a tape end 0.5 m ahead (4 cm short; 3 cm allowed)")
 def test_tape_end_is_within_3_cm():
     path = Path.from_waypoints([-3, 0, 0, 0], 0.0, closed=False)
     p = pipeline()

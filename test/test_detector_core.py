@@ -153,7 +153,6 @@ def test_uniform_and_pure_noise_images_are_no_line() -> None:
         assert not det.process(img, PAPER_INTRINSICS).found
 
 
-@finding("a 20 px blob 8 px wide is a line with confidence 0.69")
 def test_short_dash_is_rejected_by_min_length() -> None:
     img = np.full((480, 640), 170, np.uint8)
     cv2.line(img, (300, 240), (320, 240), 40, 8)  # a 20 px dark blob
@@ -332,8 +331,6 @@ def rotating_sequence(detector: LineDetector, thetas, rho: float = 0.2,
     return out
 
 
-@finding("tracking a tape turned 17 deg since the last frame: up to 7 deg off on 6 of 14 "
-         "frames (cold: <= 0.07 deg)")
 def test_theta_stays_continuous_past_90_and_180_degrees() -> None:
     thetas = np.linspace(0.0, 1.3 * math.pi, 14)  # ~0.29 rad per frame, through +90 and +180 deg
     wrapped = rotating_sequence(LineDetector(), thetas, seed=0)

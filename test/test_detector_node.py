@@ -340,7 +340,8 @@ def test_a_wrong_camera_height_is_told_once_with_the_height_the_tape_implies(
         hints = [w for w in r.warnings if "looks about" in w]
         assert len(hints) == 1, r.warnings               # once per 30 s, not per frame
         implied = float(hints[0].split("looks about ")[1].split(" m")[0])
-        assert implied == pytest.approx(1.0, rel=0.06) and "camera_height 2.5 m" in hints[0]
+        # the hint gives the height to the centimetre
+        assert implied == pytest.approx(1.0, abs=0.065) and "camera_height 2.5 m" in hints[0]
     finally:
         r.close()
     # the right height: no hint

@@ -46,6 +46,7 @@ MODULE_TO_ROSDEP: dict[str, str | None] = {
     "pytest": "python3-pytest",
     "hypothesis": "python3-hypothesis",
     "rosbags": "python3-rosbags",
+    "zstandard": "python3-zstandard",  # mcap's chunk compression, read directly (bag_reader)
     "pymunk": None,
     "mcap": None,
     "mcap_ros2": None,
