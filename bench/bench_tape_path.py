@@ -93,7 +93,8 @@ def run_case(world: str, v_d: float, preview: bool, duration: float,
     out = {"xt_rms_cm": m.cross_track_rms_cm, "xt_max_cm": m.cross_track_max_cm,
            "sat_pct": m.saturated_ticks_pct, "tau_rms": float(np.sqrt(np.mean(tau ** 2))),
            "overshoot_m": m.end_overshoot_m, "line_frames": trace.frames_with_line,
-           "frames": trace.frames, "wall_s": wall, "lost": m.line_lost_events}
+           "frames": trace.frames, "wall_s": wall, "lost": m.line_lost_events,
+           "estimates": dict(trace.estimates)}
     if path is not None and path.closed:
         t = np.asarray(trace.truth_t_ns, dtype=np.int64) * 1e-9
         s = unwrapped_arc_length(np.asarray(trace.path_s, dtype=float), path)
@@ -178,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"sat {f['sat_pct']:5.2f} %  tau RMS {f['tau_rms']:5.2f} N m{laps}  "
                   f"lost {f['lost']}  line {f['line_frames']}/{f['frames']}  "
                   f"({f['wall_s']:.0f} s wall)", flush=True)
+            print("    final estimates: " + ", ".join(f"{k} {v:.3g}" for k, v in
+                                                      f["estimates"].items()), flush=True)
     return 0
 
 

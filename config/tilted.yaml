@@ -88,8 +88,6 @@
     # downward camera virtual_camera_height (1 m) over base_link.
     ground_projection: true
     max_lookahead: 0.5           # [m] ahead of base_link (the floor is in view to 0.63 m)
-    ground_method: rectify       # bird's-eye image (bench/bench_mount.py)
-    ground_resolution: 0.0025    # [m] per bird's-eye pixel: the 0.05 m tape is 20 px wide
     mount_image_width: 640
     mount_image_height: 480
     # Tape: 0.05 m wide (any polarity or colour, decided per frame); in the bird's-eye image
@@ -98,16 +96,6 @@
     tape_width_m: 0.05
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
-    # Processing: auto = pyrDown levels keeping the tape >= 4 px wide (here: half resolution),
-    # then a Gaussian against sensor noise.
-    downsample: -1
-    smoothing_sigma: 1.0
-    background_kernel_factor: 3.0
-    normalize_illumination: true
-    line_filter: false         # true: oriented line filters for heavily textured floors
-    threshold: 0.0             # 0 = automatic: max(Otsu, median + noise_factor * sigma, min_contrast)
-    noise_factor: 4.0
-    min_contrast: 8.0
     min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
     min_confidence: 0.5        # calibrated: the probability that the line is right
     roi_x: 0
@@ -119,7 +107,6 @@
     forward_direction: 0.0
     continuity_timeout: 1.0
     max_jump_theta: 0.5
-    max_jump_rho: 0.3
     unwrap_theta: false
     publish_debug_image: false
     image_qos_reliability: reliable

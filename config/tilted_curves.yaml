@@ -1,11 +1,7 @@
-# config/tilted_track.yaml with the default (legacy) detector pipeline and config/tilted.yaml's
-# detector settings: the forward camera of config/tilted.yaml (0.15 m high, 0.1 m ahead of the
-# axle, pitched 40 deg down) on curved tape, the detector being the one every other parameter
-# file runs (docs/worlds.md, "How the robot does in each world"). That pipeline finds the tape
-# on this mount (line_features) but its curvature estimator gives no curve_features here (no
-# frame with a line in 4 s on config/worlds/scurve.yaml), so the controller reads
-# line_features without the curvature feed-forward (config/tilted_track.yaml has both, with
-# detector_pipeline: floor).
+# The forward camera of config/tilted.yaml (0.15 m high, 0.1 m ahead of the axle, pitched
+# 40 deg down) on curved tape with config/tilted.yaml's detector settings; the controller reads
+# line_features, without the curvature feed-forward (config/tilted_track.yaml has both):
+# the worlds table's "tilted" row on curves (docs/worlds.md, "How the robot does in each world").
 #   ./run.sh experiment --world config/worlds/scurve.yaml --params-file config/tilted_curves.yaml \
 #       --cases adaptive
 /**/*:
@@ -86,26 +82,13 @@
     # with it and the features are the virtual downward camera's (docs/line_detector.md).
     ground_projection: true
     max_lookahead: 0.5           # [m] ahead of base_link (the floor is in view to 0.63 m)
-    ground_method: rectify       # bird's-eye image (bench/bench_mount.py)
-    ground_resolution: 0.0025    # [m] per bird's-eye pixel: the 0.05 m tape is 20 px wide
     mount_image_width: 640
     mount_image_height: 480
-    detector_pipeline: legacy
     # Tape: a prior of 0.05 m (any polarity or colour, decided per frame).
     polarity: auto
     tape_width_m: 0.05
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
-    # Processing: auto = pyrDown levels keeping the tape >= 4 px wide (here: half resolution),
-    # then a Gaussian against sensor noise.
-    downsample: -1
-    smoothing_sigma: 1.0
-    background_kernel_factor: 3.0
-    normalize_illumination: true
-    line_filter: false         # true: oriented line filters for heavily textured floors
-    threshold: 0.0             # 0 = automatic: max(Otsu, median + noise_factor * sigma, min_contrast)
-    noise_factor: 4.0
-    min_contrast: 8.0
     min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
     min_confidence: 0.5        # calibrated: the probability that the line is right
     roi_x: 0
@@ -117,7 +100,6 @@
     forward_direction: 0.0
     continuity_timeout: 1.0
     max_jump_theta: 0.5
-    max_jump_rho: 0.3
     unwrap_theta: false
     publish_debug_image: false
     image_qos_reliability: reliable
@@ -126,8 +108,6 @@
     # tangent at its point nearest the optical axis, from a circle fitted within the window
     curvature_enabled: false     # the legacy pipeline gives no curve_features on this mount
     curvature_window: 0.4        # image-plane units (m at h = 1 m)
-    curvature_end_margin: 0.06
-    curvature_min_pixels: 60
 
 /**/controller:
   ros__parameters:

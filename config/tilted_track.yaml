@@ -94,22 +94,11 @@
     max_lookahead: 0.0           # [m] ahead of base_link; 0 = all the floor in view
     mount_image_width: 640
     mount_image_height: 480
-    detector_pipeline: floor
     # Tape: a prior of 0.05 m (any polarity or colour, decided per frame).
     polarity: auto
     tape_width_m: 0.05
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
-    # Processing: auto = pyrDown levels keeping the tape >= 4 px wide (here: half resolution),
-    # then a Gaussian against sensor noise.
-    downsample: -1
-    smoothing_sigma: 1.0
-    background_kernel_factor: 3.0
-    normalize_illumination: true
-    line_filter: false         # true: oriented line filters for heavily textured floors
-    threshold: 0.0             # 0 = automatic: max(Otsu, median + noise_factor * sigma, min_contrast)
-    noise_factor: 4.0
-    min_contrast: 8.0
     min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
     min_confidence: 0.5        # calibrated: the probability that the line is right
     roi_x: 0
@@ -121,7 +110,6 @@
     forward_direction: 0.0
     continuity_timeout: 1.0
     max_jump_theta: 0.5
-    max_jump_rho: 0.3
     unwrap_theta: false
     publish_debug_image: false
     image_qos_reliability: reliable
@@ -130,8 +118,6 @@
     # tangent at its point nearest the optical axis, from a circle fitted within the window
     curvature_enabled: true
     curvature_window: 0.4        # image-plane units (m at h = 1 m)
-    curvature_end_margin: 0.06
-    curvature_min_pixels: 60
 
 /**/controller:
   ros__parameters:

@@ -85,25 +85,12 @@
 /**/line_detector:
   ros__parameters:
     use_sim_time: true
-    # ground plane first: the tape's width found, the curve features and the tape's end from
-    # one fit (docs/line_detector.md)
-    detector_pipeline: floor
     # Tape: 0.05 m wide (any polarity or colour, decided per frame), camera 1 m above the
     # floor: with CameraInfo's f = 160 px that is 8 px (tape_width_px > 0 would override it).
     polarity: auto
     tape_width_m: 0.05
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
-    # Processing: auto = pyrDown levels keeping the tape >= 4 px wide (here: half resolution),
-    # then a Gaussian against sensor noise.
-    downsample: -1
-    smoothing_sigma: 1.0
-    background_kernel_factor: 3.0
-    normalize_illumination: true
-    line_filter: false         # true: oriented line filters for heavily textured floors
-    threshold: 0.0             # 0 = automatic: max(Otsu, median + noise_factor * sigma, min_contrast)
-    noise_factor: 4.0
-    min_contrast: 8.0
     min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
     min_confidence: 0.5        # calibrated: the probability that the line is right
     # the floor pipeline looks 0.5 m around the robot (160 x 160 px in the middle): the whole
@@ -118,7 +105,6 @@
     forward_direction: 0.0
     continuity_timeout: 1.0
     max_jump_theta: 0.5
-    max_jump_rho: 0.3
     unwrap_theta: false
     publish_debug_image: false
     image_qos_reliability: reliable
@@ -128,8 +114,6 @@
     # tangent at its point nearest the optical axis, from a circle fitted within the window
     curvature_enabled: true
     curvature_window: 0.4        # image-plane units (m at h = 1 m)
-    curvature_end_margin: 0.06
-    curvature_min_pixels: 60
 
 /**/controller:
   ros__parameters:

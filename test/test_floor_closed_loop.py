@@ -39,7 +39,6 @@ TRACK = REPO / "config" / "track.yaml"
 
 def run(overrides: dict):
     tree = paramfile.merge_trees(paramfile.load_parameter_file(TRACK), overrides)
-    assert node_values(tree, "line_detector")["detector_pipeline"] == "floor"
     trace = plugins.closed_loop().run(*(node_values(tree, n) for n in SYSTEM.closed_loop))
     return trace_metrics(trace, "floor", tape_path(node_values(tree, "sim_node")))
 
