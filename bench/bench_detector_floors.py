@@ -658,10 +658,24 @@ def slowest(results: dict[str, list[dict]], n: int) -> list[str]:
     return lines
 
 
+def calibration_bins(reported: list[dict]) -> tuple[list[tuple], float]:
+    """Return (lo, hi, lines, mean confidence, hit rate) per 0.1 bin of confidence, and the ECE."""
+    edges = np.linspace(0.0, 1.0, 11)
+    bins, ece = [], 0.0
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        b = [r for r in reported if lo <= r["conf"] < hi or (hi == 1.0 and r["conf"] == 1.0)]
+        if not b:
+            continue
+        rate = float(np.mean([r["hit"] for r in b]))
+        mean_conf = float(np.mean([r["conf"] for r in b]))
+        ece += len(b) * abs(rate - mean_conf)
+        bins.append((lo, hi, len(b), mean_conf, rate))
+    return bins, ece / max(len(reported), 1)
+
+
 def reliability(results: dict[str, list[dict]], markdown: bool,
                 methods: tuple[str, ...]) -> list[str]:
     lines = []
-    edges = np.linspace(0.0, 1.0, 11)
     for m in methods:
         if m not in results:
             continue
@@ -672,17 +686,12 @@ def reliability(results: dict[str, list[dict]], markdown: bool,
             lines.append("")
             lines.append("| confidence | lines | hit rate |")
             lines.append("|---|---|---|")
-        ece = 0.0
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            b = [r for r in rep if lo <= r["conf"] < hi or (hi == 1.0 and r["conf"] == 1.0)]
-            if not b:
-                continue
-            rate = float(np.mean([r["hit"] for r in b]))
-            ece += len(b) * abs(rate - float(np.mean([r["conf"] for r in b])))
+        bins, ece = calibration_bins(rep)
+        for lo, hi, n, _, rate in bins:
             bar = "#" * int(round(20 * rate))
-            lines.append(f"| {lo:.1f}-{hi:.1f} | {len(b)} | {100 * rate:.0f} % |" if markdown
-                         else f"  {lo:.1f}-{hi:.1f}  {len(b):4d}  {100 * rate:5.1f} %  {bar}")
-        lines.append(f"expected calibration error {ece / max(len(rep), 1):.3f}")
+            lines.append(f"| {lo:.1f}-{hi:.1f} | {n} | {100 * rate:.0f} % |" if markdown
+                         else f"  {lo:.1f}-{hi:.1f}  {n:4d}  {100 * rate:5.1f} %  {bar}")
+        lines.append(f"expected calibration error {ece:.3f}")
         lines.append("")
     return lines
 
@@ -959,7 +968,6 @@ def scene_timing_table(results: dict[str, list[dict]]) -> list[str]:
 def scene_reliability(results: dict[str, list[dict]], methods: list[str]) -> list[str]:
     """Confidence vs accuracy of the reported lines per camera mode, and the ECE."""
     lines = []
-    edges = np.linspace(0.0, 1.0, 11)
     for m in methods:
         for mode in ("downward", "tilted"):
             rep = [r for r in results[m] if r["found"] and r["mode"] == mode]
@@ -967,17 +975,10 @@ def scene_reliability(results: dict[str, list[dict]], methods: list[str]) -> lis
                 continue
             lines += [f"{m}, {mode}: {len(rep)} reported lines (on a no-tape frame: a miss)", "",
                       "| confidence | lines | mean confidence | hit rate |", "|---|---|---|---|"]
-            ece = 0.0
-            for lo, hi in zip(edges[:-1], edges[1:]):
-                b = [r for r in rep if lo <= r["conf"] < hi or (hi == 1.0 and r["conf"] == 1.0)]
-                if not b:
-                    continue
-                rate = float(np.mean([r["hit"] for r in b]))
-                mean_conf = float(np.mean([r["conf"] for r in b]))
-                ece += len(b) * abs(rate - mean_conf)
-                lines.append(f"| {lo:.1f}-{hi:.1f} | {len(b)} | {mean_conf:.2f} | "
-                             f"{100 * rate:.0f} % |")
-            lines += ["", f"expected calibration error {ece / len(rep):.3f}", ""]
+            bins, ece = calibration_bins(rep)
+            lines += [f"| {lo:.1f}-{hi:.1f} | {n} | {mean_conf:.2f} | {100 * rate:.0f} % |"
+                      for lo, hi, n, mean_conf, rate in bins]
+            lines += ["", f"expected calibration error {ece:.3f}", ""]
     return lines
 
 

@@ -109,3 +109,19 @@ def peak_torque_from_bag(bag_dir: Path) -> float:
     values = [abs(v) for _, msg in read_topic_independently(bag_dir, "/wheel_torques")
               for v in msg.data]
     return float(np.max(values))
+
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"   # the last 8 bytes of a finished MCAP file
+
+
+def stop_and_wait(proc, signum: int, timeout: float) -> str:
+    """Send ``signum`` to a process, wait for it (killed past ``timeout``); return its stderr."""
+    err = ""
+    try:
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            _, err = proc.communicate()
+    return err

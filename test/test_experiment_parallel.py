@@ -30,6 +30,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _experiment_helpers import MCAP_MAGIC, stop_and_wait  # noqa: E402
 from _packaging_helpers import REPO_ROOT, source_tree_env  # noqa: E402
 from _polling import exited, poll  # noqa: E402
 from visionpf_ros.experiment.run import case_workers  # noqa: E402
@@ -99,13 +100,9 @@ def test_sigterm_to_the_parent_stops_every_case_with_finished_bags(tmp_path: Pat
     try:
         poll(lambda: all(b.exists() and b.stat().st_size > 20000 for b in bags), 120,
              period=0.2, abort=exited(proc))
-        proc.send_signal(signal.SIGTERM)   # the parent alone: it must tell its children
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    finally:   # SIGTERM to the parent alone: it must tell its children
+        err = stop_and_wait(proc, signal.SIGTERM, 60)
     assert proc.returncode == 130, err[-2000:]
     assert "interrupted" in err
     for bag in bags:
-        assert bag.read_bytes()[-8:] == b"\x89MCAP0\r\n"   # each recorder finished its file
+        assert bag.read_bytes()[-8:] == MCAP_MAGIC   # each recorder finished its file

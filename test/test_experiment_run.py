@@ -32,7 +32,8 @@ import pytest
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _experiment_helpers import peak_torque_from_bag, read_topic_independently  # noqa: E402
+from _experiment_helpers import (MCAP_MAGIC, peak_torque_from_bag,  # noqa: E402
+                                 read_topic_independently, stop_and_wait)
 from _packaging_helpers import source_tree_env  # noqa: E402
 from _polling import exited, poll  # noqa: E402
 
@@ -298,14 +299,10 @@ def test_ctrl_c_leaves_finished_bags(tmp_path: Path) -> None:
                        if t["topic_metadata"]["name"] == "/wheel_torques")
 
         poll(lambda: torques_on_disk() >= 100, 60, period=0.2, abort=exited(proc))
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+        err = stop_and_wait(proc, signal.SIGINT, 30)
     assert proc.returncode == 130, err[-2000:]
     assert "interrupted" in err
-    assert mcap.read_bytes()[-8:] == b"\x89MCAP0\r\n"  # the recorder finished the file
+    assert mcap.read_bytes()[-8:] == MCAP_MAGIC  # the recorder finished the file
     from visionpf_ros.experiment.bagdata import load_run
     assert len(load_run(mcap.parent).torques) > 100
