@@ -92,6 +92,8 @@
     # with it and the features are the virtual downward camera's (docs/line_detector.md).
     ground_projection: true
     max_lookahead: 0.0           # [m] ahead of base_link; 0 = all the floor in view
+    odometry_memory: 0.5         # [m] of tape seen before kept behind the view (odom): the tape
+                                 # under the robot, out of this camera's view
     mount_image_width: 640
     mount_image_height: 480
     # Tape: a prior of 0.05 m (any polarity or colour, decided per frame).
@@ -127,14 +129,14 @@
     # gains (section 4: K = 1, lambda = 10, theta_a = pi/4, k_delta = 1); write floats (1.0, not 1)
     k_theta: 2.0
     k_w: 4.0
-    k_v: 1.0
+    k_v: 2.0                     # faster speed loop: the regulated v_d is followed (issue 30)
     lambda_gamma: 10.0
     lambda_q1: 10.0
     lambda_q2: 10.0
     lambda_q3: 10.0
     lambda_q4: 10.0
     theta_a: 0.7853981633974483
-    k_delta: 1.0                 # per metre of the virtual camera (gamma = 1)
+    k_delta: 3.0                 # per metre of the virtual camera (gamma = 1), as track.yaml
     v_d: 0.5                     # [m/s]
     profile: constant            # constant | ramp
     accel_limit: 0.5             # ramp slope [m/s^2]
@@ -169,6 +171,21 @@
     clock_timeout: 1.0           # wall s without /clock -> zero torque on the wall clock
     odometry_frame: odom
     base_frame: base_link
+    # robust adaptation (docs/controller.md, "Robust adaptation"); none = the paper
+    adaptation_modification: sigma  # none | sigma | e_modification
+    adaptation_sigma: 0.3        # [1/s] leakage towards the nominal values
+    adaptation_dead_zone: 0.0    # no adaptation while |(e, z2, z3)| <= this; 0 = off
+    # regulated speed (docs/controller.md, "Regulated speed"); false = the paper's constant v_d
+    regulate_curvature: true
+    regulate_tape_end: true
+    regulate_confidence: true
+    max_lateral_accel: 0.4       # [m/s^2]
+    regulation_decel: 0.5        # [m/s^2] towards a curve, to the tape's end
+    regulation_accel: 0.5        # [m/s^2] coming back up
+    regulation_jerk: 2.0         # [m/s^3]
+    min_regulated_speed: 0.1     # [m/s]
+    confidence_full_speed: 0.7   # the floor pipeline's calibrated confidence: 0.75-0.9 on clean frames
+    end_margin: 0.0              # [m]
 
 /**/recorder:
   ros__parameters:

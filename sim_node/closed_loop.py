@@ -151,6 +151,7 @@ def run(sim: Mapping[str, Any], detector: Mapping[str, Any], controller: Mapping
         sensors = simulation.sensors()
         if sensors.odometry is not None:
             supervisor.on_odometry(stamp, sensors.odometry.v, sensors.odometry.w, node_now)
+            pipeline.on_odometry(stamp, sensors.odometry.v, sensors.odometry.w)  # as the node
             _record_truth(trace, t, sensors)
         if sensors.image is not None:
             rho, theta = sensors.features

@@ -15,11 +15,11 @@
 """
 line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane features out.
 
-Subscribes ``camera/image_raw`` (or its ``/compressed``) and ``camera/camera_info``; publishes
-per image, with its header: ``tape_end``, ``tape_path``, ``curve_features``
-(``curvature_enabled``), then ``line_features`` (no line: NaN, NaN, 0); optional
-``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames: docs/line_detector.md; late
-frames dropped: ``core.vision.frame_order``; processing: ``core.vision.feature_pipeline``.
+Subscribes ``camera/image_raw`` (or its ``/compressed``), ``camera/camera_info`` and, for a
+tilted mount's tape memory, ``odom``; publishes per image, with its header: ``tape_end``,
+``tape_path``, ``curve_features`` (``curvature_enabled``), then ``line_features`` (no line: NaN,
+NaN, 0); optional ``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames:
+docs/line_detector.md; late frames: ``core.vision.frame_order``; the rest ``feature_pipeline``.
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ import time
 from typing import Any
 
 from geometry_msgs.msg import PointStamped, TwistWithCovarianceStamped
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -45,8 +45,8 @@ from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.messages import (curve_features_msg, image_of_compressed,
-                                         line_features_msg, stamp_seconds, tape_end_msg,
-                                         tape_path_msg)
+                                         line_features_msg, odometry_twist, stamp_seconds,
+                                         tape_end_msg, tape_path_msg)
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -94,9 +94,11 @@ class LineDetectorNode(Node):
         # Same reliability as the image: a camera driver publishes both with one QoS.
         self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info,
                                  QoSProfile(depth=5, reliability=policy), event_callbacks=events)
-        self.get_logger().info(f"line_detector: {self.resolve_topic_name(image_topic)} "
-                               f"({settings.image_qos_reliability}, depth {image_qos.depth}) + "
-                               f"{self.resolve_topic_name(topics.CAMERA_INFO)} -> "
+        if self._pipeline.uses_odometry:  # a forward camera's tape memory (odometry_memory)
+            self.create_subscription(Odometry, topics.ODOM, lambda m: self._pipeline.on_odometry(
+                *odometry_twist(m)), 10)
+        self.get_logger().info(f"line_detector: {self.resolve_topic_name(image_topic)} ("
+                               f"{settings.image_qos_reliability}, depth {image_qos.depth}) -> "
                                f"{self.resolve_topic_name(topics.LINE_FEATURES)}")
 
     @property

@@ -60,6 +60,12 @@ def stamp_seconds(stamp: Time) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def odometry_twist(msg: Any) -> tuple[float, float, float]:
+    """Return nav_msgs/Odometry's (stamp [s], forward speed [m/s], yaw rate [rad/s])."""
+    twist = msg.twist.twist
+    return stamp_seconds(msg.header.stamp), twist.linear.x, twist.angular.z
+
+
 def stamp_ns(stamp: Time) -> int:
     """Return a header stamp in integer nanoseconds."""
     return stamp.sec * NS_PER_S + stamp.nanosec

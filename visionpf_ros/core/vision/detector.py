@@ -49,6 +49,7 @@ from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
 from .config import DetectorConfig, LineMeasurement
 from .decoding import decode_frame
+from .tape_memory import TapeMemory
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
 from .tape.ridges import channel_image
 
@@ -70,6 +71,9 @@ END_SIDE_WIDTHS = 1.5
 # the finder's low-order curve is off by a few mm on a bend (a quarter turn in view)
 CENTRE_STEP_PX = 0.25
 END_MIN_CONTRAST = 2.5  # tape against floor [noise sigmas] to read the end; else the finder's
+# no tape in view, remembered tape (odometry memory) ahead of the reference point for this many
+# widths: its features are published (the tape gone out of a forward camera's view on a bend)
+RECALL_AHEAD_WIDTHS = 2.0
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,7 @@ class FloorMount:
     virtual_height: float | None = None          # None: the physical camera's features
     max_lookahead: float = 0.0                   # [m] ahead of base_link; 0 = all in view
     window: float = DEFAULT_WINDOW               # fit window radius [image-plane units]
+    memory: float = 0.0                          # [m] tape kept behind the view by odometry
 
 
 class LineDetector:
@@ -93,6 +98,7 @@ class LineDetector:
         self._plan_problem = ""
         self.last_curve: CurveFeatures | None = None
         self.last_tape: TapeCurve | None = None
+        self._memory = TapeMemory(mount.memory if mount.extrinsics is not None else 0.0)
         self.reset()
 
     # ---- configuration ---------------------------------------------------------------
@@ -120,6 +126,7 @@ class LineDetector:
         """Set a new believed mount: a new view, the tracking restarts."""
         if mount != self._mount:
             self._mount = mount
+            self._memory = TapeMemory(mount.memory if mount.extrinsics is not None else 0.0)
             self.reset()
             if self._plan is not None:
                 self.prepare(self._plan.intrinsics)
@@ -135,7 +142,14 @@ class LineDetector:
         self._theta: float | None = None      # last published direction, unwrapped [rad]
         self._seen: float | None = None       # stamp of the last frame with a line [s]
         self._last_stamp: float | None = None
+        self._stamp: float | None = None      # this frame's
         self.last_curve, self.last_tape = None, None
+        self._memory.reset()
+
+    def on_odometry(self, stamp: float, v: float, w: float) -> None:
+        """Take the robot's twist (forward speed, yaw rate) at ``stamp``: a forward camera's
+        tape seen earlier is carried under the robot with it (``FloorMount.memory``)."""
+        self._memory.odometry.add(stamp, v, w)
 
     def prepare(self, intrinsics: CameraIntrinsics) -> str:
         """
@@ -196,6 +210,7 @@ class LineDetector:
             if self.prepare(intrinsics):
                 return self._none(self._plan_problem)
         self._continuity(stamp)
+        self._stamp = stamp
         if image.ndim == 3 and channel_order == "rgb":
             image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
         plan = self._plan
@@ -209,12 +224,15 @@ class LineDetector:
         view = plan.view(image)
         tape, track, reason = find_tape(view, prior, self._track, tuning, wrap_angle(reference))
         self._track = track
-        if tape is None:
-            return self._none(reason or "no tape")
-        if tape.confidence < cfg.min_confidence:
-            return self._none(f"confidence {tape.confidence:.2f} < min_confidence "
-                              f"{cfg.min_confidence:g}", tape)
-        line, curve, why = self._features(tape, reference, view)
+        if tape is None or tape.confidence < cfg.min_confidence:
+            why = (reason or "no tape") if tape is None else (
+                f"confidence {tape.confidence:.2f} < min_confidence {cfg.min_confidence:g}")
+            remembered, line, curve = self._recalled(reference)  # the tape seen before
+            if remembered is None:
+                return self._none(why, tape)
+            tape, reason = remembered, "remembered"
+        else:
+            line, curve, why = self._features(tape, reference, view)
         if line is None:
             self._track = None
             return self._none(why, tape)
@@ -254,8 +272,10 @@ class LineDetector:
             return None, None, "degenerate tape"
         ends, beyond = _end_ahead(view, tape, points, ends)
         points = _recentred(view, tape, points)
-        line = fit(math.inf, False) or line       # on the re-measured points, the end read
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+        points = self._memory.behind(self._stamp, points, tape.width_m,  # seen, now under us
+                                     beyond if ends else None)
+        line = fit(math.inf, False) or line       # on the re-measured points, the end read
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
         curve = fit(2.0 * self._mount.window / plan.gamma, True) or line
@@ -271,6 +291,27 @@ class LineDetector:
                                 f"one (max_jump_theta {cfg.max_jump_theta:g} rad)")
         return line, curve, ""
 
+    def _recalled(self, reference: float) -> tuple[TapeCurve | None, CurveFeatures | None,
+                                                   CurveFeatures | None]:
+        """Return the remembered tape and its features when none is in view (or Nones)."""
+        last = self.last_tape
+        points, end = self._memory.recall(self._stamp) if last else (np.empty((0, 2)), None)
+        if len(points) < 4:
+            return None, None, None
+        plan = self._plan
+        curve = centreline_features(points, plan.gamma, last.width_m, end is not None,
+                                    2.0 * self._mount.window / plan.gamma, plan.metres_per_px,
+                                    end_beyond_m=end or 0.0)
+        # coast while enough remembered tape lies ahead of the reference point, or to its end
+        ahead = curve is not None and (end is not None or curve.visible_length_m
+                                       >= RECALL_AHEAD_WIDTHS * last.width_m)
+        if not ahead or abs(
+                wrap_angle(curve.theta - reference)) > self._config.max_jump_theta:
+            self._memory.forget()
+            return None, None, None
+        tape = dataclasses.replace(last, points_m=points, ends_in_view=end is not None)
+        return tape, curve, curve
+
     def _continuity(self, stamp: float | None) -> None:
         if stamp is None:
             return
@@ -278,6 +319,7 @@ class LineDetector:
             self.reset()
         elif self._seen is not None and stamp - self._seen > self._config.continuity_timeout:
             self._track, self._theta, self._seen = None, None, None
+            self._memory.forget()
         self._last_stamp = stamp
 
     def _none(self, reason: str, tape: TapeCurve | None = None) -> LineMeasurement:

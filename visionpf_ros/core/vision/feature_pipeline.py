@@ -42,7 +42,8 @@ def floor_mount(settings: NodeSettings) -> FloorMount:
     mount, window = settings.mount, settings.curve.window
     if not mount.enabled:
         return FloorMount(window=window)
-    return FloorMount(mount.extrinsics, mount.virtual_height, mount.max_lookahead, window)
+    return FloorMount(mount.extrinsics, mount.virtual_height, mount.max_lookahead, window,
+                      mount.memory)
 
 
 class FeaturePipeline:
@@ -106,6 +107,16 @@ class FeaturePipeline:
              channel_order: str = "rgb") -> LineMeasurement:
         """Measure the line of a decoded frame (8-bit grey, or colour in ``channel_order``)."""
         return self.detector.process(image, intrinsics, stamp, channel_order)
+
+    @property
+    def uses_odometry(self) -> bool:
+        """Return True when odometry carries the tape seen before (``odometry_memory``)."""
+        mount = self._settings.mount
+        return mount.enabled and mount.memory > 0.0
+
+    def on_odometry(self, stamp: float, v: float, w: float) -> None:
+        """Take an odometry twist (forward speed [m/s], yaw rate [rad/s]) stamped ``stamp``."""
+        self.detector.on_odometry(stamp, v, w)
 
     def camera_height_hint(self) -> float | None:
         """Return the camera height the tracked tape implies (downward camera only), or None."""

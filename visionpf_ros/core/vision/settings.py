@@ -89,6 +89,7 @@ class MountSettings:
     max_lookahead: float = 0.0             # [m] ahead of base_link; 0 = all the visible floor
     image_width: int = 0                   # the calibration the mount is for; 0 = any
     image_height: int = 0
+    memory: float = 0.5                    # [m] of tape behind the view, moved by odometry
 
     def __post_init__(self) -> None:
         if self.enabled and self.extrinsics.optical_axis[2] >= 0.0:
@@ -106,7 +107,8 @@ def _build_mount(values: Mapping[str, Any]) -> MountSettings:
                                   values["camera_beta"])
     return MountSettings(values["ground_projection"], extrinsics,
                          values["virtual_camera_height"], values["max_lookahead"],
-                         values["mount_image_width"], values["mount_image_height"])
+                         values["mount_image_width"], values["mount_image_height"],
+                         values["odometry_memory"])
 
 
 # the believed mount (its height is the detector's camera_height)
@@ -123,6 +125,10 @@ MOUNT_PARAMETERS: ParameterSet[MountSettings] = ParameterSet((
               0, 100000, read_only=True),
     ParamSpec("mount_image_height", 0, "image height the believed mount is for; 0 = any",
               "px", 0, 100000, read_only=True),
+    ParamSpec("odometry_memory", 0.5, "with ground_projection: keep this much of the tape seen "
+              "in earlier frames behind the view, carried by odometry (odom), so that a "
+              "forward camera's features at base_link rest on tape seen there; 0 = off (the "
+              "features extrapolated from the view)", "m", 0.0, 5.0, read_only=True),
 ), _build_mount)
 MOUNT_NAMES = MOUNT_PARAMETERS.names + ("camera_height",)
 
