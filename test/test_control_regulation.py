@@ -207,3 +207,11 @@ def test_bad_tape_end_values_are_named_and_ignored(distance, visible) -> None:
     sup = ControllerSupervisor(PARAMETERS.build({"regulate_tape_end": True}))
     reason = sup.on_tape_end(0.0, distance, visible, 0.0)
     assert reason is not None and "tape end ignored" in reason
+
+
+def test_no_tape_in_a_frame_is_no_fault_and_keeps_the_end_seen() -> None:
+    # the detector's Range for a frame without tape: range NaN, max_range 0
+    sup = ControllerSupervisor(PARAMETERS.build({"regulate_tape_end": True}))
+    assert sup.on_tape_end(0.0, 0.3, 0.4, 0.0) is None
+    assert sup.on_tape_end(0.1, math.nan, 0.0, 0.1) is None
+    assert sup._tape_end == (0.0, 0.3, 0.4)

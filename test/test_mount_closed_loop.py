@@ -85,7 +85,10 @@ def test_tilted_mount_converges_within_1_cm_in_15_s(ros_context) -> None:
 
 
 def test_believed_yaw_5_deg_off_with_the_estimate_within_5_mm(ros_context) -> None:
-    track = run_tilted(ros_context, 40.0, [Parameter("camera_beta", value=math.radians(5.0))],
+    # the yaw estimate models features extrapolated from the view: no tape memory (a believed
+    # yaw off by 5 deg shifts remembered tape by 5 deg x the distance driven since it was seen)
+    track = run_tilted(ros_context, 40.0, [Parameter("camera_beta", value=math.radians(5.0)),
+                                           Parameter("odometry_memory", value=0.0)],
                        [Parameter("yaw_estimate", value=True)])
     late = [abs(d) for t, d in track if t >= 30.0]
     assert max(late) <= 0.005, max(late)

@@ -39,7 +39,8 @@ from visionpf_ros.recording.bag_metadata import losses_from_metadata  # noqa: E4
 
 TOPIC = "/full/counter"
 
-# Writes ~8 KiB incompressible messages (data[0] = index) until the writer fails, then 200 more.
+# Writes ~8 KiB incompressible messages (data[0] = index) until the writer fails, then 200 more
+# (at once: dropping after the failure never blocks).
 CHILD = """
 import json, sys, time
 import numpy as np
@@ -59,6 +60,11 @@ def send():
     sent += 1
 deadline = time.monotonic() + 60.0
 while not writer.failed and time.monotonic() < deadline:
+    # a producer the writer keeps up with (this test is the full disk; a full queue, whose
+    # warning would come first when the writer thread is scheduled out, is tested apart)
+    if writer.queued_bytes > writer.max_queue_bytes // 4:
+        time.sleep(0.001)
+        continue
     send()
 failed_at = sent
 t0 = time.monotonic()

@@ -453,6 +453,8 @@ class ControllerSupervisor:
         Returns None if accepted, else why it was ignored.
         """
         self._observe(now)
+        if math.isfinite(stamp) and math.isnan(distance) and visible == 0.0:
+            return None  # the detector's "no tape in this frame": nothing to learn, no fault
         if not (math.isfinite(stamp) and not math.isnan(distance) and distance >= 0.0
                 and math.isfinite(visible) and visible >= 0.0):
             return (f"tape end ignored: range {distance}, max_range {visible} and stamp {stamp} "
