@@ -119,7 +119,7 @@
     # curvature (docs/curved_paths.md): curve_features with rho, theta and kappa of the tape's
     # tangent at its point nearest the optical axis, from a circle fitted within the window
     curvature_enabled: true
-    curvature_window: 0.4        # image-plane units (m at h = 1 m)
+    curvature_window: 0.3        # image-plane units (m at h = 1 m): the tape remembered and seen around base_link
 
 /**/controller:
   ros__parameters:
