@@ -115,3 +115,16 @@ def test_memory_off_or_without_odometry_leaves_the_view_alone() -> None:
     blind = TapeMemory(0.5)
     assert np.array_equal(blind.behind(0.5, seen, 0.05), seen)
     assert len(blind.recall(0.5)[0]) == 0
+
+
+def test_bad_odometry_is_no_motion() -> None:
+    odom = DeadReckoning()
+    for t, v, w in [(0.0, math.nan, 0.0), (0.02, 0.5, math.inf), (0.04, 1e300, 0.0),
+                    (math.nan, 0.5, 0.0)]:
+        odom.add(t, v, w)
+    assert odom.pose_at(0.1) is None
+    for k in range(11):
+        odom.add(0.1 * k, 0.5, 0.0)
+    assert odom.pose_at(0.5) is not None
+    odom.add(0.2, 3.0, 0.0)                  # older than the pose already integrated: ignored
+    assert math.isclose(odom.pose_at(1.0)[0], 0.5, abs_tol=1e-12)

@@ -33,6 +33,7 @@ import numpy as np
 __all__ = ["DeadReckoning", "TapeMemory"]
 
 MAX_GAP_S = 0.5          # no odometry for this long: the motion is unknown, forget the tape
+MAX_SPEED = 20.0         # [m/s], and [rad/s] of yaw rate: beyond, a twist is no floor robot's
 JOIN_WIDTHS = 1.0        # remembered tape this far off the tape in view (widths): forget it
 # the view's nearest tape (widths): its cross-sections are cut by the view's edge, so its centre
 # points are the finder's extrapolation; remembered tape, measured mid-view, replaces it
@@ -63,8 +64,8 @@ class DeadReckoning:
 
     def add(self, stamp: float, v: float, w: float) -> None:
         """Take one odometry sample (forward speed [m/s], yaw rate [rad/s])."""
-        if not (math.isfinite(stamp) and math.isfinite(v) and math.isfinite(w)):
-            return
+        if not (math.isfinite(stamp) and abs(v) <= MAX_SPEED and abs(w) <= MAX_SPEED):
+            return                           # NaN, inf or implausible: not a motion
         if self._t is not None and stamp < self._t:
             return                           # before the pose already integrated: too late
         self._pending.append((stamp, float(v), float(w)))
