@@ -128,3 +128,19 @@ def test_bad_odometry_is_no_motion() -> None:
     assert odom.pose_at(0.5) is not None
     odom.add(0.2, 3.0, 0.0)                  # older than the pose already integrated: ignored
     assert math.isclose(odom.pose_at(1.0)[0], 0.5, abs_tol=1e-12)
+
+
+def test_a_tilted_mount_without_odometry_says_so_after_a_second() -> None:
+    from visionpf_ros.core.geometry.mount import CameraExtrinsics
+    from visionpf_ros.core.vision.detector import FloorMount, LineDetector
+
+    mount = FloorMount(CameraExtrinsics(0.1, 0.0, 0.15, 0.0, math.radians(40.0), 0.0), 1.0,
+                       memory=0.5)
+    detector = LineDetector(mount=mount)
+    assert detector.odometry_problem(10.0) == ""          # the first frame: not yet
+    assert detector.odometry_problem(10.5) == ""
+    assert "no odometry yet" in detector.odometry_problem(11.5)
+    detector.on_odometry(11.5, 0.2, 0.0)
+    assert detector.odometry_problem(12.0) == ""
+    assert "no odometry for 2.0 s" in detector.odometry_problem(13.5)
+    assert LineDetector().odometry_problem(20.0) == ""     # the downward camera keeps none

@@ -74,6 +74,7 @@ END_MIN_CONTRAST = 2.5  # tape against floor [noise sigmas] to read the end; els
 # no tape in view, remembered tape (odometry memory) ahead of the reference point for this many
 # widths: its features are published (the tape gone out of a forward camera's view on a bend)
 RECALL_AHEAD_WIDTHS = 2.0
+ODOMETRY_WAIT_S = 1.0   # frames without odometry for this long (stamps): say it once in a while
 
 
 @dataclass(frozen=True)
@@ -143,8 +144,22 @@ class LineDetector:
         self._seen: float | None = None       # stamp of the last frame with a line [s]
         self._last_stamp: float | None = None
         self._stamp: float | None = None      # this frame's
+        self._first_stamp: float | None = None  # the first frame's since the reset
         self.last_curve, self.last_tape = None, None
         self._memory.reset()
+
+    def odometry_problem(self, stamp: float | None) -> str:
+        """Return why the tape memory has no motion at ``stamp`` ('' if it has, or is off)."""
+        if self._memory.length <= 0.0 or stamp is None:
+            return ""
+        last = self._memory.odometry.last_stamp
+        if self._first_stamp is None:
+            self._first_stamp = stamp
+        if stamp - (self._first_stamp if last is None else last) <= ODOMETRY_WAIT_S:
+            return ""
+        return ("no odometry " + ("yet" if last is None else f"for {stamp - last:.1f} s") +
+                ": a tilted mount's features are extrapolated from the view (odometry_memory "
+                "carries the tape seen before under the robot with nav_msgs/Odometry on odom)")
 
     def on_odometry(self, stamp: float, v: float, w: float) -> None:
         """Take the robot's twist (forward speed, yaw rate) at ``stamp``: a forward camera's

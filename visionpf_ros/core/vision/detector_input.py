@@ -142,6 +142,7 @@ class FrameInput:
             warnings.append(("detect", f"detection failed: {type(exc).__name__}: {exc}"))
             line = LineMeasurement.none(f"detection failed: {exc}")
             return Frame(line, warnings)
+        warnings.append(("odometry", self._pipeline.detector.odometry_problem(stamp)))
         return Frame(line, warnings, image, order, measured=True)
 
     def curve(self, frame: Frame) -> tuple[Features, str]:

@@ -62,6 +62,12 @@ class DeadReckoning:
         self._twist: tuple[float, float, float] | None = None   # (stamp, v, w) in effect
         self._pending: list[tuple[float, float, float]] = []
 
+    @property
+    def last_stamp(self) -> float | None:
+        """Return the newest sample's stamp (None: none yet)."""
+        stamps = [t for t, _, _ in self._pending] + ([self._twist[0]] if self._twist else [])
+        return max(stamps) if stamps else None
+
     def add(self, stamp: float, v: float, w: float) -> None:
         """Take one odometry sample (forward speed [m/s], yaw rate [rad/s])."""
         if not (math.isfinite(stamp) and abs(v) <= MAX_SPEED and abs(w) <= MAX_SPEED):
