@@ -13,9 +13,11 @@
 # limitations under the License.
 
 """
-A forward camera on a curved tape (issue 28): config/tilted_track.yaml's mount (0.15 m up,
-40 deg down, the floor from 0.17 m ahead) on the S-curve world (0.6 m and 1.5 m arcs, open at
-both ends), 0.5 m/s, the adaptive law with feed-forward and its model 50 % off.
+A forward camera on a curved tape (issue 28).
+
+config/tilted_track.yaml's mount (0.15 m up, 40 deg down, the floor from 0.17 m ahead) on the
+S-curve world (0.6 m and 1.5 m arcs, open at both ends), 0.5 m/s, the adaptive law with
+feed-forward and its model 50 % off.
 
 The tape under the robot is out of view: the detector carries the tape it saw ahead under the
 robot by odometry (``odometry_memory``). Through the core loop and through the three real

@@ -59,7 +59,7 @@ def _drive(memory: TapeMemory, t0: float, t1: float, v: float, w: float = 0.0) -
 
 def _view(path_xy: np.ndarray, pose: tuple[float, float, float], near: float, far: float
           ) -> np.ndarray:
-    """The path's points a forward camera sees, in base_link: near < x < far."""
+    """Return the path's points a forward camera sees, in base_link: near < x < far."""
     x, y, yaw = pose
     c, s = math.cos(yaw), math.sin(yaw)
     local = (path_xy - [x, y]) @ np.array([[c, -s], [s, c]])

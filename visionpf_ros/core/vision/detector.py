@@ -162,8 +162,7 @@ class LineDetector:
                 "carries the tape seen before under the robot with nav_msgs/Odometry on odom)")
 
     def on_odometry(self, stamp: float, v: float, w: float) -> None:
-        """Take the robot's twist (forward speed, yaw rate) at ``stamp``: a forward camera's
-        tape seen earlier is carried under the robot with it (``FloorMount.memory``)."""
+        """Take the robot's twist (forward speed, yaw rate) at ``stamp`` (the tape memory's)."""
         self._memory.odometry.add(stamp, v, w)
 
     def prepare(self, intrinsics: CameraIntrinsics) -> str:
