@@ -127,7 +127,7 @@
     mode: adaptive               # kinematic | kinematic_adaptive | dynamic | adaptive (eq. 14)
     control_period: 0.01         # T_control [s]
     # gains (section 4: K = 1, lambda = 10, theta_a = pi/4, k_delta = 1); write floats (1.0, not 1)
-    k_theta: 2.0
+    k_theta: 4.0                 # the forward camera: 0.9-1.1 cm RMS against 1.2-1.4 with 2 (docs/camera_mount.md)
     k_w: 4.0
     k_v: 2.0                     # faster speed loop: the regulated v_d is followed (issue 30)
     lambda_gamma: 10.0
