@@ -22,6 +22,7 @@ against outliers; the degree rises only while it cuts the residual.
 """
 
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -66,14 +67,30 @@ class Centreline:
         return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
 
 
+@lru_cache(maxsize=8)
+def _ridge(size: int) -> np.ndarray:
+    """Return the small ridge added to a normal matrix of ``size`` (read only)."""
+    ridge = 1e-9 * np.eye(size)
+    ridge.flags.writeable = False
+    return ridge
+
+
 def _weighted_poly(vander, d, w):
     """Return the weighted least-squares polynomial of the powers in ``vander``'s columns."""
     a = vander.T @ (vander * w[:, None])
     b = vander.T @ (w * d)
     try:
-        return np.linalg.solve(a + 1e-9 * np.eye(len(a)), b)
+        return np.linalg.solve(a + _ridge(len(a)), b)
     except np.linalg.LinAlgError:
         return np.zeros(len(a))
+
+
+def polyval(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Return np.polyval(coeffs, x) for a float array x: the same Horner steps, no wrappers."""
+    y = np.zeros_like(x)
+    for c in coeffs:
+        y = y * x + c
+    return y
 
 
 def _median(values: np.ndarray) -> float:
@@ -116,7 +133,8 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     """
     pts = np.asarray(points, float)
     w0 = np.maximum(np.asarray(weights, float), 1e-9)
-    origin = np.average(pts, axis=0, weights=w0)
+    # np.average(pts, axis=0, weights=w0) without its checks (the same sums)
+    origin = (pts * w0[:, None]).sum(axis=0) / w0[:, None].sum(axis=0)
     rel = pts - origin
     cov = (rel * w0[:, None]).T @ rel
     tangent = np.linalg.eigh(cov)[1][:, 1]
@@ -131,14 +149,14 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     weights = w
     coeffs = _weighted_poly(vander, d, weights)
     for _ in range(iterations):
-        r = d - np.polyval(coeffs, unit)
+        r = d - polyval(coeffs, unit)
         scale = max(1.4826 * _median(np.abs(r)), min_residual)
         u = np.minimum(np.maximum(r / (robust_k * scale), -1.0), 1.0)
         weights = w * (1.0 - u * u) ** 2 + 1e-12
         coeffs = _weighted_poly(vander, d, weights)
 
     def rms(c):
-        r = d - np.polyval(c, unit)
+        r = d - polyval(c, unit)
         return float(np.sqrt((r * r * weights).sum() / weights.sum()))
     best, best_rms = coeffs, rms(coeffs)
     for degree in range(top - 1, -1, -1):
@@ -149,11 +167,11 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     best = best / span ** np.arange(len(best) - 1, -1, -1)
     inlier = weights > 0.1 * w
     # the extent: every point near the curve
-    r_all = np.abs(rel @ normal - np.polyval(best, s_all))
+    r_all = np.abs(rel @ normal - polyval(best, s_all))
     near = r_all <= robust_k * max(1.4826 * _median(r_all), min_residual)
     s_in = s_all[near] if near.any() else s_all
     return Centreline(origin, tangent, best, (float(s_in.min()), float(s_in.max())),
-                      rms(coeffs), float(np.average(inlier, weights=w)))
+                      rms(coeffs), float((inlier * w).sum() / w.sum()))
 
 
 def line_fits(points: list[np.ndarray], weights: list[np.ndarray]) -> list[Centreline]:

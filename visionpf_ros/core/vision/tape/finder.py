@@ -111,10 +111,10 @@ class _Search:
         prof = profiles(self.levels(channel), level_of.astype(int), centres, normals, widths, t)
         residual = np.array([c.residual for c in curves])
         length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
-        chord = _chords(self.valid, centres.mean(axis=1), tangents.mean(axis=1))
         # how far the view goes on beyond the nearer end: a tape comes into view at its edge
-        both = _gaps(self.valid, np.concatenate((centres[:, 0], centres[:, -1])),
-                     np.concatenate((-tangents[:, 0], tangents[:, -1])))
+        chord, both = _chords_gaps(self.valid, centres.mean(axis=1), tangents.mean(axis=1),
+                                   np.concatenate((centres[:, 0], centres[:, -1])),
+                                   np.concatenate((-tangents[:, 0], tangents[:, -1])))
         gap = np.minimum(both[:len(centres)], both[len(centres):])
         signs = np.array([r.sign for r in ridges])
         return evidence(prof, signs, widths, residual, length, chord, gap, t), centres, normals
@@ -123,7 +123,7 @@ class _Search:
         t = self.tuning
         model = _model(t.confidence_file)
         if t.reject_off_view:   # the tape lies on the floor the view sees
-            ridges = [r for r in (_on_floor(r, self.valid) for r in ridges)
+            ridges = [r for r in _on_floor_many(ridges, self.valid)
                       if len(r.points) >= max(t.min_ridge_px, 2)]
             if not ridges:
                 return []
@@ -206,6 +206,25 @@ def _on_floor(ridge: Ridge, valid: np.ndarray) -> Ridge:
                                           weights=ridge.weights[ok])
 
 
+def _on_floor_many(ridges: list[Ridge], valid: np.ndarray) -> list[Ridge]:
+    """Return :func:`_on_floor` of every ridge, all points looked up at once."""
+    if len(ridges) < 2:
+        return [_on_floor(r, valid) for r in ridges]
+    h, w = valid.shape
+    pts = np.concatenate([r.points for r in ridges])
+    u, v = np.rint(pts[:, 0]).astype(int), np.rint(pts[:, 1]).astype(int)
+    ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    ok[ok] = valid[v[ok], u[ok]]
+    ends = np.cumsum([len(r.points) for r in ridges])
+    if ok.all():
+        return list(ridges)
+    out = []
+    for r, keep in zip(ridges, np.split(ok, ends[:-1])):
+        out.append(r if keep.all() else replace(r, points=r.points[keep],
+                                                weights=r.weights[keep]))
+    return out
+
+
 def _on_view(valid: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """Return the fraction of each candidate's (C, K, 2) stations on the valid view."""
     h, w = valid.shape
@@ -213,6 +232,26 @@ def _on_view(valid: np.ndarray, centres: np.ndarray) -> np.ndarray:
     v = np.rint(np.nan_to_num(centres[..., 1], nan=-1.0)).astype(int)
     ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     return (ok & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]).mean(axis=1)
+
+
+def _chords_gaps(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray,
+                 ends: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return :func:`_chords` and :func:`_gaps` (the same samples, looked up at once)."""
+    h, w = valid.shape
+    reach = float(np.hypot(h, w))
+    s_chord = np.linspace(-reach, reach, 129)
+    s_gap = np.linspace(0.0, reach, 97)
+    tangents = tangents / np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-9)
+    chord_pts = origins[:, None, :] + s_chord[None, :, None] * tangents[:, None, :]
+    gap_pts = ends[:, None, :] + s_gap[None, :, None] * directions[:, None, :]
+    u, v = _pixels(np.concatenate((chord_pts.reshape(-1, 2), gap_pts.reshape(-1, 2))))
+    ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    ok &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    split = chord_pts.shape[0] * chord_pts.shape[1]
+    chord = ok[:split].reshape(chord_pts.shape[:2]).sum(axis=1) * (s_chord[1] - s_chord[0])
+    on = ok[split:].reshape(gap_pts.shape[:2])
+    first_out = np.where(on.all(axis=1), len(s_gap) - 1, np.argmin(on, axis=1))
+    return chord, s_gap[first_out]
 
 
 def _gaps(valid: np.ndarray, ends: np.ndarray, directions: np.ndarray) -> np.ndarray:

@@ -1,0 +1,95 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The tape finder's fast paths (speed, round 4) give what the plain ones give, bit for bit.
+
+The fit's Horner polynomial and weighted mean against numpy's, the chords and gaps of the
+view looked up at once against each alone, and the on-floor filter of many ridges at once
+against one ridge at a time.
+"""
+
+import numpy as np
+import pytest
+
+from visionpf_ros.core.vision.tape import finder
+from visionpf_ros.core.vision.tape.curve import polyval
+from visionpf_ros.core.vision.tape.ridges import DARK, Ridge
+
+
+def ring_view(shape=(120, 160)):
+    """Return a valid mask that is a disc with a hole (a view with edges inside it)."""
+    h, w = shape
+    v, u = np.mgrid[0:h, 0:w]
+    r = np.hypot(u - w / 2, v - h / 2)
+    return (r < 0.48 * w) & (r > 10)
+
+
+def test_the_horner_polynomial_is_numpys():
+    rng = np.random.default_rng(5)
+    for degree in range(5):
+        coeffs = rng.normal(size=degree + 1)
+        x = rng.uniform(-2, 2, 57)
+        assert np.array_equal(polyval(coeffs, x), np.polyval(coeffs, x))
+
+
+def test_the_weighted_mean_is_numpys():
+    rng = np.random.default_rng(6)
+    pts, w = rng.normal(size=(301, 2)) * 100, rng.random(301) + 1e-9
+    assert np.array_equal((pts * w[:, None]).sum(axis=0) / w[:, None].sum(axis=0),
+                          np.average(pts, axis=0, weights=w))
+    inlier = rng.random(301) > 0.3
+    assert (inlier * w).sum() / w.sum() == np.average(inlier, weights=w)
+
+
+@pytest.mark.parametrize('count', [1, 3, 17])
+def test_chords_and_gaps_at_once_are_each_alone(count):
+    rng = np.random.default_rng(count)
+    valid = ring_view()
+    origins = rng.uniform([0, 0], [160, 120], (count, 2))
+    angle = rng.uniform(0, np.pi, count)
+    tangents = np.column_stack((np.cos(angle), np.sin(angle))) * rng.uniform(0.5, 2, (count, 1))
+    ends = rng.uniform([-20, -20], [180, 140], (2 * count, 2))
+    ends[0] = np.nan                         # a degenerate curve's end
+    a = rng.uniform(0, 2 * np.pi, 2 * count)
+    directions = np.column_stack((np.cos(a), np.sin(a)))
+    chord, gap = finder._chords_gaps(valid, origins, tangents, ends, directions)
+    assert np.array_equal(chord, finder._chords(valid, origins, tangents))
+    assert np.array_equal(gap, finder._gaps(valid, ends, directions))
+    assert chord.max() > 0 and gap.max() > 0
+
+
+def test_the_on_floor_filter_of_many_ridges_is_that_of_each():
+    rng = np.random.default_rng(7)
+    valid = ring_view()
+    ridges = [Ridge(rng.uniform([-10, -10], [170, 130], (n, 2)), rng.random(n), 4.0, 0, DARK,
+                    'gray') for n in (1, 5, 40, 200)]
+    ridges.append(Ridge(np.array([[80.0, 20.0], [90.0, 20.0]]), np.ones(2), 4.0, 0, DARK,
+                        'gray'))                               # all on the floor
+    many = finder._on_floor_many(ridges, valid)
+    each = [finder._on_floor(r, valid) for r in ridges]
+    assert len(many) == len(each)
+    assert any(len(r.points) < len(q.points) for r, q in zip(each, ridges))
+    for a, b in zip(many, each):
+        assert np.array_equal(a.points, b.points) and np.array_equal(a.weights, b.weights)
+    inside = [replace_points(r, valid) for r in ridges]
+    assert all(x is y for x, y in zip(finder._on_floor_many(inside, valid), inside))
+
+
+def replace_points(ridge: Ridge, valid: np.ndarray) -> Ridge:
+    """Return the ridge with only its points on the valid view (so nothing is dropped)."""
+    kept = finder._on_floor(ridge, valid)
+    if len(kept.points):
+        return kept
+    return Ridge(np.array([[80.0, 20.0]]), np.ones(1), 4.0, 0, DARK, 'gray')
