@@ -119,10 +119,10 @@ class Stages:
     """CPU time of the tape finder's stages (``--stages``): each function wrapped once."""
 
     NAMES = {"ridges": ("ridge_response", "ridge_masks", "ridge_points", "ridge_components",
-                        "merge_collinear"),
-             "finder": ("_fit", "_strip_ridge", "_tracked", "_chords", "_gaps", "profiles",
-                        "evidence", "sample_many", "line_fits", "floor_structure",
-                        "channel_image"),
+                        "ridge_point_sets", "point_components", "merge_collinear"),
+             "finder": ("_fit", "_strip_ridge", "_tracked", "_chords", "_gaps", "_chords_gaps",
+                        "_on_floor_many", "profiles", "evidence", "sample_many", "line_fits",
+                        "floor_structure", "channel_image"),
              "search": ("_score", "_measure", "best", "run")}
 
     def __init__(self) -> None:

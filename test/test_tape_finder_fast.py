@@ -16,16 +16,24 @@
 The tape finder's fast paths (speed, round 4) give what the plain ones give, bit for bit.
 
 The fit's Horner polynomial and weighted mean against numpy's, the chords and gaps of the
-view looked up at once against each alone, and the on-floor filter of many ridges at once
-against one ridge at a time.
+view looked up at once against each alone, the on-floor filter of many ridges at once against
+one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
+copysign and percentile, and ridge points and components without level-sized masks against
+those with them.
 """
 
+import cv2
 import numpy as np
 import pytest
+from test_tape_ridges import bars_image
 
 from visionpf_ros.core.vision.tape import finder
 from visionpf_ros.core.vision.tape.curve import polyval
-from visionpf_ros.core.vision.tape.ridges import DARK, Ridge
+from visionpf_ros.core.vision.tape.ridges import (DARK, level_sigma, LIGHT, lower_quartile,
+                                                  mask_points, point_components, Pyramid, Ridge,
+                                                  ridge_components, ridge_masks,
+                                                  ridge_point_sets, ridge_points,
+                                                  ridge_response)
 
 
 def ring_view(shape=(120, 160)):
@@ -93,3 +101,54 @@ def replace_points(ridge: Ridge, valid: np.ndarray) -> Ridge:
     if len(kept.points):
         return kept
     return Ridge(np.array([[80.0, 20.0]]), np.ones(1), 4.0, 0, DARK, 'gray')
+
+
+def plain_response(image: np.ndarray, level: int, sigma: float):
+    """Return the ridge strength and noise as computed before the bit tricks (numpy's own)."""
+    smooth = cv2.GaussianBlur(image, (0, 0), sigma)
+    lxx = cv2.Sobel(smooth, cv2.CV_32F, 2, 0, ksize=3, scale=0.25)
+    lyy = cv2.Sobel(smooth, cv2.CV_32F, 0, 2, ksize=3, scale=0.25)
+    lxy = cv2.Sobel(smooth, cv2.CV_32F, 1, 1, ksize=3, scale=0.25)
+    s = level_sigma(level, sigma)
+    a = cv2.addWeighted(lxx, 0.5, lyy, 0.5, 0.0)
+    b = cv2.magnitude(cv2.addWeighted(lxx, 0.5, lyy, -0.5, 0.0), lxy)
+    strength = np.copysign(np.minimum(np.abs(a), b), a) * np.float32(2.0 * s * s)
+    return strength, float(np.percentile(np.abs(strength[::4, ::4]), 25)) / 0.319
+
+
+@pytest.mark.parametrize('level', [0, 1, 3])
+def test_the_response_by_sign_bits_and_partition_is_the_plain_one(level):
+    image = Pyramid(bars_image(level))[level]
+    resp = ridge_response(image, level, 1.5)
+    strength, noise = plain_response(image, level, 1.5)
+    assert (strength < 0).any() and (strength > 0).any()
+    assert strength.tobytes() == resp.strength.tobytes() and noise == resp.noise
+
+
+def test_the_lower_quartile_is_numpys():
+    rng = np.random.default_rng(8)
+    for n in (1, 2, 3, 4, 5, 8, 9, 100, 1001):
+        for values in (rng.normal(size=n).astype(np.float32),
+                       np.round(rng.normal(size=n) * 3).astype(np.float32)):
+            expected = np.percentile(values, 25)
+            got = lower_quartile(values.copy())
+            assert got == expected and type(got) is type(expected)
+
+
+@pytest.mark.parametrize('level', [0, 2])
+def test_point_sets_and_their_components_are_the_masks_and_theirs(level):
+    image = Pyramid(bars_image(10 + level))[level]
+    resp = ridge_response(image, level, 1.5)
+    sets = ridge_point_sets(resp, (DARK, LIGHT), 4.0, 2.0)
+    masks = ridge_masks(resp, (DARK, LIGHT), 4.0, 2.0)
+    for sign in (DARK, LIGHT):
+        vs, us = mask_points(masks[sign])
+        assert len(vs) > 10
+        assert np.array_equal(sets[sign][0], vs) and np.array_equal(sets[sign][1], us)
+        fast = point_components(*sets[sign], resp, sign, 'gray', 4, 6)
+        plain = ridge_components(masks[sign], resp, sign, 'gray', 4, 6)
+        assert len(fast) == len(plain) > 0
+        for a, b in zip(fast, plain):
+            assert np.array_equal(a.points, b.points) and np.array_equal(a.weights, b.weights)
+    single = ridge_point_sets(resp, (LIGHT,), 4.0, 2.0)[LIGHT]
+    assert np.array_equal(single[0], mask_points(ridge_points(resp, LIGHT, 4.0, 2.0))[0])

@@ -32,7 +32,7 @@ import numpy as np
 from .curve import Centreline, fit_centreline, line_fits, sample_many
 from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
-                     merge_collinear, Pyramid, Ridge, ridge_components, ridge_masks,
+                     merge_collinear, point_components, Pyramid, Ridge, ridge_point_sets,
                      ridge_response)
 from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning
 
@@ -92,9 +92,10 @@ class _Search:
         found = []
         for level in levels:
             resp = self.response(channel, level)
-            masks = ridge_masks(resp, tuple(signs), t.ridge_noise_k, t.ridge_min_response)
+            points = ridge_point_sets(resp, tuple(signs), t.ridge_noise_k,
+                                      t.ridge_min_response)
             for sign in signs:
-                found += ridge_components(masks[sign], resp, sign, channel, t.min_ridge_px,
+                found += point_components(*points[sign], resp, sign, channel, t.min_ridge_px,
                                           t.candidates_per_scale)
         # one pass for every level and polarity: pieces join only within theirs
         ridges = merge_collinear(found, t.merge_angle_deg, t.merge_offset_widths)

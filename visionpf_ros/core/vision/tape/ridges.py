@@ -118,12 +118,31 @@ def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
     b = cv2.magnitude(half, lxy, magnitude=lyy)
     strength = np.abs(a)
     np.minimum(strength, b, out=strength)
-    np.copysign(strength, a, out=strength)
+    # np.copysign(strength, a) by the sign bit (strength >= 0): the same bits, a third the time
+    sign_bits = np.bitwise_and(a.view(np.uint32), np.uint32(0x80000000), out=a.view(np.uint32))
+    np.bitwise_or(strength.view(np.uint32), sign_bits, out=strength.view(np.uint32))
     strength *= np.float32(2.0 * s * s)
     # the lower quartile of |response| / 0.319 is the spread of Gaussian noise, and stays so
     # when a wide tape covers much of a coarse level (the median would not)
-    noise = float(np.percentile(np.abs(strength[::4, ::4]), 25)) / 0.319
+    noise = float(lower_quartile(np.abs(strength[::4, ::4]))) / 0.319
     return Response(level, s, strength, half, lxy, noise)
+
+
+def lower_quartile(values: np.ndarray) -> np.floating:
+    """
+    Return np.percentile(values, 25) of a finite array (the same value), reordering it.
+
+    numpy's linear interpolation between the two order statistics, without its generality.
+    """
+    flat = values.reshape(-1)
+    virtual = (flat.size - 1) * 0.25
+    lo = int(virtual)
+    hi = min(lo + 1, flat.size - 1)
+    gamma = virtual - lo
+    flat.partition((lo, hi))
+    a, b = flat[lo], flat[hi]
+    diff = b - a
+    return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma
 
 
 def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
@@ -139,6 +158,17 @@ def ridge_masks(resp: Response, signs, noise_k: float,
     A point is kept when its strength, in its own polarity, is at least its neighbour's
     across the ridge on one side and above it on the other.
     """
+    out = {}
+    for sign, (vs, us) in ridge_point_sets(resp, signs, noise_k, min_response).items():
+        mask = np.zeros(resp.strength.shape, bool)
+        mask[vs, us] = True
+        out[sign] = mask
+    return out
+
+
+def ridge_point_sets(resp: Response, signs, noise_k: float,
+                     min_response: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Return the rows and columns of :func:`ridge_masks`' points (row-major), no masks."""
     strength = resp.strength
     level = max(min_response, noise_k * resp.noise)
     if len(signs) == 1:
@@ -149,7 +179,7 @@ def ridge_masks(resp: Response, signs, noise_k: float,
     mask[:, :1] = mask[:, -1:] = False
     vs, us = mask_points(mask)
     if len(vs) == 0:
-        return {sg: mask if len(signs) == 1 else mask.copy() for sg in signs}
+        return {sg: (vs, us) for sg in signs}
     n = resp.normals(vs, us)
     du = np.rint(n[:, 0]).astype(np.intp)
     dv = np.rint(n[:, 1]).astype(np.intp)
@@ -158,15 +188,12 @@ def ridge_masks(resp: Response, signs, noise_k: float,
     here = here * own
     keep = (here >= strength[vs + dv, us + du] * own) \
         & (here > strength[vs - dv, us - du] * own)
-    mask[vs[~keep], us[~keep]] = False
     if len(signs) == 1:
-        return {signs[0]: mask}
+        return {signs[0]: (vs[keep], us[keep])}
     out = {}
     for sg in signs:
-        m = np.zeros_like(mask)
         sel = keep & (own == sg)
-        m[vs[sel], us[sel]] = True
-        out[sg] = m
+        out[sg] = (vs[sel], us[sel])
     return out
 
 
@@ -191,14 +218,20 @@ class Ridge:
 def ridge_components(mask: np.ndarray, resp: Response, sign: int, channel: str,
                      min_px: int, keep: int) -> list[Ridge]:
     """Return the strongest connected ridge lines of a non-maximum-suppressed mask."""
-    vs, us = mask_points(mask)
+    return point_components(*mask_points(mask), resp, sign, channel, min_px, keep)
+
+
+def point_components(vs: np.ndarray, us: np.ndarray, resp: Response, sign: int, channel: str,
+                     min_px: int, keep: int) -> list[Ridge]:
+    """Return :func:`ridge_components` of the mask whose points (row-major) are given."""
     if len(vs) == 0:
         return []
     # the labels of the set pixels' bounding box (raster order, so the same numbers); a
     # 16-bit label per pixel when the provisional labels (at most one a point) fit
     v0, v1 = int(vs[0]), int(vs[-1]) + 1
     u0, u1 = int(us.min()), int(us.max()) + 1
-    box = np.ascontiguousarray(mask[v0:v1, u0:u1]).view(np.uint8)
+    box = np.zeros((v1 - v0, u1 - u0), np.uint8)
+    box[vs - v0, us - u0] = 1
     count, labels = cv2.connectedComponents(
         box, connectivity=8, ltype=cv2.CV_16U if len(vs) < 65000 else cv2.CV_32S)
     lab = labels[vs - v0, us - u0].astype(np.intp)
