@@ -19,8 +19,7 @@ The fit's Horner polynomial and weighted mean against numpy's, the chords and ga
 view looked up at once against each alone, the on-floor filter of many ridges at once against
 one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
 copysign and percentile, and ridge points and components without level-sized masks against
-those with them; and the tracked candidate, whose width is known, scored without the first
-look as with it.
+those with them.
 """
 
 import cv2
@@ -28,7 +27,7 @@ import numpy as np
 import pytest
 from test_tape_ridges import bars_image
 
-from visionpf_ros.core.vision.tape import finder, find_tape, FloorView, TapePrior, TUNING
+from visionpf_ros.core.vision.tape import finder
 from visionpf_ros.core.vision.tape.curve import polyval
 from visionpf_ros.core.vision.tape.ridges import (DARK, level_sigma, LIGHT, lower_quartile,
                                                   mask_points, point_components, Pyramid, Ridge,
@@ -153,29 +152,3 @@ def test_point_sets_and_their_components_are_the_masks_and_theirs(level):
             assert np.array_equal(a.points, b.points) and np.array_equal(a.weights, b.weights)
     single = ridge_point_sets(resp, (LIGHT,), 4.0, 2.0)[LIGHT]
     assert np.array_equal(single[0], mask_points(ridge_points(resp, LIGHT, 4.0, 2.0))[0])
-
-
-def test_a_tracked_candidate_of_known_width_scores_as_with_the_first_look():
-    h, w = 240, 320
-    v, u = np.mgrid[0:h, 0:w].astype(float)
-    rng = np.random.default_rng(9)
-    curved = 150.5 + 0.1 * v + 0.0008 * (v - 120) ** 2
-    img = 170.0 - 120.0 * np.clip(0.5 + 5.0 - np.abs(u - curved), 0, 1)
-    img = np.clip(img + rng.normal(0, 2.0, (h, w)), 0, 255).astype(np.uint8)
-    view = FloorView(img, np.ones((h, w), bool), 0.002, (0.24, 0.32))
-    _, track, why = find_tape(view, TapePrior(), None)
-    assert why == 'found'
-    ridge = finder._strip_ridge(view, track, TUNING)
-    assert ridge is not None and len(ridge.points) >= TUNING.track_min_stations
-
-    def scored(known_width):
-        search = finder._Search(img, view.valid, TUNING)
-        return search._score([ridge], 'gray', known_width=known_width)[0]
-    plain, fast = scored(False), scored(True)
-    assert fast.confidence > TUNING.accept and plain.confidence > TUNING.accept
-    assert fast.confidence == pytest.approx(plain.confidence, abs=0.02)
-    assert fast.width_px == pytest.approx(plain.width_px, rel=0.02)
-    a, _ = plain.curve.sample(16)
-    b, _ = fast.curve.sample(16)
-    assert np.abs(a - b).max() < 0.25                            # px
-    assert np.abs(b[:, 0] - (150.5 + 0.1 * b[:, 1] + 0.0008 * (b[:, 1] - 120) ** 2)).max() < 0.5

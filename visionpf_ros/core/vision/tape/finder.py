@@ -120,13 +120,7 @@ class _Search:
         signs = np.array([r.sign for r in ridges])
         return evidence(prof, signs, widths, residual, length, chord, gap, t), centres, normals
 
-    def _score(self, ridges, channel, known_width: bool = False) -> list[_Scored]:
-        """
-        Score candidates: a first look at every one, the robust curve for the best few.
-
-        ``known_width``: the candidates' widths are known (the tracked tape's learned one), so
-        every candidate goes straight to the robust curve and its edges, without the first look.
-        """
+    def _score(self, ridges, channel) -> list[_Scored]:
         t = self.tuning
         model = _model(t.confidence_file)
         if t.reject_off_view:   # the tape lies on the floor the view sees
@@ -134,16 +128,15 @@ class _Search:
                       if len(r.points) >= max(t.min_ridge_px, 2)]
             if not ridges:
                 return []
-        widths = np.array([r.width_px for r in ridges])
-        if known_width:
-            sel, curves, ev = list(range(len(ridges))), [None] * len(ridges), None
-        else:
-            curves = list(line_fits([r.points for r in ridges], [r.weights for r in ridges]))
-            ev, centres, normals = self._measure(ridges, curves, widths, channel)
-            first = confidence(ev.features, model)
-            # the most promising few get the robust curve, the centre and width from their edges
-            sel = [int(i) for i in np.argsort(first)[::-1][:t.refined_candidates]]
-            widths = ev.width_px.copy()
+        curves = line_fits([r.points for r in ridges], [r.weights for r in ridges])
+        ev, centres, normals = self._measure(ridges, curves, np.array([r.width_px
+                                                                       for r in ridges]),
+                                             channel)
+        first = confidence(ev.features, model)
+        # the most promising few get the robust curve, the centre and width from their edges
+        sel = [int(i) for i in np.argsort(first)[::-1][:t.refined_candidates]]
+        curves = list(curves)
+        widths = ev.width_px.copy()
         for i in sel:
             r = ridges[i]
             curves[i] = _fit(r.points, r.weights, r.width_px, t)
@@ -157,26 +150,20 @@ class _Search:
                 widths[i] = ev1.width_px[j]
         ev2, centres2, _ = self._measure([ridges[i] for i in sel], [curves[i] for i in sel],
                                          widths[sel], channel)
-        conf2 = confidence(ev2.features, model)
+        features = ev.features.copy()
+        features[sel] = ev2.features
+        conf = first.copy()
+        conf[sel] = confidence(ev2.features, model)
+        widths[sel] = ev2.width_px
+        contrast = ev.contrast.copy()
+        contrast[sel] = ev2.contrast
+        mid = centres.mean(axis=1)
+        mid[sel] = centres2.mean(axis=1)
+        dirs = np.array([c.tangent for c in curves])
         # the tape lies on the floor the camera sees: beyond the view's edge the remap only
         # repeats the border (streaks of perfect, constant-width lines)
-        if ev is None:      # every candidate was refined
-            features, conf, contrast = ev2.features, conf2, ev2.contrast
-            widths, mid = ev2.width_px, centres2.mean(axis=1)
-            on_view = _on_view(self.valid, centres2)
-        else:
-            features = ev.features.copy()
-            features[sel] = ev2.features
-            conf = first.copy()
-            conf[sel] = conf2
-            widths[sel] = ev2.width_px
-            contrast = ev.contrast.copy()
-            contrast[sel] = ev2.contrast
-            mid = centres.mean(axis=1)
-            mid[sel] = centres2.mean(axis=1)
-            on_view = _on_view(self.valid, centres)
-            on_view[sel] = _on_view(self.valid, centres2)
-        dirs = np.array([c.tangent for c in curves])
+        on_view = _on_view(self.valid, centres)
+        on_view[sel] = _on_view(self.valid, centres2)
         off_view = t.reject_off_view & (on_view < t.min_on_view)
         strong = (features[:, FEATURES.index('coverage')] >= t.structure_coverage) & ~off_view
         # the rejectors see every line of every stage so far (a grid seen partly at each level)
@@ -388,7 +375,7 @@ def _tracked(view: FloorView, track: Track, tuning: Tuning):
     origin = np.array([u0, v0], float)
     search = _Search(view.image[v0:v1, u0:u1], view.valid[v0:v1, u0:u1], tuning)
     search.scored += search._score([replace(ridge, points=ridge.points - origin)],
-                                   track.channel, known_width=True)
+                                   track.channel)
     best = search.best()
     if best is None or best.confidence < tuning.accept:
         return None
