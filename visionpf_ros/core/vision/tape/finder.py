@@ -235,19 +235,27 @@ def _on_view(valid: np.ndarray, centres: np.ndarray) -> np.ndarray:
     return (ok & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]).mean(axis=1)
 
 
+@lru_cache(maxsize=8)
+def _reach_samples(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return :func:`_chords`' and :func:`_gaps`' distances along a line for an h x w view."""
+    reach = float(np.hypot(h, w))
+    chord, gap = np.linspace(-reach, reach, 129), np.linspace(0.0, reach, 97)
+    chord.flags.writeable = gap.flags.writeable = False
+    return chord, gap
+
+
 def _chords_gaps(valid: np.ndarray, origins: np.ndarray, tangents: np.ndarray,
                  ends: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return :func:`_chords` and :func:`_gaps` (the same samples, looked up at once)."""
     h, w = valid.shape
-    reach = float(np.hypot(h, w))
-    s_chord = np.linspace(-reach, reach, 129)
-    s_gap = np.linspace(0.0, reach, 97)
+    s_chord, s_gap = _reach_samples(h, w)
     tangents = tangents / np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-9)
     chord_pts = origins[:, None, :] + s_chord[None, :, None] * tangents[:, None, :]
     gap_pts = ends[:, None, :] + s_gap[None, :, None] * directions[:, None, :]
     u, v = _pixels(np.concatenate((chord_pts.reshape(-1, 2), gap_pts.reshape(-1, 2))))
     ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    ok &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    # np.clip's values by the ufuncs alone (its wrapper costs more than the work here)
+    ok &= valid[np.minimum(np.maximum(v, 0), h - 1), np.minimum(np.maximum(u, 0), w - 1)]
     split = chord_pts.shape[0] * chord_pts.shape[1]
     chord = ok[:split].reshape(chord_pts.shape[:2]).sum(axis=1) * (s_chord[1] - s_chord[0])
     on = ok[split:].reshape(gap_pts.shape[:2])

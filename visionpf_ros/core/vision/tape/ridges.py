@@ -242,11 +242,9 @@ def point_components(vs: np.ndarray, us: np.ndarray, resp: Response, sign: int, 
     total[0] = 0.0
     best = [i for i in np.argsort(total)[::-1][:keep] if total[i] > 0]
     scale = 2.0 ** resp.level
-    order = np.argsort(lab, kind='stable')
-    starts = np.searchsorted(lab[order], np.arange(count + 1))
     out = []
-    for i in best:
-        idx = order[starts[i]:starts[i + 1]]
+    for i in best:      # a component's points in raster order (a stable sort's, no sort)
+        idx = np.flatnonzero(lab == i)
         pts = np.column_stack((us[idx], vs[idx])).astype(float) * scale
         out.append(Ridge(pts, mag[idx], 2.0 * resp.sigma * scale, resp.level, sign, channel))
     return out
