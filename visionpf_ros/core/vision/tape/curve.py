@@ -86,7 +86,7 @@ def _weighted_poly(vander, d, w):
 
 
 def polyval(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Return np.polyval(coeffs, x) for a float array x: the same Horner steps, no wrappers."""
+    """Return numpy's polyval for a float array: the same Horner steps, without its wrappers."""
     y = np.zeros_like(x)
     for c in coeffs:
         y = y * x + c
