@@ -36,13 +36,18 @@ import numpy as np
 
 from ..geometry.camera import CameraIntrinsics
 from ..geometry.mount import CameraExtrinsics, GroundProjection
+from .detector_hints import view_too_small
 from .tape import FloorView
 
 # Far floor whose pixels are coarser than this fraction of the tape cannot show it (the tape
 # finder needs about 3 px across it): left out of the view.
 MIN_PX_ACROSS_TAPE = 3.0
-# The tape is found when the view is at least this many tape widths across (floor each side).
+# The tape is found when the view is at least this many tape widths across (floor each side)
+# and this many along the direction of travel (a forward camera's depth of floor): measured on
+# a 0.10 m high camera pitched 40-55 deg down, tapes 15-70 mm, the tape was found at 3.7 widths
+# along and more, missed at 3.3 and less (docs/camera_mount.md, "A low, steep camera").
 MIN_WIDTHS_ACROSS = 3.0
+MIN_WIDTHS_ALONG = 3.5
 # A remapped view has at most this fraction of the image's pixels: the remap and the search
 # cost a bounded share of the frame time, whatever the mount.
 VIEW_PIXEL_BUDGET = 0.5
@@ -105,14 +110,14 @@ class FloorPlan:
 
     def tape_problem(self, tape_width_m: float) -> str:
         """Return why this view cannot hold a tape this wide ('' if it can)."""
-        needed = MIN_WIDTHS_ACROSS * tape_width_m
-        if self.across_m >= needed:
-            return ""
         near, far = self.depth_m
-        return (f"the camera sees {self.across_m:.3f} m of floor across ({near:.2f}-{far:.2f} m "
-                f"ahead): a {tape_width_m:.3f} m tape needs {MIN_WIDTHS_ACROSS:g} widths "
-                f"({needed:.3f} m) to be found; lower the pitch, raise the camera or use a "
-                "narrower tape")
+        along = far - near
+        widest = min(self.across_m / MIN_WIDTHS_ACROSS, along / MIN_WIDTHS_ALONG)
+        if tape_width_m <= widest:
+            return ""
+        # the floor in view scales with the camera's height at a given pitch
+        return view_too_small(tape_width_m, self.across_m, along, self.depth_m, widest,
+                              tape_width_m / widest, MIN_WIDTHS_ACROSS, MIN_WIDTHS_ALONG)
 
 
 def camera_floor_frame(extrinsics: CameraExtrinsics) -> tuple[np.ndarray, np.ndarray]:
