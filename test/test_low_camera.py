@@ -95,7 +95,8 @@ def test_the_floor_view_warns_exactly_when_the_tape_cannot_be_found(tape_width, 
     assert (all(found), not any(found)) == ((not problem), bool(problem))
     if problem:  # one line: what is seen, what the tape needs, what to do
         assert "\n" not in problem
-        assert f"a {tape_width:.3f} m tape needs" in problem and "m of floor across" in problem
+        assert problem.startswith(f"the floor view holds too little floor for a {tape_width:.3f}"
+                                  " m tape: the camera sees ")
         assert "at most 0.042 m wide" in problem and "as high" in problem
 
 
@@ -157,8 +158,8 @@ def run_node(context, tape_width_m: float):
 
 def test_the_node_warns_once_about_a_5_cm_tape_and_not_about_19_mm(ros_context):
     told, view = run_node(ros_context, 0.05)
-    assert len(told) == 1 and "a 0.050 m tape needs" in told[0]
+    assert len(told) == 1 and "too little floor for a 0.050 m tape" in told[0]
     assert "camera/camera_info 640x480" in told[0]
-    assert view.level == DiagnosticStatus.WARN and "a 0.050 m tape needs" in view.message
+    assert view.level == DiagnosticStatus.WARN and "for a 0.050 m tape" in view.message
     told, view = run_node(ros_context, 0.019)
     assert told == [] and view.level == DiagnosticStatus.OK

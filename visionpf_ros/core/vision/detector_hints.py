@@ -62,13 +62,14 @@ def view_too_small(tape_width_m: float, across_m: float, along_m: float,
     ``widest_m``: the widest tape the view holds; ``height_factor``: how many times higher
     the camera must look (at its pitch) for this tape to fit.
     """
-    return (f"the camera sees {across_m:.3f} m of floor across and {along_m:.3f} m along "
-            f"({depth_m[0]:.2f}-{depth_m[1]:.2f} m ahead): a {tape_width_m:.3f} m tape needs "
+    return (f"the floor view holds too little floor for a {tape_width_m:.3f} m tape: the camera "
+            f"sees {across_m:.3f} m of floor across and {along_m:.3f} m along "
+            f"({depth_m[0]:.2f}-{depth_m[1]:.2f} m ahead), and the tape needs "
             f"{widths_across:g} widths ({widths_across * tape_width_m:.3f} m) across and "
-            f"{widths_along:g} ({widths_along * tape_width_m:.3f} m) along to be found, "
-            f"so it will rarely be seen. Use a tape at most {widest_m:.3f} m wide (and set "
-            f"tape_width_m to it), or mount the camera at least {height_factor:.2f}x as high or "
-            "pitched less steeply down (docs/camera_mount.md)")
+            f"{widths_along:g} ({widths_along * tape_width_m:.3f} m) along to be found. Use a "
+            f"tape at most {widest_m:.3f} m wide (and set tape_width_m to it), or mount the "
+            f"camera at least {height_factor:.2f}x as high or pitched less steeply down "
+            "(docs/camera_mount.md)")
 
 
 class TransportHint:
