@@ -9,10 +9,10 @@
 # the controller's gains are config/tilted.yaml's k_delta = 3 (per metre: k_delta gamma =
 # 3 1/m) and k_theta = 4: with tilted_track.yaml's k_delta = 1 the robot drifts out of the
 # first bend and loses the tape (docs/camera_mount.md, "A low, steep camera").
-#   ./run.sh experiment --params-file config/low_camera.yaml \
-#       --cases-file config/tilted_track_cases.yaml --cases adaptive_ff
-# A 5 cm tape does not fit this view (the detector node warns at start): keep tapes below
-# about 3 cm here, or raise the camera / pitch it less.
+#   ./run.sh experiment --params-file config/low_camera.yaml   # cases: low_camera_cases.yaml
+# A 5 cm tape does not fit this view (the detector node warns at start, naming the widest
+# tape that does, 0.042 m); on this floor, whose texture has blobs of a tape's size, keep to
+# 19 mm tape.
 # The first section is read by every node: the camera mount, written once (the
 # simulator's camera, the detector's believed mount, the camera of the controller's and
 # the visualizer's features). Then each node's own section, owned by that node, written
@@ -105,7 +105,7 @@
     tape_width_m: 0.019
     tape_width_px: 0.0
     color_channel: auto        # colour images: auto, gray (luma), red, green or blue
-    min_length_px: 0.0         # 0 = auto: 5 tape widths (40 px here)
+    min_length_px: 0.0         # 0 = no minimum beyond the tape finder's own
     min_confidence: 0.5        # calibrated: the probability that the line is right
     roi_x: 0
     roi_y: 0
@@ -123,7 +123,7 @@
     # curvature (docs/curved_paths.md): curve_features with rho, theta and kappa of the tape's
     # tangent at its point nearest the optical axis, from a circle fitted within the window
     curvature_enabled: true
-    curvature_window: 0.4        # image-plane units (m at h = 1 m)
+    curvature_window: 0.4        # image-plane units (m at h = 1 m): more than the 0.15 m in view
 
 /**/controller:
   ros__parameters:

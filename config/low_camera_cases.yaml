@@ -3,6 +3,9 @@
 # file and on the paper's line y = x. Each case overrides sections of the parameter file; the
 # experiment adds lockstep timing, the duration, the seed and the recorder's output.
 # True robot: m = 10 kg, I = 1 kg m^2, the virtual camera 1 m high (gamma = 1 1/m).
+# The experiment's default duration for these cases (--duration overrides it): at 0.5 m/s one
+# lap of the oval from the start (the line needs 20 s).
+duration: 45.0
 cases:
   adaptive_ff:
     label: oval, adaptive, curvature feed-forward, estimates 50% off
