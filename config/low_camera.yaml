@@ -11,7 +11,7 @@
 # first bend and loses the tape (docs/camera_mount.md, "A low, steep camera").
 #   ./run.sh experiment --params-file config/low_camera.yaml   # cases: low_camera_cases.yaml
 # A 5 cm tape does not fit this view (the detector node warns at start, naming the widest
-# tape that does, 0.042 m); on this floor, whose texture has blobs of a tape's size, keep to
+# tape that does, 0.039 m); on this floor, whose texture has blobs of a tape's size, keep to
 # 19 mm tape.
 # The first section is read by every node: the camera mount, written once (the
 # simulator's camera, the detector's believed mount, the camera of the controller's and

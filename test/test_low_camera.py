@@ -97,7 +97,7 @@ def test_the_floor_view_warns_exactly_when_the_tape_cannot_be_found(tape_width, 
         assert "\n" not in problem
         assert problem.startswith(f"the floor view holds too little floor for a {tape_width:.3f}"
                                   " m tape: the camera sees ")
-        assert "at most 0.042 m wide" in problem and "as high" in problem
+        assert "at most 0.039 m wide" in problem and "as high" in problem
 
 
 # ------------------------------------------------------------------------------ the node

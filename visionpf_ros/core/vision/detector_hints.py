@@ -20,6 +20,7 @@ The node decides nothing here: it asks, and logs what comes back (rate-limited p
 """
 from __future__ import annotations
 
+import math
 from typing import Mapping, Optional
 
 from .config import DetectorConfig
@@ -60,15 +61,17 @@ def view_too_small(tape_width_m: float, across_m: float, along_m: float,
     Return the warning for a floor view too small to find a tape ``tape_width_m`` wide.
 
     ``widest_m``: the widest tape the view holds; ``height_factor``: how many times higher
-    the camera must look (at its pitch) for this tape to fit.
+    the camera must look (at its pitch) for this tape to fit; both rounded to the safe side.
     """
+    widest_mm = math.floor(widest_m * 1e3 + 1e-9)
+    factor = math.ceil(height_factor * 100.0 - 1e-9) / 100.0
     return (f"the floor view holds too little floor for a {tape_width_m:.3f} m tape: the camera "
             f"sees {across_m:.3f} m of floor across and {along_m:.3f} m along "
             f"({depth_m[0]:.2f}-{depth_m[1]:.2f} m ahead), and the tape needs "
             f"{widths_across:g} widths ({widths_across * tape_width_m:.3f} m) across and "
             f"{widths_along:g} ({widths_along * tape_width_m:.3f} m) along to be found. Use a "
-            f"tape at most {widest_m:.3f} m wide (and set tape_width_m to it), or mount the "
-            f"camera at least {height_factor:.2f}x as high or pitched less steeply down "
+            f"tape at most {widest_mm / 1e3:.3f} m wide (and set tape_width_m to it), or mount "
+            f"the camera at least {factor:.2f}x as high or pitched less steeply down "
             "(docs/camera_mount.md)")
 
 

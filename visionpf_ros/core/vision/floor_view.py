@@ -44,10 +44,10 @@ from .tape import FloorView
 MIN_PX_ACROSS_TAPE = 3.0
 # The tape is found when the view is at least this many tape widths across (floor each side)
 # and this many along the direction of travel (a forward camera's depth of floor): measured on
-# a 0.10 m high camera pitched 40-55 deg down, tapes 15-70 mm, the tape was found at 3.7 widths
-# along and more, missed at 3.3 and less (docs/camera_mount.md, "A low, steep camera").
+# cameras 0.10-0.15 m high pitched 40-55 deg down, tapes 15-70 mm, the tape was found at 3.7
+# widths along and more, missed at 3.5 and less (docs/camera_mount.md, "A low, steep camera").
 MIN_WIDTHS_ACROSS = 3.0
-MIN_WIDTHS_ALONG = 3.5
+MIN_WIDTHS_ALONG = 3.7
 # A remapped view has at most this fraction of the image's pixels: the remap and the search
 # cost a bounded share of the frame time, whatever the mount.
 VIEW_PIXEL_BUDGET = 0.5
