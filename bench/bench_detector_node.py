@@ -17,7 +17,7 @@
 The real ``line_detector`` node on held-out-like frames: sensor_msgs/Image in, features out.
 
     .venv/bin/python bench/bench_detector_node.py [--frames 200] [--seed dev|N]
-        [--detectors today=e2858bd,new=tree] [--cache DIR] [--timeout 20]
+        [--detectors today=e2858bd,new=tree] [--cache DIR] [--timeout 20] [--in-process]
 
 Frames: ``sim_node/floors.py``'s ``NODE_SET`` (the issue's second held-out set): groups of 5
 frames share one robot's camera and mount, 32 of every 40 groups forward-tilted (0.10-0.40 m
@@ -30,7 +30,10 @@ PYTHONPATH), with its config/paper.yaml and the group's mount as parameters (``c
 on, in a ROS domain no other run holds. Each frame is published as CameraInfo + Image (stamps
 5 s apart: longer than ``continuity_timeout``, so no frame is tracked from an unrelated one);
 ``/line_features``, ``/curve_features`` and (when the node publishes it) ``/tape_end`` with
-that stamp are read back.
+that stamp are read back. ``--in-process`` (the working tree only, no DDS: quick to iterate):
+the same per group, the node's own ``FeaturePipeline``, ``CameraInput`` and ``FrameInput``
+built from the same parameters, its messages built by ``nodes.messages`` as the node does, the
+same scoring; on the dev seed it gives the node mode's table.
 
 Scoring (``bench_detector_floors``'s): the truth is the tape's tangent at the reference point,
 in the physical camera for a downward mount, the virtual camera for a tilted one. A line is a
@@ -65,12 +68,16 @@ END_TOL_ABS, END_TOL_REL = 0.03, 0.10        # [m] and fraction of the distance
 STAMP_STEP = 5.0                             # [s] between frames
 
 
+def node_parameter_values(frame: Frame) -> dict:
+    """Return the parameters telling the node the frame's mount."""
+    return dict(frame.mount, ground_projection=frame.tilted, curvature_enabled=True,
+                use_sim_time=False)
+
+
 def node_parameters(frame: Frame) -> list[str]:
     """Return the ``-p`` arguments telling the node the frame's mount."""
-    values = dict(frame.mount, ground_projection=frame.tilted, curvature_enabled=True,
-                  use_sim_time=False)
     out = []
-    for k, v in values.items():
+    for k, v in node_parameter_values(frame).items():
         text = ("true" if v else "false") if isinstance(v, bool) else repr(float(v))
         out += ["-p", f"{k}:={text}"]
     return out
@@ -183,6 +190,59 @@ def run_group(bench: Bench, tree: Path, frames: list[Frame], first_stamp: float,
     return rows
 
 
+class InProcess:
+    """The node's processing without DDS: one fresh pipeline per group, its messages built."""
+
+    def __init__(self, tree: Path) -> None:
+        if tree != ROOT:
+            raise SystemExit("--in-process runs the working tree only (--detectors new=tree)")
+        from std_msgs.msg import Header
+
+        from visionpf_ros.bringup.robots import files_tree
+        from visionpf_ros.sweep.spec import node_values
+
+        self.Header = Header
+        self.values = node_values(files_tree([ROOT / "config" / "paper.yaml"]), "line_detector")
+
+    def run_group(self, frames: list[Frame], first_stamp: float) -> list[dict]:
+        """Build the node's pipeline told the group's mount; measure its frames; score them."""
+        from builtin_interfaces.msg import Time
+
+        from visionpf_ros.core.vision.detector_input import CameraInput, FrameInput
+        from visionpf_ros.core.vision.feature_pipeline import NODE_PARAMETERS, FeaturePipeline
+        from visionpf_ros.core.vision.features import Features
+        from visionpf_ros.nodes import messages
+
+        told = node_parameter_values(frames[0])
+        values = dict(self.values, **{k: float(v) if isinstance(v, (int, float))
+                                      and not isinstance(v, bool) else v
+                                      for k, v in told.items()})
+        values = {k: v for k, v in values.items() if k in NODE_PARAMETERS.names}  # not rclpy's
+        pipeline = FeaturePipeline(NODE_PARAMETERS.validate(values)[1])
+        camera = CameraInput(pipeline, "camera/camera_info")
+        frame_input = FrameInput(pipeline, camera, "camera/image_raw", {})
+        rows = []
+        for i, frame in enumerate(frames):
+            stamp = round(first_stamp + i * STAMP_STEP, 3)
+            header = self.Header(stamp=Time(sec=int(stamp),
+                                            nanosec=int(round((stamp % 1.0) * 1e9))),
+                                 frame_id="camera_optical")
+            k = [float(v) for v in frame.k]
+            camera.update((frame.width, frame.height, tuple(k),
+                           tuple(float(v) for v in (frame.d or (0.0,) * 5)), "plumb_bob",
+                           0, 0, 0, 0))
+            measured = frame_input.measure(frame.image.tobytes(), frame.width, frame.height,
+                                           frame.step, frame.encoding, False,
+                                           messages.stamp_seconds(header.stamp))
+            end = messages.tape_end_msg(header, *pipeline.tape_end())
+            curve = messages.curve_features_msg(header, frame_input.curve(measured)[0])
+            line = messages.line_features_msg(header, Features.of_line(measured.line))
+            row = score_frame(frame, line, curve, end, answered=True)
+            row["reason"] = measured.line.reason
+            rows.append(row)
+        return rows
+
+
 def score_frame(frame: Frame, line, curve, end, answered: bool) -> dict:
     """Score one frame's outputs against its truth."""
     row = dict(index=frame.index, groups=frame.groups, tape=frame.has_tape, answered=answered)
@@ -266,6 +326,8 @@ def main() -> int:
     parser.add_argument("--cache", default="")
     parser.add_argument("--timeout", type=float, default=20.0,
                         help="seconds to wait for a frame's features")
+    parser.add_argument("--in-process", action="store_true",
+                        help="the working tree's pipeline in this process, no DDS (quick)")
     args = parser.parse_args()
     seed = NODE_DEV_SEED if args.seed == "dev" else int(args.seed)
     from visionpf_ros.bringup.domains import claim_ros_domain
@@ -274,27 +336,31 @@ def main() -> int:
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     frames = generate(seed, args.frames, args.jobs, args.cache, scenes="node")
-    bench = Bench()
+    bench = None if args.in_process else Bench()
     results: dict[str, list[dict]] = {}
     t0 = time.perf_counter()
     try:
         for entry in [d for d in args.detectors.split(",") if d]:
             name, rev = entry.split("=", 1)
             tree = detector_tree(rev)
+            local = InProcess(tree) if args.in_process else None
             rows: list[dict] = []
             for start in range(0, len(frames), 5):
-                group = frames[start:start + 5]
-                rows += run_group(bench, tree, group, 10.0 + start * STAMP_STEP, args.timeout)
+                group, first = frames[start:start + 5], 10.0 + start * STAMP_STEP
+                rows += (local.run_group(group, first) if local
+                         else run_group(bench, tree, group, first, args.timeout))
             results[name] = rows
             if tree != ROOT:
                 shutil.rmtree(tree)
     finally:
-        bench.close()
+        if bench is not None:
+            bench.close()
     n_tilted = sum(f.tilted for f in frames)
     print(f"seed {args.seed} ({seed}): {len(frames)} frames ({n_tilted} tilted, "
           f"{sum(not f.has_tape for f in frames)} without tape, "
-          f"{sum('mount:off' in f.groups for f in frames)} with the mount off), ROS domain "
-          f"{domain}, {time.perf_counter() - t0:.0f} s, load average {os.getloadavg()[0]:.1f}\n")
+          f"{sum('mount:off' in f.groups for f in frames)} with the mount off), "
+          f"{'in process' if args.in_process else f'ROS domain {domain}'}, "
+          f"{time.perf_counter() - t0:.0f} s, load average {os.getloadavg()[0]:.1f}\n")
     for line in table(results):
         print(line)
     print()
