@@ -54,6 +54,15 @@ MIN_WINDOW_POINTS = 5
 # residual by BEND_SIGNIFICANCE such variances (3 sigma) to be kept
 LATERAL_PRECISION_PX = 1.0
 BEND_SIGNIFICANCE = 9.0
+# a reference point behind the tape's first point (a forward camera: base_link is out of view)
+# is reached along the circle of the tape's near part: a window of NEAR_WINDOW_PER_GAP times
+# that gap (at least NEAR_WINDOW_MIN_WIDTHS tape widths, at most the configured window), where
+# the tape is seen best; the whole window's circle would tilt the tangent on a bend's entry
+NEAR_WINDOW_PER_GAP = 1.5
+NEAR_WINDOW_MIN_WIDTHS = 2.0 * MIN_BEND_SPAN_WIDTHS
+# the near part's circle is used when the longer window's circle misses the points by more
+# than this factor of the near one's RMS residual (the curvature changes along the tape)
+NEAR_CONSISTENCY = 2.0
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
 
@@ -69,6 +78,7 @@ class CurveFeatures:
     visible_length_m: float         # arc length of the tape in view ahead of the reference
     end_distance_m: float           # arc length from the reference to a visible end, or inf
     reference_m: tuple[float, float]  # the reference point on the floor [m]
+    rms_m: float = 0.0              # the fit's RMS residual on the floor [m]
 
 
 def _arc_lengths(points: np.ndarray) -> np.ndarray:
@@ -87,6 +97,33 @@ def circle_distances(points: np.ndarray, rho, theta, kappa) -> np.ndarray:
     w = -s * points[:, 0] + c * points[:, 1] - rho
     f = w - 0.5 * kappa * (u * u + w * w)
     return 2.0 * f / (1.0 + np.sqrt(np.maximum(1.0 - 2.0 * kappa * f, 0.0)))
+
+
+def near_window(points_m: np.ndarray, width_m: float) -> float:
+    """
+    Return the fit window [m] for a reference point behind the tape's first point, else inf.
+
+    NEAR_WINDOW_PER_GAP times the gap, at least NEAR_WINDOW_MIN_WIDTHS tape widths.
+    """
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) < 2:
+        return math.inf
+    s = _arc_lengths(pts)
+    gap = _gap_behind(pts, s, int(np.argmin(np.hypot(pts[:, 0], pts[:, 1]))), width_m)
+    if gap <= 0.0:
+        return math.inf
+    return max(NEAR_WINDOW_PER_GAP * gap, NEAR_WINDOW_MIN_WIDTHS * width_m)
+
+
+def _gap_behind(points: np.ndarray, s: np.ndarray, near: int, width_m: float) -> float:
+    """Return how far [m] the origin's foot lies before the first point (0: within the tape)."""
+    if s[near] > width_m:
+        return 0.0
+    ahead = int(np.searchsorted(s, min(s[-1], NEAR_WINDOW_MIN_WIDTHS * width_m)))
+    chord = points[min(max(ahead, 1), len(points) - 1)] - points[0]
+    length = math.hypot(*chord)
+    return max(float(points[0] @ chord) / length, 0.0) if length > 0.0 else 0.0
 
 
 def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
@@ -125,6 +162,7 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     if s[-1] <= 0.0:
         return None
     near = int(np.argmin(np.hypot(pts[:, 0], pts[:, 1])))
+    gap = _gap_behind(pts, s, near, width_m)
     # the window_m of tape centred on the nearest point, shifted to lie within the tape
     lo = min(max(s[near] - 0.5 * window_m, 0.0), max(s[-1] - window_m, 0.0))
     sel = (s >= lo) & (s <= lo + window_m)
@@ -151,7 +189,8 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     if free == 3:  # keep the bend only where it explains more than the centre's precision
         straight, straight_jac = _fit_circle(local, start, 2, kappa_max)
         gain = float(np.sum(circle_distances(local, *straight) ** 2) - resid @ resid)
-        if gain < BEND_SIGNIFICANCE * floor2 * per_width:
+        noise2 = max(float(resid @ resid) / max(1, len(local) - 3), floor2)
+        if gain < BEND_SIGNIFICANCE * noise2 * per_width:
             free, params, jac = 2, straight, straight_jac
             resid = circle_distances(local, *params)
     dof = max(1, len(local) - free)
@@ -160,6 +199,9 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     cov[:free, :free] = sigma2 * np.linalg.pinv(jac.T @ jac)
     if free < 3:  # a bend the span cannot show: kappa 0 +- half a turn over the span
         cov[2, 2] = (0.5 * math.pi / max(span, width_m)) ** 2
+    if gap > 0.0:  # the curvature's uncertainty carried over the gap (tangent, then offset)
+        cov[1, 1] += gap ** 2 * cov[2, 2]
+        cov[0, 0] += (0.5 * gap ** 2) ** 2 * cov[2, 2]
     rho, theta, kappa = params
     n = np.array([-math.sin(theta), math.cos(theta)])
     ref = rho * n
@@ -169,4 +211,5 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     end = float(max(last - s_ref, 0.0)) if ends_in_view else math.inf
     scale = np.diag([gamma, 1.0, 1.0 / gamma])  # floor -> image plane of the features camera
     return CurveFeatures(gamma * rho, math.remainder(theta, 2 * math.pi), kappa / gamma,
-                         scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])))
+                         scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])),
+                         math.sqrt(float(resid @ resid) / len(local)))

@@ -45,7 +45,8 @@ import numpy as np
 
 from ..geometry.camera import CameraIntrinsics, wrap_angle
 from ..geometry.mount import CameraExtrinsics
-from .centreline import CurveFeatures, centreline_features
+from .centreline import (LATERAL_PRECISION_PX, NEAR_CONSISTENCY, CurveFeatures,
+                         centreline_features, near_window)
 from .floor_view import FloorPlan, plan_floor
 from .config import DetectorConfig, LineMeasurement
 from .decoding import decode_frame
@@ -258,7 +259,14 @@ class LineDetector:
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
-        curve = fit(2.0 * self._mount.window / plan.gamma, True) or line
+        window = 2.0 * self._mount.window / plan.gamma
+        curve = fit(window, True) or line
+        near = near_window(points, tape.width_m)
+        if near < window:  # a reference point out of view, one circle not enough: the near part's
+            close = fit(near, True)
+            if close is not None and curve.rms_m > NEAR_CONSISTENCY * max(
+                    close.rms_m, LATERAL_PRECISION_PX * plan.metres_per_px):
+                curve = close
         # both topics give the tangent at the reference point: a bend's, or where the window
         # shows none, the straight line of the window; of the whole tape (more points, the
         # same line) only when it shows no bend either (a bend ahead would tilt that line)
