@@ -22,18 +22,25 @@ origin (the optical axis of the features camera), extrapolated along the fitted 
 it is out of view (a forward camera: the robot's centre). docs/line_detector.md, "Features".
 
 1. the ``window_m`` of arc length of the tape centred on its point nearest the origin
-   (shifted to lie within the tape: a forward camera's window starts at the near edge);
+   (shifted to lie within the tape: a forward camera's window starts at the near edge). A
+   reference point behind the tape's first point (``near``) is reached along the circle of the
+   tape's near part (NEAR_WINDOW_PER_GAP times the gap) when the window's one circle misses
+   the points by more than NEAR_CONSISTENCY times the near circle's RMS residual: on a bend's
+   entry or exit, or an S-bend, the whole window's circle tilts the tangent;
 2. a circle in tangent form (rho, theta, kappa) [m, rad, 1/m]: tangent to the line (rho,
    theta) at its foot rho n(theta), which is then the circle's point nearest the origin, so
    the parameters are the features (docs/curved_paths.md). Exact signed distance, stable
    for kappa -> 0: d = 2 f / (1 + sqrt(1 - 2 kappa f)), f = w - kappa (u^2 + w^2) / 2 with
    u = t . p, w = n . p - rho. Start: the chord's line; Gauss-Newton. A span shorter than
    ``MIN_BEND_SPAN_WIDTHS`` tape widths cannot show a bend: kappa = 0, with the variance of
-   half a turn over the span;
+   half a turn over the span; a bend is kept where it cuts the squared residual by
+   BEND_SIGNIFICANCE times the bend fit's residual variance (at least one view pixel squared);
 3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
    1 / tape width (tighter, the tape folds on itself);
-4. covariance: residual variance (at least a quarter pixel squared) times the number of
-   points per tape width (neighbours share their pixels) times (J^T J)^-1;
+4. covariance: residual variance (at least one view pixel squared) times the number of
+   points per tape width (neighbours share their pixels) times (J^T J)^-1; for a reference
+   point a gap g behind the tape, plus the curvature's variance carried over it (g^2 on
+   theta, g^4 / 4 on rho);
 5. the visible length ahead of the reference point and, when the tape ends in view, the arc
    length from the reference point to its end (else +inf).
 """
@@ -99,7 +106,7 @@ def circle_distances(points: np.ndarray, rho, theta, kappa) -> np.ndarray:
     return 2.0 * f / (1.0 + np.sqrt(np.maximum(1.0 - 2.0 * kappa * f, 0.0)))
 
 
-def near_window(points_m: np.ndarray, width_m: float) -> float:
+def _near_window(points_m: np.ndarray, width_m: float) -> float:
     """
     Return the fit window [m] for a reference point behind the tape's first point, else inf.
 
@@ -146,14 +153,34 @@ def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
 
 def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
                         ends_in_view: bool, window_m: float, metres_per_px: float,
-                        bend: bool = True, end_beyond_m: float = 0.0) -> CurveFeatures | None:
+                        bend: bool = True, end_beyond_m: float = 0.0,
+                        near: bool = False) -> CurveFeatures | None:
     """
     Fit the centre line (ordered along travel) and return its features, None if degenerate.
 
     ``bend`` False: a straight line (kappa 0, the variance of half a turn over the span).
     ``end_beyond_m``: the tape goes on this far past its last point (negative: stops short of
-    it), as a refined end measured in the image says.
+    it), as a refined end measured in the image says. ``near``: a reference point behind the
+    tape's first point is reached along the circle of the tape's near part (``_near_window``)
+    when the window's circle misses the points by more than ``NEAR_CONSISTENCY`` times the
+    near one's RMS residual (the curvature changes along the tape: a bend's entry or exit).
     """
+    args = (gamma, width_m, ends_in_view)
+    whole = _window_features(points_m, *args, window_m, metres_per_px, bend, end_beyond_m)
+    window = _near_window(points_m, width_m) if near and whole is not None else math.inf
+    if window >= window_m:
+        return whole
+    close = _window_features(points_m, *args, window, metres_per_px, bend, end_beyond_m)
+    if close is not None and whole.rms_m > NEAR_CONSISTENCY * max(
+            close.rms_m, LATERAL_PRECISION_PX * metres_per_px):
+        return close
+    return whole
+
+
+def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in_view: bool,
+                     window_m: float, metres_per_px: float, bend: bool,
+                     end_beyond_m: float) -> CurveFeatures | None:
+    """Fit the circle of the window and return its features (centreline_features' steps)."""
     pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts) < 2:

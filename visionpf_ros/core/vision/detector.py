@@ -45,8 +45,7 @@ import numpy as np
 
 from ..geometry.camera import CameraIntrinsics, wrap_angle
 from ..geometry.mount import CameraExtrinsics
-from .centreline import (LATERAL_PRECISION_PX, NEAR_CONSISTENCY, CurveFeatures,
-                         centreline_features, near_window)
+from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
 from .config import DetectorConfig, LineMeasurement
 from .decoding import decode_frame
@@ -241,9 +240,9 @@ class LineDetector:
         points = np.asarray(tape.points_m, float)
         ends, beyond = tape.ends_in_view, 0.0
 
-        def fit(window: float, bend: bool) -> CurveFeatures | None:
+        def fit(window: float, bend: bool, near: bool = False) -> CurveFeatures | None:
             return centreline_features(points, plan.gamma, tape.width_m, ends, window,
-                                       plan.metres_per_px, bend, beyond)
+                                       plan.metres_per_px, bend, beyond, near)
 
         line = fit(math.inf, False)
         if line is not None and abs(wrap_angle(line.theta - reference)) > 0.5 * math.pi:
@@ -259,14 +258,8 @@ class LineDetector:
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
-        window = 2.0 * self._mount.window / plan.gamma
-        curve = fit(window, True) or line
-        near = near_window(points, tape.width_m)
-        if near < window:  # a reference point out of view, one circle not enough: the near part's
-            close = fit(near, True)
-            if close is not None and curve.rms_m > NEAR_CONSISTENCY * max(
-                    close.rms_m, LATERAL_PRECISION_PX * plan.metres_per_px):
-                curve = close
+        # a reference point out of view: along the near part's circle if one circle misfits
+        curve = fit(2.0 * self._mount.window / plan.gamma, True, near=True) or line
         # both topics give the tangent at the reference point: a bend's, or where the window
         # shows none, the straight line of the window; of the whole tape (more points, the
         # same line) only when it shows no bend either (a bend ahead would tilt that line)
