@@ -70,6 +70,7 @@ NEAR_WINDOW_MIN_WIDTHS = 2.0 * MIN_BEND_SPAN_WIDTHS
 # the near part's circle is used when the longer window's circle misses the points by more
 # than this factor of the near one's RMS residual (the curvature changes along the tape)
 NEAR_CONSISTENCY = 2.0
+NEAR_RESIDUAL_FLOOR_PX = 0.25   # [view px] a centre re-measured between its edges is this good
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
 
@@ -172,7 +173,7 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
         return whole
     close = _window_features(points_m, *args, window, metres_per_px, bend, end_beyond_m)
     if close is not None and whole.rms_m > NEAR_CONSISTENCY * max(
-            close.rms_m, LATERAL_PRECISION_PX * metres_per_px):
+            close.rms_m, NEAR_RESIDUAL_FLOOR_PX * metres_per_px):
         return close
     return whole
 
