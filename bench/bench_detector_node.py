@@ -40,6 +40,9 @@ in the physical camera for a downward mount, the virtual camera for a tilted one
 hit within 1 deg / 3 px (downward) or 2 deg / 1 cm (tilted); a curve is a hit when its (rho,
 theta) are and its curvature is within 0.25 1/m + 15 % on the floor; false: a line on a no-tape
 frame. The tape's end: within 3 cm + 10 % of the truth's distance (frames that end in view).
+Both topics carry the same tangent (docs/line_detector.md), so a curve hit is a line hit whose
+curvature is within its tolerance too: the two columns differ only where the curvature misses
+(dev seed 2: never; the largest curvature error of a line hit is 0.21 1/m).
 """
 from __future__ import annotations
 

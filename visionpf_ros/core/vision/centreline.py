@@ -34,7 +34,7 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
    u = t . p, w = n . p - rho. Start: the chord's line; Gauss-Newton. A span shorter than
    ``MIN_BEND_SPAN_WIDTHS`` tape widths cannot show a bend: kappa = 0, with the variance of
    half a turn over the span; a bend is kept where it cuts the squared residual by
-   BEND_SIGNIFICANCE times the bend fit's residual variance (at least one view pixel squared);
+   BEND_SIGNIFICANCE times a view pixel squared;
 3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
    1 / tape width (tighter, the tape folds on itself);
 4. covariance: residual variance (at least one view pixel squared) times the number of
@@ -217,8 +217,7 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
     if free == 3:  # keep the bend only where it explains more than the centre's precision
         straight, straight_jac = _fit_circle(local, start, 2, kappa_max)
         gain = float(np.sum(circle_distances(local, *straight) ** 2) - resid @ resid)
-        noise2 = max(float(resid @ resid) / max(1, len(local) - 3), floor2)
-        if gain < BEND_SIGNIFICANCE * noise2 * per_width:
+        if gain < BEND_SIGNIFICANCE * floor2 * per_width:
             free, params, jac = 2, straight, straight_jac
             resid = circle_distances(local, *params)
     dof = max(1, len(local) - free)
