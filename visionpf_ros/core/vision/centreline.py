@@ -22,18 +22,25 @@ origin (the optical axis of the features camera), extrapolated along the fitted 
 it is out of view (a forward camera: the robot's centre). docs/line_detector.md, "Features".
 
 1. the ``window_m`` of arc length of the tape centred on its point nearest the origin
-   (shifted to lie within the tape: a forward camera's window starts at the near edge);
+   (shifted to lie within the tape: a forward camera's window starts at the near edge). A
+   reference point behind the tape's first point (``near``) is reached along the circle of the
+   tape's near part (NEAR_WINDOW_PER_GAP times the gap) when the window's one circle misses
+   the points by more than NEAR_CONSISTENCY times the near circle's RMS residual: on a bend's
+   entry or exit, or an S-bend, the whole window's circle tilts the tangent;
 2. a circle in tangent form (rho, theta, kappa) [m, rad, 1/m]: tangent to the line (rho,
    theta) at its foot rho n(theta), which is then the circle's point nearest the origin, so
    the parameters are the features (docs/curved_paths.md). Exact signed distance, stable
    for kappa -> 0: d = 2 f / (1 + sqrt(1 - 2 kappa f)), f = w - kappa (u^2 + w^2) / 2 with
    u = t . p, w = n . p - rho. Start: the chord's line; Gauss-Newton. A span shorter than
    ``MIN_BEND_SPAN_WIDTHS`` tape widths cannot show a bend: kappa = 0, with the variance of
-   half a turn over the span;
+   half a turn over the span; a bend is kept where it cuts the squared residual by
+   BEND_SIGNIFICANCE times a view pixel squared;
 3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
    1 / tape width (tighter, the tape folds on itself);
-4. covariance: residual variance (at least a quarter pixel squared) times the number of
-   points per tape width (neighbours share their pixels) times (J^T J)^-1;
+4. covariance: residual variance (at least one view pixel squared) times the number of
+   points per tape width (neighbours share their pixels) times (J^T J)^-1; for a reference
+   point a gap g behind the tape, plus the curvature's variance carried over it (g^2 on
+   theta, g^4 / 4 on rho);
 5. the visible length ahead of the reference point and, when the tape ends in view, the arc
    length from the reference point to its end (else +inf).
 """
@@ -54,6 +61,16 @@ MIN_WINDOW_POINTS = 5
 # residual by BEND_SIGNIFICANCE such variances (3 sigma) to be kept
 LATERAL_PRECISION_PX = 1.0
 BEND_SIGNIFICANCE = 9.0
+# a reference point behind the tape's first point (a forward camera: base_link is out of view)
+# is reached along the circle of the tape's near part: a window of NEAR_WINDOW_PER_GAP times
+# that gap (at least NEAR_WINDOW_MIN_WIDTHS tape widths, at most the configured window), where
+# the tape is seen best; the whole window's circle would tilt the tangent on a bend's entry
+NEAR_WINDOW_PER_GAP = 1.5
+NEAR_WINDOW_MIN_WIDTHS = 2.0 * MIN_BEND_SPAN_WIDTHS
+# the near part's circle is used when the longer window's circle misses the points by more
+# than this factor of the near one's RMS residual (the curvature changes along the tape)
+NEAR_CONSISTENCY = 2.0
+NEAR_RESIDUAL_FLOOR_PX = 0.25   # [view px] a centre re-measured between its edges is this good
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
 
@@ -69,6 +86,7 @@ class CurveFeatures:
     visible_length_m: float         # arc length of the tape in view ahead of the reference
     end_distance_m: float           # arc length from the reference to a visible end, or inf
     reference_m: tuple[float, float]  # the reference point on the floor [m]
+    rms_m: float = 0.0              # the fit's RMS residual on the floor [m]
 
 
 def _arc_lengths(points: np.ndarray) -> np.ndarray:
@@ -87,6 +105,33 @@ def circle_distances(points: np.ndarray, rho, theta, kappa) -> np.ndarray:
     w = -s * points[:, 0] + c * points[:, 1] - rho
     f = w - 0.5 * kappa * (u * u + w * w)
     return 2.0 * f / (1.0 + np.sqrt(np.maximum(1.0 - 2.0 * kappa * f, 0.0)))
+
+
+def _near_window(points_m: np.ndarray, width_m: float) -> float:
+    """
+    Return the fit window [m] for a reference point behind the tape's first point, else inf.
+
+    NEAR_WINDOW_PER_GAP times the gap, at least NEAR_WINDOW_MIN_WIDTHS tape widths.
+    """
+    pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if len(pts) < 2:
+        return math.inf
+    s = _arc_lengths(pts)
+    gap = _gap_behind(pts, s, int(np.argmin(np.hypot(pts[:, 0], pts[:, 1]))), width_m)
+    if gap <= 0.0:
+        return math.inf
+    return max(NEAR_WINDOW_PER_GAP * gap, NEAR_WINDOW_MIN_WIDTHS * width_m)
+
+
+def _gap_behind(points: np.ndarray, s: np.ndarray, near: int, width_m: float) -> float:
+    """Return how far [m] the origin's foot lies before the first point (0: within the tape)."""
+    if s[near] > width_m:
+        return 0.0
+    ahead = int(np.searchsorted(s, min(s[-1], NEAR_WINDOW_MIN_WIDTHS * width_m)))
+    chord = points[min(max(ahead, 1), len(points) - 1)] - points[0]
+    length = math.hypot(*chord)
+    return max(float(points[0] @ chord) / length, 0.0) if length > 0.0 else 0.0
 
 
 def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
@@ -109,14 +154,34 @@ def _fit_circle(points: np.ndarray, start: np.ndarray, free: int,
 
 def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
                         ends_in_view: bool, window_m: float, metres_per_px: float,
-                        bend: bool = True, end_beyond_m: float = 0.0) -> CurveFeatures | None:
+                        bend: bool = True, end_beyond_m: float = 0.0,
+                        near: bool = False) -> CurveFeatures | None:
     """
     Fit the centre line (ordered along travel) and return its features, None if degenerate.
 
     ``bend`` False: a straight line (kappa 0, the variance of half a turn over the span).
     ``end_beyond_m``: the tape goes on this far past its last point (negative: stops short of
-    it), as a refined end measured in the image says.
+    it), as a refined end measured in the image says. ``near``: a reference point behind the
+    tape's first point is reached along the circle of the tape's near part (``_near_window``)
+    when the window's circle misses the points by more than ``NEAR_CONSISTENCY`` times the
+    near one's RMS residual (the curvature changes along the tape: a bend's entry or exit).
     """
+    args = (gamma, width_m, ends_in_view)
+    whole = _window_features(points_m, *args, window_m, metres_per_px, bend, end_beyond_m)
+    window = _near_window(points_m, width_m) if near and whole is not None else math.inf
+    if window >= window_m:
+        return whole
+    close = _window_features(points_m, *args, window, metres_per_px, bend, end_beyond_m)
+    if close is not None and whole.rms_m > NEAR_CONSISTENCY * max(
+            close.rms_m, NEAR_RESIDUAL_FLOOR_PX * metres_per_px):
+        return close
+    return whole
+
+
+def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in_view: bool,
+                     window_m: float, metres_per_px: float, bend: bool,
+                     end_beyond_m: float) -> CurveFeatures | None:
+    """Fit the circle of the window and return its features (centreline_features' steps)."""
     pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
     if len(pts) < 2:
@@ -125,6 +190,7 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     if s[-1] <= 0.0:
         return None
     near = int(np.argmin(np.hypot(pts[:, 0], pts[:, 1])))
+    gap = _gap_behind(pts, s, near, width_m)
     # the window_m of tape centred on the nearest point, shifted to lie within the tape
     lo = min(max(s[near] - 0.5 * window_m, 0.0), max(s[-1] - window_m, 0.0))
     sel = (s >= lo) & (s <= lo + window_m)
@@ -160,6 +226,9 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     cov[:free, :free] = sigma2 * np.linalg.pinv(jac.T @ jac)
     if free < 3:  # a bend the span cannot show: kappa 0 +- half a turn over the span
         cov[2, 2] = (0.5 * math.pi / max(span, width_m)) ** 2
+    if gap > 0.0:  # the curvature's uncertainty carried over the gap (tangent, then offset)
+        cov[1, 1] += gap ** 2 * cov[2, 2]
+        cov[0, 0] += (0.5 * gap ** 2) ** 2 * cov[2, 2]
     rho, theta, kappa = params
     n = np.array([-math.sin(theta), math.cos(theta)])
     ref = rho * n
@@ -169,4 +238,5 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     end = float(max(last - s_ref, 0.0)) if ends_in_view else math.inf
     scale = np.diag([gamma, 1.0, 1.0 / gamma])  # floor -> image plane of the features camera
     return CurveFeatures(gamma * rho, math.remainder(theta, 2 * math.pi), kappa / gamma,
-                         scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])))
+                         scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])),
+                         math.sqrt(float(resid @ resid) / len(local)))

@@ -272,9 +272,9 @@ class LineDetector:
         points = np.asarray(tape.points_m, float)
         ends, beyond = tape.ends_in_view, 0.0
 
-        def fit(window: float, bend: bool) -> CurveFeatures | None:
+        def fit(window: float, bend: bool, near: bool = False) -> CurveFeatures | None:
             return centreline_features(points, plan.gamma, tape.width_m, ends, window,
-                                       plan.metres_per_px, bend, beyond)
+                                       plan.metres_per_px, bend, beyond, near)
 
         line = fit(math.inf, False)
         if line is not None and abs(wrap_angle(line.theta - reference)) > 0.5 * math.pi:
@@ -292,7 +292,8 @@ class LineDetector:
         line = fit(math.inf, False) or line       # on the re-measured points, the end read
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
-        curve = fit(2.0 * self._mount.window / plan.gamma, True) or line
+        # a reference point out of view: along the near part's circle if one circle misfits
+        curve = fit(2.0 * self._mount.window / plan.gamma, True, near=True) or line
         # both topics give the tangent at the reference point: a bend's, or where the window
         # shows none, the straight line of the window; of the whole tape (more points, the
         # same line) only when it shows no bend either (a bend ahead would tilt that line)
