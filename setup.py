@@ -208,6 +208,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", files("config")),
+        (f"share/{PACKAGE}/config/worlds", files("config/worlds")),  # world_file:=.../worlds/x
         (f"share/{PACKAGE}/launch", files("launch")),
     ],
     install_requires=["setuptools"],
