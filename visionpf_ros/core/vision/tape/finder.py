@@ -56,6 +56,7 @@ class _Scored:
     rejected: str
     level: int = 0
     index: int = 0        # into _Search.lines
+    points: np.ndarray | None = None   # the ridge's points on the floor view
 
 
 class _Search:
@@ -172,7 +173,7 @@ class _Search:
                        zip(dirs, mid, widths, contrast, ridges, strong)]
         return [_Scored(curves[i], float(widths[i]), ridges[i].sign, channel, float(conf[i]),
                         features[i], 'off_view' if off_view[i] else '', ridges[i].level,
-                        base + i) for i in sel]
+                        base + i, ridges[i].points) for i in sel]
 
     def best(self) -> _Scored | None:
         if self.lines:
@@ -432,6 +433,66 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
             for s in search.scored]
 
 
+def _searched(image: np.ndarray, valid: np.ndarray, prior: TapePrior, mpx: float,
+              tuning: Tuning) -> _Search:
+    """Search a view stage by stage, up to the first stage sure enough (early_accept)."""
+    search = _Search(image, valid, tuning)
+    for channel, levels, signs in _stages(search, prior, mpx):
+        if levels:
+            search.run(channel, levels, signs)
+        best = search.best()
+        if best is not None and best.confidence >= tuning.early_accept:
+            break
+    return search
+
+
+def _explained_depth(scored: _Scored, tuning: Tuning) -> int | None:
+    """
+    Return the first view row of the part of a candidate's tape its one curve explains.
+
+    None unless the candidate looks like a tape across (its edges seen at most stations) and
+    a good share of its ridge lies beyond the curve's extent: the tape goes on, bending more
+    than one low-order curve follows (a straight, then a sharp turn far ahead).
+    """
+    if scored.points is None or len(scored.points) < 2 or \
+            scored.features[FEATURES.index('coverage')] < tuning.near_min_coverage:
+        return None
+    along = (scored.points - scored.curve.origin) @ scored.curve.tangent
+    lo, hi = scored.curve.s_range
+    if ((along < lo) | (along > hi)).mean() < tuning.near_min_unexplained and \
+            scored.features[FEATURES.index('length_ratio')] > tuning.near_max_length_ratio:
+        return None
+    pts, _ = scored.curve.sample(max(tuning.stations, 2))
+    return int(np.floor(np.nanmin(pts[:, 1])))     # image up is forward: the far end's row
+
+
+def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tuning):
+    """
+    Search the view again up to the far end of the tape one curve explains.
+
+    The evidence of a tape that bends beyond what one curve follows is poor over the whole
+    view (the curve covers a part of the tape and of the view); the features need only the
+    near part, so the view beyond it is left out. Returns (best, near view, offset) or None.
+    """
+    h = view.valid.shape[0]
+    tried = set()
+    ranked = sorted((s for s in search.scored if not s.rejected), key=lambda s: -s.confidence)
+    for scored in ranked[:tuning.near_candidates]:
+        row = _explained_depth(scored, tuning)
+        if row is None or row in tried or not 0 < row < h or \
+                h - row < tuning.near_min_depth_widths * scored.width_px:
+            continue
+        tried.add(row)
+        near = _searched(np.asarray(view.image)[row:], view.valid[row:], prior,
+                         view.metres_per_px, tuning)
+        best = near.best()
+        if best is not None and best.confidence >= tuning.accept:
+            valid = view.valid.copy()
+            valid[:row] = False                   # the tape goes on beyond: no end there
+            return best, replace(view, valid=valid), np.array([0.0, row])
+    return None
+
+
 def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tuning = TUNING,
               forward_hint: float = 0.0) -> tuple[TapeCurve | None, Track | None, str]:
     """Find the tape in a floor view (None and a reason when there is none); the new track."""
@@ -445,14 +506,13 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
         if found is not None:
             curve, new = _result(found[0], view, found[1], forward_hint, tuning, track)
             return curve, new, 'tracked'
-    search = _Search(image, view.valid, tuning)
-    for channel, levels, signs in _stages(search, prior, view.metres_per_px):
-        if levels:
-            search.run(channel, levels, signs)
-        best = search.best()
-        if best is not None and best.confidence >= tuning.early_accept:
-            break
+    search = _searched(image, view.valid, prior, view.metres_per_px, tuning)
     best = search.best()
+    if (best is None or best.confidence < tuning.accept) and tuning.near_retry:
+        near = _near_part(search, view, prior, tuning)
+        if near is not None:
+            curve, new = _result(near[0], near[1], near[2], forward_hint, tuning, None)
+            return curve, new, 'found (near part)'
     if best is None or best.confidence < tuning.accept:
         lost = None if track is None or track.misses + 1 > tuning.max_misses \
             else replace(track, misses=track.misses + 1)

@@ -153,6 +153,13 @@ class Tuning:
     reject_off_view: bool = True      # stations off the valid view: the remap's border streaks
     min_on_view: float = 0.8          # fraction of a candidate's stations on the valid view
     shoulder_widths: float = 0.45     # a bar's top reaches this far from its centre [widths]
+    # far tape, round 4: a view reaching far ahead holds more tape than one curve explains
+    near_retry: bool = True           # no tape: search again the view up to the explained part
+    near_candidates: int = 2          # the best few candidates' explained parts are tried
+    near_min_coverage: float = 0.8    # of stations with both edges: a tape's candidate
+    near_min_unexplained: float = 0.2  # of its ridge points beyond the curve's extent
+    near_max_length_ratio: float = 0.5  # or its curve covers at most this of the view's chord
+    near_min_depth_widths: float = 10.0  # the near view's depth at least [tape widths]
 
 
 TUNING = Tuning()
