@@ -294,8 +294,8 @@ def _levels_for(widths: np.ndarray, lo: float, hi: float) -> list[int]:
 
 
 def _result(best: _Scored, view: FloorView, offset, forward_hint: float, tuning: Tuning,
-            track: Track | None):
-    pts, tan = best.curve.sample(max(tuning.stations, 2))
+            track: Track | None, stations: int = 0):
+    pts, tan = best.curve.sample(max(tuning.stations, stations, 2))
     pts = pts + offset
     forward = np.array([-np.sin(forward_hint), -np.cos(forward_hint)])   # (u, v) of travel
     if (pts[-1] - pts[0]) @ forward < 0:
@@ -511,7 +511,12 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
     if (best is None or best.confidence < tuning.accept) and tuning.near_retry:
         near = _near_part(search, view, prior, tuning)
         if near is not None:
-            curve, new = _result(near[0], near[1], near[2], forward_hint, tuning, None)
+            # the stations as dense along the tape as the full view's: a window of it holds
+            # as many of them (the near part is longer than the view's own tape)
+            spacing = tuning.near_station_spacing_widths * near[0].width_px
+            stations = int(np.ceil(near[0].curve.length() / spacing))
+            curve, new = _result(near[0], near[1], near[2], forward_hint, tuning, None,
+                                 stations)
             return curve, new, 'found (near part)'
     if best is None or best.confidence < tuning.accept:
         lost = None if track is None or track.misses + 1 > tuning.max_misses \

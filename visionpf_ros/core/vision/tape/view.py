@@ -160,6 +160,7 @@ class Tuning:
     near_min_unexplained: float = 0.2  # of its ridge points beyond the curve's extent
     near_max_length_ratio: float = 0.5  # or its curve covers at most this of the view's chord
     near_min_depth_widths: float = 10.0  # the near view's depth at least [tape widths]
+    near_station_spacing_widths: float = 0.5  # the near part's result points [tape widths]
 
 
 TUNING = Tuning()
