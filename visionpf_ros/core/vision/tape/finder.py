@@ -466,6 +466,43 @@ def _explained_depth(scored: _Scored, tuning: Tuning) -> int | None:
     return int(np.floor(np.nanmin(pts[:, 1])))     # image up is forward: the far end's row
 
 
+def _circle_residual(points: np.ndarray) -> float:
+    """Return the largest distance of (N, 2) points from their least-squares circle or line."""
+    rel = points - points.mean(axis=0)
+    scale = max(float(np.abs(rel).max()), 1e-12)
+    rel = rel / scale
+    # the line: the smaller principal axis
+    line = float(np.abs(rel @ np.linalg.eigh(rel.T @ rel)[1][:, 0]).max())
+    a = np.column_stack((rel, np.ones(len(rel))))
+    sol, *_ = np.linalg.lstsq(a, -(rel ** 2).sum(axis=1), rcond=None)
+    centre = -0.5 * sol[:2]
+    r2 = centre @ centre - sol[2]
+    circle = float(np.abs(np.linalg.norm(rel - centre, axis=1) - np.sqrt(r2)).max()) \
+        if r2 > 0 else np.inf
+    return min(line, circle) * scale
+
+
+def _one_circle(points: np.ndarray, tolerance: float) -> int:
+    """Return how many points from the first one circle (or line) follows within tolerance."""
+    keep = len(points)
+    if _circle_residual(points) <= tolerance:
+        return keep
+    lo, hi = min(4, keep), keep          # a circle needs three points, one more to be tested
+    while hi - lo > 1:                   # the residual grows with the points taken
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if _circle_residual(points[:mid]) <= tolerance else (lo, mid)
+    return lo
+
+
+def _same_tape(scored: _Scored, near: _Scored, row: int, tuning: Tuning) -> bool:
+    """Return whether the near view's tape is the candidate's (along it, within its width)."""
+    ours, _ = scored.curve.sample(max(tuning.stations, 2))
+    theirs, _ = near.curve.sample(4 * max(tuning.stations, 2))
+    theirs = theirs + np.array([0.0, row])
+    apart = np.linalg.norm(ours[:, None, :] - theirs[None, :, :], axis=2).min(axis=1)
+    return bool(np.median(apart) <= tuning.near_match_widths * scored.width_px)
+
+
 def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tuning):
     """
     Search the view again up to the far end of the tape one curve explains.
@@ -486,7 +523,8 @@ def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tunin
         near = _searched(np.asarray(view.image)[row:], view.valid[row:], prior,
                          view.metres_per_px, tuning)
         best = near.best()
-        if best is not None and best.confidence >= tuning.accept:
+        if best is not None and best.confidence >= tuning.accept and \
+                _same_tape(scored, best, row, tuning):
             valid = view.valid.copy()
             valid[:row] = False                   # the tape goes on beyond: no end there
             return best, replace(view, valid=valid), np.array([0.0, row])
@@ -517,6 +555,10 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
             stations = int(np.ceil(near[0].curve.length() / spacing))
             curve, new = _result(near[0], near[1], near[2], forward_hint, tuning, None,
                                  stations)
+            keep = _one_circle(curve.points_m, tuning.near_circle_widths * curve.width_m)
+            if keep < len(curve.points_m):     # the tape goes on, bending otherwise
+                curve = replace(curve, points_m=curve.points_m[:keep], ends_in_view=False)
+                new = replace(new, points_m=curve.points_m)
             return curve, new, 'found (near part)'
     if best is None or best.confidence < tuning.accept:
         lost = None if track is None or track.misses + 1 > tuning.max_misses \

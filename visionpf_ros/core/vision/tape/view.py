@@ -161,6 +161,8 @@ class Tuning:
     near_max_length_ratio: float = 0.5  # or its curve covers at most this of the view's chord
     near_min_depth_widths: float = 10.0  # the near view's depth at least [tape widths]
     near_station_spacing_widths: float = 0.5  # the near part's result points [tape widths]
+    near_match_widths: float = 0.5    # the near view's tape runs along the candidate's
+    near_circle_widths: float = 0.05  # the near part kept as far as one circle follows it
 
 
 TUNING = Tuning()
