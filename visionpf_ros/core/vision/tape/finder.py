@@ -494,6 +494,15 @@ def _one_circle(points: np.ndarray, tolerance: float) -> int:
     return lo
 
 
+def _near_kept(curve: TapeCurve, track: Track, tuning: Tuning) -> tuple[TapeCurve, Track]:
+    """Return the tape from its near end as far as one circle follows it, and its track."""
+    keep = _one_circle(curve.points_m, tuning.near_circle_widths * curve.width_m)
+    if keep == len(curve.points_m):
+        return curve, track
+    curve = replace(curve, points_m=curve.points_m[:keep], ends_in_view=False)  # it goes on
+    return curve, replace(track, points_m=curve.points_m)
+
+
 def _same_tape(scored: _Scored, near: _Scored, row: int, tuning: Tuning) -> bool:
     """Return whether the near view's tape is the candidate's (along it, within its width)."""
     ours, _ = scored.curve.sample(max(tuning.stations, 2))
@@ -543,6 +552,8 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
         found = _tracked(view, track, tuning)
         if found is not None:
             curve, new = _result(found[0], view, found[1], forward_hint, tuning, track)
+            if track.near:     # a tape that bends beyond one circle: still its near part
+                curve, new = _near_kept(curve, replace(new, near=True), tuning)
             return curve, new, 'tracked'
     search = _searched(image, view.valid, prior, view.metres_per_px, tuning)
     best = search.best()
@@ -555,11 +566,7 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
             stations = int(np.ceil(near[0].curve.length() / spacing))
             curve, new = _result(near[0], near[1], near[2], forward_hint, tuning, None,
                                  stations)
-            keep = _one_circle(curve.points_m, tuning.near_circle_widths * curve.width_m)
-            if keep < len(curve.points_m):     # the tape goes on, bending otherwise
-                curve = replace(curve, points_m=curve.points_m[:keep], ends_in_view=False)
-                new = replace(new, points_m=curve.points_m)
-            return curve, new, 'found (near part)'
+            return (*_near_kept(curve, replace(new, near=True), tuning), 'found (near part)')
     if best is None or best.confidence < tuning.accept:
         lost = None if track is None or track.misses + 1 > tuning.max_misses \
             else replace(track, misses=track.misses + 1)

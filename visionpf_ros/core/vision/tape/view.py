@@ -85,6 +85,7 @@ class Track:
     channel: str
     frames: int = 1
     misses: int = 0
+    near: bool = False    # found in a near part: the tape bends beyond one circle
 
 
 @dataclass(frozen=True)
