@@ -506,6 +506,9 @@ def _near_kept(curve: TapeCurve, track: Track, tuning: Tuning) -> tuple[TapeCurv
 def _same_tape(scored: _Scored, near: _Scored, row: int, tuning: Tuning) -> bool:
     """Return whether the near view's tape is the candidate's (along it, within its width)."""
     ours, _ = scored.curve.sample(max(tuning.stations, 2))
+    ours = ours[ours[:, 1] >= row]                  # its stations in the near view
+    if len(ours) < 3:
+        return False
     theirs, _ = near.curve.sample(4 * max(tuning.stations, 2))
     theirs = theirs + np.array([0.0, row])
     apart = np.linalg.norm(ours[:, None, :] - theirs[None, :, :], axis=2).min(axis=1)
@@ -514,29 +517,38 @@ def _same_tape(scored: _Scored, near: _Scored, row: int, tuning: Tuning) -> bool
 
 def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tuning):
     """
-    Search the view again up to the far end of the tape one curve explains.
+    Search the view again up to the far end of the tape one curve explains, or nearer.
 
     The evidence of a tape that bends beyond what one curve follows is poor over the whole
     view (the curve covers a part of the tape and of the view); the features need only the
-    near part, so the view beyond it is left out. Returns (best, near view, offset) or None.
+    near part, so the view beyond it is left out: first beyond the candidate's curve, then
+    beyond half the view's depth, a quarter, ... while it holds a few tape widths. The near
+    view's tape must be the candidate's. Returns (best, near view, offset) or None.
     """
     h = view.valid.shape[0]
     tried = set()
     ranked = sorted((s for s in search.scored if not s.rejected), key=lambda s: -s.confidence)
+    # the tape-like candidates of the whole view (their edges seen at most stations)
+    tapes = [s for s in ranked if s.features[FEATURES.index('coverage')]
+             >= tuning.near_min_coverage]
     for scored in ranked[:tuning.near_candidates]:
         row = _explained_depth(scored, tuning)
-        if row is None or row in tried or not 0 < row < h or \
-                h - row < tuning.near_min_depth_widths * scored.width_px:
+        if row is None:
             continue
-        tried.add(row)
-        near = _searched(np.asarray(view.image)[row:], view.valid[row:], prior,
-                         view.metres_per_px, tuning)
-        best = near.best()
-        if best is not None and best.confidence >= tuning.accept and \
-                _same_tape(scored, best, row, tuning):
-            valid = view.valid.copy()
-            valid[:row] = False                   # the tape goes on beyond: no end there
-            return best, replace(view, valid=valid), np.array([0.0, row])
+        least = tuning.near_min_depth_widths * scored.width_px
+        rows = [row] + [int(h - h / 2 ** k) for k in range(1, 8) if h / 2 ** k >= least]
+        for row in rows:
+            if row in tried or not 0 < row < h or h - row < least:
+                continue
+            tried.add(row)
+            near = _searched(np.asarray(view.image)[row:], view.valid[row:], prior,
+                             view.metres_per_px, tuning)
+            best = near.best()
+            if best is not None and best.confidence >= tuning.accept and \
+                    any(_same_tape(seen, best, row, tuning) for seen in tapes):
+                valid = view.valid.copy()
+                valid[:row] = False                   # the tape goes on beyond: no end there
+                return best, replace(view, valid=valid), np.array([0.0, row])
     return None
 
 
