@@ -495,9 +495,18 @@ def _one_circle(points: np.ndarray, tolerance: float) -> int:
 
 
 def _near_kept(curve: TapeCurve, track: Track, tuning: Tuning) -> tuple[TapeCurve, Track]:
-    """Return the tape from its near end as far as one circle follows it, and its track."""
-    keep = _one_circle(curve.points_m, tuning.near_circle_widths * curve.width_m)
-    if keep == len(curve.points_m):
+    """
+    Return the tape from its near end as far as one circle follows it, and its track.
+
+    Only when the features' reference (the floor's origin) lies behind the tape's near end
+    (a forward camera's view): the features are then the near part's tangent carried back,
+    which the tape's far bends would tilt. A reference along the tape keeps it whole.
+    """
+    pts = curve.points_m
+    if len(pts) < 2 or float(-pts[0] @ (pts[1] - pts[0])) > 0.0:
+        return curve, track
+    keep = _one_circle(pts, tuning.near_circle_widths * curve.width_m)
+    if keep == len(pts):
         return curve, track
     curve = replace(curve, points_m=curve.points_m[:keep], ends_in_view=False)  # it goes on
     return curve, replace(track, points_m=curve.points_m)
@@ -526,6 +535,9 @@ def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tunin
     view's tape must be the candidate's. Returns (best, near view, offset) or None.
     """
     h = view.valid.shape[0]
+    # the features are measured at the floor's origin: the near view reaches it (or the
+    # view's near edge, when it lies behind)
+    reference_row = view.to_pixels(np.zeros((1, 2)))[0, 1]
     tried = set()
     ranked = sorted((s for s in search.scored if not s.rejected), key=lambda s: -s.confidence)
     # the tape-like candidates of the whole view (their edges seen at most stations)
@@ -538,7 +550,7 @@ def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tunin
         least = tuning.near_min_depth_widths * scored.width_px
         rows = [row] + [int(h - h / 2 ** k) for k in range(1, 8) if h / 2 ** k >= least]
         for row in rows:
-            if row in tried or not 0 < row < h or h - row < least:
+            if row in tried or not 0 < row < min(h, reference_row) or h - row < least:
                 continue
             tried.add(row)
             near = _searched(np.asarray(view.image)[row:], view.valid[row:], prior,
