@@ -74,7 +74,7 @@ SHORT_ON_TEXTURE = pytest.mark.xfail(
 
 @pytest.mark.parametrize("end_ahead_m, seed", [
     (0.05, 1), pytest.param(0.2, 1, marks=SHORT_ON_TEXTURE), (0.45, 1), (0.9, 1),
-    pytest.param(0.05, 2, marks=SHORT_ON_TEXTURE), pytest.param(0.2, 2, marks=SHORT_ON_TEXTURE),
+    pytest.param(0.05, 2, marks=SHORT_ON_TEXTURE), (0.2, 2),   # found by the near search
     (0.45, 2), (0.9, 2)])
 def test_a_tape_ending_ahead_gives_the_distance_to_its_end(end_ahead_m, seed) -> None:
     d = detector()
