@@ -56,6 +56,7 @@ class _Scored:
     rejected: str
     level: int = 0
     index: int = 0        # into _Search.lines
+    points: np.ndarray | None = None   # the ridge's points on the floor view
 
 
 class _Search:
@@ -172,7 +173,7 @@ class _Search:
                        zip(dirs, mid, widths, contrast, ridges, strong)]
         return [_Scored(curves[i], float(widths[i]), ridges[i].sign, channel, float(conf[i]),
                         features[i], 'off_view' if off_view[i] else '', ridges[i].level,
-                        base + i) for i in sel]
+                        base + i, ridges[i].points) for i in sel]
 
     def best(self) -> _Scored | None:
         if self.lines:
@@ -293,8 +294,8 @@ def _levels_for(widths: np.ndarray, lo: float, hi: float) -> list[int]:
 
 
 def _result(best: _Scored, view: FloorView, offset, forward_hint: float, tuning: Tuning,
-            track: Track | None):
-    pts, tan = best.curve.sample(max(tuning.stations, 2))
+            track: Track | None, stations: int = 0):
+    pts, tan = best.curve.sample(max(tuning.stations, stations, 2))
     pts = pts + offset
     forward = np.array([-np.sin(forward_hint), -np.cos(forward_hint)])   # (u, v) of travel
     if (pts[-1] - pts[0]) @ forward < 0:
@@ -432,6 +433,137 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
             for s in search.scored]
 
 
+def _searched(image: np.ndarray, valid: np.ndarray, prior: TapePrior, mpx: float,
+              tuning: Tuning) -> _Search:
+    """Search a view stage by stage, up to the first stage sure enough (early_accept)."""
+    search = _Search(image, valid, tuning)
+    for channel, levels, signs in _stages(search, prior, mpx):
+        if levels:
+            search.run(channel, levels, signs)
+        best = search.best()
+        if best is not None and best.confidence >= tuning.early_accept:
+            break
+    return search
+
+
+def _explained_depth(scored: _Scored, tuning: Tuning) -> int | None:
+    """
+    Return the first view row of the part of a candidate's tape its one curve explains.
+
+    None unless the candidate looks like a tape across (its edges seen at most stations) and
+    a good share of its ridge lies beyond the curve's extent: the tape goes on, bending more
+    than one low-order curve follows (a straight, then a sharp turn far ahead).
+    """
+    if scored.points is None or len(scored.points) < 2 or \
+            scored.features[FEATURES.index('coverage')] < tuning.near_min_coverage:
+        return None
+    along = (scored.points - scored.curve.origin) @ scored.curve.tangent
+    lo, hi = scored.curve.s_range
+    if ((along < lo) | (along > hi)).mean() < tuning.near_min_unexplained and \
+            scored.features[FEATURES.index('length_ratio')] > tuning.near_max_length_ratio:
+        return None
+    pts, _ = scored.curve.sample(max(tuning.stations, 2))
+    return int(np.floor(np.nanmin(pts[:, 1])))     # image up is forward: the far end's row
+
+
+def _circle_residual(points: np.ndarray) -> float:
+    """Return the largest distance of (N, 2) points from their least-squares circle or line."""
+    rel = points - points.mean(axis=0)
+    scale = max(float(np.abs(rel).max()), 1e-12)
+    rel = rel / scale
+    # the line: the smaller principal axis
+    line = float(np.abs(rel @ np.linalg.eigh(rel.T @ rel)[1][:, 0]).max())
+    a = np.column_stack((rel, np.ones(len(rel))))
+    sol, *_ = np.linalg.lstsq(a, -(rel ** 2).sum(axis=1), rcond=None)
+    centre = -0.5 * sol[:2]
+    r2 = centre @ centre - sol[2]
+    circle = float(np.abs(np.linalg.norm(rel - centre, axis=1) - np.sqrt(r2)).max()) \
+        if r2 > 0 else np.inf
+    return min(line, circle) * scale
+
+
+def _one_circle(points: np.ndarray, tolerance: float) -> int:
+    """Return how many points from the first one circle (or line) follows within tolerance."""
+    keep = len(points)
+    if _circle_residual(points) <= tolerance:
+        return keep
+    lo, hi = min(4, keep), keep          # a circle needs three points, one more to be tested
+    while hi - lo > 1:                   # the residual grows with the points taken
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if _circle_residual(points[:mid]) <= tolerance else (lo, mid)
+    return lo
+
+
+def _near_kept(curve: TapeCurve, track: Track, tuning: Tuning) -> tuple[TapeCurve, Track]:
+    """
+    Return the tape from its near end as far as one circle follows it, and its track.
+
+    Only when the features' reference (the floor's origin) lies behind the tape's near end
+    (a forward camera's view): the features are then the near part's tangent carried back,
+    which the tape's far bends would tilt. A reference along the tape keeps it whole.
+    """
+    pts = curve.points_m
+    if len(pts) < 2 or float(-pts[0] @ (pts[1] - pts[0])) > 0.0:
+        return curve, track
+    keep = _one_circle(pts, tuning.near_circle_widths * curve.width_m)
+    if keep == len(pts):
+        return curve, track
+    curve = replace(curve, points_m=curve.points_m[:keep], ends_in_view=False)  # it goes on
+    return curve, replace(track, points_m=curve.points_m)
+
+
+def _same_tape(scored: _Scored, near: _Scored, row: int, tuning: Tuning) -> bool:
+    """Return whether the near view's tape is the candidate's (along it, within its width)."""
+    ours, _ = scored.curve.sample(max(tuning.stations, 2))
+    ours = ours[ours[:, 1] >= row]                  # its stations in the near view
+    if len(ours) < 3:
+        return False
+    theirs, _ = near.curve.sample(4 * max(tuning.stations, 2))
+    theirs = theirs + np.array([0.0, row])
+    apart = np.linalg.norm(ours[:, None, :] - theirs[None, :, :], axis=2).min(axis=1)
+    return bool(np.median(apart) <= tuning.near_match_widths * scored.width_px)
+
+
+def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tuning):
+    """
+    Search the view again up to the far end of the tape one curve explains, or nearer.
+
+    The evidence of a tape that bends beyond what one curve follows is poor over the whole
+    view (the curve covers a part of the tape and of the view); the features need only the
+    near part, so the view beyond it is left out: first beyond the candidate's curve, then
+    beyond half the view's depth, a quarter, ... while it holds a few tape widths. The near
+    view's tape must be the candidate's. Returns (best, near view, offset) or None.
+    """
+    h = view.valid.shape[0]
+    # the features are measured at the floor's origin: the near view reaches it (or the
+    # view's near edge, when it lies behind)
+    reference_row = view.to_pixels(np.zeros((1, 2)))[0, 1]
+    tried = set()
+    ranked = sorted((s for s in search.scored if not s.rejected), key=lambda s: -s.confidence)
+    # the tape-like candidates of the whole view (their edges seen at most stations)
+    tapes = [s for s in ranked if s.features[FEATURES.index('coverage')]
+             >= tuning.near_min_coverage]
+    for scored in ranked[:tuning.near_candidates]:
+        row = _explained_depth(scored, tuning)
+        if row is None:
+            continue
+        least = tuning.near_min_depth_widths * scored.width_px
+        rows = [row] + [int(h - h / 2 ** k) for k in range(1, 8) if h / 2 ** k >= least]
+        for row in rows:
+            if row in tried or not 0 < row < min(h, reference_row) or h - row < least:
+                continue
+            tried.add(row)
+            near = _searched(np.asarray(view.image)[row:], view.valid[row:], prior,
+                             view.metres_per_px, tuning)
+            best = near.best()
+            if best is not None and best.confidence >= tuning.accept and \
+                    any(_same_tape(seen, best, row, tuning) for seen in tapes):
+                valid = view.valid.copy()
+                valid[:row] = False                   # the tape goes on beyond: no end there
+                return best, replace(view, valid=valid), np.array([0.0, row])
+    return None
+
+
 def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tuning = TUNING,
               forward_hint: float = 0.0) -> tuple[TapeCurve | None, Track | None, str]:
     """Find the tape in a floor view (None and a reason when there is none); the new track."""
@@ -444,15 +576,21 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
         found = _tracked(view, track, tuning)
         if found is not None:
             curve, new = _result(found[0], view, found[1], forward_hint, tuning, track)
+            if track.near:     # a tape that bends beyond one circle: still its near part
+                curve, new = _near_kept(curve, replace(new, near=True), tuning)
             return curve, new, 'tracked'
-    search = _Search(image, view.valid, tuning)
-    for channel, levels, signs in _stages(search, prior, view.metres_per_px):
-        if levels:
-            search.run(channel, levels, signs)
-        best = search.best()
-        if best is not None and best.confidence >= tuning.early_accept:
-            break
+    search = _searched(image, view.valid, prior, view.metres_per_px, tuning)
     best = search.best()
+    if (best is None or best.confidence < tuning.accept) and tuning.near_retry:
+        near = _near_part(search, view, prior, tuning)
+        if near is not None:
+            # the stations as dense along the tape as the full view's: a window of it holds
+            # as many of them (the near part is longer than the view's own tape)
+            spacing = tuning.near_station_spacing_widths * near[0].width_px
+            stations = int(np.ceil(near[0].curve.length() / spacing))
+            curve, new = _result(near[0], near[1], near[2], forward_hint, tuning, None,
+                                 stations)
+            return (*_near_kept(curve, replace(new, near=True), tuning), 'found (near part)')
     if best is None or best.confidence < tuning.accept:
         lost = None if track is None or track.misses + 1 > tuning.max_misses \
             else replace(track, misses=track.misses + 1)

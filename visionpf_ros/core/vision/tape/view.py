@@ -85,6 +85,7 @@ class Track:
     channel: str
     frames: int = 1
     misses: int = 0
+    near: bool = False    # found in a near part: the tape bends beyond one circle
 
 
 @dataclass(frozen=True)
@@ -153,6 +154,16 @@ class Tuning:
     reject_off_view: bool = True      # stations off the valid view: the remap's border streaks
     min_on_view: float = 0.8          # fraction of a candidate's stations on the valid view
     shoulder_widths: float = 0.45     # a bar's top reaches this far from its centre [widths]
+    # far tape, round 4: a view reaching far ahead holds more tape than one curve explains
+    near_retry: bool = True           # no tape: search again the view up to the explained part
+    near_candidates: int = 2          # the best few candidates' explained parts are tried
+    near_min_coverage: float = 0.8    # of stations with both edges: a tape's candidate
+    near_min_unexplained: float = 0.2  # of its ridge points beyond the curve's extent
+    near_max_length_ratio: float = 0.5  # or its curve covers at most this of the view's chord
+    near_min_depth_widths: float = 10.0  # the near view's depth at least [tape widths]
+    near_station_spacing_widths: float = 0.5  # the near part's result points [tape widths]
+    near_match_widths: float = 0.5    # the near view's tape runs along the candidate's
+    near_circle_widths: float = 0.05  # the near part kept as far as one circle follows it
 
 
 TUNING = Tuning()
