@@ -127,7 +127,7 @@ class Tuning:
     structure_coverage: float = 0.5   # candidates this well covered count for the rejectors
     colour_probe_level: int = 2       # the colour channel to search is chosen at this level
     accept: float = 0.5               # lowest confidence reported as a tape
-    early_accept: float = 0.6         # a search stage this sure ends the search (calibrated)
+    early_accept: float = 0.8         # a search stage this sure ends the search (calibrated)
     confidence_file: str = 'confidence.json'
     # rejectors of floor structure
     reject_twins: bool = True         # a parallel twin of the same width and contrast: seams
