@@ -255,7 +255,6 @@ def test_a_line_crossed_by_a_family_of_its_like_is_a_grid_not_tape() -> None:
     assert without(grid, reject_grid=False, reject_twins=False)
 
 
-@finding("a tape crossed once by another tape, or by thin grout, is no line")
 def test_one_crossing_or_thin_crossings_are_no_grid() -> None:
     # a tape crossed by another tape is no grid, nor are thin crossings (grout under a tape)
     rng = np.random.default_rng(5)
