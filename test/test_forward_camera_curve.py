@@ -35,7 +35,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from _polling import poll
-from conftest import make_executor
 from sim_node import closed_loop
 from sim_node.world import load_world
 from visionpf_ros.bringup import params as paramfile
@@ -76,7 +75,8 @@ def test_without_the_memory_the_forward_camera_loses_the_first_bend() -> None:
     assert metrics.end_overshoot_m < -1.0, metrics   # stopped far before the end
 
 
-def test_the_three_nodes_follow_the_s_curve_with_a_forward_camera(ros_context) -> None:
+def test_the_three_nodes_follow_the_s_curve_with_a_forward_camera(
+        ros_context, ros_executor) -> None:
     from sim_node.node import SimNode
     from visionpf_ros.nodes.controller import ControllerNode
     from visionpf_ros.nodes.line_detector import LineDetectorNode
@@ -100,16 +100,10 @@ def test_the_three_nodes_follow_the_s_curve_with_a_forward_camera(ros_context) -
                       near.distance, near.s + near.beyond_end))
 
     monitor.create_subscription(PoseStamped, "/sim/ground_truth/pose", on_pose, 100)
-    executor = make_executor(ros_context)
-    for node in nodes + [monitor]:
-        executor.add_node(node)
-    try:
-        poll(lambda: sim.finished and poses and poses[-1][0] >= DURATION - 1e-6, 240.0,
-             spin=executor, period=0.05)
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        for node in nodes + [monitor]:
-            node.destroy_node()
+    for node in nodes + [monitor]:   # the fixture destroys them
+        ros_executor.add_node(node)
+    poll(lambda: sim.finished and poses and poses[-1][0] >= DURATION - 1e-6, 240.0,
+         spin=ros_executor, period=0.05)
     assert poses and poses[-1][0] >= DURATION - 1e-6, "the run did not finish"
     t, d, s = (np.array(column) for column in zip(*poses))
     on_track = (s >= 1.0) & (s <= path.length)      # from the first arc to the end
