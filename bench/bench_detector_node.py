@@ -167,8 +167,10 @@ def run_group(bench: Bench, tree: Path, frames: list[Frame], first_stamp: float,
     cmd = [sys.executable, "-m", "visionpf_ros.nodes.line_detector", "--ros-args",
            "--params-file", str(tree / "config" / "paper.yaml"), *node_parameters(frames[0]),
            "--log-level", "warn"]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+    # cwd = the tree: ``python -m`` puts the working folder first on sys.path, so from anywhere
+    # else a revision's node would import this checkout's package instead of its own
+    proc = subprocess.Popen(cmd, env=env, cwd=str(tree), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
     rows = []
     try:
         if not bench.spin_until(bench.connected, 60.0):
