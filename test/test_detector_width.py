@@ -69,14 +69,21 @@ def test_a_tape_wider_or_narrower_than_expected_is_found_at_its_width(height: fl
         assert rho_px < 0.3 and theta_deg < 0.1, (height, rho_px, theta_deg)
 
 
-def test_a_tape_far_wider_than_expected_is_found_and_tracked_at_its_width() -> None:
-    # a 0.25 m tape seen by the paper camera 1 m up is 40 px: 5x the 8 px expected (a floor
-    # and noise of its own per frame: the same frames whatever ran before)
+def _wide_tape_reads(first_seed: int):
+    """
+    Yield (detector, frame, pose, cold read) of a 0.25 m tape, 40 px: 5x the 8 px expected.
+
+    A floor and noise of its own per frame: the same frames whatever ran before.
+    """
     for i, pose in enumerate(_poses()):
         theta = true_features(*pose)[1]
-        img = render(*pose, "moderate", tape_width=0.25, seed=50 + i)
+        img = render(*pose, "moderate", tape_width=0.25, seed=first_seed + i)
         det = LineDetector(DetectorConfig(forward_direction=theta))
-        result = det.process(img, PAPER_INTRINSICS, stamp=0.0)
+        yield det, img, pose, det.process(img, PAPER_INTRINSICS, stamp=0.0)
+
+
+def test_a_tape_far_wider_than_expected_is_found_and_tracked_at_its_width() -> None:
+    for det, img, pose, result in _wide_tape_reads(50):
         assert result.found, (pose, result.reason)
         assert result.confidence >= 0.75, result.confidence
         assert abs(result.width_px - 40.0) < 4.0, result.width_px
@@ -91,11 +98,7 @@ def test_a_tape_far_wider_than_expected_is_found_and_tracked_at_its_width() -> N
 @finding("a 40 px tape is found up to 0.84 px off in rho; tracked, 0.24 deg off, and the same "
          "frame reads up to 0.63 px and 0.15 deg from its cold read")
 def test_a_tape_far_wider_than_expected_is_read_within_half_a_pixel() -> None:
-    for i, pose in enumerate(_poses()):
-        theta = true_features(*pose)[1]
-        img = render(*pose, "moderate", tape_width=0.25, seed=60 + i)
-        det = LineDetector(DetectorConfig(forward_direction=theta))
-        result = det.process(img, PAPER_INTRINSICS, stamp=0.0)
+    for det, img, pose, result in _wide_tape_reads(60):
         rho_px, theta_deg = _errors(result, pose)
         assert rho_px < 0.5 and theta_deg < 0.2, (pose, rho_px, theta_deg)
         nxt = det.process(img, PAPER_INTRINSICS, stamp=0.1)   # tracked: the same line
