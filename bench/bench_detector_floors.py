@@ -984,25 +984,38 @@ def scene_reliability(results: dict[str, list[dict]], methods: list[str]) -> lis
 
 def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]],
                   detectors: list[str], set_name: str = "") -> int:
-    """Write every examined line's evidence and label (hit) as CSV; return the row count."""
+    """
+    Write every examined line's evidence and label (hit) as CSV; return the row count.
+
+    One column per evidence feature, named as this tree's ``tape.evidence.FEATURES`` (``e0``,
+    ``e1``, ... when a revision's detector measured other ones), then the set and the frame's
+    groups (space-separated) for ``fit_confidence.py``.
+    """
     import csv
 
+    from visionpf_ros.core.vision.tape.evidence import FEATURES
+
     by_index = {f.index: f for f in frames}
-    count = 0
+    count = max((len(r["features"]) for m in detectors for r in results[m]), default=0)
+    names = list(FEATURES) if count == len(FEATURES) else [f"e{i}" for i in range(count)]
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "far", "confidence",
-                         "evidence...", "set"])
+                         *names, "set", "groups"])
+        rows = 0
         for m in detectors:
             for row in results[m]:
                 frame = by_index[row["index"]]
-                if row["found"] and row["features"]:
+                if row["found"] and len(row["features"]) == count:
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
                                      "reported", int(row["hit"]),
                                      int(row["far"] or not frame.has_tape), f"{row['conf']:.6f}",
-                                     *(f"{v:.6g}" for v in row["features"]), set_name])
-                    count += 1
-                for a, b, evidence in row["candidates"]:
+                                     *(f"{v:.6g}" for v in row["features"]), set_name,
+                                     " ".join(frame.groups)])
+                    rows += 1
+                for a, b, evidence in row["candidates"]:   # a legacy detector's other lines
+                    if len(evidence) != count:
+                        continue
                     if isinstance(a, tuple):   # centre and direction in undistorted pixels
                         s = score(frame, True, line=(np.array(a), np.array(b)))
                     else:                      # rho, theta of the features' camera
@@ -1010,9 +1023,10 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
                     writer.writerow([m, frame.index, row["mode"], int(frame.has_tape),
                                      "candidate", int(s["hit"]),
                                      int(s["far"] or not frame.has_tape), "",
-                                     *(f"{v:.6g}" for v in evidence), set_name])
-                    count += 1
-    return count
+                                     *(f"{v:.6g}" for v in evidence), set_name,
+                                     " ".join(frame.groups)])
+                    rows += 1
+    return rows
 
 
 def main() -> int:

@@ -61,8 +61,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from bench_detector_floors import (detector_tree, feature_errors, generate,  # noqa: E402
-                                   group_order, tolerance)
+from bench_detector_floors import (detector_tree, dump_evidence, FAR_FACTOR,  # noqa: E402
+                                   feature_errors, generate, group_order, mode_of,
+                                   scene_reliability, tolerance)
 from sim_node.floors import Frame  # noqa: E402
 
 NODE_DEV_SEED = 2
@@ -198,7 +199,7 @@ def run_group(bench: Bench, tree: Path, frames: list[Frame], first_stamp: float,
 class InProcess:
     """The node's processing without DDS: one fresh pipeline per group, its messages built."""
 
-    def __init__(self, tree: Path) -> None:
+    def __init__(self, tree: Path, overrides: dict | None = None) -> None:
         if tree != ROOT:
             raise SystemExit("--in-process runs the working tree only (--detectors new=tree)")
         from std_msgs.msg import Header
@@ -207,7 +208,8 @@ class InProcess:
         from visionpf_ros.sweep.spec import node_values
 
         self.Header = Header
-        self.values = node_values(files_tree([ROOT / "config" / "paper.yaml"]), "line_detector")
+        self.values = dict(node_values(files_tree([ROOT / "config" / "paper.yaml"]),
+                                       "line_detector"), **(overrides or {}))
 
     def run_group(self, frames: list[Frame], first_stamp: float) -> list[dict]:
         """Build the node's pipeline told the group's mount; measure its frames; score them."""
@@ -243,14 +245,16 @@ class InProcess:
             curve = messages.curve_features_msg(header, frame_input.curve(measured)[0])
             line = messages.line_features_msg(header, Features.of_line(measured.line))
             row = score_frame(frame, line, curve, end, answered=True)
-            row["reason"] = measured.line.reason
+            row.update(reason=measured.line.reason, conf=float(measured.line.confidence),
+                       features=tuple(measured.line.features))
             rows.append(row)
         return rows
 
 
 def score_frame(frame: Frame, line, curve, end, answered: bool) -> dict:
     """Score one frame's outputs against its truth."""
-    row = dict(index=frame.index, groups=frame.groups, tape=frame.has_tape, answered=answered)
+    row = dict(index=frame.index, groups=frame.groups, tape=frame.has_tape, answered=answered,
+               mode=mode_of(frame))
     rho, theta, conf = (line.point.x, line.point.y, line.point.z) if line else (math.nan,) * 3
     row["line_found"] = bool(line) and math.isfinite(rho) and conf > 0.0
     lin = curve.twist.twist.linear if curve else None
@@ -265,7 +269,8 @@ def score_frame(frame: Frame, line, curve, end, answered: bool) -> dict:
     deg, dist = tolerance(frame)
     if row["line_found"]:
         ang, off = feature_errors(rho, theta, frame)
-        row.update(line_ang=ang, line_off=off, line_hit=ang <= deg and off <= dist)
+        row.update(line_ang=ang, line_off=off, line_hit=ang <= deg and off <= dist,
+                   line_far=ang > FAR_FACTOR * deg or off > FAR_FACTOR * dist)
     if row["curve_found"]:
         ang, off = feature_errors(c_rho, c_theta, frame)
         kappa_err = abs(c_kappa - truth.kappa) * truth.gamma   # [1/m] on the floor
@@ -320,6 +325,14 @@ def summary(results: dict[str, list[dict]]) -> list[str]:
     return lines
 
 
+def reported_lines(results: dict[str, list[dict]]) -> dict[str, list[dict]]:
+    """Return the /line_features rows as the floors bench's reliability and dump read them."""
+    return {n: [dict(r, found=r["line_found"], hit=r["line_hit"],
+                     far=r.get("line_far", False), conf=r["conf"] if r["line_found"] else 0.0,
+                     candidates=[]) for r in rows]
+            for n, rows in results.items()}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -333,7 +346,19 @@ def main() -> int:
                         help="seconds to wait for a frame's features")
     parser.add_argument("--in-process", action="store_true",
                         help="the working tree's pipeline in this process, no DDS (quick)")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a line_detector parameter over config/paper.yaml's (--in-process)")
+    parser.add_argument("--dump-evidence", default="",
+                        help="CSV of every reported line's evidence and label (in process, dev "
+                             "seed only; with --set min_confidence=0.0 for the calibration fit)")
     args = parser.parse_args()
+    if (args.dump_evidence or args.set) and not args.in_process:
+        parser.error("--set and --dump-evidence need --in-process")
+    if args.dump_evidence and args.seed != "dev":
+        parser.error("--dump-evidence fits a calibration: only on the dev seed")
+    import yaml
+
+    overrides = {k: yaml.safe_load(v) for k, v in (o.split("=", 1) for o in args.set)}
     seed = NODE_DEV_SEED if args.seed == "dev" else int(args.seed)
     from visionpf_ros.bringup.domains import claim_ros_domain
 
@@ -348,7 +373,7 @@ def main() -> int:
         for entry in [d for d in args.detectors.split(",") if d]:
             name, rev = entry.split("=", 1)
             tree = detector_tree(rev)
-            local = InProcess(tree) if args.in_process else None
+            local = InProcess(tree, overrides) if args.in_process else None
             rows: list[dict] = []
             for start in range(0, len(frames), 5):
                 group, first = frames[start:start + 5], 10.0 + start * STAMP_STEP
@@ -371,6 +396,13 @@ def main() -> int:
     print()
     for line in summary(results):
         print(line)
+    lines = reported_lines(results) if args.in_process else {}
+    print()
+    for line in scene_reliability(lines, list(lines)):
+        print(line)
+    if args.dump_evidence:
+        count = dump_evidence(Path(args.dump_evidence), frames, lines, list(lines), "node")
+        print(f"{args.dump_evidence}: {count} lines' evidence and labels")
     del lock
     return 0
 

@@ -20,8 +20,13 @@ cross-section profile of the same number of samples (scaled to the candidate's w
 with one remap per pyramid level. From these profiles come, for all candidates at once: both
 edges, the width and its consistency, the contrast to noise, the coverage of the curve, the
 curve's length against the visible chord of the view, how far its nearer end stays from the
-view's edge (a tape comes into view at an edge; a stain need not) and how flat the profile's
-top is (a tape is a bar; a light spot or a penumbra is a smooth bump). A logistic model
+view's edge (a tape comes into view at an edge; a stain need not), how flat the profile's
+top is (a tape is a bar; a light spot or a penumbra is a smooth bump), how much wider or
+narrower than expected the width is (the prior's or the tracked width: log-ratios, 0 when none
+is known), how far beyond the seen curve the reference point lies, in curve lengths (the
+features there are extrapolated: an arc seen far ahead of a forward camera), and how much the
+curve turns along its length (a bend's tangent at the reference point is harder to get right
+than a straight one's). A logistic model
 (coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
 probability.
 """
@@ -36,7 +41,8 @@ import numpy as np
 from .view import Tuning
 
 FEATURES = ('log_cnr', 'coverage', 'length_ratio', 'width_spread', 'residual', 'relative_contrast',
-            'edge_balance', 'edge_gap', 'flat_top')
+            'edge_balance', 'edge_gap', 'flat_top', 'wider', 'narrower', 'extrapolation',
+            'turning')
 
 
 @dataclass(frozen=True)
@@ -69,8 +75,16 @@ def profiles(levels: list[np.ndarray], level_of: np.ndarray, centres: np.ndarray
 
 
 def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: np.ndarray,
-             length: np.ndarray, chord: np.ndarray, gap: np.ndarray, tuning: Tuning) -> Evidence:
-    """Measure the evidence of all candidates from their profiles (vectorised)."""
+             length: np.ndarray, chord: np.ndarray, gap: np.ndarray, tuning: Tuning,
+             expected_width: float = 0.0, beyond: np.ndarray | None = None,
+             turning: np.ndarray | None = None) -> Evidence:
+    """
+    Measure the evidence of all candidates from their profiles (vectorised).
+
+    ``expected_width`` [px] is the width the prior or the track expects (0: none known);
+    ``beyond`` [px] how far the reference point lies beyond each curve's ends (None: nowhere);
+    ``turning`` [rad] each curve's total absolute turn along its length (None: straight).
+    """
     m = prof.shape[2]
     offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
     inside = np.abs(offs) <= tuning.inside_half_widths
@@ -119,8 +133,27 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
         np.clip(contrast / base, -1, 2),
         np.clip(balance, -1, 1),
         np.clip(gap / np.maximum(chord, 1.0), 0, 1),
-        np.clip(flat, -1, 1.5)))
+        np.clip(flat, -1, 1.5),
+        *width_ratio(width, expected_width, tuning),
+        np.clip((np.zeros(len(p)) if beyond is None else beyond) / np.maximum(length, 1.0),
+                0, tuning.max_extrapolation),
+        np.clip(np.zeros(len(p)) if turning is None else turning, 0, tuning.max_turning)))
     return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
+
+
+def width_ratio(width: np.ndarray, expected: float,
+                tuning: Tuning) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return how much wider and how much narrower than expected each candidate is.
+
+    log(width / expected) split at 0 (either side may weigh differently: a prior's width
+    is often a wide tape's), clipped; both 0 when no width is expected.
+    """
+    if not expected > 0:
+        return np.zeros(len(width)), np.zeros(len(width))
+    ratio = np.log(np.maximum(width, 1e-6) / expected)
+    return (np.clip(ratio, 0, tuning.max_width_ratio),
+            np.clip(-ratio, 0, tuning.max_width_ratio))
 
 
 def masked_median(values: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -62,8 +62,12 @@ class _Scored:
 class _Search:
     """One frame's search: pyramids and responses are computed once, on demand."""
 
-    def __init__(self, image: np.ndarray, valid: np.ndarray, tuning: Tuning) -> None:
+    def __init__(self, image: np.ndarray, valid: np.ndarray, tuning: Tuning,
+                 expected_px: float = 0.0, reference_px: np.ndarray | None = None) -> None:
         self.image, self.valid, self.tuning = image, valid, tuning
+        # the width the prior or the track expects and the features' reference point, in
+        # this image's pixels: evidence (0 and None: not known)
+        self.expected_px, self.reference_px = expected_px, reference_px
         self.pyramids: dict[str, Pyramid] = {}
         self.responses: dict[tuple[str, int], object] = {}
         self.scored: list[_Scored] = []
@@ -119,7 +123,13 @@ class _Search:
                                    np.concatenate((-tangents[:, 0], tangents[:, -1])))
         gap = np.minimum(both[:len(centres)], both[len(centres):])
         signs = np.array([r.sign for r in ridges])
-        return evidence(prof, signs, widths, residual, length, chord, gap, t), centres, normals
+        beyond = None if self.reference_px is None else np.array(
+            [max(c.s_range[0] - s, s - c.s_range[1], 0.0) for c, s in
+             zip(curves, [(self.reference_px - c.origin) @ c.tangent for c in curves])])
+        heading = np.unwrap(np.arctan2(tangents[..., 1], tangents[..., 0]), axis=1)
+        turning = np.abs(np.diff(heading, axis=1)).sum(axis=1)
+        return (evidence(prof, signs, widths, residual, length, chord, gap, t, self.expected_px,
+                         beyond, turning), centres, normals)
 
     def _score(self, ridges, channel) -> list[_Scored]:
         t = self.tuning
@@ -382,7 +392,8 @@ def _tracked(view: FloorView, track: Track, tuning: Tuning):
     u0, v0 = np.maximum(np.floor(ridge.points.min(axis=0) - pad), 0).astype(int)
     u1, v1 = np.minimum(np.ceil(ridge.points.max(axis=0) + pad), [w, h]).astype(int)
     origin = np.array([u0, v0], float)
-    search = _Search(view.image[v0:v1, u0:u1], view.valid[v0:v1, u0:u1], tuning)
+    search = _Search(view.image[v0:v1, u0:u1], view.valid[v0:v1, u0:u1], tuning,
+                     track.width_m / view.metres_per_px, _reference(view) - origin)
     search.scored += search._score([replace(ridge, points=ridge.points - origin)],
                                    track.channel)
     best = search.best()
@@ -424,7 +435,8 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
 
     For calibration and inspection: ``find_tape`` reports the best of these.
     """
-    search = _Search(np.asarray(view.image), view.valid, tuning)
+    search = _Search(np.asarray(view.image), view.valid, tuning,
+                     _expected_px(prior, view.metres_per_px), _reference(view))
     for channel, levels, signs in _stages(search, prior, view.metres_per_px):
         if levels:
             search.run(channel, levels, signs)
@@ -433,10 +445,20 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
             for s in search.scored]
 
 
+def _expected_px(prior: TapePrior, mpx: float) -> float:
+    """Return the width [px] the prior expects (0 when it tells none)."""
+    return prior.width_m / mpx if prior.width_m else 0.0
+
+
+def _reference(view: FloorView) -> np.ndarray:
+    """Return the features' reference point (the floor's origin) in the view's pixels."""
+    return view.to_pixels(np.zeros((1, 2)))[0]
+
+
 def _searched(image: np.ndarray, valid: np.ndarray, prior: TapePrior, mpx: float,
-              tuning: Tuning) -> _Search:
+              tuning: Tuning, reference_px: np.ndarray | None = None) -> _Search:
     """Search a view stage by stage, up to the first stage sure enough (early_accept)."""
-    search = _Search(image, valid, tuning)
+    search = _Search(image, valid, tuning, _expected_px(prior, mpx), reference_px)
     for channel, levels, signs in _stages(search, prior, mpx):
         if levels:
             search.run(channel, levels, signs)
@@ -554,7 +576,7 @@ def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tunin
                 continue
             tried.add(row)
             near = _searched(np.asarray(view.image)[row:], view.valid[row:], prior,
-                             view.metres_per_px, tuning)
+                             view.metres_per_px, tuning, _reference(view) - [0.0, row])
             best = near.best()
             if best is not None and best.confidence >= tuning.accept and \
                     any(_same_tape(seen, best, row, tuning) for seen in tapes):
@@ -579,7 +601,7 @@ def find_tape(view: FloorView, prior: TapePrior, track: Track | None, tuning: Tu
             if track.near:     # a tape that bends beyond one circle: still its near part
                 curve, new = _near_kept(curve, replace(new, near=True), tuning)
             return curve, new, 'tracked'
-    search = _searched(image, view.valid, prior, view.metres_per_px, tuning)
+    search = _searched(image, view.valid, prior, view.metres_per_px, tuning, _reference(view))
     best = search.best()
     if (best is None or best.confidence < tuning.accept) and tuning.near_retry:
         near = _near_part(search, view, prior, tuning)

@@ -13,23 +13,32 @@
 # limitations under the License.
 
 """
-Fit the tape finder's confidence model (``confidence.json``) to labelled candidates.
+Fit the tape finder's confidence model (``confidence.json``) to labelled lines.
 
     python visionpf_ros/core/vision/tape/fit_confidence.py FILE.csv [FILE.csv ...] [--out FILE]
+        [--check-only]
+
+The whole calibration on the dev seeds is one command, ``bench/calibrate_confidence.py``
+(it dumps every dev set with ``min_confidence`` 0, then runs this fit on the dumps); re-run it
+whenever a stage of the finder changes.
 
 Two kinds of CSV. ``bench/bench_tape.py --candidates``: a row per candidate of every frame, one
 column per evidence feature (``evidence.FEATURES``), ``tape`` (1 when the candidate lies on the
 tape), ``hit`` (1 when it is within the benchmark's tolerance), ``frame`` and ``rejected`` (the
-rejector's name, empty for none). ``bench/bench_detector_floors.py --dump-evidence``: a row per
-reported line (``kind``, ``mode``, ``hit``, ``far`` and the evidence after ``confidence``); run
-it with ``min_confidence:=0.0`` so that every frame's best candidate is reported, on every dev
-set; several dumps of the same frames (made with successive models) add the other candidates
-they reported. Two logistic fits, composed into one logistic model: the candidate's being the
-tape (bench_tape) or a hit (the floors dumps), from all candidates not rejected (this ranks
-them); then, on the best candidate of each frame (what the finder reports), the probability of
-a hit given that first model's logit (Platt scaling: this calibrates it). Prints the reliability
-table and the expected calibration error of the reported candidates per camera mode, and for a
-few acceptance thresholds the share of frames with a hit and with a false line.
+rejector's name, empty for none). ``--dump-evidence`` of ``bench/bench_detector_floors.py`` and
+``bench/bench_detector_node.py``: a row per reported line (``method``, ``frame``, ``mode``,
+``hit``, ``far``, ``confidence``, one column per feature, ``set``); run with ``min_confidence``
+0 so that every frame's best candidate is reported; several dumps of the same frames (made with
+successive models) add the other candidates they reported.
+
+Two logistic fits, composed into one logistic model: the candidate's being the tape (bench_tape)
+or a hit (the dumps), from all candidates not rejected (this ranks them); then, on the best
+candidate of each frame (what the finder reports), the probability of a hit given that first
+model's logit (Platt scaling: this calibrates it). The fit is checked honestly first: fitted on
+the even frame indices, its expected calibration error is reported on the odd ones, per set and
+camera mode, over all best candidates and over the lines the shipped gate (0.5) reports; then
+the model written is fitted on all frames. Prints the reliability table per camera mode and,
+for a few acceptance thresholds, the share of frames with a hit and with a false line.
 """
 
 import argparse
@@ -46,6 +55,7 @@ from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
 
 PENALTY = 1e-2      # ridge on the weights (not the bias), per row
 BINS = 10
+GATE = 0.5          # the shipped min_confidence: the lines the benchmarks' ECE is over
 
 
 def fit(x: np.ndarray, y: np.ndarray, penalty: float = PENALTY, steps: int = 50):
@@ -55,7 +65,7 @@ def fit(x: np.ndarray, y: np.ndarray, penalty: float = PENALTY, steps: int = 50)
     reg = np.full(a.shape[1], penalty * len(x))
     reg[-1] = 0.0
     for _ in range(steps):
-        p = 1.0 / (1.0 + np.exp(-(a @ beta)))
+        p = 1.0 / (1.0 + np.exp(-np.clip(a @ beta, -50, 50)))
         grad = a.T @ (p - y) + reg * beta
         hess = (a * (p * (1 - p))[:, None]).T @ a + np.diag(reg) + 1e-9 * np.eye(len(beta))
         step = np.linalg.solve(hess, grad)
@@ -67,6 +77,8 @@ def fit(x: np.ndarray, y: np.ndarray, penalty: float = PENALTY, steps: int = 50)
 
 def calibration_error(p: np.ndarray, y: np.ndarray, bins: int = BINS) -> float:
     """Return the expected calibration error of probabilities ``p`` against outcomes ``y``."""
+    if not len(p):
+        return float('nan')
     idx = np.minimum((p * bins).astype(int), bins - 1)
     err = 0.0
     for b in range(bins):
@@ -77,37 +89,38 @@ def calibration_error(p: np.ndarray, y: np.ndarray, bins: int = BINS) -> float:
 
 
 def read(path: str) -> dict | None:
-    """Return one CSV's rows as arrays (x, tape, hit, false, key, mode), None if unknown."""
+    """Return one CSV's rows as arrays (x, tape, hit, false, key, mode, set, frame), or None."""
     with open(path, newline='') as f:
         rows = list(csv.reader(f))
     if not rows:
         return None
     head, body = rows[0], rows[1:]
-    if head[:1] == ['method'] and 'confidence' in head:   # the floors bench's dump
-        at = head.index('confidence') + 1
-        body = [r for r in body if len(r) >= at + len(FEATURES)]
-        x = [[float(v) for v in r[at:at + len(FEATURES)]] for r in body]
-        hit = [float(r[head.index('hit')]) for r in body]
-        false = [float(r[head.index('far')]) if 'far' in head else 0.0 for r in body]
+    col = {n: i for i, n in enumerate(head)}
+    if head[:1] == ['method'] and all(n in col for n in FEATURES):   # a bench's dump
+        body = [r for r in body if len(r) == len(head)]
+        x = [[float(r[col[n]]) for n in FEATURES] for r in body]
+        hit = [float(r[col['hit']]) for r in body]
+        false = [float(r[col['far']]) for r in body]
+        name = [r[col['set']] if 'set' in col else Path(path).stem for r in body]
         # a frame is (set, method, index): dumps of the same set add candidates to its frames
-        key = [f'{r[-1] if head[-1] == "set" else path}:{r[0]}:{r[head.index("frame")]}'
-               for r in body]
-        mode = [r[head.index('mode')] for r in body]
+        key = [f'{n}:{r[0]}:{r[col["frame"]]}' for n, r in zip(name, body)]
+        mode = [r[col['mode']] for r in body]
         tape = hit
-    elif all(n in head for n in FEATURES + ('tape', 'hit', 'frame')):
-        col = {n: head.index(n) for n in head}
+    elif all(n in col for n in FEATURES + ('tape', 'hit', 'frame')):
         body = [r for r in body if not r[col['rejected']]] if 'rejected' in col else body
         x = [[float(r[col[n]]) for n in FEATURES] for r in body]
         tape = [float(r[col['tape']]) for r in body]
         hit = [float(r[col['hit']]) for r in body]
         false = [0.0] * len(body)
+        name = ['bench_tape'] * len(body)
         key = [f'{path}:{r[col["frame"]]}' for r in body]
         mode = ['downward'] * len(body)
     else:
         return None
+    frame = [int(r[col['frame']]) for r in body]
     return dict(x=np.array(x, float).reshape(-1, len(FEATURES)), tape=np.array(tape, float),
                 hit=np.array(hit, float), false=np.array(false, float), key=np.array(key),
-                mode=np.array(mode))
+                mode=np.array(mode), set=np.array(name), frame=np.array(frame))
 
 
 def reliability(p: np.ndarray, y: np.ndarray, bins: int = BINS) -> list[str]:
@@ -122,16 +135,64 @@ def reliability(p: np.ndarray, y: np.ndarray, bins: int = BINS) -> list[str]:
     return out
 
 
+def best_rows(key: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Return the index of each frame's best-scored row."""
+    order = np.lexsort((-z, key))
+    first = np.r_[True, key[order][1:] != key[order][:-1]]
+    return order[first]
+
+
+def fit_model(d: dict, rows: np.ndarray) -> tuple[np.ndarray, float]:
+    """Return the composed logistic model (ranking fit, then Platt scaling) fitted on rows."""
+    x = d['x'][rows]
+    weights, bias = fit(x, d['tape'][rows])
+    z = x @ weights + bias
+    best = best_rows(d['key'][rows], z)
+    (scale,), shift = fit(z[best, None], d['hit'][rows][best], penalty=0.0)
+    return weights * scale, bias * scale + shift
+
+
+def probability(x: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndarray:
+    """Return the model's probability of each row."""
+    weights, bias = model
+    return 1.0 / (1.0 + np.exp(-np.clip(x @ weights + bias, -50, 50)))
+
+
+def ece_table(d: dict, rows: np.ndarray, model) -> tuple[list[str], dict]:
+    """Return the per set and mode ECE lines (all best candidates, gated) and the values."""
+    p = probability(d['x'][rows], model)
+    best = rows[best_rows(d['key'][rows], p)]
+    p = probability(d['x'][best], model)
+    hit, gated = d['hit'][best], p >= GATE
+    lines = ['| set | mode | frames | ECE | lines >= 0.5 | ECE >= 0.5 |',
+             '|---|---|---|---|---|---|']
+    values = {}
+    groups = [(s, m) for s in np.unique(d['set'][best]) for m in np.unique(d['mode'][best])]
+    for s, m in groups + [('all', 'all')]:
+        sel = np.ones(len(best), bool) if s == 'all' else \
+            (d['set'][best] == s) & (d['mode'][best] == m)
+        if not sel.any():
+            continue
+        e_all = calibration_error(p[sel], hit[sel])
+        e_gate = calibration_error(p[sel & gated], hit[sel & gated])
+        values[f'{s} {m}'] = round(e_gate, 4)
+        lines.append(f'| {s} | {m} | {sel.sum()} | {e_all:.3f} | {(sel & gated).sum()} | '
+                     f'{e_gate:.3f} |')
+    return lines, values
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     ap.add_argument('csv', nargs='+')
     ap.add_argument('--out', default=str(Path(__file__).with_name('confidence.json')))
+    ap.add_argument('--check-only', action='store_true',
+                    help='report the model in --out on the CSVs; fit and write nothing')
     a = ap.parse_args()
     parts = [read(path) for path in a.csv]
     if not all(parts) or not all(len(d['x']) for d in parts):
         need = FEATURES + ('tape', 'hit', 'frame')
         print(f'fit_confidence: {", ".join(a.csv)}: each needs the columns {need} (bench_tape) '
-              'or method, frame, mode, hit, far, confidence, evidence (the floors dump)',
+              'or method, frame, mode, hit, far, confidence and the features (a dump)',
               file=sys.stderr)
         return 2
     d = {k: np.concatenate([part[k] for part in parts]) for k in parts[0]}
@@ -139,32 +200,42 @@ def main() -> int:
     _, first = np.unique(np.column_stack((d['key'], np.round(d['x'], 4).astype(str))), axis=0,
                          return_index=True)
     d = {k: v[np.sort(first)] for k, v in d.items()}
-    x = d['x']
-    weights, bias = fit(x, d['tape'])
-    z = x @ weights + bias
-    best = np.array([i[np.argmax(z[i])] for i in
-                     (np.flatnonzero(d['key'] == k) for k in np.unique(d['key']))])
-    (scale,), shift = fit(z[best, None], d['hit'][best], penalty=0.0)
-    weights, bias = weights * scale, bias * scale + shift
-    p = 1.0 / (1.0 + np.exp(-(x[best] @ weights + bias)))
-    hit, false, mode = d['hit'][best], d['false'][best], d['mode'][best]
-    ece = calibration_error(p, hit)
-    per_mode = {m: calibration_error(p[mode == m], hit[mode == m]) for m in np.unique(mode)}
-    for m in per_mode:
+    every = np.arange(len(d['x']))
+    if a.check_only:
+        data = json.loads(Path(a.out).read_text())
+        model = (np.array(data['weights'], float), float(data['bias']))
+        print(f'{a.out} on all frames:\n')
+        print('\n'.join(ece_table(d, every, model)[0]))
+        return 0
+    even, odd = every[d['frame'] % 2 == 0], every[d['frame'] % 2 == 1]
+    print('held out: fitted on the even frames, the expected calibration error on the odd '
+          'ones (best candidate of each frame; and the lines the 0.5 gate reports)\n')
+    print('\n'.join(ece_table(d, odd, fit_model(d, even))[0]))
+    model = fit_model(d, every)
+    weights, bias = model
+    lines, per_set = ece_table(d, every, model)
+    print('\nthe model written, fitted on all frames, on all frames:\n')
+    print('\n'.join(lines))
+    p = probability(d['x'], model)
+    best = best_rows(d['key'], p)
+    p, hit, false, mode = p[best], d['hit'][best], d['false'][best], d['mode'][best]
+    for m in np.unique(mode):
         sel = mode == m
-        print(f'\n{m}: {sel.sum()} frames, expected calibration error {per_mode[m]:.3f}\n')
+        print(f'\n{m}: {sel.sum()} frames, expected calibration error '
+              f'{calibration_error(p[sel], hit[sel]):.3f}\n')
         print('\n'.join(reliability(p[sel], hit[sel])))
         print('\n| accept | hit % | false % |\n|---|---|---|')
         for accept in (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9):
-            ok = sel & (np.r_[p] >= accept)
+            ok = sel & (p >= accept)
             print(f'| {accept:.1f} | {100 * hit[ok].sum() / sel.sum():.1f} | '
                   f'{100 * false[ok].sum() / sel.sum():.1f} |')
+    ece = calibration_error(p, hit)
     Path(a.out).write_text(json.dumps({
         'features': list(FEATURES), 'weights': [round(float(w), 4) for w in weights],
-        'bias': round(bias, 4), 'candidates': len(x), 'frames': len(best),
-        'ece': round(ece, 4), 'ece_per_mode': {m: round(e, 4) for m, e in per_mode.items()},
+        'bias': round(bias, 4), 'candidates': len(d['x']), 'frames': len(best),
+        'ece': round(ece, 4), 'ece_at_gate': per_set,
         'fitted_on': ', '.join(Path(path).name for path in a.csv)}, indent=2) + '\n')
-    print(f'\n{len(x)} candidates, {len(best)} frames, {int(hit.sum())} hits; '
+    print(f'\n{len(d["x"])} candidates, {len(best)} frames, {int(hit.sum())} hits; '
           f'expected calibration error of the best {ece:.3f}; wrote {a.out}')
     return 0
 

@@ -164,6 +164,10 @@ class Tuning:
     near_station_spacing_widths: float = 0.5  # the near part's result points [tape widths]
     near_match_widths: float = 0.5    # the near view's tape runs along the candidate's
     near_circle_widths: float = 0.05  # the near part kept as far as one circle follows it
+    # calibration, round 5: the evidence of the width expected and of the reference point
+    max_width_ratio: float = 2.0      # |log(width / expected)| clipped (a factor e^2)
+    max_extrapolation: float = 3.0    # reference point beyond the curve [its lengths], clipped
+    max_turning: float = 3.0          # a curve's total absolute turn [rad], clipped
 
 
 TUNING = Tuning()
