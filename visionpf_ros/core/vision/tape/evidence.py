@@ -23,9 +23,11 @@ curve's length against the visible chord of the view, how far its nearer end sta
 view's edge (a tape comes into view at an edge; a stain need not), how flat the profile's
 top is (a tape is a bar; a light spot or a penumbra is a smooth bump), how much wider or
 narrower than expected the width is (the prior's or the tracked width: log-ratios, 0 when none
-is known) and how far beyond the seen curve the reference point lies, in curve lengths (the
+is known), how far beyond the seen curve the reference point lies, in curve lengths (the
 features there are extrapolated: an arc seen far ahead of a forward camera; a mount's error
-grows with that lever arm). A logistic model
+grows with that lever arm), and how much the curve turns along its length, counted up to
+``max_turning`` (a poor fit wiggles; a bend's tangent is harder to get right than a straight
+one's; a large turn seen well is a real bend, no worse). A logistic model
 (coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
 probability.
 """
@@ -40,7 +42,8 @@ import numpy as np
 from .view import Tuning
 
 FEATURES = ('log_cnr', 'coverage', 'length_ratio', 'width_spread', 'residual', 'relative_contrast',
-            'edge_balance', 'edge_gap', 'flat_top', 'wider', 'narrower', 'extrapolation')
+            'edge_balance', 'edge_gap', 'flat_top', 'wider', 'narrower', 'extrapolation',
+            'turning')
 
 
 @dataclass(frozen=True)
@@ -74,12 +77,14 @@ def profiles(levels: list[np.ndarray], level_of: np.ndarray, centres: np.ndarray
 
 def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: np.ndarray,
              length: np.ndarray, chord: np.ndarray, gap: np.ndarray, tuning: Tuning,
-             expected_width: float = 0.0, beyond: np.ndarray | None = None) -> Evidence:
+             expected_width: float = 0.0, beyond: np.ndarray | None = None,
+             turning: np.ndarray | None = None) -> Evidence:
     """
     Measure the evidence of all candidates from their profiles (vectorised).
 
     ``expected_width`` [px] is the width the prior or the track expects (0: none known);
     ``beyond`` [px] how far the reference point lies beyond each curve's ends (None: nowhere);
+    ``turning`` [rad] each curve's total absolute turn along its length (None: straight).
     """
     m = prof.shape[2]
     offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
@@ -132,7 +137,8 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
         np.clip(flat, -1, 1.5),
         *width_ratio(width, expected_width, tuning),
         np.clip((np.zeros(len(p)) if beyond is None else beyond) / np.maximum(length, 1.0),
-                0, tuning.max_extrapolation)))
+                0, tuning.max_extrapolation),
+        np.clip(np.zeros(len(p)) if turning is None else turning, 0, tuning.max_turning)))
     return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
 
 

@@ -126,8 +126,10 @@ class _Search:
         beyond = None if self.reference_px is None else np.array(
             [max(c.s_range[0] - s, s - c.s_range[1], 0.0) for c, s in
              zip(curves, [(self.reference_px - c.origin) @ c.tangent for c in curves])])
+        heading = np.unwrap(np.arctan2(tangents[..., 1], tangents[..., 0]), axis=1)
+        turning = np.abs(np.diff(heading, axis=1)).sum(axis=1)
         return (evidence(prof, signs, widths, residual, length, chord, gap, t, self.expected_px,
-                         beyond), centres, normals)
+                         beyond, turning), centres, normals)
 
     def _score(self, ridges, channel) -> list[_Scored]:
         t = self.tuning

@@ -36,9 +36,11 @@ or a hit (the dumps), from all candidates not rejected (this ranks them); then, 
 candidate of each frame (what the finder reports), the probability of a hit given that first
 model's logit (Platt scaling: this calibrates it). The fit is checked honestly first: fitted on
 the even frame indices, its expected calibration error is reported on the odd ones, per set and
-camera mode, over all best candidates and over the lines the shipped gate (0.5) reports; then
-the model written is fitted on all frames. Prints the reliability table per camera mode and,
-for a few acceptance thresholds, the share of frames with a hit and with a false line.
+camera mode, over all best candidates and over the lines the shipped gate (0.5) reports, beside
+the ECE a perfectly calibrated model would measure on those lines (outcomes drawn from its own
+probabilities: the noise floor of a small set); then the model written is fitted on all
+frames. Prints the reliability table per camera mode and, for a few acceptance thresholds, the
+share of frames with a hit and with a false line.
 """
 
 import argparse
@@ -158,14 +160,21 @@ def probability(x: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-np.clip(x @ weights + bias, -50, 50)))
 
 
+def noise_floor(p: np.ndarray, draws: int = 200) -> float:
+    """Return the median ECE of a perfectly calibrated model's lines (outcomes drawn from p)."""
+    rng = np.random.default_rng(0)
+    return float(np.median([calibration_error(p, (rng.random(len(p)) < p).astype(float))
+                            for _ in range(draws)])) if len(p) else float('nan')
+
+
 def ece_table(d: dict, rows: np.ndarray, model) -> tuple[list[str], dict]:
     """Return the per set and mode ECE lines (all best candidates, gated) and the values."""
     p = probability(d['x'][rows], model)
     best = rows[best_rows(d['key'][rows], p)]
     p = probability(d['x'][best], model)
     hit, gated = d['hit'][best], p >= GATE
-    lines = ['| set | mode | frames | ECE | lines >= 0.5 | ECE >= 0.5 |',
-             '|---|---|---|---|---|---|']
+    lines = ['| set | mode | frames | ECE | lines >= 0.5 | ECE >= 0.5 | if calibrated |',
+             '|---|---|---|---|---|---|---|']
     values = {}
     groups = [(s, m) for s in np.unique(d['set'][best]) for m in np.unique(d['mode'][best])]
     for s, m in groups + [('all', 'all')]:
@@ -177,7 +186,7 @@ def ece_table(d: dict, rows: np.ndarray, model) -> tuple[list[str], dict]:
         e_gate = calibration_error(p[sel & gated], hit[sel & gated])
         values[f'{s} {m}'] = round(e_gate, 4)
         lines.append(f'| {s} | {m} | {sel.sum()} | {e_all:.3f} | {(sel & gated).sum()} | '
-                     f'{e_gate:.3f} |')
+                     f'{e_gate:.3f} | {noise_floor(p[sel & gated]):.3f} |')
     return lines, values
 
 

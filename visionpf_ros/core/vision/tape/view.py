@@ -167,6 +167,7 @@ class Tuning:
     # calibration, round 5: the evidence of the width expected and of the reference point
     max_width_ratio: float = 2.0      # |log(width / expected)| clipped (a factor e^2)
     max_extrapolation: float = 3.0    # reference point beyond the curve [its lengths], clipped
+    max_turning: float = 0.5          # turn [rad] counted; more is a real bend seen, not a wiggle
 
 
 TUNING = Tuning()
