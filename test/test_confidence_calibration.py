@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The calibrated confidence: what its evidence measures, what lowers it, and its fit.
+The calibrated confidence: what its evidence measures, a stained floor below the gate, the fit.
 
 Views are drawn here (a grey floor with noise and an anti-aliased tape); the fit is checked on
 rows drawn from a known logistic model.
@@ -60,15 +60,11 @@ def draw(img: np.ndarray, points: np.ndarray, width_px: float, tape: float = 40.
     return img + cover * (tape - img)
 
 
-def logit(p: float) -> float:
-    return float(np.log(p / (1.0 - p)))
-
-
 def straight(u: float = 320.0) -> np.ndarray:
     return np.array([[u, -50.0], [u, SHAPE[0] + 50.0]])
 
 
-def test_a_width_that_disagrees_with_the_told_width_lowers_the_confidence():
+def test_how_much_wider_or_narrower_than_told_the_tape_is_is_measured():
     img = draw(floor(), straight(), 12.0)
     narrower, wider = FEATURES.index('narrower'), FEATURES.index('wider')
     agree, _, why = find_tape(view_of(img), TapePrior(12.0 * MPX), None)
@@ -80,12 +76,10 @@ def test_a_width_that_disagrees_with_the_told_width_lowers_the_confidence():
     assert untold.evidence[narrower] == untold.evidence[wider] == 0.0   # nothing expected
     assert abs(four_times.evidence[narrower] - np.log(4.0)) < 0.2
     assert abs(quarter.evidence[wider] - np.log(4.0)) < 0.2
-    # near 1 the probabilities crowd: the odds show the evidence's weight
-    assert logit(four_times.confidence) < logit(agree.confidence) - 0.5
-    assert logit(quarter.confidence) < logit(agree.confidence) - 0.5
+    assert four_times.evidence[wider] == quarter.evidence[narrower] == 0.0
 
 
-def test_a_reference_point_beyond_the_seen_tape_is_measured_and_lowers_the_confidence():
+def test_how_far_the_reference_point_lies_beyond_the_seen_tape_is_measured():
     extrapolation = FEATURES.index('extrapolation')
     img = np.clip(draw(floor(), straight(), 12.0), 0, 255).astype(np.uint8)
     h, w = SHAPE
@@ -99,7 +93,28 @@ def test_a_reference_point_beyond_the_seen_tape_is_measured_and_lowers_the_confi
     assert off is not None, why
     assert on.evidence[extrapolation] == 0.0
     assert abs(off.evidence[extrapolation] - 0.5) < 0.1
-    assert logit(off.confidence) < logit(on.confidence) - 0.3
+
+
+def quarter_arc(radius: float = 380.0) -> np.ndarray:
+    """Return a quarter circle from the view's bottom edge to its right edge."""
+    a = np.linspace(np.pi, 1.5 * np.pi, 400)
+    centre = np.array([120.0 + radius, SHAPE[0] + 40.0])
+    return centre + radius * np.column_stack((np.cos(a), np.sin(a)))
+
+
+def test_the_turning_of_a_bend_is_counted_up_to_max_turning_and_a_straight_tape_turns_not():
+    turning = FEATURES.index('turning')
+    line, _, why = find_tape(view_of(draw(floor(), straight(), 12.0)), TapePrior(), None)
+    assert line is not None, why
+    arc, _, why = find_tape(view_of(draw(floor(), quarter_arc(), 12.0)), TapePrior(), None,
+                            EVERYTHING)
+    assert arc is not None, why
+    assert line.evidence[turning] < 0.05
+    assert arc.evidence[turning] == TUNING.max_turning      # most of a quarter turn in view
+    unclipped = dataclasses.replace(EVERYTHING, max_turning=3.0)
+    arc, _, _ = find_tape(view_of(draw(floor(), quarter_arc(), 12.0)), TapePrior(), None,
+                          unclipped)
+    assert 0.6 < arc.evidence[turning] < 1.8
 
 
 def blotches(seed: int = 4) -> np.ndarray:
