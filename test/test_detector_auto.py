@@ -365,9 +365,9 @@ def test_a_broken_tape_is_one_line_across_its_gaps() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed, index", [
-    (13, 140), (13, 18),
+    (13, 140), (13, 18), (11, 133), (13, 253),
     *(pytest.param(seed, index, marks=finding("outside the hit limits"))
-      for seed, index in ((7, 99), (11, 133), (12, 270), (13, 253))),
+      for seed, index in ((7, 99), (12, 270))),
 ])
 def test_hard_benchmark_frames_are_read_within_the_hit_limits(seed: int, index: int) -> None:
     # floors benchmark frames read with paper.yaml as shipped: a faint tape beside a short

@@ -127,7 +127,6 @@ def turtle_info(width: int = 640, height: int = 480):
                                        TURTLE.fy * scale, (height - 1) / 2, 0.0, 0.0, 1.0))
 
 
-@finding("the virtual camera's rho is 5 mm off at the robot's centre (3 mm allowed)")
 def test_node_publishes_the_virtual_cameras_features(ros_module_context) -> None:
     from rclpy.parameter import Parameter
     rig = Rig(ros_module_context, [Parameter(k, value=v) for k, v in TILTED_OVERRIDES.items()])

@@ -34,7 +34,9 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
    u = t . p, w = n . p - rho. Start: the chord's line; Gauss-Newton. A span shorter than
    ``MIN_BEND_SPAN_WIDTHS`` tape widths cannot show a bend: kappa = 0, with the variance of
    half a turn over the span; a bend is kept where it cuts the squared residual by
-   BEND_SIGNIFICANCE times a view pixel squared;
+   BEND_SIGNIFICANCE times a view pixel squared. A centre point off the fit (its deletion
+   residual beyond OUTLIER_K robust sigmas: a centre not re-measured between the tape's
+   edges keeps the finder's low-order curve) is left out and the circle fitted again;
 3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
    1 / tape width (tighter, the tape folds on itself);
 4. covariance: residual variance (at least one view pixel squared) times the number of
@@ -71,6 +73,16 @@ NEAR_WINDOW_MIN_WIDTHS = 2.0 * MIN_BEND_SPAN_WIDTHS
 # than this factor of the near one's RMS residual (the curvature changes along the tape)
 NEAR_CONSISTENCY = 2.0
 NEAR_RESIDUAL_FLOOR_PX = 0.25   # [view px] a centre re-measured between its edges is this good
+# a centre point not re-measured between the tape's edges (its profile off the view, across a
+# crossing, too faint) keeps the finder's low-order curve, off by up to a fifth of a width on a
+# bend; one or two such points on a forward camera's near part tilt the tangent carried back
+# to the reference point by degrees: the worst point, when its deletion residual is beyond
+# OUTLIER_K robust sigmas (at least OUTLIER_FLOOR_PX view pixels, OUTLIER_FLOOR_WIDTHS tape
+# widths), is left out and the circle fitted again, at most OUTLIER_PASSES times
+OUTLIER_K = 2.5
+OUTLIER_FLOOR_PX = 0.5
+OUTLIER_FLOOR_WIDTHS = 0.02
+OUTLIER_PASSES = 6
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
 
@@ -178,6 +190,42 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     return whole
 
 
+def _fit_window(local: np.ndarray, start: np.ndarray, free: int, kappa_max: float,
+                bend_gain: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Fit the window's circle; return (free, params, jac, residuals).
+
+    A bend (``free`` 3) is kept only where it cuts the squared residual by ``bend_gain``
+    (the centres' precision), else the straight line's.
+    """
+    params, jac = _fit_circle(local, start, free, kappa_max)
+    resid = circle_distances(local, *params)
+    if free == 3:  # keep the bend only where it explains more than the centre's precision
+        straight, straight_jac = _fit_circle(local, start, 2, kappa_max)
+        gain = float(np.sum(circle_distances(local, *straight) ** 2) - resid @ resid)
+        if gain < bend_gain:
+            free, params, jac = 2, straight, straight_jac
+            resid = circle_distances(local, *params)
+    return free, params, jac, resid
+
+
+def _outlier(resid: np.ndarray, jac: np.ndarray, metres_per_px: float, width_m: float) -> int:
+    """
+    Return the centre point the fit explains worst when it is an outlier, else -1.
+
+    Its deletion residual (the residual over one minus its leverage: its distance from the fit
+    of the others, as a circle bends to a point at the window's end) beyond OUTLIER_K robust
+    sigmas of them all, the sigma at least OUTLIER_FLOOR_PX view pixels and
+    OUTLIER_FLOOR_WIDTHS tape widths (a centre re-measured between the tape's edges).
+    """
+    leverage = np.einsum('ij,jk,ik->i', jac, np.linalg.pinv(jac.T @ jac), jac)
+    deleted = np.abs(resid) / np.maximum(1.0 - leverage, 1e-3)
+    sigma = max(1.4826 * float(np.median(deleted)), OUTLIER_FLOOR_PX * metres_per_px,
+                OUTLIER_FLOOR_WIDTHS * width_m)
+    worst = int(np.argmax(deleted))
+    return worst if deleted[worst] > OUTLIER_K * sigma else -1
+
+
 def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in_view: bool,
                      window_m: float, metres_per_px: float, bend: bool,
                      end_beyond_m: float) -> CurveFeatures | None:
@@ -206,20 +254,21 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
     theta0 = math.atan2(t[1], t[0])
     centre = local.mean(axis=0)
     span = float(np.ptp(local @ t))
-    free = 3 if bend and span >= MIN_BEND_SPAN_WIDTHS * width_m and len(local) >= 4 else 2
+    free = free_max = 3 if bend and span >= MIN_BEND_SPAN_WIDTHS * width_m and len(local) >= 4 \
+        else 2
     kappa_max = min(1.0 / width_m, math.pi / max(span, width_m))
     start = np.array([-math.sin(theta0) * centre[0] + math.cos(theta0) * centre[1], theta0, 0.0])
-    params, jac = _fit_circle(local, start, free, kappa_max)
-    resid = circle_distances(local, *params)
     spacing = span / max(1, len(local) - 1)
     per_width = max(1.0, width_m / spacing) if spacing > 0 else 1.0
     floor2 = (LATERAL_PRECISION_PX * metres_per_px) ** 2
-    if free == 3:  # keep the bend only where it explains more than the centre's precision
-        straight, straight_jac = _fit_circle(local, start, 2, kappa_max)
-        gain = float(np.sum(circle_distances(local, *straight) ** 2) - resid @ resid)
-        if gain < BEND_SIGNIFICANCE * floor2 * per_width:
-            free, params, jac = 2, straight, straight_jac
-            resid = circle_distances(local, *params)
+    bend_gain = BEND_SIGNIFICANCE * floor2 * per_width
+    free, params, jac, resid = _fit_window(local, start, free, kappa_max, bend_gain)
+    for _ in range(OUTLIER_PASSES):   # a centre off the tape's circle: left out, fitted again
+        worst = _outlier(resid, jac, metres_per_px, width_m)
+        if worst < 0 or len(local) <= MIN_WINDOW_POINTS:
+            break
+        local = np.delete(local, worst, axis=0)
+        free, params, jac, resid = _fit_window(local, start, free_max, kappa_max, bend_gain)
     dof = max(1, len(local) - free)
     sigma2 = max(float(resid @ resid) / dof, floor2) * per_width
     cov = np.zeros((3, 3))
