@@ -1,0 +1,225 @@
+#!/usr/bin/env python3
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Classify the misses of this tree's detector on curved tapes (arcs, S-bends) of a cached set.
+
+    .venv/bin/python bench/triage_curves.py CACHE.pickle [--shapes arc,s-bend] [--frames N]
+
+Each frame runs as ``bench/detector_worker.py`` runs it (width and height unknown). A miss is:
+``none:<reason>`` (no line), else ``off`` split by where it comes from, in this order:
+``wrong tape`` (the found centre points lie off the true path by more than half a tape width),
+``extrapolation`` (the true path over the found span, fed to the same features, misses too:
+the span's circle does not reach the reference point), ``points`` (the true span hits: the
+found points or the fit on them are off). ``partial``: the found span covers less than half
+the true visible path. Offsets are in tape widths at the reference point.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import os
+import pickle
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+
+from bench_detector_floors import feature_errors, projection_of, tolerance  # noqa: E402
+from detector_worker import load_yaml_section, Runner  # noqa: E402
+from visionpf_ros.core.vision.centreline import centreline_features  # noqa: E402
+
+
+def _features(det, points: np.ndarray, width_m: float):
+    """Return the detector's tangent of some centre points (its _features' fits, no re-read)."""
+    plan = det._plan
+    window = 2.0 * det._mount.window / plan.gamma
+    line = centreline_features(points, plan.gamma, width_m, False, math.inf,
+                               plan.metres_per_px, False)
+    curve = centreline_features(points, plan.gamma, width_m, False, window,
+                                plan.metres_per_px, True, 0.0, True) or line
+    if curve is not None and curve.kappa == 0.0 and centreline_features(
+            points, plan.gamma, width_m, False, math.inf, plan.metres_per_px, True).kappa == 0:
+        curve = line
+    return curve
+
+
+def _visible(frame) -> np.ndarray | None:
+    """Return the indices of a tilted frame's true path samples in its image."""
+    if not frame.tilted:
+        return None
+    n, front = projection_of(frame).ground_to_normalized_points(frame.truth.path_m)
+    k = frame.k
+    u, v = k[0] * n[:, 0] + k[2], k[4] * n[:, 1] + k[5]
+    with np.errstate(invalid="ignore"):
+        return np.nonzero(front & (u >= 0) & (u < frame.width) & (v >= 0)
+                          & (v < frame.height))[0]
+
+
+def cold(runner: Runner, frame) -> dict:
+    """Run a frame as the worker does; leave the detector as its cold (scored) pass left it."""
+    row = runner.run(frame)
+    kind, det = runner._get(frame)
+    intr = runner.intrinsics_type.from_camera_info(frame.width, frame.height, frame.k, frame.d)
+    det.reset()
+    data = frame.image.tobytes()
+    if kind == "pipeline":
+        image, order = det.decode(data, frame.width, frame.height, frame.step, frame.encoding)
+        det.line(image, intr, 0.0, order or "rgb")
+    else:
+        det.process_image(data, frame.width, frame.height, frame.step, frame.encoding, intr,
+                          stamp=0.0)
+    return row
+
+
+def classify(runner: Runner, frame) -> tuple[str, dict]:
+    """Return a frame's class and some numbers."""
+    row = cold(runner, frame)
+    deg, dist = tolerance(frame)
+    if not row["found"]:
+        reason = row["reason"].split("(")[0].strip() + (
+            " (" + row["reason"].split("(")[1].split()[0] if "(" in row["reason"] else "")
+        return "none:" + reason, row
+    ang, off = feature_errors(row["rho"], row["theta"], frame)
+    row.update(ang=ang, off=off)
+    if ang <= deg and off <= dist:
+        return "hit", row
+    _, det = runner._get(frame)
+    det = det.detector if hasattr(det, "detector") else det
+    tape = det.last_tape
+    truth = frame.truth
+    g_det, g_true = det._plan.gamma, truth.gamma
+    found = np.asarray(tape.points_m) * g_det               # image-plane units
+    path = truth.path_m * g_true
+    width = truth.width_m * g_true
+    d = np.linalg.norm(found[:, None, :] - path[None, :, :], axis=2)
+    nearest = d.argmin(axis=1)
+    row.update(dist_w=float(np.median(d.min(axis=1)) / width),
+               theta_bad=ang > deg, rho_bad=off > dist)
+    what = ("theta+rho" if ang > deg and off > dist else "theta" if ang > deg else "rho")
+    if row["dist_w"] > 0.5:
+        return f"off:wrong tape ({what})", row
+    lo, hi = sorted((int(nearest[0]), int(nearest[-1])))
+    span = path[lo:hi + 1]
+    step = float(np.median(np.hypot(*np.diff(truth.path_m, axis=0).T)))
+    covered = (hi - lo) * step / max(truth.visible_length_m, 1e-9)
+    row["covered"] = covered
+    tag = ""
+    visible = _visible(frame)
+    if visible is not None and len(visible):
+        # the visible tape before the found span's near end [tape widths]
+        row["near_missed_w"] = (lo - int(visible.min())) * step / truth.width_m
+        if row["near_missed_w"] > 3.0:
+            tag = " near part missed"
+            whole = path[int(visible.min()):int(visible.max()) + 1] / g_det
+            ideal = _features(det, whole, tape.width_m)
+            if ideal is not None:
+                ia, io = feature_errors(ideal.rho, ideal.theta, frame)
+                row.update(whole_ang=ia, whole_off=io)
+                tag += " (whole: hit)" if ia <= deg and io <= dist else " (whole: miss)"
+    if not tag and covered < 0.5:
+        tag = " partial"
+    if len(span) >= 3:
+        sign = 1 if nearest[-1] >= nearest[0] else -1
+        pts = span[::sign] / g_det
+        ideal = _features(det, pts, tape.width_m)
+        if ideal is not None:
+            ia, io = feature_errors(ideal.rho, ideal.theta, frame)
+            row.update(ideal_ang=ia, ideal_off=io)
+            if ia > deg or io > dist:
+                return f"off:extrapolation{tag} ({what})", row
+    return f"off:points{tag} ({what})", row
+
+
+def ceiling(runner: Runner, frame) -> tuple[str, dict]:
+    """Return whether the features of the true visible path (16 stations) hit."""
+    kind, det = runner._get(frame)
+    det = det.detector if kind == "pipeline" else det
+    if det._plan is None:
+        det.prepare(runner.intrinsics_type.from_camera_info(frame.width, frame.height,
+                                                            frame.k, frame.d))
+    truth = frame.truth
+    if frame.tilted:
+        visible = _visible(frame)
+        scale = 1.0
+    else:   # the physical camera: image-plane points of the floor, the plan's metres
+        k = frame.k
+        im = truth.path_m * truth.gamma
+        u, v = -im[:, 1] * k[0] + k[2], -im[:, 0] * k[4] + k[5]
+        visible = np.nonzero((u >= 0) & (u < frame.width) & (v >= 0) & (v < frame.height))[0]
+        scale = truth.gamma / det._plan.gamma
+    if len(visible) < 4:
+        return "ceiling:not visible", {}
+    step = float(np.median(np.hypot(*np.diff(truth.path_m, axis=0).T)))
+    first = int(visible.min())
+    run = truth.path_m[first:first + int(truth.visible_length_m / step) + 1] * scale
+    spacing = float(os.environ.get("CRV_SPACING_WIDTHS") or 0.0)
+    stations = max(16, int(round(truth.visible_length_m / (spacing * truth.width_m)))
+                   if spacing > 0 else 16)
+    pts = run[np.linspace(0, len(run) - 1, stations).round().astype(int)]
+    deg, dist = tolerance(frame)
+    f = _features(det, pts, truth.width_m * scale)
+    if f is None:
+        return "ceiling:none", {}
+    ang, off = feature_errors(f.rho, f.theta, frame)
+    row = dict(ang=ang, off=off, reason="")
+    return ("hit" if ang <= deg and off <= dist else "ceiling:miss"), row
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("cache")
+    parser.add_argument("--shapes", default="arc,s-bend")
+    parser.add_argument("--frames", type=int, default=0)
+    parser.add_argument("--list", action="store_true", help="print every miss")
+    parser.add_argument("--ceiling", action="store_true",
+                        help="the features of the true visible path (no image): the "
+                             "centreline stage's own misses")
+    args = parser.parse_args()
+    with open(args.cache, "rb") as f:
+        frames = pickle.load(f)
+    if args.frames:
+        frames = frames[:args.frames]
+    shapes = args.shapes.split(",")
+    runner = Runner(load_yaml_section(ROOT / "config" / "paper.yaml"), "unknown")
+    counts: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+    for frame in frames:
+        if not frame.has_tape or frame.truth is None or frame.truth.shape not in shapes:
+            continue
+        kind, row = ceiling(runner, frame) if args.ceiling else classify(runner, frame)
+        key = f"{frame.truth.shape}/{'tilted' if frame.tilted else 'down'}"
+        counts[key][kind] += 1
+        counts["all"][kind] += 1
+        if args.list and kind != "hit":
+            extra = {k: round(v, 3) for k, v in row.items() if k in (
+                "ang", "off", "dist_w", "covered", "ideal_ang", "ideal_off", "near_missed_w",
+                "whole_ang")}
+            print(frame.index, key, kind, extra, row["reason"][:60])
+    for key in sorted(counts):
+        total = sum(counts[key].values())
+        print(f"{key}: {total} frames, hit {counts[key]['hit']}")
+        for kind, n in counts[key].most_common():
+            if kind != "hit":
+                print(f"    {n:4d}  {kind}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
