@@ -17,21 +17,26 @@
 Classify the misses of this tree's detector on curved tapes (arcs, S-bends) of a cached set.
 
     .venv/bin/python bench/triage_curves.py CACHE.pickle [--shapes arc,s-bend] [--frames N]
+        [--list] [--ceiling]
 
-Each frame runs as ``bench/detector_worker.py`` runs it (width and height unknown). A miss is:
-``none:<reason>`` (no line), else ``off`` split by where it comes from, in this order:
-``wrong tape`` (the found centre points lie off the true path by more than half a tape width),
-``extrapolation`` (the true path over the found span, fed to the same features, misses too:
-the span's circle does not reach the reference point), ``points`` (the true span hits: the
-found points or the fit on them are off). ``partial``: the found span covers less than half
-the true visible path. Offsets are in tape widths at the reference point.
+CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
+bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
+height unknown; the first, scored pass). A miss is ``none:<reason>`` (no line), else ``off``
+split by where it comes from, in this order: ``wrong tape`` (the found centre points lie off
+the true path by more than half a tape width; a downward frame's are compared in the image
+plane, approximately), ``extrapolation`` (the true path over the found span, fed to the same
+features, misses too), ``points`` (the true span hits: the found points are off). Tags:
+``near part missed`` (a tilted frame: more than 3 tape widths of visible tape before the found
+span; ``whole: hit`` when the true visible path's features hit), ``partial`` (the span covers
+less than half of the visible tape); (theta / rho / theta+rho): which tolerance is missed.
+``--ceiling``: no image, the features of the true visible path (tilted frames; STATIONS
+points), the centre line stage's own misses. ``--list``: every miss with its numbers.
 """
 from __future__ import annotations
 
 import argparse
 import collections
 import math
-import os
 import pickle
 import sys
 from pathlib import Path
@@ -44,6 +49,9 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 from bench_detector_floors import feature_errors, projection_of, tolerance  # noqa: E402
 from detector_worker import load_yaml_section, Runner  # noqa: E402
 from visionpf_ros.core.vision.centreline import centreline_features  # noqa: E402
+
+
+STATIONS = 16   # the finder's stations along a tape (Tuning.stations)
 
 
 def _features(det, points: np.ndarray, width_m: float):
@@ -73,7 +81,7 @@ def _visible(frame) -> np.ndarray | None:
 
 
 def cold(runner: Runner, frame) -> dict:
-    """Run a frame as the worker does; leave the detector as its cold (scored) pass left it."""
+    """Run a frame as the worker does; leave the detector as the first, scored pass left it."""
     row = runner.run(frame)
     kind, det = runner._get(frame)
     intr = runner.intrinsics_type.from_camera_info(frame.width, frame.height, frame.k, frame.d)
@@ -148,7 +156,7 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
 
 
 def ceiling(runner: Runner, frame) -> tuple[str, dict]:
-    """Return whether the features of the true visible path (16 stations) hit."""
+    """Return whether the features of the true visible path (STATIONS points) hit."""
     kind, det = runner._get(frame)
     det = det.detector if kind == "pipeline" else det
     if det._plan is None:
@@ -169,10 +177,7 @@ def ceiling(runner: Runner, frame) -> tuple[str, dict]:
     step = float(np.median(np.hypot(*np.diff(truth.path_m, axis=0).T)))
     first = int(visible.min())
     run = truth.path_m[first:first + int(truth.visible_length_m / step) + 1] * scale
-    spacing = float(os.environ.get("CRV_SPACING_WIDTHS") or 0.0)
-    stations = max(16, int(round(truth.visible_length_m / (spacing * truth.width_m)))
-                   if spacing > 0 else 16)
-    pts = run[np.linspace(0, len(run) - 1, stations).round().astype(int)]
+    pts = run[np.linspace(0, len(run) - 1, STATIONS).round().astype(int)]
     deg, dist = tolerance(frame)
     f = _features(det, pts, truth.width_m * scale)
     if f is None:
