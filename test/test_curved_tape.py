@@ -96,3 +96,18 @@ def test_stations_read_across_a_crossing_are_left_out() -> None:
                                            WINDOW, MPX, near=True)
             angle, offset = errors(features, kappa, start)
             assert angle < 0.05 and offset < 0.0002
+
+
+def test_several_stations_off_a_forward_cameras_arc_are_left_out_together() -> None:
+    # the first two stations and one or two across a crossing, each a few tenths of a width
+    # off: one least-squares circle bends to them all (4-6 deg off), none stands out alone
+    kappa, start = -1.45, 0.15
+    points, normals = arc_stations(kappa, start, 0.7)
+    for spoilt, widths in (([0, 1, 9], [-0.29, -0.19, 0.15]),
+                           ([0, 1, 8, 9], [-0.16, -0.1, 0.13, 0.15])):
+        off = np.zeros(STATIONS)
+        off[spoilt] = np.array(widths) * WIDTH
+        features = centreline_features(points + off[:, None] * normals, 1.0, WIDTH, False,
+                                       WINDOW, MPX, near=True)
+        angle, offset = errors(features, kappa, start)
+        assert angle < 0.5 and offset < 0.002

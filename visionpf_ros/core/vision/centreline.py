@@ -36,7 +36,8 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
    half a turn over the span; a bend is kept where it cuts the squared residual by
    BEND_SIGNIFICANCE times a view pixel squared. A centre point off the fit (its deletion
    residual beyond OUTLIER_K robust sigmas: a centre not re-measured between the tape's
-   edges keeps the finder's low-order curve) is left out and the circle fitted again;
+   edges keeps the finder's low-order curve) is left out and the circle fitted again; first
+   those off the circle of the best OUTLIER_TRIM share of the points (least trimmed squares);
 3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
    1 / tape width (tighter, the tape folds on itself);
 4. covariance: residual variance (at least one view pixel squared) times the number of
@@ -83,6 +84,11 @@ OUTLIER_K = 2.5
 OUTLIER_FLOOR_PX = 0.5
 OUTLIER_FLOOR_WIDTHS = 0.02
 OUTLIER_PASSES = 6
+# several such points bend one least-squares circle to them: a window of at least
+# OUTLIER_TRIM_MIN_POINTS points first leaves out those off the circle fitted to the
+# OUTLIER_TRIM share of them it explains best (least trimmed squares)
+OUTLIER_TRIM = 0.7
+OUTLIER_TRIM_MIN_POINTS = 8
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
 
@@ -209,6 +215,28 @@ def _fit_window(local: np.ndarray, start: np.ndarray, free: int, kappa_max: floa
     return free, params, jac, resid
 
 
+def _trimmed_inliers(local: np.ndarray, start: np.ndarray, free: int, kappa_max: float,
+                     bend_gain: float, metres_per_px: float, width_m: float,
+                     resid: np.ndarray) -> np.ndarray:
+    """
+    Return which centre points lie within OUTLIER_K robust sigmas of the trimmed circle.
+
+    The trimmed circle is fitted to the OUTLIER_TRIM share of the points it explains best
+    (two concentration steps from the least-squares residuals ``resid``), so that several
+    points off the tape, to which one least-squares circle bends, stand out; the sigma is its
+    residuals' MAD, at least OUTLIER_FLOOR_PX view pixels and OUTLIER_FLOOR_WIDTHS widths.
+    """
+    share = math.ceil(OUTLIER_TRIM * len(local))
+    best = np.sort(np.argsort(np.abs(resid), kind='stable')[:share])
+    for _ in range(2):
+        kept = _fit_window(local[best], start, free, kappa_max, bend_gain)
+        distances = circle_distances(local, *kept[1])
+        best = np.sort(np.argsort(np.abs(distances), kind='stable')[:len(best)])
+    sigma = max(1.4826 * float(np.median(np.abs(kept[3]))), OUTLIER_FLOOR_PX * metres_per_px,
+                OUTLIER_FLOOR_WIDTHS * width_m)
+    return np.abs(distances) <= OUTLIER_K * sigma
+
+
 def _outlier(resid: np.ndarray, jac: np.ndarray, metres_per_px: float, width_m: float) -> int:
     """
     Return the centre point the fit explains worst when it is an outlier, else -1.
@@ -263,6 +291,12 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
     floor2 = (LATERAL_PRECISION_PX * metres_per_px) ** 2
     bend_gain = BEND_SIGNIFICANCE * floor2 * per_width
     free, params, jac, resid = _fit_window(local, start, free, kappa_max, bend_gain)
+    if len(local) >= OUTLIER_TRIM_MIN_POINTS:   # several such centres: the trimmed fit's
+        good = _trimmed_inliers(local, start, free_max, kappa_max, bend_gain, metres_per_px,
+                                width_m, resid)
+        if not good.all() and np.count_nonzero(good) >= MIN_WINDOW_POINTS:
+            local = local[good]
+            free, params, jac, resid = _fit_window(local, start, free_max, kappa_max, bend_gain)
     for _ in range(OUTLIER_PASSES):   # a centre off the tape's circle: left out, fitted again
         worst = _outlier(resid, jac, metres_per_px, width_m)
         if worst < 0 or len(local) <= MIN_WINDOW_POINTS:
