@@ -216,15 +216,14 @@ def _fit_window(local: np.ndarray, start: np.ndarray, free: int, kappa_max: floa
 
 
 def _trimmed_inliers(local: np.ndarray, start: np.ndarray, free: int, kappa_max: float,
-                     bend_gain: float, metres_per_px: float, width_m: float,
-                     resid: np.ndarray) -> np.ndarray:
+                     bend_gain: float, floor: float, resid: np.ndarray) -> np.ndarray:
     """
     Return which centre points lie within OUTLIER_K robust sigmas of the trimmed circle.
 
     The trimmed circle is fitted to the OUTLIER_TRIM share of the points it explains best
     (two concentration steps from the least-squares residuals ``resid``), so that several
     points off the tape, to which one least-squares circle bends, stand out; the sigma is its
-    residuals' MAD, at least OUTLIER_FLOOR_PX view pixels and OUTLIER_FLOOR_WIDTHS widths.
+    residuals' MAD, at least ``floor``.
     """
     share = math.ceil(OUTLIER_TRIM * len(local))
     best = np.sort(np.argsort(np.abs(resid), kind='stable')[:share])
@@ -232,24 +231,27 @@ def _trimmed_inliers(local: np.ndarray, start: np.ndarray, free: int, kappa_max:
         kept = _fit_window(local[best], start, free, kappa_max, bend_gain)
         distances = circle_distances(local, *kept[1])
         best = np.sort(np.argsort(np.abs(distances), kind='stable')[:len(best)])
-    sigma = max(1.4826 * float(np.median(np.abs(kept[3]))), OUTLIER_FLOOR_PX * metres_per_px,
-                OUTLIER_FLOOR_WIDTHS * width_m)
+    sigma = max(1.4826 * float(np.median(np.abs(kept[3]))), floor)
     return np.abs(distances) <= OUTLIER_K * sigma
 
 
-def _outlier(resid: np.ndarray, jac: np.ndarray, metres_per_px: float, width_m: float) -> int:
+def _deletion_residuals(resid: np.ndarray, jac: np.ndarray) -> np.ndarray:
+    """Return each point's distance from the fit of the others: |residual| / (1 - leverage)."""
+    leverage = np.einsum('ij,jk,ik->i', jac, np.linalg.pinv(jac.T @ jac), jac)
+    return np.abs(resid) / np.maximum(1.0 - leverage, 1e-3)
+
+
+def _outlier(resid: np.ndarray, jac: np.ndarray, floor: float) -> int:
     """
     Return the centre point the fit explains worst when it is an outlier, else -1.
 
-    Its deletion residual (the residual over one minus its leverage: its distance from the fit
-    of the others, as a circle bends to a point at the window's end) beyond OUTLIER_K robust
-    sigmas of them all, the sigma at least OUTLIER_FLOOR_PX view pixels and
-    OUTLIER_FLOOR_WIDTHS tape widths (a centre re-measured between the tape's edges).
+    Its deletion residual (its distance from the fit of the others, as a circle bends to a
+    point at the window's end) beyond OUTLIER_K robust sigmas of them all, the sigma at least
+    ``floor`` (OUTLIER_FLOOR_PX view pixels, OUTLIER_FLOOR_WIDTHS tape widths: a centre
+    re-measured between the tape's edges).
     """
-    leverage = np.einsum('ij,jk,ik->i', jac, np.linalg.pinv(jac.T @ jac), jac)
-    deleted = np.abs(resid) / np.maximum(1.0 - leverage, 1e-3)
-    sigma = max(1.4826 * float(np.median(deleted)), OUTLIER_FLOOR_PX * metres_per_px,
-                OUTLIER_FLOOR_WIDTHS * width_m)
+    deleted = _deletion_residuals(resid, jac)
+    sigma = max(1.4826 * float(np.median(deleted)), floor)
     worst = int(np.argmax(deleted))
     return worst if deleted[worst] > OUTLIER_K * sigma else -1
 
@@ -291,18 +293,22 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
     floor2 = (LATERAL_PRECISION_PX * metres_per_px) ** 2
     bend_gain = BEND_SIGNIFICANCE * floor2 * per_width
     free, params, jac, resid = _fit_window(local, start, free, kappa_max, bend_gain)
-    if len(local) >= OUTLIER_TRIM_MIN_POINTS:   # several such centres: the trimmed fit's
-        good = _trimmed_inliers(local, start, free_max, kappa_max, bend_gain, metres_per_px,
-                                width_m, resid)
-        if not good.all() and np.count_nonzero(good) >= MIN_WINDOW_POINTS:
-            local = local[good]
-            free, params, jac, resid = _fit_window(local, start, free_max, kappa_max, bend_gain)
-    for _ in range(OUTLIER_PASSES):   # a centre off the tape's circle: left out, fitted again
-        worst = _outlier(resid, jac, metres_per_px, width_m)
-        if worst < 0 or len(local) <= MIN_WINDOW_POINTS:
-            break
-        local = np.delete(local, worst, axis=0)
-        free, params, jac, resid = _fit_window(local, start, free_max, kappa_max, bend_gain)
+    floor = max(OUTLIER_FLOOR_PX * metres_per_px, OUTLIER_FLOOR_WIDTHS * width_m)
+    # every point within OUTLIER_K floor sigmas of the fit of the others: none is an outlier
+    if np.max(_deletion_residuals(resid, jac)) > OUTLIER_K * floor:
+        if len(local) >= OUTLIER_TRIM_MIN_POINTS:   # several such centres: the trimmed fit's
+            good = _trimmed_inliers(local, start, free_max, kappa_max, bend_gain, floor, resid)
+            if not good.all() and np.count_nonzero(good) >= MIN_WINDOW_POINTS:
+                local = local[good]
+                free, params, jac, resid = _fit_window(local, start, free_max, kappa_max,
+                                                       bend_gain)
+        for _ in range(OUTLIER_PASSES):   # a centre off the circle: left out, fitted again
+            worst = _outlier(resid, jac, floor)
+            if worst < 0 or len(local) <= MIN_WINDOW_POINTS:
+                break
+            local = np.delete(local, worst, axis=0)
+            free, params, jac, resid = _fit_window(local, start, free_max, kappa_max,
+                                                   bend_gain)
     dof = max(1, len(local) - free)
     sigma2 = max(float(resid @ resid) / dof, floor2) * per_width
     cov = np.zeros((3, 3))
