@@ -164,6 +164,13 @@ class Tuning:
     near_station_spacing_widths: float = 0.5  # the near part's result points [tape widths]
     near_match_widths: float = 0.5    # the near view's tape runs along the candidate's
     near_circle_widths: float = 0.05  # the near part kept as far as one circle follows it
+    # ends, round 5: a tape that ends in view covers the view's chord up to its end
+    chord_to_end: bool = True         # the length evidence's chord stops at a cut end
+    end_inside_widths: float = 0.5    # the bar read this far inside each end [tape widths]
+    end_outside_widths: tuple[float, ...] = (1.5, 2.5)   # and the floor this far past it
+    end_contrast_share: float = 0.5   # of the candidate's contrast, just inside a cut end
+    end_min_length_widths: float = 4.0  # a shorter candidate's ends are no tape's
+    end_edge_widths: float = 2.0      # its other end this near the view's edge [tape widths]
 
 
 TUNING = Tuning()

@@ -1,0 +1,129 @@
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+
+"""
+A candidate's visible ends: where the tape itself stops inside the view.
+
+A tape comes into view at the view's edge and runs on to the next edge, or ends on the floor
+in view. Its end is a cut across the whole tape: up to it the bar is there with both edges
+at its full contrast, past it there is floor. A ridge that fades out (a stain, a smudge, the
+tail of a shadow) has no such cut: its contrast falls off before its ridge stops. The length
+evidence compares a candidate's length with the view's chord along it; for a tape that ends
+in view the chord it can cover stops at that end (:func:`cut_ends`).
+"""
+
+import numpy as np
+
+from .evidence import profiles
+from .view import Tuning
+
+
+def past_end(centres: np.ndarray, tangents: np.ndarray, along: np.ndarray,
+             curl_stations: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return points (C, P, 2) ``along`` (C, P) [px] past each curve's last station, and tangents.
+
+    On along the curve's last direction and curvature (its heading's change over the last
+    ``curl_stations`` of its (C, K, 2) stations): a bend that goes on is followed, not left.
+    Negative distances lie before the last station, on the same circle.
+    """
+    heading = np.arctan2(tangents[..., 1], tangents[..., 0])
+    back = max(centres.shape[1] - 1 - curl_stations, 0)
+    turn = np.angle(np.exp(1j * (heading[:, -1] - heading[:, back])))
+    arc = np.linalg.norm(np.diff(centres[:, back:], axis=1), axis=2).sum(axis=1)
+    curl = (turn / np.maximum(arc, 1e-9))[:, None]                   # [1/px]
+    h0 = heading[:, -1][:, None]
+    phi = h0 + curl * along
+    bent = np.abs(curl * along) > 1e-6
+    k = np.where(bent, curl, 1.0)
+    du = np.where(bent, (np.sin(phi) - np.sin(h0)) / k, np.cos(h0) * along)
+    dv = np.where(bent, (np.cos(h0) - np.cos(phi)) / k, np.sin(h0) * along)
+    points = centres[:, -1][:, None, :] + np.stack((du, dv), axis=-1)
+    return points, np.stack((np.cos(phi), np.sin(phi)), axis=-1)
+
+
+def cut_ends(levels, level_of: np.ndarray, centres: np.ndarray, tangents: np.ndarray,
+             widths: np.ndarray, signs: np.ndarray, contrast: np.ndarray, valid: np.ndarray,
+             tuning: Tuning) -> np.ndarray:
+    """
+    Return (C, 2) bools: whether each candidate's first and last station is the tape's end.
+
+    Cross-sections are read just inside each end (``end_inside_widths``) and past it along
+    the curve's last direction and curvature (``end_outside_widths``), at the candidate's
+    width and pyramid level. An end is cut when the inside one shows the bar with both edges
+    at least ``end_contrast_share`` of the candidate's contrast, and every one past it lies
+    on the valid view and shows the floor beside the tape inside: its middle and its sides
+    within ``edge_noise_k`` noise of that floor's level. Only on candidates at least
+    ``end_min_length_widths`` long.
+    """
+    c = len(centres)
+    if c == 0:
+        return np.zeros((0, 2), bool)
+    steps = np.concatenate(([-tuning.end_inside_widths], tuning.end_outside_widths))
+    along = steps[None, :] * widths[:, None]                         # (C, P) [px]
+    p = len(steps)
+    # the first end is the last of the curve run backwards
+    first = past_end(centres[:, ::-1], -tangents[:, ::-1], along)
+    last = past_end(centres, tangents, along)
+    probes = np.stack((first[0], last[0]), axis=1)                   # (C, 2, P, 2)
+    out = np.stack((first[1], last[1]), axis=1)
+    normals = np.stack((-out[..., 1], out[..., 0]), axis=-1)
+    prof = profiles(levels, level_of, probes.reshape(c, 2 * p, 2),
+                    normals.reshape(c, 2 * p, 2), widths, tuning).reshape(c, 2, p, -1)
+    m = prof.shape[-1]
+    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
+    inside = np.abs(offs) <= tuning.inside_half_widths
+    left, right = offs <= -tuning.outside_from_widths, offs >= tuning.outside_from_widths
+    bar = -prof * signs[:, None, None, None]          # the tape up, the floor down
+    inn = bar[..., inside].mean(axis=-1)
+    lft, rgt = bar[..., left].mean(axis=-1), bar[..., right].mean(axis=-1)
+    noise = np.maximum(0.5 * (bar[..., left].std(axis=-1) + bar[..., right].std(axis=-1)),
+                       tuning.noise_floor)
+    step = np.minimum(inn - lft, inn - rgt)            # the bar over the floor on both sides
+    strong = np.maximum(tuning.end_contrast_share * contrast, 0.0)[:, None]
+    tape_inside = (step[..., 0] >= strong) & (step[..., 0] > tuning.edge_noise_k * noise[..., 0])
+    # past the end the floor goes on: in the middle and at the sides the level of the floor
+    # beside the tape just inside (an object over the tape, another tape across it are no
+    # end); read near the end only: farther, a lighting gradient or a shadow changes it
+    floor_in = 0.5 * (lft[..., :1] + rgt[..., :1])
+    near = tuning.edge_noise_k * noise[..., :1]
+    floor_past = (np.abs(inn[..., 1:] - floor_in) <= near) \
+        & (np.abs(0.5 * (lft + rgt)[..., 1:] - floor_in) <= near)
+    h, w = valid.shape
+    u = np.rint(np.nan_to_num(probes[..., 1:, 0], nan=-1.0)).astype(int)
+    v = np.rint(np.nan_to_num(probes[..., 1:, 1], nan=-1.0)).astype(int)
+    seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    seen &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    past = floor_past & seen
+    # a blob a few widths long is no tape running into view, whatever its ends
+    long = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1) \
+        >= tuning.end_min_length_widths * widths
+    return tape_inside & past.all(axis=-1) & long[:, None]
+
+
+def chord_to_end(chord: np.ndarray, length: np.ndarray, gaps: np.ndarray, cut: np.ndarray,
+                 at_edge: np.ndarray) -> np.ndarray:
+    """
+    Return the chord a tape can cover: up to its end when it ends in view.
+
+    ``gaps`` (C, 2): how far the view goes on past each end; ``at_edge`` (C,): the largest
+    gap of an end at the view's edge. A tape comes into view at an edge: the chord stops at
+    the cut end only when the candidate's other end is at the edge (a piece lying inside
+    the view, a tape branching off another, is measured against the whole chord).
+    """
+    far = np.argmax(gaps, axis=1)
+    rows = np.arange(len(chord))
+    ends = cut[rows, far] & (gaps[rows, 1 - far] <= at_edge)
+    return np.where(ends, np.maximum(chord - gaps[rows, far], length), chord)
