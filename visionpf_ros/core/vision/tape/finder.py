@@ -31,6 +31,7 @@ import numpy as np
 
 from .curve import Centreline, fit_centreline, line_fits, sample_many
 from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
+from .ends import chord_to_end, cut_ends
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
                      merge_collinear, point_components, Pyramid, Ridge, ridge_point_sets,
                      ridge_response)
@@ -119,7 +120,16 @@ class _Search:
                                    np.concatenate((-tangents[:, 0], tangents[:, -1])))
         gap = np.minimum(both[:len(centres)], both[len(centres):])
         signs = np.array([r.sign for r in ridges])
-        return evidence(prof, signs, widths, residual, length, chord, gap, t), centres, normals
+        ev = evidence(prof, signs, widths, residual, length, chord, gap, t)
+        if t.chord_to_end:   # a tape that ends in view covers the chord up to its end
+            cut = cut_ends(self.levels(channel), level_of.astype(int), centres, tangents,
+                           widths, signs, ev.contrast, self.valid, t)
+            if cut.any():
+                gaps = np.column_stack((both[:len(centres)], both[len(centres):]))
+                edge = t.end_edge_widths * widths + _reach_samples(*self.valid.shape)[1][1]
+                ev = evidence(prof, signs, widths, residual, length,
+                              chord_to_end(chord, length, gaps, cut, edge), gap, t)
+        return ev, centres, normals
 
     def _score(self, ridges, channel) -> list[_Scored]:
         t = self.tuning
