@@ -319,7 +319,6 @@ def _direction_error_deg(result, angle_deg: float) -> float:
     return math.degrees(math.asin(min(1.0, abs(t[0] * s - t[1] * c))))
 
 
-@finding("a wedge on the line of a short tape turns it by 0.9 deg")
 def test_a_blob_far_along_a_short_tape_does_not_turn_its_line() -> None:
     # The tape ends 40 px before the image centre; a shadow's tip (a thin dark wedge) lies on
     # its line 220 px further on, half a width off it: the robust fit leaves it out.
