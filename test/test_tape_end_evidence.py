@@ -144,6 +144,10 @@ def test_the_chord_stops_at_a_cut_end_only_when_the_other_end_is_at_the_edge() -
     cut = np.array([[False, True], [False, True], [False, False]])
     got = chord_to_end(chord, length, gaps, cut, np.full(3, 16.0))
     assert got == pytest.approx([280.0, 480.0, 480.0])   # at the edge / inside / not cut
+    # a piece shorter than half the view's chord next to its edge keeps half of it
+    short = chord_to_end(chord[:1], np.array([60.0]), np.array([[0.0, 420.0]]), cut[:1],
+                         np.full(1, 16.0), least=TUNING.end_min_chord_share)
+    assert TUNING.end_min_chord_share == 0.5 and short == pytest.approx([240.0])
 
 
 def detector() -> LineDetector:

@@ -114,16 +114,19 @@ def cut_ends(levels, level_of: np.ndarray, centres: np.ndarray, tangents: np.nda
 
 
 def chord_to_end(chord: np.ndarray, length: np.ndarray, gaps: np.ndarray, cut: np.ndarray,
-                 at_edge: np.ndarray) -> np.ndarray:
+                 at_edge: np.ndarray, least: float = 0.0) -> np.ndarray:
     """
     Return the chord a tape can cover: up to its end when it ends in view.
 
     ``gaps`` (C, 2): how far the view goes on past each end; ``at_edge`` (C,): the largest
     gap of an end at the view's edge. A tape comes into view at an edge: the chord stops at
     the cut end only when the candidate's other end is at the edge (a piece lying inside
-    the view, a tape branching off another, is measured against the whole chord).
+    the view, a tape branching off another, is measured against the whole chord), and
+    never shorter than ``least`` of the whole chord (a piece that short next to an edge, its
+    end cut by an object over the tape, is no more a tape than a stain).
     """
     far = np.argmax(gaps, axis=1)
     rows = np.arange(len(chord))
     ends = cut[rows, far] & (gaps[rows, 1 - far] <= at_edge)
-    return np.where(ends, np.maximum(chord - gaps[rows, far], length), chord)
+    return np.where(ends, np.maximum(chord - gaps[rows, far], np.maximum(length, least * chord)),
+                    chord)

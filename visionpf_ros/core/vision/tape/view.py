@@ -171,6 +171,7 @@ class Tuning:
     end_contrast_share: float = 0.5   # of the candidate's contrast, just inside a cut end
     end_min_length_widths: float = 4.0  # a shorter candidate's ends are no tape's
     end_edge_widths: float = 2.0      # its other end this near the view's edge [tape widths]
+    end_min_chord_share: float = 0.5  # the chord up to a cut end: at least this of the whole
 
 
 TUNING = Tuning()
