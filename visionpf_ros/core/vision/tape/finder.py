@@ -128,7 +128,8 @@ class _Search:
                 gaps = np.column_stack((both[:len(centres)], both[len(centres):]))
                 edge = t.end_edge_widths * widths + _reach_samples(*self.valid.shape)[1][1]
                 ev = evidence(prof, signs, widths, residual, length,
-                              chord_to_end(chord, length, gaps, cut, edge), gap, t)
+                              chord_to_end(chord, length, gaps, cut, edge,
+                                           t.end_min_chord_share), gap, t)
         return ev, centres, normals
 
     def _score(self, ridges, channel) -> list[_Scored]:
