@@ -184,3 +184,15 @@ def test_without_the_end_s_chord_the_same_tape_scores_below_min_confidence(
     off = detector().process(image, PAPER, 0.0, "rgb")
     assert on.found and on.confidence >= 0.7
     assert not off.found and "confidence" in off.reason
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_shadow_past_the_end_is_no_tape(seed) -> None:
+    # the floor past the tape's end (0.25 m ahead) lies in a shadow as dark as half way to
+    # the tape: against the floor at the start it would read as tape going on to the edge
+    image = frame(239.5 - 0.25 * PX_PER_M, seed).astype(float)
+    image[:190] *= 0.6
+    d = detector()
+    found = d.process(np.clip(image, 0, 255).astype(np.uint8), PAPER, 0.0, "rgb")
+    assert found.found, found.reason
+    assert d.last_curve.end_distance_m == pytest.approx(0.25, abs=0.01)

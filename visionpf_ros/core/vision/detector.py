@@ -71,6 +71,7 @@ END_SIDE_WIDTHS = 1.5
 # the finder's low-order curve is off by a few mm on a bend (a quarter turn in view)
 CENTRE_STEP_PX = 0.25
 END_MIN_CONTRAST = 2.5  # tape against floor [noise sigmas] to read the end; else the finder's
+END_FLOOR_WIDTHS = 2.0  # the floor beside the centre, averaged this far along either side
 # no tape in view, remembered tape (odometry memory) ahead of the reference point for this many
 # widths: its features are published (the tape gone out of a forward camera's view on a bend)
 RECALL_AHEAD_WIDTHS = 2.0
@@ -462,7 +463,17 @@ def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: boo
     noise = 1.4826 * float(np.median(np.abs(floor - floor_level))) + 1.0
     if abs(contrast) < END_MIN_CONTRAST * noise:
         return ends, 0.0
-    share = (level - floor_level) / contrast        # 1 on the tape, 0 on the floor
+    # the floor beside the centre (both sides in view, averaged END_FLOOR_WIDTHS along either
+    # way) where it differs from the floor at the start by more than its noise allows: a
+    # shadow or a lighting gradient past the end is no tape
+    beside = (centre[:, None, :] + np.array([-1.0, 1.0])[None, :, None]
+              * END_SIDE_WIDTHS * width * normal[:, None, :])
+    local = np.where(inside(beside).all(axis=1), grey(beside).mean(axis=1), floor_level)
+    span = max(int(round(END_FLOOR_WIDTHS * width)), 1)
+    local = np.convolve(np.pad(local, span, mode="edge"), np.ones(2 * span + 1) / (2 * span + 1),
+                        "valid")
+    local = np.where(np.abs(local - floor_level) > END_MIN_CONTRAST * noise, local, floor_level)
+    share = (level - local) / contrast              # 1 on the tape, 0 on the floor
     on = share > 0.5
     # from the reference on: off the tape for two samples in a row (a dark speck of floor is
     # no tape, nor a bright one a gap), or out of view
