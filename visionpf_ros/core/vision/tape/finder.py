@@ -31,6 +31,7 @@ import numpy as np
 
 from .curve import Centreline, fit_centreline, line_fits, sample_many
 from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
+from .ends import chord_to_end, cut_ends
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
                      merge_collinear, point_components, Pyramid, Ridge, ridge_point_sets,
                      ridge_response)
@@ -128,8 +129,19 @@ class _Search:
              zip(curves, [(self.reference_px - c.origin) @ c.tangent for c in curves])])
         heading = np.unwrap(np.arctan2(tangents[..., 1], tangents[..., 0]), axis=1)
         turning = np.abs(np.diff(heading, axis=1)).sum(axis=1)
-        return (evidence(prof, signs, widths, residual, length, chord, gap, t, self.expected_px,
-                         beyond, turning), centres, normals)
+        ev = evidence(prof, signs, widths, residual, length, chord, gap, t, self.expected_px,
+                      beyond, turning)
+        if t.chord_to_end:   # a tape that ends in view covers the chord up to its end
+            cut = cut_ends(self.levels(channel), level_of.astype(int), centres, tangents,
+                           widths, signs, ev.contrast, self.valid, t)
+            if cut.any():
+                gaps = np.column_stack((both[:len(centres)], both[len(centres):]))
+                edge = t.end_edge_widths * widths + _reach_samples(*self.valid.shape)[1][1]
+                ev = evidence(prof, signs, widths, residual, length,
+                              chord_to_end(chord, length, gaps, cut, edge,
+                                           t.end_min_chord_share), gap, t, self.expected_px,
+                              beyond, turning)
+        return ev, centres, normals
 
     def _score(self, ridges, channel) -> list[_Scored]:
         t = self.tuning

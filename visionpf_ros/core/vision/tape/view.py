@@ -168,6 +168,14 @@ class Tuning:
     max_width_ratio: float = 2.0      # |log(width / expected)| clipped (a factor e^2)
     max_extrapolation: float = 3.0    # reference point beyond the curve [its lengths], clipped
     max_turning: float = 0.5          # turn [rad] counted; more is a real bend seen, not a wiggle
+    # ends, round 5: a tape that ends in view covers the view's chord up to its end
+    chord_to_end: bool = True         # the length evidence's chord stops at a cut end
+    end_inside_widths: float = 0.5    # the bar read this far inside each end [tape widths]
+    end_outside_widths: tuple[float, ...] = (1.5, 2.5)   # and the floor this far past it
+    end_contrast_share: float = 0.5   # of the candidate's contrast, just inside a cut end
+    end_min_length_widths: float = 4.0  # a shorter candidate's ends are no tape's
+    end_edge_widths: float = 2.0      # its other end this near the view's edge [tape widths]
+    end_min_chord_share: float = 0.5  # the chord up to a cut end: at least this of the whole
 
 
 TUNING = Tuning()
