@@ -110,7 +110,6 @@ def test_a_tight_bend_leaving_a_narrow_frame():
     assert m.rho == pytest.approx(rho, abs=3e-3)
 
 
-@finding("a tape ending 0.3 m behind the camera is 'no tape' (confidence 0.43), not a path end")
 def test_the_path_end_before_the_camera_is_no_line():
     path = Path.from_waypoints([-3, 0, 0, 0], 0.0, closed=False)
     p = pipeline()
