@@ -16,7 +16,7 @@
 Calibrate the tape finder's confidence on the dev seeds: one command, re-run after any change.
 
     .venv/bin/python bench/calibrate_confidence.py [--rounds 2] [--dumps DIR]
-        [--cache DIR | --cache SET=DIR ...] [--check-only]
+        [--cache DIR | --cache SET=DIR ...] [--check-only] [--drop FEATURE,...] [--fit-only]
 
 Dumps the evidence of every dev set's best line with ``min_confidence`` 0 (the floors bench's
 realistic, downward, unknown and told, and straight sets, 300 frames each; the node bench in
@@ -25,7 +25,9 @@ process, 200 frames), then fits ``visionpf_ros/core/vision/tape/confidence.json`
 per set and camera mode). A second round dumps again with the new model, whose best lines may
 be other candidates, and fits on both rounds' dumps. ``--cache`` names the folders keeping the
 generated frames (one for all, or per set: realistic, downward, straight, node).
-``--check-only`` dumps once and reports the model in use, fitting nothing.
+``--check-only`` dumps once and reports the model in use, fitting nothing. ``--drop`` holds
+the named features at weight 0 (``fit_confidence.py --drop``). ``--fit-only`` dumps nothing:
+it fits on the dumps of all rounds already in ``--dumps`` (to compare variants of the fit).
 """
 
 import argparse
@@ -61,6 +63,10 @@ def main() -> int:
                         help="folder for the dumps (kept, for inspection)")
     parser.add_argument("--cache", action="append", default=[], metavar="[SET=]DIR")
     parser.add_argument("--check-only", action="store_true")
+    parser.add_argument("--drop", default="", metavar="FEATURE,...",
+                        help="features held at weight 0")
+    parser.add_argument("--fit-only", action="store_true",
+                        help="fit on the dumps already in --dumps; dump nothing")
     args = parser.parse_args()
     caches = {"": ""}
     for entry in args.cache:
@@ -68,13 +74,22 @@ def main() -> int:
         caches[name] = folder
     folder = Path(args.dumps)
     folder.mkdir(parents=True, exist_ok=True)
+    drop = ["--drop", args.drop] if args.drop else []
+    if args.fit_only:
+        files = sorted(folder.glob("round*_*.csv"))
+        if not files:
+            print(f"calibrate_confidence: --fit-only: no round*_*.csv dumps in {folder}",
+                  file=sys.stderr)
+            return 2
+        return subprocess.run([sys.executable, str(FIT), *map(str, files), *drop], cwd=ROOT,
+                              check=False).returncode
     files: list[Path] = []
     for round_ in range(1, 1 + (1 if args.check_only else max(args.rounds, 1))):
         for name in [*FLOOR_SETS, "node"]:
             out = folder / f"round{round_}_{name}.csv"
             dump(name, caches.get(name, caches[""]), out)
             files.append(out)
-        fit = [sys.executable, str(FIT), *map(str, files)]
+        fit = [sys.executable, str(FIT), *map(str, files), *drop]
         last = args.check_only or round_ == max(args.rounds, 1)
         result = subprocess.run(fit + (["--check-only"] if args.check_only else []), cwd=ROOT,
                                 check=False, stdout=None if last else subprocess.DEVNULL)

@@ -16,11 +16,12 @@
 Fit the tape finder's confidence model (``confidence.json``) to labelled lines.
 
     python visionpf_ros/core/vision/tape/fit_confidence.py FILE.csv [FILE.csv ...] [--out FILE]
-        [--check-only]
+        [--check-only] [--drop FEATURE,...]
 
-The whole calibration on the dev seeds is one command, ``bench/calibrate_confidence.py``
-(it dumps every dev set with ``min_confidence`` 0, then runs this fit on the dumps); re-run it
-whenever a stage of the finder changes.
+``--drop`` holds the named features' weights at 0 (they are left out of the fit; the model
+keeps every feature's column). The whole calibration on the dev seeds is one command,
+``bench/calibrate_confidence.py`` (it dumps every dev set with ``min_confidence`` 0, then runs
+this fit on the dumps); re-run it whenever a stage of the finder changes.
 
 Two kinds of CSV. ``bench/bench_tape.py --candidates``: a row per candidate of every frame, one
 column per evidence feature (``evidence.FEATURES``), ``tape`` (1 when the candidate lies on the
@@ -196,7 +197,15 @@ def main() -> int:
     ap.add_argument('--out', default=str(Path(__file__).with_name('confidence.json')))
     ap.add_argument('--check-only', action='store_true',
                     help='report the model in --out on the CSVs; fit and write nothing')
+    ap.add_argument('--drop', default='',
+                    help='comma-separated features held at weight 0 (left out of the fit)')
     a = ap.parse_args()
+    drop = [n for n in a.drop.split(',') if n]
+    unknown = [n for n in drop if n not in FEATURES]
+    if unknown:
+        print(f'fit_confidence: --drop {", ".join(unknown)}: no such feature; the features are '
+              f'{", ".join(FEATURES)}', file=sys.stderr)
+        return 2
     parts = [read(path) for path in a.csv]
     if not all(parts) or not all(len(d['x']) for d in parts):
         need = FEATURES + ('tape', 'hit', 'frame')
@@ -209,10 +218,14 @@ def main() -> int:
     _, first = np.unique(np.column_stack((d['key'], np.round(d['x'], 4).astype(str))), axis=0,
                          return_index=True)
     d = {k: v[np.sort(first)] for k, v in d.items()}
+    x_all = d['x'].copy()
+    if drop:                      # a column of zeros gets weight 0 under the ridge
+        d['x'][:, [FEATURES.index(n) for n in drop]] = 0.0
     every = np.arange(len(d['x']))
     if a.check_only:
         data = json.loads(Path(a.out).read_text())
         model = (np.array(data['weights'], float), float(data['bias']))
+        d['x'] = x_all
         print(f'{a.out} on all frames:\n')
         print('\n'.join(ece_table(d, every, model)[0]))
         return 0
@@ -242,7 +255,7 @@ def main() -> int:
     Path(a.out).write_text(json.dumps({
         'features': list(FEATURES), 'weights': [round(float(w), 4) for w in weights],
         'bias': round(bias, 4), 'candidates': len(d['x']), 'frames': len(best),
-        'ece': round(ece, 4), 'ece_at_gate': per_set,
+        'ece': round(ece, 4), 'ece_at_gate': per_set, 'dropped': drop,
         'fitted_on': ', '.join(Path(path).name for path in a.csv)}, indent=2) + '\n')
     print(f'\n{len(d["x"])} candidates, {len(best)} frames, {int(hit.sum())} hits; '
           f'expected calibration error of the best {ece:.3f}; wrote {a.out}')
