@@ -95,6 +95,17 @@ def test_how_far_the_reference_point_lies_beyond_the_seen_tape_is_measured():
     assert abs(off.evidence[extrapolation] - 0.5) < 0.1
 
 
+def test_how_much_shorter_than_the_view_the_curve_is_is_measured():
+    shortness = FEATURES.index('shortness')
+    across, _, why = find_tape(view_of(draw(floor(), straight(), 12.0)), TapePrior(), None)
+    assert across is not None, why
+    dash = np.array([[320.0, 200.0], [320.0, 260.0]])       # 60 px of a 480 px chord
+    short, _, why = find_tape(view_of(draw(floor(), dash, 12.0)), TapePrior(), None, EVERYTHING)
+    assert short is not None, why
+    assert across.evidence[shortness] < 0.1
+    assert abs(short.evidence[shortness] - np.log(480.0 / 60.0)) < 0.4
+
+
 def quarter_arc(radius: float = 380.0) -> np.ndarray:
     """Return a quarter circle from the view's bottom edge to its right edge."""
     a = np.linspace(np.pi, 1.5 * np.pi, 400)

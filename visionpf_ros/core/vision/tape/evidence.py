@@ -27,7 +27,10 @@ is known), how far beyond the seen curve the reference point lies, in curve leng
 features there are extrapolated: an arc seen far ahead of a forward camera; a mount's error
 grows with that lever arm), and how much the curve turns along its length, counted up to
 ``max_turning`` (a poor fit wiggles; a bend's tangent is harder to get right than a straight
-one's; a large turn seen well is a real bend, no worse). A logistic model
+one's; a large turn seen well is a real bend, no worse), and how much shorter than the view's
+chord the curve is, as a log-ratio (a tape in view spans it; on the dev seeds lines under a
+fifth of it are almost never the tape, however clear: the length's linear weight alone lets
+a short clear dash through). A logistic model
 (coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
 probability.
 """
@@ -43,7 +46,7 @@ from .view import Tuning
 
 FEATURES = ('log_cnr', 'coverage', 'length_ratio', 'width_spread', 'residual', 'relative_contrast',
             'edge_balance', 'edge_gap', 'flat_top', 'wider', 'narrower', 'extrapolation',
-            'turning')
+            'turning', 'shortness')
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,9 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
         *width_ratio(width, expected_width, tuning),
         np.clip((np.zeros(len(p)) if beyond is None else beyond) / np.maximum(length, 1.0),
                 0, tuning.max_extrapolation),
-        np.clip(np.zeros(len(p)) if turning is None else turning, 0, tuning.max_turning)))
+        np.clip(np.zeros(len(p)) if turning is None else turning, 0, tuning.max_turning),
+        np.clip(np.log(np.maximum(chord, 1.0) / np.maximum(length, 1e-6)), 0,
+                tuning.max_shortness)))
     return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
 
 

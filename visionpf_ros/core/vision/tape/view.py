@@ -168,6 +168,8 @@ class Tuning:
     max_width_ratio: float = 2.0      # |log(width / expected)| clipped (a factor e^2)
     max_extrapolation: float = 3.0    # reference point beyond the curve [its lengths], clipped
     max_turning: float = 0.5          # turn [rad] counted; more is a real bend seen, not a wiggle
+    # calibration, round 5 (CAL2): the evidence of a curve much shorter than the view's chord
+    max_shortness: float = 4.0        # log(chord / length) clipped (a curve e^-4 of the chord)
 
 
 TUNING = Tuning()
