@@ -95,14 +95,21 @@ def test_how_far_the_reference_point_lies_beyond_the_seen_tape_is_measured():
     assert abs(off.evidence[extrapolation] - 0.5) < 0.1
 
 
-def test_how_much_shorter_than_the_view_the_curve_is_is_measured():
+def test_how_much_shorter_than_the_view_a_curve_off_its_edge_is_is_measured():
     shortness = FEATURES.index('shortness')
     across, _, why = find_tape(view_of(draw(floor(), straight(), 12.0)), TapePrior(), None)
     assert across is not None, why
     dash = np.array([[320.0, 200.0], [320.0, 260.0]])       # 60 px of a 480 px chord
     short, _, why = find_tape(view_of(draw(floor(), dash, 12.0)), TapePrior(), None, EVERYTHING)
     assert short is not None, why
+    # a tape coming into view at the bottom edge and ending 120 px in: its end, not a dash
+    end = np.array([[320.0, SHAPE[0] + 50.0], [320.0, SHAPE[0] - 120.0]])
+    ending, _, why = find_tape(view_of(draw(floor(), end, 12.0)), TapePrior(), None, EVERYTHING)
+    assert ending is not None, why
     assert across.evidence[shortness] < 0.1
+    # its log(chord / length) is ~1.0, counted about a third: the fit's first station lies
+    # about a width inside the view
+    assert ending.evidence[shortness] < 0.4
     assert abs(short.evidence[shortness] - np.log(480.0 / 60.0)) < 0.4
 
 

@@ -28,9 +28,10 @@ features there are extrapolated: an arc seen far ahead of a forward camera; a mo
 grows with that lever arm), and how much the curve turns along its length, counted up to
 ``max_turning`` (a poor fit wiggles; a bend's tangent is harder to get right than a straight
 one's; a large turn seen well is a real bend, no worse), and how much shorter than the view's
-chord the curve is, as a log-ratio (a tape in view spans it; on the dev seeds lines under a
-fifth of it are almost never the tape, however clear: the length's linear weight alone lets
-a short clear dash through). A logistic model
+chord a curve off the view's edge is, as a log-ratio (a tape comes into view at an edge and
+spans the view or ends in it; a short curve floating inside is a dash or a stain: on the dev
+seeds lines under a fifth of the chord are almost never the tape, however clear, and the
+length's linear weight alone lets a short clear dash through). A logistic model
 (coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
 probability.
 """
@@ -142,9 +143,22 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
         np.clip((np.zeros(len(p)) if beyond is None else beyond) / np.maximum(length, 1.0),
                 0, tuning.max_extrapolation),
         np.clip(np.zeros(len(p)) if turning is None else turning, 0, tuning.max_turning),
-        np.clip(np.log(np.maximum(chord, 1.0) / np.maximum(length, 1e-6)), 0,
-                tuning.max_shortness)))
+        shortness(length, chord, gap, width, tuning)))
     return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
+
+
+def shortness(length: np.ndarray, chord: np.ndarray, gap: np.ndarray, width: np.ndarray,
+              tuning: Tuning) -> np.ndarray:
+    """
+    Return how much shorter than the view's chord each curve is that stays off the view's edge.
+
+    log(chord / length), clipped, counted in full once the nearer end lies ``off_edge_widths``
+    widths or more inside the view (a short curve from the edge is a tape's end coming into
+    view; a short curve floating inside it is a dash, a stain or a piece).
+    """
+    short = np.clip(np.log(np.maximum(chord, 1.0) / np.maximum(length, 1e-6)), 0,
+                    tuning.max_shortness)
+    return short * np.clip(gap / (tuning.off_edge_widths * np.maximum(width, 1.0)), 0, 1)
 
 
 def width_ratio(width: np.ndarray, expected: float,

@@ -170,6 +170,7 @@ class Tuning:
     max_turning: float = 0.5          # turn [rad] counted; more is a real bend seen, not a wiggle
     # calibration, round 5 (CAL2): the evidence of a curve much shorter than the view's chord
     max_shortness: float = 4.0        # log(chord / length) clipped (a curve e^-4 of the chord)
+    off_edge_widths: float = 3.0      # a nearer end this many widths inside: off the view's edge
 
 
 TUNING = Tuning()
