@@ -176,6 +176,9 @@ class Tuning:
     end_min_length_widths: float = 4.0  # a shorter candidate's ends are no tape's
     end_edge_widths: float = 2.0      # its other end this near the view's edge [tape widths]
     end_min_chord_share: float = 0.5  # the chord up to a cut end: at least this of the whole
+    # calibration, round 5 (CAL2): the evidence of a curve much shorter than the view's chord
+    max_shortness: float = 4.0        # log(chord / length) clipped (a curve e^-4 of the chord)
+    off_edge_widths: float = 3.0      # a nearer end this many widths inside: off the view's edge
 
 
 TUNING = Tuning()
