@@ -120,6 +120,18 @@ def pose_for_features(rho: float, theta: float, along: float = 0.0,
     return px, py, yaw
 
 
+def circle_tangent(kappa: float, start: float) -> tuple[float, float]:
+    """Return (rho, theta) of the circle through (start, 0) heading 0 at its point nearest 0."""
+    centre = np.array([start, 1.0 / kappa])
+    to_origin = -centre / np.hypot(*centre)
+    nearest = centre + to_origin / abs(kappa)
+    # direction of travel: counter-clockwise for kappa > 0
+    theta = math.atan2(to_origin[0], -to_origin[1]) if kappa > 0 else \
+        math.atan2(-to_origin[0], to_origin[1])
+    normal = np.array([-math.sin(theta), math.cos(theta)])
+    return float(nearest @ normal), theta
+
+
 def angle_error(a: float, b: float) -> float:
     """Return |a - b| wrapped to [0, pi]."""
     return abs((a - b + math.pi) % (2 * math.pi) - math.pi)

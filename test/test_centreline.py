@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from _detector_helpers import circle_tangent
 from visionpf_ros.core.geometry.camera import wrap_angle
 from visionpf_ros.core.vision.centreline import centreline_features
 
@@ -42,18 +43,6 @@ def bend_entry(kappa: float, start: float, arc_length: float, straight: float) -
     end = first[-1]
     heading = kappa * arc_length
     return np.vstack((first, arc(*end, heading, 0.0, straight)[1:]))
-
-
-def circle_tangent(kappa: float, start: float) -> tuple[float, float]:
-    """Return (rho, theta) of the circle through (start, 0) heading 0 at its point nearest 0."""
-    centre = np.array([start, 1.0 / kappa])
-    to_origin = -centre / np.hypot(*centre)
-    nearest = centre + to_origin / abs(kappa)
-    # direction of travel: counter-clockwise for kappa > 0
-    theta = math.atan2(to_origin[0], -to_origin[1]) if kappa > 0 else \
-        math.atan2(-to_origin[0], to_origin[1])
-    normal = np.array([-math.sin(theta), math.cos(theta)])
-    return float(nearest @ normal), theta
 
 
 def test_a_reference_behind_a_bend_is_reached_along_the_near_part_of_the_tape() -> None:

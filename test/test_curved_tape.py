@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from _detector_helpers import circle_tangent
 from visionpf_ros.core.geometry.camera import wrap_angle
 from visionpf_ros.core.vision.centreline import centreline_features
 
@@ -32,17 +33,6 @@ def arc_stations(kappa: float, start: float, length: float) -> tuple[np.ndarray,
     phi = kappa * s
     points = np.column_stack((start + np.sin(phi) / kappa, (1.0 - np.cos(phi)) / kappa))
     return points, np.column_stack((-np.sin(phi), np.cos(phi)))
-
-
-def circle_tangent(kappa: float, start: float) -> tuple[float, float]:
-    """Return (rho, theta) of the circle through (start, 0) heading 0 at its point nearest 0."""
-    centre = np.array([start, 1.0 / kappa])
-    to_origin = -centre / np.hypot(*centre)
-    nearest = centre + to_origin / abs(kappa)
-    theta = math.atan2(to_origin[0], -to_origin[1]) if kappa > 0 else \
-        math.atan2(-to_origin[0], to_origin[1])
-    normal = np.array([-math.sin(theta), math.cos(theta)])
-    return float(nearest @ normal), theta
 
 
 def errors(features, kappa: float, start: float) -> tuple[float, float]:
