@@ -69,6 +69,11 @@ def renderer(condition: str = "default", line: GroundLine = PAPER_LINE, encoding
     return _renderer(line, encoding, intrinsics, tuple(sorted(items.items())))
 
 
+def clear_renderers() -> None:
+    """Drop the cached renderers: the next frames' noise starts from each renderer's seed."""
+    _renderer.cache_clear()
+
+
 def render(x: float, y: float, yaw: float, condition: str = "default", *,
            lines: Sequence[GroundLine] = (PAPER_LINE,),
            occluders: Sequence[tuple[int, int, int]] = (),

@@ -148,3 +148,17 @@ def ros_executor(
         executor.shutdown(timeout_sec=1.0)
         for node in nodes:
             node.destroy_node()
+
+
+@pytest.fixture(autouse=True)
+def _fresh_rendered_noise() -> Iterator[None]:
+    """
+    Start each test with new cached renderers (``_detector_helpers``).
+
+    A renderer's noise generator goes on from frame to frame, so a cached renderer shared across
+    tests made a test's frames depend on the tests that ran before it.
+    """
+    helpers = sys.modules.get("_detector_helpers")
+    if helpers is not None:
+        helpers.clear_renderers()
+    yield
