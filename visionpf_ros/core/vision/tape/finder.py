@@ -124,9 +124,12 @@ class _Search:
                                    np.concatenate((-tangents[:, 0], tangents[:, -1])))
         gap = np.minimum(both[:len(centres)], both[len(centres):])
         signs = np.array([r.sign for r in ridges])
-        beyond = None if self.reference_px is None else np.array(
-            [max(c.s_range[0] - s, s - c.s_range[1], 0.0) for c, s in
-             zip(curves, [(self.reference_px - c.origin) @ c.tangent for c in curves])])
+        beyond = None
+        if self.reference_px is not None:   # how far along each chord the reference lies outside
+            along = np.einsum('ij,ij->i', self.reference_px - np.array([c.origin for c in curves]),
+                              np.array([c.tangent for c in curves]))
+            s_range = np.array([c.s_range for c in curves])
+            beyond = np.maximum(np.maximum(s_range[:, 0] - along, along - s_range[:, 1]), 0.0)
         heading = np.unwrap(np.arctan2(tangents[..., 1], tangents[..., 0]), axis=1)
         turning = np.abs(np.diff(heading, axis=1)).sum(axis=1)
         ev = evidence(prof, signs, widths, residual, length, chord, gap, t, self.expected_px,
