@@ -31,7 +31,8 @@ from visionpf_ros.core.control.approach import ApproachAngle
 from visionpf_ros.core.geometry.camera import CameraMount, GroundLine, line_features, wrap_angle
 from visionpf_ros.core.viz.scene import (APPROACH, DESIRED_PATH, DETECTED_LINE, FOOTPRINT,
                                          NAMESPACES, PREDICTED_LINE, TRACE, VISUALIZER_PARAMETERS,
-                                         Pose2D, PoseHistory, SceneInput, Trace, VisualizerConfig,
+                                         ConvertedTrace, Periodic, Pose2D, PoseHistory,
+                                         SceneInput, Trace, VisualizerConfig,
                                          approach_arrow, footprint, line_from_features,
                                          scene_shapes, segment, yaw_from_quaternion)
 
@@ -104,6 +105,36 @@ def test_trace_decimates_and_keeps_the_newest():
     assert [p[0] for p in t.points] == [3.0, 4.0, 5.0]
     t.clear()
     assert t.points == ()
+
+
+def test_converted_trace_converts_each_point_once_and_follows_drops_and_clears():
+    calls = []
+
+    def convert(p):
+        calls.append(p)
+        return ("msg", p[0])
+
+    t, converted = Trace(step=0.1, max_points=4), ConvertedTrace(convert)
+    assert converted.of(t) == []
+    for i in range(3):
+        t.add(float(i), 0.0)
+    assert converted.of(t) == [("msg", 0.0), ("msg", 1.0), ("msg", 2.0)]
+    assert converted.of(t) == [("msg", 0.0), ("msg", 1.0), ("msg", 2.0)] and len(calls) == 3
+    for i in range(3, 7):  # past max_points: the oldest go, as in the trace
+        t.add(float(i), 0.0)
+    assert converted.of(t) == [("msg", x) for x, _, _ in t.points] and len(calls) == 7
+    assert [x for _, x in converted.of(t)] == [3.0, 4.0, 5.0, 6.0]
+    t.clear()
+    t.add(9.0, 0.0)
+    assert converted.of(t) == [("msg", 9.0)]
+    assert t.newest(5) == ((9.0, 0.0, 0.0),) and t.newest(0) == ()
+
+
+def test_periodic_says_yes_once_per_period_and_again_when_time_goes_back():
+    due = Periodic(10)
+    assert [t for t in range(1, 31) if due(t)] == [1, 11, 21]  # ticks of 0.1 s over 3 s
+    assert due(2)  # a new run: its clock starts again
+    assert not due(5) and due(12)
 
 
 def test_pose_history_gives_the_pose_of_a_stamp_and_resets_when_time_goes_back():

@@ -117,6 +117,10 @@ def _by_ns(array: MarkerArray) -> dict[str, Marker]:
     return {m.ns: m for m in array.markers}
 
 
+def _last_with_trace(arrays: list[MarkerArray]) -> MarkerArray:
+    return [a for a in arrays if TRACE in {m.ns for m in a.markers}][-1]
+
+
 def _pose_at(poses, stamp_ns):
     return poses[max(s for s in poses if s <= stamp_ns)]
 
@@ -126,15 +130,23 @@ def _dist_to_line(x: float, y: float) -> float:
 
 
 def test_frames_and_namespaces(run):
+    """Every array: every marker but the trace; the trace once per trace_period (1 s)."""
     arrays, _, _ = run
-    for frame, names in (("world", {DESIRED_PATH, TRACE, FOOTPRINT, DETECTED_LINE,
-                                    PREDICTED_LINE, APPROACH}),
-                         ("odom", {TRACE, FOOTPRINT, DETECTED_LINE, PREDICTED_LINE, APPROACH})):
+    for frame, names in (("world", {DESIRED_PATH, FOOTPRINT, DETECTED_LINE, PREDICTED_LINE,
+                                    APPROACH}),
+                         ("odom", {FOOTPRINT, DETECTED_LINE, PREDICTED_LINE, APPROACH})):
         assert len(arrays[frame]) >= 10, frame  # 10 Hz of sim time
         last = arrays[frame][-1]
         assert {m.header.frame_id for m in last.markers} == {frame}
-        assert {m.ns for m in last.markers} == names
+        assert {m.ns for m in last.markers} - {TRACE} == names
         assert all(m.action == Marker.ADD for m in last.markers), frame
+        assert all({m.ns for m in a.markers} - {TRACE} == names for a in arrays[frame][1:])
+        traced = [_ns(a.markers[0].header.stamp) * 1e-9 for a in arrays[frame]
+                  if TRACE in {m.ns for m in a.markers}]
+        assert len(traced) >= SIM_SECONDS - 1, (frame, traced)
+        assert all(abs(b - a - 1.0) < 1e-6 for a, b in zip(traced, traced[1:])), traced
+        trace = _by_ns(_last_with_trace(arrays[frame]))[TRACE]
+        assert trace.action == Marker.ADD and len(trace.points) > 20  # one per 2 cm
 
 
 def test_world_markers_match_the_ground_truth(run):
@@ -152,9 +164,6 @@ def test_world_markers_match_the_ground_truth(run):
         corners = shapes[FOOTPRINT].points[1:5]
         centre = (sum(p.x for p in corners) / 4, sum(p.y for p in corners) / 4)
         assert math.dist(centre, (x, y)) < 0.03
-        trace = shapes[TRACE].points
-        assert math.dist((trace[0].x, trace[0].y), START) < 0.03
-        assert math.dist((trace[-1].x, trace[-1].y), (x, y)) < 0.05
         # the approach arrow: yaw + e = psi - delta(rho) of the true pose
         a, b = shapes[APPROACH].points
         rho, _ = line_features(x, y, yaw, LINE)
@@ -163,6 +172,11 @@ def test_world_markers_match_the_ground_truth(run):
         assert abs(wrap_angle(heading - (LINE.heading - delta))) < 0.08
         checked += 1
     assert checked == 10
+    traced = _last_with_trace(arrays["world"])  # the trace: from the start to its stamp's pose
+    trace = _by_ns(traced)[TRACE].points
+    x, y, _ = _pose_at(poses, _ns(traced.markers[0].header.stamp))
+    assert math.dist((trace[0].x, trace[0].y), START) < 0.03
+    assert math.dist((trace[-1].x, trace[-1].y), (x, y)) < 0.05
 
 
 def test_odom_markers_are_the_world_ones_shifted_by_the_start_pose(run):
@@ -177,7 +191,8 @@ def test_odom_markers_are_the_world_ones_shifted_by_the_start_pose(run):
         centre = (sum(p.x for p in corners) / 4 + START[0],
                   sum(p.y for p in corners) / 4 + START[1])
         assert math.dist(centre, (x, y)) < 0.05
-        assert math.dist((shapes[TRACE].points[0].x, shapes[TRACE].points[0].y), (0, 0)) < 0.03
+    trace = _by_ns(_last_with_trace(arrays["odom"]))[TRACE].points
+    assert math.dist((trace[0].x, trace[0].y), (0, 0)) < 0.03
 
 
 def test_every_node_of_the_loop_reports_on_diagnostics(run):

@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Optional, Sequence
 
 from visionpf_ros import topics
@@ -186,6 +187,20 @@ def read_panels(bag: str | Path, at: Optional[float] = None) -> dict[str, Any]:
         before = [msg for t, msg in items if t <= at]
         return before[-1] if before else (items[0][1] if items else None)
 
+    def scene() -> Any:  # as a viewer shows it at ``at``: each marker as last added
+        shown: dict[tuple[str, int], Any] = {}
+        for t, array in markers:
+            if t > at and shown:
+                break
+            for m in array.markers:
+                if m.action == 3:  # DELETEALL
+                    shown.clear()
+                elif m.action == 2:  # DELETE
+                    shown.pop((m.ns, m.id), None)
+                else:
+                    shown[m.ns, m.id] = m
+        return SimpleNamespace(markers=list(shown.values())) if markers else None
+
     image_topic = topics.DETECTOR_DEBUG_IMAGE if images[topics.DETECTOR_DEBUG_IMAGE] \
         else topics.IMAGE
     statuses: dict[str, Any] = {}
@@ -194,7 +209,7 @@ def read_panels(bag: str | Path, at: Optional[float] = None) -> dict[str, Any]:
             for s in msg.status:
                 statuses[s.name] = s
     return {"series": arrays, "at": at, "end": end, "image_topic": image_topic,
-            "image": latest(images[image_topic]), "markers": latest(markers),
+            "image": latest(images[image_topic]), "markers": scene(),
             "trace_markers": markers, "statuses": statuses}
 
 

@@ -182,8 +182,12 @@ def state_msg(stamp: Time, names: Sequence[str], values: dict[str, float]) -> Jo
 
 
 # ---- the visualizer's markers ---------------------------------------------------------------
-def marker_msg(shape: Shape, frame_id: str, stamp: Any) -> Marker:
-    """Return one shape as a Marker (id 0 of its namespace); no points: a DELETE."""
+def marker_msg(shape: Shape, frame_id: str, stamp: Any, points: Any = None) -> Marker:
+    """
+    Return one shape as a Marker (id 0 of its namespace); no points: a DELETE.
+
+    ``points``: the shape's points already as ``geometry_msgs/Point`` (kept by the caller).
+    """
     m = Marker(ns=shape.ns, id=0, frame_locked=False)
     m.header.frame_id = frame_id
     m.header.stamp = stamp
@@ -199,7 +203,8 @@ def marker_msg(shape: Shape, frame_id: str, stamp: Any) -> Marker:
         m.type = Marker.LINE_STRIP
         m.scale.x = shape.width
     m.color.r, m.color.g, m.color.b, m.color.a = shape.color
-    m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in shape.points]
+    m.points = points if points is not None else [
+        Point(x=float(x), y=float(y), z=float(z)) for x, y, z in shape.points]
     return m
 
 

@@ -20,20 +20,21 @@ Subscribes to what the other nodes already publish (``odom``, ``line_features``,
 ``sim/ground_truth/line_features``) and publishes, every ``publish_period`` of the node's
 clock, a ``visualization_msgs/MarkerArray`` on ``visualizer/markers/odom`` (frame ``odom``,
 poses from odometry) and on ``visualizer/markers/world`` (frame ``world``, the simulator's
-ground truth; only once a true pose arrived). The geometry is ROS-free
-(``visionpf_ros.core.viz.scene``). It is a separate node so that the 100 Hz control path and the
-per-frame detection path do no drawing work; without it nothing else changes.
+ground truth; only once a true pose arrived); the trace, the one long marker, only every
+``trace_period`` (a viewer keeps a marker until it is replaced). The geometry is ROS-free
+(``visionpf_ros.core.viz.scene``). A separate node, so that the 100 Hz control path and the
+per-frame detection path do no drawing; without it nothing else changes.
 
 Each marker carries its own fixed frame (no tf2 on PyPI): in RViz or Foxglove set the fixed
-frame to ``odom`` or ``world``. Health (inputs and markers per second): ``/diagnostics``.
-See docs/ros_interfaces.md.
+frame to ``odom`` or ``world``. Health (inputs, markers per second): ``/diagnostics``. See
+docs/ros_interfaces.md.
 """
 from __future__ import annotations
 
 import math
 from typing import Any, Optional
 
-from geometry_msgs.msg import PointStamped, PoseStamped
+from geometry_msgs.msg import Point, PointStamped, PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -44,9 +45,9 @@ from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraMount
 from visionpf_ros.core.monitoring.health import Status, VisualizerHealth
 from visionpf_ros.core.viz.scene import (DESIRED_PATH, NAMESPACES, VISUALIZER_PARAMETERS,
-                                         Pose2D, PoseHistory, SceneInput, Trace,
-                                         VisualizerConfig, line_from_features, scene_shapes,
-                                         yaw_from_quaternion)
+                                         TRACE, ConvertedTrace, Periodic, Pose2D,
+                                         PoseHistory, SceneInput, Trace, VisualizerConfig,
+                                         line_from_features, scene_shapes, yaw_from_quaternion)
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
 from visionpf_ros.nodes.messages import line_features_of, marker_msg, stamp_ns
 from visionpf_ros.nodes.parameters import NodeParameters
@@ -68,6 +69,7 @@ class _FrameView:
     def __init__(self, config: VisualizerConfig) -> None:
         self.poses = PoseHistory()
         self.trace = Trace(config.trace_step, config.trace_max_points)
+        self.trace_points = ConvertedTrace(lambda p: Point(x=p[0], y=p[1], z=p[2]))
         self._last_stamp = -1
 
     def add(self, stamp_ns: int, pose: Pose2D) -> None:
@@ -101,6 +103,7 @@ class VisualizerNode(Node):
         self._pubs = {ODOM_FRAME: self.create_publisher(MarkerArray, topics.MARKERS_ODOM, 5),
                       WORLD_FRAME: self.create_publisher(MarkerArray, topics.MARKERS_WORLD, 5)}
         self.create_timer(config.publish_period, self._publish)
+        self._trace_due = Periodic(round(config.trace_period * 1e9))  # arrays with the trace
         self._health = VisualizerHealth((ODOM_FRAME, WORLD_FRAME))
         self._diagnostics = NodeDiagnostics(self, lambda _now: [self._status()])
 
@@ -174,15 +177,18 @@ class VisualizerNode(Node):
                           e)
 
     def _publish(self) -> None:
-        stamp = self.get_clock().now().to_msg()
-        config = self._params.config
+        now = self.get_clock().now()
+        stamp, config = now.to_msg(), self._params.config
+        with_trace = self._trace_due(now.nanoseconds)
         for frame, namespaces in ((ODOM_FRAME, ODOM_NAMESPACES), (WORLD_FRAME, NAMESPACES)):
-            if self._views[frame].poses.latest is None:
-                continue
-            shapes = scene_shapes(self.scene(frame), config, namespaces)
-            self._pubs[frame].publish(
-                MarkerArray(markers=[marker_msg(s, frame, stamp) for s in shapes]))
-            self._health.published(frame)
+            view = self._views[frame]
+            if view.poses.latest is not None:
+                shapes = scene_shapes(self.scene(frame), config,
+                                      [ns for ns in namespaces if with_trace or ns != TRACE])
+                self._pubs[frame].publish(MarkerArray(markers=[marker_msg(
+                    s, frame, stamp, view.trace_points.of(view.trace) if s.ns == TRACE else None)
+                    for s in shapes]))
+                self._health.published(frame)
 
 
 def main(args: list[str] | None = None) -> int:

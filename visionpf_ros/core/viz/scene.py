@@ -25,7 +25,9 @@ odometry) or ``world`` (the simulator's ground truth). The shapes:
   100 Hz on ``controller/state``) projected through the current pose, i.e. where the controller
   believes the line is between frames;
 - desired path (world only): the simulator's true features projected through the true pose;
-- trace: the robot's positions (one point per ``trace_step`` metres);
+- trace: the robot's positions (one point per ``trace_step`` metres), sent every
+  ``trace_period`` (it grows by a few points per second and is the one long marker; a viewer
+  keeps a marker until it is replaced);
 - footprint: the robot's outline;
 - approach direction: an arrow at the robot along yaw + e (e = theta - delta), the heading
   the approach angle delta(rho) asks for (psi - delta, docs/conventions.md).
@@ -37,7 +39,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
-from typing import Iterable, Optional, Sequence
+from typing import Any, Callable, Iterable, Optional, Sequence
 
 from ..geometry.camera import CameraMount, GroundLine
 from ..geometry.mount import mount_specs
@@ -129,6 +131,8 @@ class Trace:
     def __init__(self, step: float, max_points: int) -> None:
         self.step = step
         self._points: deque[Point] = deque(maxlen=max_points)
+        self.appended = 0   # points appended since the last clear (a converter's new ones)
+        self.clears = 0     # times cleared (a converter starts again)
 
     def add(self, x: float, y: float) -> None:
         if self._points:
@@ -136,13 +140,58 @@ class Trace:
             if math.hypot(x - px, y - py) < self.step:
                 return
         self._points.append((x, y, 0.0))
+        self.appended += 1
 
     def clear(self) -> None:
         self._points.clear()
+        self.appended = 0
+        self.clears += 1
+
+    def __len__(self) -> int:
+        return len(self._points)
+
+    def newest(self, count: int) -> tuple[Point, ...]:
+        """Return the newest ``count`` points, oldest first."""
+        count = min(count, len(self._points))
+        return tuple(self._points[i] for i in range(len(self._points) - count,
+                                                    len(self._points)))
 
     @property
     def points(self) -> tuple[Point, ...]:
         return tuple(self._points)
+
+
+class ConvertedTrace:
+    """A trace's points, each converted once by ``convert`` (the node's message type)."""
+
+    def __init__(self, convert: Callable[[Point], Any]) -> None:
+        self._convert = convert
+        self._items: list[Any] = []
+        self._appended = self._clears = 0
+
+    def of(self, trace: Trace) -> list[Any]:
+        """Return the converted points of ``trace`` now, oldest first (a new list)."""
+        if trace.clears != self._clears:
+            self._items, self._appended, self._clears = [], 0, trace.clears
+        self._items += map(self._convert, trace.newest(trace.appended - self._appended))
+        self._appended = trace.appended
+        del self._items[:len(self._items) - len(trace)]  # the oldest were dropped
+        return list(self._items)
+
+
+class Periodic:
+    """Tells, for times t on one clock, whether ``period`` has passed since the last yes."""
+
+    def __init__(self, period: float) -> None:
+        """``period`` in the unit of the times (integer nanoseconds: no rounding drift)."""
+        self.period = period
+        self._due: Optional[float] = None
+
+    def __call__(self, t: float) -> bool:
+        if self._due is None or t >= self._due or t < self._due - self.period:
+            self._due = t + self.period  # (before the last yes: time went back, a new run)
+            return True
+        return False
 
 
 class PoseHistory:
@@ -205,6 +254,10 @@ VISUALIZER_PARAMETERS: ParameterSet[VisualizerConfig] = ParameterSet((
               10 ** 7, read_only=True),
     ParamSpec("publish_period", 0.1, "period of the MarkerArrays (node clock)", "s", 0.01,
               10.0, read_only=True),
+    # system cost, round 6: the trace is the one long marker and changes slowly
+    ParamSpec("trace_period", 1.0, "period of the trace marker (node clock; the arrays in "
+              "between leave it out, a viewer keeps the last one)", "s", 0.01, 60.0,
+              read_only=True),
 ), lambda values: VisualizerConfig(**values))
 
 
@@ -225,6 +278,7 @@ class VisualizerConfig:
     trace_step: float
     trace_max_points: int
     publish_period: float
+    trace_period: float
 
     def __post_init__(self) -> None:
         VISUALIZER_PARAMETERS.check_fields(self)
