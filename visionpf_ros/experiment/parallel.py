@@ -24,15 +24,20 @@ process group; a SIGTERM to the parent is passed on. Either way each child close
 """
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 POLL_S = 0.05   # how often the parent looks at its children
+# One case per core: numpy's OpenBLAS would start a thread per core in every child, and after
+# each call those threads spin (sched_yield) on the cores the other cases need (about 7 % of a
+# case's CPU, docs/benchmarks.md section 10.4). A user's own setting wins.
+CHILD_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1"}
 
 
 @dataclass(frozen=True)
@@ -101,6 +106,18 @@ def _child(job: CaseJob, conn: Any, done: Any) -> None:
         conn.send(("crash", f"{type(exc).__name__}: {exc}"))
 
 
+@contextlib.contextmanager
+def _environment(values: dict[str, str]) -> Iterator[None]:
+    """Set the variables of ``values`` that are not set, for the block's duration."""
+    added = [name for name in values if name not in os.environ]
+    os.environ.update({name: values[name] for name in added})
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
 def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float], None],
               stop_requested: Callable[[], bool]) -> list[tuple[Any, list[Any]]]:
     """
@@ -122,7 +139,8 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
             receive, send = context.Pipe(duplex=False)
             process = context.Process(target=_child, args=(jobs[index], send, done[index]),
                                       name=f"experiment-case-{index}", daemon=False)
-            process.start()
+            with _environment(CHILD_ENVIRONMENT):   # read by the child as it starts
+                process.start()
             send.close()
             running[index] = (process, receive)
         if stop_requested():
