@@ -59,6 +59,26 @@ def test_cases_share_one_system_when_they_must(monkeypatch: pytest.MonkeyPatch) 
 
 
 @pytest.mark.slow
+def test_case_processes_start_with_one_blas_thread_unless_the_user_says(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A case's process gets OPENBLAS_NUM_THREADS=1, the user's value wins, the parent's stays."""
+    from visionpf_ros.experiment.parallel import CHILD_ENVIRONMENT, _environment
+
+    def child_sees() -> str:
+        return subprocess.run([sys.executable, "-c", "import os; print(os.environ.get("
+                               "'OPENBLAS_NUM_THREADS', 'unset'))"], capture_output=True,
+                              text=True, check=True).stdout.strip()
+
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    with _environment(CHILD_ENVIRONMENT):
+        assert child_sees() == "1"
+    assert child_sees() == "unset"
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "2")
+    with _environment(CHILD_ENVIRONMENT):
+        assert child_sees() == "2"
+    assert child_sees() == "2"
+
+
 def test_parallel_cases_give_the_sequential_bags_metrics(tmp_path: Path) -> None:
     cases = ["--cases", "exact", "adaptive", "--duration", "3"]
     one = run_experiment(tmp_path / "one", *cases, "--jobs", "1")
