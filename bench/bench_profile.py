@@ -27,6 +27,16 @@ is read back into figures as ``experiment.main`` does. Rows are per sim second, 
 to what one sim second costs; start-up and the figures are per case. cProfile slows
 Python-heavy parts (each call costs ~0.1-1 us more): compare rows and runs with each other.
 
+Where the wall time of the whole experiment goes (all cases, processes as ``experiment``
+runs them, figures and metrics), phase by phase per case and for the parent:
+
+    ./run.sh python bench/bench_profile.py --timeline [--duration 30] [--no-images] [--jobs N]
+
+prints, per case, the wall seconds from the experiment's start at which its process ran its
+first line, its nodes were ready, its simulator finished, its bag was closed and read back;
+then the parent's figures and metrics, the CPU seconds of the parent and of the children, and
+how many core-seconds this run did not use (cores x wall - its CPU; other jobs may have).
+
 The recorder's cost to the executor thread, before/after, alone (no ROS, little noise):
 
     ./run.sh python bench/bench_profile.py --handoff BASE_DIR . [--repeat 5]
@@ -198,6 +208,55 @@ def handoff(trees: list[Path], repeat: int) -> int:
     return 0
 
 
+def timeline(duration: float, images: bool, jobs: int | None) -> int:
+    """Run every case as ``experiment`` does; print each phase's wall time and the CPU."""
+    import resource
+
+    from visionpf_ros.experiment import parallel
+    from visionpf_ros.experiment.plots import plot_all, write_metrics
+
+    def cpu(who: int) -> float:
+        usage = resource.getrusage(who)
+        return usage.ru_utime + usage.ru_stime
+
+    cases = list(experiment.CASES.values())
+    workers = experiment.case_workers(jobs, len(cases), live=False)
+    load = os.getloadavg()[0]
+    base = paramfile.load_parameter_file(default_params_file())
+    with tempfile.TemporaryDirectory() as tmp:
+        start, parent0, children0 = time.time(), cpu(resource.RUSAGE_SELF), \
+            cpu(resource.RUSAGE_CHILDREN)
+        jobs_ = [parallel.CaseJob(case, base, Path(tmp), duration, 0, None, 30 + 20 * duration,
+                                  "warn", images) for case in cases]
+        ended = parallel.run_cases(jobs_, workers, lambda done: None, lambda: False)
+        received = time.time()
+        runs = [run for _, case_runs in ended for run in case_runs]
+        plot_all(runs, Path(tmp))
+        write_metrics(runs, Path(tmp))
+        finished = time.time()
+    parent = cpu(resource.RUSAGE_SELF) - parent0
+    children = cpu(resource.RUSAGE_CHILDREN) - children0
+    wall = finished - start
+    cores = os.cpu_count() or 1
+    print(f"{len(cases)} cases x {duration:g} sim s, images {'on' if images else 'off'}, "
+          f"{workers} at a time on {cores} cores; load average {load:.1f} at start, "
+          f"{os.getloadavg()[0]:.1f} at the end")
+    print("wall seconds from the start (spawned: the case's code begins, after its imports)")
+    print(f"{'case':<14}{'spawned':>9}{'ready':>8}{'ran':>8}{'closed':>8}{'read':>8}"
+          f"{'start-up':>10}{'run':>7}{'real time':>11}")
+    for result, _ in ended:
+        ph = {k: v - start for k, v in result.phases.items()}
+        run_s = ph["ran"] - ph["ready"]
+        print(f"{result.case.name:<14}{ph['spawned']:9.2f}{ph['ready']:8.2f}{ph['ran']:8.2f}"
+              f"{ph['closed']:8.2f}{ph['read']:8.2f}{ph['ready'] - ph['spawned']:10.2f}"
+              f"{run_s:7.2f}{result.sim_time / run_s:10.1f}x")
+    print(f"parent: every case back at {received - start:.2f} s, figures 4-7 and metrics "
+          f"{finished - received:.2f} s, done at {wall:.2f} s")
+    print(f"CPU: parent {parent:.1f} s, children {children:.1f} s; not used by this run "
+          f"{cores * wall - parent - children:.1f} of {cores * wall:.1f} core-seconds")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -211,7 +270,12 @@ def main() -> int:
     parser.add_argument("--handoff", type=Path, nargs="+", default=None, metavar="DIR",
                         help="measure the recorder's cost to the executor thread per tree")
     parser.add_argument("--repeat", type=int, default=5, help="alternations with --handoff")
+    parser.add_argument("--timeline", action="store_true",
+                        help="the whole experiment's phases per case (processes as it runs)")
+    parser.add_argument("--jobs", type=int, default=None, help="with --timeline: cases at once")
     opts = parser.parse_args()
+    if opts.timeline:
+        return timeline(opts.duration, not opts.no_images, opts.jobs)
     if opts.handoff:
         return handoff([t.resolve() for t in opts.handoff], opts.repeat)
     from visionpf_ros.recording.bag_reader import scan_bag

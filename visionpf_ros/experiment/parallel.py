@@ -77,6 +77,7 @@ class _SharedProgress:
 
 
 def _child(job: CaseJob, conn: Any, done: Any) -> None:
+    started = time.time()
     # first of all: a stop that comes while this process still imports ends the case cleanly
     stop: list[int] = []
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -97,6 +98,7 @@ def _child(job: CaseJob, conn: Any, done: Any) -> None:
                           _SharedProgress(done), 0.0, job.wall_timeout, job.log_level,
                           job.record_images, lambda: bool(stop), domain)
         runs = [load_run(bag, namespace=robot or "/") for robot, bag in result.bags.items()]
+        result.phases = {"spawned": started, **result.phases, "read": time.time()}
         conn.send(("ok", (result, runs)))
     except NodeConfigurationError as exc:
         conn.send(("parameters", str(exc)))

@@ -141,6 +141,9 @@ class CaseResult:
     wall_time: float    # [s]
     completed: bool     # the simulator reached the duration
     robots: tuple[str, ...] = ()  # a world's fleet: one bag per robot, <bag_dir>/<robot>
+    # wall clock (time.time()) when each phase ended: "ready" (nodes made, the spin starts),
+    # "ran" (the simulator finished), "closed" (bag closed); parallel.py adds its child's
+    phases: dict[str, float] = field(default_factory=dict)
 
     @property
     def bags(self) -> dict[str, Path]:
@@ -265,15 +268,18 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
                     **{f"true_{k}": repr(v) for k, v in truth.items()},
                 })
         robots = system.robots
+        phases = {"ready": time.time()}
         completed = system.spin_until(
             lambda: sim.finished or stop_requested(), timeout=wall_timeout,
             on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9))
         # Let the last messages of the run reach the recorder before the bag is closed.
+        phases["ran"] = time.time()
         system.spin_until(lambda: False, timeout=0.3)
         sim_time = sim.sim_time_ns * 1e-9
+    phases["closed"] = time.time()
     progress.advance_to(progress_offset + duration)
     return CaseResult(case, bag_dir, params_file, sim_time, time.monotonic() - started, completed,
-                      robots)
+                      robots, phases)
 
 
 def default_output() -> Path:
