@@ -127,13 +127,15 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
 
     When a stop is requested no case starts any more and the running ones are told to stop
     (their bags are closed); the cases that ended are returned. Raises CaseFailed for the first
-    case (in order) whose child failed, once every child has ended.
+    case (in order) whose child failed, once every child has answered or ended. A child that
+    answered may still be exiting on return (multiprocessing joins it at this process's exit).
     """
     context = multiprocessing.get_context("spawn")
     waiting = list(range(len(jobs)))
     running: dict[int, tuple[Any, Any]] = {}
     done = [context.Value("d", 0.0, lock=False) for _ in jobs]
     answers: dict[int, tuple[str, Any]] = {}
+    exiting: list[Any] = []   # answered; their interpreter and DDS still shut down (~0.3-1 s)
     told_to_stop = False
     while waiting or running:
         while waiting and len(running) < workers and not stop_requested():
@@ -162,11 +164,15 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
                     answer = None
             if answer is None and alive:
                 continue
-            process.join()
+            if answer is None:
+                process.join()
+            else:  # its bag is closed and read: the next case need not wait for its exit
+                exiting.append(process)
             receive.close()
             answers[index] = answer or ("crash", f"its process ended with code {process.exitcode}")
             del running[index]
         advance_to(sum(d.value for d in done))
+        exiting = [process for process in exiting if process.is_alive()]   # reaps the ended
         if running:
             time.sleep(POLL_S)
     for index in sorted(answers):
