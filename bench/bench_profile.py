@@ -37,6 +37,12 @@ first line, its nodes were ready, its simulator finished, its bag was closed and
 then the parent's figures and metrics, the CPU seconds of the parent and of the children, and
 how many core-seconds this run did not use (cores x wall - its CPU; other jobs may have).
 
+The visualizer's own cost over a run (its callbacks and MarkerArrays, built and published, no
+executor; odometry and ground truth at 50 Hz along y = x - 2 at 0.5 m/s, arrays at its
+``publish_period``), per sim second, from whichever tree is on PYTHONPATH:
+
+    ./run.sh python bench/bench_profile.py --visualizer [--duration 30]
+
 The recorder's cost to the executor thread, before/after, alone (no ROS, little noise):
 
     ./run.sh python bench/bench_profile.py --handoff BASE_DIR . [--repeat 5]
@@ -257,6 +263,56 @@ def timeline(duration: float, images: bool, jobs: int | None) -> int:
     return 0
 
 
+def visualizer_cost(duration: float) -> int:
+    """Print the visualizer's CPU per sim s over ``duration`` s of straight-line driving."""
+    import math
+
+    import rclpy
+    from geometry_msgs.msg import PointStamped, PoseStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from rclpy.time import Time
+
+    from visionpf_ros.nodes.visualizer import VisualizerNode
+
+    context = Context()
+    rclpy.init(context=context)
+    node = VisualizerNode(context=context,
+                          parameter_overrides=[Parameter("use_sim_time", value=True)])
+    clock = node.get_clock()
+    clock._set_ros_time_is_active(True)  # sim time set here, as the simulator's /clock would
+    odom, pose, features = Odometry(), PoseStamped(), PointStamped()
+    features.point.z = 1.0  # a line found (rho = theta = 0)
+    period_ticks = round(node._params.config.publish_period / 0.01)
+    cpu = 0.0
+    for tick in range(int(round(duration / 0.01)) + 1):   # 100 Hz of sim time
+        stamp = Time(nanoseconds=tick * 10_000_000)
+        clock.set_ros_time_override(stamp)
+        travelled = 0.005 * tick
+        start = time.thread_time()
+        if tick % 2 == 0:   # odometry and the true pose at 50 Hz
+            for msg, p in ((odom, odom.pose.pose), (pose, pose.pose)):
+                msg.header.stamp = stamp.to_msg()
+                p.position.x = travelled / math.sqrt(2.0)
+                p.position.y = -2.0 + travelled / math.sqrt(2.0)
+                p.orientation.z, p.orientation.w = math.sin(math.pi / 8), math.cos(math.pi / 8)
+            node._on_odom(odom)
+            node._on_true_pose(pose)
+        if tick and tick % period_ticks == 0:   # a frame's features, then the arrays
+            features.header.stamp = stamp.to_msg()
+            node._on_features(features)
+            node._on_true_features(features)
+            node._publish()
+        cpu += time.thread_time() - start
+    trace = len(node._views["world"].trace.points)
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+    print(f"visualizer: {1e3 * cpu / duration:.1f} ms CPU per sim s over {duration:g} sim s "
+          f"(trace of {trace} points at the end); load average {os.getloadavg()[0]:.1f}")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -273,7 +329,11 @@ def main() -> int:
     parser.add_argument("--timeline", action="store_true",
                         help="the whole experiment's phases per case (processes as it runs)")
     parser.add_argument("--jobs", type=int, default=None, help="with --timeline: cases at once")
+    parser.add_argument("--visualizer", action="store_true",
+                        help="the visualizer's own CPU per sim s over --duration s")
     opts = parser.parse_args()
+    if opts.visualizer:
+        return visualizer_cost(opts.duration)
     if opts.timeline:
         return timeline(opts.duration, not opts.no_images, opts.jobs)
     if opts.handoff:
