@@ -24,15 +24,20 @@ process group; a SIGTERM to the parent is passed on. Either way each child close
 """
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 POLL_S = 0.05   # how often the parent looks at its children
+# One case per core: numpy's OpenBLAS would start a thread per core in every child, and after
+# each call those threads spin (sched_yield) on the cores the other cases need (about 7 % of a
+# case's CPU, docs/benchmarks.md section 10.4). A user's own setting wins.
+CHILD_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1"}
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,7 @@ class _SharedProgress:
 
 
 def _child(job: CaseJob, conn: Any, done: Any) -> None:
+    started = time.time()
     # first of all: a stop that comes while this process still imports ends the case cleanly
     stop: list[int] = []
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -92,6 +98,7 @@ def _child(job: CaseJob, conn: Any, done: Any) -> None:
                           _SharedProgress(done), 0.0, job.wall_timeout, job.log_level,
                           job.record_images, lambda: bool(stop), domain)
         runs = [load_run(bag, namespace=robot or "/") for robot, bag in result.bags.items()]
+        result.phases = {"spawned": started, **result.phases, "read": time.time()}
         conn.send(("ok", (result, runs)))
     except NodeConfigurationError as exc:
         conn.send(("parameters", str(exc)))
@@ -101,6 +108,18 @@ def _child(job: CaseJob, conn: Any, done: Any) -> None:
         conn.send(("crash", f"{type(exc).__name__}: {exc}"))
 
 
+@contextlib.contextmanager
+def _environment(values: dict[str, str]) -> Iterator[None]:
+    """Set the variables of ``values`` that are not set, for the block's duration."""
+    added = [name for name in values if name not in os.environ]
+    os.environ.update({name: values[name] for name in added})
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
 def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float], None],
               stop_requested: Callable[[], bool]) -> list[tuple[Any, list[Any]]]:
     """
@@ -108,13 +127,15 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
 
     When a stop is requested no case starts any more and the running ones are told to stop
     (their bags are closed); the cases that ended are returned. Raises CaseFailed for the first
-    case (in order) whose child failed, once every child has ended.
+    case (in order) whose child failed, once every child has answered or ended. A child that
+    answered may still be exiting on return (multiprocessing joins it at this process's exit).
     """
     context = multiprocessing.get_context("spawn")
     waiting = list(range(len(jobs)))
     running: dict[int, tuple[Any, Any]] = {}
     done = [context.Value("d", 0.0, lock=False) for _ in jobs]
     answers: dict[int, tuple[str, Any]] = {}
+    exiting: list[Any] = []   # answered; their interpreter and DDS still shut down (~0.3-1 s)
     told_to_stop = False
     while waiting or running:
         while waiting and len(running) < workers and not stop_requested():
@@ -122,7 +143,8 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
             receive, send = context.Pipe(duplex=False)
             process = context.Process(target=_child, args=(jobs[index], send, done[index]),
                                       name=f"experiment-case-{index}", daemon=False)
-            process.start()
+            with _environment(CHILD_ENVIRONMENT):   # read by the child as it starts
+                process.start()
             send.close()
             running[index] = (process, receive)
         if stop_requested():
@@ -142,11 +164,15 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
                     answer = None
             if answer is None and alive:
                 continue
-            process.join()
+            if answer is None:
+                process.join()
+            else:  # its bag is closed and read: the next case need not wait for its exit
+                exiting.append(process)
             receive.close()
             answers[index] = answer or ("crash", f"its process ended with code {process.exitcode}")
             del running[index]
         advance_to(sum(d.value for d in done))
+        exiting = [process for process in exiting if process.is_alive()]   # reaps the ended
         if running:
             time.sleep(POLL_S)
     for index in sorted(answers):
