@@ -19,15 +19,17 @@ The fit's Horner polynomial and weighted mean against numpy's, the chords and ga
 view looked up at once against each alone, the on-floor filter of many ridges at once against
 one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
 copysign and percentile, and ridge points and components without level-sized masks against
-those with them.
+those with them; round 6: the profiles of one level without a selection, the scoring's
+measures without the features it does not read.
 """
 
 import cv2
 import numpy as np
 import pytest
+from test_tape_finder import draw, straight
 from test_tape_ridges import bars_image
 
-from visionpf_ros.core.vision.tape import finder
+from visionpf_ros.core.vision.tape import evidence, finder, TUNING
 from visionpf_ros.core.vision.tape.curve import polyval
 from visionpf_ros.core.vision.tape.ridges import (DARK, level_sigma, LIGHT, lower_quartile,
                                                   mask_points, point_components, Pyramid, Ridge,
@@ -152,3 +154,91 @@ def test_point_sets_and_their_components_are_the_masks_and_theirs(level):
             assert np.array_equal(a.points, b.points) and np.array_equal(a.weights, b.weights)
     single = ridge_point_sets(resp, (LIGHT,), 4.0, 2.0)[LIGHT]
     assert np.array_equal(single[0], mask_points(ridge_points(resp, LIGHT, 4.0, 2.0))[0])
+
+
+def plain_profiles(levels, level_of, centres, normals, widths, tuning):
+    """Return the profiles as read before round 6 (a selection and a division per level)."""
+    m = tuning.profile_samples
+    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
+    pts = (centres[:, :, None, :]
+           + offs[None, None, :, None] * widths[:, None, None, None] * normals[:, :, None, :])
+    out = np.empty(pts.shape[:3], np.float32)
+    for level in np.unique(level_of):
+        sel = level_of == level
+        p = (pts[sel] / 2.0 ** level).astype(np.float32)
+        c, k = p.shape[:2]
+        flat = p.reshape(c * k, m, 2)
+        out[sel] = cv2.remap(levels[level], flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REPLICATE).reshape(c, k, m)
+    return out
+
+
+@pytest.mark.parametrize('level_of', [[0], [2], [1, 1, 1], [0, 2, 1, 0], []])
+def test_profiles_of_one_level_or_many_are_the_plain_ones(level_of):
+    rng = np.random.default_rng(len(level_of) + sum(level_of))
+    levels = Pyramid(bars_image(3))
+    c = len(level_of)
+    centres = rng.uniform(-20, 340, (c, 16, 2))       # some off the image: its border
+    centres[:, 3] = np.nan if c else 0.0              # a degenerate curve's stations
+    angle = rng.uniform(0, np.pi, (c, 16))
+    normals = np.stack((np.cos(angle), np.sin(angle)), axis=-1)
+    widths = rng.uniform(2, 30, c)
+    got = evidence.profiles(levels, np.array(level_of, int), centres, normals, widths, TUNING)
+    want = plain_profiles(levels, np.array(level_of, int), centres, normals, widths, TUNING)
+    assert got.shape == want.shape == (c, 16, TUNING.profile_samples)
+    assert got.tobytes() == want.tobytes()
+    assert c == 0 or np.ptp(got[np.isfinite(got)]) > 10     # the bars are in them
+
+
+def tape_search(seed=4):
+    """Return a search of a view with tapes, its stage's ridges scored (a cold frame's)."""
+    shape = (240, 320)
+    image = draw(straight(20.0 + 10 * seed, 15.0, shape), 8.0, shape, seed=seed)
+    image = np.minimum(image, draw(straight(100.0, -40.0, shape), 5.0, shape, seed=seed + 1))
+    search = finder._Search(image, np.ones(image.shape, bool), TUNING, 0.0,
+                            np.array([160.0, 120.0]))
+    found = []
+    for level in (0, 1, 2):
+        resp = search.response('gray', level)
+        points = ridge_point_sets(resp, (DARK,), 4.0, 2.0)
+        found += point_components(*points[DARK], resp, DARK, 'gray', 4, 6)
+    return search, found
+
+
+def test_measures_without_features_have_the_full_ones_widths_and_centres():
+    search, ridges = tape_search()
+    assert len(ridges) >= 2
+    curves = finder.line_fits([r.points for r in ridges], [r.weights for r in ridges])
+    widths = np.array([r.width_px for r in ridges])
+    full, centres, normals = search._measure(ridges, curves, widths, 'gray')
+    part, centres_p, normals_p = search._measure(ridges, curves, widths, 'gray', features=False)
+    for a, b in ((full.width_px, part.width_px), (full.offsets, part.offsets),
+                 (full.valid_stations, part.valid_stations), (centres, centres_p),
+                 (normals, normals_p)):
+        assert a.tobytes() == b.tobytes()
+    assert np.isnan(part.features).all() and np.isfinite(full.features).all()
+    assert full.valid_stations.any()
+
+
+@pytest.mark.parametrize('count', [1, 2, 5])
+def test_scoring_without_the_unread_features_is_the_plain_scoring(count, monkeypatch):
+    _, ridges = tape_search(count)
+    ridges = sorted(ridges, key=lambda r: -len(r.points))[:count]
+    assert len(ridges) == count
+
+    def scored(search):
+        out = search._score(ridges, 'gray')
+        return [(s.curve.coeffs.tobytes(), s.curve.origin.tobytes(), s.width_px, s.confidence,
+                 s.features.tobytes(), s.rejected) for s in out], search.lines
+
+    fast = scored(tape_search(count)[0])
+    plain_measure = finder._Search._measure
+    monkeypatch.setattr(finder._Search, '_measure',
+                        lambda self, *a, features=True: plain_measure(self, *a))
+    plain = scored(tape_search(count)[0])
+    assert fast[0] == plain[0] and len(fast[0]) == min(count, TUNING.refined_candidates)
+    assert all(x.tobytes() == y.tobytes() for a, b in zip(fast[1], plain[1])
+               for x, y in zip(map(np.asarray, a), map(np.asarray, b)))
+    features = np.array([np.frombuffer(s[4]) for s in fast[0]])
+    assert np.isfinite(features).all()                   # every one measured in full
+    assert features[:, evidence.FEATURES.index('coverage')].max() > 0.4   # a tape among them

@@ -38,6 +38,7 @@ probability.
 
 import json
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -65,18 +66,35 @@ def profiles(levels: list[np.ndarray], level_of: np.ndarray, centres: np.ndarray
              normals: np.ndarray, widths: np.ndarray, tuning: Tuning) -> np.ndarray:
     """Return (C, K, M) cross-section profiles, each read at its candidate's pyramid level."""
     m = tuning.profile_samples
-    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
+    offs = profile_offsets(tuning.profile_half_widths, m)
     pts = (centres[:, :, None, :]
            + offs[None, None, :, None] * widths[:, None, None, None] * normals[:, :, None, :])
+    c, k = pts.shape[:2]
+    present = set(level_of.tolist())
+    if len(present) == 1:       # one level (a tracked frame's candidate): no selection
+        return _remapped(levels, present.pop(), pts).reshape(c, k, m)
     out = np.empty(pts.shape[:3], np.float32)
-    for level in np.unique(level_of):
+    for level in sorted(present):
         sel = level_of == level
-        p = (pts[sel] / 2.0 ** level).astype(np.float32)
-        c, k = p.shape[:2]
-        flat = p.reshape(c * k, m, 2)
-        out[sel] = cv2.remap(levels[level], flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
-                             borderMode=cv2.BORDER_REPLICATE).reshape(c, k, m)
+        out[sel] = _remapped(levels, level, pts[sel]).reshape(-1, k, m)
     return out
+
+
+def _remapped(levels, level: int, pts: np.ndarray) -> np.ndarray:
+    """Return the level's grey values at (..., M, 2) view points, as rows of M samples."""
+    # x / 1.0 is x: level 0's points need no division
+    p = (pts if level == 0 else pts / 2.0 ** level).astype(np.float32)
+    flat = p.reshape(-1, p.shape[-2], 2)
+    return cv2.remap(levels[level], flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE)
+
+
+@lru_cache(maxsize=8)
+def profile_offsets(half_widths: float, samples: int) -> np.ndarray:
+    """Return the profile's sample offsets across the tape [widths] (read only, cached)."""
+    offs = np.linspace(-half_widths, half_widths, samples)
+    offs.flags.writeable = False
+    return offs
 
 
 def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: np.ndarray,

@@ -108,7 +108,13 @@ class _Search:
         if ridges:
             self.scored += self._score(ridges, channel)
 
-    def _measure(self, ridges, curves, widths, channel):
+    def _measure(self, ridges, curves, widths, channel, features: bool = True):
+        """
+        Return the candidates' evidence, stations and normals.
+
+        ``features`` False: only the evidence's refined widths, centre offsets and stations
+        with both edges (from the profiles alone), its features NaN.
+        """
         t = self.tuning
         centres, tangents = sample_many(curves, t.stations)
         normals = np.dstack((-tangents[..., 1], tangents[..., 0]))
@@ -116,6 +122,11 @@ class _Search:
         level_of = np.clip(np.floor(np.log2(np.maximum(widths, 1e-6) / t.profile_min_width_px)),
                            0, level_count(self.image.shape[:2], t.min_level_side_px) - 1)
         prof = profiles(self.levels(channel), level_of.astype(int), centres, normals, widths, t)
+        if not features:      # the view's chords, the ends and the curve's turn are not read
+            none = np.zeros(len(curves))
+            ev = evidence(prof, np.array([r.sign for r in ridges]), widths, none, none, none,
+                          none, t)
+            return replace(ev, features=np.full_like(ev.features, np.nan)), centres, normals
         residual = np.array([c.residual for c in curves])
         length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
         # how far the view goes on beyond the nearer end: a tape comes into view at its edge
@@ -155,10 +166,12 @@ class _Search:
             if not ridges:
                 return []
         curves = line_fits([r.points for r in ridges], [r.weights for r in ridges])
+        # one candidate (a tracked frame's) is refined whatever its first features say: they
+        # are not read, only its width
         ev, centres, normals = self._measure(ridges, curves, np.array([r.width_px
                                                                        for r in ridges]),
-                                             channel)
-        first = confidence(ev.features, model)
+                                             channel, features=len(ridges) > 1)
+        first = confidence(ev.features, model) if len(ridges) > 1 else np.zeros(1)
         # the most promising few get the robust curve, the centre and width from their edges
         sel = [int(i) for i in np.argsort(first)[::-1][:t.refined_candidates]]
         curves = list(curves)
@@ -166,8 +179,10 @@ class _Search:
         for i in sel:
             r = ridges[i]
             curves[i] = _fit(r.points, r.weights, r.width_px, t)
+        # the corrected centres and widths need the profiles only, not the features
         ev1, centres1, normals1 = self._measure([ridges[i] for i in sel],
-                                                [curves[i] for i in sel], widths[sel], channel)
+                                                [curves[i] for i in sel], widths[sel], channel,
+                                                features=False)
         for j, i in enumerate(sel):
             ok = ev1.valid_stations[j]
             if ok.sum() >= 3:
