@@ -20,7 +20,7 @@ view looked up at once against each alone, the on-floor filter of many ridges at
 one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
 copysign and percentile, and ridge points and components without level-sized masks against
 those with them; round 6: the profiles of one level without a selection, the scoring's
-measures without the features it does not read.
+measures without the features it does not read, the detector's re-measured centres at once.
 """
 
 import cv2
@@ -242,3 +242,71 @@ def test_scoring_without_the_unread_features_is_the_plain_scoring(count, monkeyp
     features = np.array([np.frombuffer(s[4]) for s in fast[0]])
     assert np.isfinite(features).all()                   # every one measured in full
     assert features[:, evidence.FEATURES.index('coverage')].max() > 0.4   # a tape among them
+
+
+def plain_recentred(view, tape, points_m):
+    """Return the detector's re-measured centre points as computed before round 6 (a loop)."""
+    from visionpf_ros.core.vision.detector import (CENTRE_STEP_PX, END_MIN_CONTRAST,
+                                                   END_SIDE_WIDTHS)
+    from visionpf_ros.core.vision.tape.ridges import channel_image
+    mpx = view.metres_per_px
+    width = tape.width_m / mpx
+    uv = view.to_pixels(points_m)
+    tangent = np.gradient(uv, axis=0)
+    tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
+    reach = END_SIDE_WIDTHS * width
+    offsets = np.arange(-reach, reach + CENTRE_STEP_PX, CENTRE_STEP_PX)
+    across = uv[:, None, :] + offsets[None, :, None] * normal[:, None, :]
+    h, w = view.valid.shape
+    u, v = np.rint(across[..., 0]).astype(int), np.rint(across[..., 1]).astype(int)
+    seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    seen &= view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    grey = cv2.remap(channel_image(view.image, tape.channel), across[..., 0].astype(np.float32),
+                     across[..., 1].astype(np.float32), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE)
+    outside = np.abs(offsets) >= 0.9 * reach
+    floor = np.median(grey[:, outside], axis=1)
+    core = np.abs(offsets) <= 0.25 * width
+    contrast = np.median(grey[:, core], axis=1) - floor
+    noise = 1.4826 * np.median(np.abs(grey[:, outside] - floor[:, None]), axis=1) + 1.0
+    share = (grey - floor[:, None]) / np.where(contrast == 0.0, 1.0, contrast)[:, None]
+    mid = len(offsets) // 2
+    moved = uv.copy()
+    for i in np.flatnonzero(seen.all(axis=1) & (np.abs(contrast) >= END_MIN_CONTRAST * noise)):
+        on = share[i] > 0.5
+        if not on[mid] or on[:mid + 1].all() or on[mid:].all():
+            continue
+        left = mid - int(np.argmin(on[mid::-1]))
+        right = mid + int(np.argmin(on[mid:]))
+        a = offsets[left] + (0.5 - share[i, left]) / max(share[i, left + 1] - share[i, left],
+                                                         1e-9) * CENTRE_STEP_PX
+        b = offsets[right - 1] + (share[i, right - 1] - 0.5) / max(
+            share[i, right - 1] - share[i, right], 1e-9) * CENTRE_STEP_PX
+        if abs(b - a - width) <= 0.5 * width:
+            moved[i] = uv[i] + 0.5 * (a + b) * normal[i]
+    return view.to_floor(moved)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_the_detectors_recentred_points_at_once_are_the_plain_loops(seed):
+    from visionpf_ros.core.vision import detector
+    from visionpf_ros.core.vision.tape import FloorView, TapeCurve
+    from visionpf_ros.core.vision.tape.ridges import channel_image
+    rng = np.random.default_rng(seed)
+    shape, mpx, width = (240, 320), 0.002, 9.0
+    image = draw(straight(30.0 * seed, 10.0, shape), width, shape, seed=seed)
+    image[:, :40] = image[:, :40] // 2 + 100        # a floor of another shade: edges lost
+    valid = np.ones(shape, bool)
+    valid[:30] = False                               # stations off the valid view
+    view = FloorView(image, valid, mpx, ((shape[0] - 1) / 2 * mpx, (shape[1] - 1) / 2 * mpx))
+    ends = straight(30.0 * seed, 10.0 + rng.uniform(-2, 2), shape, length=400.0)
+    uv = ends[0] + np.linspace(0, 1, 40)[:, None] * (ends[1] - ends[0])
+    uv += rng.normal(0, 1.0, uv.shape)               # centres off by a pixel or so
+    points = view.to_floor(uv)
+    tape = TapeCurve(points, (width + rng.uniform(-1, 1)) * mpx, 0.9, False, 'dark', 'gray', ())
+    got = detector._recentred(view, channel_image(image, 'gray'), tape, points)
+    want = plain_recentred(view, tape, points)
+    assert got.tobytes() == want.tobytes()
+    moved = np.any(got != points, axis=1)
+    assert 0 < moved.sum() < len(points)            # some re-measured, some not

@@ -285,8 +285,9 @@ class LineDetector:
             line = fit(math.inf, False)
         if line is None:
             return None, None, "degenerate tape"
-        ends, beyond = _end_ahead(view, tape, points, ends)
-        points = _recentred(view, tape, points)
+        grey = channel_image(view.image, tape.channel)   # both read the tape's channel
+        ends, beyond = _end_ahead(view, grey, tape, points, ends)
+        points = _recentred(view, grey, tape, points)
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         points = self._memory.behind(self._stamp, points, tape.width_m,  # seen, now under us
                                      beyond if ends else None)
@@ -347,8 +348,13 @@ class LineDetector:
                                     channel=tape.channel, features=tuple(tape.evidence))
 
 
-def _recentred(view: FloorView, tape: TapeCurve, points_m: np.ndarray) -> np.ndarray:
-    """Return the centre points moved to the middle between the tape's edges (CENTRE_STEP_PX)."""
+def _recentred(view: FloorView, image: np.ndarray, tape: TapeCurve,
+               points_m: np.ndarray) -> np.ndarray:
+    """
+    Return the centre points moved to the middle between the tape's edges (CENTRE_STEP_PX).
+
+    ``image`` is the view's channel of the tape (float32).
+    """
     mpx = view.metres_per_px
     width = tape.width_m / mpx
     uv = view.to_pixels(points_m)
@@ -364,7 +370,6 @@ def _recentred(view: FloorView, tape: TapeCurve, points_m: np.ndarray) -> np.nda
     u, v = np.rint(across[..., 0]).astype(int), np.rint(across[..., 1]).astype(int)
     seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     seen &= view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
-    image = channel_image(view.image, tape.channel)
     grey = cv2.remap(image, across[..., 0].astype(np.float32), across[..., 1].astype(np.float32),
                      cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     outside = np.abs(offsets) >= 0.9 * reach
@@ -375,25 +380,25 @@ def _recentred(view: FloorView, tape: TapeCurve, points_m: np.ndarray) -> np.nda
     share = (grey - floor[:, None]) / np.where(contrast == 0.0, 1.0, contrast)[:, None]
     mid = len(offsets) // 2
     moved = uv.copy()
-    for i in np.flatnonzero(seen.all(axis=1) & (np.abs(contrast) >= END_MIN_CONTRAST * noise)):
-        on = share[i] > 0.5
-        if not on[mid]:
-            continue
-        if on[:mid + 1].all() or on[mid:].all():
-            continue                                       # no edge within reach
-        left = mid - int(np.argmin(on[mid::-1]))          # the first off sample either side
-        right = mid + int(np.argmin(on[mid:]))
-        a = offsets[left] + (0.5 - share[i, left]) / max(share[i, left + 1] - share[i, left],
-                                                         1e-9) * CENTRE_STEP_PX
-        b = offsets[right - 1] + (share[i, right - 1] - 0.5) / max(
-            share[i, right - 1] - share[i, right], 1e-9) * CENTRE_STEP_PX
-        if abs(b - a - width) <= 0.5 * width:              # the tape's own edges
-            moved[i] = uv[i] + 0.5 * (a + b) * normal[i]
+    rows = np.flatnonzero(seen.all(axis=1) & (np.abs(contrast) >= END_MIN_CONTRAST * noise))
+    on = share[rows] > 0.5
+    # on the tape at the centre, and an edge within reach on either side
+    edged = on[:, mid] & ~on[:, :mid + 1].all(axis=1) & ~on[:, mid:].all(axis=1)
+    rows, on = rows[edged], on[edged]
+    left = mid - np.argmin(on[:, mid::-1], axis=1)         # the first off sample either side
+    right = mid + np.argmin(on[:, mid:], axis=1)
+    lo, lo_in = share[rows, left], share[rows, left + 1]
+    hi_in, hi = share[rows, right - 1], share[rows, right]
+    a = offsets[left] + (0.5 - lo) / np.maximum(lo_in - lo, 1e-9) * CENTRE_STEP_PX
+    b = offsets[right - 1] + (hi_in - 0.5) / np.maximum(hi_in - hi, 1e-9) * CENTRE_STEP_PX
+    own = np.abs(b - a - width) <= 0.5 * width            # the tape's own edges
+    rows = rows[own]
+    moved[rows] = uv[rows] + (0.5 * (a + b))[own, None] * normal[rows]
     return view.to_floor(moved)
 
 
-def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: bool
-               ) -> tuple[bool, float]:
+def _end_ahead(view: FloorView, image: np.ndarray, tape: TapeCurve, points_m: np.ndarray,
+               ends: bool) -> tuple[bool, float]:
     """
     Return whether the tape ends ahead in view and how far [m] past its last point it does.
 
@@ -403,6 +408,7 @@ def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: boo
     finder's curve can run on past an end). Tape up to the view's edge, or on for
     ``END_SEARCH_WIDTHS`` past the last point, has no end in view. Too little contrast to
     tell: the finder's ``ends`` and no correction. Negative: the end is before the last point.
+    ``image`` is the view's channel of the tape (float32).
     """
     mpx = view.metres_per_px
     width = tape.width_m / mpx
@@ -446,8 +452,6 @@ def _end_ahead(view: FloorView, tape: TapeCurve, points_m: np.ndarray, ends: boo
         u, v = np.rint(p[..., 0]).astype(int), np.rint(p[..., 1]).astype(int)
         ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
         return ok & view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
-
-    image = channel_image(view.image, tape.channel)
 
     def grey(p: np.ndarray) -> np.ndarray:
         return cv2.remap(image, p[..., 0].astype(np.float32), p[..., 1].astype(np.float32),
