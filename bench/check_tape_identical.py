@@ -61,7 +61,7 @@ def canonical(value):
 
 
 def records(frames_per_set: int, cache: str, paper: str = "") -> dict[str, list]:
-    """Return every set's records (see the module docstring), in a fixed order."""
+    """Return the records of every set in a fixed order (the module docstring names them)."""
     import bench_detector_floors as bfl
     from bench.detector_worker import load_yaml_section
     from bench_tape import floor_view
