@@ -20,7 +20,8 @@ view looked up at once against each alone, the on-floor filter of many ridges at
 one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
 copysign and percentile, and ridge points and components without level-sized masks against
 those with them; round 6: the profiles of one level without a selection, the scoring's
-measures without the features it does not read, the detector's re-measured centres at once.
+measures without the features it does not read, the detector's re-measured centres at once,
+the ridge points by flat indices.
 """
 
 import cv2
@@ -310,3 +311,45 @@ def test_the_detectors_recentred_points_at_once_are_the_plain_loops(seed):
     assert got.tobytes() == want.tobytes()
     moved = np.any(got != points, axis=1)
     assert 0 < moved.sum() < len(points)            # some re-measured, some not
+
+
+def plain_normals(resp, vs, us):
+    """Return the unit vectors across the ridge as computed before round 6 (2-D gathers)."""
+    half, lxy = resp.half[vs, us], resp.lxy[vs, us]
+    cos2 = half / np.maximum(np.hypot(half, lxy), 1e-12)
+    cu = np.sqrt(np.clip(0.5 * (1 + cos2), 0, 1))
+    su = np.sqrt(np.clip(0.5 * (1 - cos2), 0, 1)) * np.where(lxy < 0, -1.0, 1.0)
+    light = resp.strength[vs, us] < 0
+    return np.column_stack((np.where(light, -su, cu), np.where(light, cu, su)))
+
+
+def plain_point_sets(resp, signs, noise_k, min_response):
+    """Return the ridge points of each polarity as found before round 6 (2-D gathers)."""
+    strength = resp.strength
+    mask = np.abs(strength) > max(min_response, noise_k * resp.noise)
+    mask[:1] = mask[-1:] = False
+    mask[:, :1] = mask[:, -1:] = False
+    vs, us = np.nonzero(mask)
+    n = plain_normals(resp, vs, us)
+    du, dv = np.rint(n[:, 0]).astype(np.intp), np.rint(n[:, 1]).astype(np.intp)
+    here = strength[vs, us]
+    own = np.where(here > 0, 1.0, -1.0).astype(np.float32)
+    here = here * own
+    keep = (here >= strength[vs + dv, us + du] * own) \
+        & (here > strength[vs - dv, us - du] * own)
+    return {sg: (vs[keep & (own == sg)], us[keep & (own == sg)]) for sg in signs}
+
+
+@pytest.mark.parametrize('level', [0, 1, 2])
+def test_ridge_points_by_flat_indices_are_the_plain_ones(level):
+    image = Pyramid(bars_image(20 + level))[level]
+    resp = ridge_response(image, level, 1.5)
+    want = plain_point_sets(resp, (DARK, LIGHT), 4.0, 2.0)
+    got = ridge_point_sets(resp, (DARK, LIGHT), 4.0, 2.0)
+    for sign in (DARK, LIGHT):
+        assert len(want[sign][0]) > 10
+        assert np.array_equal(got[sign][0], want[sign][0])
+        assert np.array_equal(got[sign][1], want[sign][1])
+    vs, us = np.nonzero(np.abs(resp.strength) > 1.0)
+    assert resp.normals(vs, us).tobytes() == plain_normals(resp, vs, us).tobytes()
+    assert (np.abs(resp.normals(vs, us)) > 0.9).any(axis=1).mean() > 0.3   # some axis-aligned

@@ -89,12 +89,16 @@ class Response:
 
     def normals(self, vs: np.ndarray, us: np.ndarray) -> np.ndarray:
         """Return the unit vectors across the ridge at the given pixels (half-angle formulas)."""
-        half, lxy = self.half[vs, us], self.lxy[vs, us]
+        return self.normals_at(np.ravel_multi_index((vs, us), self.strength.shape))
+
+    def normals_at(self, flat: np.ndarray) -> np.ndarray:
+        """Return :meth:`normals` at the pixels of the given row-major (flat) indices."""
+        half, lxy = self.half.reshape(-1)[flat], self.lxy.reshape(-1)[flat]
         r = np.maximum(np.hypot(half, lxy), 1e-12)
         cos2 = half / r
         cu = np.sqrt(np.clip(0.5 * (1 + cos2), 0, 1))
         su = np.sqrt(np.clip(0.5 * (1 - cos2), 0, 1)) * np.where(lxy < 0, -1.0, 1.0)
-        light = self.strength[vs, us] < 0      # the other eigenvector: rotate by 90 deg
+        light = self.strength.reshape(-1)[flat] < 0    # the other eigenvector: rotate by 90 deg
         return np.column_stack((np.where(light, -su, cu), np.where(light, cu, su)))
 
 
@@ -177,17 +181,18 @@ def ridge_point_sets(resp: Response, signs, noise_k: float,
         mask = np.abs(strength) > level
     mask[:1] = mask[-1:] = False
     mask[:, :1] = mask[:, -1:] = False
-    vs, us = mask_points(mask)
+    # the points by their flat indices: a 1-D gather costs less than a 2-D one
+    flat = np.flatnonzero(mask)
+    vs, us = np.divmod(flat, mask.shape[1])
     if len(vs) == 0:
         return {sg: (vs, us) for sg in signs}
-    n = resp.normals(vs, us)
-    du = np.rint(n[:, 0]).astype(np.intp)
-    dv = np.rint(n[:, 1]).astype(np.intp)
-    here = strength[vs, us]
+    n = resp.normals_at(flat)
+    step = np.rint(n[:, 1]).astype(np.intp) * mask.shape[1] + np.rint(n[:, 0]).astype(np.intp)
+    values = strength.reshape(-1)
+    here = values[flat]
     own = np.where(here > 0, 1.0, -1.0).astype(np.float32)
     here = here * own
-    keep = (here >= strength[vs + dv, us + du] * own) \
-        & (here > strength[vs - dv, us - du] * own)
+    keep = (here >= values[flat + step] * own) & (here > values[flat - step] * own)
     if len(signs) == 1:
         return {signs[0]: (vs[keep], us[keep])}
     out = {}
