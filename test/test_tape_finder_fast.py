@@ -19,15 +19,18 @@ The fit's Horner polynomial and weighted mean against numpy's, the chords and ga
 view looked up at once against each alone, the on-floor filter of many ridges at once against
 one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
 copysign and percentile, and ridge points and components without level-sized masks against
-those with them.
+those with them; round 6: the profiles of one level without a selection, the scoring's
+measures without the features it does not read, the detector's re-measured centres at once,
+the ridge points by flat indices.
 """
 
 import cv2
 import numpy as np
 import pytest
+from test_tape_finder import draw, straight
 from test_tape_ridges import bars_image
 
-from visionpf_ros.core.vision.tape import finder
+from visionpf_ros.core.vision.tape import evidence, finder, TUNING
 from visionpf_ros.core.vision.tape.curve import polyval
 from visionpf_ros.core.vision.tape.ridges import (DARK, level_sigma, LIGHT, lower_quartile,
                                                   mask_points, point_components, Pyramid, Ridge,
@@ -152,3 +155,201 @@ def test_point_sets_and_their_components_are_the_masks_and_theirs(level):
             assert np.array_equal(a.points, b.points) and np.array_equal(a.weights, b.weights)
     single = ridge_point_sets(resp, (LIGHT,), 4.0, 2.0)[LIGHT]
     assert np.array_equal(single[0], mask_points(ridge_points(resp, LIGHT, 4.0, 2.0))[0])
+
+
+def plain_profiles(levels, level_of, centres, normals, widths, tuning):
+    """Return the profiles as read before round 6 (a selection and a division per level)."""
+    m = tuning.profile_samples
+    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
+    pts = (centres[:, :, None, :]
+           + offs[None, None, :, None] * widths[:, None, None, None] * normals[:, :, None, :])
+    out = np.empty(pts.shape[:3], np.float32)
+    for level in np.unique(level_of):
+        sel = level_of == level
+        p = (pts[sel] / 2.0 ** level).astype(np.float32)
+        c, k = p.shape[:2]
+        flat = p.reshape(c * k, m, 2)
+        out[sel] = cv2.remap(levels[level], flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_REPLICATE).reshape(c, k, m)
+    return out
+
+
+@pytest.mark.parametrize('level_of', [[0], [2], [1, 1, 1], [0, 2, 1, 0], []])
+def test_profiles_of_one_level_or_many_are_the_plain_ones(level_of):
+    rng = np.random.default_rng(len(level_of) + sum(level_of))
+    levels = Pyramid(bars_image(3))
+    c = len(level_of)
+    centres = rng.uniform(-20, 340, (c, 16, 2))       # some off the image: its border
+    centres[:, 3] = np.nan if c else 0.0              # a degenerate curve's stations
+    angle = rng.uniform(0, np.pi, (c, 16))
+    normals = np.stack((np.cos(angle), np.sin(angle)), axis=-1)
+    widths = rng.uniform(2, 30, c)
+    got = evidence.profiles(levels, np.array(level_of, int), centres, normals, widths, TUNING)
+    want = plain_profiles(levels, np.array(level_of, int), centres, normals, widths, TUNING)
+    assert got.shape == want.shape == (c, 16, TUNING.profile_samples)
+    assert got.tobytes() == want.tobytes()
+    assert c == 0 or np.ptp(got[np.isfinite(got)]) > 10     # the bars are in them
+
+
+def tape_search(seed=4):
+    """Return a search of a view with tapes, its stage's ridges scored (a cold frame's)."""
+    shape = (240, 320)
+    image = draw(straight(20.0 + 10 * seed, 15.0, shape), 8.0, shape, seed=seed)
+    image = np.minimum(image, draw(straight(100.0, -40.0, shape), 5.0, shape, seed=seed + 1))
+    search = finder._Search(image, np.ones(image.shape, bool), TUNING, 0.0,
+                            np.array([160.0, 120.0]))
+    found = []
+    for level in (0, 1, 2):
+        resp = search.response('gray', level)
+        points = ridge_point_sets(resp, (DARK,), 4.0, 2.0)
+        found += point_components(*points[DARK], resp, DARK, 'gray', 4, 6)
+    return search, found
+
+
+def test_measures_without_features_have_the_full_ones_widths_and_centres():
+    search, ridges = tape_search()
+    assert len(ridges) >= 2
+    curves = finder.line_fits([r.points for r in ridges], [r.weights for r in ridges])
+    widths = np.array([r.width_px for r in ridges])
+    full, centres, normals = search._measure(ridges, curves, widths, 'gray')
+    part, centres_p, normals_p = search._measure(ridges, curves, widths, 'gray', features=False)
+    for a, b in ((full.width_px, part.width_px), (full.offsets, part.offsets),
+                 (full.valid_stations, part.valid_stations), (centres, centres_p),
+                 (normals, normals_p)):
+        assert a.tobytes() == b.tobytes()
+    assert np.isnan(part.features).all() and np.isfinite(full.features).all()
+    assert full.valid_stations.any()
+
+
+@pytest.mark.parametrize('count', [1, 2, 5])
+def test_scoring_without_the_unread_features_is_the_plain_scoring(count, monkeypatch):
+    _, ridges = tape_search(count)
+    ridges = sorted(ridges, key=lambda r: -len(r.points))[:count]
+    assert len(ridges) == count
+
+    def scored(search):
+        out = search._score(ridges, 'gray')
+        return [(s.curve.coeffs.tobytes(), s.curve.origin.tobytes(), s.width_px, s.confidence,
+                 s.features.tobytes(), s.rejected) for s in out], search.lines
+
+    fast = scored(tape_search(count)[0])
+    plain_measure = finder._Search._measure
+    monkeypatch.setattr(finder._Search, '_measure',
+                        lambda self, *a, features=True: plain_measure(self, *a))
+    plain = scored(tape_search(count)[0])
+    assert fast[0] == plain[0] and len(fast[0]) == min(count, TUNING.refined_candidates)
+    assert all(x.tobytes() == y.tobytes() for a, b in zip(fast[1], plain[1])
+               for x, y in zip(map(np.asarray, a), map(np.asarray, b)))
+    features = np.array([np.frombuffer(s[4]) for s in fast[0]])
+    assert np.isfinite(features).all()                   # every one measured in full
+    assert features[:, evidence.FEATURES.index('coverage')].max() > 0.4   # a tape among them
+
+
+def plain_recentred(view, tape, points_m):
+    """Return the detector's re-measured centre points as computed before round 6 (a loop)."""
+    from visionpf_ros.core.vision.detector import (CENTRE_STEP_PX, END_MIN_CONTRAST,
+                                                   END_SIDE_WIDTHS)
+    from visionpf_ros.core.vision.tape.ridges import channel_image
+    mpx = view.metres_per_px
+    width = tape.width_m / mpx
+    uv = view.to_pixels(points_m)
+    tangent = np.gradient(uv, axis=0)
+    tangent /= np.maximum(np.hypot(*tangent.T), 1e-9)[:, None]
+    normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
+    reach = END_SIDE_WIDTHS * width
+    offsets = np.arange(-reach, reach + CENTRE_STEP_PX, CENTRE_STEP_PX)
+    across = uv[:, None, :] + offsets[None, :, None] * normal[:, None, :]
+    h, w = view.valid.shape
+    u, v = np.rint(across[..., 0]).astype(int), np.rint(across[..., 1]).astype(int)
+    seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    seen &= view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    grey = cv2.remap(channel_image(view.image, tape.channel), across[..., 0].astype(np.float32),
+                     across[..., 1].astype(np.float32), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE)
+    outside = np.abs(offsets) >= 0.9 * reach
+    floor = np.median(grey[:, outside], axis=1)
+    core = np.abs(offsets) <= 0.25 * width
+    contrast = np.median(grey[:, core], axis=1) - floor
+    noise = 1.4826 * np.median(np.abs(grey[:, outside] - floor[:, None]), axis=1) + 1.0
+    share = (grey - floor[:, None]) / np.where(contrast == 0.0, 1.0, contrast)[:, None]
+    mid = len(offsets) // 2
+    moved = uv.copy()
+    for i in np.flatnonzero(seen.all(axis=1) & (np.abs(contrast) >= END_MIN_CONTRAST * noise)):
+        on = share[i] > 0.5
+        if not on[mid] or on[:mid + 1].all() or on[mid:].all():
+            continue
+        left = mid - int(np.argmin(on[mid::-1]))
+        right = mid + int(np.argmin(on[mid:]))
+        a = offsets[left] + (0.5 - share[i, left]) / max(share[i, left + 1] - share[i, left],
+                                                         1e-9) * CENTRE_STEP_PX
+        b = offsets[right - 1] + (share[i, right - 1] - 0.5) / max(
+            share[i, right - 1] - share[i, right], 1e-9) * CENTRE_STEP_PX
+        if abs(b - a - width) <= 0.5 * width:
+            moved[i] = uv[i] + 0.5 * (a + b) * normal[i]
+    return view.to_floor(moved)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_the_detectors_recentred_points_at_once_are_the_plain_loops(seed):
+    from visionpf_ros.core.vision import detector
+    from visionpf_ros.core.vision.tape import FloorView, TapeCurve
+    from visionpf_ros.core.vision.tape.ridges import channel_image
+    rng = np.random.default_rng(seed)
+    shape, mpx, width = (240, 320), 0.002, 9.0
+    image = draw(straight(30.0 * seed, 10.0, shape), width, shape, seed=seed)
+    image[:, :40] = image[:, :40] // 2 + 100        # a floor of another shade: edges lost
+    valid = np.ones(shape, bool)
+    valid[:30] = False                               # stations off the valid view
+    view = FloorView(image, valid, mpx, ((shape[0] - 1) / 2 * mpx, (shape[1] - 1) / 2 * mpx))
+    ends = straight(30.0 * seed, 10.0 + rng.uniform(-2, 2), shape, length=400.0)
+    uv = ends[0] + np.linspace(0, 1, 40)[:, None] * (ends[1] - ends[0])
+    uv += rng.normal(0, 1.0, uv.shape)               # centres off by a pixel or so
+    points = view.to_floor(uv)
+    tape = TapeCurve(points, (width + rng.uniform(-1, 1)) * mpx, 0.9, False, 'dark', 'gray', ())
+    got = detector._recentred(view, channel_image(image, 'gray'), tape, points)
+    want = plain_recentred(view, tape, points)
+    assert got.tobytes() == want.tobytes()
+    moved = np.any(got != points, axis=1)
+    assert 0 < moved.sum() < len(points)            # some re-measured, some not
+
+
+def plain_normals(resp, vs, us):
+    """Return the unit vectors across the ridge as computed before round 6 (2-D gathers)."""
+    half, lxy = resp.half[vs, us], resp.lxy[vs, us]
+    cos2 = half / np.maximum(np.hypot(half, lxy), 1e-12)
+    cu = np.sqrt(np.clip(0.5 * (1 + cos2), 0, 1))
+    su = np.sqrt(np.clip(0.5 * (1 - cos2), 0, 1)) * np.where(lxy < 0, -1.0, 1.0)
+    light = resp.strength[vs, us] < 0
+    return np.column_stack((np.where(light, -su, cu), np.where(light, cu, su)))
+
+
+def plain_point_sets(resp, signs, noise_k, min_response):
+    """Return the ridge points of each polarity as found before round 6 (2-D gathers)."""
+    strength = resp.strength
+    mask = np.abs(strength) > max(min_response, noise_k * resp.noise)
+    mask[:1] = mask[-1:] = False
+    mask[:, :1] = mask[:, -1:] = False
+    vs, us = np.nonzero(mask)
+    n = plain_normals(resp, vs, us)
+    du, dv = np.rint(n[:, 0]).astype(np.intp), np.rint(n[:, 1]).astype(np.intp)
+    here = strength[vs, us]
+    own = np.where(here > 0, 1.0, -1.0).astype(np.float32)
+    here = here * own
+    keep = (here >= strength[vs + dv, us + du] * own) \
+        & (here > strength[vs - dv, us - du] * own)
+    return {sg: (vs[keep & (own == sg)], us[keep & (own == sg)]) for sg in signs}
+
+
+@pytest.mark.parametrize('level', [0, 1, 2])
+def test_ridge_points_by_flat_indices_are_the_plain_ones(level):
+    image = Pyramid(bars_image(20 + level))[level]
+    resp = ridge_response(image, level, 1.5)
+    want = plain_point_sets(resp, (DARK, LIGHT), 4.0, 2.0)
+    got = ridge_point_sets(resp, (DARK, LIGHT), 4.0, 2.0)
+    for sign in (DARK, LIGHT):
+        assert len(want[sign][0]) > 10
+        assert np.array_equal(got[sign][0], want[sign][0])
+        assert np.array_equal(got[sign][1], want[sign][1])
+    vs, us = np.nonzero(np.abs(resp.strength) > 1.0)
+    assert resp.normals(vs, us).tobytes() == plain_normals(resp, vs, us).tobytes()
+    assert (np.abs(resp.normals(vs, us)) > 0.9).any(axis=1).mean() > 0.3   # some axis-aligned
