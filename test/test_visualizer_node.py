@@ -23,6 +23,7 @@ loop.
 from __future__ import annotations
 
 import math
+import statistics
 from pathlib import Path
 
 import pytest
@@ -221,9 +222,12 @@ def test_every_node_of_the_loop_reports_on_diagnostics(run):
     assert float(values["tick rate [Hz]"]) == pytest.approx(100.0, rel=0.05)  # sim time
     assert float(values["tick period max [ms]"]) == pytest.approx(10.0, abs=0.01)
     assert values["adaptation"] == "on" and float(values["odometry age [s]"]) <= 0.02
-    det = ok("line_detector: line detection")[-1]
-    assert _values(det)["line in view"] == "true"
-    assert float(_values(det)["frame rate [Hz]"]) == pytest.approx(10.0, rel=0.15)
+    dets = ok("line_detector: line detection")
+    assert _values(dets[-1])["line in view"] == "true"
+    # one window's rate counts the frames taken in one node-clock second: under load they are
+    # taken in bursts and one window has read 12.1 Hz, so the windows' median is the rate
+    rates = [float(_values(s)["frame rate [Hz]"]) for s in dets]
+    assert statistics.median(rates) == pytest.approx(10.0, rel=0.15), rates
     viz = [s for s in ok("visualizer: markers") if int(_values(s)["odometry messages"]) > 0]
     assert viz, [(s.level, s.message) for s in diagnostics["visualizer: markers"]]
     values = _values(viz[-1])
