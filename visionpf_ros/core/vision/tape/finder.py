@@ -155,6 +155,15 @@ class _Search:
             if not ridges:
                 return []
         curves = line_fits([r.points for r in ridges], [r.weights for r in ridges])
+        fitted = set()
+        for i in (_bent(ridges, curves, t) if t.rank_bent_by_curve else ()):
+            # a bent ridge is ranked by its curve, not by its chord; a corner (two straight
+            # pieces meeting: grout, a tile's edge) keeps its chord
+            r = ridges[i]
+            curve = _fit(r.points, r.weights, r.width_px, t)
+            if not (t.reject_corners and _corner(r.points, r.weights, curve, t)):
+                curves[i] = curve
+                fitted.add(i)
         ev, centres, normals = self._measure(ridges, curves, np.array([r.width_px
                                                                        for r in ridges]),
                                              channel)
@@ -164,8 +173,9 @@ class _Search:
         curves = list(curves)
         widths = ev.width_px.copy()
         for i in sel:
-            r = ridges[i]
-            curves[i] = _fit(r.points, r.weights, r.width_px, t)
+            if i not in fitted:
+                r = ridges[i]
+                curves[i] = _fit(r.points, r.weights, r.width_px, t)
         ev1, centres1, normals1 = self._measure([ridges[i] for i in sel],
                                                 [curves[i] for i in sel], widths[sel], channel)
         for j, i in enumerate(sel):
@@ -215,6 +225,43 @@ def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Ce
     return fit_centreline(points, weights, t.max_degree, t.degree_gain, t.robust_k,
                           t.robust_iterations, max(t.min_residual_px, t.fit_tolerance_widths
                                                    * width))
+
+
+def _bent(ridges: list[Ridge], curves: list[Centreline], t: Tuning) -> set[int]:
+    """
+    Return the ridges their line leaves off the tape: long, and bent beyond a share of a width.
+
+    The first look measures every ridge along its line; along a bent tape's chord the
+    profiles miss the tape, so its first confidence is near zero and it would not be among
+    the few refined. Such a ridge gets its curve before it is ranked.
+    """
+    return {i for i, (r, c) in enumerate(zip(ridges, curves))
+            if c.residual > t.bent_residual_widths * r.width_px
+            and c.s_range[1] - c.s_range[0] >= t.bent_min_length_widths * r.width_px}
+
+
+def _corner(points: np.ndarray, weights: np.ndarray, curve: Centreline, t: Tuning) -> bool:
+    """
+    Return whether two straight lines, split at a point along the chord, explain the points.
+
+    A bent tape follows its curve closely and two lines only roughly; two straight pieces that
+    meet at an angle (a tile's corner) are the other way round: the curve rounds the corner.
+    """
+    rel = points - curve.origin
+    normal = np.array([-curve.tangent[1], curve.tangent[0]])
+    s = rel @ curve.tangent
+    r = rel @ normal - np.polyval(curve.coeffs, s)
+    w = np.maximum(weights, 1e-9)
+    curve_rms = float(np.sqrt((w * r * r).sum() / w.sum()))
+    splits = np.quantile(s, np.linspace(0.0, 1.0, t.corner_splits + 2)[1:-1])
+    sides = [m for q in splits for m in (s <= q, s > q)]
+    if min(int(m.sum()) for m in sides) < 3:
+        return False
+    lines = line_fits([points[m] for m in sides], [w[m] for m in sides])
+    sw = np.array([w[m].sum() for m in sides])
+    sq = np.array([c.residual ** 2 for c in lines]) * sw
+    two_rms = float(np.sqrt((sq[0::2] + sq[1::2]) / (sw[0::2] + sw[1::2])).min())
+    return two_rms * t.corner_gain < curve_rms
 
 
 def _pixels(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

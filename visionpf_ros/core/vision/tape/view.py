@@ -179,6 +179,13 @@ class Tuning:
     # calibration, round 5 (CAL2): the evidence of a curve much shorter than the view's chord
     max_shortness: float = 4.0        # log(chord / length) clipped (a curve e^-4 of the chord)
     off_edge_widths: float = 3.0      # a nearer end this many widths inside: off the view's edge
+    # curves, round 6: a bent tape's ridge is ranked by its curve, not by its chord
+    rank_bent_by_curve: bool = True   # a ridge its line leaves off the tape: curve first
+    bent_residual_widths: float = 0.15  # the line's RMS residual beyond this [ridge widths]
+    bent_min_length_widths: float = 6.0  # and the ridge at least this long [ridge widths]
+    reject_corners: bool = True       # two straight pieces meeting (a tile's corner) keep it
+    corner_splits: int = 9            # the split points tried along the chord
+    corner_gain: float = 1.5          # two lines this much closer than the curve: a corner
 
 
 TUNING = Tuning()
