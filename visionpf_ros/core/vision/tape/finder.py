@@ -29,7 +29,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .curve import Centreline, fit_centreline, line_fits, sample_many
+from .curve import Centreline, fit_centreline, line_fits, polyval, sample_many
 from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
 from .ends import chord_to_end, cut_ends
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
@@ -58,6 +58,7 @@ class _Scored:
     level: int = 0
     index: int = 0        # into _Search.lines
     points: np.ndarray | None = None   # the ridge's points on the floor view
+    bent: bool = False    # ranked by its curve (a bent ridge), not by its chord
 
 
 class _Search:
@@ -156,12 +157,15 @@ class _Search:
                 return []
         curves = line_fits([r.points for r in ridges], [r.weights for r in ridges])
         fitted = set()
-        for i in (_bent(ridges, curves, t) if t.rank_bent_by_curve else ()):
+        # (only where there is a choice: more ridges than the few refined)
+        bent = _bent(ridges, curves, t, self.valid, self.reference_px) \
+            if t.rank_bent_by_curve and len(ridges) > t.refined_candidates else ()
+        for i in bent:
             # a bent ridge is ranked by its curve, not by its chord; a corner (two straight
             # pieces meeting: grout, a tile's edge) keeps its chord
             r = ridges[i]
             curve = _fit(r.points, r.weights, r.width_px, t)
-            if not (t.reject_corners and _corner(r.points, r.weights, curve, t)):
+            if _follows(r, curve, t):
                 curves[i] = curve
                 fitted.add(i)
         ev, centres, normals = self._measure(ridges, curves, np.array([r.width_px
@@ -208,7 +212,7 @@ class _Search:
                        zip(dirs, mid, widths, contrast, ridges, strong)]
         return [_Scored(curves[i], float(widths[i]), ridges[i].sign, channel, float(conf[i]),
                         features[i], 'off_view' if off_view[i] else '', ridges[i].level,
-                        base + i, ridges[i].points) for i in sel]
+                        base + i, ridges[i].points, i in fitted) for i in sel]
 
     def best(self) -> _Scored | None:
         if self.lines:
@@ -227,41 +231,83 @@ def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Ce
                                                    * width))
 
 
-def _bent(ridges: list[Ridge], curves: list[Centreline], t: Tuning) -> set[int]:
+def _bent(ridges: list[Ridge], curves: list[Centreline], t: Tuning, valid: np.ndarray,
+          reference_px: np.ndarray | None) -> list[int]:
     """
     Return the ridges their line leaves off the tape: long, and bent beyond a share of a width.
 
     The first look measures every ridge along its line; along a bent tape's chord the
     profiles miss the tape, so its first confidence is near zero and it would not be among
-    the few refined. Such a ridge gets its curve before it is ranked.
+    the few refined. Such a ridge (the strongest few) gets its curve before it is ranked, if
+    its end nearer the reference point (the robot, behind a forward camera's view) lies at the
+    view's edge: a tape comes into view there; a bent piece that starts inside the view is a
+    part of a tape whose near part lies elsewhere (the near part's search looks for it).
     """
-    return {i for i, (r, c) in enumerate(zip(ridges, curves))
+    bent = [i for i, (r, c) in enumerate(zip(ridges, curves))
             if c.residual > t.bent_residual_widths * r.width_px
-            and c.s_range[1] - c.s_range[0] >= t.bent_min_length_widths * r.width_px}
+            and c.s_range[1] - c.s_range[0] >= t.bent_min_length_widths * r.width_px]
+    if bent and reference_px is not None and t.bent_from_edge:
+        h, w = valid.shape
+        u, v = np.rint(reference_px).astype(int)
+        if not (0 <= u < w and 0 <= v < h and valid[v, u]):     # the reference: off the view
+            ends, outward = [], []
+            for i in bent:
+                s = (ridges[i].points - curves[i].origin) @ curves[i].tangent
+                pair = ridges[i].points[[int(np.argmin(s)), int(np.argmax(s))]]
+                k = int(np.argmin(np.linalg.norm(pair - reference_px, axis=1)))
+                ends.append(pair[k])
+                outward.append(curves[i].tangent * (1.0 if k else -1.0))
+            gap = _gaps(valid, np.array(ends), np.array(outward))
+            bent = [i for i, g in zip(bent, gap)
+                    if g <= t.off_edge_widths * ridges[i].width_px]
+    strength = [-float(ridges[i].weights.sum()) for i in bent]   # the strongest few
+    return [bent[j] for j in np.argsort(strength, kind='stable')[:t.bent_candidates]]
 
 
-def _corner(points: np.ndarray, weights: np.ndarray, curve: Centreline, t: Tuning) -> bool:
+def _follows(ridge: Ridge, curve: Centreline, t: Tuning) -> bool:
     """
-    Return whether two straight lines, split at a point along the chord, explain the points.
+    Return whether a bent ridge follows its curve as a tape's does.
 
-    A bent tape follows its curve closely and two lines only roughly; two straight pieces that
-    meet at an angle (a tile's corner) are the other way round: the curve rounds the corner.
+    Within a share of its width (a network of grout lines does not), and closer than two
+    straight lines split somewhere along the chord (two straight pieces meeting at an angle,
+    a tile's corner: the curve rounds the corner).
     """
-    rel = points - curve.origin
-    normal = np.array([-curve.tangent[1], curve.tangent[0]])
+    w = np.maximum(ridge.weights, 1e-9)
+    rel = ridge.points - curve.origin
     s = rel @ curve.tangent
-    r = rel @ normal - np.polyval(curve.coeffs, s)
-    w = np.maximum(weights, 1e-9)
-    curve_rms = float(np.sqrt((w * r * r).sum() / w.sum()))
-    splits = np.quantile(s, np.linspace(0.0, 1.0, t.corner_splits + 2)[1:-1])
-    sides = [m for q in splits for m in (s <= q, s > q)]
-    if min(int(m.sum()) for m in sides) < 3:
+    r = rel @ np.array([-curve.tangent[1], curve.tangent[0]]) - polyval(curve.coeffs, s)
+    curve_ms = float((w * r * r).sum() / w.sum())
+    if curve_ms > (t.bent_max_residual_widths * ridge.width_px) ** 2:
         return False
-    lines = line_fits([points[m] for m in sides], [w[m] for m in sides])
-    sw = np.array([w[m].sum() for m in sides])
-    sq = np.array([c.residual ** 2 for c in lines]) * sw
-    two_rms = float(np.sqrt((sq[0::2] + sq[1::2]) / (sw[0::2] + sw[1::2])).min())
-    return two_rms * t.corner_gain < curve_rms
+    return not (t.reject_corners and
+                _two_lines_ms(rel, w, s) * t.corner_gain ** 2 < curve_ms)
+
+
+def _two_lines_ms(rel: np.ndarray, w: np.ndarray, s: np.ndarray) -> float:
+    """
+    Return the least weighted mean square distance of points from two lines fitted apart.
+
+    The points split at every place along s (three points at least on each side); each side's
+    line is its principal axis, its mean square distance the smaller eigenvalue of its
+    covariance (running sums of the moments: every split at once).
+    """
+    order = np.argsort(s, kind='stable')
+    x, y, w = rel[order, 0], rel[order, 1], w[order]
+    moments = np.cumsum(np.column_stack((w, w * x, w * y, w * x * x, w * x * y, w * y * y)),
+                        axis=0)
+    k = np.arange(3, len(x) - 2)          # the first k points on one side
+    if len(k) == 0:
+        return np.inf
+    left = moments[k - 1]
+    right = moments[-1] - left
+
+    def spread(m):   # total weight times the smaller eigenvalue of the covariance
+        n = m[:, 0]
+        mx, my = m[:, 1] / n, m[:, 2] / n
+        cxx, cxy, cyy = m[:, 3] / n - mx * mx, m[:, 4] / n - mx * my, m[:, 5] / n - my * my
+        half = 0.5 * (cxx - cyy)
+        return n * np.maximum(0.5 * (cxx + cyy) - np.sqrt(half * half + cxy * cxy), 0.0)
+    return float((spread(left) + spread(right)).min() / moments[-1, 0])
 
 
 def _pixels(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -627,7 +673,9 @@ def _near_part(search: _Search, view: FloorView, prior: TapePrior, tuning: Tunin
     # the tape-like candidates of the whole view (their edges seen at most stations)
     tapes = [s for s in ranked if s.features[FEATURES.index('coverage')]
              >= tuning.near_min_coverage]
-    for scored in ranked[:tuning.near_candidates]:
+    # a bent candidate's curve follows its bend: the tapes one curve does not follow are
+    # among those ranked by their chord
+    for scored in [s for s in ranked if not s.bent][:tuning.near_candidates]:
         row = _explained_depth(scored, tuning)
         if row is None:
             continue

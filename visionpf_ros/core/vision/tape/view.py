@@ -183,9 +183,11 @@ class Tuning:
     rank_bent_by_curve: bool = True   # a ridge its line leaves off the tape: curve first
     bent_residual_widths: float = 0.15  # the line's RMS residual beyond this [ridge widths]
     bent_min_length_widths: float = 6.0  # and the ridge at least this long [ridge widths]
+    bent_from_edge: bool = True       # its end nearer the robot at the view's edge
+    bent_candidates: int = 12         # the strongest few bent ridges of a search stage
+    bent_max_residual_widths: float = 1.0  # its curve explains it within this [ridge widths]
     reject_corners: bool = True       # two straight pieces meeting (a tile's corner) keep it
-    corner_splits: int = 9            # the split points tried along the chord
-    corner_gain: float = 1.5          # two lines this much closer than the curve: a corner
+    corner_gain: float = 1.25         # two lines this much closer than the curve: a corner
 
 
 TUNING = Tuning()
