@@ -179,6 +179,15 @@ class Tuning:
     # calibration, round 5 (CAL2): the evidence of a curve much shorter than the view's chord
     max_shortness: float = 4.0        # log(chord / length) clipped (a curve e^-4 of the chord)
     off_edge_widths: float = 3.0      # a nearer end this many widths inside: off the view's edge
+    # curves, round 6: a bent tape's ridge is ranked by its curve, not by its chord
+    rank_bent_by_curve: bool = True   # a ridge its line leaves off the tape: curve first
+    bent_residual_widths: float = 0.15  # the line's RMS residual beyond this [ridge widths]
+    bent_min_length_widths: float = 6.0  # and the ridge at least this long [ridge widths]
+    bent_from_edge: bool = True       # its end nearer the robot at the view's edge
+    bent_candidates: int = 12         # the strongest few bent ridges of a search stage
+    bent_max_residual_widths: float = 1.0  # its curve explains it within this [ridge widths]
+    reject_corners: bool = True       # two straight pieces meeting (a tile's corner) keep it
+    corner_gain: float = 1.25         # two lines this much closer than the curve: a corner
 
 
 TUNING = Tuning()
