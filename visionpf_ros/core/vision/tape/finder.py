@@ -478,9 +478,38 @@ def _searched(image: np.ndarray, valid: np.ndarray, prior: TapePrior, mpx: float
         if levels:
             search.run(channel, levels, signs)
         best = search.best()
-        if best is not None and best.confidence >= tuning.early_accept:
+        if best is not None and best.confidence >= tuning.early_accept and \
+                (not tuning.stop_explained or _explained(search, best)):
             break
     return search
+
+
+def _explained(search: _Search, scored: _Scored) -> bool:
+    """
+    Return whether the view explains a candidate end to end: the stop rule's reason.
+
+    Each end lies at the view's edge (as near as ``end_edge_widths`` widths, or as a ridge
+    of its level fades there: ``_result``'s margin) or is a cut (``cut_ends``: the bar ends
+    and the floor's level is there past it). A tape found in part (up to a crossing tape, or
+    up to where a bend leaves this stage's curve) is not: the next stages may find the whole.
+    """
+    t = search.tuning
+    centres, tangents = sample_many([scored.curve], t.stations)
+    _, gaps = _chords_gaps(search.valid, centres.mean(axis=1), tangents.mean(axis=1),
+                           np.concatenate((centres[:, 0], centres[:, -1])),
+                           np.concatenate((-tangents[:, 0], tangents[:, -1])))
+    width = np.array([scored.width_px])
+    fade = t.end_margin_widths * width[0] + t.end_margin_px * 2 ** scored.level
+    at_edge = gaps <= max(t.end_edge_widths * width[0], fade) \
+        + _reach_samples(*search.valid.shape)[1][1]
+    if at_edge.all():
+        return True
+    level_of = np.clip(np.floor(np.log2(max(scored.width_px, 1e-6) / t.profile_min_width_px)),
+                       0, level_count(search.image.shape[:2], t.min_level_side_px) - 1)
+    cut = cut_ends(search.levels(scored.channel), np.array([int(level_of)]), centres, tangents,
+                   width, np.array([scored.sign]), np.array([search.lines[scored.index][3]]),
+                   search.valid, t)[0]
+    return bool((at_edge | cut).all())
 
 
 def _explained_depth(scored: _Scored, tuning: Tuning) -> int | None:

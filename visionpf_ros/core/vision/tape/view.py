@@ -179,6 +179,9 @@ class Tuning:
     # calibration, round 5 (CAL2): the evidence of a curve much shorter than the view's chord
     max_shortness: float = 4.0        # log(chord / length) clipped (a curve e^-4 of the chord)
     off_edge_widths: float = 3.0      # a nearer end this many widths inside: off the view's edge
+    # stop rule, round 6: a stage's sure line ends the search only when it is the whole tape
+    stop_explained: bool = True       # early_accept only on a line both ends of which the view
+    #                                   explains (at its edge, or a cut end: ends.cut_ends)
 
 
 TUNING = Tuning()
