@@ -30,6 +30,8 @@ import cv2
 import numpy as np
 import pytest
 
+from visionpf_ros.core.vision.config import DetectorConfig
+from visionpf_ros.core.vision.detector import width_told
 from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape
 from visionpf_ros.core.vision.tape import fit_confidence
 from visionpf_ros.core.vision.tape.evidence import FEATURES, load_model
@@ -77,6 +79,27 @@ def test_how_much_wider_or_narrower_than_told_the_tape_is_is_measured():
     assert abs(four_times.evidence[narrower] - np.log(4.0)) < 0.2
     assert abs(quarter.evidence[wider] - np.log(4.0)) < 0.2
     assert four_times.evidence[wider] == quarter.evidence[narrower] == 0.0
+
+
+def test_a_default_width_orders_the_search_but_is_no_width_evidence():
+    # The detector's 5 cm default is no measure of this tape: a tape 4x narrower than it is
+    # found as before, with no width evidence against it (a told width gives log(4)).
+    img = draw(floor(), straight(), 12.0)
+    narrower, wider = FEATURES.index('narrower'), FEATURES.index('wider')
+    told, _, _ = find_tape(view_of(img), TapePrior(48.0 * MPX), None, EVERYTHING)
+    default, _, why = find_tape(view_of(img), TapePrior(48.0 * MPX, width_told=False), None,
+                                EVERYTHING)
+    assert default is not None, why
+    assert abs(told.evidence[narrower] - np.log(4.0)) < 0.2
+    assert default.evidence[narrower] == default.evidence[wider] == 0.0
+    assert abs(default.width_m - 12.0 * MPX) < 1.5 * MPX
+    assert np.allclose(default.points_m, told.points_m)          # the same search
+
+
+def test_the_detector_tells_a_told_width_from_its_default():
+    assert not width_told(DetectorConfig())
+    assert width_told(DetectorConfig(tape_width_m=0.019))
+    assert width_told(DetectorConfig(tape_width_px=12.0))
 
 
 def test_how_far_the_reference_point_lies_beyond_the_seen_tape_is_measured():

@@ -47,7 +47,7 @@ from ..geometry.camera import CameraIntrinsics, wrap_angle
 from ..geometry.mount import CameraExtrinsics
 from .centreline import CurveFeatures, centreline_features
 from .floor_view import FloorPlan, plan_floor
-from .config import DetectorConfig, LineMeasurement
+from .config import DETECTOR_PARAMETERS, DetectorConfig, LineMeasurement
 from .decoding import decode_frame
 from .tape_memory import TapeMemory
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
@@ -87,6 +87,17 @@ class FloorMount:
     max_lookahead: float = 0.0                   # [m] ahead of base_link; 0 = all in view
     window: float = DEFAULT_WINDOW               # fit window radius [image-plane units]
     memory: float = 0.0                          # [m] tape kept behind the view by odometry
+
+
+def width_told(config: DetectorConfig) -> bool:
+    """
+    Return whether the tape's width was told, not left at its default.
+
+    Told: ``tape_width_px`` set, or ``tape_width_m`` other than its parameter's default (a
+    default is no measure of this tape: it orders the search, it is no width evidence).
+    """
+    return config.tape_width_px > 0.0 or \
+        config.tape_width_m != DETECTOR_PARAMETERS.defaults()["tape_width_m"]
 
 
 class LineDetector:
@@ -232,7 +243,7 @@ class LineDetector:
         cfg = self._config
         width_m = (cfg.tape_width_px * plan.metres_per_px if cfg.tape_width_px > 0.0
                    else cfg.tape_width_m)
-        prior = TapePrior(width_m, cfg.polarity, cfg.color_channel)
+        prior = TapePrior(width_m, cfg.polarity, cfg.color_channel, width_told(cfg))
         reference = cfg.forward_direction if self._theta is None else self._theta
         # min_confidence is the one gate: the finder reports what reaches it
         tuning = dataclasses.replace(TUNING, accept=cfg.min_confidence)

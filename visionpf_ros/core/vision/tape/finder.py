@@ -461,8 +461,8 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
 
 
 def _expected_px(prior: TapePrior, mpx: float) -> float:
-    """Return the width [px] the prior expects (0 when it tells none)."""
-    return prior.width_m / mpx if prior.width_m else 0.0
+    """Return the width [px] the prior expects (0 when it tells none or only a default)."""
+    return prior.width_m / mpx if prior.width_m and prior.width_told else 0.0
 
 
 def _reference(view: FloorView) -> np.ndarray:

@@ -55,6 +55,8 @@ class TapePrior:
     width_m: float | None = None
     polarity: str = 'auto'
     channel: str = 'auto'
+    # told vs default width, round 6: a default width orders the search, it is no evidence
+    width_told: bool = True       # False: width_m is a default, no measure of this tape
 
 
 @dataclass(frozen=True)
