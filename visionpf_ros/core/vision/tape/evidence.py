@@ -25,13 +25,13 @@ top is (a tape is a bar; a light spot or a penumbra is a smooth bump), how much 
 narrower than expected the width is (the prior's or the tracked width: log-ratios, 0 when none
 is known), how far beyond the seen curve the reference point lies, in curve lengths (the
 features there are extrapolated: an arc seen far ahead of a forward camera; a mount's error
-grows with that lever arm), and how much the curve turns along its length, counted up to
-``max_turning`` (a poor fit wiggles; a bend's tangent is harder to get right than a straight
-one's; a large turn seen well is a real bend, no worse), and how much shorter than the view's
-chord a curve off the view's edge is, as a log-ratio (a tape comes into view at an edge and
-spans the view or ends in it; a short curve floating inside is a dash or a stain: on the dev
-seeds lines under a fifth of the chord are almost never the tape, however clear, and the
-length's linear weight alone lets a short clear dash through). A logistic model
+grows with that lever arm), and how much the curve turns beyond the one bend a tape makes
+in view (a tape's heading goes one way, or one way and back in an S-bend; a poor fit's
+wiggles to and fro: ``turning``), counted up to ``max_turning``, and how much shorter than
+the view's chord a curve off the view's edge is, as a log-ratio (a tape comes into view at an
+edge and spans the view or ends in it; a short curve floating inside is a dash or a stain: on
+the dev seeds lines under a fifth of the chord are almost never the tape, however clear, and
+the length's linear weight alone lets a short clear dash through). A logistic model
 (coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
 probability.
 """
@@ -88,7 +88,7 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
 
     ``expected_width`` [px] is the width the prior or the track expects (0: none known);
     ``beyond`` [px] how far the reference point lies beyond each curve's ends (None: nowhere);
-    ``turning`` [rad] each curve's total absolute turn along its length (None: straight).
+    ``turning`` [rad] each curve's turn beyond one bend (``turning``; None: none).
     """
     m = prof.shape[2]
     offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
@@ -159,6 +159,23 @@ def shortness(length: np.ndarray, chord: np.ndarray, gap: np.ndarray, width: np.
     short = np.clip(np.log(np.maximum(chord, 1.0) / np.maximum(length, 1e-6)), 0,
                     tuning.max_shortness)
     return short * np.clip(gap / (tuning.off_edge_widths * np.maximum(width, 1.0)), 0, 1)
+
+
+def turning(tangents: np.ndarray) -> np.ndarray:
+    """
+    Return how much each curve turns beyond the one bend a tape makes in view [rad].
+
+    A tape's heading along its length goes one way (a straight tape, an arc, a straight tape
+    running into a bend) or one way and back (an S-bend): at most one turning point. Its
+    total absolute turn is then what the heading's start, that turning point and its end
+    span. A curve that follows noise wiggles: its heading turns to and fro, and the total
+    turn beyond the best such span is its wiggle (0 for a clean bend however sharp).
+    Vectorised over the (C, K) stations' unit tangents.
+    """
+    heading = np.unwrap(np.arctan2(tangents[..., 1], tangents[..., 0]), axis=1)
+    total = np.abs(np.diff(heading, axis=1)).sum(axis=1)
+    one_bend = np.abs(heading - heading[:, :1]) + np.abs(heading[:, -1:] - heading)
+    return np.maximum(total - one_bend.max(axis=1), 0.0)
 
 
 def width_ratio(width: np.ndarray, expected: float,

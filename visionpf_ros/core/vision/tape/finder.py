@@ -30,7 +30,8 @@ import cv2
 import numpy as np
 
 from .curve import Centreline, fit_centreline, line_fits, sample_many
-from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
+from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles,
+                       turning)
 from .ends import chord_to_end, cut_ends
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
                      merge_collinear, point_components, Pyramid, Ridge, ridge_point_sets,
@@ -130,10 +131,9 @@ class _Search:
                               np.array([c.tangent for c in curves]))
             s_range = np.array([c.s_range for c in curves])
             beyond = np.maximum(np.maximum(s_range[:, 0] - along, along - s_range[:, 1]), 0.0)
-        heading = np.unwrap(np.arctan2(tangents[..., 1], tangents[..., 0]), axis=1)
-        turning = np.abs(np.diff(heading, axis=1)).sum(axis=1)
+        wiggle = turning(tangents)
         ev = evidence(prof, signs, widths, residual, length, chord, gap, t, self.expected_px,
-                      beyond, turning)
+                      beyond, wiggle)
         if t.chord_to_end:   # a tape that ends in view covers the chord up to its end
             cut = cut_ends(self.levels(channel), level_of.astype(int), centres, tangents,
                            widths, signs, ev.contrast, self.valid, t)
@@ -143,7 +143,7 @@ class _Search:
                 ev = evidence(prof, signs, widths, residual, length,
                               chord_to_end(chord, length, gaps, cut, edge,
                                            t.end_min_chord_share), gap, t, self.expected_px,
-                              beyond, turning)
+                              beyond, wiggle)
         return ev, centres, normals
 
     def _score(self, ridges, channel) -> list[_Scored]:

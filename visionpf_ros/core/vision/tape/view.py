@@ -169,7 +169,7 @@ class Tuning:
     # calibration, round 5: the evidence of the width expected and of the reference point
     max_width_ratio: float = 2.0      # |log(width / expected)| clipped (a factor e^2)
     max_extrapolation: float = 3.0    # reference point beyond the curve [its lengths], clipped
-    max_turning: float = 0.5          # turn [rad] counted; more is a real bend seen, not a wiggle
+    max_turning: float = 0.5          # wiggle [rad] counted (evidence.turning), clipped
     # ends, round 5: a tape that ends in view covers the view's chord up to its end
     chord_to_end: bool = True         # the length evidence's chord stops at a cut end
     end_inside_widths: float = 0.5    # the bar read this far inside each end [tape widths]
