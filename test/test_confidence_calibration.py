@@ -143,7 +143,13 @@ def quarter_arc(radius: float = 380.0) -> np.ndarray:
     return centre + radius * np.column_stack((np.cos(a), np.sin(a)))
 
 
-def test_the_turning_of_a_bend_is_counted_up_to_max_turning_and_a_straight_tape_turns_not():
+def wiggling(amplitude: float = 10.0, waves: float = 1.5) -> np.ndarray:
+    """Return a ridge up the view that wiggles ``waves`` times side to side."""
+    v = np.linspace(-20.0, SHAPE[0] + 20.0, 400)
+    return np.column_stack((320.0 + amplitude * np.sin(2 * np.pi * waves * v / SHAPE[0]), v))
+
+
+def test_a_bend_turns_not_beyond_its_bend_and_a_wiggle_is_counted_up_to_max_turning():
     turning = FEATURES.index('turning')
     line, _, why = find_tape(view_of(draw(floor(), straight(), 12.0)), TapePrior(), None)
     assert line is not None, why
@@ -151,11 +157,14 @@ def test_the_turning_of_a_bend_is_counted_up_to_max_turning_and_a_straight_tape_
                             EVERYTHING)
     assert arc is not None, why
     assert line.evidence[turning] < 0.05
-    assert arc.evidence[turning] == TUNING.max_turning      # most of a quarter turn in view
-    unclipped = dataclasses.replace(EVERYTHING, max_turning=3.0)
-    arc, _, _ = find_tape(view_of(draw(floor(), quarter_arc(), 12.0)), TapePrior(), None,
-                          unclipped)
-    assert 0.6 < arc.evidence[turning] < 1.8
+    assert arc.evidence[turning] < 0.05       # most of a quarter turn in view: a bend, no wiggle
+    wiggle, _, why = find_tape(view_of(draw(floor(), wiggling(), 12.0)), TapePrior(), None,
+                               EVERYTHING)
+    assert wiggle is not None, why
+    assert 0.1 < wiggle.evidence[turning] <= TUNING.max_turning
+    clipped = dataclasses.replace(EVERYTHING, max_turning=0.05)
+    wiggle, _, _ = find_tape(view_of(draw(floor(), wiggling(), 12.0)), TapePrior(), None, clipped)
+    assert wiggle.evidence[turning] == clipped.max_turning
 
 
 def blotches(seed: int = 4) -> np.ndarray:
