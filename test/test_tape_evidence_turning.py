@@ -20,17 +20,14 @@ S-bend), turns by nothing beyond the one bend a tape makes in view; a curve that
 and fro does. Checked on sampled curves and on drawn views of a downward and a tilted camera.
 """
 
-import dataclasses
-
 import numpy as np
 import pytest
 
 from test_tape_evidence import tilted_view, wedge
 from test_tape_finder import _arc, draw, MPX, view_of
-from visionpf_ros.core.vision.tape import TapePrior, TUNING, find_tape
+from visionpf_ros.core.vision.tape import TapePrior, TUNING
 from visionpf_ros.core.vision.tape.evidence import FEATURES, turning
-
-EVERYTHING = dataclasses.replace(TUNING, accept=0.0)   # report the best line, however sure
+from visionpf_ros.core.vision.tape.finder import all_candidates
 
 
 def tangents_of(points: np.ndarray, stations: int = 16) -> np.ndarray:
@@ -86,26 +83,40 @@ def test_a_wiggle_turns_beyond_one_bend(amplitude, waves):
     assert turning(tangents_of(wiggle(amplitude, waves))[None])[0] > 0.3
 
 
-def found_turning(view) -> float:
-    """Return the ``turning`` evidence of the line the finder reports on a view."""
-    tape, _, why = find_tape(view, TapePrior(0.05), None, EVERYTHING)
-    assert tape is not None, why
-    return float(tape.evidence[FEATURES.index('turning')])
+def following(view, path: np.ndarray, within_px: float = 2.0) -> list[float]:
+    """
+    Return the ``turning`` of every candidate of every stage that follows the drawn path.
+
+    A candidate follows it when half its points lie within ``within_px`` of the path; every
+    candidate is looked at (not only the one reported, which the model in use chooses).
+    """
+    dense = np.vstack([np.linspace(a, b, 20) for a, b in zip(path[:-1], path[1:])])
+    out = []
+    for curve, rejected in all_candidates(view, TapePrior(0.05), TUNING):
+        uv = view.to_pixels(curve.points_m)
+        if np.median(np.linalg.norm(uv[:, None] - dense[None], axis=2).min(axis=1)) < within_px:
+            out.append(float(curve.evidence[FEATURES.index('turning')]))
+    return out
 
 
-@pytest.mark.parametrize('camera', ['downward', 'tilted'])
-@pytest.mark.parametrize('name', ['arc 0.3', 'arc 0.6', 's-bend'])
+# the tight arc leaves a tilted camera's wedge of floor within a few widths: downward only
+@pytest.mark.parametrize('camera, name', [('downward', 'arc 0.3'), ('downward', 'arc 0.6'),
+                                          ('downward', 's-bend'), ('tilted', 'arc 0.6'),
+                                          ('tilted', 's-bend')])
 def test_a_drawn_bend_found_by_the_finder_scores_no_wiggle(camera, name):
     points, width = {'arc 0.3': (arc(0.3), 20.0), 'arc 0.6': (arc(0.6), 20.0),
                      's-bend': (s_bend(), 14.0)}[name]
     image = draw(points, width)
     view = view_of(image) if camera == 'downward' else tilted_view(image.astype(float), wedge())
-    assert found_turning(view) < 0.05
+    turns = following(view, points)
+    assert turns and max(turns) < 0.05
 
 
 @pytest.mark.parametrize('camera', ['downward', 'tilted'])
-@pytest.mark.parametrize('amplitude, waves', [(6.0, 1.5), (12.0, 2.5)])
+@pytest.mark.parametrize('amplitude, waves', [(6.0, 1.5), (10.0, 1.5)])
 def test_a_drawn_wiggling_ridge_found_by_the_finder_scores_its_wiggle(camera, amplitude, waves):
-    image = draw(wiggle(amplitude, waves), 14.0, tape=120.0)
+    path = wiggle(amplitude, waves)
+    image = draw(path, 14.0, tape=120.0)
     view = view_of(image) if camera == 'downward' else tilted_view(image.astype(float), wedge())
-    assert found_turning(view) > 0.1
+    turns = following(view, path)
+    assert turns and max(turns) > 0.1        # the curve that follows the wiggle counts it
