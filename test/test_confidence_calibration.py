@@ -30,6 +30,8 @@ import cv2
 import numpy as np
 import pytest
 
+from visionpf_ros.core.vision.config import DetectorConfig
+from visionpf_ros.core.vision.detector import width_told
 from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape
 from visionpf_ros.core.vision.tape import fit_confidence
 from visionpf_ros.core.vision.tape.evidence import FEATURES, load_model
@@ -79,6 +81,27 @@ def test_how_much_wider_or_narrower_than_told_the_tape_is_is_measured():
     assert four_times.evidence[wider] == quarter.evidence[narrower] == 0.0
 
 
+def test_a_default_width_orders_the_search_but_is_no_width_evidence():
+    # The detector's 5 cm default is no measure of this tape: a tape 4x narrower than it is
+    # found as before, with no width evidence against it (a told width gives log(4)).
+    img = draw(floor(), straight(), 12.0)
+    narrower, wider = FEATURES.index('narrower'), FEATURES.index('wider')
+    told, _, _ = find_tape(view_of(img), TapePrior(48.0 * MPX), None, EVERYTHING)
+    default, _, why = find_tape(view_of(img), TapePrior(48.0 * MPX, width_told=False), None,
+                                EVERYTHING)
+    assert default is not None, why
+    assert abs(told.evidence[narrower] - np.log(4.0)) < 0.2
+    assert default.evidence[narrower] == default.evidence[wider] == 0.0
+    assert abs(default.width_m - 12.0 * MPX) < 1.5 * MPX
+    assert np.allclose(default.points_m, told.points_m)          # the same search
+
+
+def test_the_detector_tells_a_told_width_from_its_default():
+    assert not width_told(DetectorConfig())
+    assert width_told(DetectorConfig(tape_width_m=0.019))
+    assert width_told(DetectorConfig(tape_width_px=12.0))
+
+
 def test_how_far_the_reference_point_lies_beyond_the_seen_tape_is_measured():
     extrapolation = FEATURES.index('extrapolation')
     img = np.clip(draw(floor(), straight(), 12.0), 0, 255).astype(np.uint8)
@@ -120,7 +143,13 @@ def quarter_arc(radius: float = 380.0) -> np.ndarray:
     return centre + radius * np.column_stack((np.cos(a), np.sin(a)))
 
 
-def test_the_turning_of_a_bend_is_counted_up_to_max_turning_and_a_straight_tape_turns_not():
+def wiggling(amplitude: float = 10.0, waves: float = 1.5) -> np.ndarray:
+    """Return a ridge up the view that wiggles ``waves`` times side to side."""
+    v = np.linspace(-20.0, SHAPE[0] + 20.0, 400)
+    return np.column_stack((320.0 + amplitude * np.sin(2 * np.pi * waves * v / SHAPE[0]), v))
+
+
+def test_a_bend_turns_not_beyond_its_bend_and_a_wiggle_is_counted_up_to_max_turning():
     turning = FEATURES.index('turning')
     line, _, why = find_tape(view_of(draw(floor(), straight(), 12.0)), TapePrior(), None)
     assert line is not None, why
@@ -128,11 +157,14 @@ def test_the_turning_of_a_bend_is_counted_up_to_max_turning_and_a_straight_tape_
                             EVERYTHING)
     assert arc is not None, why
     assert line.evidence[turning] < 0.05
-    assert arc.evidence[turning] == TUNING.max_turning      # most of a quarter turn in view
-    unclipped = dataclasses.replace(EVERYTHING, max_turning=3.0)
-    arc, _, _ = find_tape(view_of(draw(floor(), quarter_arc(), 12.0)), TapePrior(), None,
-                          unclipped)
-    assert 0.6 < arc.evidence[turning] < 1.8
+    assert arc.evidence[turning] < 0.05       # most of a quarter turn in view: a bend, no wiggle
+    wiggle, _, why = find_tape(view_of(draw(floor(), wiggling(), 12.0)), TapePrior(), None,
+                               EVERYTHING)
+    assert wiggle is not None, why
+    assert 0.1 < wiggle.evidence[turning] <= TUNING.max_turning
+    clipped = dataclasses.replace(EVERYTHING, max_turning=0.05)
+    wiggle, _, _ = find_tape(view_of(draw(floor(), wiggling(), 12.0)), TapePrior(), None, clipped)
+    assert wiggle.evidence[turning] == clipped.max_turning
 
 
 def blotches(seed: int = 4) -> np.ndarray:

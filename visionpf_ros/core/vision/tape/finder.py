@@ -30,7 +30,8 @@ import cv2
 import numpy as np
 
 from .curve import Centreline, fit_centreline, line_fits, polyval, sample_many
-from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles)
+from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles,
+                       turning)
 from .ends import chord_to_end, cut_ends
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
                      merge_collinear, point_components, Pyramid, Ridge, ridge_point_sets,
@@ -142,10 +143,9 @@ class _Search:
                               np.array([c.tangent for c in curves]))
             s_range = np.array([c.s_range for c in curves])
             beyond = np.maximum(np.maximum(s_range[:, 0] - along, along - s_range[:, 1]), 0.0)
-        heading = np.unwrap(np.arctan2(tangents[..., 1], tangents[..., 0]), axis=1)
-        turning = np.abs(np.diff(heading, axis=1)).sum(axis=1)
+        wiggle = turning(tangents)
         ev = evidence(prof, signs, widths, residual, length, chord, gap, t, self.expected_px,
-                      beyond, turning)
+                      beyond, wiggle)
         if t.chord_to_end:   # a tape that ends in view covers the chord up to its end
             cut = cut_ends(self.levels(channel), level_of.astype(int), centres, tangents,
                            widths, signs, ev.contrast, self.valid, t)
@@ -155,7 +155,7 @@ class _Search:
                 ev = evidence(prof, signs, widths, residual, length,
                               chord_to_end(chord, length, gaps, cut, edge,
                                            t.end_min_chord_share), gap, t, self.expected_px,
-                              beyond, turning)
+                              beyond, wiggle)
         return ev, centres, normals
 
     def _score(self, ridges, channel) -> list[_Scored]:
@@ -569,8 +569,8 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
 
 
 def _expected_px(prior: TapePrior, mpx: float) -> float:
-    """Return the width [px] the prior expects (0 when it tells none)."""
-    return prior.width_m / mpx if prior.width_m else 0.0
+    """Return the width [px] the prior expects (0 when it tells none or only a default)."""
+    return prior.width_m / mpx if prior.width_m and prior.width_told else 0.0
 
 
 def _reference(view: FloorView) -> np.ndarray:
@@ -586,9 +586,38 @@ def _searched(image: np.ndarray, valid: np.ndarray, prior: TapePrior, mpx: float
         if levels:
             search.run(channel, levels, signs)
         best = search.best()
-        if best is not None and best.confidence >= tuning.early_accept:
+        if best is not None and best.confidence >= tuning.early_accept and \
+                (not tuning.stop_explained or _explained(search, best)):
             break
     return search
+
+
+def _explained(search: _Search, scored: _Scored) -> bool:
+    """
+    Return whether the view explains a candidate end to end: the stop rule's reason.
+
+    Each end lies at the view's edge (as near as ``end_edge_widths`` widths, or as a ridge
+    of its level fades there: ``_result``'s margin) or is a cut (``cut_ends``: the bar ends
+    and the floor's level is there past it). A tape found in part (up to a crossing tape, or
+    up to where a bend leaves this stage's curve) is not: the next stages may find the whole.
+    """
+    t = search.tuning
+    centres, tangents = sample_many([scored.curve], t.stations)
+    _, gaps = _chords_gaps(search.valid, centres.mean(axis=1), tangents.mean(axis=1),
+                           np.concatenate((centres[:, 0], centres[:, -1])),
+                           np.concatenate((-tangents[:, 0], tangents[:, -1])))
+    width = np.array([scored.width_px])
+    fade = t.end_margin_widths * width[0] + t.end_margin_px * 2 ** scored.level
+    at_edge = gaps <= max(t.end_edge_widths * width[0], fade) \
+        + _reach_samples(*search.valid.shape)[1][1]
+    if at_edge.all():
+        return True
+    level_of = np.clip(np.floor(np.log2(max(scored.width_px, 1e-6) / t.profile_min_width_px)),
+                       0, level_count(search.image.shape[:2], t.min_level_side_px) - 1)
+    cut = cut_ends(search.levels(scored.channel), np.array([int(level_of)]), centres, tangents,
+                   width, np.array([scored.sign]), np.array([search.lines[scored.index][3]]),
+                   search.valid, t)[0]
+    return bool((at_edge | cut).all())
 
 
 def _explained_depth(scored: _Scored, tuning: Tuning) -> int | None:

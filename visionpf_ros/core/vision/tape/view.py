@@ -55,6 +55,8 @@ class TapePrior:
     width_m: float | None = None
     polarity: str = 'auto'
     channel: str = 'auto'
+    # told vs default width, round 6: a default width orders the search, it is no evidence
+    width_told: bool = True       # False: width_m is a default, no measure of this tape
 
 
 @dataclass(frozen=True)
@@ -167,7 +169,7 @@ class Tuning:
     # calibration, round 5: the evidence of the width expected and of the reference point
     max_width_ratio: float = 2.0      # |log(width / expected)| clipped (a factor e^2)
     max_extrapolation: float = 3.0    # reference point beyond the curve [its lengths], clipped
-    max_turning: float = 0.5          # turn [rad] counted; more is a real bend seen, not a wiggle
+    max_turning: float = 0.5          # wiggle [rad] counted (evidence.turning), clipped
     # ends, round 5: a tape that ends in view covers the view's chord up to its end
     chord_to_end: bool = True         # the length evidence's chord stops at a cut end
     end_inside_widths: float = 0.5    # the bar read this far inside each end [tape widths]
@@ -188,6 +190,9 @@ class Tuning:
     bent_max_residual_widths: float = 1.0  # its curve explains it within this [ridge widths]
     reject_corners: bool = True       # two straight pieces meeting (a tile's corner) keep it
     corner_gain: float = 1.25         # two lines this much closer than the curve: a corner
+    # stop rule, round 6: a stage's sure line ends the search only when it is the whole tape
+    stop_explained: bool = True       # early_accept only on a line both ends of which the view
+    #                                   explains (at its edge, or a cut end: ends.cut_ends)
 
 
 TUNING = Tuning()
