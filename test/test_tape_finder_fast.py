@@ -20,8 +20,8 @@ view looked up at once against each alone, the on-floor filter of many ridges at
 one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
 copysign and percentile, and ridge points and components without level-sized masks against
 those with them; round 6: the profiles of one level without a selection, the scoring's
-measures without the features it does not read, the detector's re-measured centres at once,
-the ridge points by flat indices.
+measures without the features it does not read, the evidence's cross-sections without its
+features, the detector's re-measured centres at once, the ridge points by flat indices.
 """
 
 import cv2
@@ -219,6 +219,27 @@ def test_measures_without_features_have_the_full_ones_widths_and_centres():
         assert a.tobytes() == b.tobytes()
     assert np.isnan(part.features).all() and np.isfinite(full.features).all()
     assert full.valid_stations.any()
+
+
+@pytest.mark.parametrize('count', [1, 6])
+def test_the_cross_sections_without_features_are_the_full_evidences(count):
+    rng = np.random.default_rng(count)
+    m, k = TUNING.profile_samples, TUNING.stations
+    offs = evidence.profile_offsets(TUNING.profile_half_widths, m)
+    bar = np.where(np.abs(offs) <= 0.5 + rng.uniform(-0.2, 0.2, (count, 1, 1)), 60.0, 0.0)
+    signs = rng.choice([DARK, LIGHT], count).astype(float)
+    prof = 100.0 - bar * signs[:, None, None] + rng.normal(0, 4, (count, k, m))
+    prof[0, : k // 2] = 100.0 + rng.normal(0, 4, (k // 2, m))   # a stretch without the tape
+    widths = rng.uniform(4, 12, count)
+    values = [rng.uniform(1, 50, count) for _ in range(4)]
+    full = evidence.evidence(prof, signs, widths, *values, TUNING, 6.0, values[0], values[1])
+    part = evidence.evidence(prof, signs, widths, *values, TUNING, features=False)
+    for a, b in ((full.width_px, part.width_px), (full.contrast, part.contrast),
+                 (full.offsets, part.offsets), (full.valid_stations, part.valid_stations)):
+        assert a.tobytes() == b.tobytes()
+    assert part.features.shape == full.features.shape and np.isnan(part.features).all()
+    assert np.isfinite(full.features).all()
+    assert full.valid_stations.any() and not full.valid_stations.all()   # both kinds of station
 
 
 @pytest.mark.parametrize('count', [1, 2, 5])

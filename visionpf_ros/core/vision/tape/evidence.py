@@ -100,9 +100,12 @@ def profile_offsets(half_widths: float, samples: int) -> np.ndarray:
 def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: np.ndarray,
              length: np.ndarray, chord: np.ndarray, gap: np.ndarray, tuning: Tuning,
              expected_width: float = 0.0, beyond: np.ndarray | None = None,
-             turning: np.ndarray | None = None) -> Evidence:
+             turning: np.ndarray | None = None, features: bool = True) -> Evidence:
     """
     Measure the evidence of all candidates from their profiles (vectorised).
+
+    ``features`` False: only the cross-sections (refined widths, contrast, centre offsets,
+    stations with both edges), the features NaN; the other arguments are not read.
 
     ``expected_width`` [px] is the width the prior or the track expects (0: none known);
     ``beyond`` [px] how far the reference point lies beyond each curve's ends (None: nowhere);
@@ -136,6 +139,9 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
     width_k = area * step[:, None]
     centre_k = (frac * offs).sum(axis=2) / np.maximum(area, 1e-6) * widths[:, None]
     width = np.where(both.any(axis=1), masked_median(width_k, both), widths)
+    if not features:
+        return Evidence(np.full((len(p), len(FEATURES)), np.nan), np.clip(width, 1.0, None),
+                        contrast, centre_k, both)
     spread = np.where(both.sum(axis=1) >= 2,
                       masked_median(np.abs(width_k - width[:, None]), both) / width, 1.0)
     base = np.maximum(np.abs(floor).mean(axis=1), tuning.contrast_base_floor)

@@ -124,9 +124,8 @@ class _Search:
         prof = profiles(self.levels(channel), level_of.astype(int), centres, normals, widths, t)
         if not features:      # the view's chords, the ends and the curve's turn are not read
             none = np.zeros(len(curves))
-            ev = evidence(prof, np.array([r.sign for r in ridges]), widths, none, none, none,
-                          none, t)
-            return replace(ev, features=np.full_like(ev.features, np.nan)), centres, normals
+            return evidence(prof, np.array([r.sign for r in ridges]), widths, none, none, none,
+                            none, t, features=False), centres, normals
         residual = np.array([c.residual for c in curves])
         length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
         # how far the view goes on beyond the nearer end: a tape comes into view at its edge
