@@ -374,3 +374,79 @@ def test_ridge_points_by_flat_indices_are_the_plain_ones(level):
     vs, us = np.nonzero(np.abs(resp.strength) > 1.0)
     assert resp.normals(vs, us).tobytes() == plain_normals(resp, vs, us).tobytes()
     assert (np.abs(resp.normals(vs, us)) > 0.9).any(axis=1).mean() > 0.3   # some axis-aligned
+
+
+def plain_features(self, tape, reference, view):
+    """Return the detector's line and curve features as computed before round 6 (4 fits)."""
+    from visionpf_ros.core.vision.detector import (_end_ahead, _recentred, centreline_features,
+                                                   channel_image, math, np, wrap_angle)
+    cfg, plan = self._config, self._plan
+    points = np.asarray(tape.points_m, float)
+    ends, beyond = tape.ends_in_view, 0.0
+
+    def fit(window, bend, near=False):
+        return centreline_features(points, plan.gamma, tape.width_m, ends, window,
+                                   plan.metres_per_px, bend, beyond, near)
+
+    line = fit(math.inf, False)
+    if line is not None and abs(wrap_angle(line.theta - reference)) > 0.5 * math.pi:
+        # (the whole tape's direction decides: a short window's could be across it)
+        # travelled the other way: the finder's end is then the tape's start behind
+        points, ends = points[::-1], False
+        line = fit(math.inf, False)
+    if line is None:
+        return None, None, "degenerate tape"
+    grey = channel_image(view.image, tape.channel)   # both read the tape's channel
+    ends, beyond = _end_ahead(view, grey, tape, points, ends)
+    points = _recentred(view, grey, tape, points)
+    length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+    points = self._memory.behind(self._stamp, points, tape.width_m,  # seen, now under us
+                                 beyond if ends else None)
+    line = fit(math.inf, False) or line       # on the re-measured points, the end read
+    if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
+        return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
+    # a reference point out of view: along the near part's circle if one circle misfits
+    curve = fit(2.0 * self._mount.window / plan.gamma, True, near=True) or line
+    # both topics give the tangent at the reference point: a bend's, or where the window
+    # shows none, the straight line of the window; of the whole tape (more points, the
+    # same line) only when it shows no bend either (a bend ahead would tilt that line)
+    if curve.kappa == 0.0 and fit(math.inf, True).kappa == 0.0:
+        curve = line
+    line = curve
+    jump = abs(wrap_angle(curve.theta - reference))
+    if self._theta is not None and jump > cfg.max_jump_theta:
+        return None, None, (f"direction jumps {math.degrees(jump):.0f} deg from the tracked "
+                            f"one (max_jump_theta {cfg.max_jump_theta:g} rad)")
+    return line, curve, ""
+
+
+def detector_measurements():
+    """Return a detector's measurements of realistic dev frames, cold and moved, pickled."""
+    import pickle
+
+    from bench import bench_detector_floors as bench
+    from sim_node.floors import DEV_SEED
+    from visionpf_ros.core.vision.config import DetectorConfig
+    from visionpf_ros.core.vision.detector import LineDetector
+    out = []
+    for frame in bench.generate(DEV_SEED, 12, 1, scenes='realistic'):
+        det = LineDetector(DetectorConfig(camera_height=frame.camera_height))
+        intr = bench.intrinsics(frame)
+        det.prepare(intr)
+        for stamp, image in ((0.0, frame.image), (0.1, bench.moved_frame(frame)[0])):
+            line = det.process_image(image.tobytes(), frame.width, frame.height,
+                                     frame.step, frame.encoding, intr, stamp=stamp)
+            curve = det.last_curve
+            out.append((pickle.dumps(line), pickle.dumps(curve),     # bit for bit
+                        None if curve is None else curve.kappa))
+    return out
+
+
+def test_the_detectors_features_fitted_where_read_are_the_four_fits(monkeypatch):
+    from visionpf_ros.core.vision.detector import LineDetector
+    fast = detector_measurements()
+    monkeypatch.setattr(LineDetector, '_features', plain_features)
+    plain = detector_measurements()
+    assert fast == plain
+    kappas = [kappa for _, _, kappa in fast if kappa is not None]
+    assert any(k != 0.0 for k in kappas) and any(k == 0.0 for k in kappas)  # bends and lines

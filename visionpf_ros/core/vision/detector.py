@@ -291,16 +291,16 @@ class LineDetector:
         length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
         points = self._memory.behind(self._stamp, points, tape.width_m,  # seen, now under us
                                      beyond if ends else None)
-        line = fit(math.inf, False) or line       # on the re-measured points, the end read
         if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
             return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
         # a reference point out of view: along the near part's circle if one circle misfits
-        curve = fit(2.0 * self._mount.window / plan.gamma, True, near=True) or line
+        curve = fit(2.0 * self._mount.window / plan.gamma, True, near=True)
         # both topics give the tangent at the reference point: a bend's, or where the window
         # shows none, the straight line of the window; of the whole tape (more points, the
-        # same line) only when it shows no bend either (a bend ahead would tilt that line)
-        if curve.kappa == 0.0 and fit(math.inf, True).kappa == 0.0:
-            curve = line
+        # same line; on the re-measured points, the end read) only when it shows no bend
+        # either (a bend ahead would tilt that line); fitted only then
+        if curve is None or (curve.kappa == 0.0 and fit(math.inf, True).kappa == 0.0):
+            curve = fit(math.inf, False) or line
         line = curve
         jump = abs(wrap_angle(curve.theta - reference))
         if self._theta is not None and jump > cfg.max_jump_theta:
