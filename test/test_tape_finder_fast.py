@@ -20,8 +20,8 @@ view looked up at once against each alone, the on-floor filter of many ridges at
 one ridge at a time, the ridge response's sign bits and lower quartile against numpy's
 copysign and percentile, and ridge points and components without level-sized masks against
 those with them; round 6: the profiles of one level without a selection, the scoring's
-measures without the features it does not read, the detector's re-measured centres at once,
-the ridge points by flat indices.
+measures without the features it does not read, the evidence's cross-sections without its
+features, the detector's re-measured centres at once, the ridge points by flat indices.
 """
 
 import cv2
@@ -221,6 +221,27 @@ def test_measures_without_features_have_the_full_ones_widths_and_centres():
     assert full.valid_stations.any()
 
 
+@pytest.mark.parametrize('count', [1, 6])
+def test_the_cross_sections_without_features_are_the_full_evidences(count):
+    rng = np.random.default_rng(count)
+    m, k = TUNING.profile_samples, TUNING.stations
+    offs = evidence.profile_offsets(TUNING.profile_half_widths, m)
+    bar = np.where(np.abs(offs) <= 0.5 + rng.uniform(-0.2, 0.2, (count, 1, 1)), 60.0, 0.0)
+    signs = rng.choice([DARK, LIGHT], count).astype(float)
+    prof = 100.0 - bar * signs[:, None, None] + rng.normal(0, 4, (count, k, m))
+    prof[0, : k // 2] = 100.0 + rng.normal(0, 4, (k // 2, m))   # a stretch without the tape
+    widths = rng.uniform(4, 12, count)
+    values = [rng.uniform(1, 50, count) for _ in range(4)]
+    full = evidence.evidence(prof, signs, widths, *values, TUNING, 6.0, values[0], values[1])
+    part = evidence.evidence(prof, signs, widths, *values, TUNING, features=False)
+    for a, b in ((full.width_px, part.width_px), (full.contrast, part.contrast),
+                 (full.offsets, part.offsets), (full.valid_stations, part.valid_stations)):
+        assert a.tobytes() == b.tobytes()
+    assert part.features.shape == full.features.shape and np.isnan(part.features).all()
+    assert np.isfinite(full.features).all()
+    assert full.valid_stations.any() and not full.valid_stations.all()   # both kinds of station
+
+
 @pytest.mark.parametrize('count', [1, 2, 5])
 def test_scoring_without_the_unread_features_is_the_plain_scoring(count, monkeypatch):
     _, ridges = tape_search(count)
@@ -353,3 +374,79 @@ def test_ridge_points_by_flat_indices_are_the_plain_ones(level):
     vs, us = np.nonzero(np.abs(resp.strength) > 1.0)
     assert resp.normals(vs, us).tobytes() == plain_normals(resp, vs, us).tobytes()
     assert (np.abs(resp.normals(vs, us)) > 0.9).any(axis=1).mean() > 0.3   # some axis-aligned
+
+
+def plain_features(self, tape, reference, view):
+    """Return the detector's line and curve features as computed before round 6 (4 fits)."""
+    from visionpf_ros.core.vision.detector import (_end_ahead, _recentred, centreline_features,
+                                                   channel_image, math, np, wrap_angle)
+    cfg, plan = self._config, self._plan
+    points = np.asarray(tape.points_m, float)
+    ends, beyond = tape.ends_in_view, 0.0
+
+    def fit(window, bend, near=False):
+        return centreline_features(points, plan.gamma, tape.width_m, ends, window,
+                                   plan.metres_per_px, bend, beyond, near)
+
+    line = fit(math.inf, False)
+    if line is not None and abs(wrap_angle(line.theta - reference)) > 0.5 * math.pi:
+        # (the whole tape's direction decides: a short window's could be across it)
+        # travelled the other way: the finder's end is then the tape's start behind
+        points, ends = points[::-1], False
+        line = fit(math.inf, False)
+    if line is None:
+        return None, None, "degenerate tape"
+    grey = channel_image(view.image, tape.channel)   # both read the tape's channel
+    ends, beyond = _end_ahead(view, grey, tape, points, ends)
+    points = _recentred(view, grey, tape, points)
+    length_m = float(np.sum(np.hypot(*np.diff(points, axis=0).T)))
+    points = self._memory.behind(self._stamp, points, tape.width_m,  # seen, now under us
+                                 beyond if ends else None)
+    line = fit(math.inf, False) or line       # on the re-measured points, the end read
+    if cfg.min_length_px > 0.0 and length_m < cfg.min_length_px * plan.metres_per_px:
+        return None, None, f"tape {length_m:.3f} m long, shorter than min_length_px"
+    # a reference point out of view: along the near part's circle if one circle misfits
+    curve = fit(2.0 * self._mount.window / plan.gamma, True, near=True) or line
+    # both topics give the tangent at the reference point: a bend's, or where the window
+    # shows none, the straight line of the window; of the whole tape (more points, the
+    # same line) only when it shows no bend either (a bend ahead would tilt that line)
+    if curve.kappa == 0.0 and fit(math.inf, True).kappa == 0.0:
+        curve = line
+    line = curve
+    jump = abs(wrap_angle(curve.theta - reference))
+    if self._theta is not None and jump > cfg.max_jump_theta:
+        return None, None, (f"direction jumps {math.degrees(jump):.0f} deg from the tracked "
+                            f"one (max_jump_theta {cfg.max_jump_theta:g} rad)")
+    return line, curve, ""
+
+
+def detector_measurements():
+    """Return a detector's measurements of realistic dev frames, cold and moved, pickled."""
+    import pickle
+
+    from bench import bench_detector_floors as bench
+    from sim_node.floors import DEV_SEED
+    from visionpf_ros.core.vision.config import DetectorConfig
+    from visionpf_ros.core.vision.detector import LineDetector
+    out = []
+    for frame in bench.generate(DEV_SEED, 12, 1, scenes='realistic'):
+        det = LineDetector(DetectorConfig(camera_height=frame.camera_height))
+        intr = bench.intrinsics(frame)
+        det.prepare(intr)
+        for stamp, image in ((0.0, frame.image), (0.1, bench.moved_frame(frame)[0])):
+            line = det.process_image(image.tobytes(), frame.width, frame.height,
+                                     frame.step, frame.encoding, intr, stamp=stamp)
+            curve = det.last_curve
+            out.append((pickle.dumps(line), pickle.dumps(curve),     # bit for bit
+                        None if curve is None else curve.kappa))
+    return out
+
+
+def test_the_detectors_features_fitted_where_read_are_the_four_fits(monkeypatch):
+    from visionpf_ros.core.vision.detector import LineDetector
+    fast = detector_measurements()
+    monkeypatch.setattr(LineDetector, '_features', plain_features)
+    plain = detector_measurements()
+    assert fast == plain
+    kappas = [kappa for _, _, kappa in fast if kappa is not None]
+    assert any(k != 0.0 for k in kappas) and any(k == 0.0 for k in kappas)  # bends and lines
