@@ -24,8 +24,12 @@ bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it
 height unknown; the first, scored pass). A miss is ``none:<reason>`` (no line), else ``off``
 split by where it comes from, in this order: ``wrong tape`` (the found centre points lie off
 the true path by more than half a tape width; a downward frame's are compared in the image
-plane, approximately), ``extrapolation`` (the true path over the found span, fed to the same
-features, misses too), ``points`` (the true span hits: the found points are off). Tags:
+plane, approximately), ``mount off`` (a "mount:off" frame: the true path over the found span
+as the told mount sees it misses, the same span on the true floor hits: the mount's error,
+not the detector's), ``extrapolation`` (the true path over the found span, fed to the same
+features, misses too), ``points`` (the true span hits: the found points are off). A tilted
+frame's true path is compared where its told mount puts it (the detector's floor): a
+"mount:off" camera's 0.5-2 deg moves a far point by more than a narrow tape's width. Tags:
 ``near part missed`` (a tilted frame: more than 3 tape widths of visible tape before the found
 span; ``whole: hit`` when the true visible path's features hit), ``partial`` (the span covers
 less than half of the visible tape); (theta / rho / theta+rho): which tolerance is missed.
@@ -46,8 +50,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
-from bench_detector_floors import feature_errors, projection_of, tolerance  # noqa: E402
+from bench_detector_floors import (feature_errors, intrinsics, projection_of,  # noqa: E402
+                                   tolerance)
 from detector_worker import load_yaml_section, Runner  # noqa: E402
+from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection  # noqa: E402
 from visionpf_ros.core.vision.centreline import centreline_features  # noqa: E402
 
 
@@ -68,11 +74,40 @@ def _features(det, points: np.ndarray, width_m: float):
     return curve
 
 
+def _mount_off(frame) -> bool:
+    """Return whether a tilted frame's true camera is not where its told mount says."""
+    return frame.tilted and "mount:off" in frame.groups
+
+
+def _true_projection(frame) -> GroundProjection:
+    """Return a tilted frame's true camera's ground projection (its told mount when not off)."""
+    if not _mount_off(frame):
+        return projection_of(frame)
+    pitch = math.pi / 2 - math.radians(frame.info["tilt_deg"])
+    return GroundProjection(CameraExtrinsics(frame.mount["camera_d"], 0.0, frame.camera_height,
+                                             0.0, pitch, 0.0), intrinsics(frame))
+
+
+def as_told(frame, floor_m: np.ndarray) -> np.ndarray:
+    """
+    Return true floor points where the told mount sees them (a tilted frame; else as they are).
+
+    A "mount:off" frame's camera is 0.5-1.5 cm and 0.5-2 deg off the told mount: the detector
+    can only find the tape where the told mount puts its pixels, about 10 % further or nearer
+    at 0.5 m, which is more than a tape width off the true path on a narrow tape.
+    """
+    if not _mount_off(frame):
+        return floor_m
+    n, _ = _true_projection(frame).ground_to_normalized_points(floor_m)
+    seen, hits = projection_of(frame).normalized_to_ground_points(n)
+    return np.where(hits[:, None], seen, np.nan)
+
+
 def _visible(frame) -> np.ndarray | None:
     """Return the indices of a tilted frame's true path samples in its image."""
     if not frame.tilted:
         return None
-    n, front = projection_of(frame).ground_to_normalized_points(frame.truth.path_m)
+    n, front = _true_projection(frame).ground_to_normalized_points(frame.truth.path_m)
     k = frame.k
     u, v = k[0] * n[:, 0] + k[2], k[4] * n[:, 1] + k[5]
     with np.errstate(invalid="ignore"):
@@ -114,9 +149,10 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
     truth = frame.truth
     g_det, g_true = det._plan.gamma, truth.gamma
     found = np.asarray(tape.points_m) * g_det               # image-plane units
-    path = truth.path_m * g_true
+    path = as_told(frame, truth.path_m) * g_true              # where the detector can see it
     width = truth.width_m * g_true
     d = np.linalg.norm(found[:, None, :] - path[None, :, :], axis=2)
+    d[np.isnan(d)] = np.inf
     nearest = d.argmin(axis=1)
     row.update(dist_w=float(np.median(d.min(axis=1)) / width),
                theta_bad=ang > deg, rho_bad=off > dist)
@@ -136,6 +172,7 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
         if row["near_missed_w"] > 3.0:
             tag = " near part missed"
             whole = path[int(visible.min()):int(visible.max()) + 1] / g_det
+            whole = whole[np.isfinite(whole).all(axis=1)]
             ideal = _features(det, whole, tape.width_m)
             if ideal is not None:
                 ia, io = feature_errors(ideal.rho, ideal.theta, frame)
@@ -145,14 +182,25 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
         tag = " partial"
     if len(span) >= 3:
         sign = 1 if nearest[-1] >= nearest[0] else -1
-        pts = span[::sign] / g_det
+        pts = span[::sign][np.isfinite(span[::sign]).all(axis=1)] / g_det
         ideal = _features(det, pts, tape.width_m)
         if ideal is not None:
             ia, io = feature_errors(ideal.rho, ideal.theta, frame)
             row.update(ideal_ang=ia, ideal_off=io)
             if ia > deg or io > dist:
+                true_span = truth.path_m[lo:hi + 1][::sign] * g_true / g_det
+                exact = _features(det, true_span, tape.width_m)
+                if _mount_off(frame) and exact is not None and _hits(exact, frame):
+                    return f"off:mount off{tag} ({what})", row
                 return f"off:extrapolation{tag} ({what})", row
     return f"off:points{tag} ({what})", row
+
+
+def _hits(features, frame) -> bool:
+    """Return whether some features are within the frame's hit tolerance."""
+    deg, dist = tolerance(frame)
+    ang, off = feature_errors(features.rho, features.theta, frame)
+    return ang <= deg and off <= dist
 
 
 def ceiling(runner: Runner, frame) -> tuple[str, dict]:
@@ -220,6 +268,12 @@ def main() -> int:
     for key in sorted(counts):
         total = sum(counts[key].values())
         print(f"{key}: {total} frames, hit {counts[key]['hit']}")
+        classes = collections.Counter()   # the class without its tags
+        for kind, n in counts[key].items():
+            name = kind.split(":", 1)[-1].split(" (")[0] if kind.startswith("off") else kind
+            classes[name.replace(" near part missed", "").replace(" partial", "")
+                    .split(":")[0]] += n
+        print("    classes: " + ", ".join(f"{c} {n}" for c, n in classes.most_common()))
         for kind, n in counts[key].most_common():
             if kind != "hit":
                 print(f"    {n:4d}  {kind}")
