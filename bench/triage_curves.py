@@ -23,13 +23,14 @@ CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
 bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
 height unknown; the first, scored pass). A miss is ``none:<reason>`` (no line), else ``off``
 split by where it comes from, in this order: ``wrong tape`` (the found centre points lie off
-the true path by more than half a tape width; a downward frame's are compared in the image
-plane, approximately), ``mount off`` (a "mount:off" frame: the true path over the found span
-as the told mount sees it misses, the same span on the true floor hits: the mount's error,
-not the detector's), ``extrapolation`` (the true path over the found span, fed to the same
-features, misses too), ``points`` (the true span hits: the found points are off). A tilted
-frame's true path is compared where its told mount puts it (the detector's floor): a
-"mount:off" camera's 0.5-2 deg moves a far point by more than a narrow tape's width. Tags:
+the true path by more than half a tape width), ``mount off`` (a "mount:off" frame: the true
+path over the found span as the told mount sees it misses, the same span on the true floor
+hits: the mount's error, not the detector's), ``extrapolation`` (the true path over the found
+span, fed to the same features, misses too), ``points`` (the true span hits: the found points
+are off). The true path is compared where the detector can see it: a tilted frame's where its
+told mount puts it (a "mount:off" camera's 0.5-2 deg move a far point by more than a narrow
+tape's width), a downward frame's in the image plane, the floor path placed on the truth's
+reference point and tangent (the camera's up to 2 deg tilt). Tags:
 ``near part missed`` (a tilted frame: more than 3 tape widths of visible tape before the found
 span; ``whole: hit`` when the true visible path's features hit), ``partial`` (the span covers
 less than half of the visible tape); (theta / rho / theta+rho): which tolerance is missed.
@@ -103,6 +104,27 @@ def as_told(frame, floor_m: np.ndarray) -> np.ndarray:
     return np.where(hits[:, None], seen, np.nan)
 
 
+def _seen_path(frame) -> np.ndarray:
+    """
+    Return the true path in image-plane units where the detector's features camera sees it.
+
+    Tilted: where the told mount puts it (:func:`as_told`). Downward: the floor path turned and
+    moved onto the truth's reference point and tangent; the floor metres leave out the camera's
+    up to 2 deg tilt, which moves the image by more than a tape width at 1 m.
+    """
+    truth = frame.truth
+    path = truth.path_m * truth.gamma
+    if frame.tilted:
+        return as_told(frame, truth.path_m) * truth.gamma
+    ref = np.asarray(truth.reference_m) * truth.gamma
+    i = int(np.argmin(np.hypot(*(path - ref).T)))
+    tangent = path[min(i + 1, len(path) - 1)] - path[max(i - 1, 0)]
+    turn = truth.theta - math.atan2(tangent[1], tangent[0])
+    c, s = math.cos(turn), math.sin(turn)
+    foot = truth.rho * np.array([-math.sin(truth.theta), math.cos(truth.theta)])
+    return (path - ref) @ np.array([[c, s], [-s, c]]) + foot
+
+
 def _visible(frame) -> np.ndarray | None:
     """Return the indices of a tilted frame's true path samples in its image."""
     if not frame.tilted:
@@ -149,7 +171,7 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
     truth = frame.truth
     g_det, g_true = det._plan.gamma, truth.gamma
     found = np.asarray(tape.points_m) * g_det               # image-plane units
-    path = as_told(frame, truth.path_m) * g_true              # where the detector can see it
+    path = _seen_path(frame)                                   # where the detector can see it
     width = truth.width_m * g_true
     d = np.linalg.norm(found[:, None, :] - path[None, :, :], axis=2)
     d[np.isnan(d)] = np.inf

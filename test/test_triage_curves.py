@@ -52,3 +52,22 @@ def test_a_frame_whose_mount_is_as_told_keeps_its_path():
     assert triage.as_told(frame, path) is path
     seen = triage.as_told(_frame(("mount:off",)), path)
     assert not np.allclose(seen, path, atol=1e-3)
+
+
+def test_a_downward_frames_path_is_placed_on_its_reference_point_and_tangent():
+    # an arc on the floor; the camera's tilt turns its image by 1 deg and moves it by 0.03
+    s = np.linspace(-0.4, 0.4, 1601)
+    floor = np.column_stack((0.5 * np.sin(s / 0.5), 0.5 * (1 - np.cos(s / 0.5)) - 0.02))
+    turn, shift = math.radians(1.0), np.array([0.03, -0.01])
+    rot = np.array([[math.cos(turn), math.sin(turn)], [-math.sin(turn), math.cos(turn)]])
+    image = floor @ rot + shift
+    i = int(np.argmin(np.hypot(*image.T)))   # the reference point: nearest the optical axis
+    tangent = image[i + 1] - image[i - 1]
+    theta = math.atan2(tangent[1], tangent[0])
+    rho = -math.sin(theta) * image[i, 0] + math.cos(theta) * image[i, 1]
+    truth = SimpleNamespace(path_m=floor, gamma=1.0, reference_m=tuple(floor[i]), rho=rho,
+                            theta=theta)
+    frame = SimpleNamespace(tilted=False, groups=("all", "mount:downward"), truth=truth)
+    seen = triage._seen_path(frame)
+    assert np.max(np.hypot(*(seen - image).T)) < 1e-3
+    assert np.max(np.hypot(*(floor - image).T)) > 0.02   # what the floor path alone would be
