@@ -45,6 +45,7 @@ import math
 import pickle
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -55,7 +56,8 @@ from bench_detector_floors import (feature_errors, intrinsics, projection_of,  #
                                    tolerance)
 from detector_worker import load_yaml_section, Runner  # noqa: E402
 from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection  # noqa: E402
-from visionpf_ros.core.vision.centreline import centreline_features  # noqa: E402
+from visionpf_ros.core.vision.centreline import (_near_window,  # noqa: E402
+                                                 centreline_features)
 
 
 STATIONS = 16   # the finder's stations along a tape (Tuning.stations)
@@ -73,6 +75,72 @@ def _features(det, points: np.ndarray, width_m: float):
             points, plan.gamma, width_m, False, math.inf, plan.metres_per_px, True).kappa == 0:
         curve = line
     return curve
+
+
+def _polynomial(points: np.ndarray, degree: int) -> SimpleNamespace | None:
+    """
+    Return the (rho, theta) of a polynomial through points, continued to nearest the origin.
+
+    The polynomial is y(x) in the frame of the points' chord; its tangent at its point nearest
+    the origin (within ten spans of the points) gives the features.
+    """
+    if len(points) <= degree + 1:
+        return None
+    chord = points[-1] - points[0]
+    length = math.hypot(*chord)
+    if length <= 0.0:
+        return None
+    t = chord / length
+    n = np.array([-t[1], t[0]])
+    x, y = (points - points[0]) @ t, (points - points[0]) @ n
+    poly = np.polynomial.Polynomial.fit(x, y, degree)
+    xs = np.linspace(-10.0 * length, 11.0 * length, 20001)
+    curve = points[0] + np.outer(xs, t) + np.outer(poly(xs), n)
+    i = int(np.argmin(np.hypot(*curve.T)))
+    tangent = t + poly.deriv()(xs[i]) * n
+    theta = math.atan2(tangent[1], tangent[0])
+    return SimpleNamespace(rho=-math.sin(theta) * curve[i, 0] + math.cos(theta) * curve[i, 1],
+                           theta=theta)
+
+
+def _extrapolations(det, points: np.ndarray, width_m: float) -> dict:
+    """
+    Return the features of some centre points by several extrapolations to the reference point.
+
+    "window": the detector's (its curve window, the near part's circle when one circle
+    misfits); "near circle": always the near part's circle; "one circle": a circle through all
+    the points; "line": a straight line; "quadratic", "cubic": a polynomial in the chord's frame.
+    """
+    plan = det._plan
+    gamma, mpp = plan.gamma, plan.metres_per_px
+    near = _near_window(points, width_m)
+    found = {"window": _features(det, points, width_m),
+             "near circle": (centreline_features(points, gamma, width_m, False, near, mpp, True)
+                             if math.isfinite(near) else None),
+             "one circle": centreline_features(points, gamma, width_m, False, math.inf, mpp,
+                                               True),
+             "line": centreline_features(points, gamma, width_m, False, math.inf, mpp, False),
+             "quadratic": _polynomial(points, 2), "cubic": _polynomial(points, 3)}
+    return {k: v for k, v in found.items() if v is not None}
+
+
+def extrapolation_cause(det, span: np.ndarray, whole: np.ndarray | None, width_m: float,
+                        frame) -> str:
+    """
+    Return why the true path's span, fed to the features, misses the truth.
+
+    ``method: NAME``: another extrapolation of the same points hits (the centre line stage's
+    own error, NAME the first that hits); ``span``: none does, but one of the whole visible
+    true path does (the found span is too short); ``inherent``: none of the visible tape does
+    (the view does not show enough of it).
+    """
+    for name, features in _extrapolations(det, span, width_m).items():
+        if name != "window" and _hits(features, frame):
+            return "method: " + name
+    if whole is not None and len(whole) >= 3 and any(
+            _hits(f, frame) for f in _extrapolations(det, whole, width_m).values()):
+        return "span"
+    return "inherent"
 
 
 def _mount_off(frame) -> bool:
@@ -214,7 +282,12 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
                 exact = _features(det, true_span, tape.width_m)
                 if _mount_off(frame) and exact is not None and _hits(exact, frame):
                     return f"off:mount off{tag} ({what})", row
-                return f"off:extrapolation{tag} ({what})", row
+                whole = None
+                if visible is not None and len(visible):
+                    whole = path[int(visible.min()):int(visible.max()) + 1][::sign] / g_det
+                    whole = whole[np.isfinite(whole).all(axis=1)]
+                cause = extrapolation_cause(det, pts, whole, tape.width_m, frame)
+                return f"off:extrapolation [{cause}]{tag} ({what})", row
     return f"off:points{tag} ({what})", row
 
 
@@ -291,11 +364,17 @@ def main() -> int:
         total = sum(counts[key].values())
         print(f"{key}: {total} frames, hit {counts[key]['hit']}")
         classes = collections.Counter()   # the class without its tags
+        causes = collections.Counter()    # the extrapolation class's causes
         for kind, n in counts[key].items():
             name = kind.split(":", 1)[-1].split(" (")[0] if kind.startswith("off") else kind
+            if " [" in name:
+                name, cause = name.split(" [", 1)
+                causes[cause.split("]")[0]] += n
             classes[name.replace(" near part missed", "").replace(" partial", "")
                     .split(":")[0]] += n
         print("    classes: " + ", ".join(f"{c} {n}" for c, n in classes.most_common()))
+        if causes:
+            print("    extrapolation: " + ", ".join(f"{c} {n}" for c, n in causes.most_common()))
         for kind, n in counts[key].most_common():
             if kind != "hit":
                 print(f"    {n:4d}  {kind}")
