@@ -34,7 +34,9 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
    u = t . p, w = n . p - rho. Start: the chord's line; Gauss-Newton. A span shorter than
    ``MIN_BEND_SPAN_WIDTHS`` tape widths cannot show a bend: kappa = 0, with the variance of
    half a turn over the span; a bend is kept where it cuts the squared residual by
-   BEND_SIGNIFICANCE times a view pixel squared. A centre point off the fit (its deletion
+   BEND_SIGNIFICANCE times a view pixel squared (BEND_SIGNIFICANCE_BEHIND for a reference
+   point behind the tape: a refused bend is carried straight over the gap). A centre point
+   off the fit (its deletion
    residual beyond OUTLIER_K robust sigmas: a centre not re-measured between the tape's
    edges keeps the finder's low-order curve) is left out and the circle fitted again; first
    those off the circle of the best OUTLIER_TRIM share of the points (least trimmed squares);
@@ -64,6 +66,10 @@ MIN_WINDOW_POINTS = 5
 # residual by BEND_SIGNIFICANCE such variances (3 sigma) to be kept
 LATERAL_PRECISION_PX = 1.0
 BEND_SIGNIFICANCE = 9.0
+# a reference point behind the tape's first point: a refused bend is carried straight over the
+# gap, off by (kappa gap) in its tangent, more than the bend's own error (sigma_kappa gap) once
+# the bend cuts the squared residual by one variance (z^2 > 1: both scale with gap^2)
+BEND_SIGNIFICANCE_BEHIND = 1.0
 # a reference point behind the tape's first point (a forward camera: base_link is out of view)
 # is reached along the circle of the tape's near part: a window of NEAR_WINDOW_PER_GAP times
 # that gap (at least NEAR_WINDOW_MIN_WIDTHS tape widths, at most the configured window), where
@@ -197,18 +203,23 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
 
 
 def _fit_window(local: np.ndarray, start: np.ndarray, free: int, kappa_max: float,
-                bend_gain: float) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+                bend_gain: float, measured: float = 0.0
+                ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
     """
     Fit the window's circle; return (free, params, jac, residuals).
 
     A bend (``free`` 3) is kept only where it cuts the squared residual by ``bend_gain``
-    (the centres' precision), else the straight line's.
+    (the centres' precision), else the straight line's; ``measured`` > 0 (that precision
+    squared): by ``bend_gain`` times the centres' scattered variance about the bend in units
+    of it, when larger.
     """
     params, jac = _fit_circle(local, start, free, kappa_max)
     resid = circle_distances(local, *params)
     if free == 3:  # keep the bend only where it explains more than the centre's precision
         straight, straight_jac = _fit_circle(local, start, 2, kappa_max)
         gain = float(np.sum(circle_distances(local, *straight) ** 2) - resid @ resid)
+        if measured > 0.0:   # the centres' scatter about the bend, when beyond their precision
+            bend_gain *= max(1.0, float(resid @ resid) / max(1, len(local) - 3) / measured)
         if gain < bend_gain:
             free, params, jac = 2, straight, straight_jac
             resid = circle_distances(local, *params)
@@ -216,7 +227,8 @@ def _fit_window(local: np.ndarray, start: np.ndarray, free: int, kappa_max: floa
 
 
 def _trimmed_inliers(local: np.ndarray, start: np.ndarray, free: int, kappa_max: float,
-                     bend_gain: float, floor: float, resid: np.ndarray) -> np.ndarray:
+                     bend_gain: float, floor: float, resid: np.ndarray,
+                     measured: float = 0.0) -> np.ndarray:
     """
     Return which centre points lie within OUTLIER_K robust sigmas of the trimmed circle.
 
@@ -228,7 +240,7 @@ def _trimmed_inliers(local: np.ndarray, start: np.ndarray, free: int, kappa_max:
     share = math.ceil(OUTLIER_TRIM * len(local))
     best = np.sort(np.argsort(np.abs(resid), kind='stable')[:share])
     for _ in range(2):
-        kept = _fit_window(local[best], start, free, kappa_max, bend_gain)
+        kept = _fit_window(local[best], start, free, kappa_max, bend_gain, measured)
         distances = circle_distances(local, *kept[1])
         best = np.sort(np.argsort(np.abs(distances), kind='stable')[:len(best)])
     sigma = max(1.4826 * float(np.median(np.abs(kept[3]))), floor)
@@ -291,24 +303,27 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
     spacing = span / max(1, len(local) - 1)
     per_width = max(1.0, width_m / spacing) if spacing > 0 else 1.0
     floor2 = (LATERAL_PRECISION_PX * metres_per_px) ** 2
-    bend_gain = BEND_SIGNIFICANCE * floor2 * per_width
-    free, params, jac, resid = _fit_window(local, start, free, kappa_max, bend_gain)
+    significance = BEND_SIGNIFICANCE_BEHIND if gap > 0.0 else BEND_SIGNIFICANCE
+    bend_gain = significance * floor2 * per_width
+    measured = floor2 if gap > 0.0 else 0.0   # the z^2 test against the centres' own scatter
+    free, params, jac, resid = _fit_window(local, start, free, kappa_max, bend_gain, measured)
     floor = max(OUTLIER_FLOOR_PX * metres_per_px, OUTLIER_FLOOR_WIDTHS * width_m)
     # every point within OUTLIER_K floor sigmas of the fit of the others: none is an outlier
     if np.max(_deletion_residuals(resid, jac)) > OUTLIER_K * floor:
         if len(local) >= OUTLIER_TRIM_MIN_POINTS:   # several such centres: the trimmed fit's
-            good = _trimmed_inliers(local, start, free_max, kappa_max, bend_gain, floor, resid)
+            good = _trimmed_inliers(local, start, free_max, kappa_max, bend_gain, floor, resid,
+                                    measured)
             if not good.all() and np.count_nonzero(good) >= MIN_WINDOW_POINTS:
                 local = local[good]
                 free, params, jac, resid = _fit_window(local, start, free_max, kappa_max,
-                                                       bend_gain)
+                                                       bend_gain, measured)
         for _ in range(OUTLIER_PASSES):   # a centre off the circle: left out, fitted again
             worst = _outlier(resid, jac, floor)
             if worst < 0 or len(local) <= MIN_WINDOW_POINTS:
                 break
             local = np.delete(local, worst, axis=0)
             free, params, jac, resid = _fit_window(local, start, free_max, kappa_max,
-                                                   bend_gain)
+                                                   bend_gain, measured)
     dof = max(1, len(local) - free)
     sigma2 = max(float(resid @ resid) / dof, floor2) * per_width
     cov = np.zeros((3, 3))
