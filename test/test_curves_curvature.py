@@ -68,10 +68,11 @@ def pose_near(path, rng, offset=0.15, heading=0.3):
 @pytest.mark.parametrize("radius, why", [
     (0.5, "no line on a 0.5 m circle seen whole"),
     (1.0, "no line on a 1 m circle seen whole (confidence 0.04-0.21)"),
-    (2.0, "2 m arcs: kappa 1-16 % off, rho up to 9 mm off"),
-    (5.0, "5 m arcs: kappa 0 (a straight fit), rho 5-8 cm off (the chord's)")])
+    (2.0, ""),    # was a finding: kappa 1-16 % off (a bend behind the reference refused)
+    (5.0, "")])   # was a finding: kappa 0, rho 5-8 cm off (the chord's)
 def test_curvature_of_rendered_arcs_within_5_percent(radius, why, request):
-    request.applymarker(finding(why))
+    if why:
+        request.applymarker(finding(why))
     rng = np.random.default_rng(int(radius * 10))
     errors = []
     for k in range(4):
