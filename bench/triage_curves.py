@@ -23,9 +23,14 @@ CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
 bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
 height unknown; the first, scored pass). A miss is ``none:<reason>`` (no line), else ``off``
 split by where it comes from, in this order: ``wrong tape`` (the found centre points lie off
-the true path by more than half a tape width; a downward frame's are compared in the image
-plane, approximately), ``extrapolation`` (the true path over the found span, fed to the same
-features, misses too), ``points`` (the true span hits: the found points are off). Tags:
+the true path by more than half a tape width), ``mount off`` (a "mount:off" frame: the true
+path over the found span as the told mount sees it misses, the same span on the true floor
+hits: the mount's error, not the detector's), ``extrapolation`` (the true path over the found
+span, fed to the same features, misses too), ``points`` (the true span hits: the found points
+are off). The true path is compared where the detector can see it: a tilted frame's where its
+told mount puts it (a "mount:off" camera's 0.5-2 deg move a far point by more than a narrow
+tape's width), a downward frame's in the image plane, the floor path placed on the truth's
+reference point and tangent (the camera's up to 2 deg tilt). Tags:
 ``near part missed`` (a tilted frame: more than 3 tape widths of visible tape before the found
 span; ``whole: hit`` when the true visible path's features hit), ``partial`` (the span covers
 less than half of the visible tape); (theta / rho / theta+rho): which tolerance is missed.
@@ -40,15 +45,19 @@ import math
 import pickle
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 
-from bench_detector_floors import feature_errors, projection_of, tolerance  # noqa: E402
+from bench_detector_floors import (feature_errors, intrinsics, projection_of,  # noqa: E402
+                                   tolerance)
 from detector_worker import load_yaml_section, Runner  # noqa: E402
-from visionpf_ros.core.vision.centreline import centreline_features  # noqa: E402
+from visionpf_ros.core.geometry.mount import CameraExtrinsics, GroundProjection  # noqa: E402
+from visionpf_ros.core.vision.centreline import (_near_window,  # noqa: E402
+                                                 centreline_features)
 
 
 STATIONS = 16   # the finder's stations along a tape (Tuning.stations)
@@ -68,11 +77,127 @@ def _features(det, points: np.ndarray, width_m: float):
     return curve
 
 
+def _polynomial(points: np.ndarray, degree: int) -> SimpleNamespace | None:
+    """
+    Return the (rho, theta) of a polynomial through points, continued to nearest the origin.
+
+    The polynomial is y(x) in the frame of the points' chord; its tangent at its point nearest
+    the origin (within ten spans of the points) gives the features.
+    """
+    if len(points) <= degree + 1:
+        return None
+    chord = points[-1] - points[0]
+    length = math.hypot(*chord)
+    if length <= 0.0:
+        return None
+    t = chord / length
+    n = np.array([-t[1], t[0]])
+    x, y = (points - points[0]) @ t, (points - points[0]) @ n
+    poly = np.polynomial.Polynomial.fit(x, y, degree)
+    xs = np.linspace(-10.0 * length, 11.0 * length, 20001)
+    curve = points[0] + np.outer(xs, t) + np.outer(poly(xs), n)
+    i = int(np.argmin(np.hypot(*curve.T)))
+    tangent = t + poly.deriv()(xs[i]) * n
+    theta = math.atan2(tangent[1], tangent[0])
+    return SimpleNamespace(rho=-math.sin(theta) * curve[i, 0] + math.cos(theta) * curve[i, 1],
+                           theta=theta)
+
+
+def _extrapolations(det, points: np.ndarray, width_m: float) -> dict:
+    """
+    Return the features of some centre points by several extrapolations to the reference point.
+
+    "window": the detector's (its curve window, the near part's circle when one circle
+    misfits); "near circle": always the near part's circle; "one circle": a circle through all
+    the points; "line": a straight line; "quadratic", "cubic": a polynomial in the chord's frame.
+    """
+    plan = det._plan
+    gamma, mpp = plan.gamma, plan.metres_per_px
+    near = _near_window(points, width_m)
+    found = {"window": _features(det, points, width_m),
+             "near circle": (centreline_features(points, gamma, width_m, False, near, mpp, True)
+                             if math.isfinite(near) else None),
+             "one circle": centreline_features(points, gamma, width_m, False, math.inf, mpp,
+                                               True),
+             "line": centreline_features(points, gamma, width_m, False, math.inf, mpp, False),
+             "quadratic": _polynomial(points, 2), "cubic": _polynomial(points, 3)}
+    return {k: v for k, v in found.items() if v is not None}
+
+
+def extrapolation_cause(det, span: np.ndarray, whole: np.ndarray | None, width_m: float,
+                        frame) -> str:
+    """
+    Return why the true path's span, fed to the features, misses the truth.
+
+    ``method: NAME``: another extrapolation of the same points hits (the centre line stage's
+    own error, NAME the first that hits); ``span``: none does, but one of the whole visible
+    true path does (the found span is too short); ``inherent``: none of the visible tape does
+    (the view does not show enough of it).
+    """
+    for name, features in _extrapolations(det, span, width_m).items():
+        if name != "window" and _hits(features, frame):
+            return "method: " + name
+    if whole is not None and len(whole) >= 3 and any(
+            _hits(f, frame) for f in _extrapolations(det, whole, width_m).values()):
+        return "span"
+    return "inherent"
+
+
+def _mount_off(frame) -> bool:
+    """Return whether a tilted frame's true camera is not where its told mount says."""
+    return frame.tilted and "mount:off" in frame.groups
+
+
+def _true_projection(frame) -> GroundProjection:
+    """Return a tilted frame's true camera's ground projection (its told mount when not off)."""
+    if not _mount_off(frame):
+        return projection_of(frame)
+    pitch = math.pi / 2 - math.radians(frame.info["tilt_deg"])
+    return GroundProjection(CameraExtrinsics(frame.mount["camera_d"], 0.0, frame.camera_height,
+                                             0.0, pitch, 0.0), intrinsics(frame))
+
+
+def as_told(frame, floor_m: np.ndarray) -> np.ndarray:
+    """
+    Return true floor points where the told mount sees them (a tilted frame; else as they are).
+
+    A "mount:off" frame's camera is 0.5-1.5 cm and 0.5-2 deg off the told mount: the detector
+    can only find the tape where the told mount puts its pixels, about 10 % further or nearer
+    at 0.5 m, which is more than a tape width off the true path on a narrow tape.
+    """
+    if not _mount_off(frame):
+        return floor_m
+    n, _ = _true_projection(frame).ground_to_normalized_points(floor_m)
+    seen, hits = projection_of(frame).normalized_to_ground_points(n)
+    return np.where(hits[:, None], seen, np.nan)
+
+
+def _seen_path(frame) -> np.ndarray:
+    """
+    Return the true path in image-plane units where the detector's features camera sees it.
+
+    Tilted: where the told mount puts it (:func:`as_told`). Downward: the floor path turned and
+    moved onto the truth's reference point and tangent; the floor metres leave out the camera's
+    up to 2 deg tilt, which moves the image by more than a tape width at 1 m.
+    """
+    truth = frame.truth
+    path = truth.path_m * truth.gamma
+    if frame.tilted:
+        return as_told(frame, truth.path_m) * truth.gamma
+    ref = np.asarray(truth.reference_m) * truth.gamma
+    i = int(np.argmin(np.hypot(*(path - ref).T)))
+    tangent = path[min(i + 1, len(path) - 1)] - path[max(i - 1, 0)]
+    turn = truth.theta - math.atan2(tangent[1], tangent[0])
+    c, s = math.cos(turn), math.sin(turn)
+    foot = truth.rho * np.array([-math.sin(truth.theta), math.cos(truth.theta)])
+    return (path - ref) @ np.array([[c, s], [-s, c]]) + foot
+
+
 def _visible(frame) -> np.ndarray | None:
     """Return the indices of a tilted frame's true path samples in its image."""
     if not frame.tilted:
         return None
-    n, front = projection_of(frame).ground_to_normalized_points(frame.truth.path_m)
+    n, front = _true_projection(frame).ground_to_normalized_points(frame.truth.path_m)
     k = frame.k
     u, v = k[0] * n[:, 0] + k[2], k[4] * n[:, 1] + k[5]
     with np.errstate(invalid="ignore"):
@@ -114,9 +239,10 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
     truth = frame.truth
     g_det, g_true = det._plan.gamma, truth.gamma
     found = np.asarray(tape.points_m) * g_det               # image-plane units
-    path = truth.path_m * g_true
+    path = _seen_path(frame)                                   # where the detector can see it
     width = truth.width_m * g_true
     d = np.linalg.norm(found[:, None, :] - path[None, :, :], axis=2)
+    d[np.isnan(d)] = np.inf
     nearest = d.argmin(axis=1)
     row.update(dist_w=float(np.median(d.min(axis=1)) / width),
                theta_bad=ang > deg, rho_bad=off > dist)
@@ -136,6 +262,7 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
         if row["near_missed_w"] > 3.0:
             tag = " near part missed"
             whole = path[int(visible.min()):int(visible.max()) + 1] / g_det
+            whole = whole[np.isfinite(whole).all(axis=1)]
             ideal = _features(det, whole, tape.width_m)
             if ideal is not None:
                 ia, io = feature_errors(ideal.rho, ideal.theta, frame)
@@ -145,14 +272,30 @@ def classify(runner: Runner, frame) -> tuple[str, dict]:
         tag = " partial"
     if len(span) >= 3:
         sign = 1 if nearest[-1] >= nearest[0] else -1
-        pts = span[::sign] / g_det
+        pts = span[::sign][np.isfinite(span[::sign]).all(axis=1)] / g_det
         ideal = _features(det, pts, tape.width_m)
         if ideal is not None:
             ia, io = feature_errors(ideal.rho, ideal.theta, frame)
             row.update(ideal_ang=ia, ideal_off=io)
             if ia > deg or io > dist:
-                return f"off:extrapolation{tag} ({what})", row
+                true_span = truth.path_m[lo:hi + 1][::sign] * g_true / g_det
+                exact = _features(det, true_span, tape.width_m)
+                if _mount_off(frame) and exact is not None and _hits(exact, frame):
+                    return f"off:mount off{tag} ({what})", row
+                whole = None
+                if visible is not None and len(visible):
+                    whole = path[int(visible.min()):int(visible.max()) + 1][::sign] / g_det
+                    whole = whole[np.isfinite(whole).all(axis=1)]
+                cause = extrapolation_cause(det, pts, whole, tape.width_m, frame)
+                return f"off:extrapolation [{cause}]{tag} ({what})", row
     return f"off:points{tag} ({what})", row
+
+
+def _hits(features, frame) -> bool:
+    """Return whether some features are within the frame's hit tolerance."""
+    deg, dist = tolerance(frame)
+    ang, off = feature_errors(features.rho, features.theta, frame)
+    return ang <= deg and off <= dist
 
 
 def ceiling(runner: Runner, frame) -> tuple[str, dict]:
@@ -220,6 +363,18 @@ def main() -> int:
     for key in sorted(counts):
         total = sum(counts[key].values())
         print(f"{key}: {total} frames, hit {counts[key]['hit']}")
+        classes = collections.Counter()   # the class without its tags
+        causes = collections.Counter()    # the extrapolation class's causes
+        for kind, n in counts[key].items():
+            name = kind.split(":", 1)[-1].split(" (")[0] if kind.startswith("off") else kind
+            if " [" in name:
+                name, cause = name.split(" [", 1)
+                causes[cause.split("]")[0]] += n
+            classes[name.replace(" near part missed", "").replace(" partial", "")
+                    .split(":")[0]] += n
+        print("    classes: " + ", ".join(f"{c} {n}" for c, n in classes.most_common()))
+        if causes:
+            print("    extrapolation: " + ", ".join(f"{c} {n}" for c, n in causes.most_common()))
         for kind, n in counts[key].most_common():
             if kind != "hit":
                 print(f"    {n:4d}  {kind}")
