@@ -175,8 +175,9 @@ def test_a_truncated_or_damaged_bag_reads_as_a_prefix(bag: Path, tmp_path: Path,
     assert len(whole.state) == len(load_run(bag).state)
     data = small.read_bytes()
     cut = int(len(data) * fraction)
+    flip = _first_chunk_records(data, cut)
     for name, damaged in (("cut", data[:cut]),
-                          ("flipped", data[:cut] + bytes([data[cut] ^ 0xFF]) + data[cut + 1:])):
+                          ("flipped", data[:flip] + bytes([data[flip] ^ 0xFF]) + data[flip + 1:])):
         path = tmp_path / f"{name}.mcap"
         path.write_bytes(damaged)
         part = load_run(path)
@@ -192,6 +193,27 @@ def test_a_truncated_or_damaged_bag_reads_as_a_prefix(bag: Path, tmp_path: Path,
         assert len(part.state) == _library_count(path, "/controller/state"), name
         if 0.3 <= fraction < 0.9:
             assert 0 < len(part.state) < len(whole.state), name
+
+
+def _first_chunk_records(data: bytes, start: int) -> int:
+    """
+    Return the offset of the compressed records of the first chunk at or after ``start``.
+
+    ``start`` itself past the last chunk (in the summary).
+    A byte flipped there breaks the chunk's zstd frame. One flipped anywhere may land where
+    no stream reader looks (a chunk's message index, its time range), so nothing would be
+    damaged (the recorder's layout varies from run to run: seen once, at 60 %).
+    """
+    offset = 8                                      # the magic
+    while offset + 9 <= len(data):
+        opcode = data[offset]
+        length = int.from_bytes(data[offset + 1:offset + 9], "little")
+        content = offset + 9
+        if opcode == 0x06 and offset >= start:      # Chunk: 3 x u64, u32 crc, compression
+            compression = int.from_bytes(data[content + 28:content + 32], "little")
+            return content + 32 + compression + 8   # after the records' u64 length
+        offset = content + length
+    return start
 
 
 def _library_count(path: Path, topic: str) -> int:
