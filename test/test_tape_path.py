@@ -178,9 +178,10 @@ def draw_tape(centre: np.ndarray, width_m: float = 0.05, seed: int = 0) -> np.nd
     return image
 
 
+@pytest.mark.xfail(strict=True, reason="finding (issue 28): the path ends 0.19 m short of the "
+                   "drawn tape's end in view (0.15 asked): the first stage's line stops the "
+                   "search; Tuning.stop_explained (off by default) fixes it")
 def test_the_detected_path_of_a_drawn_bend_lies_on_it() -> None:
-    # (was a finding of issue 28: the first stage's line ended 0.19 m short of the drawn
-    # tape's end; the stop rule, round 6, lets the next stages find the whole bend)
     truth = straight_then_arc(1.5, 0.5, step=0.005, start=(-1.2, 0.1))
     detector = LineDetector(DetectorConfig(), FloorMount())
     assert detector.process(draw_tape(truth), PAPER, 1.0).found

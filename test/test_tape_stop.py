@@ -61,8 +61,8 @@ def length_m(curve) -> float:
     return float(np.linalg.norm(curve.points_m[-1] - curve.points_m[0]))
 
 
-def test_the_rule_has_its_flag() -> None:
-    assert TUNING.stop_explained
+def test_the_rule_has_its_flag_off_until_a_refit_needs_it() -> None:
+    assert not TUNING.stop_explained
 
 
 @pytest.mark.parametrize('early_accept', [0.7, 0.5])
@@ -76,7 +76,7 @@ def test_a_tape_found_up_to_a_crossing_tape_no_longer_ends_the_search(early_acce
     img = bar(bar(img, 10.0, (319.5, 239.5), 4.0, 60.0), 100.0, (319.5, 239.5), 4.0, 60.0)
     prior = TapePrior(0.05)
     half = found(img, mpx, prior, early_accept=early_accept, stop_explained=False)
-    whole = found(img, mpx, prior, early_accept=early_accept)
+    whole = found(img, mpx, prior, early_accept=early_accept, stop_explained=True)
     chord = 640 * mpx / np.cos(np.radians(10.0))
     assert length_m(half) < 0.6 * chord          # stopped on the half
     assert length_m(whole) > 0.8 * chord          # the search went on and found the whole
@@ -93,7 +93,7 @@ def test_a_branch_ending_at_another_tape_no_longer_ends_the_search() -> None:
               (0.0, 400.0))
     prior = TapePrior(8 * mpx, 'dark')
     branch = found(img, mpx, prior, early_accept=0.7, stop_explained=False)
-    across = found(img, mpx, prior, early_accept=0.7)
+    across = found(img, mpx, prior, early_accept=0.7, stop_explained=True)
     assert abs(branch.width_m - 8 * mpx) < 2 * mpx and length_m(branch) < 0.65
     assert abs(across.width_m - 24 * mpx) < 4 * mpx and length_m(across) > 1.1
 
@@ -108,7 +108,7 @@ def test_a_line_the_view_explains_still_ends_the_search(extent) -> None:
               250.0)
     prior = TapePrior(8 * mpx, 'dark')
     assert found(img, mpx, prior, early_accept=1.01).polarity == 'light'   # no early stop
-    stopped = found(img, mpx, prior)
+    stopped = found(img, mpx, prior, stop_explained=True)
     assert stopped.polarity == 'dark' and stopped.confidence >= TUNING.early_accept
     before = found(img, mpx, prior, stop_explained=False)
     assert before.polarity == 'dark' and np.array_equal(before.points_m, stopped.points_m)

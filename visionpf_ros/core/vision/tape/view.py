@@ -190,8 +190,9 @@ class Tuning:
     bent_max_residual_widths: float = 1.0  # its curve explains it within this [ridge widths]
     reject_corners: bool = True       # two straight pieces meeting (a tile's corner) keep it
     corner_gain: float = 1.25         # two lines this much closer than the curve: a corner
-    # stop rule, round 6: a stage's sure line ends the search only when it is the whole tape
-    stop_explained: bool = True       # early_accept only on a line both ends of which the view
+    # stop rule, round 6: a stage's sure line ends the search only when it is the whole tape;
+    # off until a refit needs it (with today's model it costs 1 point of dev hits, gains none)
+    stop_explained: bool = False      # early_accept only on a line both ends of which the view
     #                                   explains (at its edge, or a cut end: ends.cut_ends)
 
 
