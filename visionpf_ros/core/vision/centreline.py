@@ -36,10 +36,10 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
    half a turn over the span; a bend is kept where it cuts the squared residual by
    BEND_SIGNIFICANCE times a view pixel squared (BEND_SIGNIFICANCE_BEHIND for a reference
    point behind the tape: a refused bend is carried straight over the gap). A centre point
-   off the fit (its deletion
-   residual beyond OUTLIER_K robust sigmas: a centre not re-measured between the tape's
-   edges keeps the finder's low-order curve) is left out and the circle fitted again; first
-   those off the circle of the best OUTLIER_TRIM share of the points (least trimmed squares);
+   off the fit (its deletion residual beyond OUTLIER_K robust sigmas: a centre not
+   re-measured between the tape's edges keeps the finder's low-order curve) is left out and
+   the circle fitted again; first those off the circle of the best OUTLIER_TRIM share of the
+   points (least trimmed squares);
 3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
    1 / tape width (tighter, the tape folds on itself);
 4. covariance: residual variance (at least one view pixel squared) times the number of
