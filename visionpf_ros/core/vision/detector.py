@@ -243,7 +243,9 @@ class LineDetector:
         cfg = self._config
         width_m = (cfg.tape_width_px * plan.metres_per_px if cfg.tape_width_px > 0.0
                    else cfg.tape_width_m)
-        prior = TapePrior(width_m, cfg.polarity, cfg.color_channel, width_told(cfg))
+        # a told mount makes the view metric: a tape's width in metres is then measured
+        prior = TapePrior(width_m, cfg.polarity, cfg.color_channel, width_told(cfg),
+                          self._mount.extrinsics is not None)
         reference = cfg.forward_direction if self._theta is None else self._theta
         # min_confidence is the one gate: the finder reports what reaches it
         tuning = dataclasses.replace(TUNING, accept=cfg.min_confidence)

@@ -37,6 +37,7 @@ probability.
 """
 
 import json
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -245,7 +246,7 @@ def confidence(features: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndar
 
 def floor_structure(directions: np.ndarray, centres: np.ndarray, widths: np.ndarray,
                     contrast: np.ndarray, signs: np.ndarray, strong: np.ndarray,
-                    tuning: Tuning) -> np.ndarray:
+                    tuning: Tuning, max_width_px: float = math.inf) -> np.ndarray:
     """
     Name the candidates that look like floor structure ('' for none).
 
@@ -254,11 +255,15 @@ def floor_structure(directions: np.ndarray, centres: np.ndarray, widths: np.ndar
     ``grid``: lines of the same width and contrast cross it (tile grout).
     ``thin``: narrower, measured at its edges, than the narrowest tape looked for (a crack,
     a seam).
+    ``wide``: wider than ``max_tape_width_m`` where the view's scale is known
+    (``max_width_px`` in the view's pixels; inf: not known): a box's edge, a shadow, a board.
     """
     n = len(widths)
     names = np.full(n, '', dtype=object)
     if tuning.reject_thin:
         names[widths < tuning.thin_fraction * tuning.min_width_px] = 'thin'
+    if tuning.reject_wide:
+        names[widths > max_width_px] = 'wide'
     if n < 2:
         return names
     cos = np.abs(directions @ directions.T)

@@ -22,6 +22,7 @@ region around the last centreline, at scales around the learned width, with the 
 channel and polarity; when that fails the whole view is searched again (re-acquisition).
 """
 
+import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
@@ -66,11 +67,13 @@ class _Search:
     """One frame's search: pyramids and responses are computed once, on demand."""
 
     def __init__(self, image: np.ndarray, valid: np.ndarray, tuning: Tuning,
-                 expected_px: float = 0.0, reference_px: np.ndarray | None = None) -> None:
+                 expected_px: float = 0.0, reference_px: np.ndarray | None = None,
+                 max_width_px: float = math.inf) -> None:
         self.image, self.valid, self.tuning = image, valid, tuning
         # the width the prior or the track expects and the features' reference point, in
         # this image's pixels: evidence (0 and None: not known)
         self.expected_px, self.reference_px = expected_px, reference_px
+        self.max_width_px = max_width_px   # the widest tape in this view (inf: scale unknown)
         self.pyramids: dict[str, Pyramid] = {}
         self.responses: dict[tuple[str, int], object] = {}
         self.scored: list[_Scored] = []
@@ -231,7 +234,7 @@ class _Search:
     def best(self) -> _Scored | None:
         if self.lines:
             d, m, w, c, sign, strong = (np.array(v) for v in zip(*self.lines))
-            names = floor_structure(d, m, w, c, sign, strong, self.tuning)
+            names = floor_structure(d, m, w, c, sign, strong, self.tuning, self.max_width_px)
             self.scored = [replace(s, rejected=s.rejected or str(names[s.index]))
                            for s in self.scored]
         ok = [s for s in self.scored if not s.rejected]
@@ -558,7 +561,8 @@ def all_candidates(view: FloorView, prior: TapePrior = TapePrior(),
     For calibration and inspection: ``find_tape`` reports the best of these.
     """
     search = _Search(np.asarray(view.image), view.valid, tuning,
-                     _expected_px(prior, view.metres_per_px), _reference(view))
+                     _expected_px(prior, view.metres_per_px), _reference(view),
+                     _max_width_px(prior, view.metres_per_px, tuning))
     for channel, levels, signs in _stages(search, prior, view.metres_per_px):
         if levels:
             search.run(channel, levels, signs)
@@ -572,6 +576,11 @@ def _expected_px(prior: TapePrior, mpx: float) -> float:
     return prior.width_m / mpx if prior.width_m and prior.width_told else 0.0
 
 
+def _max_width_px(prior: TapePrior, mpx: float, tuning: Tuning) -> float:
+    """Return the widest tape [px] of a view whose scale is known (inf when it is not)."""
+    return tuning.max_tape_width_m / mpx if prior.scale_known else math.inf
+
+
 def _reference(view: FloorView) -> np.ndarray:
     """Return the features' reference point (the floor's origin) in the view's pixels."""
     return view.to_pixels(np.zeros((1, 2)))[0]
@@ -580,7 +589,8 @@ def _reference(view: FloorView) -> np.ndarray:
 def _searched(image: np.ndarray, valid: np.ndarray, prior: TapePrior, mpx: float,
               tuning: Tuning, reference_px: np.ndarray | None = None) -> _Search:
     """Search a view stage by stage, up to the first stage sure enough (early_accept)."""
-    search = _Search(image, valid, tuning, _expected_px(prior, mpx), reference_px)
+    search = _Search(image, valid, tuning, _expected_px(prior, mpx), reference_px,
+                     _max_width_px(prior, mpx, tuning))
     for channel, levels, signs in _stages(search, prior, mpx):
         if levels:
             search.run(channel, levels, signs)

@@ -57,6 +57,8 @@ class TapePrior:
     channel: str = 'auto'
     # told vs default width, round 6: a default width orders the search, it is no evidence
     width_told: bool = True       # False: width_m is a default, no measure of this tape
+    # the view's scale from a told mount, round 6: a tape's width in metres is then measured
+    scale_known: bool = False     # True: metres_per_px is the mount's, not a height's prior
 
 
 @dataclass(frozen=True)
@@ -194,6 +196,9 @@ class Tuning:
     # off until a refit needs it (with today's model it costs 1 point of dev hits, gains none)
     stop_explained: bool = False      # early_accept only on a line both ends of which the view
     #                                   explains (at its edge, or a cut end: ends.cut_ends)
+    # false lines, round 6: on a view whose scale is known, nothing wider than any tape
+    reject_wide: bool = True          # a candidate wider than max_tape_width_m is no tape
+    max_tape_width_m: float = 0.10    # twice the widest common tape (floor marking, 50 mm)
 
 
 TUNING = Tuning()
