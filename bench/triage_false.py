@@ -1,0 +1,222 @@
+#!/usr/bin/env python3
+# Copyright 2026 visionpf_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Classify the false lines of this tree's detector on cached floor sets, and what would reject them.
+
+    .venv/bin/python bench/triage_false.py CACHE.pickle [CACHE.pickle ...] [--frames N]
+        [--list] [--draw FOLDER] [--save ROWS.pickle]
+
+CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
+bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
+height unknown; the first, scored pass). A false line is a line on a no-tape frame or one beyond
+5x the hit tolerance on a tape frame (the bench's ``far``). Classes:
+
+- ``no tape: <what>``: the frame has no tape; ``<what>`` is what the scene draws that can look
+  like a tape: ``box edge`` (occlusion), ``shadow``, ``highlight`` (specular), ``distractor``
+  (a tape-like strip), else the floor's own structure (``grout`` on tiles, ``seam`` on wood,
+  ``texture (floor)``);
+- ``far: wrong tape``: the found centre points lie off the true path (median more than half a
+  tape width), ``far: extrapolated``: they lie on the tape but its features are far off (a
+  curve continued wrong, :mod:`triage_curves`' ``extrapolation`` / ``points`` / ``mount off``).
+
+Then, per evidence feature, the values of the false lines against those of the hits: the
+threshold at the hits' 2nd (98th) percentile and how many false lines and hits it removes (a
+threshold's measured potential, not a tuned rule). ``--list``: every false line with its
+confidence and features. ``--draw``: a PNG per false line, the found points in red, the true
+path in green.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import pickle
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+
+from bench_detector_floors import projection_of, score  # noqa: E402
+from detector_worker import load_yaml_section, Runner  # noqa: E402
+from triage_curves import _seen_path, classify  # noqa: E402
+from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
+
+# the scene's nuisances (sim_node.floors.NUISANCES) that draw something tape-like
+LOOKALIKES = (("occlusion", "box edge"), ("shadow", "shadow"), ("specular", "highlight"),
+              ("distractor", "distractor"))
+FLOOR_STRUCTURE = {"tiles": "grout", "wood": "seam"}   # a floor's own tape-like lines
+
+
+def lookalike(frame) -> str:
+    """Return what a no-tape frame draws that can look like a tape (its groups' nuisances)."""
+    groups = set(frame.groups)
+    found = [name for nuisance, name in LOOKALIKES if nuisance in groups]
+    if found:
+        return " + ".join(sorted(set(found)))
+    floor = next((g.split(":", 1)[1] for g in frame.groups if g.startswith("floor:")), "")
+    return FLOOR_STRUCTURE.get(floor, f"texture ({floor})")
+
+
+def _tape(runner: Runner, frame):
+    """Return the tape the detector's scored pass found (:func:`triage_curves.cold` ran it)."""
+    _, det = runner._get(frame)
+    det = det.detector if hasattr(det, "detector") else det
+    return det, det.last_tape
+
+
+def _pixels(frame, det, points_m: np.ndarray) -> np.ndarray:
+    """Return a tape's centre points in the frame's (undistorted) pixels, for drawing."""
+    k = frame.k
+    if frame.tilted:
+        scale = det._plan.gamma / (frame.truth.gamma if frame.truth is not None else 1.0)
+        n, front = projection_of(frame).ground_to_normalized_points(points_m * scale)
+        n = np.where(front[:, None], n, np.nan)
+        return np.column_stack((k[0] * n[:, 0] + k[2], k[4] * n[:, 1] + k[5]))
+    im = points_m * det._plan.gamma
+    return np.column_stack((-im[:, 1] * k[0] + k[2], -im[:, 0] * k[4] + k[5]))
+
+
+def draw(folder: Path, name: str, frame, det, tape) -> None:
+    """Write a frame with the found points (red) and, on a tape frame, the true path (green)."""
+    import cv2
+
+    img = frame.image if frame.image.ndim == 3 else cv2.cvtColor(frame.image, cv2.COLOR_GRAY2BGR)
+    img = np.ascontiguousarray(img.copy())
+    paths = [(_pixels(frame, det, np.asarray(tape.points_m)), (0, 0, 255))]
+    if frame.truth is not None:
+        seen = _seen_path(frame) / det._plan.gamma
+        paths.append((_pixels(frame, det, seen), (0, 200, 0)))
+    for px, colour in paths:
+        px = px[np.isfinite(px).all(axis=1)]
+        if len(px) >= 2:
+            cv2.polylines(img, [px.round().astype(np.int32)], False, colour, 1, cv2.LINE_AA)
+    folder.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(folder / f"{name}.png"), img)
+
+
+def examine(runner: Runner, frame) -> tuple[str, dict]:
+    """Return a frame's class (``hit``, ``miss``, ``none`` or a false line's) and its row."""
+    kind, row = classify(runner, frame) if frame.has_tape and frame.truth is not None \
+        else (None, None)
+    if row is None:     # no tape, or the straight set's pixel truth
+        from triage_curves import cold
+        row = cold(runner, frame)
+    s = score(frame, row["found"], row["rho"], row["theta"])
+    row.update(hit=s["hit"], far=s["far"])
+    if not row["found"]:
+        return "none", row
+    if not frame.has_tape:
+        return "no tape: " + lookalike(frame), row
+    if s["hit"]:
+        return "hit", row
+    if not s["far"]:
+        return "miss", row
+    if kind is None:
+        return "far: straight set", row
+    if "wrong tape" in kind:
+        return "far: wrong tape (" + lookalike(frame) + ")", row
+    return "far: extrapolated (" + kind.split(":", 1)[1].split(" (")[0] + ")", row
+
+
+def potential(rows: list[dict]) -> list[str]:
+    """Per feature: false lines and hits a threshold at the hits' 2nd / 98th percentile removes."""
+    hits = np.array([r["features"] for r in rows if r["class"] == "hit"
+                     and len(r["features"]) == len(FEATURES)])
+    false = np.array([r["features"] for r in rows if r["false"]
+                      and len(r["features"]) == len(FEATURES)])
+    if not len(hits) or not len(false):
+        return []
+    lines = [f"feature thresholds at the hits' 2 / 98 % ({len(hits)} hits, {len(false)} false):",
+             f"  {'feature':18s} {'hits p2..p98':>20s} {'false median':>12s}"
+             f" {'false < p2':>10s} {'false > p98':>11s}"]
+    for j, name in enumerate(FEATURES):
+        h, f = hits[:, j], false[:, j]
+        h = h[np.isfinite(h)]
+        if not len(h):
+            continue
+        lo, hi = np.percentile(h, 2), np.percentile(h, 98)
+        lines.append(f"  {name:18s} {lo:9.3g}..{hi:<9.3g} {np.nanmedian(f):12.3g}"
+                     f" {int((f < lo).sum()):10d} {int((f > hi).sum()):11d}")
+    conf_h = np.array([r["confidence"] for r in rows if r["class"] == "hit"])
+    conf_f = np.array([r["confidence"] for r in rows if r["false"]])
+    for q in (0.3, 0.4, 0.5, 0.6):
+        lines.append(f"  confidence < {q}: removes {int((conf_f < q).sum())} of {len(conf_f)}"
+                     f" false, {int((conf_h < q).sum())} of {len(conf_h)} hits")
+    return lines
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("caches", nargs="+")
+    parser.add_argument("--frames", type=int, default=0)
+    parser.add_argument("--list", action="store_true", help="print every false line")
+    parser.add_argument("--draw", default="", help="folder for a PNG per false line")
+    parser.add_argument("--save", default="", help="pickle of every frame's row, to study")
+    args = parser.parse_args()
+    runner = Runner(load_yaml_section(ROOT / "config" / "paper.yaml"), "unknown")
+    every: list[dict] = []
+    for cache in args.caches:
+        with open(cache, "rb") as f:
+            frames = pickle.load(f)
+        if args.frames:
+            frames = frames[:args.frames]
+        set_name = Path(cache).name.split("_57")[0].split("_eee")[0]
+        counts: collections.Counter = collections.Counter()
+        rows = []
+        for frame in frames:
+            kind, row = examine(runner, frame)
+            mode = "tilted" if frame.tilted else "down"
+            row.update({"class": kind, "false": kind.startswith(("no tape", "far")),
+                        "mode": mode, "set": set_name})
+            counts[kind] += 1
+            rows.append(row)
+            det, tape = _tape(runner, frame)
+            if row["found"] and tape is not None:
+                pts = np.asarray(tape.points_m)
+                row.update(width_mm=1e3 * tape.width_m, polarity=tape.polarity,
+                           length_mm=1e3 * float(np.hypot(*np.diff(pts, axis=0).T).sum()),
+                           groups=frame.groups, index=frame.index)
+                if args.draw and row["false"]:
+                    draw(Path(args.draw), f"{set_name}_{frame.index}", frame, det, tape)
+            if not row["false"]:
+                continue
+            if args.list:
+                feats = " ".join(f"{n}={v:.3g}" for n, v in zip(FEATURES, row["features"]))
+                print(f"{set_name} {frame.index} {mode} {kind} conf={row['confidence']:.2f} "
+                      f"w={row.get('width_mm', math.nan):.1f}mm "
+                      f"L={row.get('length_mm', math.nan):.0f}mm {row.get('polarity', '')} "
+                      f"groups={'|'.join(g for g in frame.groups if g != 'all')} {feats}")
+        false = [r for r in rows if r["false"]]
+        print(f"{set_name}: {len(rows)} frames, hit {counts['hit']}, false {len(false)}")
+        for kind, n in counts.most_common():
+            if kind.startswith(("no tape", "far")):
+                print(f"    {n:4d}  {kind}")
+        every += rows
+    print("\n".join(potential(every)))
+    if args.save:
+        keep = ("set", "index", "mode", "class", "false", "found", "confidence", "features",
+                "width_mm", "length_mm", "polarity", "groups")
+        with open(args.save, "wb") as f:
+            pickle.dump([{k: r.get(k) for k in keep} for r in every], f)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
