@@ -17,7 +17,7 @@
 Classify the false lines of this tree's detector on cached floor sets, and what would reject them.
 
     .venv/bin/python bench/triage_false.py CACHE.pickle [CACHE.pickle ...] [--frames N]
-        [--list] [--draw FOLDER] [--save ROWS.pickle]
+        [--list] [--draw FOLDER] [--save ROWS.pickle] [--what-if-max-width M]
 
 CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
 bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
@@ -36,7 +36,8 @@ Then, per evidence feature, the values of the false lines against those of the h
 threshold at the hits' 2nd (98th) percentile and how many false lines and hits it removes (a
 threshold's measured potential, not a tuned rule). ``--list``: every false line with its
 confidence and features. ``--draw``: a PNG per false line, the found points in red, the true
-path in green.
+path in green. ``--what-if-max-width M``: the same with candidates wider than M metres
+rejected on tilted views (their scale is known from the told mount), to measure that rule.
 """
 from __future__ import annotations
 
@@ -127,11 +128,45 @@ def examine(runner: Runner, frame) -> tuple[str, dict]:
         return "hit", row
     if not s["far"]:
         return "miss", row
-    if kind is None:
-        return "far: straight set", row
+    if kind is None:    # the straight set: a pixel-line truth, no path to compare with
+        return "far: straight set (" + lookalike(frame) + ")", row
     if "wrong tape" in kind:
         return "far: wrong tape (" + lookalike(frame) + ")", row
     return "far: extrapolated (" + kind.split(":", 1)[1].split(" (")[0] + ")", row
+
+
+def what_if_max_width(metres: float) -> None:
+    """
+    Reject, on a tilted (metric) view, a candidate wider than ``metres`` (a measurement).
+
+    Patches the finder's floor structure rejector in this process: a what-if of a physical
+    width limit where the view's scale is known (a told mount), not a shipped rule.
+    """
+    from visionpf_ros.core.vision.tape import finder
+
+    state = {"metres_per_px": 0.0, "on": False}
+    find_tape, structure, examined = finder.find_tape, finder.floor_structure, examine
+
+    def find(view, *args, **kwargs):
+        state["metres_per_px"] = view.metres_per_px
+        return find_tape(view, *args, **kwargs)
+
+    def wide_too(directions, centres, widths, *args, **kwargs):
+        names = structure(directions, centres, widths, *args, **kwargs)
+        if state["on"]:
+            names[(names == '') & (np.asarray(widths) * state["metres_per_px"] > metres)] = \
+                'wide'
+        return names
+
+    def examine_metric(runner, frame):
+        state["on"] = frame.tilted
+        return examined(runner, frame)
+
+    finder.floor_structure = wide_too
+    for module in list(sys.modules.values()):
+        if getattr(module, "find_tape", None) is find_tape:
+            module.find_tape = find
+    globals()["examine"] = examine_metric
 
 
 def potential(rows: list[dict]) -> list[str]:
@@ -169,7 +204,11 @@ def main() -> int:
     parser.add_argument("--list", action="store_true", help="print every false line")
     parser.add_argument("--draw", default="", help="folder for a PNG per false line")
     parser.add_argument("--save", default="", help="pickle of every frame's row, to study")
+    parser.add_argument("--what-if-max-width", type=float, default=0.0, metavar="M",
+                        help="reject candidates wider than M metres on tilted views")
     args = parser.parse_args()
+    if args.what_if_max_width > 0:
+        what_if_max_width(args.what_if_max_width)
     runner = Runner(load_yaml_section(ROOT / "config" / "paper.yaml"), "unknown")
     every: list[dict] = []
     for cache in args.caches:
