@@ -34,10 +34,12 @@ height unknown; the first, scored pass). A false line is a line on a no-tape fra
 
 Then, per evidence feature, the values of the false lines against those of the hits: the
 threshold at the hits' 2nd (98th) percentile and how many false lines and hits it removes (a
-threshold's measured potential, not a tuned rule). ``--list``: every false line with its
-confidence and features. ``--draw``: a PNG per false line, the found points in red, the true
-path in green. ``--what-if-max-width M``: the same with candidates wider than M metres
-rejected on tilted views (their scale is known from the told mount), to measure that rule.
+threshold's measured potential, not a tuned rule); the same for the reported theta's standard
+deviation (the centreline's covariance) per mount, and for the confidence. ``--list``: every
+false line with its confidence and features. ``--draw``: a PNG per false line, the found
+points in red, the true path in green. ``--what-if-max-width M``: the same with candidates
+wider than M metres rejected on tilted views (their scale is known from the told mount), to
+measure that rule.
 """
 from __future__ import annotations
 
@@ -188,6 +190,15 @@ def potential(rows: list[dict]) -> list[str]:
         lo, hi = np.percentile(h, 2), np.percentile(h, 98)
         lines.append(f"  {name:18s} {lo:9.3g}..{hi:<9.3g} {np.nanmedian(f):12.3g}"
                      f" {int((f < lo).sum()):10d} {int((f > hi).sum()):11d}")
+    for mode, limits in (("down", (0.5, 1.0, 1.5)), ("tilted", (10.0, 30.0, 45.0))):
+        sigma = {c: np.array([r["sigma_theta_deg"] for r in rows if r["mode"] == mode
+                              and "sigma_theta_deg" in r and c(r)])
+                 for c in (lambda r: r["class"] == "hit", lambda r: r["false"])}
+        hit_s, false_s = sigma.values()
+        for limit in limits:
+            lines.append(f"  {mode} sigma(theta) > {limit:g} deg: removes "
+                         f"{int((false_s > limit).sum())} of {len(false_s)} false, "
+                         f"{int((hit_s > limit).sum())} of {len(hit_s)} hits")
     conf_h = np.array([r["confidence"] for r in rows if r["class"] == "hit"])
     conf_f = np.array([r["confidence"] for r in rows if r["false"]])
     for q in (0.3, 0.4, 0.5, 0.6):
@@ -232,6 +243,10 @@ def main() -> int:
                 row.update(width_mm=1e3 * tape.width_m, polarity=tape.polarity,
                            length_mm=1e3 * float(np.hypot(*np.diff(pts, axis=0).T).sum()),
                            groups=frame.groups, index=frame.index)
+                curve = getattr(det, "last_curve", None)
+                if getattr(curve, "covariance", None) is not None:
+                    row["sigma_theta_deg"] = math.degrees(
+                        math.sqrt(max(float(curve.covariance[1, 1]), 0.0)))
                 if args.draw and row["false"]:
                     draw(Path(args.draw), f"{set_name}_{frame.index}", frame, det, tape)
             if not row["false"]:
@@ -251,7 +266,7 @@ def main() -> int:
     print("\n".join(potential(every)))
     if args.save:
         keep = ("set", "index", "mode", "class", "false", "found", "confidence", "features",
-                "width_mm", "length_mm", "polarity", "groups")
+                "width_mm", "length_mm", "polarity", "groups", "sigma_theta_deg")
         with open(args.save, "wb") as f:
             pickle.dump([{k: r.get(k) for k in keep} for r in every], f)
     return 0
