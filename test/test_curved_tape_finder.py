@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 from test_tape_far import floor_view as far_bending_view, SHAPE as FAR_SHAPE, MPX as FAR_MPX
+from test_tape_far import repeat_border
 from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape
 from visionpf_ros.core.vision.tape.finder import _follows, _fit
 from visionpf_ros.core.vision.tape.ridges import DARK, Ridge
@@ -81,9 +82,7 @@ def floor_view(line: np.ndarray, seed: int) -> FloorView:
     floor = paint(floor, lambda c, t: cv2.polylines(c, [pts], False, 255, t, cv2.LINE_8), 50.0)
     image = np.clip(floor + rng.normal(0.0, 3.0, (h, w)), 0, 255).astype(np.uint8)
     valid = wedge()
-    for v in range(h):     # the remap repeats the border beside the wedge
-        cols = np.flatnonzero(valid[v])
-        image[v, :cols[0]], image[v, cols[-1] + 1:] = image[v, cols[0]], image[v, cols[-1]]
+    repeat_border(image, valid)
     return FloorView(image, valid, MPX, ((h - 1) * MPX + 0.25, (w - 1) / 2 * MPX))
 
 

@@ -45,6 +45,13 @@ def wedge() -> np.ndarray:
     return np.abs(u - 217.0) <= 25.0 + 0.6 * (SHAPE[0] - 1 - v)
 
 
+def repeat_border(image: np.ndarray, valid: np.ndarray) -> None:
+    """Fill each row beside the valid floor with its border pixel, as the view's remap does."""
+    for v in range(image.shape[0]):
+        cols = np.flatnonzero(valid[v])
+        image[v, :cols[0]], image[v, cols[-1] + 1:] = image[v, cols[0]], image[v, cols[-1]]
+
+
 def centreline() -> np.ndarray:
     """Return the tape's (u, v) centreline: straight up from the bottom, then a left turn."""
     up = np.column_stack((np.full(20, STRAIGHT_U), np.linspace(SHAPE[0] + 5, BEND_V, 20)))
@@ -69,9 +76,7 @@ def floor_view(tape: bool = True, seed: int = 0) -> FloorView:
         floor = floor + cover * (40.0 - floor)
     image = np.clip(floor + rng.normal(0.0, 3.0, (h, w)), 0, 255).astype(np.uint8)
     valid = wedge()
-    for v in range(h):     # the remap repeats the border beside the wedge
-        cols = np.flatnonzero(valid[v])
-        image[v, :cols[0]], image[v, cols[-1] + 1:] = image[v, cols[0]], image[v, cols[-1]]
+    repeat_border(image, valid)
     return FloorView(image, valid, MPX, ((h - 1) * MPX + 0.3, (w - 1) / 2 * MPX))
 
 
