@@ -1001,7 +1001,7 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["method", "frame", "mode", "tape", "kind", "hit", "far", "confidence",
-                         *names, "set", "groups"])
+                         *names, "set", "groups", "sigma_theta_deg", "bend_rad"])
         rows = 0
         for m in detectors:
             for row in results[m]:
@@ -1011,7 +1011,9 @@ def dump_evidence(path: Path, frames: list[Frame], results: dict[str, list[dict]
                                      "reported", int(row["hit"]),
                                      int(row["far"] or not frame.has_tape), f"{row['conf']:.6f}",
                                      *(f"{v:.6g}" for v in row["features"]), set_name,
-                                     " ".join(frame.groups)])
+                                     " ".join(frame.groups),
+                                     f"{row.get('sigma_theta_deg', math.nan):.6g}",
+                                     f"{row.get('bend_rad', math.nan):.6g}"])
                     rows += 1
                 for a, b, evidence in row["candidates"]:   # a legacy detector's other lines
                     if len(evidence) != count:

@@ -246,9 +246,25 @@ class InProcess:
             line = messages.line_features_msg(header, Features.of_line(measured.line))
             row = score_frame(frame, line, curve, end, answered=True)
             row.update(reason=measured.line.reason, conf=float(measured.line.confidence),
-                       features=tuple(measured.line.features))
+                       features=tuple(measured.line.features),
+                       sigma_theta_deg=sigma_theta_deg(pipeline.detector.last_curve),
+                       bend_rad=bend_rad(pipeline.detector))
             rows.append(row)
         return rows
+
+
+def sigma_theta_deg(curve) -> float:
+    """Return the reported curve's theta standard deviation [deg] (nan: none)."""
+    cov = getattr(curve, "covariance", None)
+    return math.degrees(math.sqrt(max(float(cov[1][1]), 0.0))) if cov is not None else math.nan
+
+
+def bend_rad(detector) -> float:
+    """Return how much the reported curve turns over its visible length [rad] (nan: none)."""
+    curve, plan = detector.last_curve, detector.plan
+    if curve is None or plan is None:
+        return math.nan
+    return abs(curve.kappa * plan.gamma) * min(curve.visible_length_m, 1e3)
 
 
 def score_frame(frame: Frame, line, curve, end, answered: bool) -> dict:

@@ -17,6 +17,7 @@ Calibrate the tape finder's confidence on the dev seeds: one command, re-run aft
 
     .venv/bin/python bench/calibrate_confidence.py [--rounds 2] [--dumps DIR]
         [--cache DIR | --cache SET=DIR ...] [--check-only] [--drop FEATURE,...] [--fit-only]
+        [--reported-only] [--terms MOUNT=TERM+...]
 
 Dumps the evidence of every dev set's best line with ``min_confidence`` 0 (the floors bench's
 realistic, downward, unknown and told, and straight sets, 300 frames each; the node bench in
@@ -28,6 +29,9 @@ generated frames (one for all, or per set: realistic, downward, straight, node).
 ``--check-only`` dumps once and reports the model in use, fitting nothing. ``--drop`` holds
 the named features at weight 0 (``fit_confidence.py --drop``). ``--fit-only`` dumps nothing:
 it fits on the dumps of all rounds already in ``--dumps`` (to compare variants of the fit).
+``--reported-only`` dumps once and refits only the reported line's calibration (per mount, on
+the finder's score: ``fit_confidence.py --reported-only``), keeping the evidence weights: the
+step to re-run after a change to the centreline's features or their covariance (~5 minutes).
 """
 
 import argparse
@@ -67,6 +71,11 @@ def main() -> int:
                         help="features held at weight 0")
     parser.add_argument("--fit-only", action="store_true",
                         help="fit on the dumps already in --dumps; dump nothing")
+    parser.add_argument("--reported-only", action="store_true",
+                        help="one dump; keep the evidence weights, fit the reported line's "
+                        "calibration only (re-run after a change to the centreline features)")
+    parser.add_argument("--terms", action="append", default=[], metavar="MOUNT=TERM+...",
+                        help="the reported line's terms per mount (fit_confidence.py --terms)")
     args = parser.parse_args()
     caches = {"": ""}
     for entry in args.cache:
@@ -75,6 +84,8 @@ def main() -> int:
     folder = Path(args.dumps)
     folder.mkdir(parents=True, exist_ok=True)
     drop = ["--drop", args.drop] if args.drop else []
+    drop += ["--reported-only"] if args.reported_only else []
+    drop += [f"--terms={t}" for t in args.terms]
     if args.fit_only:
         files = sorted(folder.glob("round*_*.csv"))
         if not files:
@@ -84,13 +95,14 @@ def main() -> int:
         return subprocess.run([sys.executable, str(FIT), *map(str, files), *drop], cwd=ROOT,
                               check=False).returncode
     files: list[Path] = []
-    for round_ in range(1, 1 + (1 if args.check_only else max(args.rounds, 1))):
+    rounds = 1 if args.check_only or args.reported_only else max(args.rounds, 1)
+    for round_ in range(1, 1 + rounds):
         for name in [*FLOOR_SETS, "node"]:
             out = folder / f"round{round_}_{name}.csv"
             dump(name, caches.get(name, caches[""]), out)
             files.append(out)
         fit = [sys.executable, str(FIT), *map(str, files), *drop]
-        last = args.check_only or round_ == max(args.rounds, 1)
+        last = round_ == rounds
         result = subprocess.run(fit + (["--check-only"] if args.check_only else []), cwd=ROOT,
                                 check=False, stdout=None if last else subprocess.DEVNULL)
         if result.returncode:

@@ -162,6 +162,8 @@ class Runner:
         t0, c0 = time.perf_counter(), time.thread_time()
         m = once(0.0)
         t1, c1 = time.perf_counter(), time.thread_time()
+        sigma = _sigma_theta_deg(getattr(detector, "last_curve", None))
+        bend = _bend_rad(detector)
         candidates = list(self.candidates)
         if hasattr(detector, "evidence_hook"):
             detector.evidence_hook = None
@@ -173,6 +175,7 @@ class Runner:
                     theta=float(m.theta), confidence=float(m.confidence),
                     kappa=float(getattr(m, "kappa", math.nan)),
                     reason=str(getattr(m, "reason", "")) or problem, features=features,
+                    sigma_theta_deg=sigma, bend_rad=bend,
                     candidates=[(tuple(float(v) for v in a[0]) if hasattr(a[0], "__len__")
                                  else float(a[0]),
                                  tuple(float(v) for v in a[1]) if hasattr(a[1], "__len__")
@@ -180,6 +183,20 @@ class Runner:
                                  tuple(float(v) for v in a[2])) for a in candidates],
                     cold_ms=(t1 - t0) * 1e3, cold_cpu_ms=(c1 - c0) * 1e3,
                     tracking_ms=(t2 - t1) * 1e3, tracking_cpu_ms=(c2 - c1) * 1e3, path=kind)
+
+
+def _sigma_theta_deg(curve) -> float:
+    """Return the reported curve's theta standard deviation [deg] (nan: none)."""
+    cov = getattr(curve, "covariance", None)
+    return math.degrees(math.sqrt(max(float(cov[1][1]), 0.0))) if cov is not None else math.nan
+
+
+def _bend_rad(detector) -> float:
+    """Return how much the reported curve turns over its visible length [rad] (nan: none)."""
+    curve, plan = getattr(detector, "last_curve", None), getattr(detector, "plan", None)
+    if curve is None or plan is None or not hasattr(curve, "kappa"):
+        return math.nan
+    return abs(curve.kappa * plan.gamma) * min(curve.visible_length_m, 1e3)
 
 
 def main() -> int:

@@ -386,8 +386,8 @@ def test_no_line_frames_within_the_timeout_keep_the_direction() -> None:
 
 
 # ---------------------------------------------------------------------------------- confidence
-@finding("a clear default frame scores 0.89")
 def test_a_clear_tape_has_a_confidence_above_0_9() -> None:
+    # the reported line's calibration (round 7): clear downward lines are right 99 % of the time
     assert detect_pose(*pose_for_features(0.1, 0.5), "default").confidence > 0.9
 
 

@@ -51,6 +51,7 @@ from .config import DETECTOR_PARAMETERS, DetectorConfig, LineMeasurement
 from .decoding import decode_frame
 from .tape_memory import TapeMemory
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
+from .tape.evidence import reported_confidence, reported_model
 from .tape.ridges import channel_image
 
 # the curve fit window's radius (curvature_window: the tape within it on either side of the
@@ -259,8 +260,14 @@ class LineDetector:
             if remembered is None:
                 return self._none(why, tape)
             tape, reason = remembered, "remembered"
+            confidence = tape.confidence
         else:
             line, curve, why = self._features(tape, reference, view)
+            confidence = tape.confidence if line is None else self._reported(tape, curve, tuning)
+            if confidence < cfg.min_confidence:   # the line's features are not sure enough
+                sd = math.degrees(math.sqrt(max(curve.covariance[1, 1], 0.0)))
+                line, why = None, (f"confidence {confidence:.2f} (direction sd {sd:.1f} deg) < "
+                                   f"min_confidence {cfg.min_confidence:g}")
         if line is None:
             self._track = None
             return self._none(why, tape)
@@ -271,13 +278,19 @@ class LineDetector:
         self.last_curve, self.last_tape = curve, tape
         theta = (reference + wrap_angle(line.theta - reference) if cfg.unwrap_theta
                  else line.theta)
-        return LineMeasurement(True, line.rho, theta, float(tape.confidence),
+        return LineMeasurement(True, line.rho, theta, float(confidence),
                                endpoints_px=_endpoints(plan, tape.points_m),
                                support_px=line.visible_length_m / plan.metres_per_px,
                                polarity=tape.polarity, channel=tape.channel,
                                width_px=tape.width_m / plan.metres_per_px,
                                inliers=len(tape.points_m), features=tuple(tape.evidence),
                                tracked=reason == "tracked")
+
+    def _reported(self, tape: TapeCurve, curve: CurveFeatures, tuning) -> float:
+        """Return the probability that the line is right: the finder's score and its features'."""
+        return reported_confidence(tape.confidence, math.sqrt(max(curve.covariance[1, 1], 0.0)),
+                                   self._mount.virtual_height is not None,
+                                   reported_model(tuning.confidence_file), tuning)
 
     def _features(self, tape: TapeCurve, reference: float, view: FloorView
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:

@@ -244,6 +244,57 @@ def confidence(features: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndar
     return 1.0 / (1.0 + np.exp(-(features @ weights + bias)))
 
 
+# the reported line's calibration: the camera whose features are reported, and its terms
+MOUNTS = ('downward', 'virtual')
+REPORTED_TERMS = ('score', 'sigma', 'bias')
+
+
+def load_reported(path: Path) -> dict[str, np.ndarray]:
+    """
+    Return the reported line's calibration per mount (``MOUNTS``): weights of ``REPORTED_TERMS``.
+
+    A model file without it (fitted before round 7) leaves the finder's score as it is (1, 0, 0).
+    """
+    data = json.loads(Path(path).read_text()).get('reported', {})
+    return {m: np.array([float(data.get(m, {}).get(n, 1.0 if n == 'score' else 0.0))
+                         for n in REPORTED_TERMS]) for m in MOUNTS}
+
+
+@lru_cache(maxsize=4)
+def reported_model(name: str) -> dict[str, np.ndarray]:
+    """Return the reported line's calibration of the model file ``name`` (in this package)."""
+    return load_reported(Path(__file__).with_name(name))
+
+
+def sigma_ratio(sigma_theta: float, tolerance: float, tuning: Tuning) -> float:
+    """
+    Return log(sigma_theta / tolerance), clipped: the features' own direction error in tolerances.
+
+    The centreline's covariance grows where its direction is extrapolated (a tape seen far off
+    the reference point, a short or bent piece) and says so before the line is wrong.
+    """
+    ratio = max(sigma_theta, 1e-12) / tolerance
+    return min(max(math.log(ratio), tuning.sigma_ratio_log_range[0]),
+               tuning.sigma_ratio_log_range[1])
+
+
+def reported_confidence(score: float, sigma_theta: float, virtual: bool,
+                        model: dict[str, np.ndarray], tuning: Tuning) -> float:
+    """
+    Return the probability that the reported line is right, from the finder's and its features.
+
+    The finder's ``score`` (its logit) is recalibrated per mount (a virtual camera's features,
+    extrapolated from a tilted view, are right less often at the same score than a downward
+    camera's) with ``sigma_ratio`` of the features' direction sigma (``sigma_theta`` [rad], the
+    centreline's covariance) to that mount's tolerance: a logistic model of the two.
+    """
+    p = min(max(score, 1e-9), 1.0 - 1e-9)
+    tolerance = math.radians(tuning.right_theta_virtual_deg if virtual else tuning.right_theta_deg)
+    a, w, b = model[MOUNTS[1] if virtual else MOUNTS[0]]
+    z = a * math.log(p / (1.0 - p)) + w * sigma_ratio(sigma_theta, tolerance, tuning) + b
+    return 1.0 / (1.0 + math.exp(-min(max(z, -50.0), 50.0)))
+
+
 def floor_structure(directions: np.ndarray, centres: np.ndarray, widths: np.ndarray,
                     contrast: np.ndarray, signs: np.ndarray, strong: np.ndarray,
                     tuning: Tuning, max_width_px: float = math.inf) -> np.ndarray:

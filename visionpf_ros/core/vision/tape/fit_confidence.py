@@ -47,6 +47,7 @@ share of frames with a hit and with a false line.
 import argparse
 import csv
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -54,19 +55,22 @@ import numpy as np
 
 if __package__ in (None, ''):
     sys.path.insert(0, str(Path(__file__).resolve().parents[4]))
-from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
+from visionpf_ros.core.vision.tape.evidence import (  # noqa: E402
+    FEATURES, load_reported, MOUNTS, REPORTED_TERMS, sigma_ratio)
+from visionpf_ros.core.vision.tape.view import TUNING  # noqa: E402
 
 PENALTY = 1e-2      # ridge on the weights (not the bias), per row
 BINS = 10
 GATE = 0.5          # the shipped min_confidence: the lines the benchmarks' ECE is over
 
 
-def fit(x: np.ndarray, y: np.ndarray, penalty: float = PENALTY, steps: int = 50):
+def fit(x: np.ndarray, y: np.ndarray, penalty: float = PENALTY, steps: int = 50,
+        bias: bool = True):
     """Return (weights, bias) of the logistic model of y given x (Newton's method)."""
-    a = np.column_stack((x, np.ones(len(x))))
+    a = np.column_stack((x, np.ones(len(x)) if bias else np.zeros(len(x))))
     beta = np.zeros(a.shape[1])
     reg = np.full(a.shape[1], penalty * len(x))
-    reg[-1] = 0.0
+    reg[-1] = 0.0 if bias else 1.0
     for _ in range(steps):
         p = 1.0 / (1.0 + np.exp(-np.clip(a @ beta, -50, 50)))
         grad = a.T @ (p - y) + reg * beta
@@ -92,7 +96,7 @@ def calibration_error(p: np.ndarray, y: np.ndarray, bins: int = BINS) -> float:
 
 
 def read(path: str) -> dict | None:
-    """Return one CSV's rows as arrays (x, tape, hit, false, key, mode, set, frame), or None."""
+    """Return one CSV's rows as arrays (x, tape, hit, false, key, mode, set, frame, sigma)."""
     with open(path, newline='') as f:
         rows = list(csv.reader(f))
     if not rows:
@@ -109,6 +113,8 @@ def read(path: str) -> dict | None:
         key = [f'{n}:{r[0]}:{r[col["frame"]]}' for n, r in zip(name, body)]
         mode = [r[col['mode']] for r in body]
         tape = hit
+        sigma = [float(r[col['sigma_theta_deg']]) if 'sigma_theta_deg' in col else math.nan
+                 for r in body]
     elif all(n in col for n in FEATURES + ('tape', 'hit', 'frame')):
         body = [r for r in body if not r[col['rejected']]] if 'rejected' in col else body
         x = [[float(r[col[n]]) for n in FEATURES] for r in body]
@@ -118,12 +124,14 @@ def read(path: str) -> dict | None:
         name = ['bench_tape'] * len(body)
         key = [f'{path}:{r[col["frame"]]}' for r in body]
         mode = ['downward'] * len(body)
+        sigma = [math.nan] * len(body)
     else:
         return None
     frame = [int(r[col['frame']]) for r in body]
     return dict(x=np.array(x, float).reshape(-1, len(FEATURES)), tape=np.array(tape, float),
                 hit=np.array(hit, float), false=np.array(false, float), key=np.array(key),
-                mode=np.array(mode), set=np.array(name), frame=np.array(frame))
+                mode=np.array(mode), set=np.array(name), frame=np.array(frame),
+                sigma=np.radians(np.array(sigma, float)))
 
 
 def reliability(p: np.ndarray, y: np.ndarray, bins: int = BINS) -> list[str]:
@@ -161,6 +169,61 @@ def probability(x: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-np.clip(x @ weights + bias, -50, 50)))
 
 
+def mount_of(mode: np.ndarray) -> np.ndarray:
+    """Return each row's reported features' camera (``MOUNTS``): a tilted frame's virtual one."""
+    return np.where(mode == 'tilted', MOUNTS[1], MOUNTS[0])
+
+
+def reported_terms(d: dict, rows: np.ndarray, model) -> np.ndarray:
+    """Return the rows' terms of the reported line's calibration (``REPORTED_TERMS``)."""
+    p = np.clip(probability(d['x'][rows], model), 1e-9, 1 - 1e-9)
+    virtual = mount_of(d['mode'][rows]) == MOUNTS[1]
+    tolerance = np.radians(np.where(virtual, TUNING.right_theta_virtual_deg,
+                                    TUNING.right_theta_deg))
+    ratio = [sigma_ratio(s, t, TUNING) for s, t in zip(np.nan_to_num(d['sigma'][rows]), tolerance)]
+    return np.column_stack((np.log(p / (1 - p)), ratio, np.ones(len(rows))))
+
+
+def reported_probability(d: dict, rows: np.ndarray, model, reported: dict | None) -> np.ndarray:
+    """Return the rows' probability of being right: the model's, recalibrated per mount."""
+    if reported is None:
+        return probability(d['x'][rows], model)
+    terms = reported_terms(d, rows, model)
+    coef = np.array([reported[m] for m in mount_of(d['mode'][rows])])
+    return 1.0 / (1.0 + np.exp(-np.clip((terms * coef).sum(axis=1), -50, 50)))
+
+
+# the terms fitted per mount (the others held: score 1, sigma and bias 0): the score's scale
+# only, through the gate (z = 0 stays 0.5: every line keeps the finder's gate decision). With
+# 'sigma' and 'bias' the dev seeds' false lines fall, but lines the tests hold right go: a tape
+# ending in view and one clipping the view's corner, whose sigma is 2.9-37 deg (CHANGELOG).
+TERMS = {'downward': ('score',), 'virtual': ('score',)}
+
+
+def fit_reported(d: dict, rows: np.ndarray, model, terms: dict = TERMS) -> dict:
+    """
+    Return the reported line's calibration per mount, fitted on each frame's best line.
+
+    Per mount, a logistic fit of a hit on that mount's ``terms`` of the model's logit, the
+    features' ``sigma_ratio`` and a bias (the others held: score 1, sigma and bias 0).
+    """
+    best = rows[best_rows(d['key'][rows], probability(d['x'][rows], model))]
+    best = best[np.isfinite(d['sigma'][best]) & (d['set'][best] != 'bench_tape')]
+    x_all = reported_terms(d, best, model)
+    mounts = mount_of(d['mode'][best])
+    out = {}
+    for m in MOUNTS:
+        sel = mounts == m
+        coef = np.array([1.0, 0.0, 0.0])
+        cols = [i for i, n in enumerate(REPORTED_TERMS[:-1]) if n in terms.get(m, ())]
+        if sel.sum() >= 10 and cols:
+            w, b = fit(x_all[sel][:, cols], d['hit'][best][sel], penalty=0.0,
+                       bias='bias' in terms.get(m, ()))
+            coef[cols], coef[-1] = w, b
+        out[m] = coef
+    return out
+
+
 def noise_floor(p: np.ndarray, draws: int = 200) -> float:
     """Return the median ECE of a perfectly calibrated model's lines (outcomes drawn from p)."""
     rng = np.random.default_rng(0)
@@ -168,14 +231,15 @@ def noise_floor(p: np.ndarray, draws: int = 200) -> float:
                             for _ in range(draws)])) if len(p) else float('nan')
 
 
-def ece_table(d: dict, rows: np.ndarray, model) -> tuple[list[str], dict]:
+def ece_table(d: dict, rows: np.ndarray, model, reported: dict | None = None
+              ) -> tuple[list[str], dict]:
     """Return the per set and mode ECE lines (all best candidates, gated) and the values."""
     p = probability(d['x'][rows], model)
     best = rows[best_rows(d['key'][rows], p)]
-    p = probability(d['x'][best], model)
+    p = reported_probability(d, best, model, reported)
     hit, gated = d['hit'][best], p >= GATE
-    lines = ['| set | mode | frames | ECE | lines >= 0.5 | ECE >= 0.5 | if calibrated |',
-             '|---|---|---|---|---|---|---|']
+    lines = ['| set | mode | frames | ECE | lines >= 0.5 | ECE >= 0.5 | if calibrated | hit % | '
+             'false % |', '|---|---|---|---|---|---|---|---|---|']
     values = {}
     groups = [(s, m) for s in np.unique(d['set'][best]) for m in np.unique(d['mode'][best])]
     for s, m in groups + [('all', 'all')]:
@@ -187,7 +251,9 @@ def ece_table(d: dict, rows: np.ndarray, model) -> tuple[list[str], dict]:
         e_gate = calibration_error(p[sel & gated], hit[sel & gated])
         values[f'{s} {m}'] = round(e_gate, 4)
         lines.append(f'| {s} | {m} | {sel.sum()} | {e_all:.3f} | {(sel & gated).sum()} | '
-                     f'{e_gate:.3f} | {noise_floor(p[sel & gated]):.3f} |')
+                     f'{e_gate:.3f} | {noise_floor(p[sel & gated]):.3f} | '
+                     f'{100 * hit[sel & gated].sum() / sel.sum():.1f} | '
+                     f'{100 * d["false"][best][sel & gated].sum() / sel.sum():.1f} |')
     return lines, values
 
 
@@ -199,8 +265,22 @@ def main() -> int:
                     help='report the model in --out on the CSVs; fit and write nothing')
     ap.add_argument('--drop', default='',
                     help='comma-separated features held at weight 0 (left out of the fit)')
+    ap.add_argument('--reported-only', action='store_true',
+                    help="keep --out's evidence weights; fit only the reported line's "
+                    'calibration (after a change to the centreline features)')
+    ap.add_argument('--terms', action='append', default=[], metavar='MOUNT=TERM+...',
+                    help="the reported line's terms fitted for a mount (default: "
+                    + ', '.join(f"{m}={'+'.join(t)}" for m, t in TERMS.items()) + ')')
     a = ap.parse_args()
     drop = [n for n in a.drop.split(',') if n]
+    terms = dict(TERMS)
+    for entry in a.terms:
+        mount, _, names = entry.partition('=')
+        terms[mount] = tuple(n for n in names.split('+') if n)
+        if mount not in MOUNTS or not set(terms[mount]) <= set(REPORTED_TERMS):
+            print(f'fit_confidence: --terms {entry}: a mount of {", ".join(MOUNTS)} and terms '
+                  f'of {", ".join(REPORTED_TERMS)}', file=sys.stderr)
+            return 2
     unknown = [n for n in drop if n not in FEATURES]
     if unknown:
         print(f'fit_confidence: --drop {", ".join(unknown)}: no such feature; the features are '
@@ -222,24 +302,35 @@ def main() -> int:
     if drop:                      # a column of zeros gets weight 0 under the ridge
         d['x'][:, [FEATURES.index(n) for n in drop]] = 0.0
     every = np.arange(len(d['x']))
-    if a.check_only:
-        data = json.loads(Path(a.out).read_text())
-        model = (np.array(data['weights'], float), float(data['bias']))
+    shipped = json.loads(Path(a.out).read_text()) if Path(a.out).exists() else {}
+    if a.check_only or a.reported_only:
         d['x'] = x_all
-        print(f'{a.out} on all frames:\n')
-        print('\n'.join(ece_table(d, every, model)[0]))
+        fixed = (np.array(shipped['weights'], float), float(shipped['bias']))
+    if a.check_only:
+        reported = load_reported(Path(a.out))
+        print(f'{a.out} on all frames (the finder\'s score, then the reported line\'s):\n')
+        print('\n'.join(ece_table(d, every, fixed)[0]))
+        print()
+        print('\n'.join(ece_table(d, every, fixed, reported)[0]))
         return 0
     even, odd = every[d['frame'] % 2 == 0], every[d['frame'] % 2 == 1]
     print('held out: fitted on the even frames, the expected calibration error on the odd '
           'ones (best candidate of each frame; and the lines the 0.5 gate reports)\n')
-    print('\n'.join(ece_table(d, odd, fit_model(d, even))[0]))
-    model = fit_model(d, every)
+    model_even = fixed if a.reported_only else fit_model(d, even)
+    print('\n'.join(ece_table(d, odd, model_even, fit_reported(d, even, model_even, terms))[0]))
+    model = fixed if a.reported_only else fit_model(d, every)
+    reported = fit_reported(d, every, model, terms)
     weights, bias = model
-    lines, per_set = ece_table(d, every, model)
+    print('\nthe finder\'s score on all frames:\n')
+    print('\n'.join(ece_table(d, every, model)[0]))
+    lines, per_set = ece_table(d, every, model, reported)
     print('\nthe model written, fitted on all frames, on all frames:\n')
     print('\n'.join(lines))
-    p = probability(d['x'], model)
-    best = best_rows(d['key'], p)
+    print('\nthe reported line\'s calibration: ' + '; '.join(
+        f'{m}: ' + ', '.join(f'{n} {v:.3f}' for n, v in zip(REPORTED_TERMS, reported[m]))
+        for m in MOUNTS))
+    p = reported_probability(d, every, model, reported)
+    best = best_rows(d['key'], probability(d['x'], model))
     p, hit, false, mode = p[best], d['hit'][best], d['false'][best], d['mode'][best]
     for m in np.unique(mode):
         sel = mode == m
@@ -252,11 +343,18 @@ def main() -> int:
             print(f'| {accept:.1f} | {100 * hit[ok].sum() / sel.sum():.1f} | '
                   f'{100 * false[ok].sum() / sel.sum():.1f} |')
     ece = calibration_error(p, hit)
-    Path(a.out).write_text(json.dumps({
+    names = ', '.join(Path(path).name for path in a.csv)
+    out = shipped if a.reported_only else {
         'features': list(FEATURES), 'weights': [round(float(w), 4) for w in weights],
-        'bias': round(bias, 4), 'candidates': len(d['x']), 'frames': len(best),
-        'ece': round(ece, 4), 'ece_at_gate': per_set, 'dropped': drop,
-        'fitted_on': ', '.join(Path(path).name for path in a.csv)}, indent=2) + '\n')
+        'bias': round(bias, 4), 'candidates': len(d['x']), 'frames': len(best), 'dropped': drop,
+        'fitted_on': names}
+    out.update({'ece': round(ece, 4), 'ece_at_gate': per_set,
+                'reported': {m: dict(zip(REPORTED_TERMS, np.round(reported[m], 4).tolist()))
+                             for m in MOUNTS},
+                'reported_fitted_on': names,
+                'reported_terms': {m: list(t) for m, t in terms.items()}})
+    out.pop('ece_per_mode', None)
+    Path(a.out).write_text(json.dumps(out, indent=2) + '\n')
     print(f'\n{len(d["x"])} candidates, {len(best)} frames, {int(hit.sum())} hits; '
           f'expected calibration error of the best {ece:.3f}; wrote {a.out}')
     return 0

@@ -199,6 +199,10 @@ class Tuning:
     # false lines, round 6: on a view whose scale is known, nothing wider than any tape
     reject_wide: bool = True          # a candidate wider than max_tape_width_m is no tape
     max_tape_width_m: float = 0.10    # twice the widest common tape (floor marking, 50 mm)
+    # calibration, round 7 (CAL): the reported line is right within these (the benchmarks' hit)
+    right_theta_deg: float = 1.0      # the physical (downward) camera's direction
+    right_theta_virtual_deg: float = 2.0   # a tilted mount's virtual camera's direction
+    sigma_ratio_log_range: tuple[float, float] = (-3.0, 1.5)  # log(sigma / tolerance) clipped
 
 
 TUNING = Tuning()
