@@ -69,7 +69,7 @@ def reported_rows(path: Path, scale: dict, count: int, seed: int) -> None:
         for i in range(count):
             mode = ('downward', 'tilted')[(i // 2) % 2]
             x = np.zeros(len(FEATURES))
-            x[0] = rng.normal(0.0, 2.0)     # the score's spread through the first feature
+            x[0] = (rng.normal(0.0, 2.0) - bias) / weights[0]   # a logit of spread 2
             z = float(x @ weights + bias)
             p = 1.0 / (1.0 + math.exp(-scale[mode] * z))
             hit = rng.random() < p
