@@ -33,7 +33,8 @@ edge and spans the view or ends in it; a short curve floating inside is a dash o
 the dev seeds lines under a fifth of the chord are almost never the tape, however clear, and
 the length's linear weight alone lets a short clear dash through). A logistic model
 (coefficients in ``confidence.json``, fitted by ``fit_confidence.py``) turns them into a
-probability.
+probability. The detector reports it recalibrated for the mount whose features it reports,
+once they are measured (``reported_confidence``: the reported line's calibration).
 """
 
 import json
