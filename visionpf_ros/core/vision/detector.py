@@ -260,14 +260,14 @@ class LineDetector:
             if remembered is None:
                 return self._none(why, tape)
             tape, reason = remembered, "remembered"
-            confidence = tape.confidence
         else:
             line, curve, why = self._features(tape, reference, view)
-            confidence = tape.confidence if line is None else self._reported(tape, curve, tuning)
-            if confidence < cfg.min_confidence:   # the line's features are not sure enough
+            if line is not None:   # the probability that the line is right, on this mount
+                tape = dataclasses.replace(tape, confidence=self._reported(tape, curve, tuning))
+            if line is not None and tape.confidence < cfg.min_confidence:
                 sd = math.degrees(math.sqrt(max(curve.covariance[1, 1], 0.0)))
-                line, why = None, (f"confidence {confidence:.2f} (direction sd {sd:.1f} deg) < "
-                                   f"min_confidence {cfg.min_confidence:g}")
+                line, why = None, (f"confidence {tape.confidence:.2f} (direction sd {sd:.1f} "
+                                   f"deg) < min_confidence {cfg.min_confidence:g}")
         if line is None:
             self._track = None
             return self._none(why, tape)
@@ -278,7 +278,7 @@ class LineDetector:
         self.last_curve, self.last_tape = curve, tape
         theta = (reference + wrap_angle(line.theta - reference) if cfg.unwrap_theta
                  else line.theta)
-        return LineMeasurement(True, line.rho, theta, float(confidence),
+        return LineMeasurement(True, line.rho, theta, float(tape.confidence),
                                endpoints_px=_endpoints(plan, tape.points_m),
                                support_px=line.visible_length_m / plan.metres_per_px,
                                polarity=tape.polarity, channel=tape.channel,
