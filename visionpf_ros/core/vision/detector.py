@@ -51,6 +51,7 @@ from .config import DETECTOR_PARAMETERS, DetectorConfig, LineMeasurement
 from .decoding import decode_frame
 from .tape_memory import TapeMemory
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
+from .tape.evidence import reported_confidence, reported_model
 from .tape.ridges import channel_image
 
 # the curve fit window's radius (curvature_window: the tape within it on either side of the
@@ -261,6 +262,12 @@ class LineDetector:
             tape, reason = remembered, "remembered"
         else:
             line, curve, why = self._features(tape, reference, view)
+            if line is not None:   # the probability that the line is right, on this mount
+                tape = dataclasses.replace(tape, confidence=self._reported(tape, curve, tuning))
+            if line is not None and tape.confidence < cfg.min_confidence:
+                sd = math.degrees(math.sqrt(max(curve.covariance[1, 1], 0.0)))
+                line, why = None, (f"confidence {tape.confidence:.2f} (direction sd {sd:.1f} "
+                                   f"deg) < min_confidence {cfg.min_confidence:g}")
         if line is None:
             self._track = None
             return self._none(why, tape)
@@ -278,6 +285,12 @@ class LineDetector:
                                width_px=tape.width_m / plan.metres_per_px,
                                inliers=len(tape.points_m), features=tuple(tape.evidence),
                                tracked=reason == "tracked")
+
+    def _reported(self, tape: TapeCurve, curve: CurveFeatures, tuning) -> float:
+        """Return the probability that the line is right: the finder's score and its features'."""
+        return reported_confidence(tape.confidence, math.sqrt(max(curve.covariance[1, 1], 0.0)),
+                                   self._mount.virtual_height is not None,
+                                   reported_model(tuning.confidence_file), tuning)
 
     def _features(self, tape: TapeCurve, reference: float, view: FloorView
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:
