@@ -14,7 +14,7 @@
 # limitations under the License.
 
 """
-Classify the tape frames this tree's detector misses (no hit, no false line) by the stage that loses them.
+Classify the tape frames this tree's detector misses (no hit, no false line) by the stage.
 
     .venv/bin/python bench/triage_misses.py CACHE.pickle [CACHE.pickle ...] [--frames N]
         [--list] [--draw FOLDER] [--by floor,width,mount,path]
@@ -36,6 +36,9 @@ camera sees it: :func:`triage_curves._seen_path`) over a few tape widths along i
 - ``ranked out: off view``: the path's ridge lies off the view's valid floor;
 - ``ranked out: first look``: the path's ridge is scored but its first (chord) confidence is
   not among the few refined (``refined_candidates``);
+- ``ranked out: curve``: refined, but its curve leaves the path (the robust fit follows
+  something else, or a chord's line across a bend); ``ranked out: width``: its curve is on
+  the path, its width measured at the edges is not the tape's;
 - ``ranked out: <rejector>``: refined, then rejected (``off_view``, ``twin``, ``grid``,
   ``thin``, ``wide``);
 - ``gated``: refined, not rejected, its confidence under the gate (``min_confidence``); tagged
@@ -175,13 +178,22 @@ def probe(view, prior, tuning, path: Path_) -> tuple[str, dict]:
 
     def on(points, level, width_px):
         return path.along(points, level, width_px) >= need
+    # a scored candidate's ridge is on the path at its level's width; its curve and its
+    # width measured at the edges are the refinement's
+    level_widths = search.level_widths()
     scored = [s for s in search.scored if s.points is not None
-              and on(s.points, s.level, s.width_px)]
+              and on(s.points, s.level, level_widths[s.level])]
     if scored:
-        top = max(scored, key=lambda s: (not s.rejected, s.confidence))
+        def rank(s):
+            curve = path.along(s.curve.sample(32)[0], s.level, s.width_px) >= need
+            return (curve, not s.rejected, s.confidence)
+        top = max(scored, key=rank)
         info.update(path_conf=top.confidence, path_points=top.curve.sample(32)[0],
                     path_width_px=top.width_px, path_level=top.level,
                     path_channel=top.channel, path_sign=top.sign)
+        if not rank(top)[0]:
+            follows = path.along(top.curve.sample(32)[0], top.level, level_widths[top.level])
+            return "ranked out: " + ("width" if follows >= need else "curve"), info
         if top.rejected:
             return "ranked out: " + top.rejected, info
         if top.confidence < tuning.accept:
@@ -219,8 +231,7 @@ class _Capture:
         return self.result
 
 
-CAPTURE = _Capture()
-detector_module.find_tape = CAPTURE
+CAPTURE = _Capture()     # installed by main(): the detector's find_tape in this process
 
 
 def _detector(runner: Runner, frame):
@@ -249,37 +260,57 @@ def examine(runner: Runner, frame) -> tuple[str, dict]:
     """Return a tape frame's class (``hit``, ``false``, a miss's) and its numbers."""
     kind, row = classify(runner, frame)
     s = score(frame, row["found"], row["rho"], row["theta"])
+    det = _detector(runner, frame)
+    view, prior, _, tuning, _ = CAPTURE.args
+    path = path_in_view(view, _seen_path(frame) / det._plan.gamma,
+                        frame.truth.width_m * frame.truth.gamma / det._plan.gamma)
+    row["view"], row["path_px"] = view, path.points
     if s["hit"]:
         return "hit", row
     if row["found"] and s["far"]:
         return "false", row
     if row["found"]:
         name = kind.split(":", 1)[1]
+        if det.last_tape is not None:
+            row.update(deviations(view, path, np.asarray(det.last_tape.points_m)))
         return "near: " + name.replace(" near part missed", "").replace(" (whole: hit)", "") \
             .replace(" (whole: miss)", "").replace(" partial", ""), row
-    det = _detector(runner, frame)
-    view, prior, _, tuning, _ = CAPTURE.args
-    path = path_in_view(view, _seen_path(frame) / det._plan.gamma,
-                        frame.truth.width_m * frame.truth.gamma / det._plan.gamma)
     stage, info = probe(view, prior, tuning, path)
     row.update(info)
     if stage == "found":   # the finder finds it: the detector's run lost it on the way
         reason = CAPTURE.result[2] if CAPTURE.result is not None else row["reason"]
         stage = "dropped: " + (reason if CAPTURE.result and CAPTURE.result[0] is None
                                else row["reason"]).split(" (")[0].split(",")[0][:40]
-    row["view"], row["path_px"] = view, path.points
     return stage, row
+
+
+def deviations(view, path: Path_, points_m: np.ndarray) -> dict:
+    """
+    Return how far a found tape's points lie off the true path [tape widths], and where.
+
+    ``dev_near`` / ``dev_mid`` / ``dev_far``: the largest distance over the third of the
+    points nearest the view's reference point (the robot), the middle, the farthest third;
+    ``covered``: the share of the path in view the points span.
+    """
+    uv = view.to_pixels(points_m)
+    if len(uv) < 3 or len(path.points) < 2:
+        return {}
+    ref = finder._reference(view)
+    if np.linalg.norm(uv[-1] - ref) < np.linalg.norm(uv[0] - ref):
+        uv = uv[::-1]
+    d = np.linalg.norm(uv[:, None, :] - path.points[None, :, :], axis=2)
+    dist, index = d.min(axis=1) / path.width_px, d.argmin(axis=1)
+    thirds = np.array_split(dist, 3)
+    return dict(dev_near=float(thirds[0].max()), dev_mid=float(thirds[1].max()),
+                dev_far=float(thirds[2].max()),
+                covered=float(index.max() - index.min()) / max(len(path.points) - 1, 1))
 
 
 def draw(folder: Path, name: str, row: dict, frame, det) -> None:
     """Write the floor view: found points red, true path green, the path's candidate blue."""
     import cv2
 
-    view = row.get("view")
-    if view is None:           # a line was reported: the camera image (triage_false's)
-        from triage_false import draw as draw_frame
-        draw_frame(folder, name, frame, det, det.last_tape)
-        return
+    view = row["view"]
     img = np.asarray(view.image)
     img = np.array(img if img.ndim == 3 else cv2.cvtColor(img, cv2.COLOR_GRAY2BGR))
     img[~view.valid] //= 2
@@ -330,17 +361,22 @@ def main() -> int:
     parser.add_argument("caches", nargs="+")
     parser.add_argument("--frames", type=int, default=0)
     parser.add_argument("--list", action="store_true", help="print every miss")
+    parser.add_argument("--indices", default="", help="only these frames (comma separated)")
     parser.add_argument("--draw", default="", help="folder for a PNG per miss")
     parser.add_argument("--by", default="floor,width,mount,path",
                         help="breakdown keys (floor, width, mount, path)")
     args = parser.parse_args()
     by = [k for k in args.by.split(",") if k]
+    detector_module.find_tape = CAPTURE
     runner = Runner(load_yaml_section(ROOT / "config" / "paper.yaml"), "unknown")
     for cache in args.caches:
         with open(cache, "rb") as f:
             frames = pickle.load(f)
         if args.frames:
             frames = frames[:args.frames]
+        if args.indices:
+            wanted = {int(i) for i in args.indices.split(",")}
+            frames = [f for f in frames if f.index in wanted]
         set_name = Path(cache).name.split("_57")[0].split("_eee")[0]
         rows = []
         for frame in frames:
@@ -355,7 +391,13 @@ def main() -> int:
                           f"path={row.get('path_conf', math.nan):.2f} "
                           f"w={row.get('path_width_px', math.nan):.1f}px "
                           f"(true {row.get('width_px', math.nan):.1f}) "
-                          f"{row['reason'][:60]}", flush=True)
+                          + (f"dev near/mid/far {row['dev_near']:.2f}/{row['dev_mid']:.2f}/"
+                             f"{row['dev_far']:.2f} w, covered {row['covered']:.2f} "
+                             if 'dev_near' in row else "")
+                          + (f"ang {row['ang']:.2f} off {row['off']:.4g} (true span: "
+                             f"{row.get('ideal_ang', math.nan):.2f} "
+                             f"{row.get('ideal_off', math.nan):.4g}) " if 'ang' in row else "")
+                          + f"{row['reason'][:60]}", flush=True)
                 if args.draw:
                     cls = kind.replace(":", "").replace(" ", "_").replace("(", "") \
                         .replace(")", "").replace("[", "").replace("]", "")
