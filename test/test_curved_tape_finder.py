@@ -30,7 +30,7 @@ import pytest
 from test_tape_far import floor_view as far_bending_view, SHAPE as FAR_SHAPE, MPX as FAR_MPX
 from test_tape_far import repeat_border
 from visionpf_ros.core.vision.tape import FloorView, TapePrior, TUNING, find_tape
-from visionpf_ros.core.vision.tape.finder import _follows, _fit
+from visionpf_ros.core.vision.tape.finder import _bent_curve, _follows, _fit
 from visionpf_ros.core.vision.tape.ridges import DARK, Ridge
 
 MPX = 0.005                 # [m] per view pixel
@@ -69,8 +69,12 @@ def paint(floor: np.ndarray, draw, grey: float) -> np.ndarray:
     return floor + cover * (grey - floor)
 
 
-def floor_view(line: np.ndarray, seed: int) -> FloorView:
-    """Return the view: a textured light floor, grey scuffs, a dark tape, the border repeated."""
+def floor_view(line: np.ndarray, seed: int, branch=None) -> FloorView:
+    """
+    Return the view: a textured light floor, grey scuffs, a dark tape, the border repeated.
+
+    ``branch``: a strip ((u, v), (u, v)) as dark and as wide as the tape, drawn after it.
+    """
     rng = np.random.default_rng(seed)
     h, w = SHAPE
     texture = cv2.GaussianBlur(rng.normal(0.0, 1.0, (h, w)), (0, 0), 3.0)
@@ -80,6 +84,9 @@ def floor_view(line: np.ndarray, seed: int) -> FloorView:
             c, (a[0] * 4, a[1] * 4), (b[0] * 4, b[1] * 4), 255, t), 100.0)
     pts = np.round((line + 0.5) * 4 - 0.5).astype(np.int32)
     floor = paint(floor, lambda c, t: cv2.polylines(c, [pts], False, 255, t, cv2.LINE_8), 50.0)
+    if branch is not None:
+        a, b = (tuple(int(round(x * 4)) for x in p) for p in branch)
+        floor = paint(floor, lambda c, t: cv2.line(c, a, b, 255, t), 50.0)
     image = np.clip(floor + rng.normal(0.0, 3.0, (h, w)), 0, 255).astype(np.uint8)
     valid = wedge()
     repeat_border(image, valid)
@@ -166,3 +173,47 @@ def test_a_bent_piece_starting_inside_a_forward_view_leaves_the_near_part_to_its
         assert tape is not None, why
         nearest_v = view.to_pixels(tape.points_m)[0, 1]
         assert (nearest_v > FAR_SHAPE[0] - 0.1 / FAR_MPX) == near, why
+
+
+def branched_arc(branch_px: float = 60.0, width: float = 6.0) -> tuple[Ridge, int]:
+    """Return an arc's ridge with a straight strip's ridge leaving its middle (one component)."""
+    arc = arc_ridge(1 / 120.0, 240.0, width)
+    mid = arc.points[len(arc.points) // 2]
+    heading = 1.0 + np.pi / 3                           # 60 deg off the arc's tangent there
+    s = np.arange(1.0, branch_px, 1.0)
+    strip = mid + s[:, None] * np.array([np.cos(heading), np.sin(heading)])
+    pts = np.vstack((arc.points, np.rint(strip * 2) / 2))
+    return Ridge(pts, np.ones(len(pts)), width, 0, DARK, 'gray'), len(arc.points)
+
+
+def off_arc_px(curve, ridge: Ridge, arc_points: int) -> float:
+    """Return the largest distance [px] of a curve's samples from the arc's ridge points."""
+    samples, _ = curve.sample(64)
+    arc = ridge.points[:arc_points]
+    return float(np.linalg.norm(samples[:, None] - arc[None], axis=2).min(axis=1).max())
+
+
+def test_a_strip_touching_a_bent_tape_leaves_it_ranked_by_its_own_curve():
+    # the strip pulls the curve off the arc: the whole ridge does not follow it, so without
+    # the branch rule it keeps its chord; with it, the arc's part is refitted and followed
+    ridge, arc_points = branched_arc()
+    tuning = dataclasses.replace(TUNING, follow_branches=False)
+    assert not _follows(ridge, _fit(ridge.points, ridge.weights, ridge.width_px, tuning),
+                        tuning)
+    assert _bent_curve(ridge, tuning) is None
+    curve = _bent_curve(ridge, TUNING)
+    assert curve is not None
+    assert off_arc_px(curve, ridge, arc_points) < 0.5 * ridge.width_px
+    # an arc without a strip is ranked by its curve as before (the rule is not asked)
+    plain = arc_ridge(1 / 120.0, 240.0)
+    assert _bent_curve(plain, TUNING) is not None
+
+
+def test_a_branch_holding_much_of_the_ridge_or_a_network_keeps_its_chord():
+    # a strip as long as the tape is not a branch of it, nor is a network of grout lines
+    ridge, _ = branched_arc(branch_px=200.0)
+    assert _bent_curve(ridge, TUNING) is None
+    arm = np.arange(-100.0, 100.0, 1.0)
+    pts = np.vstack([np.column_stack((arm, np.full_like(arm, y))) for y in (-40.0, 40.0)]
+                    + [np.column_stack((np.full_like(arm, x), arm)) for x in (-40.0, 40.0)])
+    assert _bent_curve(Ridge(pts, np.ones(len(pts)), 6.0, 0, DARK, 'gray'), TUNING) is None

@@ -176,9 +176,8 @@ class _Search:
         for i in bent:
             # a bent ridge is ranked by its curve, not by its chord; a corner (two straight
             # pieces meeting: grout, a tile's edge) keeps its chord
-            r = ridges[i]
-            curve = _fit(r.points, r.weights, r.width_px, t)
-            if _follows(r, curve, t):
+            curve = _bent_curve(ridges[i], t)
+            if curve is not None:
                 curves[i] = curve
                 fitted.add(i)
         # one candidate (a tracked frame's) is refined whatever its first features say: they
@@ -281,6 +280,28 @@ def _bent(ridges: list[Ridge], curves: list[Centreline], t: Tuning, valid: np.nd
     return [bent[j] for j in np.argsort(strength, kind='stable')[:t.bent_candidates]]
 
 
+def _bent_curve(ridge: Ridge, t: Tuning) -> Centreline | None:
+    """
+    Return the curve a bent ridge is ranked by, or None (it keeps its chord).
+
+    Its robust curve if the ridge follows it (:func:`_follows`); else, with
+    ``follow_branches``, a ridge holding a branch (a strip or a shadow's edge touching the
+    tape: one component) is ranked by the curve of its part that follows its curve
+    (:func:`_tape_part`), refitted, if that part follows the new curve within
+    ``follow_part_residual_widths``: the tape without its branch follows its curve closely,
+    a bend one curve cannot follow leaves a share of the width everywhere.
+    """
+    curve = _fit(ridge.points, ridge.weights, ridge.width_px, t)
+    if _follows(ridge, curve, t):
+        return curve
+    part = _tape_part(ridge, curve, t) if t.follow_branches else None
+    if part is None:
+        return None
+    curve = _fit(part.points, part.weights, ridge.width_px, t)
+    close = replace(t, bent_max_residual_widths=t.follow_part_residual_widths)
+    return curve if _follows(part, curve, close) else None
+
+
 def _follows(ridge: Ridge, curve: Centreline, t: Tuning) -> bool:
     """
     Return whether a bent ridge follows its curve as a tape's does.
@@ -298,6 +319,23 @@ def _follows(ridge: Ridge, curve: Centreline, t: Tuning) -> bool:
         return False
     return not (t.reject_corners and
                 _two_lines_ms(rel, w, s) * t.corner_gain ** 2 < curve_ms)
+
+
+def _tape_part(ridge: Ridge, curve: Centreline, t: Tuning) -> Ridge | None:
+    """
+    Return a ridge's points within ``bent_max_residual_widths`` of its curve, or None.
+
+    None unless they hold ``follow_min_share`` of the ridge's weight: the rest is a branch
+    (a strip, a shadow's edge touching the tape), not a network of lines.
+    """
+    rel = ridge.points - curve.origin
+    s = rel @ curve.tangent
+    r = rel @ np.array([-curve.tangent[1], curve.tangent[0]]) - polyval(curve.coeffs, s)
+    on = np.abs(r) <= t.bent_max_residual_widths * ridge.width_px
+    w = np.maximum(ridge.weights, 1e-9)
+    if on.sum() < 6 or w[on].sum() < t.follow_min_share * w.sum():
+        return None
+    return replace(ridge, points=ridge.points[on], weights=ridge.weights[on])
 
 
 def _two_lines_ms(rel: np.ndarray, w: np.ndarray, s: np.ndarray) -> float:

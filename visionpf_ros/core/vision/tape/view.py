@@ -199,6 +199,11 @@ class Tuning:
     # false lines, round 6: on a view whose scale is known, nothing wider than any tape
     reject_wide: bool = True          # a candidate wider than max_tape_width_m is no tape
     max_tape_width_m: float = 0.10    # twice the widest common tape (floor marking, 50 mm)
+    # misses, round 7 (MISS): a branch touching a bent tape's ridge is no part of its curve
+    follow_branches: bool = True      # a bent ridge that does not follow its curve: its part
+    #                                   that does, refitted, if it holds most of its weight
+    follow_min_share: float = 0.75    # of the ridge's weight within bent_max_residual_widths
+    follow_part_residual_widths: float = 0.25  # and the part's curve explains it within this
 
 
 TUNING = Tuning()
