@@ -199,10 +199,15 @@ class Tuning:
     # false lines, round 6: on a view whose scale is known, nothing wider than any tape
     reject_wide: bool = True          # a candidate wider than max_tape_width_m is no tape
     max_tape_width_m: float = 0.10    # twice the widest common tape (floor marking, 50 mm)
-    # calibration, round 7 (CAL): the reported line is right within these (the benchmarks' hit)
+    # calibration, round 7: the reported line is right within these (the benchmarks' hit)
     right_theta_deg: float = 1.0      # the physical (downward) camera's direction
     right_theta_virtual_deg: float = 2.0   # a tilted mount's virtual camera's direction
     sigma_ratio_log_range: tuple[float, float] = (-3.0, 1.5)  # log(sigma / tolerance) clipped
+    # misses, round 7: a branch touching a bent tape's ridge is no part of its curve
+    follow_branches: bool = True      # a bent ridge that does not follow its curve: its part
+    #                                   that does, refitted, if it holds most of its weight
+    follow_min_share: float = 0.75    # of the ridge's weight within bent_max_residual_widths
+    follow_part_residual_widths: float = 0.25  # and the part's curve explains it within this
 
 
 TUNING = Tuning()
