@@ -21,7 +21,9 @@ one ridge at a time, the ridge response's sign bits and lower quartile against n
 copysign and percentile, and ridge points and components without level-sized masks against
 those with them; round 6: the profiles of one level without a selection, the scoring's
 measures without the features it does not read, the evidence's cross-sections without its
-features, the detector's re-measured centres at once, the ridge points by flat indices.
+features, the detector's re-measured centres at once, the ridge points by flat indices;
+round 7: the ridge points' rounded normal steps without the square roots, the components'
+points without np.column_stack, the row medians by a partition.
 """
 
 import cv2
@@ -33,8 +35,8 @@ from test_tape_ridges import bars_image
 from visionpf_ros.core.vision.tape import evidence, finder, TUNING
 from visionpf_ros.core.vision.tape.curve import polyval
 from visionpf_ros.core.vision.tape.ridges import (DARK, level_sigma, LIGHT, lower_quartile,
-                                                  mask_points, point_components, Pyramid, Ridge,
-                                                  ridge_components, ridge_masks,
+                                                  mask_points, point_components, Pyramid,
+                                                  Response, Ridge, ridge_components, ridge_masks,
                                                   ridge_point_sets, ridge_points,
                                                   ridge_response)
 
@@ -450,3 +452,76 @@ def test_the_detectors_features_fitted_where_read_are_the_four_fits(monkeypatch)
     assert fast == plain
     kappas = [kappa for _, _, kappa in fast if kappa is not None]
     assert any(k != 0.0 for k in kappas) and any(k == 0.0 for k in kappas)  # bends and lines
+
+
+def plain_point_components(vs, us, resp, sign, channel, min_px, keep):
+    """Return the strongest ridge lines as made before round 7 (np.column_stack's points)."""
+    v0, u0 = int(vs[0]), int(us.min())
+    box = np.zeros((int(vs[-1]) + 1 - v0, int(us.max()) + 1 - u0), np.uint8)
+    box[vs - v0, us - u0] = 1
+    count, labels = cv2.connectedComponents(box, connectivity=8, ltype=cv2.CV_32S)
+    lab = labels[vs - v0, us - u0].astype(np.intp)
+    mag = resp.strength[vs, us] * sign
+    size = np.bincount(lab, minlength=count)
+    total = np.bincount(lab, weights=mag, minlength=count)
+    total[size < min_px] = 0.0
+    total[0] = 0.0
+    scale = 2.0 ** resp.level
+    out = []
+    for i in [i for i in np.argsort(total)[::-1][:keep] if total[i] > 0]:
+        idx = np.flatnonzero(lab == i)
+        out.append((np.column_stack((us[idx], vs[idx])).astype(float) * scale, mag[idx]))
+    return out
+
+
+@pytest.mark.parametrize('level', [0, 1, 2])
+def test_components_points_without_column_stack_are_the_plain_ones(level):
+    image = Pyramid(bars_image(30 + level))[level]
+    resp = ridge_response(image, level, 1.5)
+    sets = ridge_point_sets(resp, (DARK, LIGHT), 4.0, 2.0)
+    for sign in (DARK, LIGHT):
+        got = point_components(*sets[sign], resp, sign, 'gray', 4, 6)
+        want = plain_point_components(*sets[sign], resp, sign, 'gray', 4, 6)
+        assert len(got) == len(want) > 0
+        for ridge, (points, weights) in zip(got, want):
+            assert ridge.points.dtype == points.dtype
+            assert ridge.points.tobytes() == points.tobytes()
+            assert ridge.weights.tobytes() == weights.tobytes()
+
+
+def test_the_rounded_normal_steps_are_those_of_the_unit_normals():
+    # every direction at a fine step, and densely about the half-angle cosine's rounding
+    # ties (60 and 120 deg from the axis: sqrt(0.25) = 0.5 rounds down, and so does the
+    # sqrt of the float32 just above 0.25)
+    rng = np.random.default_rng(7)
+    near_ties = np.radians([60.0, 120.0, -60.0, -120.0])[:, None] \
+        + np.linspace(-2e-6, 2e-6, 4001)[None, :]
+    angle = np.concatenate((np.linspace(-np.pi, np.pi, 7201), rng.uniform(-np.pi, np.pi, 5000),
+                            near_ties.ravel()))
+    radius = np.where(np.arange(len(angle)) % 2, 1.0, rng.uniform(0.01, 50.0, len(angle)))
+    half = (radius * np.cos(angle)).astype(np.float32)
+    lxy = (radius * np.sin(angle)).astype(np.float32)
+    cos2 = half / np.maximum(np.hypot(half, lxy), 1e-12)
+    above = np.nextafter(np.float32(0.25), np.float32(1))
+    assert (0.5 * (1 + cos2) == above).any() and (0.5 * (1 - cos2) == above).any()
+    n = len(half)
+    strength = np.where(np.arange(n) % 3 == 0, -1.0, 1.0).astype(np.float32)   # both polarities
+    resp = Response(0, 1.5, strength.reshape(1, n), half.reshape(1, n), lxy.reshape(1, n), 1.0)
+    flat = np.arange(n)
+    normals = resp.normals_at(flat)
+    want = np.rint(normals[:, 1]).astype(np.intp) * n + np.rint(normals[:, 0]).astype(np.intp)
+    assert np.array_equal(resp.steps_at(flat), want)
+    assert len(np.unique(want)) >= 6        # the normals point to most neighbours
+
+
+@pytest.mark.parametrize('dtype', [np.float32, np.float64])
+def test_the_row_median_is_numpys(dtype):
+    from visionpf_ros.core.vision.tape.ridges import median_rows
+    rng = np.random.default_rng(8)
+    for cols in (1, 2, 5, 6, 61, 64):
+        values = (rng.normal(size=(9, cols)) * 40).astype(dtype)
+        values[0] = values[0, 0]               # ties
+        assert median_rows(values).tobytes() == np.median(values, axis=1).tobytes()
+        assert median_rows(values[0]).tobytes() == np.median(values[0]).tobytes()
+    with pytest.warns(RuntimeWarning):
+        assert np.isnan(median_rows(np.zeros((0,), dtype)))

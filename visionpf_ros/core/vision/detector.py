@@ -51,7 +51,7 @@ from .config import DETECTOR_PARAMETERS, DetectorConfig, LineMeasurement
 from .decoding import decode_frame
 from .tape_memory import TapeMemory
 from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
-from .tape.ridges import channel_image
+from .tape.ridges import channel_image, median_rows
 
 # the curve fit window's radius (curvature_window: the tape within it on either side of the
 # reference point) when none is configured, in image-plane units of the features camera
@@ -382,14 +382,14 @@ def _recentred(view: FloorView, image: np.ndarray, tape: TapeCurve,
     h, w = view.valid.shape
     u, v = np.rint(across[..., 0]).astype(int), np.rint(across[..., 1]).astype(int)
     seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    seen &= view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    seen &= view.valid[np.minimum(np.maximum(v, 0), h - 1), np.minimum(np.maximum(u, 0), w - 1)]
     grey = cv2.remap(image, across[..., 0].astype(np.float32), across[..., 1].astype(np.float32),
                      cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     outside = np.abs(offsets) >= 0.9 * reach
-    floor = np.median(grey[:, outside], axis=1)
+    floor = median_rows(grey[:, outside])
     core = np.abs(offsets) <= 0.25 * width
-    contrast = np.median(grey[:, core], axis=1) - floor
-    noise = 1.4826 * np.median(np.abs(grey[:, outside] - floor[:, None]), axis=1) + 1.0
+    contrast = median_rows(grey[:, core]) - floor
+    noise = 1.4826 * median_rows(np.abs(grey[:, outside] - floor[:, None])) + 1.0
     share = (grey - floor[:, None]) / np.where(contrast == 0.0, 1.0, contrast)[:, None]
     mid = len(offsets) // 2
     moved = uv.copy()
@@ -464,7 +464,8 @@ def _end_ahead(view: FloorView, image: np.ndarray, tape: TapeCurve, points_m: np
     def inside(p: np.ndarray) -> np.ndarray:
         u, v = np.rint(p[..., 0]).astype(int), np.rint(p[..., 1]).astype(int)
         ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-        return ok & view.valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+        return ok & view.valid[np.minimum(np.maximum(v, 0), h - 1),
+                               np.minimum(np.maximum(u, 0), w - 1)]
 
     def grey(p: np.ndarray) -> np.ndarray:
         return cv2.remap(image, p[..., 0].astype(np.float32), p[..., 1].astype(np.float32),
@@ -475,9 +476,9 @@ def _end_ahead(view: FloorView, image: np.ndarray, tape: TapeCurve, points_m: np
         return ends, 0.0
     level = grey(core).mean(axis=1)
     floor = grey(sides)
-    floor_level = float(np.median(floor))
-    contrast = float(np.median(level[first])) - floor_level
-    noise = 1.4826 * float(np.median(np.abs(floor - floor_level))) + 1.0
+    floor_level = float(median_rows(floor.reshape(-1)))
+    contrast = float(median_rows(level[first])) - floor_level
+    noise = 1.4826 * float(median_rows(np.abs(floor - floor_level).reshape(-1))) + 1.0
     if abs(contrast) < END_MIN_CONTRAST * noise:
         return ends, 0.0
     # the floor beside the centre (both sides in view, averaged END_FLOOR_WIDTHS along either

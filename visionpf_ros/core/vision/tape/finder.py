@@ -35,8 +35,8 @@ from .evidence import (confidence, evidence, FEATURES, floor_structure, load_mod
                        turning)
 from .ends import chord_to_end, cut_ends
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
-                     merge_collinear, point_components, Pyramid, Ridge, ridge_point_sets,
-                     ridge_response)
+                     median_rows, merge_collinear, point_components, Pyramid, Ridge,
+                     ridge_point_sets, ridge_response)
 from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning
 
 POLARITY_SIGN = {'dark': DARK, 'light': LIGHT}
@@ -498,7 +498,7 @@ def _strip_ridge(view: FloorView, track: Track, tuning: Tuning):
     resp[~inside[:, centre_idx]] = -np.inf
     best = np.argmax(resp, axis=1)
     peak = resp[np.arange(len(q)), best]
-    noise = 1.4826 * np.median(np.abs(np.diff(q, axis=1)), axis=1) / np.sqrt(2) + t.noise_floor
+    noise = 1.4826 * median_rows(np.abs(np.diff(q, axis=1))) / np.sqrt(2) + t.noise_floor
     ok = np.isfinite(peak) & (peak > t.edge_noise_k * noise / np.sqrt(half))
     if ok.sum() < t.track_min_stations:
         return None

@@ -101,6 +101,29 @@ class Response:
         light = self.strength.reshape(-1)[flat] < 0    # the other eigenvector: rotate by 90 deg
         return np.column_stack((np.where(light, -su, cu), np.where(light, cu, su)))
 
+    def steps_at(self, flat: np.ndarray) -> np.ndarray:
+        """Return the flat-index step to the nearest pixel along :meth:`normals_at`."""
+        # a rounded half-angle cosine is 1 where the float32 sqrt exceeds a half: where its
+        # argument exceeds the largest float32 whose sqrt rounds to 0.5 (no sqrt, the same)
+        half, lxy = self.half.reshape(-1)[flat], self.lxy.reshape(-1)[flat]
+        cos2 = half / np.maximum(np.hypot(half, lxy), 1e-12)
+        cu = (0.5 * (1 + cos2) > _SQRT_HALF_BOUND).astype(np.intp)
+        su = (0.5 * (1 - cos2) > _SQRT_HALF_BOUND).astype(np.intp)
+        np.negative(su, out=su, where=lxy < 0)
+        light = self.strength.reshape(-1)[flat] < 0
+        return np.where(light, cu, su) * self.strength.shape[1] + np.where(light, -su, cu)
+
+
+def _sqrt_half_bound() -> np.float32:
+    """Return the largest float32 x whose float32 sqrt rounds to at most 0.5."""
+    x = np.float32(0.25)
+    while np.sqrt(np.nextafter(x, np.float32(1))) <= np.float32(0.5):
+        x = np.nextafter(x, np.float32(1))
+    return x
+
+
+_SQRT_HALF_BOUND = _sqrt_half_bound()
+
 
 def ridge_response(image: np.ndarray, level: int, sigma: float) -> Response:
     """
@@ -149,6 +172,18 @@ def lower_quartile(values: np.ndarray) -> np.floating:
     return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma
 
 
+def median_rows(values: np.ndarray) -> np.ndarray:
+    """Return np.median(values, axis=-1) of a finite array (the same values), by a partition."""
+    n = values.shape[-1]
+    half = n // 2
+    if n == 0:
+        return np.median(values, axis=-1)       # NaN, as numpy gives (and warns)
+    if n % 2:
+        return np.partition(values, half, axis=-1)[..., half]
+    part = np.partition(values, (half - 1, half), axis=-1)
+    return (part[..., half - 1] + part[..., half]) / 2      # np.mean of the two, in their dtype
+
+
 def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
     """Return a mask of the ridge's centre points of one polarity (non-maximum suppression)."""
     return ridge_masks(resp, (sign,), noise_k, min_response)[sign]
@@ -186,8 +221,7 @@ def ridge_point_sets(resp: Response, signs, noise_k: float,
     vs, us = np.divmod(flat, mask.shape[1])
     if len(vs) == 0:
         return {sg: (vs, us) for sg in signs}
-    n = resp.normals_at(flat)
-    step = np.rint(n[:, 1]).astype(np.intp) * mask.shape[1] + np.rint(n[:, 0]).astype(np.intp)
+    step = resp.steps_at(flat)
     values = strength.reshape(-1)
     here = values[flat]
     own = np.where(here > 0, 1.0, -1.0).astype(np.float32)
@@ -250,7 +284,9 @@ def point_components(vs: np.ndarray, us: np.ndarray, resp: Response, sign: int, 
     out = []
     for i in best:      # a component's points in raster order (a stable sort's, no sort)
         idx = np.flatnonzero(lab == i)
-        pts = np.column_stack((us[idx], vs[idx])).astype(float) * scale
+        pts = np.empty((len(idx), 2))     # np.column_stack's values, with no int copy
+        pts[:, 0], pts[:, 1] = us[idx], vs[idx]
+        pts *= scale
         out.append(Ridge(pts, mag[idx], 2.0 * resp.sigma * scale, resp.level, sign, channel))
     return out
 
