@@ -525,3 +525,77 @@ def test_the_row_median_is_numpys(dtype):
         assert median_rows(values[0]).tobytes() == np.median(values[0]).tobytes()
     with pytest.warns(RuntimeWarning):
         assert np.isnan(median_rows(np.zeros((0,), dtype)))
+
+
+def plain_merge_collinear(ridges, angle_deg, offset_widths):
+    """Return the joined ridges as merge_collinear made them before round 7."""
+    from visionpf_ros.core.vision.tape.curve import line_fits
+    if len(ridges) < 2:
+        return ridges
+    lines = line_fits([r.points for r in ridges], [r.weights for r in ridges])
+    cen = np.array([c.origin for c in lines])
+    dirs = np.array([c.tangent for c in lines])
+    width = np.array([r.width_px for r in ridges])
+    sign = np.array([r.sign for r in ridges])
+    level = np.array([r.level for r in ridges])
+    same = (sign[:, None] == sign) & (level[:, None] == level)
+    parallel = np.abs(dirs @ dirs.T) > np.cos(np.radians(angle_deg))
+    rel = cen[None, :, :] - cen[:, None, :]
+    normals = np.column_stack((-dirs[:, 1], dirs[:, 0]))
+    offset = np.abs(np.einsum('ijk,ik->ij', rel, normals))
+    near = offset <= offset_widths * np.maximum(width[:, None], width[None, :])
+    link = same & parallel & near & near.T
+    group = np.arange(len(ridges))
+    for i, j in zip(*np.nonzero(np.triu(link, 1))):
+        gi, gj = group[i], group[j]
+        group[group == gj] = gi
+    out = []
+    order = np.argsort(group, kind='stable')
+    starts = np.flatnonzero(np.diff(group[order], prepend=-1))
+    for lo, hi in zip(starts, np.append(starts[1:], len(order))):
+        members = [ridges[i] for i in order[lo:hi]]
+        if len(members) == 1:
+            out.append(members[0])
+            continue
+        first = members[0]
+        out.append(Ridge(np.vstack([m.points for m in members]),
+                         np.concatenate([m.weights for m in members]), first.width_px,
+                         first.level, first.sign, first.channel))
+    return out
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_the_collinear_merge_is_the_plain_one(seed):
+    from visionpf_ros.core.vision.tape.ridges import merge_collinear
+    rng = np.random.default_rng(seed)
+    ridges = []
+    for line in range(rng.integers(1, 6)):       # lines cut in pieces, and stray pieces
+        origin, angle = rng.uniform(0, 300, 2), rng.uniform(0, np.pi)
+        tangent = np.array([np.cos(angle), np.sin(angle)])
+        sign, level = int(rng.choice([DARK, LIGHT])), int(rng.integers(0, 2))
+        for start in rng.permutation(np.arange(0, 200, 40))[:rng.integers(1, 5)]:
+            s = start + np.arange(0, 30, 1.0)
+            pts = origin + s[:, None] * tangent + rng.normal(0, 0.3, (len(s), 2))
+            ridges.append(Ridge(pts, rng.random(len(s)) + 0.1, 4.0 + level, level, sign, 'gray'))
+    order = rng.permutation(len(ridges))
+    ridges = [ridges[i] for i in order]
+    got = merge_collinear(ridges, 8.0, 0.75)
+    want = plain_merge_collinear(ridges, 8.0, 0.75)
+    assert len(got) == len(want)
+    for a, b in zip(got, want):
+        assert a.points.tobytes() == b.points.tobytes()
+        assert a.weights.tobytes() == b.weights.tobytes()
+        assert (a.width_px, a.level, a.sign, a.channel) == (b.width_px, b.level, b.sign,
+                                                            b.channel)
+    if seed == 0:
+        assert len(got) < len(ridges)             # some joined
+
+
+def test_a_merge_with_nothing_to_join_keeps_every_ridge_in_order():
+    from visionpf_ros.core.vision.tape.ridges import merge_collinear
+    s = np.arange(0, 30, 1.0)
+    ridges = [Ridge(np.column_stack((s, np.full_like(s, 20.0 * k))), np.ones(len(s)), 4.0, 0,
+                    DARK, 'gray') for k in range(4)]          # parallel, far apart
+    got = merge_collinear(ridges, 8.0, 0.75)
+    assert [id(r) for r in got] == [id(r) for r in ridges]
+    assert [id(r) for r in plain_merge_collinear(ridges, 8.0, 0.75)] == [id(r) for r in ridges]

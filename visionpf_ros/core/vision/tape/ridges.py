@@ -307,18 +307,23 @@ def merge_collinear(ridges: list[Ridge], angle_deg: float, offset_widths: float)
     offset = np.abs(np.einsum('ijk,ik->ij', rel, normals))
     near = offset <= offset_widths * np.maximum(width[:, None], width[None, :])
     link = same & parallel & near & near.T
+    pairs = np.nonzero(np.triu(link, 1))
+    if len(pairs[0]) == 0:      # nothing to join: every ridge its own group, in order
+        return list(ridges)
     group = np.arange(len(ridges))
-    for i, j in zip(*np.nonzero(np.triu(link, 1))):
+    for i, j in zip(*pairs):
         gi, gj = group[i], group[j]
         group[group == gj] = gi
     out = []
     order = np.argsort(group, kind='stable')      # by group, each in its members' order
-    starts = np.flatnonzero(np.diff(group[order], prepend=-1))
-    for lo, hi in zip(starts, np.append(starts[1:], len(order))):
-        members = [ridges[i] for i in order[lo:hi]]
-        if len(members) == 1:
-            out.append(members[0])
+    by_group = group[order]
+    starts = np.flatnonzero(np.concatenate(([True], by_group[1:] != by_group[:-1])))
+    bounds, order = np.append(starts, len(order)).tolist(), order.tolist()
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        if hi - lo == 1:
+            out.append(ridges[order[lo]])
             continue
+        members = [ridges[i] for i in order[lo:hi]]
         first = members[0]
         out.append(Ridge(np.vstack([m.points for m in members]),
                          np.concatenate([m.weights for m in members]), first.width_px,
