@@ -599,3 +599,83 @@ def test_a_merge_with_nothing_to_join_keeps_every_ridge_in_order():
     got = merge_collinear(ridges, 8.0, 0.75)
     assert [id(r) for r in got] == [id(r) for r in ridges]
     assert [id(r) for r in plain_merge_collinear(ridges, 8.0, 0.75)] == [id(r) for r in ridges]
+
+
+def test_the_detectors_tuning_is_made_once_a_gate_and_follows_the_gate(monkeypatch):
+    import dataclasses
+    from visionpf_ros.core.vision import detector as detector_module
+    det = detector_module.LineDetector()
+    first = det._tuning(0.4)
+    assert first == dataclasses.replace(TUNING, accept=0.4)
+    assert det._tuning(0.4) is first                      # not remade every frame
+    assert det._tuning(0.6).accept == 0.6
+    other = dataclasses.replace(TUNING, reject_twins=not TUNING.reject_twins)
+    monkeypatch.setattr(detector_module, "TUNING", other)   # a bench's or a test's tuning
+    assert det._tuning(0.6) == dataclasses.replace(other, accept=0.6)
+
+
+def plain_strip_ridge(view, track, tuning):
+    """Return the tracked strip's candidate as found in round 6 (gathers, np.median)."""
+    t = tuning
+    h, w = view.valid.shape
+    width = track.width_m / view.metres_per_px
+    uv = view.to_pixels(track.points_m)
+    prev = finder._fit(uv, np.ones(len(uv)), width, t)
+    band = t.roi_margin_widths * width + t.roi_margin_fraction * min(h, w)
+    lo, hi = prev.s_range
+    prev = finder.replace(prev, s_range=(lo - band, hi + band))
+    centres, tangents = finder.sample_many([prev], t.track_stations)
+    normals = np.column_stack((-tangents[0, :, 1], tangents[0, :, 0]))
+    step = max(width / t.track_samples_per_width, 2.0 * band / t.track_max_samples)
+    offs = np.arange(-band, band + step, step)
+    pts = centres[0][:, None, :] + offs[None, :, None] * normals[:, None, :]
+    inside = (pts[..., 0] >= 0) & (pts[..., 0] <= w - 1) & (pts[..., 1] >= 0) \
+        & (pts[..., 1] <= h - 1)
+    strip = cv2.remap(view.image, pts[..., 0].astype(np.float32), pts[..., 1].astype(np.float32),
+                      cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    q = -finder.POLARITY_SIGN[track.polarity] * finder.channel_image(strip, track.channel)
+    n = max(int(round(width / step)), 1)
+    half = max(n // 2, 1)
+    c = np.concatenate((np.zeros((len(q), 1)), np.cumsum(q, axis=1)), axis=1)
+
+    def box(start, size):   # mean of q[:, start:start + size] for every start
+        return (c[:, start + size] - c[:, start]) / size
+    m = q.shape[1]
+    centre_idx = np.arange(half + n // 2, m - half - n + n // 2 + 1)
+    if len(centre_idx) < 3:
+        return None
+    left = box(centre_idx - n // 2 - half, half)
+    mid = box(centre_idx - n // 2, n)
+    right = box(centre_idx - n // 2 + n, half)
+    resp = np.minimum(mid - left, mid - right)
+    resp[~inside[:, centre_idx]] = -np.inf
+    best = np.argmax(resp, axis=1)
+    peak = resp[np.arange(len(q)), best]
+    noise = 1.4826 * np.median(np.abs(np.diff(q, axis=1)), axis=1) / np.sqrt(2) + t.noise_floor
+    ok = np.isfinite(peak) & (peak > t.edge_noise_k * noise / np.sqrt(half))
+    if ok.sum() < t.track_min_stations:
+        return None
+    where = offs[0] + (centre_idx[best[ok]] - n // 2 + (n - 1) / 2) * step
+    found = centres[0][ok] + where[:, None] * normals[ok]
+    return finder.Ridge(found, peak[ok], width, 0, finder.POLARITY_SIGN[track.polarity],
+                        track.channel)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_the_tracked_strips_boxes_by_slices_are_the_plain_ones(seed):
+    from test_tape_finder import view_of
+    from visionpf_ros.core.vision.tape import find_tape, TapePrior
+    rng = np.random.default_rng(seed)
+    shape = (240, 320)
+    angle, offset = rng.uniform(-60, 60), rng.uniform(-30, 30)
+    width = (6.0, 9.0, 14.0, 4.0)[seed]
+    view = view_of(draw(straight(angle, offset, shape), width, shape, seed=seed))
+    _, track, _ = find_tape(view, TapePrior(), None)
+    assert track is not None
+    moved = view_of(draw(straight(angle + 2.0, offset + 3.0, shape), width, shape, seed=seed + 9))
+    got = finder._strip_ridge(moved, track, TUNING)
+    want = plain_strip_ridge(moved, track, TUNING)
+    assert got is not None and want is not None
+    assert got.points.tobytes() == want.points.tobytes()
+    assert got.weights.tobytes() == want.weights.tobytes()
+    assert got.width_px == want.width_px

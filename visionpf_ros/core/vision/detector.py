@@ -50,7 +50,7 @@ from .floor_view import FloorPlan, plan_floor
 from .config import DETECTOR_PARAMETERS, DetectorConfig, LineMeasurement
 from .decoding import decode_frame
 from .tape_memory import TapeMemory
-from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, find_tape
+from .tape import TUNING, FloorView, TapeCurve, TapePrior, Track, Tuning, find_tape
 from .tape.ridges import channel_image, median_rows
 
 # the curve fit window's radius (curvature_window: the tape within it on either side of the
@@ -112,6 +112,7 @@ class LineDetector:
         self.last_curve: CurveFeatures | None = None
         self.last_tape: TapeCurve | None = None
         self._memory = TapeMemory(mount.memory if mount.extrinsics is not None else 0.0)
+        self._made_tuning: tuple | None = None   # (the TUNING, the gate, the finder's tuning)
         self.reset()
 
     # ---- configuration ---------------------------------------------------------------
@@ -247,8 +248,7 @@ class LineDetector:
         prior = TapePrior(width_m, cfg.polarity, cfg.color_channel, width_told(cfg),
                           self._mount.extrinsics is not None)
         reference = cfg.forward_direction if self._theta is None else self._theta
-        # min_confidence is the one gate: the finder reports what reaches it
-        tuning = dataclasses.replace(TUNING, accept=cfg.min_confidence)
+        tuning = self._tuning(cfg.min_confidence)
         view = plan.view(image)
         tape, track, reason = find_tape(view, prior, self._track, tuning, wrap_angle(reference))
         self._track = track
@@ -278,6 +278,14 @@ class LineDetector:
                                width_px=tape.width_m / plan.metres_per_px,
                                inliers=len(tape.points_m), features=tuple(tape.evidence),
                                tracked=reason == "tracked")
+
+    def _tuning(self, accept: float) -> Tuning:
+        """Return the finder's tuning with the gate ``accept``, made once (not every frame)."""
+        # min_confidence is the one gate: the finder reports what reaches it
+        made = self._made_tuning
+        if made is None or made[0] is not TUNING or made[1] != accept:
+            made = self._made_tuning = (TUNING, accept, dataclasses.replace(TUNING, accept=accept))
+        return made[2]
 
     def _features(self, tape: TapeCurve, reference: float, view: FloorView
                   ) -> tuple[CurveFeatures | None, CurveFeatures | None, str]:

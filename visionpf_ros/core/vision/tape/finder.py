@@ -485,17 +485,20 @@ def _strip_ridge(view: FloorView, track: Track, tuning: Tuning):
     half = max(n // 2, 1)
     c = np.concatenate((np.zeros((len(q), 1)), np.cumsum(q, axis=1)), axis=1)
 
-    def box(start, size):   # mean of q[:, start:start + size] for every start
-        return (c[:, start + size] - c[:, start]) / size
     m = q.shape[1]
     centre_idx = np.arange(half + n // 2, m - half - n + n // 2 + 1)
-    if len(centre_idx) < 3:
+    count = len(centre_idx)
+    if count < 3:
         return None
-    left = box(centre_idx - n // 2 - half, half)
-    mid = box(centre_idx - n // 2, n)
-    right = box(centre_idx - n // 2 + n, half)
+
+    def box(start, size):   # mean of q[:, s:s + size] for every s from start (slices: no gather)
+        return (c[:, start + size:start + size + count] - c[:, start:start + count]) / size
+    first = int(centre_idx[0])
+    left = box(first - n // 2 - half, half)
+    mid = box(first - n // 2, n)
+    right = box(first - n // 2 + n, half)
     resp = np.minimum(mid - left, mid - right)
-    resp[~inside[:, centre_idx]] = -np.inf
+    resp[~inside[:, first:first + count]] = -np.inf
     best = np.argmax(resp, axis=1)
     peak = resp[np.arange(len(q)), best]
     noise = 1.4826 * median_rows(np.abs(np.diff(q, axis=1))) / np.sqrt(2) + t.noise_floor
