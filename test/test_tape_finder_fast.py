@@ -23,7 +23,9 @@ those with them; round 6: the profiles of one level without a selection, the sco
 measures without the features it does not read, the evidence's cross-sections without its
 features, the detector's re-measured centres at once, the ridge points by flat indices;
 round 7: the ridge points' rounded normal steps without the square roots, the components'
-points without np.column_stack, the row medians by a partition.
+points without np.column_stack, the row medians by a partition, the collinear merge's groups,
+the tracked strip's box means by slices, the profiles' maps per coordinate, the detector's
+tuning made once.
 """
 
 import cv2

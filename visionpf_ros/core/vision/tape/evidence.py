@@ -68,26 +68,30 @@ def profiles(levels: list[np.ndarray], level_of: np.ndarray, centres: np.ndarray
     """Return (C, K, M) cross-section profiles, each read at its candidate's pyramid level."""
     m = tuning.profile_samples
     offs = profile_offsets(tuning.profile_half_widths, m)
-    pts = (centres[:, :, None, :]
-           + offs[None, None, :, None] * widths[:, None, None, None] * normals[:, :, None, :])
-    c, k = pts.shape[:2]
     present = set(level_of.tolist())
     if len(present) == 1:       # one level (a tracked frame's candidate): no selection
-        return _remapped(levels, present.pop(), pts).reshape(c, k, m)
-    out = np.empty(pts.shape[:3], np.float32)
+        return _remapped(levels, present.pop(), offs, centres, normals, widths)
+    out = np.empty(centres.shape[:2] + (m,), np.float32)
     for level in sorted(present):
         sel = level_of == level
-        out[sel] = _remapped(levels, level, pts[sel]).reshape(-1, k, m)
+        out[sel] = _remapped(levels, level, offs, centres[sel], normals[sel], widths[sel])
     return out
 
 
-def _remapped(levels, level: int, pts: np.ndarray) -> np.ndarray:
-    """Return the level's grey values at (..., M, 2) view points, as rows of M samples."""
-    # x / 1.0 is x: level 0's points need no division
-    p = (pts if level == 0 else pts / 2.0 ** level).astype(np.float32)
-    flat = p.reshape(-1, p.shape[-2], 2)
-    return cv2.remap(levels[level], flat[..., 0], flat[..., 1], cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE)
+def _remapped(levels, level: int, offs: np.ndarray, centres: np.ndarray, normals: np.ndarray,
+              widths: np.ndarray) -> np.ndarray:
+    """Return the level's grey values at the (C, K) stations' cross-sections, (C, K, M)."""
+    # each coordinate apart (contiguous maps, no (C, K, M, 2) points), the same sums and
+    # products as centre + (offset * width) * normal; x / 1.0 is x: level 0 divides by none
+    across = offs[None, None, :] * widths[:, None, None]
+    x = centres[:, :, None, 0] + across * normals[:, :, None, 0]
+    y = centres[:, :, None, 1] + across * normals[:, :, None, 1]
+    if level:
+        x, y = x / 2.0 ** level, y / 2.0 ** level
+    c, k, m = x.shape
+    return cv2.remap(levels[level], x.astype(np.float32).reshape(c * k, m),
+                     y.astype(np.float32).reshape(c * k, m), cv2.INTER_LINEAR,
+                     borderMode=cv2.BORDER_REPLICATE).reshape(c, k, m)
 
 
 @lru_cache(maxsize=8)
