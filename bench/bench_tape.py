@@ -28,7 +28,8 @@ Scoring as in bench_detector_floors.py (1 deg, 3 px at the image centre). Times 
 the thread; ``--wall`` for wall time): ``cold`` is a first frame, ``ms`` the next frame of a
 stream (the frame after a small camera motion) while tracking; ``--repeat N`` times each N times
 and keeps the least (other load only adds); ``--stages`` also prints where the tape finder's
-milliseconds go (CPU time per frame of each stage, cold and tracking). ``--csv`` writes the
+milliseconds go (CPU time per frame of each stage, cold and tracking; each of ``_stages``'
+searches apart: a channel's levels > 0, its level 0, a colour channel). ``--csv`` writes the
 evidence of the best candidate of every frame and whether it was a hit; ``--candidates`` that of
 every candidate, for ``visionpf_ros/core/vision/tape/fit_confidence.py``.
 """
@@ -122,7 +123,8 @@ class Stages:
                         "ridge_point_sets", "point_components", "merge_collinear"),
              "finder": ("_fit", "_strip_ridge", "_tracked", "_chords", "_gaps", "_chords_gaps",
                         "_on_floor_many", "profiles", "evidence", "sample_many", "line_fits",
-                        "floor_structure", "channel_image"),
+                        "floor_structure", "channel_image", "cut_ends", "turning", "_on_view",
+                        "_bent", "_follows", "_near_part", "_result", "confidence"),
              "search": ("_score", "_measure", "best", "run")}
 
     def __init__(self) -> None:
@@ -138,6 +140,15 @@ class Stages:
         for name in self.NAMES["search"]:
             setattr(finder._Search, name, self._wrap(getattr(finder._Search, name),
                                                      "_Search." + name))
+        run = finder._Search.run
+
+        def run_by_stage(search, channel, levels, signs):   # which of _stages' searches
+            kind = "colour" if search.image.ndim == 3 and channel != "gray" else channel
+            which = "level 0" if list(levels) == [0] else "levels > 0" if 0 not in levels \
+                else "every level"
+            return self._wrap(run, f"_Search.run: {kind}, {which}")(search, channel, levels,
+                                                                    signs)
+        finder._Search.run = run_by_stage
 
     def _wrap(self, fn, name):
         def wrapped(*args, **kwargs):
