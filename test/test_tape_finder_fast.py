@@ -134,7 +134,7 @@ def test_the_response_by_sign_bits_and_partition_is_the_plain_one(level):
 
 def test_the_lower_quartile_is_numpys():
     rng = np.random.default_rng(8)
-    for n in (1, 2, 3, 4, 5, 8, 9, 100, 1001):
+    for n in (1, 2, 3, 4, 5, 8, 9, 100, 1001, 19200):
         for values in (rng.normal(size=n).astype(np.float32),
                        np.round(rng.normal(size=n) * 3).astype(np.float32)):
             expected = np.percentile(values, 25)

@@ -166,8 +166,11 @@ def lower_quartile(values: np.ndarray) -> np.floating:
     lo = int(virtual)
     hi = min(lo + 1, flat.size - 1)
     gamma = virtual - lo
-    flat.partition((lo, hi))
-    a, b = flat[lo], flat[hi]
+    # one selection and the least value above it: numpy's partition at two ranks costs ten
+    # times one (its second selection starts from the first's order)
+    flat.partition(lo)
+    a = flat[lo]
+    b = flat[hi:].min() if hi > lo else a
     diff = b - a
     return b - diff * (1 - gamma) if gamma >= 0.5 else a + diff * gamma
 
@@ -178,10 +181,12 @@ def median_rows(values: np.ndarray) -> np.ndarray:
     half = n // 2
     if n == 0:
         return np.median(values, axis=-1)       # NaN, as numpy gives (and warns)
+    part = np.partition(values, half, axis=-1)
     if n % 2:
-        return np.partition(values, half, axis=-1)[..., half]
-    part = np.partition(values, (half - 1, half), axis=-1)
-    return (part[..., half - 1] + part[..., half]) / 2      # np.mean of the two, in their dtype
+        return part[..., half]
+    # the next lower order statistic is the largest before the partition's rank (one
+    # selection: two ranks cost numpy several times one); np.mean of the two, in their dtype
+    return (part[..., :half].max(axis=-1) + part[..., half]) / 2
 
 
 def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
