@@ -21,7 +21,11 @@ one ridge at a time, the ridge response's sign bits and lower quartile against n
 copysign and percentile, and ridge points and components without level-sized masks against
 those with them; round 6: the profiles of one level without a selection, the scoring's
 measures without the features it does not read, the evidence's cross-sections without its
-features, the detector's re-measured centres at once, the ridge points by flat indices.
+features, the detector's re-measured centres at once, the ridge points by flat indices;
+round 7: the ridge points' rounded normal steps without the square roots, the components'
+points without np.column_stack, the row medians by a partition, the collinear merge's groups,
+the tracked strip's box means by slices, the profiles' maps per coordinate, the detector's
+tuning made once.
 """
 
 import cv2
@@ -33,8 +37,8 @@ from test_tape_ridges import bars_image
 from visionpf_ros.core.vision.tape import evidence, finder, TUNING
 from visionpf_ros.core.vision.tape.curve import polyval
 from visionpf_ros.core.vision.tape.ridges import (DARK, level_sigma, LIGHT, lower_quartile,
-                                                  mask_points, point_components, Pyramid, Ridge,
-                                                  ridge_components, ridge_masks,
+                                                  mask_points, point_components, Pyramid,
+                                                  Response, Ridge, ridge_components, ridge_masks,
                                                   ridge_point_sets, ridge_points,
                                                   ridge_response)
 
@@ -130,7 +134,7 @@ def test_the_response_by_sign_bits_and_partition_is_the_plain_one(level):
 
 def test_the_lower_quartile_is_numpys():
     rng = np.random.default_rng(8)
-    for n in (1, 2, 3, 4, 5, 8, 9, 100, 1001):
+    for n in (1, 2, 3, 4, 5, 8, 9, 100, 1001, 19200):
         for values in (rng.normal(size=n).astype(np.float32),
                        np.round(rng.normal(size=n) * 3).astype(np.float32)):
             expected = np.percentile(values, 25)
@@ -450,3 +454,230 @@ def test_the_detectors_features_fitted_where_read_are_the_four_fits(monkeypatch)
     assert fast == plain
     kappas = [kappa for _, _, kappa in fast if kappa is not None]
     assert any(k != 0.0 for k in kappas) and any(k == 0.0 for k in kappas)  # bends and lines
+
+
+def plain_point_components(vs, us, resp, sign, channel, min_px, keep):
+    """Return the strongest ridge lines as made before round 7 (np.column_stack's points)."""
+    v0, u0 = int(vs[0]), int(us.min())
+    box = np.zeros((int(vs[-1]) + 1 - v0, int(us.max()) + 1 - u0), np.uint8)
+    box[vs - v0, us - u0] = 1
+    count, labels = cv2.connectedComponents(box, connectivity=8, ltype=cv2.CV_32S)
+    lab = labels[vs - v0, us - u0].astype(np.intp)
+    mag = resp.strength[vs, us] * sign
+    size = np.bincount(lab, minlength=count)
+    total = np.bincount(lab, weights=mag, minlength=count)
+    total[size < min_px] = 0.0
+    total[0] = 0.0
+    scale = 2.0 ** resp.level
+    out = []
+    for i in [i for i in np.argsort(total)[::-1][:keep] if total[i] > 0]:
+        idx = np.flatnonzero(lab == i)
+        out.append((np.column_stack((us[idx], vs[idx])).astype(float) * scale, mag[idx]))
+    return out
+
+
+@pytest.mark.parametrize('level', [0, 1, 2])
+def test_components_points_without_column_stack_are_the_plain_ones(level):
+    image = Pyramid(bars_image(30 + level))[level]
+    resp = ridge_response(image, level, 1.5)
+    sets = ridge_point_sets(resp, (DARK, LIGHT), 4.0, 2.0)
+    for sign in (DARK, LIGHT):
+        got = point_components(*sets[sign], resp, sign, 'gray', 4, 6)
+        want = plain_point_components(*sets[sign], resp, sign, 'gray', 4, 6)
+        assert len(got) == len(want) > 0
+        for ridge, (points, weights) in zip(got, want):
+            assert ridge.points.dtype == points.dtype
+            assert ridge.points.tobytes() == points.tobytes()
+            assert ridge.weights.tobytes() == weights.tobytes()
+
+
+def test_the_rounded_normal_steps_are_those_of_the_unit_normals():
+    # every direction at a fine step, and densely about the half-angle cosine's rounding
+    # ties (60 and 120 deg from the axis: sqrt(0.25) = 0.5 rounds down, and so does the
+    # sqrt of the float32 just above 0.25)
+    rng = np.random.default_rng(7)
+    near_ties = np.radians([60.0, 120.0, -60.0, -120.0])[:, None] \
+        + np.linspace(-2e-6, 2e-6, 4001)[None, :]
+    angle = np.concatenate((np.linspace(-np.pi, np.pi, 7201), rng.uniform(-np.pi, np.pi, 5000),
+                            near_ties.ravel()))
+    radius = np.where(np.arange(len(angle)) % 2, 1.0, rng.uniform(0.01, 50.0, len(angle)))
+    half = (radius * np.cos(angle)).astype(np.float32)
+    lxy = (radius * np.sin(angle)).astype(np.float32)
+    cos2 = half / np.maximum(np.hypot(half, lxy), 1e-12)
+    above = np.nextafter(np.float32(0.25), np.float32(1))
+    assert (0.5 * (1 + cos2) == above).any() and (0.5 * (1 - cos2) == above).any()
+    n = len(half)
+    strength = np.where(np.arange(n) % 3 == 0, -1.0, 1.0).astype(np.float32)   # both polarities
+    resp = Response(0, 1.5, strength.reshape(1, n), half.reshape(1, n), lxy.reshape(1, n), 1.0)
+    flat = np.arange(n)
+    normals = resp.normals_at(flat)
+    want = np.rint(normals[:, 1]).astype(np.intp) * n + np.rint(normals[:, 0]).astype(np.intp)
+    assert np.array_equal(resp.steps_at(flat), want)
+    assert len(np.unique(want)) >= 6        # the normals point to most neighbours
+
+
+@pytest.mark.parametrize('dtype', [np.float32, np.float64])
+def test_the_row_median_is_numpys(dtype):
+    from visionpf_ros.core.vision.tape.ridges import median_rows
+    rng = np.random.default_rng(8)
+    for cols in (1, 2, 5, 6, 61, 64):
+        values = (rng.normal(size=(9, cols)) * 40).astype(dtype)
+        values[0] = values[0, 0]               # ties
+        assert median_rows(values).tobytes() == np.median(values, axis=1).tobytes()
+        assert median_rows(values[0]).tobytes() == np.median(values[0]).tobytes()
+    with pytest.warns(RuntimeWarning):
+        assert np.isnan(median_rows(np.zeros((0,), dtype)))
+
+
+def plain_merge_collinear(ridges, angle_deg, offset_widths):
+    """Return the joined ridges as merge_collinear made them before round 7."""
+    from visionpf_ros.core.vision.tape.curve import line_fits
+    if len(ridges) < 2:
+        return ridges
+    lines = line_fits([r.points for r in ridges], [r.weights for r in ridges])
+    cen = np.array([c.origin for c in lines])
+    dirs = np.array([c.tangent for c in lines])
+    width = np.array([r.width_px for r in ridges])
+    sign = np.array([r.sign for r in ridges])
+    level = np.array([r.level for r in ridges])
+    same = (sign[:, None] == sign) & (level[:, None] == level)
+    parallel = np.abs(dirs @ dirs.T) > np.cos(np.radians(angle_deg))
+    rel = cen[None, :, :] - cen[:, None, :]
+    normals = np.column_stack((-dirs[:, 1], dirs[:, 0]))
+    offset = np.abs(np.einsum('ijk,ik->ij', rel, normals))
+    near = offset <= offset_widths * np.maximum(width[:, None], width[None, :])
+    link = same & parallel & near & near.T
+    group = np.arange(len(ridges))
+    for i, j in zip(*np.nonzero(np.triu(link, 1))):
+        gi, gj = group[i], group[j]
+        group[group == gj] = gi
+    out = []
+    order = np.argsort(group, kind='stable')
+    starts = np.flatnonzero(np.diff(group[order], prepend=-1))
+    for lo, hi in zip(starts, np.append(starts[1:], len(order))):
+        members = [ridges[i] for i in order[lo:hi]]
+        if len(members) == 1:
+            out.append(members[0])
+            continue
+        first = members[0]
+        out.append(Ridge(np.vstack([m.points for m in members]),
+                         np.concatenate([m.weights for m in members]), first.width_px,
+                         first.level, first.sign, first.channel))
+    return out
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_the_collinear_merge_is_the_plain_one(seed):
+    from visionpf_ros.core.vision.tape.ridges import merge_collinear
+    rng = np.random.default_rng(seed)
+    ridges = []
+    for line in range(rng.integers(1, 6)):       # lines cut in pieces, and stray pieces
+        origin, angle = rng.uniform(0, 300, 2), rng.uniform(0, np.pi)
+        tangent = np.array([np.cos(angle), np.sin(angle)])
+        sign, level = int(rng.choice([DARK, LIGHT])), int(rng.integers(0, 2))
+        for start in rng.permutation(np.arange(0, 200, 40))[:rng.integers(1, 5)]:
+            s = start + np.arange(0, 30, 1.0)
+            pts = origin + s[:, None] * tangent + rng.normal(0, 0.3, (len(s), 2))
+            ridges.append(Ridge(pts, rng.random(len(s)) + 0.1, 4.0 + level, level, sign, 'gray'))
+    order = rng.permutation(len(ridges))
+    ridges = [ridges[i] for i in order]
+    got = merge_collinear(ridges, 8.0, 0.75)
+    want = plain_merge_collinear(ridges, 8.0, 0.75)
+    assert len(got) == len(want)
+    for a, b in zip(got, want):
+        assert a.points.tobytes() == b.points.tobytes()
+        assert a.weights.tobytes() == b.weights.tobytes()
+        assert (a.width_px, a.level, a.sign, a.channel) == (b.width_px, b.level, b.sign,
+                                                            b.channel)
+    if seed == 0:
+        assert len(got) < len(ridges)             # some joined
+
+
+def test_a_merge_with_nothing_to_join_keeps_every_ridge_in_order():
+    from visionpf_ros.core.vision.tape.ridges import merge_collinear
+    s = np.arange(0, 30, 1.0)
+    ridges = [Ridge(np.column_stack((s, np.full_like(s, 20.0 * k))), np.ones(len(s)), 4.0, 0,
+                    DARK, 'gray') for k in range(4)]          # parallel, far apart
+    got = merge_collinear(ridges, 8.0, 0.75)
+    assert [id(r) for r in got] == [id(r) for r in ridges]
+    assert [id(r) for r in plain_merge_collinear(ridges, 8.0, 0.75)] == [id(r) for r in ridges]
+
+
+def test_the_detectors_tuning_is_made_once_a_gate_and_follows_the_gate(monkeypatch):
+    import dataclasses
+    from visionpf_ros.core.vision import detector as detector_module
+    det = detector_module.LineDetector()
+    first = det._tuning(0.4)
+    assert first == dataclasses.replace(TUNING, accept=0.4)
+    assert det._tuning(0.4) is first                      # not remade every frame
+    assert det._tuning(0.6).accept == 0.6
+    other = dataclasses.replace(TUNING, reject_twins=not TUNING.reject_twins)
+    monkeypatch.setattr(detector_module, "TUNING", other)   # a bench's or a test's tuning
+    assert det._tuning(0.6) == dataclasses.replace(other, accept=0.6)
+
+
+def plain_strip_ridge(view, track, tuning):
+    """Return the tracked strip's candidate as found in round 6 (gathers, np.median)."""
+    t = tuning
+    h, w = view.valid.shape
+    width = track.width_m / view.metres_per_px
+    uv = view.to_pixels(track.points_m)
+    prev = finder._fit(uv, np.ones(len(uv)), width, t)
+    band = t.roi_margin_widths * width + t.roi_margin_fraction * min(h, w)
+    lo, hi = prev.s_range
+    prev = finder.replace(prev, s_range=(lo - band, hi + band))
+    centres, tangents = finder.sample_many([prev], t.track_stations)
+    normals = np.column_stack((-tangents[0, :, 1], tangents[0, :, 0]))
+    step = max(width / t.track_samples_per_width, 2.0 * band / t.track_max_samples)
+    offs = np.arange(-band, band + step, step)
+    pts = centres[0][:, None, :] + offs[None, :, None] * normals[:, None, :]
+    inside = (pts[..., 0] >= 0) & (pts[..., 0] <= w - 1) & (pts[..., 1] >= 0) \
+        & (pts[..., 1] <= h - 1)
+    strip = cv2.remap(view.image, pts[..., 0].astype(np.float32), pts[..., 1].astype(np.float32),
+                      cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    q = -finder.POLARITY_SIGN[track.polarity] * finder.channel_image(strip, track.channel)
+    n = max(int(round(width / step)), 1)
+    half = max(n // 2, 1)
+    c = np.concatenate((np.zeros((len(q), 1)), np.cumsum(q, axis=1)), axis=1)
+
+    def box(start, size):   # mean of q[:, start:start + size] for every start
+        return (c[:, start + size] - c[:, start]) / size
+    m = q.shape[1]
+    centre_idx = np.arange(half + n // 2, m - half - n + n // 2 + 1)
+    if len(centre_idx) < 3:
+        return None
+    left = box(centre_idx - n // 2 - half, half)
+    mid = box(centre_idx - n // 2, n)
+    right = box(centre_idx - n // 2 + n, half)
+    resp = np.minimum(mid - left, mid - right)
+    resp[~inside[:, centre_idx]] = -np.inf
+    best = np.argmax(resp, axis=1)
+    peak = resp[np.arange(len(q)), best]
+    noise = 1.4826 * np.median(np.abs(np.diff(q, axis=1)), axis=1) / np.sqrt(2) + t.noise_floor
+    ok = np.isfinite(peak) & (peak > t.edge_noise_k * noise / np.sqrt(half))
+    if ok.sum() < t.track_min_stations:
+        return None
+    where = offs[0] + (centre_idx[best[ok]] - n // 2 + (n - 1) / 2) * step
+    found = centres[0][ok] + where[:, None] * normals[ok]
+    return finder.Ridge(found, peak[ok], width, 0, finder.POLARITY_SIGN[track.polarity],
+                        track.channel)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_the_tracked_strips_boxes_by_slices_are_the_plain_ones(seed):
+    from test_tape_finder import view_of
+    from visionpf_ros.core.vision.tape import find_tape, TapePrior
+    rng = np.random.default_rng(seed)
+    shape = (240, 320)
+    angle, offset = rng.uniform(-60, 60), rng.uniform(-30, 30)
+    width = (6.0, 9.0, 14.0, 4.0)[seed]
+    view = view_of(draw(straight(angle, offset, shape), width, shape, seed=seed))
+    _, track, _ = find_tape(view, TapePrior(), None)
+    assert track is not None
+    moved = view_of(draw(straight(angle + 2.0, offset + 3.0, shape), width, shape, seed=seed + 9))
+    got = finder._strip_ridge(moved, track, TUNING)
+    want = plain_strip_ridge(moved, track, TUNING)
+    assert got is not None and want is not None
+    assert got.points.tobytes() == want.points.tobytes()
+    assert got.weights.tobytes() == want.weights.tobytes()
+    assert got.width_px == want.width_px
