@@ -17,7 +17,7 @@
 Classify the misses of this tree's detector on curved tapes (arcs, S-bends) of a cached set.
 
     .venv/bin/python bench/triage_curves.py CACHE.pickle [--shapes arc,s-bend] [--frames N]
-        [--list] [--ceiling]
+        [--list] [--ceiling] [--coverage]
 
 CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
 bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
@@ -36,6 +36,10 @@ span; ``whole: hit`` when the true visible path's features hit), ``partial`` (th
 less than half of the visible tape); (theta / rho / theta+rho): which tolerance is missed.
 ``--ceiling``: no image, the features of the true visible path (tilted frames; STATIONS
 points), the centre line stage's own misses. ``--list``: every miss with its numbers.
+``--coverage``: the reported covariance against the errors, on hits, on the extrapolation
+class and on the other misses (``--shapes all``: every tape frame): the share of theta and rho
+errors within 2 sigma, of (rho, theta) within the 95 % ellipse, the |z(theta)| histogram, the
+median sigma(theta); an honest covariance holds about 95 % on hits and extrapolations.
 """
 from __future__ import annotations
 
@@ -330,6 +334,68 @@ def ceiling(runner: Runner, frame) -> tuple[str, dict]:
     return ("hit" if ang <= deg and off <= dist else "ceiling:miss"), row
 
 
+Z_BINS = (0.0, 1.0, 2.0, 3.0, 5.0, 10.0, math.inf)   # |z| histogram's bin edges
+CHI2_2DOF_95 = 5.991   # the 95 % ellipse of a 2-d Gaussian: squared Mahalanobis distance
+
+
+def signed_errors(rho: float, theta: float, frame) -> tuple[float, float]:
+    """Return the (rho, theta) errors, image-plane units and rad, signed as the covariance's."""
+    truth = frame.truth
+    e_theta = math.remainder(theta - truth.theta, 2.0 * math.pi)
+    n_true = np.array([-math.sin(truth.theta), math.cos(truth.theta)])
+    n = np.array([-math.sin(theta), math.cos(theta)])
+    denom = float(n @ n_true)
+    e_rho = (rho - truth.rho * denom) / denom if abs(denom) > 1e-9 else math.inf
+    return e_rho, e_theta
+
+
+def coverage(runner: Runner, frame) -> tuple[str, dict]:
+    """
+    Return a found line's class and its errors' z-scores under its covariance.
+
+    The class: ``hit``, ``extrapolation`` (:func:`classify`'s: the true span misses too, so the
+    covariance should say so), ``miss`` (the found points are off: wrong tape, points, mount).
+    """
+    kind, row = classify(runner, frame)
+    if not row["found"]:
+        return "none", row
+    _, det = runner._get(frame)
+    det = det.detector if hasattr(det, "detector") else det
+    curve = det.last_curve
+    if curve is None or curve.covariance is None:
+        return "none", row
+    deg, dist = tolerance(frame)
+    ang, off = feature_errors(curve.rho, curve.theta, frame)
+    e_rho, e_theta = signed_errors(curve.rho, curve.theta, frame)
+    cov = np.asarray(curve.covariance, float)[:2, :2]
+    sig_rho, sig_theta = np.sqrt(np.maximum(np.diag(cov), 1e-300))
+    err = np.array([e_rho, e_theta])
+    d2 = float(err @ np.linalg.pinv(cov) @ err) if np.all(np.isfinite(err)) else math.inf
+    row.update(z_rho=abs(e_rho) / sig_rho, z_theta=abs(e_theta) / sig_theta, d2=d2,
+               sigma_theta_deg=math.degrees(sig_theta), ang=ang, off=off)
+    if ang <= deg and off <= dist:
+        return "hit", row
+    return ("extrapolation" if "extrapolation" in kind else "miss"), row
+
+
+def coverage_lines(rows: dict) -> list[str]:
+    """Return the coverage table: per group and class, 2-sigma shares and the |z| histogram."""
+    bins = " ".join(f"<{b:g}" for b in Z_BINS[1:-1]) + " more"
+    out = [f"coverage: share within 2 sigma (theta, rho), within the 95 % ellipse; "
+           f"|z(theta)| histogram ({bins}); median sigma(theta) [deg]"]
+    for key in sorted(rows):
+        r = rows[key]
+        z_t = np.array([x["z_theta"] for x in r])
+        z_r = np.array([x["z_rho"] for x in r])
+        d2 = np.array([x["d2"] for x in r])
+        hist = np.histogram(np.minimum(z_t, 1e300), bins=Z_BINS)[0]
+        sig = np.median([x["sigma_theta_deg"] for x in r])
+        out.append(f"  {key:28s} n {len(r):4d}  theta {np.mean(z_t <= 2):5.1%}"
+                   f"  rho {np.mean(z_r <= 2):5.1%}  ellipse {np.mean(d2 <= CHI2_2DOF_95):5.1%}"
+                   f"  |z| {' '.join(f'{h:3d}' for h in hist)}  sigma {sig:6.3g}")
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -340,6 +406,8 @@ def main() -> int:
     parser.add_argument("--ceiling", action="store_true",
                         help="the features of the true visible path (no image): the "
                              "centreline stage's own misses")
+    parser.add_argument("--coverage", action="store_true",
+                        help="the covariance against the errors (hits, misses)")
     args = parser.parse_args()
     with open(args.cache, "rb") as f:
         frames = pickle.load(f)
@@ -348,8 +416,22 @@ def main() -> int:
     shapes = args.shapes.split(",")
     runner = Runner(load_yaml_section(ROOT / "config" / "paper.yaml"), "unknown")
     counts: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+    zs: dict[str, list] = collections.defaultdict(list)
     for frame in frames:
-        if not frame.has_tape or frame.truth is None or frame.truth.shape not in shapes:
+        if not frame.has_tape or frame.truth is None or (
+                "all" not in shapes and frame.truth.shape not in shapes):
+            continue
+        if args.coverage:
+            kind, row = coverage(runner, frame)
+            if kind != "none":
+                mode = "tilted" if frame.tilted else "down"
+                for key in (f"{mode}/{kind}", f"{frame.truth.shape}/{mode}/{kind}",
+                            f"all/{kind}"):
+                    zs[key].append(row)
+                if args.list and kind != "hit":
+                    print(frame.index, frame.truth.shape, mode, kind, {
+                        k: round(float(row[k]), 3) for k in (
+                            "ang", "off", "z_theta", "z_rho", "sigma_theta_deg")})
             continue
         kind, row = ceiling(runner, frame) if args.ceiling else classify(runner, frame)
         key = f"{frame.truth.shape}/{'tilted' if frame.tilted else 'down'}"
@@ -360,6 +442,8 @@ def main() -> int:
                 "ang", "off", "dist_w", "covered", "ideal_ang", "ideal_off", "near_missed_w",
                 "whole_ang")}
             print(frame.index, key, kind, extra, row["reason"][:60])
+    if args.coverage:
+        print("\n".join(coverage_lines(zs)))
     for key in sorted(counts):
         total = sum(counts[key].values())
         print(f"{key}: {total} frames, hit {counts[key]['hit']}")

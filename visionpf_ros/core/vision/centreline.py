@@ -51,8 +51,10 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -95,6 +97,17 @@ OUTLIER_PASSES = 6
 # OUTLIER_TRIM share of them it explains best (least trimmed squares)
 OUTLIER_TRIM = 0.7
 OUTLIER_TRIM_MIN_POINTS = 8
+# a reference point behind the tape: the other model of the covariance, the curvature changing
+# in view (a bend's entry or exit, an S-bend's inflection): a near arc joined tangentially to
+# the far one at the best of the centre points, with at least JOIN_MIN_NEAR points and
+# JOIN_NEAR_WIDTHS tape widths before the join (a near arc that can show a bend) and three
+# after it
+JOIN_MIN_NEAR = 3
+JOIN_NEAR_WIDTHS = 4.0
+# a reference point a gap behind the tape: the tape's curvature may change over the unseen
+# gap, by this much (one sigma) at a point uniform over it [1/m]; the covariance carries it
+# (a 4 m radius: the smallest change that covers 95 % of the node bench's curved hits)
+UNSEEN_CURVATURE_CHANGE = 0.25
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
 
@@ -129,6 +142,60 @@ def circle_distances(points: np.ndarray, rho, theta, kappa) -> np.ndarray:
     w = -s * points[:, 0] + c * points[:, 1] - rho
     f = w - 0.5 * kappa * (u * u + w * w)
     return 2.0 * f / (1.0 + np.sqrt(np.maximum(1.0 - 2.0 * kappa * f, 0.0)))
+
+
+def _tangent_distances(x: np.ndarray, y: np.ndarray, x0, y0, phi, kappa) -> np.ndarray:
+    """Return the signed distances of points (x, y) to the circle through (x0, y0), heading phi."""
+    s, c = np.sin(phi), np.cos(phi)
+    u = c * (x - x0) + s * (y - y0)
+    w = -s * (x - x0) + c * (y - y0)
+    f = w - 0.5 * kappa * (u * u + w * w)
+    return 2.0 * f / (1.0 + np.sqrt(np.maximum(1.0 - 2.0 * kappa * f, 0.0)))
+
+
+def joined_distances(points: np.ndarray, joins: np.ndarray, params: np.ndarray) -> np.ndarray:
+    """
+    Return the signed distances of points to two arcs joined tangentially, for several joins.
+
+    ``params`` (J, P, 4): the near arc (rho, theta, kappa) in tangent form and the far arc's
+    curvature; ``joins`` (J,): the index of each join's first far point, whose foot on the near
+    arc is the join. Result (J, P, N).
+    """
+    rho, theta, near, far = (params[..., i:i + 1] for i in range(4))
+    d_near = circle_distances(points, rho, theta, near)
+    s, c = np.sin(theta), np.cos(theta)
+    q = points[joins][:, None, None, :]
+    u = c * q[..., 0] + s * q[..., 1]         # along the near arc's tangent from its foot
+    w = -s * q[..., 0] + c * q[..., 1] - rho
+    k = np.where(np.abs(near) < 1e-12, 1e-12, near)
+    sigma = np.arctan2(k * u, 1.0 - k * w) / k   # the join's arc length from the foot
+    turn = near * sigma
+    along = sigma * np.sinc(turn / math.pi)
+    across = 0.5 * sigma * turn * np.sinc(turn / (2.0 * math.pi)) ** 2
+    x0 = -s * rho + c * along - s * across
+    y0 = c * rho + s * along + c * across
+    d_far = _tangent_distances(points[:, 0], points[:, 1], x0, y0, theta + turn, far)
+    beyond = np.arange(len(points)) >= joins[:, None, None]
+    return np.where(beyond, d_far, d_near)
+
+
+def _fit_joined(points: np.ndarray, joins: np.ndarray, start: np.ndarray,
+                kappa_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gauss-Newton on every join at once; return the parameters, residuals and Jacobians."""
+    params = np.repeat(start[None, :], len(joins), axis=0)
+    probes = np.vstack((np.zeros(4), JACOBIAN_STEP * np.eye(4)))
+    for _ in range(NEWTON_STEPS):
+        d = joined_distances(points, joins, params[:, None, :] + probes[None])
+        jac = (d[:, 1:] - d[:, :1]) / JACOBIAN_STEP                     # (J, 4, N)
+        normal = jac @ jac.transpose(0, 2, 1)
+        ridge = 1e-12 * np.trace(normal, axis1=1, axis2=2)[:, None, None] * np.eye(4)
+        step = np.linalg.solve(normal + ridge, -(jac @ d[:, 0, :, None]))[..., 0]
+        params += step
+        params[:, 2:] = np.clip(params[:, 2:], -kappa_max, kappa_max)
+        if np.max(np.abs(step)) < 1e-9:
+            break
+    d = joined_distances(points, joins, params[:, None, :] + probes[None])
+    return params, d[:, 0], ((d[:, 1:] - d[:, :1]) / JACOBIAN_STEP).transpose(0, 2, 1)
 
 
 def _near_window(points_m: np.ndarray, width_m: float) -> float:
@@ -191,15 +258,60 @@ def centreline_features(points_m: np.ndarray, gamma: float, width_m: float,
     near one's RMS residual (the curvature changes along the tape: a bend's entry or exit).
     """
     args = (gamma, width_m, ends_in_view)
-    whole = _window_features(points_m, *args, window_m, metres_per_px, bend, end_beyond_m)
+    whole = _window_features(points_m, *args, window_m, metres_per_px, bend, end_beyond_m,
+                             near)
     window = _near_window(points_m, width_m) if near and whole is not None else math.inf
     if window >= window_m:
-        return whole
+        return whole and whole.features
     close = _window_features(points_m, *args, window, metres_per_px, bend, end_beyond_m)
-    if close is not None and whole.rms_m > NEAR_CONSISTENCY * max(
-            close.rms_m, NEAR_RESIDUAL_FLOOR_PX * metres_per_px):
-        return close
-    return whole
+    if close is None:
+        return whole.features
+    chosen, other = whole, close
+    if whole.features.rms_m > NEAR_CONSISTENCY * max(
+            close.features.rms_m, NEAR_RESIDUAL_FLOOR_PX * metres_per_px):
+        chosen, other = close, whole
+    # the other extrapolation, weighted by how well it explains the near part of the tape
+    near_points = close.points
+    ssr = [float(np.sum(circle_distances(near_points, f.rho / gamma, f.theta,
+                                         f.kappa * gamma) ** 2))
+           for f in (chosen.features, other.features)]
+    return _spread(chosen.features, other.features, ssr[1] - ssr[0], close.sigma2, 0)
+
+
+class _Fit(NamedTuple):
+    features: CurveFeatures
+    points: np.ndarray     # the centre points fitted [m]
+    sigma2: float          # their variance per point, neighbours' shared pixels counted [m^2]
+
+
+def _spread(chosen: CurveFeatures, other: CurveFeatures, excess: float, sigma2: float,
+            extra: int) -> CurveFeatures:
+    """
+    Return the chosen features with the other extrapolation's spread added to the covariance.
+
+    The two are weighted as models (Akaike): the other one's relative weight is
+    exp(-excess / (2 sigma2) - extra), ``excess`` its squared residual beyond the chosen one's
+    on the same points, ``extra`` its parameters beyond the chosen one's; the mixture's
+    covariance about the chosen features adds that weight times their difference squared.
+    """
+    ratio = math.exp(-max(0.5 * excess / max(sigma2, 1e-300) + extra, 0.0))  # at most 1
+    weight = ratio / (1.0 + ratio)
+    d = np.array([other.rho - chosen.rho, math.remainder(other.theta - chosen.theta, 2 * math.pi),
+                  other.kappa - chosen.kappa])
+    return dataclasses.replace(chosen, covariance=chosen.covariance + weight * np.outer(d, d))
+
+
+def _unseen_change(gap: float) -> np.ndarray:
+    """
+    Return the (rho, theta) covariance [m, rad] of a curvature change over an unseen gap.
+
+    The curvature changes by UNSEEN_CURVATURE_CHANGE (one sigma) at a point uniform over the
+    gap: carried a length l of it, the tangent is off by -change l, the offset by change l^2 / 2
+    (docs/line_detector.md, "Features").
+    """
+    change2 = UNSEEN_CURVATURE_CHANGE ** 2
+    return change2 * np.array([[gap ** 4 / 20.0, -gap ** 3 / 8.0],
+                               [-gap ** 3 / 8.0, gap ** 2 / 3.0]])
 
 
 def _fit_window(local: np.ndarray, start: np.ndarray, free: int, kappa_max: float,
@@ -268,9 +380,28 @@ def _outlier(resid: np.ndarray, jac: np.ndarray, floor: float) -> int:
     return worst if deleted[worst] > OUTLIER_K * sigma else -1
 
 
+def _joined(local: np.ndarray, params: np.ndarray, kappa_max: float,
+            width_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """
+    Return the (params, jac, residuals) of the best two joined arcs through the points, or None.
+
+    Every join with at least JOIN_MIN_NEAR points and JOIN_NEAR_WIDTHS tape widths before it
+    (a near arc that can show a bend) and three points after it is fitted, from one circle's
+    ``params``; the best explains the points best.
+    """
+    s = _arc_lengths(local)
+    joins = np.arange(JOIN_MIN_NEAR, len(local) - 2)
+    joins = joins[s[joins] >= JOIN_NEAR_WIDTHS * width_m]
+    if not len(joins):
+        return None
+    fits, resids, jacs = _fit_joined(local, joins, np.append(params, params[2]), kappa_max)
+    best = int(np.argmin(np.sum(resids ** 2, axis=1)))
+    return fits[best], jacs[best], resids[best]
+
+
 def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in_view: bool,
                      window_m: float, metres_per_px: float, bend: bool,
-                     end_beyond_m: float) -> CurveFeatures | None:
+                     end_beyond_m: float, join: bool = False) -> _Fit | None:
     """Fit the circle of the window and return its features (centreline_features' steps)."""
     pts = np.asarray(points_m, dtype=float).reshape(-1, 2)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
@@ -288,7 +419,7 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
         order = np.argsort(np.abs(s - s[near]), kind="stable")[:MIN_WINDOW_POINTS]
         sel = np.zeros(len(pts), bool)
         sel[order] = True
-    local = pts[sel]
+    local = window = pts[sel]
     chord = local[-1] - local[0]
     if math.hypot(*chord) <= 0.0:
         return None
@@ -324,23 +455,48 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
             local = np.delete(local, worst, axis=0)
             free, params, jac, resid = _fit_window(local, start, free_max, kappa_max,
                                                    bend_gain, measured)
-    dof = max(1, len(local) - free)
-    sigma2 = max(float(resid @ resid) / dof, floor2) * per_width
-    cov = np.zeros((3, 3))
-    cov[:free, :free] = sigma2 * np.linalg.pinv(jac.T @ jac)
-    if free < 3:  # a bend the span cannot show: kappa 0 +- half a turn over the span
-        cov[2, 2] = (0.5 * math.pi / max(span, width_m)) ** 2
-    if gap > 0.0:  # the curvature's uncertainty carried over the gap (tangent, then offset)
-        cov[1, 1] += gap ** 2 * cov[2, 2]
-        cov[0, 0] += (0.5 * gap ** 2) ** 2 * cov[2, 2]
-    rho, theta, kappa = params
-    n = np.array([-math.sin(theta), math.cos(theta)])
-    ref = rho * n
-    s_ref = s[near] + float((ref - pts[near]) @ t)
-    last = s[-1] + end_beyond_m
-    visible = max(float(last - max(s_ref, 0.0)), 0.0)
-    end = float(max(last - s_ref, 0.0)) if ends_in_view else math.inf
-    scale = np.diag([gamma, 1.0, 1.0 / gamma])  # floor -> image plane of the features camera
-    return CurveFeatures(gamma * rho, math.remainder(theta, 2 * math.pi), kappa / gamma,
-                         scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])),
-                         math.sqrt(float(resid @ resid) / len(local)))
+
+    def fitted(local, free, params, jac, resid) -> tuple[CurveFeatures, float]:
+        dof = max(1, len(local) - free)
+        sigma2 = max(float(resid @ resid) / dof, floor2) * per_width
+        cov = np.zeros((3, 3))
+        shown = min(free, 3)   # a join's far curvature is no feature: marginalised
+        cov[:shown, :shown] = (sigma2 * np.linalg.pinv(jac.T @ jac))[:shown, :shown]
+        if free < 3:  # a bend the span cannot show: kappa 0 +- half a turn over the span
+            cov[2, 2] = (0.5 * math.pi / max(span, width_m)) ** 2
+            if gap > 0.0 and span >= MIN_BEND_SPAN_WIDTHS * width_m and len(local) >= 4:
+                # carried over a gap: the bend this span can show, refused or not fitted
+                bent, bent_jac = _fit_circle(local, start, 3, kappa_max)
+                r = circle_distances(local, *bent)
+                s2 = max(float(r @ r) / max(1, len(local) - 3), floor2) * per_width
+                cov[2, 2] = min(cov[2, 2], s2 * float(np.linalg.pinv(bent_jac.T @ bent_jac)[2, 2])
+                                + bent[2] ** 2)
+        if gap > 0.0:  # the curvature's uncertainty carried over the gap (tangent, then offset)
+            cov[1, 1] += gap ** 2 * cov[2, 2]
+            cov[0, 0] += (0.5 * gap ** 2) ** 2 * cov[2, 2]
+            cov[:2, :2] += _unseen_change(gap)
+        rho, theta, kappa = params[:3]
+        n = np.array([-math.sin(theta), math.cos(theta)])
+        ref = rho * n
+        s_ref = s[near] + float((ref - pts[near]) @ t)
+        last = s[-1] + end_beyond_m
+        visible = max(float(last - max(s_ref, 0.0)), 0.0)
+        end = float(max(last - s_ref, 0.0)) if ends_in_view else math.inf
+        scale = np.diag([gamma, 1.0, 1.0 / gamma])  # floor -> image plane of the features camera
+        return CurveFeatures(gamma * rho, math.remainder(theta, 2 * math.pi), kappa / gamma,
+                             scale @ cov @ scale, visible, end, (float(ref[0]), float(ref[1])),
+                             math.sqrt(float(resid @ resid) / len(local))), sigma2
+
+    one, sigma2 = fitted(local, free, params, jac, resid)
+    if not (join and gap > 0.0 and free_max == 3):
+        return _Fit(one, local, sigma2)
+    # the other model: the curvature changes in view, the near arc joined to the far one; on
+    # every centre of the window (one circle's outliers may be the near arc, or centres cut by
+    # the view's edge: both look alike, so it widens the covariance and is not chosen)
+    joined = _joined(window, params, kappa_max, width_m)
+    if joined is None:
+        return _Fit(one, local, sigma2)
+    fit, jac2, resid2 = joined
+    two, _ = fitted(window, 4, fit, jac2, resid2)
+    excess = float(resid2 @ resid2) - float(np.sum(circle_distances(window, *params) ** 2))
+    return _Fit(_spread(one, two, excess, sigma2, 5 - free), local, sigma2)
