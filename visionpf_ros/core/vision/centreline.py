@@ -104,6 +104,7 @@ OUTLIER_TRIM_MIN_POINTS = 8
 # after it
 JOIN_MIN_NEAR = 3
 JOIN_NEAR_WIDTHS = 4.0
+JOIN_SCREEN_STEPS = 2   # Gauss-Newton steps every join takes before the best goes on alone
 # a reference point a gap behind the tape: the tape's curvature may change over the unseen
 # gap, by this much (one sigma) at a point uniform over it [1/m]; the covariance carries it
 # (a 4 m radius: the smallest change that covers 95 % of the node bench's curved hits)
@@ -181,21 +182,30 @@ def joined_distances(points: np.ndarray, joins: np.ndarray, params: np.ndarray) 
 
 def _fit_joined(points: np.ndarray, joins: np.ndarray, start: np.ndarray,
                 kappa_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gauss-Newton on every join at once; return the parameters, residuals and Jacobians."""
+    """
+    Return the best join's parameters, residuals and Jacobian (Gauss-Newton).
+
+    Every join takes JOIN_SCREEN_STEPS steps at once; the one that explains the points best
+    goes on to convergence.
+    """
     params = np.repeat(start[None, :], len(joins), axis=0)
     probes = np.vstack((np.zeros(4), JACOBIAN_STEP * np.eye(4)))
-    for _ in range(NEWTON_STEPS):
+    for i in range(NEWTON_STEPS):
         d = joined_distances(points, joins, params[:, None, :] + probes[None])
+        if i == JOIN_SCREEN_STEPS:   # the best join goes on alone
+            best = int(np.argmin(np.sum(d[:, 0] ** 2, axis=1)))
+            joins, params, d = joins[best:best + 1], params[best:best + 1], d[best:best + 1]
         jac = (d[:, 1:] - d[:, :1]) / JACOBIAN_STEP                     # (J, 4, N)
         normal = jac @ jac.transpose(0, 2, 1)
         ridge = 1e-12 * np.trace(normal, axis1=1, axis2=2)[:, None, None] * np.eye(4)
         step = np.linalg.solve(normal + ridge, -(jac @ d[:, 0, :, None]))[..., 0]
         params += step
         params[:, 2:] = np.clip(params[:, 2:], -kappa_max, kappa_max)
-        if np.max(np.abs(step)) < 1e-9:
+        if i >= JOIN_SCREEN_STEPS and np.max(np.abs(step)) < 1e-9:
             break
     d = joined_distances(points, joins, params[:, None, :] + probes[None])
-    return params, d[:, 0], ((d[:, 1:] - d[:, :1]) / JACOBIAN_STEP).transpose(0, 2, 1)
+    best = int(np.argmin(np.sum(d[:, 0] ** 2, axis=1)))
+    return params[best], d[best, 0], ((d[best, 1:] - d[best, :1]) / JACOBIAN_STEP).T
 
 
 def _near_window(points_m: np.ndarray, width_m: float) -> float:
@@ -394,9 +404,8 @@ def _joined(local: np.ndarray, params: np.ndarray, kappa_max: float,
     joins = joins[s[joins] >= JOIN_NEAR_WIDTHS * width_m]
     if not len(joins):
         return None
-    fits, resids, jacs = _fit_joined(local, joins, np.append(params, params[2]), kappa_max)
-    best = int(np.argmin(np.sum(resids ** 2, axis=1)))
-    return fits[best], jacs[best], resids[best]
+    fit, resid, jac = _fit_joined(local, joins, np.append(params, params[2]), kappa_max)
+    return fit, jac, resid
 
 
 def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in_view: bool,
