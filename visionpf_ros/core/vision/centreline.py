@@ -104,7 +104,7 @@ OUTLIER_TRIM_MIN_POINTS = 8
 # after it
 JOIN_MIN_NEAR = 3
 JOIN_NEAR_WIDTHS = 4.0
-JOIN_SCREEN_STEPS = 2   # Gauss-Newton steps every join takes before the best goes on alone
+JOIN_SCREEN_STEPS = 3   # Gauss-Newton steps every join takes before the best goes on alone
 # a reference point a gap behind the tape: the tape's curvature may change over the unseen
 # gap, by this much (one sigma) at a point uniform over it [1/m]; the covariance carries it
 # (a 4 m radius: the smallest change that covers 95 % of the node bench's curved hits)
