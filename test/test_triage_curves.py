@@ -71,3 +71,17 @@ def test_a_downward_frames_path_is_placed_on_its_reference_point_and_tangent():
     seen = triage._seen_path(frame)
     assert np.max(np.hypot(*(seen - image).T)) < 1e-3
     assert np.max(np.hypot(*(floor - image).T)) > 0.02   # what the floor path alone would be
+
+
+def test_the_coverage_errors_are_signed_as_the_covariance_and_sized_as_the_hit_test():
+    # a virtual camera's truth; reported features off by +1 deg and +4 mm along the normal
+    truth = SimpleNamespace(theta=0.3, rho=0.05, gamma=1.0, camera="virtual")
+    frame = SimpleNamespace(truth=truth, k=[500.0] + [0.0] * 8)
+    for d_theta, d_rho in ((math.radians(1.0), 0.004), (-math.radians(1.0), -0.004)):
+        theta = truth.theta + d_theta
+        rho = truth.rho * math.cos(d_theta) + d_rho
+        e_rho, e_theta = triage.signed_errors(rho, theta, frame)
+        ang, off = triage.feature_errors(rho, theta, frame)
+        assert math.isclose(e_theta, d_theta) and math.isclose(abs(math.degrees(e_theta)), ang)
+        assert math.isclose(abs(e_rho), off) and math.copysign(1.0, e_rho) == math.copysign(
+            1.0, d_rho)
