@@ -117,7 +117,7 @@ def test_a_straight_tape_far_ahead_has_a_sigma_of_its_bend_not_of_half_a_turn():
 
 
 def s_bend(near_kappa: float, near_length: float, far_kappa: float, far_length: float,
-           seed: int) -> np.ndarray:
+           seed: int, noise_px: float = NOISE_PX) -> np.ndarray:
     """Return the centre points of an S-bend whose inflection is in view, from START ahead."""
     step = (near_length + far_length) / (STATIONS - 1)
     near = arc(START, 0.0, 0.0, near_kappa, near_length, step / 4)
@@ -127,7 +127,7 @@ def s_bend(near_kappa: float, near_length: float, far_kappa: float, far_length: 
     points = dense[np.searchsorted(s, np.linspace(0.0, s[-1] - 1e-9, STATIONS))]
     heading = np.gradient(points, axis=0)
     normal = np.column_stack((-heading[:, 1], heading[:, 0])) / np.hypot(*heading.T)[:, None]
-    noise = np.random.default_rng(seed).normal(0.0, NOISE_PX * MPX, STATIONS)
+    noise = np.random.default_rng(seed).normal(0.0, noise_px * MPX, STATIONS)
     return points + noise[:, None] * normal
 
 
@@ -144,3 +144,16 @@ def test_an_inflection_in_view_widens_the_tangents_covariance(monkeypatch):
     narrow = [features(s_bend(1.5, 0.1, -1.5, 0.3, seed)) for seed in range(5)]
     assert all(angle_error(f.theta, theta) > 2.0 * math.sqrt(f.covariance[1, 1])
                for f in narrow)
+
+
+def test_the_joined_arcs_fit_a_drawn_s_bend():
+    # the other model on a 12 cm arc of curvature -1.2, then +1.2: from one circle's fit, the
+    # near arc's curvature and tangent at the reference point come out, the far arc's too
+    points = s_bend(-1.2, 0.12, 1.2, 0.4, 0, noise_px=0.0)
+    one, _ = centreline._fit_circle(points, np.array([0.0, 0.0, 0.0]), 3, 10.0)
+    fit, _, resid = centreline._joined(points, one, 10.0, WIDTH)
+    assert np.max(np.abs(resid)) < 0.5 * MPX
+    # the true join falls between two centre points (2 cm apart): the near arc is 40 % off
+    assert -1.8 < fit[2] < -0.9 and abs(fit[3] - 1.2) < 0.1
+    assert angle_error(fit[1], circle_tangent(-1.2, START)[1]) < math.radians(8.0)
+    assert angle_error(one[1], circle_tangent(-1.2, START)[1]) > math.radians(30.0)

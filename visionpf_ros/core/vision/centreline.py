@@ -45,7 +45,10 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
 4. covariance: residual variance (at least one view pixel squared) times the number of
    points per tape width (neighbours share their pixels) times (J^T J)^-1; for a reference
    point a gap g behind the tape, plus the curvature's variance carried over it (g^2 on
-   theta, g^4 / 4 on rho);
+   theta, g^4 / 4 on rho; a straight line's: the bend its span can show, not half a turn), a
+   curvature change over the unseen gap (UNSEEN_CURVATURE_CHANGE) and the other model's
+   spread by its Akaike weight (the near part's circle against the window's; the curvature
+   changing in view: two arcs joined at the best centre point, never chosen itself);
 5. the visible length ahead of the reference point and, when the tape ends in view, the arc
    length from the reference point to its end (else +inf).
 """
@@ -106,8 +109,9 @@ JOIN_MIN_NEAR = 3
 JOIN_NEAR_WIDTHS = 4.0
 JOIN_SCREEN_STEPS = 3   # Gauss-Newton steps every join takes before the best goes on alone
 # a reference point a gap behind the tape: the tape's curvature may change over the unseen
-# gap, by this much (one sigma) at a point uniform over it [1/m]; the covariance carries it
-# (a 4 m radius: the smallest change that covers 95 % of the node bench's curved hits)
+# gap, by this much (one sigma, a 4 m radius) at a point uniform over it [1/m]; the covariance
+# carries it (chosen on the node bench: its forward camera's curved hits' 95 % ellipse then
+# holds 91-95 %, 88-91 % without)
 UNSEEN_CURVATURE_CHANGE = 0.25
 NEWTON_STEPS = 8  # Gauss-Newton iterations (converges in 3-4 from the chord)
 JACOBIAN_STEP = 1e-7  # finite-difference step of the parameters [m, rad, 1/m]
@@ -154,7 +158,7 @@ def _tangent_distances(x: np.ndarray, y: np.ndarray, x0, y0, phi, kappa) -> np.n
     return 2.0 * f / (1.0 + np.sqrt(np.maximum(1.0 - 2.0 * kappa * f, 0.0)))
 
 
-def joined_distances(points: np.ndarray, joins: np.ndarray, params: np.ndarray) -> np.ndarray:
+def _joined_distances(points: np.ndarray, joins: np.ndarray, params: np.ndarray) -> np.ndarray:
     """
     Return the signed distances of points to two arcs joined tangentially, for several joins.
 
@@ -191,7 +195,7 @@ def _fit_joined(points: np.ndarray, joins: np.ndarray, start: np.ndarray,
     params = np.repeat(start[None, :], len(joins), axis=0)
     probes = np.vstack((np.zeros(4), JACOBIAN_STEP * np.eye(4)))
     for i in range(NEWTON_STEPS):
-        d = joined_distances(points, joins, params[:, None, :] + probes[None])
+        d = _joined_distances(points, joins, params[:, None, :] + probes[None])
         if i == JOIN_SCREEN_STEPS:   # the best join goes on alone
             best = int(np.argmin(np.sum(d[:, 0] ** 2, axis=1)))
             joins, params, d = joins[best:best + 1], params[best:best + 1], d[best:best + 1]
@@ -203,7 +207,7 @@ def _fit_joined(points: np.ndarray, joins: np.ndarray, start: np.ndarray,
         params[:, 2:] = np.clip(params[:, 2:], -kappa_max, kappa_max)
         if i >= JOIN_SCREEN_STEPS and np.max(np.abs(step)) < 1e-9:
             break
-    d = joined_distances(points, joins, params[:, None, :] + probes[None])
+    d = _joined_distances(points, joins, params[:, None, :] + probes[None])
     best = int(np.argmin(np.sum(d[:, 0] ** 2, axis=1)))
     return params[best], d[best, 0], ((d[best, 1:] - d[best, :1]) / JACOBIAN_STEP).T
 
