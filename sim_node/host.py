@@ -54,7 +54,7 @@ class SimHost:
         self._warn = warn
         self._info = info
         self.lockstep: Optional[Lockstep] = None
-        self.on_finished: Callable[[], None] = lambda: None  # the run reached its duration
+        self.on_finished: list[Callable[[], None]] = []  # the run reached its duration
 
     @property
     def sim_time_ns(self) -> int:
@@ -71,7 +71,8 @@ class SimHost:
     def finish_if_due(self) -> bool:
         """Tell whether the run is over; the first time, publish the final sensors."""
         if self.sim.reached_end():
-            self.on_finished()
+            for callback in self.on_finished:
+                callback()
             self.publish_sensors()  # the final state, stamped t = duration
             x, y, yaw, v, w = self.sim.physics.state
             self._info(f"sim finished at t = {self.sim_time_ns / NS_PER_S:.3f} s: pose "

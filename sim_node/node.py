@@ -31,6 +31,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from visionpf_ros import topics
@@ -81,6 +82,8 @@ class SimNode(Node):
         # health: O(1) counters per period, read by a 1 Hz wall-clock diagnostics timer
         self._host = SimHost(self._sim, self._out, LockstepHealth(self._sim.t_ns),
                              self._warnings.warn, self.get_logger().info)
+        self.finished_future = Future()  # done when finished (runner.spin_until's wake)
+        self._host.on_finished.append(lambda: self.finished_future.set_result(True))
         self._diagnostics = NodeDiagnostics(self, self._status, single_publisher=None if robots
                                             else topics.WHEEL_TORQUES)
 
@@ -103,7 +106,7 @@ class SimNode(Node):
         else:
             self._realtime_timer = self.create_timer(timing.realtime_period,
                                                      self._host.realtime_tick, clock=steady)
-            self._host.on_finished = self._realtime_timer.cancel
+            self._host.on_finished.append(self._realtime_timer.cancel)
         self.get_logger().info(startup_text(self._params.values, cfg, fleet_robots(cfg)))
 
     @property

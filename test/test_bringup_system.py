@@ -64,7 +64,10 @@ def test_in_process_runs_the_loop_and_stops_cleanly(tmp_path: Path) -> None:
         assert set(system.nodes) == set(ALL_NODES)
         assert len(system.executor.get_nodes()) == len(ALL_NODES)
         sim = system.nodes["sim_node"]
-        assert system.spin_until(lambda: sim.finished, timeout=60.0)
+        assert not sim.finished_future.done()
+        # as the experiment spins: the executor's own loop until the simulator finishes
+        assert system.spin_until(lambda: sim.finished, timeout=60.0, wake=sim.finished_future)
+        assert sim.finished_future.done()
         assert sim.sim_time_ns == 500_000_000
         assert sim.torque_messages >= 45  # the controller closed the loop every period
         context = system.context

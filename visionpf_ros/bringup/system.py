@@ -298,9 +298,13 @@ class InProcessSystem:
         self.executor.add_node(node)
 
     def spin_until(self, done: Callable[[], bool], timeout: float | None = None,
-                   on_spin: Callable[[], None] | None = None) -> bool:
-        """Spin until ``done()`` (True), the context shuts down or ``timeout`` wall s (False)."""
-        return spin_until(self.executor, done, timeout, self.context, on_spin)
+                   on_spin: Callable[[], None] | None = None, wake: Any = None) -> bool:
+        """
+        Spin until ``done()`` (True), the context shuts down or ``timeout`` wall s (False).
+
+        ``wake``: a Future completed when ``done()`` may turn True (``runner.spin_until``).
+        """
+        return spin_until(self.executor, done, timeout, self.context, on_spin, wake=wake)
 
     def close(self) -> None:
         import rclpy

@@ -271,7 +271,8 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
         phases = {"ready": time.time()}
         completed = system.spin_until(
             lambda: sim.finished or stop_requested(), timeout=wall_timeout,
-            on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9))
+            on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9),
+            wake=sim.finished_future)  # the executor's own loop between checks
         # Let the last messages of the run reach the recorder before the bag is closed.
         phases["ran"] = time.time()
         system.spin_until(lambda: False, timeout=0.3)

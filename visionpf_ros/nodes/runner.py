@@ -168,7 +168,8 @@ def make_executor(kind: str, context: Optional["rclpy.context.Context"] = None) 
 
 def spin_until(executor: Any, done: Callable[[], bool], timeout: Optional[float] = None,
                context: Optional["rclpy.context.Context"] = None,
-               on_spin: Optional[Callable[[], None]] = None, period: float = 0.05) -> bool:
+               on_spin: Optional[Callable[[], None]] = None, period: float = 0.05,
+               wake: Optional["rclpy.task.Future"] = None) -> bool:
     """
     Spin in bounded ``spin_once`` calls until ``done()`` or a stop.
 
@@ -176,6 +177,12 @@ def spin_until(executor: Any, done: Callable[[], bool], timeout: Optional[float]
 
     ``EventsExecutor.spin()`` busy-waits on a core and never sees SIGINT (rclpy 7.1.6);
     bounded spin_once calls do neither, for both executors.
+
+    ``wake``: a Future that completes when ``done()`` may have turned True (the simulator's
+    ``finished_future``). Then each step dispatches every event of up to ``period`` wall
+    seconds in the executor's own loop (``spin_until_future_complete``), returning at once
+    when ``wake`` completes: ``done()``, the deadline and ``on_spin`` are checked once per
+    step instead of once per event (~1400 events per sim second in the experiment).
     """
     deadline = None if timeout is None else time.monotonic() + timeout
     ok = (lambda: rclpy.ok(context=context))
@@ -184,7 +191,10 @@ def spin_until(executor: Any, done: Callable[[], bool], timeout: Optional[float]
             return True
         if deadline is not None and time.monotonic() >= deadline:
             return False
-        executor.spin_once(timeout_sec=period)
+        if wake is None or wake.done():
+            executor.spin_once(timeout_sec=period)
+        else:
+            executor.spin_until_future_complete(wake, timeout_sec=period)
         if on_spin is not None:
             on_spin()
     return done()
