@@ -59,6 +59,8 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
+from visionpf_ros.recording.cdr_fields import odometry_generic  # noqa: E402
+
 WIDTH, HEIGHT, FOCAL = 640, 480, 160.0
 
 
@@ -108,7 +110,7 @@ def bench_step(n: int) -> None:
             if i % 2 == 0:
                 odom.header.stamp.sec, odom.header.stamp.nanosec = sec, int((now - sec) * 1e9)
                 odom.twist.twist.linear.x, odom.twist.twist.angular.z = v, w
-                node._on_odometry(odom)
+                node._on_odometry(odometry_generic(odom))  # the fields its subscription reads
                 pred.add_odometry(now, v, w)
             if i % 10 == 0:
                 rho, theta = 0.9 * rho, 0.9 * theta

@@ -275,6 +275,7 @@ def visualizer_cost(duration: float) -> int:
     from rclpy.time import Time
 
     from visionpf_ros.nodes.visualizer import VisualizerNode
+    from visionpf_ros.recording import cdr_fields
 
     context = Context()
     rclpy.init(context=context)
@@ -297,8 +298,8 @@ def visualizer_cost(duration: float) -> int:
                 p.position.x = travelled / math.sqrt(2.0)
                 p.position.y = -2.0 + travelled / math.sqrt(2.0)
                 p.orientation.z, p.orientation.w = math.sin(math.pi / 8), math.cos(math.pi / 8)
-            node._on_odom(odom)
-            node._on_true_pose(pose)
+            node._on_odom(cdr_fields.odometry_generic(odom))  # as its subscriptions read them
+            node._on_true_pose(cdr_fields.pose_stamped_generic(pose))
         if tick and tick % period_ticks == 0:   # a frame's features, then the arrays
             features.header.stamp = stamp.to_msg()
             node._on_features(features)

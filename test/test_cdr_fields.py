@@ -126,13 +126,59 @@ def test_every_alignment_of_the_header(frame: str) -> None:
     torques.layout.dim = [MultiArrayDimension(label=frame, size=2, stride=2)]
     torques.data = [0.1, -0.2]
     empty = Float64MultiArray()
-    for schema_id, msg in enumerate((point, pose, state, JointState(), torques, empty), 1):
+    odom = _odometry(frame)
+    for schema_id, msg in enumerate((point, pose, state, JointState(), torques, empty, odom), 1):
         type_name = f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
         data = _serialize(msg)
         reader = cdr_fields.READERS[type_name]
         schema = _schema(type_name, schema_id)  # the factory caches decoders by schema id
         generic = reader.generic(factory.decoder_for("cdr", schema)(data))
         assert reader.fast(data) == generic, type_name
+
+
+def _odometry(frame: str) -> object:
+    from nav_msgs.msg import Odometry
+
+    odom = Odometry(child_frame_id=frame[::-1] + "_c")
+    odom.header.frame_id = frame
+    odom.header.stamp.sec, odom.header.stamp.nanosec = 7, 999_999_999
+    pose, twist = odom.pose.pose, odom.twist.twist
+    pose.position.x, pose.position.y, pose.position.z = -1.25, 2.5, 1e-300
+    pose.orientation.x, pose.orientation.z, pose.orientation.w = 0.1, 0.6, 0.8
+    odom.pose.covariance[0] = odom.twist.covariance[35] = 9.0
+    twist.linear.x, twist.linear.y, twist.angular.z = 0.5, -0.0, -0.75
+    twist.linear.z = twist.angular.x = twist.angular.y = float("inf")
+    return odom
+
+
+def test_a_node_reads_what_rclpy_decodes(ros_context) -> None:
+    """``messages.subscribe_fields``: a raw take read fast, the fields of the typed take."""
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+
+    from _polling import poll
+    from visionpf_ros.nodes.messages import subscribe_fields
+    from visionpf_ros.nodes.runner import make_executor
+
+    node = Node("fields", context=ros_context)
+    publisher = node.create_publisher(Odometry, "fields_odom", 10)
+    fast, typed = [], []
+    subscribe_fields(node, Odometry, "fields_odom", fast.append, 10)
+    node.create_subscription(Odometry, "fields_odom", typed.append, 10)
+    executor = make_executor("events", ros_context)
+    executor.add_node(node)
+    try:
+        assert poll(lambda: publisher.get_subscription_count() == 2, 10.0, spin=executor)
+        sent = [_odometry(frame) for frame in ("odom", "", "a_much_longer_frame")]
+        for msg in sent:
+            publisher.publish(msg)
+        assert poll(lambda: len(fast) == len(typed) == len(sent), 10.0, spin=executor)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+    assert fast == [cdr_fields.odometry_generic(msg) for msg in typed]
+    assert [f.child_frame_id for f in fast] == ["modo_c", "_c", "emarf_regnol_hcum_a_c"]
+    assert all(type(f) is cdr_fields.OdometryFields for f in fast)
 
 
 def _schema(type_name: str, schema_id: int) -> object:

@@ -42,6 +42,7 @@ from visionpf_ros.nodes import messages, realtime
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.lifecycle import ManagedNode
 from visionpf_ros.nodes.parameters import NodeParameters
+from visionpf_ros.recording.cdr_fields import OdometryFields
 
 NODE_NAME = "controller"
 STATE_TOPIC = "~/state"  # private: /controller/state under the default name, follows a rename
@@ -86,7 +87,7 @@ class ControllerNode(ManagedNode):
         self._supervisor = ControllerSupervisor(config)
         kind, topic, read = messages.FEATURE_INPUTS[config.settings.feature_input]
         self._subs = [self.create_subscription(kind, topic, partial(self._on_features, read), 10),
-                      self.create_subscription(Odometry, topics.ODOM, self._on_odometry, 10),
+                      messages.subscribe_fields(self, Odometry, topics.ODOM, self._on_odometry),
                       self.create_subscription(Range, topics.TAPE_END, self._on_tape_end, 10),
                       self.create_subscription(Path, topics.TAPE_PATH, self._on_tape_path, 10)]
         law, profile = config.controller, config.profile
@@ -146,12 +147,11 @@ class ControllerNode(ManagedNode):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_odometry(self, msg: Odometry) -> None:
-        twist = msg.twist.twist
+    def _on_odometry(self, odom: OdometryFields) -> None:  # read from its CDR bytes
         self._warnings.warn("frames", self._supervisor.check_odometry_frames(  # once
-            msg.header.frame_id, msg.child_frame_id))
-        self._warnings.warn("odometry", self._supervisor.on_odometry(messages.stamp_seconds(
-            msg.header.stamp), twist.linear.x, twist.angular.z, self._now()))
+            odom.frame_id, odom.child_frame_id))
+        self._warnings.warn("odometry", self._supervisor.on_odometry(messages.seconds_of_ns(
+            odom.stamp_ns), odom.vx, odom.wz, self._now()))
 
     def _on_features(self, read: Any, msg: Any) -> None:
         f = read(msg)  # Features

@@ -43,11 +43,13 @@ from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternio
                                TwistWithCovarianceStamped)
 from nav_msgs.msg import Path
 import numpy as np
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CompressedImage, Image, JointState, Range
 from std_msgs.msg import Float64MultiArray, Header
 from visualization_msgs.msg import Marker
 
 from visionpf_ros import topics
+from visionpf_ros.recording import cdr_fields
 from visionpf_ros.core.vision import image_codec
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.viz.scene import ARROW, Shape
@@ -69,6 +71,32 @@ def odometry_twist(msg: Any) -> tuple[float, float, float]:
 def stamp_ns(stamp: Time) -> int:
     """Return a header stamp in integer nanoseconds."""
     return stamp.sec * NS_PER_S + stamp.nanosec
+
+
+def seconds_of_ns(t_ns: int) -> float:
+    """Return :func:`stamp_seconds` of the stamp ``t_ns`` (the same float, bit for bit)."""
+    sec, nanosec = divmod(t_ns, NS_PER_S)
+    return sec + 1e-9 * nanosec
+
+
+def subscribe_fields(node: Any, msg_type: type, topic: str, callback: Callable[[tuple], None],
+                     qos: Any = 10) -> Any:
+    """
+    Subscribe ``topic`` raw; ``callback`` gets the tuple ``recording.cdr_fields`` reads.
+
+    The fields come straight from the CDR bytes (rclpy's decoder for what the fast reader does
+    not read): the values of the decoded message, without rclpy building each of its fields
+    in Python first (25-70 us per message for an Odometry, bench/bench_rclpy_costs.py).
+    """
+    type_name = f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+    def decode(data: bytes) -> Any:
+        return deserialize_message(data, msg_type)
+
+    def on_data(data: bytes) -> None:
+        callback(cdr_fields.fields(type_name, data, decode))
+
+    return node.create_subscription(msg_type, topic, on_data, qos, raw=True)
 
 
 # ---- line_features ----------------------------------------------------------------------------

@@ -49,7 +49,7 @@ from visionpf_ros.core.viz.scene import (DESIRED_PATH, NAMESPACES, VISUALIZER_PA
                                          PoseHistory, SceneInput, Trace, VisualizerConfig,
                                          line_from_features, scene_shapes, yaw_from_quaternion)
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
-from visionpf_ros.nodes.messages import line_features_of, marker_msg, stamp_ns
+from visionpf_ros.nodes.messages import line_features_of, marker_msg, stamp_ns, subscribe_fields
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -57,10 +57,9 @@ ODOM_FRAME, WORLD_FRAME = "odom", "world"
 ODOM_NAMESPACES = tuple(ns for ns in NAMESPACES if ns != DESIRED_PATH)
 
 
-def _pose(msg_pose: Any) -> Pose2D:
-    q = msg_pose.orientation
-    return Pose2D(msg_pose.position.x, msg_pose.position.y,
-                  yaw_from_quaternion(q.x, q.y, q.z, q.w))
+def _pose(f: tuple) -> Pose2D:
+    """Return the pose of cdr_fields' (stamp_ns, px, py, pz, qx, qy, qz, qw, ...)."""
+    return Pose2D(f[1], f[2], yaw_from_quaternion(*f[4:8]))
 
 
 class _FrameView:
@@ -94,12 +93,12 @@ class VisualizerNode(Node):
         self._state: Optional[tuple[int, float, float, float]] = None  # stamp, rho, theta, e
         self._state_index: dict[str, int] = {}
         qos = QoSProfile(depth=10)
-        self.create_subscription(Odometry, topics.ODOM, self._on_odom, qos)
-        self.create_subscription(PoseStamped, topics.GROUND_TRUTH_POSE, self._on_true_pose, qos)
+        subscribe_fields(self, Odometry, topics.ODOM, self._on_odom, qos)
+        subscribe_fields(self, PoseStamped, topics.GROUND_TRUTH_POSE, self._on_true_pose, qos)
         self.create_subscription(PointStamped, topics.LINE_FEATURES, self._on_features, qos)
         self.create_subscription(PointStamped, topics.GROUND_TRUTH_FEATURES,
                                  self._on_true_features, qos)
-        self.create_subscription(JointState, topics.CONTROLLER_STATE, self._on_state, qos)
+        subscribe_fields(self, JointState, topics.CONTROLLER_STATE, self._on_state, qos)
         self._pubs = {ODOM_FRAME: self.create_publisher(MarkerArray, topics.MARKERS_ODOM, 5),
                       WORLD_FRAME: self.create_publisher(MarkerArray, topics.MARKERS_WORLD, 5)}
         self.create_timer(config.publish_period, self._publish)
@@ -116,13 +115,13 @@ class VisualizerNode(Node):
                 view.trace.step = config.trace_step
 
     # ---- inputs ------------------------------------------------------------------------
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, f: tuple) -> None:  # cdr_fields.odometry
         self._health.received("odometry")
-        self._views[ODOM_FRAME].add(stamp_ns(msg.header.stamp), _pose(msg.pose.pose))
+        self._views[ODOM_FRAME].add(f[0], _pose(f))
 
-    def _on_true_pose(self, msg: PoseStamped) -> None:
+    def _on_true_pose(self, f: tuple) -> None:  # cdr_fields.pose_stamped
         self._health.received("ground truth pose")
-        self._views[WORLD_FRAME].add(stamp_ns(msg.header.stamp), _pose(msg.pose))
+        self._views[WORLD_FRAME].add(f[0], _pose(f))
 
     @staticmethod
     def _valid(msg: PointStamped) -> Optional[tuple[int, float, float]]:
@@ -139,16 +138,17 @@ class VisualizerNode(Node):
         self._health.received("ground truth features")
         self._true_features = self._valid(msg)
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, f: tuple) -> None:  # cdr_fields.joint_state: stamp, names, positions
         self._health.received("controller state")
-        if len(self._state_index) != len(msg.name):
-            self._state_index = {n: i for i, n in enumerate(msg.name)}
+        stamp, names, positions = f
+        if len(self._state_index) != len(names):
+            self._state_index = {n: i for i, n in enumerate(names)}
         idx = self._state_index
         try:
-            rho, theta, e = (msg.position[idx[k]] for k in ("rho", "theta", "e"))
+            rho, theta, e = (positions[idx[k]] for k in ("rho", "theta", "e"))
         except (KeyError, IndexError):
             return
-        self._state = (stamp_ns(msg.header.stamp), rho, theta, e)
+        self._state = (stamp, rho, theta, e)
 
     # ---- output ------------------------------------------------------------------------
     def scene(self, frame: str) -> SceneInput:

@@ -23,7 +23,11 @@ bytes (little-endian CDR, the encoding rclpy writes) and ``generic`` from a deco
 read (big-endian CDR, a torn or odd message), so the result never depends on which one ran.
 
 Tuples: ``PointStamped`` (stamp_ns, x, y, z); ``PoseStamped`` (stamp_ns, px, py, pz, qx, qy,
-qz, qw); ``JointState`` (stamp_ns, names, positions); ``Float64MultiArray`` (data,).
+qz, qw); ``JointState`` (stamp_ns, names, positions); ``Float64MultiArray`` (data,);
+``Odometry`` (:class:`OdometryFields`: stamp_ns, the pose's 7, the twist's 6, frame_id,
+child_frame_id). The nodes read their high-rate inputs the same way (``nodes.messages.
+subscribe_fields``): a raw take and these reads cost a fraction of rclpy's conversion of
+every field into Python objects.
 """
 from __future__ import annotations
 
@@ -35,6 +39,8 @@ _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iII")  # sec, nanosec, frame_id length
 _XYZ = struct.Struct("<3d")
 _POSE = struct.Struct("<7d")
+_TWIST = struct.Struct("<6d")
+_COVARIANCE = 36 * 8
 
 
 class NotReadable(ValueError):
@@ -114,6 +120,57 @@ def pose_stamped_generic(msg: Any) -> tuple:
     return (_stamp_ns(msg.header), *(float(v) for v in (p.x, p.y, p.z, q.x, q.y, q.z, q.w)))
 
 
+def _string(data: Any, pos: int) -> tuple[str, int]:
+    size, pos = _u32(data, pos)
+    if size == 0 or len(data) < 4 + pos + size:
+        raise NotReadable("torn string")
+    return bytes(data[4 + pos:4 + pos + size - 1]).decode(), pos + size
+
+
+class OdometryFields(NamedTuple):
+    """What :func:`odometry` reads; a tuple whose [1:8] are PoseStamped's (x..qw)."""
+
+    stamp_ns: int
+    x: float
+    y: float
+    z: float
+    qx: float
+    qy: float
+    qz: float
+    qw: float
+    vx: float
+    vy: float
+    vz: float
+    wx: float
+    wy: float
+    wz: float
+    frame_id: str
+    child_frame_id: str
+
+
+def odometry(data: Any) -> OdometryFields:
+    """Read :class:`OdometryFields` of a nav_msgs/Odometry."""
+    if bytes(data[:2]) not in _CDR_LE:
+        raise NotReadable("not little-endian CDR")
+    sec, nanosec = _unpack(_STAMP, data, 0)[:2]
+    frame_id, pos = _string(data, 8)
+    child_frame_id, pos = _string(data, pos)
+    pos = _align(pos, 8)
+    pose = _unpack(_POSE, data, pos)
+    twist = _unpack(_TWIST, data, pos + 7 * 8 + _COVARIANCE)
+    return OdometryFields(sec * 1_000_000_000 + nanosec, *pose, *twist, frame_id,
+                          child_frame_id)
+
+
+def odometry_generic(msg: Any) -> OdometryFields:
+    """Read :class:`OdometryFields` from a decoded nav_msgs/Odometry."""
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    return OdometryFields(_stamp_ns(msg.header), *(float(x) for x in (
+        p.x, p.y, p.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z)),
+        str(msg.header.frame_id), str(msg.child_frame_id))
+
+
 # the last name list read, by alignment: (its CDR bytes, the names); the controller sends
 # the same labels every tick, and equal bytes at the same alignment read as the same names
 _last_names: dict[int, tuple[bytes, tuple[str, ...]]] = {}
@@ -173,6 +230,7 @@ READERS: dict[str, FieldReader] = {
     "sensor_msgs/msg/JointState": FieldReader(joint_state, joint_state_generic),
     "std_msgs/msg/Float64MultiArray": FieldReader(float64_multi_array,
                                                   float64_multi_array_generic),
+    "nav_msgs/msg/Odometry": FieldReader(odometry, odometry_generic),
 }
 
 
