@@ -171,13 +171,19 @@ def message_prices(n: int) -> None:
 
 
 def delivery(n: int, subscriptions: int, extra_nodes: int, raw: bool, msg_type: type,
-             kind: str = "events") -> tuple[float, float]:
-    """Return CPU us per message of publish + every take and dispatch, and of publish alone."""
+             kind: str = "events", fields: bool = False,
+             msg: Any = None) -> tuple[float, float]:
+    """
+    Return CPU us per message of publish + every take and dispatch, and of publish alone.
+
+    ``fields``: the subscriptions are ``messages.subscribe_fields`` (raw, read fast).
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from visionpf_ros.bringup.domains import claim_ros_domain
+    from visionpf_ros.nodes.messages import subscribe_fields
     from visionpf_ros.nodes.runner import make_executor
 
     domain, lock = claim_ros_domain()
@@ -194,13 +200,16 @@ def delivery(n: int, subscriptions: int, extra_nodes: int, raw: bool, msg_type: 
             got[0] += 1
 
         for node in nodes[1:1 + subscriptions]:
-            node.create_subscription(msg_type, "/price", count, qos, raw=raw)
+            if fields:
+                subscribe_fields(node, msg_type, "/price", count, qos)
+            else:
+                node.create_subscription(msg_type, "/price", count, qos, raw=raw)
         executor = make_executor(kind, context)
         for node in nodes:
             executor.add_node(node)
         while publisher.get_subscription_count() < subscriptions:
             executor.spin_once(timeout_sec=0.05)
-        msg, publishing = msg_type(), 0.0
+        msg, publishing = msg_type() if msg is None else msg, 0.0
         start = time.thread_time()
         for i in range(n):
             before = time.thread_time()
@@ -285,6 +294,20 @@ def prices(n: int) -> int:
             total, _ = delivery(max(n // 3, 100), 1, extra, False, Float64MultiArray, kind)
             print(f"  {kind:<7} executor, {extra} extra nodes: {total:6.1f}")
     ping_pong(n)
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+
+    from visionpf_ros.nodes.controller import STATE_NAMES
+
+    print("(5) a node's input, 1 subscription: typed take against subscribe_fields (raw take, "
+          "read from the CDR bytes), CPU us per message, 3 runs:")
+    state = JointState(name=list(STATE_NAMES), position=[1.0] * len(STATE_NAMES))
+    for msg_type, msg in ((Odometry, None), (PoseStamped, None), (JointState, state)):
+        for fields in (False, True):
+            runs = [delivery(n, 1, 0, False, msg_type, fields=fields, msg=msg)[0]
+                    for _ in range(3)]
+            print(f"  {msg_type.__name__:<12} {'subscribe_fields' if fields else 'typed':<17}"
+                  + " ".join(f"{v:6.1f}" for v in runs))
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
     return 0
 
