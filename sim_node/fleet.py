@@ -32,6 +32,7 @@ from typing import Any, Iterable, Mapping, Sequence
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from visionpf_ros import topics
+from visionpf_ros.nodes.messages import subscribe_fields
 
 from .config import SimConfig, StartState
 from .messages import SensorOutputs, stamp
@@ -193,9 +194,14 @@ def startup_text(values: Mapping[str, Any], config: SimConfig, robots: Sequence[
 
 def subscribe_each(node: Any, names: Sequence[str], msg_type: type, topic: str,
                    callback: Any, qos: Any) -> dict[str, Any]:
-    """Subscribe every robot's ``topic`` (name "": the node's namespace): callback(msg, name)."""
-    return {n: node.create_subscription(msg_type, robot_topic(n, topic) if n else topic,
-                                        lambda msg, n=n: callback(msg, n), qos) for n in names}
+    """
+    Subscribe every robot's ``topic`` (name "": the node's namespace): callback(fields, name).
+
+    ``fields``: what ``recording.cdr_fields`` reads of ``msg_type`` (a raw take read from its
+    CDR bytes, ``nodes.messages.subscribe_fields``).
+    """
+    return {n: subscribe_fields(node, msg_type, robot_topic(n, topic) if n else topic,
+                                lambda fields, n=n: callback(fields, n), qos) for n in names}
 
 
 def simulated_robots(node: Any, config: SimConfig, qos: Any) -> tuple:

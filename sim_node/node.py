@@ -44,7 +44,6 @@ from .config import PARAMETERS, SimConfig, seconds_to_ns
 from .fleet import fleet_robots, simulated_robots, startup_text, subscribe_each
 from .host import SimHost
 from .lockstep import Lockstep
-from .messages import stamp_ns
 from .physics import DiffDrivePhysics
 from .start_gate import START_GATE_TIMEOUT_S, StartGate
 
@@ -143,18 +142,18 @@ class SimNode(Node):
             self._lockstep.timeout = cfg.timing.lockstep_timeout
             self._lockstep.timer.timer_period_ns = seconds_to_ns(cfg.timing.lockstep_timeout)
 
-    def _on_torque(self, msg: Float64MultiArray, name: str = "") -> None:
+    def _on_torque(self, fields: tuple, name: str = "") -> None:  # cdr_fields' (data,)
         self.torque_messages += 1
-        if not (self._sim.command(name, msg.data) if name else self._sim.command(msg.data)):
+        if not (self._sim.command(name, fields[0]) if name else self._sim.command(fields[0])):
             self.rejected_torque_messages += 1
             self._warnings.warn("torque", f"{self._subs_torque[name].topic_name} rejected (need "
-                                f"2 finite values [tau_left, tau_right], got {list(msg.data)}); "
+                                f"2 finite values [tau_left, tau_right], got {list(fields[0])}); "
                                 "holding the last valid torque")
         if self._lockstep is not None and (self._gate is None or self._gate.torque(name)):
             self._lockstep.torques_arrived()
 
-    def _on_features(self, msg: PointStamped, name: str = "") -> None:
-        t = stamp_ns(msg.header.stamp)
+    def _on_features(self, fields: tuple, name: str = "") -> None:  # (stamp_ns, x, y, z)
+        t = fields[0]
         if self._gate is None or self._gate.features(name, t):
             self._lockstep.features_arrived(t)
 

@@ -127,8 +127,9 @@ class ControlTimers:
         self._sub = None
         if node.get_parameter("use_sim_time").value:
             best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-            self._sub = node.create_subscription(ClockMsg, topics.CLOCK,  # any QoS matches
-                                                 lambda _msg: on_clock(), best_effort)
+            # any QoS matches; raw: only the arrival counts, nothing decodes the message
+            self._sub = node.create_subscription(ClockMsg, topics.CLOCK, lambda _msg: on_clock(),
+                                                 best_effort, raw=True)
 
     def restart(self, period: float) -> None:
         """Tick every ``period`` from now."""
