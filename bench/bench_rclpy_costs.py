@@ -37,7 +37,9 @@ subscriptions, typed and raw; (3) the same for each executor with 0 and 6 extra 
 (each node brings ~6 parameter services, parameter events, rosout, type description): the
 SingleThreadedExecutor rebuilds its wait set from every entity on each spin, the
 EventsExecutor does not; (4) a ping-pong of two nodes in ``spin_once`` calls against
-``runner.spin_until``'s ``wake`` (the executor's own loop between checks).
+``runner.spin_until``'s ``wake`` (the executor's own loop between checks); (5) a node's
+input typed against ``messages.subscribe_fields``; (6) one lockstep period's rclpy skeleton
+(/clock, a sim-time timer, a torque back) per executor.
 """
 from __future__ import annotations
 
@@ -274,6 +276,64 @@ def ping_pong(n: int) -> None:
         print(f"  {mode:<16} " + " ".join(f"{v:.1f}" for v in values))
 
 
+def lockstep_skeleton(n: int) -> None:
+    """One lockstep period's rclpy part alone: /clock, a sim-time timer, a torque back."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64MultiArray
+
+    from visionpf_ros.bringup.domains import claim_ros_domain
+    from visionpf_ros.nodes.runner import make_executor
+
+    print("(6) a lockstep period's skeleton (sim: torque in, /clock out; controller: a 10 ms "
+          "timer on sim time, a torque out), us per period:")
+    for kind in ("events", "single"):
+        domain, lock = claim_ros_domain()
+        with lock:
+            context = Context()
+            rclpy.init(context=context, domain_id=domain)
+            sim = rclpy.create_node("sim", context=context)
+            controller = rclpy.create_node("controller", context=context, parameter_overrides=[
+                Parameter("use_sim_time", value=True)])
+            clock = sim.create_publisher(Clock, "/clock", 10)
+            torque = controller.create_publisher(Float64MultiArray, "/torque", 10)
+            t_ns = [0]
+
+            def publish_clock() -> None:
+                msg = Clock()
+                msg.clock.sec, msg.clock.nanosec = divmod(t_ns[0], 1_000_000_000)
+                clock.publish(msg)
+
+            def on_torque(_msg: Any) -> None:
+                if t_ns[0] < n * 10_000_000:
+                    t_ns[0] += 10_000_000
+                    publish_clock()
+
+            sim.create_subscription(Float64MultiArray, "/torque", on_torque, 10)
+            controller.create_timer(0.01, lambda: torque.publish(
+                Float64MultiArray(data=[0.0, 0.0])))
+            executor = make_executor(kind, context)
+            executor.add_node(sim)
+            executor.add_node(controller)
+            while clock.get_subscription_count() < 1 or torque.get_subscription_count() < 1:
+                executor.spin_once(timeout_sec=0.05)
+            t_ns[0] = 10_000_000  # the first tick is due at 10 ms
+            wall, (cpu, wait) = time.perf_counter(), thread_clock()
+            publish_clock()
+            while t_ns[0] < n * 10_000_000 and time.perf_counter() - wall < 60.0:
+                executor.spin_once(timeout_sec=0.1)
+            periods = t_ns[0] // 10_000_000 - 1
+            wall = time.perf_counter() - wall
+            cpu, wait = (b - a for a, b in zip((cpu, wait), thread_clock()))
+            executor.shutdown()
+            rclpy.try_shutdown(context=context)
+        print(f"  {kind:<7} executor: wall {1e6 * wall / periods:.0f}, CPU "
+              f"{1e6 * cpu / periods:.0f}, waiting for a core {1e6 * wait / periods:.0f}, "
+              f"blocked {1e6 * (wall - cpu - wait) / periods:.0f} ({periods} periods)")
+
+
 def prices(n: int) -> int:
     """Print the isolated prices (see the module docstring)."""
     from nav_msgs.msg import Odometry
@@ -308,6 +368,7 @@ def prices(n: int) -> int:
                     for _ in range(3)]
             print(f"  {msg_type.__name__:<12} {'subscribe_fields' if fields else 'typed':<17}"
                   + " ".join(f"{v:6.1f}" for v in runs))
+    lockstep_skeleton(max(n // 3, 100))
     print(f"load average {os.getloadavg()[0]:.1f} at the end")
     return 0
 

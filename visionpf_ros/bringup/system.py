@@ -346,7 +346,7 @@ def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]]
             print(f"bringup: {', '.join(system.nodes)} running in one process "
                   f"(parameters {params_file}); Ctrl-C stops", file=sys.stderr, flush=True)
             system.spin_until(lambda: stop.requested or bool(getattr(sim, "finished", False)),
-                              timeout=duration)
+                              timeout=duration, wake=getattr(sim, "finished_future", None))
         print("bringup: stopped", file=sys.stderr, flush=True)
     return 0
 
