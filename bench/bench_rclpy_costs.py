@@ -335,7 +335,7 @@ def lockstep_skeleton(n: int) -> None:
 
 
 def prices(n: int) -> int:
-    """Print the isolated prices (see the module docstring)."""
+    """Print what rclpy costs in isolation (see the module docstring)."""
     from nav_msgs.msg import Odometry
     from std_msgs.msg import Float64MultiArray
 

@@ -84,3 +84,32 @@ def test_a_wake_future_that_never_completes_ends_at_the_timeout(ros_context,
     finally:
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
+
+
+@pytest.mark.parametrize("kind", EXECUTORS)
+def test_done_is_looked_at_while_events_keep_coming(ros_context, kind: str) -> None:
+    """A stop (a signal's flag, a deadline) must not wait for ``wake``: lockstep never idles."""
+    cap = 50_000  # the ping-pong stops here: reaching it means done() was not looked at
+    node = Node("busy", context=ros_context)
+    publisher = node.create_publisher(Float64MultiArray, "wake_busy", 10)
+    trips = [0]
+
+    def on_message(msg: Float64MultiArray) -> None:
+        trips[0] += 1
+        if trips[0] < cap:
+            publisher.publish(msg)
+
+    node.create_subscription(Float64MultiArray, "wake_busy", on_message, 10)
+    executor = make_executor(kind, ros_context)
+    executor.add_node(node)
+    try:
+        assert spin_until(executor, lambda: publisher.get_subscription_count() == 1,
+                          timeout=10.0, context=ros_context)
+        publisher.publish(Float64MultiArray(data=[1.0]))
+        assert spin_until(executor, lambda: trips[0] >= 100, timeout=120.0,
+                          context=ros_context, wake=Future())
+        assert trips[0] < cap
+        assert not list(node.timers)  # the bursts' timer is gone with the spin
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()

@@ -180,24 +180,69 @@ def spin_until(executor: Any, done: Callable[[], bool], timeout: Optional[float]
 
     ``wake``: a Future that completes when ``done()`` may have turned True (the simulator's
     ``finished_future``). Then each step dispatches every event of up to ``period`` wall
-    seconds in the executor's own loop (``spin_until_future_complete``), returning at once
-    when ``wake`` completes: ``done()``, the deadline and ``on_spin`` are checked once per
-    step instead of once per event (~1400 events per sim second in the experiment).
+    seconds in the executor's own loop (:class:`Bursts`), returning at once when ``wake``
+    completes: ``done()``, the deadline and ``on_spin`` are checked once per step instead of
+    once per event (~1400 events per sim second in the experiment).
     """
     deadline = None if timeout is None else time.monotonic() + timeout
     ok = (lambda: rclpy.ok(context=context))
-    while ok():
-        if done():
-            return True
-        if deadline is not None and time.monotonic() >= deadline:
-            return False
-        if wake is None or wake.done():
-            executor.spin_once(timeout_sec=period)
-        else:
-            executor.spin_until_future_complete(wake, timeout_sec=period)
-        if on_spin is not None:
-            on_spin()
-    return done()
+    bursts = None if wake is None else Bursts(executor, wake, period)
+    try:
+        while ok():
+            if done():
+                return True
+            if deadline is not None and time.monotonic() >= deadline:
+                return False
+            if bursts is None:
+                executor.spin_once(timeout_sec=period)
+            else:
+                bursts.spin()
+            if on_spin is not None:
+                on_spin()
+        return done()
+    finally:
+        if bursts is not None:
+            bursts.close()
+
+
+class Bursts:
+    """
+    Spin the executor's own loop for ``period`` wall seconds or until ``wake`` completes.
+
+    ``spin_until_future_complete``'s timeout bounds only a wait for the next event, and a
+    lockstep system always has one: a steady timer on the executor's first node completes each
+    burst's Future after ``period`` (without a node: plain ``spin_once`` calls).
+    """
+
+    def __init__(self, executor: Any, wake: "rclpy.task.Future", period: float) -> None:
+        from rclpy.clock import Clock, ClockType
+        from rclpy.task import Future
+
+        self._executor, self._wake, self._period = executor, wake, period
+        self._new_future = Future
+        self._burst = Future()
+        nodes = executor.get_nodes()
+        self._node = nodes[0] if nodes else None
+        self._timer = None if self._node is None else self._node.create_timer(
+            period, self._end, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        wake.add_done_callback(lambda _future: self._end())
+
+    def _end(self) -> None:
+        if not self._burst.done():
+            self._burst.set_result(True)
+
+    def spin(self) -> None:
+        """Dispatch events for up to ``period`` wall s, less if ``wake`` completes."""
+        if self._timer is None or self._wake.done():
+            self._executor.spin_once(timeout_sec=self._period)
+            return
+        self._burst = self._new_future()
+        self._executor.spin_until_future_complete(self._burst, timeout_sec=self._period)
+
+    def close(self) -> None:
+        if self._timer is not None:
+            self._node.destroy_timer(self._timer)
+            self._timer = None
 
 
 class SignalStop:
