@@ -31,6 +31,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from std_msgs.msg import Float64MultiArray
 
 from visionpf_ros import topics
@@ -43,7 +44,6 @@ from .config import PARAMETERS, SimConfig, seconds_to_ns
 from .fleet import fleet_robots, simulated_robots, startup_text, subscribe_each
 from .host import SimHost
 from .lockstep import Lockstep
-from .messages import stamp_ns
 from .physics import DiffDrivePhysics
 from .start_gate import START_GATE_TIMEOUT_S, StartGate
 
@@ -81,6 +81,8 @@ class SimNode(Node):
         # health: O(1) counters per period, read by a 1 Hz wall-clock diagnostics timer
         self._host = SimHost(self._sim, self._out, LockstepHealth(self._sim.t_ns),
                              self._warnings.warn, self.get_logger().info)
+        self.finished_future = Future()  # done when finished (runner.spin_until's wake)
+        self._host.on_finished.append(lambda: self.finished_future.set_result(True))
         self._diagnostics = NodeDiagnostics(self, self._status, single_publisher=None if robots
                                             else topics.WHEEL_TORQUES)
 
@@ -103,7 +105,7 @@ class SimNode(Node):
         else:
             self._realtime_timer = self.create_timer(timing.realtime_period,
                                                      self._host.realtime_tick, clock=steady)
-            self._host.on_finished = self._realtime_timer.cancel
+            self._host.on_finished.append(self._realtime_timer.cancel)
         self.get_logger().info(startup_text(self._params.values, cfg, fleet_robots(cfg)))
 
     @property
@@ -140,18 +142,18 @@ class SimNode(Node):
             self._lockstep.timeout = cfg.timing.lockstep_timeout
             self._lockstep.timer.timer_period_ns = seconds_to_ns(cfg.timing.lockstep_timeout)
 
-    def _on_torque(self, msg: Float64MultiArray, name: str = "") -> None:
+    def _on_torque(self, fields: tuple, name: str = "") -> None:  # cdr_fields' (data,)
         self.torque_messages += 1
-        if not (self._sim.command(name, msg.data) if name else self._sim.command(msg.data)):
+        if not (self._sim.command(name, fields[0]) if name else self._sim.command(fields[0])):
             self.rejected_torque_messages += 1
             self._warnings.warn("torque", f"{self._subs_torque[name].topic_name} rejected (need "
-                                f"2 finite values [tau_left, tau_right], got {list(msg.data)}); "
+                                f"2 finite values [tau_left, tau_right], got {list(fields[0])}); "
                                 "holding the last valid torque")
         if self._lockstep is not None and (self._gate is None or self._gate.torque(name)):
             self._lockstep.torques_arrived()
 
-    def _on_features(self, msg: PointStamped, name: str = "") -> None:
-        t = stamp_ns(msg.header.stamp)
+    def _on_features(self, fields: tuple, name: str = "") -> None:  # (stamp_ns, x, y, z)
+        t = fields[0]
         if self._gate is None or self._gate.features(name, t):
             self._lockstep.features_arrived(t)
 

@@ -298,9 +298,13 @@ class InProcessSystem:
         self.executor.add_node(node)
 
     def spin_until(self, done: Callable[[], bool], timeout: float | None = None,
-                   on_spin: Callable[[], None] | None = None) -> bool:
-        """Spin until ``done()`` (True), the context shuts down or ``timeout`` wall s (False)."""
-        return spin_until(self.executor, done, timeout, self.context, on_spin)
+                   on_spin: Callable[[], None] | None = None, wake: Any = None) -> bool:
+        """
+        Spin until ``done()`` (True), the context shuts down or ``timeout`` wall s (False).
+
+        ``wake``: a Future completed when ``done()`` may turn True (``runner.spin_until``).
+        """
+        return spin_until(self.executor, done, timeout, self.context, on_spin, wake=wake)
 
     def close(self) -> None:
         import rclpy
@@ -342,7 +346,7 @@ def run_in_process(params_file: Path, overrides: Mapping[str, Mapping[str, Any]]
             print(f"bringup: {', '.join(system.nodes)} running in one process "
                   f"(parameters {params_file}); Ctrl-C stops", file=sys.stderr, flush=True)
             system.spin_until(lambda: stop.requested or bool(getattr(sim, "finished", False)),
-                              timeout=duration)
+                              timeout=duration, wake=getattr(sim, "finished_future", None))
         print("bringup: stopped", file=sys.stderr, flush=True)
     return 0
 
