@@ -184,7 +184,7 @@
     regulation_accel: 0.5        # [m/s^2] coming back up
     regulation_jerk: 2.0         # [m/s^3]
     min_regulated_speed: 0.1     # [m/s]
-    confidence_full_speed: 0.7   # the floor pipeline's calibrated confidence: 0.75-0.9 on clean frames
+    confidence_full_speed: 0.7   # calibrated per mount: 0.65-0.8 on this mount's clean frames
     end_margin: 0.0              # [m]
 
 /**/recorder:
