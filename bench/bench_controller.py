@@ -59,7 +59,6 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
-from visionpf_ros.recording.cdr_fields import odometry_generic  # noqa: E402
 
 WIDTH, HEIGHT, FOCAL = 640, 480, 160.0
 
@@ -81,9 +80,6 @@ def fmt_ms(values) -> str:
 # --- 1. step cost --------------------------------------------------------------------------
 
 def bench_step(n: int) -> None:
-    from geometry_msgs.msg import PointStamped
-    from nav_msgs.msg import Odometry
-
     from visionpf_ros.core.control.controller import PathFollowingController
     from visionpf_ros.core.control.laws import Reference
     from visionpf_ros.core.control.predictor import FeaturePredictor
@@ -100,29 +96,24 @@ def bench_step(n: int) -> None:
         t0 = node.get_clock().now().nanoseconds * 1e-9 - n * dt - 1.0
         core = PathFollowingController(node.supervisor.controller.config)
         pred = FeaturePredictor(core.estimates.gamma)
-        odom, feat = Odometry(), PointStamped()
         t_node, t_pub, t_core = [], [], []
         rho, theta = 1.0, 0.5
         for i in range(n):
             now = t0 + i * dt
             v, w = 0.5 + 0.1 * math.sin(0.01 * i), 0.2 * math.cos(0.01 * i)
-            sec = math.floor(now)
+            # the inputs as the node's callbacks hand them over, received at the step's time
             if i % 2 == 0:
-                odom.header.stamp.sec, odom.header.stamp.nanosec = sec, int((now - sec) * 1e9)
-                odom.twist.twist.linear.x, odom.twist.twist.angular.z = v, w
-                node._on_odometry(odometry_generic(odom))  # the fields its subscription reads
+                node.supervisor.on_odometry(now, v, w, now)
                 pred.add_odometry(now, v, w)
             if i % 10 == 0:
                 rho, theta = 0.9 * rho, 0.9 * theta
-                feat.header.stamp.sec, feat.header.stamp.nanosec = sec, int((now - sec) * 1e9)
-                feat.point.x, feat.point.y, feat.point.z = rho, theta, 1.0
-                node._on_features(feat)
+                node.supervisor.on_features(now, rho, theta, 1.0, now)
                 pred.gamma = core.estimates.gamma
                 pred.add_frame(now, *core.centred_features(rho, theta))
             a = time.perf_counter()
             result = node.supervisor.step(now)
             b = time.perf_counter()
-            node._publish(node.get_clock().now().to_msg(), result)
+            node._emit(node.get_clock().now().to_msg(), result)
             c = time.perf_counter()
             r, th = pred.predict(now)
             core.step(r, th, v, w, Reference(0.5), 0.01)
@@ -257,10 +248,10 @@ def run_loop(kind: str, in_process: bool, seconds: float, bare: bool = False) ->
                 self._seen_frame = anchor.stamp
                 self.latencies.append(time.time() - anchor.stamp)
 
-        def _on_features(self, msg) -> None:
+        def _on_features(self, read, msg) -> None:
             stamp = msg.header.stamp
             self.arrivals.append(time.time() - (stamp.sec + 1e-9 * stamp.nanosec))
-            super()._on_features(msg)
+            super()._on_features(read, msg)
 
     procs: list[subprocess.Popen] = []
     ctx = Context()
@@ -281,7 +272,7 @@ def run_loop(kind: str, in_process: bool, seconds: float, bare: bool = False) ->
         if bare:
             ctrl = BareTimer(context=ctx)
         else:
-            ctrl = TimedController(context=ctx, parameter_overrides=[
+            ctrl = TimedController(context=ctx, autostart=True, parameter_overrides=[
                 Parameter("use_sim_time", value=False)])
         nodes.append(ctrl)
         executor.add_node(ctrl)
