@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
+from numpy.linalg import _umath_linalg   # LAPACK's gufuncs, as np.linalg calls them
 
 
 @dataclass(frozen=True)
@@ -40,14 +41,16 @@ class Centreline:
 
     def sample(self, count: int) -> tuple[np.ndarray, np.ndarray]:
         """Return ``count`` points evenly spread along s and their unit tangents."""
-        s = np.linspace(self.s_range[0], self.s_range[1], count)
-        d = np.polyval(self.coeffs, s)
-        slope = np.polyval(np.polyder(self.coeffs), s) if len(self.coeffs) > 1 \
+        s = linspace(self.s_range[0], self.s_range[1], count)
+        coeffs = self.coeffs
+        d = polyval(coeffs, s)
+        # np.polyder's coefficients
+        slope = polyval(coeffs[:-1] * _falling(len(coeffs) - 1), s) if len(coeffs) > 1 \
             else np.zeros_like(s)
         n = np.array([-self.tangent[1], self.tangent[0]])
         pts = self.origin + s[:, None] * self.tangent + d[:, None] * n
         tan = self.tangent[None, :] + slope[:, None] * n[None, :]
-        return pts, tan / np.linalg.norm(tan, axis=1, keepdims=True)
+        return pts, tan / _norms(tan)
 
     def corrected(self, points: np.ndarray, degree: int = 1) -> 'Centreline':
         """Return the curve moved onto ``points`` by a low-order correction of its offset."""
@@ -55,16 +58,92 @@ class Centreline:
         rel = np.asarray(points, float) - self.origin
         s, d = rel @ self.tangent, rel @ n
         degree = min(degree, len(s) // 4)              # four stations a coefficient
-        corr = np.polyfit(s, d - np.polyval(self.coeffs, s), degree)
+        corr = np.polyfit(s, d - polyval(self.coeffs, s), degree)
         size = max(len(corr), len(self.coeffs))
-        coeffs = np.pad(self.coeffs, (size - len(self.coeffs), 0)) \
-            + np.pad(corr, (size - len(corr), 0))
-        return replace(self, coeffs=coeffs)
+        # np.pad's zeros in front of each, then their sum
+        mine, theirs = np.zeros(size), np.zeros(size)
+        mine[size - len(self.coeffs):] = self.coeffs
+        theirs[size - len(corr):] = corr
+        return replace(self, coeffs=mine + theirs)
 
     def length(self) -> float:
         """Return the arc length of the fitted curve."""
         pts, _ = self.sample(32)
-        return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+        return float(_norms(pts[1:] - pts[:-1])[:, 0].sum())
+
+
+def _norms(vectors: np.ndarray) -> np.ndarray:
+    """Return np.linalg.norm(vectors, axis=-1, keepdims=True) of 2-vectors (its sums)."""
+    x, y = vectors[..., 0:1], vectors[..., 1:2]
+    return np.sqrt(x * x + y * y)
+
+
+@lru_cache(maxsize=16)
+def _counts(num: int) -> np.ndarray:
+    """Return np.arange(num) as floats (read only, cached)."""
+    counts = np.arange(num, dtype=float)
+    counts.flags.writeable = False
+    return counts
+
+
+@lru_cache(maxsize=16)
+def _falling(top: int) -> np.ndarray:
+    """Return np.arange(top, 0, -1) (read only, cached): the powers' factors of a derivative."""
+    factors = np.arange(top, 0, -1)
+    factors.flags.writeable = False
+    return factors
+
+
+@lru_cache(maxsize=16)
+def _powers(top: int) -> np.ndarray:
+    """Return np.arange(top, -1, -1) (read only, cached): a polynomial's powers, highest first."""
+    powers = np.arange(top, -1, -1)
+    powers.flags.writeable = False
+    return powers
+
+
+def linspace(start: float, stop: float, num: int) -> np.ndarray:
+    """Return np.linspace(start, stop, num) of two floats, num >= 2 (its steps, no wrappers)."""
+    start, stop = float(start), float(stop)
+    delta = stop - start
+    step = delta / (num - 1)
+    if step == 0:                  # numpy's order for a denormal step
+        y = _counts(num) / (num - 1) * delta
+    else:
+        y = _counts(num) * step
+    y += start
+    y[-1] = stop
+    return y
+
+
+@lru_cache(maxsize=8)
+def unit_steps(num: int) -> np.ndarray:
+    """Return np.linspace(0, 1, num) (read only, cached)."""
+    steps = linspace(0.0, 1.0, num)
+    steps.flags.writeable = False
+    return steps
+
+
+def _singular(*_):
+    raise np.linalg.LinAlgError('Singular matrix')
+
+
+def _unconverged(*_):
+    raise np.linalg.LinAlgError('Eigenvalues did not converge')
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return np.linalg.solve(a, b) of a float matrix and vector (its LAPACK call and errors)."""
+    with np.errstate(call=_singular, invalid='call', over='ignore', divide='ignore',
+                     under='ignore'):
+        return _umath_linalg.solve1(a, b, signature='dd->d')
+
+
+def _eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return np.linalg.eigh(a) of a float symmetric matrix (its LAPACK call and errors)."""
+    with np.errstate(call=_unconverged, invalid='call', over='ignore', divide='ignore',
+                     under='ignore'):
+        return _umath_linalg.eigh_lo(a, signature='d->dd')
 
 
 @lru_cache(maxsize=8)
@@ -80,7 +159,7 @@ def _weighted_poly(vander, d, w):
     a = vander.T @ (vander * w[:, None])
     b = vander.T @ (w * d)
     try:
-        return np.linalg.solve(a + _ridge(len(a)), b)
+        return _solve(a + _ridge(len(a)), b)
     except np.linalg.LinAlgError:
         return np.zeros(len(a))
 
@@ -97,10 +176,11 @@ def _median(values: np.ndarray) -> float:
     """Return the median of a 1-D array (np.median's value, without its generality)."""
     n = len(values)
     half = n // 2
+    part = np.partition(values, half)
     if n % 2:
-        return float(np.partition(values, half)[half])
-    part = np.partition(values, (half - 1, half))
-    return float((part[half - 1] + part[half]) / 2)
+        return float(part[half])
+    # the next lower order statistic is the largest below the rank (one selection, not two)
+    return float((part[:half].max() + part[half]) / 2)
 
 
 def _bins(s, d, w, count):
@@ -111,7 +191,7 @@ def _bins(s, d, w, count):
     """
     if len(s) <= count:
         return s, d, w
-    edges = np.linspace(s.min(), s.max() + 1e-9, count + 1)
+    edges = linspace(s.min(), s.max() + 1e-9, count + 1)
     idx = np.searchsorted(edges, s, side='right') - 1
     order = np.lexsort((d, idx))
     starts = np.searchsorted(idx[order], np.arange(count))
@@ -137,7 +217,7 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     origin = (pts * w0[:, None]).sum(axis=0) / w0[:, None].sum(axis=0)
     rel = pts - origin
     cov = (rel * w0[:, None]).T @ rel
-    tangent = np.linalg.eigh(cov)[1][:, 1]
+    tangent = _eigh(cov)[1][:, 1]
     normal = np.array([-tangent[1], tangent[0]])
     s_all = rel @ tangent
     s, d, w = _bins(s_all, rel @ normal, w0, bins)
@@ -145,7 +225,7 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     unit = s / span                                   # well conditioned powers
     top = int(min(max_degree, max(len(s) // 5 - 1, 0)))   # five points a coefficient
     # the powers once: a lower degree's are the last columns of the highest's
-    vander = unit[:, None] ** np.arange(top, -1, -1)[None, :]
+    vander = unit[:, None] ** _powers(top)[None, :]
     weights = w
     coeffs = _weighted_poly(vander, d, weights)
     for _ in range(iterations):
@@ -164,7 +244,7 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
         if rms(c) * degree_gain > best_rms:
             break
         best = c
-    best = best / span ** np.arange(len(best) - 1, -1, -1)
+    best = best / span ** _powers(len(best) - 1)
     inlier = weights > 0.1 * w
     # the extent: every point near the curve
     r_all = np.abs(rel @ normal - polyval(best, s_all))
@@ -207,14 +287,14 @@ def sample_many(curves: list[Centreline], count: int) -> tuple[np.ndarray, np.nd
     for row, c in zip(coeffs, curves):
         row[degree + 1 - len(c.coeffs):] = c.coeffs
     lo, hi = np.array([c.s_range for c in curves]).T
-    s = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, count)[None, :]
-    powers = s[:, :, None] ** np.arange(degree, -1, -1)[None, None, :]
+    s = lo[:, None] + (hi - lo)[:, None] * unit_steps(count)[None, :]
+    powers = s[:, :, None] ** _powers(degree)[None, None, :]
     d = np.einsum('ckp,cp->ck', powers, coeffs)
-    dcoef = coeffs[:, :-1] * np.arange(degree, 0, -1)[None, :]
+    dcoef = coeffs[:, :-1] * _falling(degree)[None, :]
     slope = np.einsum('ckp,cp->ck', powers[:, :, 1:], dcoef) if degree > 0 else np.zeros_like(s)
     t = np.array([c.tangent for c in curves])[:, None, :]
     n = np.concatenate((-t[..., 1:], t[..., :1]), axis=2)
     origin = np.array([c.origin for c in curves])[:, None, :]
     pts = origin + s[..., None] * t + d[..., None] * n
     tan = t + slope[..., None] * n
-    return pts, tan / np.linalg.norm(tan, axis=2, keepdims=True)
+    return pts, tan / _norms(tan)
