@@ -46,6 +46,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .ridges import median_rows
 from .view import Tuning
 
 FEATURES = ('log_cnr', 'coverage', 'length_ratio', 'width_spread', 'residual', 'relative_contrast',
@@ -118,7 +119,7 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
     ``turning`` [rad] each curve's turn beyond one bend (``turning``; None: none).
     """
     m = prof.shape[2]
-    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
+    offs = profile_offsets(tuning.profile_half_widths, m)
     inside = np.abs(offs) <= tuning.inside_half_widths
     left = offs <= -tuning.outside_from_widths
     right = offs >= tuning.outside_from_widths
@@ -128,12 +129,12 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
     rgt = p[:, :, right].mean(axis=2)
     noise = np.maximum(0.5 * (p[:, :, left].std(axis=2) + p[:, :, right].std(axis=2)),
                        tuning.noise_floor)
-    noise_c = np.median(noise, axis=1)
+    noise_c = median_rows(noise)
     step_l, step_r = inn - lft, inn - rgt
     both = (step_l > tuning.edge_noise_k * noise_c[:, None]) \
         & (step_r > tuning.edge_noise_k * noise_c[:, None])
     contrast_k = np.minimum(step_l, step_r)
-    contrast = np.median(contrast_k, axis=1)
+    contrast = median_rows(contrast_k)
     coverage = both.mean(axis=1)
     # width and centre by the area above the floor level, between half-contrast samples
     floor = 0.5 * (lft + rgt)
@@ -152,13 +153,13 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
                       masked_median(np.abs(width_k - width[:, None]), both) / width, 1.0)
     base = np.maximum(np.abs(floor).mean(axis=1), tuning.contrast_base_floor)
     stronger = np.maximum(np.maximum(step_l, step_r), 1e-6)
-    balance = np.median(np.minimum(step_l, step_r) / stronger, axis=1)
+    balance = median_rows(np.minimum(step_l, step_r) / stronger)
     # a tape is a bar: as bright (dark) just inside its edges as at its centre; a light spot,
     # a penumbra or a stain is a smooth bump that falls off from its centre
     shoulder = (np.abs(offs) > tuning.inside_half_widths) \
         & (np.abs(offs) <= tuning.shoulder_widths)
-    flat = np.median((p[:, :, shoulder].mean(axis=2) - floor) / np.maximum(inn - floor, 1e-6),
-                     axis=1) if shoulder.any() else np.ones(len(p))
+    flat = median_rows((p[:, :, shoulder].mean(axis=2) - floor) / np.maximum(inn - floor, 1e-6)
+                       ) if shoulder.any() else np.ones(len(p))
     feats = np.column_stack((
         np.log1p(np.maximum(contrast, 0) / noise_c),
         coverage,

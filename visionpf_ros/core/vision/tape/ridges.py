@@ -176,11 +176,11 @@ def lower_quartile(values: np.ndarray) -> np.floating:
 
 
 def median_rows(values: np.ndarray) -> np.ndarray:
-    """Return np.median(values, axis=-1) of a finite array (the same values), by a partition."""
+    """Return np.median(values, axis=-1) of a float array (the same values), by a partition."""
     n = values.shape[-1]
     half = n // 2
-    if n == 0:
-        return np.median(values, axis=-1)       # NaN, as numpy gives (and warns)
+    if n == 0 or np.isnan(values).any():
+        return np.median(values, axis=-1)       # NaN, as numpy gives (and warns); its NaNs' bits
     part = np.partition(values, half, axis=-1)
     if n % 2:
         return part[..., half]
