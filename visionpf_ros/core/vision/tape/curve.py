@@ -167,8 +167,9 @@ def _weighted_poly(vander, d, w):
 def polyval(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Return numpy's polyval for a float array: the same Horner steps, without its wrappers."""
     y = np.zeros_like(x)
-    for c in coeffs:
-        y = y * x + c
+    for c in coeffs.tolist():      # in place: the same products and sums, no new arrays
+        y *= x
+        y += c
     return y
 
 
