@@ -25,7 +25,9 @@ features, the detector's re-measured centres at once, the ridge points by flat i
 round 7: the ridge points' rounded normal steps without the square roots, the components'
 points without np.column_stack, the row medians by a partition, the collinear merge's groups,
 the tracked strip's box means by slices, the profiles' maps per coordinate, the detector's
-tuning made once.
+tuning made once; round 8: the fit's LAPACK calls without np.linalg's wrappers (their errors
+too), linspace, norms and polynomial derivatives, the correction's padding, the row medians
+with NaN (numpy's own NaNs) and the fit of a tracked strip against the plain numpy fit.
 """
 
 import cv2
@@ -681,3 +683,173 @@ def test_the_tracked_strips_boxes_by_slices_are_the_plain_ones(seed):
     assert got.points.tobytes() == want.points.tobytes()
     assert got.weights.tobytes() == want.weights.tobytes()
     assert got.width_px == want.width_px
+
+
+def plain_fit_centreline(points, weights, max_degree=3, degree_gain=0.8, robust_k=2.5,
+                         iterations=4, min_residual=0.3, bins=48):
+    """Return fit_centreline as round 7 made it (np.linalg, np.linspace, two-rank medians)."""
+    from visionpf_ros.core.vision.tape.curve import Centreline
+
+    def median(values):
+        n, half = len(values), len(values) // 2
+        if n % 2:
+            return float(np.partition(values, half)[half])
+        part = np.partition(values, (half - 1, half))
+        return float((part[half - 1] + part[half]) / 2)
+
+    def solve(vander, d, w):
+        a, b = vander.T @ (vander * w[:, None]), vander.T @ (w * d)
+        try:
+            return np.linalg.solve(a + 1e-9 * np.eye(len(a)), b)
+        except np.linalg.LinAlgError:
+            return np.zeros(len(a))
+    pts = np.asarray(points, float)
+    w0 = np.maximum(np.asarray(weights, float), 1e-9)
+    origin = (pts * w0[:, None]).sum(axis=0) / w0[:, None].sum(axis=0)
+    rel = pts - origin
+    tangent = np.linalg.eigh((rel * w0[:, None]).T @ rel)[1][:, 1]
+    normal = np.array([-tangent[1], tangent[0]])
+    s_all, d_all = rel @ tangent, rel @ normal
+    s, d, w = s_all, d_all, w0
+    if len(s) > bins:
+        edges = np.linspace(s.min(), s.max() + 1e-9, bins + 1)
+        idx = np.searchsorted(edges, s, side='right') - 1
+        order = np.lexsort((d, idx))
+        starts = np.searchsorted(idx[order], np.arange(bins))
+        sizes = np.diff(np.append(starts, len(s)))
+        full = sizes > 0
+        mid = order[starts[full] + sizes[full] // 2]
+        s, d, w = s[mid], d[mid], np.bincount(idx, weights=w, minlength=bins)[full]
+    span = max(float(np.abs(s).max()), 1e-9)
+    unit = s / span
+    top = int(min(max_degree, max(len(s) // 5 - 1, 0)))
+    vander = unit[:, None] ** np.arange(top, -1, -1)[None, :]
+    weights = w
+    coeffs = solve(vander, d, weights)
+    for _ in range(iterations):
+        r = d - np.polyval(coeffs, unit)
+        scale = max(1.4826 * median(np.abs(r)), min_residual)
+        u = np.minimum(np.maximum(r / (robust_k * scale), -1.0), 1.0)
+        weights = w * (1.0 - u * u) ** 2 + 1e-12
+        coeffs = solve(vander, d, weights)
+
+    def rms(c):
+        r = d - np.polyval(c, unit)
+        return float(np.sqrt((r * r * weights).sum() / weights.sum()))
+    best, best_rms = coeffs, rms(coeffs)
+    for degree in range(top - 1, -1, -1):
+        c = solve(np.ascontiguousarray(vander[:, top - degree:]), d, weights)
+        if rms(c) * degree_gain > best_rms:
+            break
+        best = c
+    best = best / span ** np.arange(len(best) - 1, -1, -1)
+    inlier = weights > 0.1 * w
+    r_all = np.abs(d_all - np.polyval(best, s_all))
+    near = r_all <= robust_k * max(1.4826 * median(r_all), min_residual)
+    s_in = s_all[near] if near.any() else s_all
+    return Centreline(origin, tangent, best, (float(s_in.min()), float(s_in.max())),
+                      rms(coeffs), float((inlier * w).sum() / w.sum()))
+
+
+def same_curve(a, b):
+    return all(np.asarray(getattr(a, f)).tobytes() == np.asarray(getattr(b, f)).tobytes()
+               for f in ('origin', 'tangent', 'coeffs', 's_range', 'residual',
+                         'inlier_fraction'))
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_the_fit_without_numpys_wrappers_is_the_plain_one(seed):
+    from visionpf_ros.core.vision.tape.curve import fit_centreline
+    rng = np.random.default_rng(seed)
+    for n in (3, 12, 47, 48, 49, 200):
+        t = np.sort(rng.uniform(0, 1, n))
+        pts = np.column_stack((300 * t, 40 * np.sin(3 * t) + rng.normal(0, 1, n)))
+        pts[rng.random(n) < 0.1] += rng.normal(0, 30, 2)          # a few outliers
+        w = rng.random(n)
+        for args in ((), (1,), (3, 0.8, 2.5, 4, 0.3, 16)):
+            assert same_curve(fit_centreline(pts, w, *args), plain_fit_centreline(pts, w, *args))
+    # points on one spot: a singular system, whose fallback is the same too
+    assert same_curve(fit_centreline(np.ones((20, 2)), np.ones(20)),
+                      plain_fit_centreline(np.ones((20, 2)), np.ones(20)))
+
+
+def test_the_lapack_calls_are_numpys_with_its_errors():
+    from visionpf_ros.core.vision.tape import curve
+    rng = np.random.default_rng(3)
+    for size in (1, 2, 4):
+        a = rng.normal(size=(size, size))
+        a = a @ a.T + 0.1 * np.eye(size)
+        b = rng.normal(size=size)
+        assert curve._solve(a, b).tobytes() == np.linalg.solve(a, b).tobytes()
+        for mine, numpys in zip(curve._eigh(a), np.linalg.eigh(a)):
+            assert mine.tobytes() == numpys.tobytes()
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.solve(np.zeros((3, 3)), np.ones(3))
+    with pytest.raises(np.linalg.LinAlgError):
+        curve._solve(np.zeros((3, 3)), np.ones(3))
+    # what numpy gives or raises on a matrix of infinities and NaNs, they give or raise
+    for bad in (np.full((2, 2), np.inf), np.array([[1.0, np.nan], [np.nan, 1.0]])):
+        for mine, numpys in ((curve._solve, np.linalg.solve), (curve._eigh, np.linalg.eigh)):
+            args = (bad, np.ones(2)) if numpys is np.linalg.solve else (bad,)
+            try:
+                want = np.concatenate([np.ravel(x) for x in np.atleast_1d(*numpys(*args))])
+            except np.linalg.LinAlgError:
+                with pytest.raises(np.linalg.LinAlgError):
+                    mine(*args)
+                continue
+            got = np.concatenate([np.ravel(x) for x in np.atleast_1d(*mine(*args))])
+            assert got.tobytes() == want.tobytes()
+
+
+def test_linspace_norms_and_the_derivative_are_numpys():
+    from visionpf_ros.core.vision.tape import curve
+    rng = np.random.default_rng(4)
+    for start, stop in ((0.0, 1.0), (-3.7, 12.25), (5.0, 5.0), (1e-310, 1.5e-310),
+                        (2.0, -7.0), (rng.normal(), rng.normal())):
+        for num in (2, 3, 16, 49):
+            assert curve.linspace(start, stop, num).tobytes() == \
+                np.linspace(start, stop, num).tobytes()
+    assert curve.unit_steps(16).tobytes() == np.linspace(0.0, 1.0, 16).tobytes()
+    v = rng.normal(size=(3, 7, 2)) * 50
+    assert curve._norms(v).tobytes() == np.linalg.norm(v, axis=-1, keepdims=True).tobytes()
+    c = rng.normal(size=4)
+    assert (c[:-1] * curve._falling(3)).tobytes() == np.polyder(c).tobytes()
+
+
+def test_samples_lengths_and_corrections_are_the_plain_ones():
+    from visionpf_ros.core.vision.tape.curve import Centreline
+    rng = np.random.default_rng(9)
+    for degree in range(4):
+        tangent = rng.normal(size=2)
+        tangent /= np.linalg.norm(tangent)
+        curve = Centreline(rng.normal(size=2) * 100, tangent, rng.normal(size=degree + 1),
+                           (-80.0, 95.0), 1.0, 1.0)
+        pts, tan = curve.sample(33)
+        s = np.linspace(-80.0, 95.0, 33)
+        n = np.array([-tangent[1], tangent[0]])
+        slope = np.polyval(np.polyder(curve.coeffs), s) if degree else np.zeros_like(s)
+        plain = curve.origin + s[:, None] * tangent + np.polyval(curve.coeffs, s)[:, None] * n
+        plain_tan = tangent[None, :] + slope[:, None] * n[None, :]
+        assert pts.tobytes() == plain.tobytes()
+        assert tan.tobytes() == (plain_tan / np.linalg.norm(plain_tan, axis=1,
+                                                            keepdims=True)).tobytes()
+        p32 = curve.sample(32)[0]
+        assert curve.length() == float(np.linalg.norm(np.diff(p32, axis=0), axis=1).sum())
+        moved = pts + rng.normal(0, 2, pts.shape)
+        for correction in (0, 1, 2):
+            rel = moved - curve.origin
+            corr = np.polyfit(rel @ tangent, rel @ n - np.polyval(curve.coeffs, rel @ tangent),
+                              correction)
+            size = max(len(corr), len(curve.coeffs))
+            want = np.pad(curve.coeffs, (size - len(curve.coeffs), 0)) \
+                + np.pad(corr, (size - len(corr), 0))
+            assert curve.corrected(moved, correction).coeffs.tobytes() == want.tobytes()
+
+
+def test_the_row_median_keeps_numpys_nans():
+    from visionpf_ros.core.vision.tape.ridges import median_rows
+    values = np.arange(24, dtype=float).reshape(4, 6)
+    values[1, 2] = np.nan
+    values[2, 5] = -np.float64(np.nan)             # a NaN of the other sign
+    values[3, 0] = np.inf - np.inf
+    assert median_rows(values).tobytes() == np.median(values, axis=1).tobytes()
