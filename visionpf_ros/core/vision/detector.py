@@ -73,6 +73,8 @@ END_SIDE_WIDTHS = 1.5
 CENTRE_STEP_PX = 0.25
 END_MIN_CONTRAST = 2.5  # tape against floor [noise sigmas] to read the end; else the finder's
 END_FLOOR_WIDTHS = 2.0  # the floor beside the centre, averaged this far along either side
+_CORE_STEPS = np.linspace(-0.5, 0.5, 5)   # across the tape's core [core widths]
+_CORE_STEPS.flags.writeable = False
 # no tape in view, remembered tape (odometry memory) ahead of the reference point for this many
 # widths: its features are published (the tape gone out of a forward camera's view on a bend)
 RECALL_AHEAD_WIDTHS = 2.0
@@ -475,7 +477,7 @@ def _end_ahead(view: FloorView, image: np.ndarray, tape: TapeCurve, points_m: np
         centre[past] = uv[-1] + d[:, None] * [math.cos(heading[-1]), math.sin(heading[-1])]
     tangent[past] = np.column_stack((np.cos(phi), np.sin(phi)))
     normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))
-    across = np.linspace(-0.5, 0.5, 5) * END_CORE_WIDTHS * width
+    across = _CORE_STEPS * END_CORE_WIDTHS * width
     core = centre[:, None, :] + across[None, :, None] * normal[:, None, :]
     first = k <= lo + 2.0 * width
     sides = (centre[first, None, :] + np.array([-1.0, 1.0])[None, :, None]
@@ -509,8 +511,9 @@ def _end_ahead(view: FloorView, image: np.ndarray, tape: TapeCurve, points_m: np
               * END_SIDE_WIDTHS * width * normal[:, None, :])
     local = np.where(inside(beside).all(axis=1), grey(beside).mean(axis=1), floor_level)
     span = max(int(round(END_FLOOR_WIDTHS * width)), 1)
-    local = np.convolve(np.pad(local, span, mode="edge"), np.ones(2 * span + 1) / (2 * span + 1),
-                        "valid")
+    # np.pad(local, span, mode="edge") by its edge values (its wrapper costs more than this)
+    padded = np.concatenate((np.full(span, local[0]), local, np.full(span, local[-1])))
+    local = np.convolve(padded, np.ones(2 * span + 1) / (2 * span + 1), "valid")
     local = np.where(np.abs(local - floor_level) > END_MIN_CONTRAST * noise, local, floor_level)
     share = (level - local) / contrast              # 1 on the tape, 0 on the floor
     on = share > 0.5
