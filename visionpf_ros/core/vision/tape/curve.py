@@ -252,7 +252,7 @@ def fit_centreline(points: np.ndarray, weights: np.ndarray, max_degree: int = 3,
     near = r_all <= robust_k * max(1.4826 * _median(r_all), min_residual)
     s_in = s_all[near] if near.any() else s_all
     return Centreline(origin, tangent, best, (float(s_in.min()), float(s_in.max())),
-                      rms(coeffs), float((inlier * w).sum() / w.sum()))
+                      best_rms, float((inlier * w).sum() / w.sum()))
 
 
 def line_fits(points: list[np.ndarray], weights: list[np.ndarray]) -> list[Centreline]:

@@ -508,7 +508,8 @@ def _strip_ridge(view: FloorView, track: Track, tuning: Tuning):
     prev = _fit(uv, np.ones(len(uv)), width, t)
     band = t.roi_margin_widths * width + t.roi_margin_fraction * min(h, w)
     lo, hi = prev.s_range
-    prev = replace(prev, s_range=(lo - band, hi + band))
+    prev = Centreline(prev.origin, prev.tangent, prev.coeffs, (lo - band, hi + band),
+                      prev.residual, prev.inlier_fraction)    # dataclasses.replace's, for less
     centres, tangents = sample_many([prev], t.track_stations)
     normals = np.column_stack((-tangents[0, :, 1], tangents[0, :, 0]))
     step = max(width / t.track_samples_per_width, 2.0 * band / t.track_max_samples)
