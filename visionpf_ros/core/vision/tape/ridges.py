@@ -284,7 +284,8 @@ def point_components(vs: np.ndarray, us: np.ndarray, resp: Response, sign: int, 
     total = np.bincount(lab, weights=mag, minlength=count)
     total[size < min_px] = 0.0
     total[0] = 0.0
-    best = [i for i in np.argsort(total)[::-1][:keep] if total[i] > 0]
+    best = np.argsort(total)[::-1][:keep]
+    best = best[total[best] > 0].tolist()          # in that order, no element by element
     scale = 2.0 ** resp.level
     out = []
     for i in best:      # a component's points in raster order (a stable sort's, no sort)
