@@ -103,7 +103,7 @@ def _powers(top: int) -> np.ndarray:
 
 
 def linspace(start: float, stop: float, num: int) -> np.ndarray:
-    """Return np.linspace(start, stop, num) of two floats, num >= 2 (its steps, no wrappers)."""
+    """Return np.linspace's ``num`` >= 2 floats from start to stop (its steps, no wrappers)."""
     start, stop = float(start), float(stop)
     delta = stop - start
     step = delta / (num - 1)
