@@ -176,11 +176,11 @@ def lower_quartile(values: np.ndarray) -> np.floating:
 
 
 def median_rows(values: np.ndarray) -> np.ndarray:
-    """Return np.median(values, axis=-1) of a finite array (the same values), by a partition."""
+    """Return np.median(values, axis=-1) of a float array (the same values), by a partition."""
     n = values.shape[-1]
     half = n // 2
-    if n == 0:
-        return np.median(values, axis=-1)       # NaN, as numpy gives (and warns)
+    if n == 0 or np.isnan(values).any():
+        return np.median(values, axis=-1)       # NaN, as numpy gives (and warns); its NaNs' bits
     part = np.partition(values, half, axis=-1)
     if n % 2:
         return part[..., half]
@@ -284,7 +284,8 @@ def point_components(vs: np.ndarray, us: np.ndarray, resp: Response, sign: int, 
     total = np.bincount(lab, weights=mag, minlength=count)
     total[size < min_px] = 0.0
     total[0] = 0.0
-    best = [i for i in np.argsort(total)[::-1][:keep] if total[i] > 0]
+    best = np.argsort(total)[::-1][:keep]
+    best = best[total[best] > 0].tolist()          # in that order, no element by element
     scale = 2.0 ** resp.level
     out = []
     for i in best:      # a component's points in raster order (a stable sort's, no sort)
