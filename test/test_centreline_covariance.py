@@ -157,3 +157,39 @@ def test_the_joined_arcs_fit_a_drawn_s_bend():
     assert -1.8 < fit[2] < -0.9 and abs(fit[3] - 1.2) < 0.1
     assert angle_error(fit[1], circle_tangent(-1.2, START)[1]) < math.radians(8.0)
     assert angle_error(one[1], circle_tangent(-1.2, START)[1]) > math.radians(30.0)
+
+
+def seen_from(gap: float, kappa: float, span: float, rng: np.random.Generator) -> np.ndarray:
+    """Return STATIONS noisy centre points of an arc from the origin, seen from ``gap`` on."""
+    dense = arc(0.0, 0.0, 0.0, kappa, gap + span, 0.0005)
+    s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(dense, axis=0).T))))
+    points = dense[s >= gap]
+    points = points[np.linspace(0, len(points) - 1, STATIONS).astype(int)]
+    return points + rng.normal(0.0, NOISE_PX * MPX, points.shape) * np.array([0.0, 1.0])
+
+
+def test_a_short_piece_far_ahead_has_the_sigma_of_the_bend_it_shows_not_of_half_a_turn():
+    # 3 tape widths seen 10 widths ahead (a tape's end in view, a corner): too short to
+    # resolve a bend, so it is fitted straight; half a turn over its span carried over the gap
+    # would be 300 deg, the bend its points can show some tens
+    rng = np.random.default_rng(3)
+    for kappa in (0.0, 1.0, 2.0):    # the true tape straight, or bent to a 1 m or 0.5 m radius
+        fits = [features(seen_from(START, kappa, 3.0 * WIDTH, rng)) for _ in range(20)]
+        sigmas = np.array([math.sqrt(f.covariance[1, 1]) for f in fits])
+        errors = np.array([angle_error(f.theta, 0.0) for f in fits])
+        assert all(f.kappa == 0.0 for f in fits)
+        assert np.degrees(np.median(sigmas)) < 60.0, kappa
+        assert np.mean(errors <= 2.0 * sigmas) >= 0.9, kappa
+
+
+def test_a_line_carries_its_bend_from_its_points_centroid_not_from_the_tapes_first_point():
+    # a line fitted to 0.3 m of an arc 5 cm ahead is its tangent near the middle of the
+    # points: the bend's tangent error at the reference grows over 0.2 m, not over the gap
+    rng = np.random.default_rng(4)
+    for kappa in (0.5, 1.0, 2.0):
+        fits = [centreline.centreline_features(seen_from(0.05, kappa, 0.3, rng), 1.0, WIDTH,
+                                               False, WINDOW, MPX, False) for _ in range(20)]
+        sigmas = np.array([math.sqrt(f.covariance[1, 1]) for f in fits])
+        errors = np.array([angle_error(f.theta, 0.0) for f in fits])
+        assert np.mean(errors <= 2.0 * sigmas) >= 0.95, kappa
+        assert np.median(errors) > math.radians(5.0) * kappa     # (the line is off: a bend)

@@ -43,9 +43,10 @@ it is out of view (a forward camera: the robot's centre). docs/line_detector.md,
 3. curvature bounded by what the span can show: at most pi / span (half a turn in view) and
    1 / tape width (tighter, the tape folds on itself);
 4. covariance: residual variance (at least one view pixel squared) times the number of
-   points per tape width (neighbours share their pixels) times (J^T J)^-1; for a reference
-   point a gap g behind the tape, plus the curvature's variance carried over it (g^2 on
-   theta, g^4 / 4 on rho; a straight line's: the bend its span can show, not half a turn), a
+   points per tape width (neighbours share their pixels) times (J^T J)^-1 (a circle's, in
+   tangent form at the reference point, carries its bend there); for a reference point a gap
+   g behind the tape, plus, for a straight line, the bend its points can show (not half a
+   turn, also on a span too short to resolve it) carried from their centroid, a
    curvature change over the unseen gap (UNSEEN_CURVATURE_CHANGE) and the other model's
    spread by its Akaike weight (the near part's circle against the window's; the curvature
    changing in view: two arcs joined at the best centre point, never chosen itself);
@@ -328,6 +329,22 @@ def _unseen_change(gap: float) -> np.ndarray:
                                [-gap ** 3 / 8.0, gap ** 2 / 3.0]])
 
 
+def _lever(points: np.ndarray, theta: float, ref: np.ndarray) -> float:
+    """Return the distance [m] along the direction theta from ``ref`` to the points' centroid."""
+    return abs(float((points.mean(axis=0) - ref) @ np.array([math.cos(theta), math.sin(theta)])))
+
+
+def _carried(lever: float) -> np.ndarray:
+    """
+    Return the (rho, theta) covariance [m, rad] per unit curvature variance over ``lever``.
+
+    A bend kappa the straight line does not fit, carried back a length l from where the line
+    is its tangent, puts the tangent off by -kappa l and the offset by kappa l^2 / 2.
+    """
+    v = np.array([0.5 * lever ** 2, -lever])
+    return np.outer(v, v)
+
+
 def _fit_window(local: np.ndarray, start: np.ndarray, free: int, kappa_max: float,
                 bend_gain: float, measured: float = 0.0
                 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
@@ -475,22 +492,24 @@ def _window_features(points_m: np.ndarray, gamma: float, width_m: float, ends_in
         cov = np.zeros((3, 3))
         shown = min(free, 3)   # a join's far curvature is no feature: marginalised
         cov[:shown, :shown] = (sigma2 * np.linalg.pinv(jac.T @ jac))[:shown, :shown]
+        rho, theta, kappa = params[:3]
+        n = np.array([-math.sin(theta), math.cos(theta)])
+        ref = rho * n
         if free < 3:  # a bend the span cannot show: kappa 0 +- half a turn over the span
             cov[2, 2] = (0.5 * math.pi / max(span, width_m)) ** 2
-            if gap > 0.0 and span >= MIN_BEND_SPAN_WIDTHS * width_m and len(local) >= 4:
-                # carried over a gap: the bend this span can show, refused or not fitted
+            if gap > 0.0 and len(local) >= 4:
+                # carried over a gap: the bend these points can show, refused, not fitted or
+                # too short to be resolved (its sigma grows as the span shrinks)
                 bent, bent_jac = _fit_circle(local, start, 3, kappa_max)
                 r = circle_distances(local, *bent)
                 s2 = max(float(r @ r) / max(1, len(local) - 3), floor2) * per_width
                 cov[2, 2] = min(cov[2, 2], s2 * float(np.linalg.pinv(bent_jac.T @ bent_jac)[2, 2])
                                 + bent[2] ** 2)
-        if gap > 0.0:  # the curvature's uncertainty carried over the gap (tangent, then offset)
-            cov[1, 1] += gap ** 2 * cov[2, 2]
-            cov[0, 0] += (0.5 * gap ** 2) ** 2 * cov[2, 2]
-            cov[:2, :2] += _unseen_change(gap)
-        rho, theta, kappa = params[:3]
-        n = np.array([-math.sin(theta), math.cos(theta)])
-        ref = rho * n
+        if gap > 0.0:
+            if free < 3:   # a line is a bend's tangent at its points' centroid: carried from there
+                cov[:2, :2] += cov[2, 2] * _carried(_lever(local, theta, ref))
+            # (a circle's own covariance, in tangent form at the reference, carries its bend)
+            cov[:2, :2] += _unseen_change(gap)   # the curvature may change over the unseen gap
         s_ref = s[near] + float((ref - pts[near]) @ t)
         last = s[-1] + end_beyond_m
         visible = max(float(last - max(s_ref, 0.0)), 0.0)
