@@ -31,7 +31,8 @@ import numpy as np
 
 from visionpf_ros.core.vision.tape import fit_confidence, TUNING
 from visionpf_ros.core.vision.tape.evidence import (FEATURES, load_model, load_reported, MOUNTS,
-                                                    reported_confidence, reported_model)
+                                                    REPORTED_TERMS, reported_confidence,
+                                                    reported_model, sigma_ratio)
 
 FIT = Path(fit_confidence.__file__)
 SHIPPED = FIT.with_name('confidence.json')
@@ -58,10 +59,16 @@ def test_the_shipped_calibration_keeps_every_gate_decision_of_the_finder():
             assert np.array_equal(p >= TUNING.accept, scores >= TUNING.accept)
 
 
-def reported_rows(path: Path, scale: dict, count: int, seed: int) -> None:
-    """Write a dump whose hits follow logit(p) = scale[mount] * logit(score), per mount."""
+def reported_rows(path: Path, scale: dict, count: int, seed: int, slope: dict | None = None,
+                  sigma_deg: tuple[float, float] = (0.2, 0.2)) -> None:
+    """
+    Write a dump whose hits follow logit(p) = (scale + slope x ratio) logit(score), per mount.
+
+    ``ratio`` is the row's sigma_ratio, its theta sigma drawn log-uniform in ``sigma_deg``.
+    """
     rng = np.random.default_rng(seed)
     weights, bias = load_model(SHIPPED)
+    slope = slope or {'downward': 0.0, 'tilted': 0.0}
     with open(path, 'w', newline='') as f:
         writer = csv.writer(f)
         writer.writerow(['method', 'frame', 'mode', 'tape', 'kind', 'hit', 'far', 'confidence',
@@ -71,14 +78,20 @@ def reported_rows(path: Path, scale: dict, count: int, seed: int) -> None:
             x = np.zeros(len(FEATURES))
             x[0] = (rng.normal(0.0, 2.0) - bias) / weights[0]   # a logit of spread 2
             z = float(x @ weights + bias)
-            p = 1.0 / (1.0 + math.exp(-scale[mode] * z))
+            sigma = math.exp(rng.uniform(*np.log(sigma_deg)))
+            tolerance = TUNING.right_theta_deg if mode == 'downward' else \
+                TUNING.right_theta_virtual_deg
+            ratio = sigma_ratio(math.radians(sigma), math.radians(tolerance), TUNING)
+            p = 1.0 / (1.0 + math.exp(-(scale[mode] + slope[mode] * ratio) * z))
             hit = rng.random() < p
             writer.writerow(['fit', i, mode, 1, 'reported', int(hit), int(not hit), '0.5', *x,
-                             'synthetic', 'all', '0.2'])
+                             'synthetic', 'all', f'{sigma:.6g}'])
 
 
-def test_the_fit_recovers_each_mount_s_scale_and_keeps_the_evidence_weights(tmp_path):
-    reported_rows(tmp_path / 'dump.csv', {'downward': 1.5, 'tilted': 0.5}, 8000, seed=2)
+def test_the_fit_recovers_each_mount_s_scale_and_its_slope_and_keeps_the_evidence_weights(
+        tmp_path):
+    reported_rows(tmp_path / 'dump.csv', {'downward': 1.5, 'tilted': 0.5}, 8000, seed=2,
+                  slope={'downward': -0.3, 'tilted': -0.1}, sigma_deg=(0.05, 8.0))
     out = tmp_path / 'confidence.json'
     shutil.copy(SHIPPED, out)
     run = subprocess.run([sys.executable, str(FIT), str(tmp_path / 'dump.csv'), '--out',
@@ -88,9 +101,27 @@ def test_the_fit_recovers_each_mount_s_scale_and_keeps_the_evidence_weights(tmp_
     data = json.loads(out.read_text())
     assert data['weights'] == json.loads(SHIPPED.read_text())['weights']
     model = load_reported(out)
-    assert abs(model[MOUNTS[0]][0] - 1.5) < 0.15 and abs(model[MOUNTS[1]][0] - 0.5) < 0.1
-    assert model[MOUNTS[0]][1:].tolist() == model[MOUNTS[1]][1:].tolist() == [0.0, 0.0]
+    score, sigma, bias, score_sigma = (REPORTED_TERMS.index(n) for n in (
+        'score', 'sigma', 'bias', 'score_sigma'))
+    assert abs(model[MOUNTS[0]][score] - 1.5) < 0.15 and abs(model[MOUNTS[1]][score] - 0.5) < 0.1
+    assert abs(model[MOUNTS[0]][score_sigma] + 0.3) < 0.08
+    assert abs(model[MOUNTS[1]][score_sigma] + 0.1) < 0.05
+    for m in MOUNTS:   # the terms left out stay 0: through the gate
+        assert model[m][sigma] == model[m][bias] == 0.0
     assert data['reported_fitted_on'] == 'dump.csv'
+
+
+def test_a_fit_that_would_reverse_the_finders_order_writes_nothing(tmp_path):
+    # hits less likely the higher the score once the sigma is large: refused, the model kept
+    reported_rows(tmp_path / 'dump.csv', {'downward': 1.0, 'tilted': 1.0}, 4000, seed=4,
+                  slope={'downward': -2.0, 'tilted': 0.0}, sigma_deg=(0.05, 8.0))
+    out = tmp_path / 'confidence.json'
+    shutil.copy(SHIPPED, out)
+    run = subprocess.run([sys.executable, str(FIT), str(tmp_path / 'dump.csv'), '--out',
+                          str(out), '--reported-only'], capture_output=True, text=True)
+    assert run.returncode == 2 and 'Traceback' not in run.stderr
+    assert 'reverse' in run.stderr and len(run.stderr.strip().splitlines()) == 1
+    assert out.read_text() == SHIPPED.read_text()
 
 
 def test_an_unknown_mount_or_term_is_refused_with_one_line(tmp_path):

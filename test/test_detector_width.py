@@ -210,7 +210,6 @@ def test_a_narrow_tape_reads_as_precisely_as_the_paper_tape() -> None:
         assert rho_px < 0.3 and theta_deg < 0.1, (pose, rho_px, theta_deg)
 
 
-@finding("clear tapes score 0.87-0.89: a wide tape beside a seam, a 5.6 px tape")
 def test_clear_tapes_of_any_width_score_at_least_0_9() -> None:
     wide = LineDetector(DetectorConfig()).process(_tape_and_seam(0, 60, 120), PAPER_INTRINSICS)
     pose = _poses()[0]

@@ -251,7 +251,9 @@ def confidence(features: np.ndarray, model: tuple[np.ndarray, float]) -> np.ndar
 
 # the reported line's calibration: the camera whose features are reported, and its terms
 MOUNTS = ('downward', 'virtual')
-REPORTED_TERMS = ('score', 'sigma', 'bias')
+# 'score': logit(score); 'sigma': sigma_ratio; 'bias'; 'score_sigma': logit(score) times
+# sigma_ratio (the score's scale falls as the features' sigma grows, through the gate)
+REPORTED_TERMS = ('score', 'sigma', 'bias', 'score_sigma')
 
 
 def load_reported(path: Path) -> dict[str, np.ndarray]:
@@ -291,12 +293,15 @@ def reported_confidence(score: float, sigma_theta: float, virtual: bool,
     The finder's ``score`` (its logit) is recalibrated per mount (a virtual camera's features,
     extrapolated from a tilted view, are right less often at the same score than a downward
     camera's) with ``sigma_ratio`` of the features' direction sigma (``sigma_theta`` [rad], the
-    centreline's covariance) to that mount's tolerance: a logistic model of the two.
+    centreline's covariance) to that mount's tolerance: a logistic model of the two. The
+    shipped terms scale the logit by (score + score_sigma x ratio), through the gate: a line
+    whose features are uncertain is brought towards 0.5, never across it.
     """
     p = min(max(score, 1e-9), 1.0 - 1e-9)
     tolerance = math.radians(tuning.right_theta_virtual_deg if virtual else tuning.right_theta_deg)
-    a, w, b = model[MOUNTS[1] if virtual else MOUNTS[0]]
-    z = a * math.log(p / (1.0 - p)) + w * sigma_ratio(sigma_theta, tolerance, tuning) + b
+    a, w, b, c = model[MOUNTS[1] if virtual else MOUNTS[0]]
+    ratio = sigma_ratio(sigma_theta, tolerance, tuning)
+    z = (a + c * ratio) * math.log(p / (1.0 - p)) + w * ratio + b
     return 1.0 / (1.0 + math.exp(-min(max(z, -50.0), 50.0)))
 
 

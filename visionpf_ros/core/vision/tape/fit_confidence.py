@@ -180,8 +180,10 @@ def reported_terms(d: dict, rows: np.ndarray, model) -> np.ndarray:
     virtual = mount_of(d['mode'][rows]) == MOUNTS[1]
     tolerance = np.radians(np.where(virtual, TUNING.right_theta_virtual_deg,
                                     TUNING.right_theta_deg))
-    ratio = [sigma_ratio(s, t, TUNING) for s, t in zip(np.nan_to_num(d['sigma'][rows]), tolerance)]
-    return np.column_stack((np.log(p / (1 - p)), ratio, np.ones(len(rows))))
+    ratio = np.array([sigma_ratio(s, t, TUNING)
+                      for s, t in zip(np.nan_to_num(d['sigma'][rows]), tolerance)])
+    logit = np.log(p / (1 - p))
+    return np.column_stack((logit, ratio, np.ones(len(rows)), logit * ratio))
 
 
 def reported_probability(d: dict, rows: np.ndarray, model, reported: dict | None) -> np.ndarray:
@@ -193,11 +195,18 @@ def reported_probability(d: dict, rows: np.ndarray, model, reported: dict | None
     return 1.0 / (1.0 + np.exp(-np.clip((terms * coef).sum(axis=1), -50, 50)))
 
 
-# the terms fitted per mount (the others held: score 1, sigma and bias 0): the score's scale
-# only, through the gate (z = 0 stays 0.5: every line keeps the finder's gate decision). With
-# 'sigma' and 'bias' the dev seeds' false lines fall, but lines the tests hold right go: a tape
-# ending in view and one clipping the view's corner, whose sigma is 2.9-37 deg (CHANGELOG).
-TERMS = {'downward': ('score',), 'virtual': ('score',)}
+# the terms fitted per mount (the others held: score 1, sigma, bias and score_sigma 0): the
+# score's scale and its change with the features' sigma, through the gate (z = 0 stays 0.5:
+# every line keeps the finder's gate decision; a line whose features are uncertain is brought
+# towards 0.5). With 'sigma' and 'bias' the dev seeds' false lines fall, but lines the tests
+# hold right go (a tape ending in view, a clear tape's score of 0.9) and the gate moves.
+TERMS = {'downward': ('score', 'score_sigma'), 'virtual': ('score', 'score_sigma')}
+
+
+def order_kept(coef: np.ndarray) -> bool:
+    """Return whether a mount's calibration keeps the finder's order at every sigma."""
+    a, c = coef[REPORTED_TERMS.index('score')], coef[REPORTED_TERMS.index('score_sigma')]
+    return all(a + c * r > 0.0 for r in TUNING.sigma_ratio_log_range)
 
 
 def fit_reported(d: dict, rows: np.ndarray, model, terms: dict = TERMS) -> dict:
@@ -205,7 +214,8 @@ def fit_reported(d: dict, rows: np.ndarray, model, terms: dict = TERMS) -> dict:
     Return the reported line's calibration per mount, fitted on each frame's best line.
 
     Per mount, a logistic fit of a hit on that mount's ``terms`` of the model's logit, the
-    features' ``sigma_ratio`` and a bias (the others held: score 1, sigma and bias 0).
+    features' ``sigma_ratio``, a bias and the logit times the ratio (the others held: score 1,
+    the rest 0).
     """
     best = rows[best_rows(d['key'][rows], probability(d['x'][rows], model))]
     best = best[np.isfinite(d['sigma'][best]) & (d['set'][best] != 'bench_tape')]
@@ -214,12 +224,12 @@ def fit_reported(d: dict, rows: np.ndarray, model, terms: dict = TERMS) -> dict:
     out = {}
     for m in MOUNTS:
         sel = mounts == m
-        coef = np.array([1.0, 0.0, 0.0])
-        cols = [i for i, n in enumerate(REPORTED_TERMS[:-1]) if n in terms.get(m, ())]
+        coef = np.array([1.0 if n == 'score' else 0.0 for n in REPORTED_TERMS])
+        cols = [i for i, n in enumerate(REPORTED_TERMS) if n != 'bias' and n in terms.get(m, ())]
         if sel.sum() >= 10 and cols:
             w, b = fit(x_all[sel][:, cols], d['hit'][best][sel], penalty=0.0,
                        bias='bias' in terms.get(m, ()))
-            coef[cols], coef[-1] = w, b
+            coef[cols], coef[REPORTED_TERMS.index('bias')] = w, b
         out[m] = coef
     return out
 
@@ -320,6 +330,12 @@ def main() -> int:
     print('\n'.join(ece_table(d, odd, model_even, fit_reported(d, even, model_even, terms))[0]))
     model = fixed if a.reported_only else fit_model(d, every)
     reported = fit_reported(d, every, model, terms)
+    reversed_ = [m for m in MOUNTS if not order_kept(reported[m])]
+    if reversed_:
+        print(f'fit_confidence: the reported calibration of {", ".join(reversed_)} would '
+              'reverse the finder\'s order at some sigma (score + score_sigma x sigma_ratio <= '
+              f'0 within {TUNING.sigma_ratio_log_range}); nothing written', file=sys.stderr)
+        return 2
     weights, bias = model
     print('\nthe finder\'s score on all frames:\n')
     print('\n'.join(ece_table(d, every, model)[0]))
