@@ -59,6 +59,17 @@ def test_the_shipped_calibration_keeps_every_gate_decision_of_the_finder():
             assert np.array_equal(p >= TUNING.accept, scores >= TUNING.accept)
 
 
+def test_a_line_whose_features_are_uncertain_is_brought_towards_the_gate():
+    # the same score, the features' theta sigma from a clear line's to an extrapolated one's
+    model = reported_model(TUNING.confidence_file)
+    for virtual in (False, True):
+        for score in (0.2, 0.7, 0.95):
+            p = [reported_confidence(score, math.radians(deg), virtual, model, TUNING)
+                 for deg in (0.05, 0.3, 1.0, 3.0, 10.0)]
+            distance = np.abs(np.array(p) - TUNING.accept)
+            assert np.all(np.diff(distance) < 0), (virtual, score, p)
+
+
 def reported_rows(path: Path, scale: dict, count: int, seed: int, slope: dict | None = None,
                   sigma_deg: tuple[float, float] = (0.2, 0.2)) -> None:
     """
