@@ -17,7 +17,7 @@
 Classify the false lines of this tree's detector on cached floor sets, and what would reject them.
 
     .venv/bin/python bench/triage_false.py CACHE.pickle [CACHE.pickle ...] [--frames N]
-        [--list] [--draw FOLDER] [--save ROWS.pickle] [--what-if-max-width M]
+        [--list] [--stages] [--draw FOLDER] [--save ROWS.pickle] [--what-if-max-width M]
 
 CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
 bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
@@ -31,6 +31,29 @@ height unknown; the first, scored pass). A false line is a line on a no-tape fra
 - ``far: wrong tape``: the found centre points lie off the true path (median more than half a
   tape width), ``far: extrapolated``: they lie on the tape but its features are far off (a
   curve continued wrong, :mod:`triage_curves`' ``extrapolation`` / ``points`` / ``mount off``).
+
+``--stages``: each far line on a tape frame is also given the stage that errs (the table per
+mount), measured with :mod:`triage_misses`' tools on the floor view the detector's
+``find_tape`` got:
+
+- ``choice: wrong tape (<where the true tape is>)``: the found points lie off the true path;
+  the true path's own candidate, searched again in full (:func:`triage_misses.probe`), is
+  ``outranked`` (refined, above the gate, a wrong one scores higher: the ranking),
+  ``found`` (the full search picks it: the early stop took the wrong one), ``gated``,
+  ``ranked out: ...`` or ``no ridge`` (the candidates);
+- ``choice: near part missed``: the points lie on the tape but start more than 3 tape widths
+  beyond its visible near end (a tilted view); ``(whole: hit)`` when the whole visible
+  tape's features hit (the candidate should have covered it);
+- ``points: end off`` / ``points: bow``: on the tape (median within half a width) but its
+  nearest or farthest third strays beyond half a width (an end onto an occluder or a strip)
+  or its middle does (the curve model's bow); ``points: close`` when every third is within
+  half a width (a tilt of a few pixels that the extrapolation amplifies);
+- ``centreline: method <name>``: the true span fed to the features misses, another
+  extrapolation of it hits (centreline.py); ``centreline: span``: none does, the whole
+  visible tape does (the span is short); ``view: inherent``: no extrapolation of the visible
+  tape hits;
+- ``camera: mount off``: the true span as the told mount sees it misses, on the true floor
+  it hits (the virtual camera's mount, not the detector).
 
 Then, per evidence feature, the values of the false lines against those of the hits: the
 threshold at the hits' 2nd (98th) percentile and how many false lines and hits it removes (a
@@ -58,6 +81,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 from bench_detector_floors import projection_of, score  # noqa: E402
 from detector_worker import load_yaml_section, Runner  # noqa: E402
 from triage_curves import _seen_path, classify  # noqa: E402
+import triage_misses  # noqa: E402
 from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
 
 # the scene's nuisances (sim_node.floors.NUISANCES) that draw something tape-like
@@ -137,6 +161,43 @@ def examine(runner: Runner, frame) -> tuple[str, dict]:
     return "far: extrapolated (" + kind.split(":", 1)[1].split(" (")[0] + ")", row
 
 
+def stage_of(runner: Runner, frame, kind: str, row: dict) -> str:
+    """Return the stage a far line on a tape frame errs in (``--stages``), and add numbers."""
+    det = _detector_of(runner, frame)
+    view, prior, _, tuning, _ = triage_misses.CAPTURE.args
+    path = triage_misses.path_in_view(view, _seen_path(frame) / det._plan.gamma,
+                                      frame.truth.width_m * frame.truth.gamma
+                                      / det._plan.gamma)
+    if det.last_tape is not None:
+        row.update(triage_misses.deviations(view, path, np.asarray(det.last_tape.points_m)))
+    if "wrong tape" in kind:
+        found, info = triage_misses.probe(view, prior, tuning, path)
+        row.update(path_conf=info["path_conf"], best_conf=info["best_conf"])
+        if found == "ranked out: outranked":
+            found = "outranked"
+        return f"choice: wrong tape ({found})"
+    if "near part missed" in kind:
+        return "choice: near part missed" + (" (whole: hit)" if "whole: hit" in kind else "")
+    if "mount off" in kind:
+        return "camera: mount off"
+    if "points" in kind:
+        if "dev_near" not in row:
+            return "points: ?"
+        ends, mid = max(row["dev_near"], row["dev_far"]), row["dev_mid"]
+        if max(ends, mid) <= 0.5:
+            return "points: close"
+        return "points: end off" if ends >= mid else "points: bow"
+    cause = kind.split("[", 1)[1].split("]")[0] if "[" in kind else "?"
+    if cause == "inherent":
+        return "view: inherent"
+    return "centreline: " + cause
+
+
+def _detector_of(runner: Runner, frame):
+    _, det = runner._get(frame)
+    return det.detector if hasattr(det, "detector") else det
+
+
 def what_if_max_width(metres: float) -> None:
     """
     Reject, on a tilted (metric) view, a candidate wider than ``metres`` (a measurement).
@@ -169,6 +230,17 @@ def what_if_max_width(metres: float) -> None:
         if getattr(module, "find_tape", None) is find_tape:
             module.find_tape = find
     globals()["examine"] = examine_metric
+
+
+def stage_table(rows: list[dict]) -> list[str]:
+    """Return the far lines' stages counted per mount (``--stages``)."""
+    staged = [r for r in rows if "stage" in r]
+    lines = ["  far lines by stage (down / tilted / all):"]
+    for stage, n in collections.Counter(r["stage"] for r in staged).most_common():
+        per = [sum(r["stage"] == stage and r["mode"] == m for r in staged)
+               for m in ("down", "tilted")]
+        lines.append(f"    {per[0]:3d} {per[1]:3d} {n:3d}  {stage}")
+    return lines
 
 
 def potential(rows: list[dict]) -> list[str]:
@@ -213,6 +285,8 @@ def main() -> int:
     parser.add_argument("caches", nargs="+")
     parser.add_argument("--frames", type=int, default=0)
     parser.add_argument("--list", action="store_true", help="print every false line")
+    parser.add_argument("--stages", action="store_true",
+                        help="the stage each far line on a tape frame errs in")
     parser.add_argument("--draw", default="", help="folder for a PNG per false line")
     parser.add_argument("--save", default="", help="pickle of every frame's row, to study")
     parser.add_argument("--what-if-max-width", type=float, default=0.0, metavar="M",
@@ -220,6 +294,8 @@ def main() -> int:
     args = parser.parse_args()
     if args.what_if_max_width > 0:
         what_if_max_width(args.what_if_max_width)
+    if args.stages:
+        triage_misses.detector_module.find_tape = triage_misses.CAPTURE
     runner = Runner(load_yaml_section(ROOT / "config" / "paper.yaml"), "unknown")
     every: list[dict] = []
     for cache in args.caches:
@@ -237,6 +313,8 @@ def main() -> int:
                         "mode": mode, "set": set_name})
             counts[kind] += 1
             rows.append(row)
+            if args.stages and kind.startswith("far") and frame.truth is not None:
+                row["stage"] = stage_of(runner, frame, kind, row)
             det, tape = _tape(runner, frame)
             if row["found"] and tape is not None:
                 pts = np.asarray(tape.points_m)
@@ -256,17 +334,25 @@ def main() -> int:
                 print(f"{set_name} {frame.index} {mode} {kind} conf={row['confidence']:.2f} "
                       f"w={row.get('width_mm', math.nan):.1f}mm "
                       f"L={row.get('length_mm', math.nan):.0f}mm {row.get('polarity', '')} "
-                      f"groups={'|'.join(g for g in frame.groups if g != 'all')} {feats}")
+                      f"groups={'|'.join(g for g in frame.groups if g != 'all')} {feats}"
+                      + (f" stage={row['stage']}" if "stage" in row else "")
+                      + "".join(f" {k}={row[k]:.2f}" for k in
+                                ("dist_w", "dev_near", "dev_mid", "dev_far", "covered",
+                                 "near_missed_w", "ang", "off", "ideal_ang", "path_conf",
+                                 "best_conf") if isinstance(row.get(k), float)))
         false = [r for r in rows if r["false"]]
         print(f"{set_name}: {len(rows)} frames, hit {counts['hit']}, false {len(false)}")
         for kind, n in counts.most_common():
             if kind.startswith(("no tape", "far")):
                 print(f"    {n:4d}  {kind}")
+        if args.stages:
+            print("\n".join(stage_table(rows)))
         every += rows
     print("\n".join(potential(every)))
     if args.save:
         keep = ("set", "index", "mode", "class", "false", "found", "confidence", "features",
-                "width_mm", "length_mm", "polarity", "groups", "sigma_theta_deg")
+                "width_mm", "length_mm", "polarity", "groups", "sigma_theta_deg", "stage",
+                "dev_near", "dev_mid", "dev_far", "ang", "off", "ideal_ang")
         with open(args.save, "wb") as f:
             pickle.dump([{k: r.get(k) for k in keep} for r in every], f)
     return 0
