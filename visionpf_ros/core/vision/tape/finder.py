@@ -201,7 +201,7 @@ class _Search:
         for j, i in enumerate(sel):
             ok = ev1.valid_stations[j]
             if ok.sum() >= 3:
-                moved = centres1[j][ok] + ev1.offsets[j][ok, None] * normals1[j][ok]
+                moved = _measured_centres(centres1[j], ev1.offsets[j], normals1[j], ok, t)
                 curves[i] = curves[i].corrected(moved, t.correction_degree)
                 widths[i] = ev1.width_px[j]
         ev2, centres2, _ = self._measure([ridges[i] for i in sel], [curves[i] for i in sel],
@@ -238,6 +238,27 @@ class _Search:
                            for s in self.scored]
         ok = [s for s in self.scored if not s.rejected]
         return max(ok, key=lambda s: s.confidence) if ok else None
+
+
+def _measured_centres(centres: np.ndarray, offsets: np.ndarray, normals: np.ndarray,
+                      ok: np.ndarray, t: Tuning) -> np.ndarray:
+    """
+    Return the centres the curve is corrected onto: its stations moved by the edges' offsets.
+
+    Only the stations with both edges seen (``ok``) measure the offset. With
+    ``anchor_correction_ends``, the stations beyond the first and the last such station (an
+    end under an occluder, past a strip, in a shadow) are kept where the ridge's curve puts
+    them: the correction's polynomial is measured over the span of its stations, continued
+    past it (a cubic over half the tape) it bends the end by more than a width.
+    """
+    moved = centres + offsets[:, None] * normals
+    if not t.anchor_correction_ends:
+        return moved[ok]
+    first, last = np.flatnonzero(ok)[[0, -1]]
+    keep = ok.copy()
+    keep[:first] = keep[last + 1:] = True
+    moved[:first], moved[last + 1:] = centres[:first], centres[last + 1:]
+    return moved[keep]
 
 
 def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Centreline:

@@ -208,6 +208,9 @@ class Tuning:
     #                                   that does, refitted, if it holds most of its weight
     follow_min_share: float = 0.75    # of the ridge's weight within bent_max_residual_widths
     follow_part_residual_widths: float = 0.25  # and the part's curve explains it within this
+    # false lines, round 8 (TILT): the centre correction is measured, not extrapolated
+    anchor_correction_ends: bool = True   # stations past the first / last with both edges seen
+    #                                       keep the ridge's curve (no correction measured there)
 
 
 TUNING = Tuning()
