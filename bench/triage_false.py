@@ -18,6 +18,7 @@ Classify the false lines of this tree's detector on cached floor sets, and what 
 
     .venv/bin/python bench/triage_false.py CACHE.pickle [CACHE.pickle ...] [--frames N]
         [--list] [--stages] [--draw FOLDER] [--save ROWS.pickle] [--what-if-max-width M]
+        [--tuning FIELD=VALUE ...]
 
 CACHE is a floors benchmark cache (``--cache`` of bench_detector_floors.py or
 bench_detector_node.py). Each frame runs as ``bench/detector_worker.py`` runs it (width and
@@ -42,8 +43,9 @@ mount), measured with :mod:`triage_misses`' tools on the floor view the detector
   ``found`` (the full search picks it: the early stop took the wrong one), ``gated``,
   ``ranked out: ...`` or ``no ridge`` (the candidates);
 - ``choice: near part missed``: the points lie on the tape but start more than 3 tape widths
-  beyond its visible near end (a tilted view); ``(whole: hit)`` when the whole visible
-  tape's features hit (the candidate should have covered it);
+  beyond its visible near end (a tilted view) and span less than 80 % of the tape in the
+  floor view; ``(whole: hit)`` when the whole visible tape's features hit; ``view: near part
+  out of the floor view`` when they span the floor view's tape (the view leaves it out);
 - ``points: end off`` / ``points: bow``: on the tape (median within half a width) but its
   nearest or farthest third strays beyond half a width (an end onto an occluder or a strip)
   or its middle does (the curve model's bow); ``points: close`` when every third is within
@@ -62,7 +64,8 @@ deviation (the centreline's covariance) per mount, and for the confidence. ``--l
 false line with its confidence and features. ``--draw``: a PNG per false line, the found
 points in red, the true path in green. ``--what-if-max-width M``: the same with candidates
 wider than M metres rejected on tilted views (their scale is known from the told mount), to
-measure that rule.
+measure that rule. ``--tuning FIELD=VALUE``: the detector's tape finder with a ``Tuning``
+field changed (a flag off, to measure a rule per frame: ``anchor_correction_ends=0``).
 """
 from __future__ import annotations
 
@@ -88,6 +91,7 @@ from visionpf_ros.core.vision.tape.evidence import FEATURES  # noqa: E402
 LOOKALIKES = (("occlusion", "box edge"), ("shadow", "shadow"), ("specular", "highlight"),
               ("distractor", "distractor"))
 FLOOR_STRUCTURE = {"tiles": "grout", "wood": "seam"}   # a floor's own tape-like lines
+COVERED_VIEW = 0.8   # a found tape spanning this share of the floor view's path covers the view
 
 
 def lookalike(frame) -> str:
@@ -177,7 +181,10 @@ def stage_of(runner: Runner, frame, kind: str, row: dict) -> str:
             found = "outranked"
         return f"choice: wrong tape ({found})"
     if "near part missed" in kind:
-        return "choice: near part missed" + (" (whole: hit)" if "whole: hit" in kind else "")
+        whole = " (whole: hit)" if "whole: hit" in kind else ""
+        if row.get("covered", 0.0) >= COVERED_VIEW:
+            return "view: near part out of the floor view" + whole
+        return "choice: near part missed" + whole
     if "mount off" in kind:
         return "camera: mount off"
     if "points" in kind:
@@ -196,6 +203,23 @@ def stage_of(runner: Runner, frame, kind: str, row: dict) -> str:
 def _detector_of(runner: Runner, frame):
     _, det = runner._get(frame)
     return det.detector if hasattr(det, "detector") else det
+
+
+def set_tuning(changes: list[str]) -> None:
+    """Give the detector's tape finder ``Tuning`` fields changed (``FIELD=VALUE`` each)."""
+    import dataclasses
+
+    from visionpf_ros.core.vision import detector
+
+    fields = {f.name: f for f in dataclasses.fields(detector.TUNING)}
+    values = {}
+    for change in changes:
+        name, _, text = change.partition("=")
+        if name not in fields:
+            raise SystemExit(f"--tuning: no Tuning field {name!r}")
+        kind = type(getattr(detector.TUNING, name))
+        values[name] = bool(int(text)) if kind is bool else kind(text)
+    detector.TUNING = dataclasses.replace(detector.TUNING, **values)
 
 
 def what_if_max_width(metres: float) -> None:
@@ -291,7 +315,11 @@ def main() -> int:
     parser.add_argument("--save", default="", help="pickle of every frame's row, to study")
     parser.add_argument("--what-if-max-width", type=float, default=0.0, metavar="M",
                         help="reject candidates wider than M metres on tilted views")
+    parser.add_argument("--tuning", nargs="*", default=[], metavar="FIELD=VALUE",
+                        help="change Tuning fields of the detector's tape finder")
     args = parser.parse_args()
+    if args.tuning:
+        set_tuning(args.tuning)
     if args.what_if_max_width > 0:
         what_if_max_width(args.what_if_max_width)
     if args.stages:
