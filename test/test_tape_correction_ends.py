@@ -13,68 +13,89 @@
 # limitations under the License.
 
 """
-The centre correction measured at a tape's edges is not carried past the stations measuring it.
+The centre correction measured at a tape's edges is carried past its stations only if verified.
 
-A tape running under a box (or into a shadow, past a strip) shows both its edges at the
-stations before it only; the ridge goes on (the box's edge). The correction's cubic, fitted to
-a small bow of the measured stations, would bend the end past them by more than half a width.
+A refined candidate's curve is moved onto the centres its stations' edges measure, by a cubic
+fitted to those with both edges seen. Past the first and the last of them the cubic is
+extrapolated: right where the ridge's curve left the tape (its edges then unseen at its
+stations), wrong where the tape ends under a box, in a shadow or past a strip and the ridge
+goes on along the other thing (``Tuning.verify_correction_ends``). The views are rendered
+floors; the ridge is given, so that its curve is known.
 """
 
 import dataclasses
 
+import cv2
 import numpy as np
 
 from visionpf_ros.core.vision.tape import TUNING
-from visionpf_ros.core.vision.tape.curve import fit_centreline
-from visionpf_ros.core.vision.tape.finder import _measured_centres
+from visionpf_ros.core.vision.tape.finder import _Search
+from visionpf_ros.core.vision.tape.ridges import DARK, Ridge
 
+SHAPE = (300, 300)
 WIDTH_PX = 8.0
-STATIONS = 16
-MEASURED = 10           # the near stations see both edges; the far six lie under the box
+END_V = 140.0          # the row where the ridge leaves the tape (or the tape ends)
 
 
-def straight_ridge_curve():
-    """Return a straight ridge's curve along u over 300 px, its stations and normals."""
-    s = np.linspace(0.0, 300.0, 150)
-    points = np.column_stack((s, 100.0 + np.zeros_like(s)))
-    curve = fit_centreline(points, np.ones(len(s)), TUNING.max_degree)
-    centres, tangents = curve.sample(STATIONS)
-    normals = np.column_stack((-tangents[:, 1], tangents[:, 0]))
-    return curve, centres, normals
+def view(seed: int, tape_ends: bool) -> np.ndarray:
+    """
+    Return a light textured floor with a dark tape up the view at u = 150.
 
-
-def corrected_far_end(anchor: bool, seed: int) -> float:
-    """Return how far [px] the corrected curve's far end lies from the ridge's straight line."""
-    curve, centres, normals = straight_ridge_curve()
+    ``tape_ends``: the tape bows by 2 px and ends at ``END_V`` (under a box of the floor's
+    colour); else it runs straight to the view's far edge.
+    """
     rng = np.random.default_rng(seed)
-    ok = np.arange(STATIONS) < MEASURED
-    x = np.linspace(-1.0, 1.0, MEASURED)
-    offsets = np.zeros(STATIONS)
-    # the edges' centre: a bow of a pixel and a half, a few tenths of noise (the edges' step)
-    offsets[ok] = 1.5 * (1.0 - x * x) + rng.normal(0.0, 0.3, MEASURED)
-    tuning = dataclasses.replace(TUNING, anchor_correction_ends=anchor)
-    moved = _measured_centres(centres, offsets, normals, ok, tuning)
-    fixed = curve.corrected(moved, TUNING.correction_degree)
-    far, _ = fixed.sample(STATIONS)
-    return float(np.abs(far[-1, 1] - 100.0))
+    texture = cv2.GaussianBlur(rng.normal(0.0, 1.0, SHAPE), (0, 0), 3.0)
+    floor = 170.0 + 8.0 * texture / texture.std()
+    v, u = np.mgrid[0:SHAPE[0], 0:SHAPE[1]]
+    if tape_ends:
+        tape = (np.abs(u - tape_u(v)) <= WIDTH_PX / 2) & (v >= END_V)
+    else:
+        tape = np.abs(u - 150.0) <= WIDTH_PX / 2
+    floor[tape] = 60.0
+    return np.clip(floor + rng.normal(0.0, 2.0, SHAPE), 0, 255).astype(np.uint8)
 
 
-def test_the_correction_is_not_extrapolated_past_the_stations_measuring_it():
-    anchored = [corrected_far_end(True, seed) for seed in range(20)]
-    free = [corrected_far_end(False, seed) for seed in range(20)]
-    # kept within a quarter width where nothing was measured
-    assert max(anchored) < 0.25 * WIDTH_PX
-    # the extrapolated cubic of the same measurements bends the end by over half a width
-    assert np.median(free) > 0.5 * WIDTH_PX
+def tape_u(v):
+    """Return the ending tape's centre column at rows v: a bow of 2 px."""
+    return 150.0 + 2.0 * ((v - 220.0) / 80.0) ** 2
 
 
-def test_every_station_measured_is_corrected_as_before():
-    curve, centres, normals = straight_ridge_curve()
-    offsets = np.linspace(-1.0, 1.0, STATIONS)
-    ok = np.ones(STATIONS, bool)
-    ok[[4, 9]] = False          # inner gaps (wear) are left out as before: no anchor there
-    on = _measured_centres(centres, offsets, normals, ok, TUNING)
-    off = _measured_centres(centres, offsets, normals, ok,
-                            dataclasses.replace(TUNING, anchor_correction_ends=False))
-    np.testing.assert_array_equal(on, off)
-    np.testing.assert_allclose(on, (centres + offsets[:, None] * normals)[ok])
+def ridge_u(v, bend: float):
+    """Return the ridge's column at rows v: on the tape, then bending away past END_V."""
+    return np.where(v >= END_V, 150.0, 150.0 + bend * (END_V - v) ** 2)
+
+
+def refined_curve(image: np.ndarray, bend: float, verify: bool):
+    """Return the refined curve of one given ridge on the view (the finder's scoring)."""
+    v = np.arange(SHAPE[0] - 1.0, 20.0, -1.0)
+    ridge = Ridge(np.column_stack((ridge_u(v, bend), v)), np.ones(len(v)), WIDTH_PX, 0, DARK,
+                  'gray')
+    search = _Search(image, np.ones(SHAPE, bool),
+                     dataclasses.replace(TUNING, verify_correction_ends=verify))
+    points, _ = search._score([ridge], 'gray')[0].curve.sample(16)
+    return points
+
+
+def test_past_a_tapes_end_the_curve_keeps_the_ridge_not_an_extrapolated_correction():
+    bend = 0.004      # the ridge past the tape's end: 58 px off its line at the far edge
+    far_off, free_far_off = [], []
+    for seed in range(5):
+        image = view(seed, tape_ends=True)
+        for verify, far in ((True, far_off), (False, free_far_off)):
+            points = refined_curve(image, bend, verify)
+            past = points[points[:, 1] < END_V - 20.0]
+            far.append(np.abs(past[:, 0] - ridge_u(past[:, 1], bend)).max())
+            if verify:     # the tape itself is corrected as before
+                on = points[points[:, 1] > END_V + 10.0]
+                assert np.abs(on[:, 0] - tape_u(on[:, 1])).max() < 0.25 * WIDTH_PX
+    assert max(far_off) < 0.5 * WIDTH_PX
+    # the unverified cubic, fitted to the tape's bow, swings the end past it by widths
+    assert np.median(free_far_off) > WIDTH_PX
+
+
+def test_a_ridge_leaving_a_tape_that_goes_on_is_corrected_onto_the_tape():
+    bend = 0.0005     # the ridge leaves the tape by a width at the far edge (7 px)
+    for seed in range(5):
+        points = refined_curve(view(seed, tape_ends=False), bend, True)
+        assert np.abs(points[:, 0] - 150.0).max() < 0.25 * WIDTH_PX

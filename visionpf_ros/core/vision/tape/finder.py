@@ -198,12 +198,16 @@ class _Search:
         ev1, centres1, normals1 = self._measure([ridges[i] for i in sel],
                                                 [curves[i] for i in sel], widths[sel], channel,
                                                 features=False)
+        ridge_curves = list(curves)
         for j, i in enumerate(sel):
             ok = ev1.valid_stations[j]
             if ok.sum() >= 3:
-                moved = _measured_centres(centres1[j], ev1.offsets[j], normals1[j], ok, t)
+                moved = (centres1[j] + ev1.offsets[j][:, None] * normals1[j])[ok]
                 curves[i] = curves[i].corrected(moved, t.correction_degree)
                 widths[i] = ev1.width_px[j]
+        if t.verify_correction_ends:
+            self._verify_ends(ridges, sel, ridge_curves, curves, widths, ev1, centres1,
+                              normals1, channel)
         ev2, centres2, _ = self._measure([ridges[i] for i in sel], [curves[i] for i in sel],
                                          widths[sel], channel)
         features = ev.features.copy()
@@ -230,6 +234,36 @@ class _Search:
                         features[i], 'off_view' if off_view[i] else '', ridges[i].level,
                         base + i, ridges[i].points, i in fitted) for i in sel]
 
+    def _verify_ends(self, ridges, sel, ridge_curves, curves, widths, ev1, centres1,
+                     normals1, channel) -> None:
+        """
+        Correct the few refined curves again, their ends past the measured stations verified.
+
+        The centre correction is measured at the stations with both edges seen; past the
+        first and the last of them its polynomial is extrapolated. That is right where the
+        ridge's curve left the tape (its edges then unseen at its stations) and wrong where
+        the tape ends under an occluder, in a shadow or past a strip (the ridge goes on along
+        the other thing): the corrected curve's profiles there tell which. Each end station
+        whose corrected place shows both edges is measured there; one that does not keeps
+        the ridge's curve (no correction measured, none made).
+        """
+        t = self.tuning
+        redo = [j for j, i in enumerate(sel) if ev1.valid_stations[j].sum() >= 3
+                and not _inner_span(ev1.valid_stations[j]).all()]
+        if not redo:
+            return
+        ev2, centres2, normals2 = self._measure(
+            [ridges[sel[j]] for j in redo], [curves[sel[j]] for j in redo],
+            widths[[sel[j] for j in redo]], channel, features=False)
+        for k, j in enumerate(redo):
+            i, ok = sel[j], ev1.valid_stations[j]
+            ends = ~_inner_span(ok)
+            seen = ends & ev2.valid_stations[k]
+            moved = centres1[j] + ev1.offsets[j][:, None] * normals1[j]
+            moved[seen] = centres2[k][seen] + ev2.offsets[k][seen, None] * normals2[k][seen]
+            moved[ends & ~seen] = centres1[j][ends & ~seen]
+            curves[i] = ridge_curves[i].corrected(moved[ok | ends], t.correction_degree)
+
     def best(self) -> _Scored | None:
         if self.lines:
             d, m, w, c, sign, strong = (np.array(v) for v in zip(*self.lines))
@@ -240,25 +274,12 @@ class _Search:
         return max(ok, key=lambda s: s.confidence) if ok else None
 
 
-def _measured_centres(centres: np.ndarray, offsets: np.ndarray, normals: np.ndarray,
-                      ok: np.ndarray, t: Tuning) -> np.ndarray:
-    """
-    Return the centres the curve is corrected onto: its stations moved by the edges' offsets.
-
-    Only the stations with both edges seen (``ok``) measure the offset. With
-    ``anchor_correction_ends``, the stations beyond the first and the last such station (an
-    end under an occluder, past a strip, in a shadow) are kept where the ridge's curve puts
-    them: the correction's polynomial is measured over the span of its stations, continued
-    past it (a cubic over half the tape) it bends the end by more than a width.
-    """
-    moved = centres + offsets[:, None] * normals
-    if not t.anchor_correction_ends:
-        return moved[ok]
+def _inner_span(ok: np.ndarray) -> np.ndarray:
+    """Return the stations from the first to the last ``ok`` one (the span they measure)."""
     first, last = np.flatnonzero(ok)[[0, -1]]
-    keep = ok.copy()
-    keep[:first] = keep[last + 1:] = True
-    moved[:first], moved[last + 1:] = centres[:first], centres[last + 1:]
-    return moved[keep]
+    span = np.zeros(len(ok), bool)
+    span[first:last + 1] = True
+    return span
 
 
 def _fit(points: np.ndarray, weights: np.ndarray, width: float, t: Tuning) -> Centreline:

@@ -209,8 +209,9 @@ class Tuning:
     follow_min_share: float = 0.75    # of the ridge's weight within bent_max_residual_widths
     follow_part_residual_widths: float = 0.25  # and the part's curve explains it within this
     # false lines, round 8 (TILT): the centre correction is measured, not extrapolated
-    anchor_correction_ends: bool = True   # stations past the first / last with both edges seen
-    #                                       keep the ridge's curve (no correction measured there)
+    verify_correction_ends: bool = True   # past the first / last station with both edges seen,
+    #                                       a station keeps the correction only if its corrected
+    #                                       place shows both edges, else the ridge's curve
 
 
 TUNING = Tuning()
