@@ -158,6 +158,7 @@
     stop_decel: 1.0              # [m/s^2]
     stop_gain: 4.0               # [1/s]
     search_turn_rate: 0.0        # [rad/s] 0 = no search
+    start_search_turn_rate: 0.0  # [rad/s] 0 = no search at the start
     clock_timeout: 1.0           # wall s without /clock -> zero torque on the wall clock
     odometry_frame: odom
     base_frame: base_link

@@ -168,6 +168,8 @@
     stop_decel: 1.0              # [m/s^2]
     stop_gain: 4.0               # [1/s]
     search_turn_rate: 0.0        # [rad/s] 0 = no search
+    start_search_turn_rate: 0.5  # [rad/s] no line in the first frames: turn left to find it
+                                 # (this view sees the floor 0.17-0.63 m ahead only)
     clock_timeout: 1.0           # wall s without /clock -> zero torque on the wall clock
     odometry_frame: odom
     base_frame: base_link

@@ -32,7 +32,8 @@ what :meth:`ControllerSupervisor.step` (one control period) or
   and fresh odometry: a controlled stop (``stop_mode`` brake): a torque-mode velocity loop
   on the odometry brings the robot to rest along a ramp of ``stop_decel`` and then holds
   it there (optionally turning towards the side where the line was last seen,
-  ``search_turn_rate``);
+  ``search_turn_rate``; or, when the first frames show no line, turning left,
+  ``start_search_turn_rate``: a forward camera started with the tape out of view);
 - zero torque (and a zero velocity command in the kinematic modes) while the newest
   odometry is older than ``odometry_timeout``, with ``stop_mode`` zero_torque, when the law
   fails on bad numbers, and while the node's clock stands still (:meth:`watchdog`);
@@ -115,6 +116,9 @@ SUPERVISOR_PARAMETERS: ParameterSet[SupervisorSettings] = ParameterSet((
     ParamSpec("search_turn_rate", 0.0, "while stopped after losing the line: turn at this rate "
               "towards the side where it was last seen, for one full turn (0: off)", "rad/s",
               0.0, 5.0),
+    ParamSpec("start_search_turn_rate", 0.0, "while stopped at the start with frames that show "
+              "no line (none valid yet): turn left at this rate for one full turn, so that a "
+              "forward camera sweeps the floor around the robot (0: off)", "rad/s", 0.0, 5.0),
     ParamSpec("clock_timeout", 1.0, "wall time without /clock (or ticks) after which zero "
               "torque is published on the wall clock every control_period", "s", 0.05, 60.0),
     ParamSpec("odometry_frame", "odom", "expected header.frame_id of /odom (warned once "
@@ -141,6 +145,7 @@ class SupervisorSettings:
     stop_decel: float
     stop_gain: float
     search_turn_rate: float
+    start_search_turn_rate: float
     clock_timeout: float
     odometry_frame: str
     base_frame: str
@@ -619,8 +624,7 @@ class ControllerSupervisor:
         t0, v0, _ = self._stop_start
         elapsed = max(now - t0, 0.0)
         ramp = SpeedProfile(0.0, ProfileKind.RAMP, settings.stop_decel).reference(elapsed, v0)
-        w_ref = search_turn_rate(elapsed, self._last_rho, settings.search_turn_rate,
-                                 settings.search_duration)
+        w_ref = search_turn_rate(elapsed, *self._search())
         est = self._controller.estimates
         u_com, u_dif = self._stop_loop.commands(now, v, w, ramp, w_ref, est, law.robot,
                                                 settings.stop_gain, settings.stop_decel)
@@ -634,6 +638,19 @@ class ControllerSupervisor:
                      searching=float(w_ref != 0.0), v_d_dot=ramp.v_d_dot, dt=dt, kappa=math.nan)
         cmd = (ramp.v_d, w_ref) if self.is_kinematic else None
         return (tau_left, tau_right), cmd, state
+
+    def _search(self) -> tuple[float | None, float, float]:
+        """
+        Return the stop's search: (side, rate [rad/s], duration [s]) for laws.search_turn_rate.
+
+        Towards the side where the line was last seen; before any valid frame, once a frame
+        has shown no line (the camera looked), to the left at ``start_search_turn_rate``.
+        """
+        settings = self.settings
+        if self._last_rho is None and self._line_lost and settings.start_search_turn_rate > 0.0:
+            rate = settings.start_search_turn_rate
+            return 1.0, rate, 2.0 * math.pi / rate
+        return self._last_rho, settings.search_turn_rate, settings.search_duration
 
     def _anchor_stamp(self) -> float | None:
         anchor = self._predictor.anchor
