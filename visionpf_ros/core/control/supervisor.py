@@ -643,8 +643,10 @@ class ControllerSupervisor:
         """
         Return the stop's search: (side, rate [rad/s], duration [s]) for laws.search_turn_rate.
 
-        Towards the side where the line was last seen; before any valid frame, once a frame
-        has shown no line (the camera looked), to the left at ``start_search_turn_rate``.
+        Towards the side where the line was last seen; before any valid frame (since the
+        start, or since the inputs were dropped on a time jump), once a frame has shown no
+        line (the camera looked), to the left at ``start_search_turn_rate``, one full turn
+        from the stop's start.
         """
         settings = self.settings
         if self._last_rho is None and self._line_lost and settings.start_search_turn_rate > 0.0:
