@@ -62,7 +62,61 @@ def thread_clock() -> tuple[float, float]:
     return int(cpu_ns) * 1e-9, int(wait_ns) * 1e-9
 
 
-def callbacks(duration: float, images: bool) -> int:
+# The parts of the heavy callbacks (``--parts``): "module:qualname", each under its own clock
+# (inclusive: a part's time includes the parts it calls).
+PARTS = (
+    "visionpf_ros.core.vision.detector_input:FrameInput.measure",
+    "visionpf_ros.core.vision.feature_pipeline:FeaturePipeline.decode",
+    "visionpf_ros.core.vision.feature_pipeline:FeaturePipeline.line",
+    "visionpf_ros.core.vision.detector_input:FrameInput.debug_canvas",
+    "visionpf_ros.core.vision.drawing:draw_detection",
+    "visionpf_ros.nodes.line_detector:LineDetectorNode._publish",
+    "visionpf_ros.core.vision.feature_pipeline:FeaturePipeline.tape_path",
+    "visionpf_ros.nodes.messages:tape_path_msg",
+    "visionpf_ros.core.vision.detector_input:FrameInput.curve",
+    "visionpf_ros.nodes.messages:curve_features_msg",
+    "visionpf_ros.core.monitoring.health:DetectorHealth.frame",
+    "visionpf_ros.core.vision.feature_pipeline:FeaturePipeline.camera_height_hint",
+    "visionpf_ros.nodes.diagnostics:Warnings.warn",
+    "visionpf_ros.core.control.supervisor:ControllerSupervisor.step",
+    "visionpf_ros.core.control.controller:PathFollowingController.step",
+    "visionpf_ros.nodes.controller:ControllerNode._emit",
+    "visionpf_ros.nodes.messages:state_msg",
+    "visionpf_ros.nodes.messages:torques_msg",
+    "visionpf_ros.core.monitoring.health:ControllerHealth.tick",
+    "visionpf_ros.nodes.controller:ControllerNode._on_tape_path",
+    "visionpf_ros.nodes.messages:tape_path_of",
+    "visionpf_ros.nodes.cdr_messages:tape_path_cdr",
+    "visionpf_ros.nodes.cdr_messages:tape_path_of_cdr",
+    "visionpf_ros.nodes.cdr_messages:image_cdr",
+    "visionpf_ros.nodes.cdr_messages:StateCdr.serialize",
+)
+
+
+def wrap_parts(timed: Callable[[str, Callable], Callable], parts: tuple[str, ...]) -> None:
+    """Put each of ``parts`` under ``timed``, wherever the package's modules hold it."""
+    import importlib
+
+    for spec in parts:
+        module_name, qualname = spec.split(":")
+        *path, name = qualname.split(".")
+        try:  # an older tree may not have it
+            owner: Any = importlib.import_module(module_name)
+            for attr in path:
+                owner = getattr(owner, attr)
+            original = getattr(owner, name)
+        except (ImportError, AttributeError):
+            continue
+        wrapped = timed(f"  part {qualname}", original)
+        setattr(owner, name, wrapped)
+        if not path:  # a function: also where it was imported by name
+            for module in list(sys.modules.values()):
+                if getattr(module, "__name__", "").startswith("visionpf_ros") and \
+                        getattr(module, name, None) is original:
+                    setattr(module, name, wrapped)
+
+
+def callbacks(duration: float, images: bool, parts: bool = False) -> int:
     """Run one case with every callback and publish under a CPU clock; print the split."""
     import rclpy.node
     import rclpy.publisher
@@ -101,6 +155,8 @@ def callbacks(duration: float, images: bool) -> int:
     from visionpf_ros.bringup import params as paramfile
     from visionpf_ros.bringup.system import default_params_file
     from visionpf_ros.experiment import run as experiment
+    if parts:
+        wrap_parts(timed, PARTS)
 
     class Start(experiment.Progress):
         def __init__(self) -> None:
@@ -380,10 +436,12 @@ def main() -> int:
                         help="each callback's CPU in one experiment case")
     parser.add_argument("--duration", type=float, default=10.0, help="sim seconds (--callbacks)")
     parser.add_argument("--no-images", action="store_true", help="--callbacks without images")
+    parser.add_argument("--parts", action="store_true",
+                        help="--callbacks with the heavy callbacks' parts (PARTS) timed too")
     parser.add_argument("--messages", type=int, default=3000, help="messages per price")
     opts = parser.parse_args()
     if opts.callbacks:
-        return callbacks(opts.duration, not opts.no_images)
+        return callbacks(opts.duration, not opts.no_images, opts.parts)
     return prices(opts.messages)
 
 

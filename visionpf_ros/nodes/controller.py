@@ -16,11 +16,11 @@
 Controller node: wheel torques at 100 Hz from line features and odometry.
 
 A thin shell over the ROS-free ``ControllerSupervisor`` (core/control/supervisor.py). It
-converts messages (``nodes.messages``: features, odometry, the tape's end, the tape in view),
-declares the parameters (``supervisor.PARAMETERS``) and, while active, publishes exactly one
-``wheel_torques`` per tick (the lockstep simulator waits for it), ``cmd_vel`` and ``~/state``.
-A second timer (steady clock) publishes the clock watchdog's zero torque while the node's
-clock stands still (no /clock). Health: ``/diagnostics``. Docs: controller.md, ros_interfaces.md.
+converts messages (``nodes.messages``; ``cdr_messages``: tape_path in, the 100 Hz outputs out,
+as bytes), declares the parameters (``supervisor.PARAMETERS``) and, while active, publishes
+one ``wheel_torques`` per tick (the lockstep simulator waits for it), ``cmd_vel``, ``~/state``;
+a steady timer zero torque while the clock stands still. Health: ``/diagnostics``. Docs:
+controller.md, ros_interfaces.md.
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from functools import partial
 from typing import Any
 
 from geometry_msgs.msg import TwistStamped
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Odometry
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState, Range
 from std_msgs.msg import Float64MultiArray
@@ -38,7 +38,7 @@ from visionpf_ros import topics
 from visionpf_ros.core.control.supervisor import (PARAMETERS, STATE_NAMES, ControllerSupervisor,
                                                   StepResult, SupervisorConfig)
 from visionpf_ros.core.monitoring.health import ControllerHealth, Status
-from visionpf_ros.nodes import messages, realtime
+from visionpf_ros.nodes import cdr_messages, messages, realtime
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.lifecycle import ManagedNode
 from visionpf_ros.nodes.parameters import NodeParameters
@@ -48,6 +48,7 @@ NODE_NAME = "controller"
 STATE_TOPIC = "~/state"  # private: /controller/state under the default name, follows a rename
 WARN_PERIOD = 2.0  # [s] throttle of repeated warnings
 SUCCESS = TransitionCallbackReturn.SUCCESS
+_STATE = cdr_messages.StateCdr(STATE_NAMES)  # messages.state_msg's message, serialized
 
 
 class ControllerNode(ManagedNode):
@@ -62,8 +63,7 @@ class ControllerNode(ManagedNode):
     def __init__(self, autostart: bool = False, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("node_name", NODE_NAME)
         super().__init__(**node_kwargs)
-        # a bad start-up value raises ValueError naming the field (run_node reports it)
-        self._params = NodeParameters(self, PARAMETERS, self._on_change)
+        self._params = NodeParameters(self, PARAMETERS, self._on_change)  # bad: ValueError
         self._supervisor: ControllerSupervisor | None = None
         self._subs: list[Any] = []  # while configured
         self._torque_pub = self._cmd_vel_pub = self._state_pub = None
@@ -89,7 +89,7 @@ class ControllerNode(ManagedNode):
         self._subs = [self.create_subscription(kind, topic, partial(self._on_features, read), 10),
                       messages.subscribe_fields(self, Odometry, topics.ODOM, self._on_odometry),
                       self.create_subscription(Range, topics.TAPE_END, self._on_tape_end, 10),
-                      self.create_subscription(Path, topics.TAPE_PATH, self._on_tape_path, 10)]
+                      cdr_messages.subscribe_tape_path(self, topics.TAPE_PATH, self._on_tape_path)]
         law, profile = config.controller, config.profile
         self.get_logger().info(
             f"controller configured: mode {law.mode.value}, v_d {profile.v_d} m/s "
@@ -163,9 +163,9 @@ class ControllerNode(ManagedNode):
         self._warnings.warn("tape_end", self._supervisor.on_tape_end(
             messages.stamp_seconds(msg.header.stamp), *messages.tape_end_of(msg), self._now()))
 
-    def _on_tape_path(self, msg: Path) -> None:
-        self._warnings.warn("tape_path", self._supervisor.on_tape_path(
-            messages.stamp_seconds(msg.header.stamp), messages.tape_path_of(msg), self._now()))
+    def _on_tape_path(self, sec: int, nanosec: int, poses: Any) -> None:  # from its bytes
+        self._warnings.warn("tape_path", self._supervisor.on_tape_path(sec + 1e-9 * nanosec,
+                                                                       poses, self._now()))
 
     def _on_timer(self) -> None:
         """Exactly one wheel_torques per tick, whatever happens."""
@@ -183,11 +183,11 @@ class ControllerNode(ManagedNode):
 
     def _emit(self, stamp: Any, result: StepResult) -> None:
         self._warnings.notices("control", result.notices)
-        self._torque_pub.publish(messages.torques_msg(result.torques))
+        self._torque_pub.publish(cdr_messages.torques_cdr(*result.torques))  # serialized
         if result.cmd is not None:
             self._cmd_vel_pub.publish(messages.cmd_vel_msg(
                 stamp, self._supervisor.settings.base_frame, result.cmd))
-        self._state_pub.publish(messages.state_msg(stamp, STATE_NAMES, result.state))
+        self._state_pub.publish(_STATE.serialize(stamp.sec, stamp.nanosec, result.state))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -43,10 +43,11 @@ from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeatureP
                                                        NodeSettings)
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
+from visionpf_ros.nodes.cdr_messages import image_cdr, tape_path_cdr
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
 from visionpf_ros.nodes.messages import (curve_features_msg, image_of_compressed,
                                          line_features_msg, odometry_twist, stamp_seconds,
-                                         tape_end_msg, tape_path_msg)
+                                         tape_end_msg)
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -146,10 +147,8 @@ class LineDetectorNode(Node):
         for kind, text in frame.warnings:
             self._warn(kind, text)
         canvas = None if self._debug_pub is None else self._input.debug_canvas(frame)
-        if canvas is not None:
-            self._debug_pub.publish(Image(header=msg.header, height=canvas.shape[0],
-                                          width=canvas.shape[1], encoding="bgr8",
-                                          step=canvas.shape[1] * 3, data=canvas.tobytes()))
+        if canvas is not None:  # serialized here: no Python Image, no conversion (cdr_messages)
+            self._debug_pub.publish(image_cdr(msg.header, canvas, "bgr8"))
         line = frame.line
         self._health.frame(self.get_clock().now().nanoseconds * 1e-9,
                            time.perf_counter() - started, line.found, line.confidence,
@@ -162,7 +161,7 @@ class LineDetectorNode(Node):
 
     def _publish(self, header: Any, frame: Any) -> None:
         self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
-        self._path_pub.publish(tape_path_msg(header, self._pipeline.tape_path()))
+        self._path_pub.publish(tape_path_cdr(header.stamp, self._pipeline.tape_path()))
         if self._pipeline.curvature.enabled:  # before line_features: the lockstep waits for it
             curve, warning = self._input.curve(frame)
             self._warn("curve", warning)
