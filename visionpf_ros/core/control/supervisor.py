@@ -58,6 +58,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+import numpy as np
+
 from .controller import (CONTROLLER_PARAMETERS, STATE_FIELDS, ControllerConfig, Mode,
                          PathFollowingController, zero_output_state)
 from .gate import InputGate
@@ -208,6 +210,11 @@ def _finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+def _preview_of(stamp: float, bend: tuple[float, float] | None) -> tuple[float, float, float]:
+    """Return the preview (stamp, kappa, distance) of ``bend_preview``'s answer; kappa 0: none."""
+    return (stamp, 0.0, math.inf) if bend is None else (stamp, *bend)
+
+
 class ControllerSupervisor:
     """
     The law, the feature predictor and the speed profile behind the safety rules.
@@ -249,6 +256,9 @@ class ControllerSupervisor:
         self._stop_start: tuple[float, float, float] | None = None  # (time, v, w) of a stop
         self._confidence = math.nan               # of the newest valid frame
         self._preview: tuple[float, float, float] | None = None  # (stamp, kappa, distance)
+        # the newest tape_path's (stamp, poses, regulation settings), its preview not computed
+        # yet: only the curvature regulation reads it (_current_preview)
+        self._preview_path: tuple[float, np.ndarray, RegulationSettings] | None = None
         self._tape_end: tuple[float, float, float] | None = None  # (stamp, range, visible)
         self._regulated.release()
         self._stop_loop.reset()
@@ -300,7 +310,7 @@ class ControllerSupervisor:
     @property
     def preview(self) -> tuple[float, float, float] | None:
         """Return the bend preview, (stamp [s], kappa [1/m], distance [m]); kappa 0: none."""
-        return self._preview
+        return self._current_preview()
 
     @property
     def unsafe_reason(self) -> str | None:
@@ -420,7 +430,7 @@ class ControllerSupervisor:
         self._last_rho = rho0
         self._confidence = confidence
         if preview is not None:
-            self._preview = (stamp, *preview)
+            self._preview, self._preview_path = (stamp, *preview), None
         return None
 
     def on_tape_path(self, stamp: float, points: Any, now: float) -> str | None:
@@ -435,14 +445,29 @@ class ControllerSupervisor:
         self._observe(now)
         if not math.isfinite(stamp):
             return f"tape path ignored: stamp {stamp}"
-        if self._preview is not None and stamp < self._preview[0]:
+        last = self._preview_path or self._preview
+        if last is not None and stamp < last[0]:
             return f"tape path ignored: stamp {stamp:.3f} s older than the last one"
+        regulation = self._config.regulation
         try:
-            bend = bend_preview(points, self._config.regulation)
+            if not regulation.regulate_curvature:  # the preview is computed once it is read
+                self._preview_path = (stamp, np.array(points, dtype=float).reshape(-1, 3),
+                                      regulation)
+                return None
+            bend = bend_preview(points, regulation)
         except ValueError as err:
             return f"tape path ignored: {err}"
-        self._preview = (stamp, 0.0, math.inf) if bend is None else (stamp, *bend)
+        self._preview, self._preview_path = _preview_of(stamp, bend), None
         return None
+
+    def _current_preview(self) -> tuple[float, float, float] | None:
+        """Return the bend preview, computing that of a tape path not read before."""
+        if self._preview_path is not None:
+            stamp, points, regulation = self._preview_path
+            self._preview, self._preview_path = (_preview_of(stamp, bend_preview(points,
+                                                                                 regulation)),
+                                                 None)
+        return self._preview
 
     def on_tape_end(self, stamp: float, distance: float, visible: float,
                     now: float) -> str | None:
@@ -474,8 +499,9 @@ class ControllerSupervisor:
             stamp, end, visible = self._tape_end
             # travelled since the stamp, and what the speed loop's lag adds after v_d = 0
             end -= v * max(now - stamp, 0.0) + v / self._controller.config.gains.k_v
-        if self._preview is not None and now - self._preview[0] <= self.settings.feature_timeout:
-            stamp, bend, distance = self._preview
+        latest = self._current_preview()
+        if latest is not None and now - latest[0] <= self.settings.feature_timeout:
+            stamp, bend, distance = latest
             preview = (bend, distance - v * max(now - stamp, 0.0))
         allowed = allowed_speed(
             ref.v_d, self._config.regulation, kappa=kappa * self._controller.estimates.gamma,
