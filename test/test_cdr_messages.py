@@ -104,3 +104,29 @@ def test_image_bytes_decode_to_the_image(frame_id, shape, encoding):
     view = image[:, ::2]  # not contiguous: copied, rows unpadded
     decoded = deserialize_message(cdr_messages.image_cdr(h, view, encoding), Image)
     assert decoded.width == view.shape[1] and bytes(decoded.data) == view.tobytes()
+
+
+def test_markers_bytes_decode_to_the_markers_marker_msg_builds():
+    from visualization_msgs.msg import MarkerArray
+
+    from visionpf_ros.core.viz.scene import ARROW, LINE_STRIP, Shape
+
+    stamp = Time(sec=12, nanosec=345)
+    trace = [(0.1 * i, -0.05 * i, 0.01) for i in range(40)]
+    shapes = [Shape("detected_line", LINE_STRIP, ((0.0, 0.0, 0.0), (1.0, 0.5, 0.0)),
+                    (1.0, 0.2, 0.1, 0.9), 0.02),
+              Shape("approach", ARROW, ((0.0, 0.0, 0.0), (0.3, 0.1, 0.0)),
+                    (0.3, 0.6, 0.9, 1.0), 0.015),
+              Shape("predicted_line", LINE_STRIP, (), (0.5, 0.5, 0.5, 1.0), 0.01),  # DELETE
+              Shape("trace", LINE_STRIP, tuple(trace), (0.0, 1.0, 0.0, 0.7), 0.01)]
+    points = {"trace": [cdr_messages.point_cdr(p) for p in trace]}
+    for frame_id in ("odom", "world", ""):
+        for n in range(len(shapes) + 1):  # every alignment the markers can start at
+            chosen = shapes[:n] + shapes[:n][::-1]
+            data = cdr_messages.marker_array_cdr([(s, points.get(s.ns)) for s in chosen],
+                                                 frame_id, stamp)
+            built = MarkerArray(markers=[messages.marker_msg(s, frame_id, stamp)
+                                         for s in chosen])
+            # as a subscriber gets it (the colours are float32)
+            want = deserialize_message(serialize_message(built), MarkerArray)
+            assert deserialize_message(data, MarkerArray) == want

@@ -32,6 +32,7 @@ from nav_msgs.msg import Path
 import numpy as np
 from rclpy.serialization import deserialize_message
 
+from visionpf_ros.core.viz.scene import ARROW
 from visionpf_ros.nodes import messages
 
 ENCAPSULATION_LE = b"\x00\x01\x00\x00"  # CDR, little endian (the encapsulation header)
@@ -175,3 +176,76 @@ def image_cdr(header: Any, image: np.ndarray, encoding: str) -> bytes:
     head += cdr_string(encoding)
     head += b"\0" + _padding(len(head) + 1, 4) + struct.pack("<II", step, image.nbytes)
     return b"".join((ENCAPSULATION_LE, head, image.data))
+
+
+# ---- the visualizer's markers (visualization_msgs/MarkerArray) ------------------------------
+_POINT = struct.Struct("<3d")
+_ARROW, _LINE_STRIP, _ADD, _DELETE = 0, 4, 0, 2  # visualization_msgs/Marker constants
+
+
+def point_cdr(p: Sequence[float]) -> bytes:
+    """Return a geometry_msgs/Point (x, y, z) serialized (8-aligned, no padding inside)."""
+    return _POINT.pack(p[0], p[1], p[2])
+
+
+class _Writer:
+    """XCDR1 little-endian writer; alignment counted from after the encapsulation."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray()
+
+    def pack(self, alignment: int, fmt: str, *values: Any) -> None:
+        self.buf += _PAD[:-len(self.buf) % alignment]
+        self.buf += struct.pack(fmt, *values)
+
+    def string(self, text: str) -> None:
+        self.buf += _PAD[:-len(self.buf) % 4]
+        self.buf += cdr_string(text)
+
+
+def marker_array_cdr(shapes: Sequence[tuple[Any, Optional[list[bytes]]]], frame_id: str,
+                     stamp: Any) -> bytes:
+    """
+    Return the MarkerArray of ``messages.marker_msg(shape, frame_id, stamp)`` per shape.
+
+    ``shapes``: (``core.viz.scene.Shape``, its points as :func:`point_cdr` bytes or None to
+    convert them here).
+    """
+    w = _Writer()
+    w.pack(4, "<I", len(shapes))
+    for shape, points in shapes:
+        w.pack(4, "<iI", stamp.sec, stamp.nanosec)
+        w.string(frame_id)
+        w.string(shape.ns)
+        if not shape.points:  # a DELETE: type, scale and colour zero
+            w.pack(4, "<3i", 0, _ARROW, _DELETE)
+            w.pack(8, "<10d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+            w.pack(4, "<4f", 0.0, 0.0, 0.0, 0.0)
+            points = []
+        else:
+            arrow = shape.kind == ARROW
+            wd = shape.width
+            w.pack(4, "<3i", 0, _ARROW if arrow else _LINE_STRIP, _ADD)
+            w.pack(8, "<10d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, wd,
+                   2.5 * wd if arrow else 0.0, 3.0 * wd if arrow else 0.0)
+            w.pack(4, "<4f", *shape.color)
+            if points is None:
+                points = [_POINT.pack(float(x), float(y), float(z)) for x, y, z in shape.points]
+        w.pack(4, "<iI?", 0, 0, False)  # lifetime 0, frame_locked false
+        w.pack(4, "<I", len(points))
+        if points:
+            w.buf += _PAD[:-len(w.buf) % 8]
+            w.buf += b"".join(points)
+        w.pack(4, "<I", 0)  # colors
+        w.string("")        # texture_resource
+        w.pack(4, "<iI", 0, 0)  # texture: sensor_msgs/CompressedImage, empty
+        w.string("")
+        w.string("")
+        w.pack(4, "<I", 0)
+        w.pack(4, "<I", 0)  # uv_coordinates
+        w.string("")        # text
+        w.string("")        # mesh_resource
+        w.string("")        # mesh_file: filename, data
+        w.pack(4, "<I", 0)
+        w.pack(1, "<?", False)  # mesh_use_embedded_materials
+    return ENCAPSULATION_LE + bytes(w.buf)

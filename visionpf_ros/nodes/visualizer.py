@@ -26,15 +26,14 @@ ground truth; only once a true pose arrived); the trace, the one long marker, on
 per-frame detection path do no drawing; without it nothing else changes.
 
 Each marker carries its own fixed frame (no tf2 on PyPI): in RViz or Foxglove set the fixed
-frame to ``odom`` or ``world``. Health (inputs, markers per second): ``/diagnostics``. See
-docs/ros_interfaces.md.
+frame to ``odom`` or ``world``. Health: ``/diagnostics``. See docs/ros_interfaces.md.
 """
 from __future__ import annotations
 
 import math
 from typing import Any, Optional
 
-from geometry_msgs.msg import Point, PointStamped, PoseStamped
+from geometry_msgs.msg import PointStamped, PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -49,7 +48,8 @@ from visionpf_ros.core.viz.scene import (DESIRED_PATH, NAMESPACES, VISUALIZER_PA
                                          PoseHistory, SceneInput, Trace, VisualizerConfig,
                                          line_from_features, scene_shapes, yaw_from_quaternion)
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, hardware_id, status_name
-from visionpf_ros.nodes.messages import line_features_of, marker_msg, stamp_ns, subscribe_fields
+from visionpf_ros.nodes.cdr_messages import marker_array_cdr, point_cdr
+from visionpf_ros.nodes.messages import line_features_of, stamp_ns, subscribe_fields
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -68,7 +68,7 @@ class _FrameView:
     def __init__(self, config: VisualizerConfig) -> None:
         self.poses = PoseHistory()
         self.trace = Trace(config.trace_step, config.trace_max_points)
-        self.trace_points = ConvertedTrace(lambda p: Point(x=p[0], y=p[1], z=p[2]))
+        self.trace_points = ConvertedTrace(point_cdr)  # each point serialized once
         self._last_stamp = -1
 
     def add(self, stamp_ns: int, pose: Pose2D) -> None:
@@ -185,9 +185,9 @@ class VisualizerNode(Node):
             if view.poses.latest is not None:
                 shapes = scene_shapes(self.scene(frame), config,
                                       [ns for ns in namespaces if with_trace or ns != TRACE])
-                self._pubs[frame].publish(MarkerArray(markers=[marker_msg(
-                    s, frame, stamp, view.trace_points.of(view.trace) if s.ns == TRACE else None)
-                    for s in shapes]))
+                self._pubs[frame].publish(marker_array_cdr([(  # serialized: cdr_messages
+                    s, view.trace_points.of(view.trace) if s.ns == TRACE else None)
+                    for s in shapes], frame, stamp))
                 self._health.published(frame)
 
 
