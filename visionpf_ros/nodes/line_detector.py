@@ -18,8 +18,8 @@ line_detector: sensor_msgs/Image + CameraInfo in, the tape's image-plane feature
 Subscribes ``camera/image_raw`` (or its ``/compressed``), ``camera/camera_info`` and, for a
 tilted mount's tape memory, ``odom``; publishes per image, with its header: ``tape_end``,
 ``tape_path``, ``curve_features`` (``curvature_enabled``), then ``line_features`` (no line: NaN,
-NaN, 0); optional ``~/debug_image`` (bgr8). Layouts: ``nodes.messages``; frames:
-docs/line_detector.md; late frames: ``core.vision.frame_order``; the rest ``feature_pipeline``.
+NaN, 0); optional ``~/debug_image`` (bgr8, drawn while subscribed). Layouts: ``nodes.messages``,
+``cdr_messages``; frames: docs/line_detector.md; late frames: ``core.vision.frame_order``.
 """
 from __future__ import annotations
 
@@ -146,7 +146,8 @@ class LineDetectorNode(Node):
                                     bool(msg.is_bigendian), stamp_seconds(msg.header.stamp))
         for kind, text in frame.warnings:
             self._warn(kind, text)
-        canvas = None if self._debug_pub is None else self._input.debug_canvas(frame)
+        debug = self._debug_pub is not None and self._debug_pub.get_subscription_count() > 0
+        canvas = self._input.debug_canvas(frame) if debug else None  # drawn for subscribers
         if canvas is not None:  # serialized here: no Python Image, no conversion (cdr_messages)
             self._debug_pub.publish(image_cdr(msg.header, canvas, "bgr8"))
         line = frame.line
