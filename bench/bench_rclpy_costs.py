@@ -174,11 +174,15 @@ def callbacks(duration: float, images: bool, parts: bool = False) -> int:
                 spent.clear()
                 calls.clear()
 
+    from visionpf_ros.bringup.domains import claim_ros_domain
+
     base = paramfile.load_parameter_file(default_params_file())
+    domain, _lock = claim_ros_domain()  # a domain of its own, as the experiment takes
     with tempfile.TemporaryDirectory() as tmp:
         start = Start()
         experiment.run_case(experiment.CASES["adaptive"], base, Path(tmp), duration, 0, None,
-                            start, 0.0, 30 + 20 * duration, record_images=images)
+                            start, 0.0, 30 + 20 * duration, record_images=images,
+                            domain_id=domain)
         wall = time.perf_counter() - start.at[0]
         cpu, wait = (b - a for a, b in zip(start.at[1], thread_clock()))
     per = 1e3 / duration
