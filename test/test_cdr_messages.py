@@ -29,7 +29,7 @@ from visionpf_ros.nodes import cdr_messages, messages
 
 
 def bits(values) -> bytes:
-    """Return floats as their bits (NaN equals NaN, -0.0 differs from 0.0)."""
+    """Pack floats into their bytes: NaN equals NaN, -0.0 differs from 0.0."""
     values = list(values)
     return struct.pack(f"<{len(values)}d", *values)
 
