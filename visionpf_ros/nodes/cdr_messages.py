@@ -40,7 +40,7 @@ _PAD = bytes(8)
 _STAMP = struct.Struct("<iI")
 _UINT32 = struct.Struct("<I")
 _POSE = struct.Struct("<7d")    # geometry_msgs/Pose: position x y z, orientation x y z w
-_FROM_POSE = struct.Struct("<3d")  # what tape_path reads of a pose: x, y (z skipped) ...
+_FROM_POSE = struct.Struct("<3d")  # a pose's position x, y, z (tape_path reads x, y)
 _QUATERNION_ZW = struct.Struct("<2d")
 
 
