@@ -59,12 +59,14 @@ def exclusive_domain() -> Iterator[int]:
         handle.close()  # releases the lock
 
 
-def _collector(context: Any, trace: RunTrace, end_ns: int, curve_input: bool = False) -> Any:
+def _collector(context: Any, trace: RunTrace, end_ns: int, curve_input: bool = False,
+               started: list[float] | None = None) -> Any:
     """
     Subscribe a node to what a trace needs.
 
     The frames "with a line" are those of the features the controller reads
-    (curve_features when its ``feature_input`` is curve).
+    (curve_features when its ``feature_input`` is curve). ``started`` gets the wall time
+    (``time.monotonic()``) of the first wheel torque: the closed loop's first period.
     """
     from geometry_msgs.msg import PointStamped
     from rclpy.node import Node
@@ -88,6 +90,8 @@ def _collector(context: Any, trace: RunTrace, end_ns: int, curve_input: bool = F
             trace.frames_with_line += int(msg.point.z > 0.0 and math.isfinite(msg.point.x))
 
     def on_torque(msg: Any) -> None:
+        if started is not None and not started:
+            started.append(time.monotonic())
         if len(msg.data) >= 2:
             trace.torque_left.append(float(msg.data[0]))
             trace.torque_right.append(float(msg.data[1]))
@@ -139,7 +143,8 @@ def run(tree: Mapping[str, Mapping[str, Any]], wall_timeout: float | None = None
     try:
         # The collector subscribes before the simulator exists, so it misses nothing.
         feature_input = paramfile.node_parameters(tree, "controller").get("feature_input")
-        collector = _collector(context, trace, end_ns, feature_input == "curve")
+        first: list[float] = []  # from the first period (the simulator waits for its peers)
+        collector = _collector(context, trace, end_ns, feature_input == "curve", first)
         try:
             # the nodes read their parameters from a file, as with --params-file
             with tempfile.TemporaryDirectory(prefix="visionpf_sweep_") as folder:
@@ -155,11 +160,9 @@ def run(tree: Mapping[str, Mapping[str, Any]], wall_timeout: float | None = None
             # as the experiment gates on its recorder: start once the collector hears all
             sim.hold_start_until(lambda: all(collector.count_publishers(topic) > 0
                                              for topic in COLLECTED), what="sweep collector")
-            # from the first period (the simulator waits for its peers) to the last
-            first: list[float] = []
-            done = system.spin_until(
-                lambda: sim.finished, timeout=wall_timeout,
-                on_spin=lambda: first or sim.sim_time_ns == 0 or first.append(time.monotonic()))
+            # to the last period; the executor runs its own loop between looks at `finished`
+            done = system.spin_until(lambda: sim.finished, timeout=wall_timeout,
+                                     wake=getattr(sim, "finished_future", None))
             finished_at = time.monotonic()
             if not done:
                 raise TimeoutError(f"run exceeded the wall timeout of {wall_timeout:g} s at "
