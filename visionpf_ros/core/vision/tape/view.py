@@ -208,7 +208,7 @@ class Tuning:
     #                                   that does, refitted, if it holds most of its weight
     follow_min_share: float = 0.75    # of the ridge's weight within bent_max_residual_widths
     follow_part_residual_widths: float = 0.25  # and the part's curve explains it within this
-    # false lines, round 8 (TILT): the centre correction is measured, not extrapolated
+    # false lines, round 8: the centre correction is measured, not extrapolated
     verify_correction_ends: bool = True   # past the first / last station with both edges seen,
     #                                       a station keeps the correction only if its corrected
     #                                       place shows both edges, else the ridge's curve
