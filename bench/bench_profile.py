@@ -37,6 +37,12 @@ first line, its nodes were ready, its simulator finished, its bag was closed and
 then the parent's figures and metrics, the CPU seconds of the parent and of the children, and
 how many core-seconds this run did not use (cores x wall - its CPU; other jobs may have).
 
+The simulator's and the recorder's parts without a profiler (their functions wrapped in the
+calling thread's CPU clock, inclusive of what they call; the writer thread's image compression
+and its whole CPU), per sim second of one case:
+
+    ./run.sh python bench/bench_profile.py --parts [--duration 10] [--no-images]
+
 The visualizer's own cost over a run (its callbacks and MarkerArrays, built and published, no
 executor; odometry and ground truth at 50 Hz along y = x - 2 at 0.5 m/s, arrays at its
 ``publish_period``), per sim second, from whichever tree is on PYTHONPATH:
@@ -248,13 +254,15 @@ def timeline(duration: float, images: bool, jobs: int | None) -> int:
           f"{workers} at a time on {cores} cores; load average {load:.1f} at start, "
           f"{os.getloadavg()[0]:.1f} at the end")
     print("wall seconds from the start (spawned: the case's code begins, after its imports)")
-    print(f"{'case':<14}{'spawned':>9}{'ready':>8}{'ran':>8}{'closed':>8}{'read':>8}"
-          f"{'start-up':>10}{'run':>7}{'real time':>11}")
+    print("(built: its nodes are made; ready: they spin, once a slot is free)")
+    print(f"{'case':<14}{'spawned':>9}{'built':>8}{'ready':>8}{'ran':>8}{'closed':>8}"
+          f"{'read':>8}{'start-up':>10}{'run':>7}{'real time':>11}")
     for result, _ in ended:
         ph = {k: v - start for k, v in result.phases.items()}
         run_s = ph["ran"] - ph["ready"]
-        print(f"{result.case.name:<14}{ph['spawned']:9.2f}{ph['ready']:8.2f}{ph['ran']:8.2f}"
-              f"{ph['closed']:8.2f}{ph['read']:8.2f}{ph['ready'] - ph['spawned']:10.2f}"
+        print(f"{result.case.name:<14}{ph['spawned']:9.2f}{ph.get('built', ph['ready']):8.2f}"
+              f"{ph['ready']:8.2f}{ph['ran']:8.2f}{ph['closed']:8.2f}{ph['read']:8.2f}"
+              f"{ph.get('built', ph['ready']) - ph['spawned']:10.2f}"
               f"{run_s:7.2f}{result.sim_time / run_s:10.1f}x")
     print(f"parent: every case back at {received - start:.2f} s, figures 4-7 and metrics "
           f"{finished - received:.2f} s, done at {wall:.2f} s")
@@ -314,6 +322,75 @@ def visualizer_cost(duration: float) -> int:
     return 0
 
 
+def parts(duration: float, images: bool, case_name: str) -> int:
+    """Run one case with ``TIMED_PARTS`` under the thread CPU clock; print ms per sim s."""
+    import collections
+
+    from sim_node import messages, node, render, simulation
+    from visionpf_ros.nodes import recorder
+    from visionpf_ros.recording import image_compression
+
+    timed_parts = (  # (label, owner, function), each timed inclusive of what it calls
+        ("sim: wheel_torques callback (all below, lockstep)", node.SimNode, "_on_torque"),
+        ("sim:   sensors due (truth, odometry, render)", simulation.Simulation, "sensors"),
+        ("sim:     render", render.FloorRenderer, "render"),
+        ("sim:     ground truth (nearest tape point)", simulation.Simulation, "track"),
+        ("sim:   sensors published (fill + publish)", messages.SensorOutputs, "sensors"),
+        ("sim:   /clock published", messages.SensorOutputs, "clock"),
+        ("sim:   integration (physics)", simulation.Simulation, "step"),
+        ("recorder: message callbacks", recorder.RecorderNode, "_on_message"),
+        ("writer thread: image compression", image_compression, "compress_image_cdr"),
+    )
+    spent: dict[str, float] = collections.defaultdict(float)
+    calls: collections.Counter = collections.Counter()
+
+    def timed(label: str, function):
+        def call(*args, **kwargs):
+            start = time.thread_time()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                spent[label] += time.thread_time() - start
+                calls[label] += 1
+        return call
+
+    for label, owner, name in timed_parts:
+        setattr(owner, name, timed(label, getattr(owner, name)))
+
+    class Start(experiment.Progress):
+        def __init__(self) -> None:
+            super().__init__(duration, enabled=False)
+            self.at = None
+
+        def advance_to(self, done: float) -> None:  # the first spin: count from here
+            if self.at is None:
+                self.at = time.perf_counter(), time.thread_time()
+                spent.clear()
+                calls.clear()
+
+    base = paramfile.load_parameter_file(default_params_file())
+    with tempfile.TemporaryDirectory() as tmp:
+        start = Start()
+        with WriterClock() as writer:
+            result = experiment.run_case(experiment.CASES[case_name], base, Path(tmp), duration,
+                                         0, None, start, 0.0, 30 + 20 * duration,
+                                         record_images=images)
+            writer.sample()
+        wall = time.perf_counter() - start.at[0]
+        cpu = time.thread_time() - start.at[1]
+    sim = result.sim_time
+    per = 1e3 / sim
+    print(f"case {case_name}, {sim:g} sim s, images {'on' if images else 'off'}, load average "
+          f"{os.getloadavg()[0]:.1f}: executor thread {cpu * per:.0f} ms CPU per sim s "
+          f"(wall {wall * per:.0f})")
+    print(f"{'ms CPU per sim s':>17}{'calls/sim s':>12}{'us each':>9}  part (inclusive)")
+    for label, *_ in timed_parts:
+        print(f"{spent[label] * per:17.1f}{calls[label] / sim:12.1f}"
+              f"{1e6 * spent[label] / max(calls[label], 1):9.1f}  {label}")
+    print(f"{writer.seconds * per:17.1f}{'':12}{'':9}  writer thread: all its CPU")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -332,7 +409,11 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, default=None, help="with --timeline: cases at once")
     parser.add_argument("--visualizer", action="store_true",
                         help="the visualizer's own CPU per sim s over --duration s")
+    parser.add_argument("--parts", action="store_true",
+                        help="the simulator's and the recorder's parts, thread CPU per sim s")
     opts = parser.parse_args()
+    if opts.parts:
+        return parts(opts.duration, not opts.no_images, opts.case)
     if opts.visualizer:
         return visualizer_cost(opts.duration)
     if opts.timeline:

@@ -92,6 +92,26 @@ def test_parallel_cases_give_the_sequential_bags_metrics(tmp_path: Path) -> None
         assert (tmp_path / "two" / "bags" / case / f"{case}_0.mcap").stat().st_size > 0
 
 
+def test_a_case_started_ahead_is_built_early_and_runs_when_a_slot_frees(tmp_path: Path) -> None:
+    """One worker, two cases: the second is built while the first runs, then waits its turn."""
+    from visionpf_ros.bringup import params as paramfile
+    from visionpf_ros.bringup.system import default_params_file
+    from visionpf_ros.experiment import parallel
+    from visionpf_ros.experiment.run import CASES
+
+    base = paramfile.load_parameter_file(default_params_file())
+    jobs = [parallel.CaseJob(CASES[name], base, tmp_path, 2.0, 0, None, 120.0, "warn", False)
+            for name in ("exact", "adaptive")]
+    with pytest.MonkeyPatch.context() as env:
+        env.delenv("ROS_DOMAIN_ID", raising=False)
+        ended = parallel.run_cases(jobs, 1, lambda done: None, lambda: False)
+    (first, _), (second, runs) = ended
+    assert first.completed and second.completed and second.sim_time >= 2.0
+    assert len(runs[0].pose) > 0                         # it ran and was read back
+    assert second.phases["built"] < first.phases["ran"]  # built while the first one ran
+    assert second.phases["ready"] >= first.phases["ran"]  # and spun only once it was done
+
+
 @pytest.mark.slow
 def test_bad_parameters_of_a_parallel_case_are_one_line(tmp_path: Path) -> None:
     tree = yaml.safe_load((REPO_ROOT / "config" / "paper.yaml").read_text())
@@ -110,19 +130,21 @@ def test_bad_parameters_of_a_parallel_case_are_one_line(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_sigterm_to_the_parent_stops_every_case_with_finished_bags(tmp_path: Path) -> None:
+    """Also the case started ahead, still waiting for its slot: its bag is finished too."""
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "visionpf_ros.experiment", "--duration", "60",
-                             "--cases", "exact", "adaptive", "--jobs", "2", "--no-images",
-                             "--no-progress", "--output", str(out)],
+                             "--cases", "exact", "adaptive", "nonadaptive", "--jobs", "2",
+                             "--no-images", "--no-progress", "--output", str(out)],
                             cwd=REPO_ROOT, env=experiment_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     bags = [out / "bags" / case / f"{case}_0.mcap" for case in ("exact", "adaptive")]
+    held = out / "bags" / "nonadaptive" / "nonadaptive_0.mcap"
     try:
-        poll(lambda: all(b.exists() and b.stat().st_size > 20000 for b in bags), 120,
-             period=0.2, abort=exited(proc))
+        poll(lambda: all(b.exists() and b.stat().st_size > 20000 for b in bags)
+             and held.exists(), 120, period=0.2, abort=exited(proc))
     finally:   # SIGTERM to the parent alone: it must tell its children
         err = stop_and_wait(proc, signal.SIGTERM, 60)
     assert proc.returncode == 130, err[-2000:]
     assert "interrupted" in err
-    for bag in bags:
+    for bag in bags + [held]:
         assert bag.read_bytes()[-8:] == MCAP_MAGIC   # each recorder finished its file

@@ -21,6 +21,10 @@ domain (the cases must not hear each other), records its bag and reads it back
 (``load_run``), so the parent only draws the figures. Children are spawned, not forked: the
 parent may already hold rclpy or Dask threads. Ctrl-C reaches every child of the terminal's
 process group; a SIGTERM to the parent is passed on. Either way each child closes its bag.
+
+One case more than run at once is started ahead (``AHEAD``): its process imports and builds
+its nodes while the others run, then waits for a free slot before its nodes spin (lockstep:
+its sim time does not move while it waits), so its start-up is off the wall clock's path.
 """
 from __future__ import annotations
 
@@ -34,6 +38,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
 POLL_S = 0.05   # how often the parent looks at its children
+AHEAD = 1       # cases started ahead of their turn (built, waiting for a slot)
 # One case per core: numpy's OpenBLAS would start a thread per core in every child, and after
 # each call those threads spin (sched_yield) on the cores the other cases need (about 7 % of a
 # case's CPU, docs/benchmarks.md section 10.4). A user's own setting wins.
@@ -76,7 +81,15 @@ class _SharedProgress:
         self._value.value = done
 
 
-def _child(job: CaseJob, conn: Any, done: Any) -> None:
+def _wait_for(go: Any, stop: list[int]) -> bool:
+    """Block until ``go`` is set (True) or a stop signal came (False)."""
+    while not stop:
+        if go.wait(POLL_S):
+            return True
+    return False
+
+
+def _child(job: CaseJob, conn: Any, done: Any, go: Any) -> None:
     started = time.time()
     # first of all: a stop that comes while this process still imports ends the case cleanly
     stop: list[int] = []
@@ -96,7 +109,8 @@ def _child(job: CaseJob, conn: Any, done: Any) -> None:
             return
         result = run_case(job.case, job.base, job.output, job.duration, job.seed, job.v_d,
                           _SharedProgress(done), 0.0, job.wall_timeout, job.log_level,
-                          job.record_images, lambda: bool(stop), domain)
+                          job.record_images, lambda: bool(stop), domain,
+                          wait_for_slot=lambda: _wait_for(go, stop))
         runs = [load_run(bag, namespace=robot or "/") for robot, bag in result.bags.items()]
         result.phases = {"spawned": started, **result.phases, "read": time.time()}
         conn.send(("ok", (result, runs)))
@@ -125,28 +139,35 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
     """
     Run every job, at most ``workers`` at once; return (CaseResult, [RunData]) in job order.
 
-    When a stop is requested no case starts any more and the running ones are told to stop
-    (their bags are closed); the cases that ended are returned. Raises CaseFailed for the first
-    case (in order) whose child failed, once every child has answered or ended. A child that
-    answered may still be exiting on return (multiprocessing joins it at this process's exit).
+    Up to ``AHEAD`` more cases are started and built, each let run when a slot frees (in job
+    order). When a stop is requested no case starts any more and the started ones are told to
+    stop (their bags are closed); the cases that ended are returned. Raises CaseFailed for the
+    first case (in order) whose child failed, once every child has answered or ended. A child
+    that answered may still be exiting on return (multiprocessing joins it at this process's
+    exit).
     """
     context = multiprocessing.get_context("spawn")
     waiting = list(range(len(jobs)))
-    running: dict[int, tuple[Any, Any]] = {}
+    running: dict[int, tuple[Any, Any]] = {}   # started, not answered (held ones too)
     done = [context.Value("d", 0.0, lock=False) for _ in jobs]
+    go = [context.Event() for _ in jobs]   # set: the case may run
     answers: dict[int, tuple[str, Any]] = {}
     exiting: list[Any] = []   # answered; their interpreter and DDS still shut down (~0.3-1 s)
     told_to_stop = False
     while waiting or running:
-        while waiting and len(running) < workers and not stop_requested():
+        while waiting and len(running) < workers + AHEAD and not stop_requested():
             index = waiting.pop(0)
             receive, send = context.Pipe(duplex=False)
-            process = context.Process(target=_child, args=(jobs[index], send, done[index]),
+            process = context.Process(target=_child,
+                                      args=(jobs[index], send, done[index], go[index]),
                                       name=f"experiment-case-{index}", daemon=False)
             with _environment(CHILD_ENVIRONMENT):   # read by the child as it starts
                 process.start()
             send.close()
             running[index] = (process, receive)
+        if not stop_requested():
+            for index in sorted(running)[:workers]:   # the first started run, the rest wait
+                go[index].set()
         if stop_requested():
             waiting.clear()
             if not told_to_stop:

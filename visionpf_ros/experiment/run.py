@@ -230,7 +230,15 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
              wall_timeout: float, log_level: str = "warn",
              record_images: bool = True,
              stop_requested: Callable[[], bool] = lambda: False,
-             domain_id: int | None = None, live: Any = None) -> CaseResult:
+             domain_id: int | None = None, live: Any = None,
+             wait_for_slot: Callable[[], bool] | None = None) -> CaseResult:
+    """
+    Run one case in this process and record its bag.
+
+    ``wait_for_slot()``, when given, is called once the system's nodes are built and before
+    they spin: it blocks until the case may run (a parallel case started ahead of its turn,
+    ``experiment.parallel``) and returns False if the case is to stop instead.
+    """
     bag_dir = output / "bags" / case.name
     tree = case_tree(base, case, bag_dir, duration, seed, v_d)
     params_dir = output / "params"
@@ -268,8 +276,10 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
                     **{f"true_{k}": repr(v) for k, v in truth.items()},
                 })
         robots = system.robots
-        phases = {"ready": time.time()}
-        completed = system.spin_until(
+        phases = {"built": time.time()}
+        stopped = wait_for_slot is not None and not wait_for_slot()
+        phases["ready"] = time.time()
+        completed = not stopped and system.spin_until(
             lambda: sim.finished or stop_requested(), timeout=wall_timeout,
             on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9),
             wake=sim.finished_future)  # the executor's own loop between checks
