@@ -126,6 +126,21 @@ def test_figures_have_titles_labels_and_legends(bags: dict[str, Path], tmp_path:
     assert truth == pytest.approx([1.0, 0.5, 0.5, 0.2, 2.5])
 
 
+def test_figures_after_the_warm_up_are_the_same_files(bags: dict[str, Path],
+                                                      tmp_path: Path) -> None:
+    """The experiment warms matplotlib up on one run while its last case runs: no trace."""
+    import matplotlib.pyplot as plt
+
+    runs = [load_run(bags["fast"]), load_run(bags["slow"])]
+    plots.plot_all(runs, tmp_path / "cold")
+    open_before = plt.get_fignums()
+    plots.warm_up(runs[1:])
+    assert plt.get_fignums() == open_before  # every figure it drew is closed
+    plots.plot_all(runs, tmp_path / "warm")
+    for name in plots.FIGURES.values():
+        assert (tmp_path / "warm" / name).read_bytes() == (tmp_path / "cold" / name).read_bytes()
+
+
 def test_plot_command_rejects_missing_bag(tmp_path: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit, match="^2$"):  # argparse's usage error

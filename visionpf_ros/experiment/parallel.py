@@ -32,6 +32,7 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -135,7 +136,9 @@ def _environment(values: dict[str, str]) -> Iterator[None]:
 
 
 def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float], None],
-              stop_requested: Callable[[], bool]) -> list[tuple[Any, list[Any]]]:
+              stop_requested: Callable[[], bool],
+              warm_up: Callable[[list[Any]], None] | None = None
+              ) -> list[tuple[Any, list[Any]]]:
     """
     Run every job, at most ``workers`` at once; return (CaseResult, [RunData]) in job order.
 
@@ -145,6 +148,10 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
     first case (in order) whose child failed, once every child has answered or ended. A child
     that answered may still be exiting on return (multiprocessing joins it at this process's
     exit).
+
+    ``warm_up(runs)`` (the figures' warm-up, say) runs on a thread of this process with the
+    first case's runs once fewer cases run than ``workers`` (a core is free), and has ended on
+    return.
     """
     context = multiprocessing.get_context("spawn")
     waiting = list(range(len(jobs)))
@@ -154,6 +161,7 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
     answers: dict[int, tuple[str, Any]] = {}
     exiting: list[Any] = []   # answered; their interpreter and DDS still shut down (~0.3-1 s)
     told_to_stop = False
+    warming: threading.Thread | None = None
     while waiting or running:
         while waiting and len(running) < workers + AHEAD and not stop_requested():
             index = waiting.pop(0)
@@ -192,10 +200,18 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
             receive.close()
             answers[index] = answer or ("crash", f"its process ended with code {process.exitcode}")
             del running[index]
+        ok = [payload for kind, payload in answers.values() if kind == "ok"]
+        if warm_up is not None and warming is None and ok and not waiting \
+                and len(running) < workers and not stop_requested():
+            warming = threading.Thread(target=warm_up, args=(ok[0][1],), name="warm-up",
+                                       daemon=True)
+            warming.start()
         advance_to(sum(d.value for d in done))
         exiting = [process for process in exiting if process.is_alive()]   # reaps the ended
         if running:
             time.sleep(POLL_S)
+    if warming is not None:
+        warming.join()
     for index in sorted(answers):
         kind, payload = answers[index]
         if kind != "ok":

@@ -225,6 +225,19 @@ def plot_all(runs: Sequence[RunData], output_dir: Path,
     return {n: PLOTTERS[n](runs, output_dir / FIGURES[n]) for n in figures}
 
 
+def warm_up(runs: Sequence[RunData]) -> None:
+    """
+    Draw figures 4-7 of ``runs`` and throw them away: matplotlib's first figures cost twice.
+
+    Its lazy imports, fonts and text layout caches are filled by the first drawing in a
+    process; the experiment does this while its last case still runs, with a core to spare.
+    """
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        plot_all(runs, Path(tmp))
+
+
 def write_metrics(runs: Sequence[RunData], output_dir: Path) -> tuple[str, Path, Path]:
     """metrics.md and metrics.csv in ``output_dir``; returns (markdown, md path, csv path)."""
     rows = [compute_metrics(run, path=run_path(run), robot=run.metadata.get("robot", ""))

@@ -434,8 +434,10 @@ def main(args: Sequence[str] | None = None) -> int:
                 jobs = [parallel.CaseJob(case, base, output, opts.duration, opts.seed, opts.vd,
                                          wall_timeout, opts.log_level, not opts.no_images)
                         for case in cases]
+                from visionpf_ros.experiment.plots import warm_up  # matplotlib: on a thread
+
                 ended = parallel.run_cases(jobs, workers, progress.advance_to,
-                                           lambda: stop.requested)
+                                           lambda: stop.requested, warm_up)
                 results = [result for result, _ in ended]
                 runs = [run for _, case_runs in ended for run in case_runs]
             for i, case in enumerate(cases if workers == 1 else ()):
