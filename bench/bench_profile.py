@@ -322,6 +322,20 @@ def visualizer_cost(duration: float) -> int:
     return 0
 
 
+def private_domain():
+    """
+    Return (ROS domain, its lock) for a case run here: the given ROS_DOMAIN_ID, else a free one.
+
+    Other sessions on this machine run the same system: in a shared domain they would hear
+    each other's /clock and torques.
+    """
+    from visionpf_ros.bringup.domains import claim_ros_domain
+
+    if "ROS_DOMAIN_ID" in os.environ:
+        return None, None
+    return claim_ros_domain()
+
+
 def parts(duration: float, images: bool, case_name: str) -> int:
     """Run one case with ``TIMED_PARTS`` under the thread CPU clock; print ms per sim s."""
     import collections
@@ -369,12 +383,13 @@ def parts(duration: float, images: bool, case_name: str) -> int:
                 calls.clear()
 
     base = paramfile.load_parameter_file(default_params_file())
+    domain, _lock = private_domain()
     with tempfile.TemporaryDirectory() as tmp:
         start = Start()
         with WriterClock() as writer:
             result = experiment.run_case(experiment.CASES[case_name], base, Path(tmp), duration,
                                          0, None, start, 0.0, 30 + 20 * duration,
-                                         record_images=images)
+                                         record_images=images, domain_id=domain)
             writer.sample()
         wall = time.perf_counter() - start.at[0]
         cpu = time.thread_time() - start.at[1]
@@ -427,13 +442,14 @@ def main() -> int:
     from visionpf_ros.experiment.bagdata import load_run
     from visionpf_ros.experiment.plots import plot_all
 
+    domain, _lock = private_domain()
     with tempfile.TemporaryDirectory() as tmp:
         profile = cProfile.Profile()
         progress = ProfiledProgress(opts.duration, profile)
         with WriterClock() as writer:
             result = experiment.run_case(case, base, Path(tmp), opts.duration, 0, None, progress,
                                          0.0, 30 + 20 * opts.duration,
-                                         record_images=not opts.no_images)
+                                         record_images=not opts.no_images, domain_id=domain)
             profile.disable()
             wall = time.perf_counter() - progress.spinning
             startup = progress.spinning - progress.started
