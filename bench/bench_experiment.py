@@ -52,6 +52,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from visionpf_ros.experiment import run as experiment  # noqa: E402
 from visionpf_ros.bringup import params as paramfile  # noqa: E402
+from visionpf_ros.bringup.domains import claim_ros_domain  # noqa: E402
 from visionpf_ros.bringup.system import default_params_file  # noqa: E402
 
 
@@ -160,12 +161,15 @@ def main() -> int:
     case = experiment.CASES[opts.case]
     print(f"case {case.name}, {opts.duration:g} sim s per variant")
     print(f"{'variant':<16}{'wall [s]':>10}{'sim/wall':>10}{'bag [MB]':>10}")
+    # a private domain: other sessions' systems in domain 0 would be heard
+    domain, _lock = (None, None) if "ROS_DOMAIN_ID" in os.environ else claim_ros_domain()
     with tempfile.TemporaryDirectory() as tmp:
         for variant, images in (("with images", True), ("without images", False)):
             out = Path(tmp) / variant.replace(" ", "_")
             progress = experiment.Progress(opts.duration, enabled=False)
             r = experiment.run_case(case, base, out, opts.duration, 0, None, progress, 0.0,
-                                    wall_timeout=30 + 20 * opts.duration, record_images=images)
+                                    wall_timeout=30 + 20 * opts.duration, record_images=images,
+                                    domain_id=domain)
             size = sum(p.stat().st_size for p in r.bag_dir.iterdir()) / 1e6
             ratio = r.sim_time / r.wall_time
             print(f"{variant:<16}{r.wall_time:>10.2f}{ratio:>10.2f}{size:>10.2f}")
