@@ -254,15 +254,17 @@ def timeline(duration: float, images: bool, jobs: int | None) -> int:
           f"{workers} at a time on {cores} cores; load average {load:.1f} at start, "
           f"{os.getloadavg()[0]:.1f} at the end")
     print("wall seconds from the start (spawned: the case's code begins, after its imports)")
-    print("(built: its nodes are made; ready: they spin, once a slot is free)")
-    print(f"{'case':<14}{'spawned':>9}{'built':>8}{'ready':>8}{'ran':>8}{'closed':>8}"
-          f"{'read':>8}{'start-up':>10}{'run':>7}{'real time':>11}")
+    print("(built: its nodes are made; ready: they spin, once a slot is free; started: its sim "
+          "time moves, +-0.05 s; start-up: spawned to built, then ready to started)")
+    print(f"{'case':<14}{'spawned':>9}{'built':>8}{'ready':>8}{'started':>9}{'ran':>8}"
+          f"{'closed':>8}{'read':>8}{'start-up':>12}{'run':>7}{'real time':>11}")
     for result, _ in ended:
         ph = {k: v - start for k, v in result.phases.items()}
-        run_s = ph["ran"] - ph["ready"]
-        print(f"{result.case.name:<14}{ph['spawned']:9.2f}{ph.get('built', ph['ready']):8.2f}"
-              f"{ph['ready']:8.2f}{ph['ran']:8.2f}{ph['closed']:8.2f}{ph['read']:8.2f}"
-              f"{ph.get('built', ph['ready']) - ph['spawned']:10.2f}"
+        built, began = ph.get("built", ph["ready"]), ph.get("started", ph["ready"])
+        run_s = ph["ran"] - began
+        print(f"{result.case.name:<14}{ph['spawned']:9.2f}{built:8.2f}{ph['ready']:8.2f}"
+              f"{began:9.2f}{ph['ran']:8.2f}{ph['closed']:8.2f}{ph['read']:8.2f}"
+              f"{built - ph['spawned']:7.2f}+{began - ph['ready']:4.2f}"
               f"{run_s:7.2f}{result.sim_time / run_s:10.1f}x")
     print(f"parent: every case back at {received - start:.2f} s, figures 4-7 and metrics "
           f"{finished - received:.2f} s, done at {wall:.2f} s")

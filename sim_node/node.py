@@ -16,10 +16,9 @@
 ROS 2 shell of the simulator: messages, parameters, timers and wiring.
 
 The world (physics, camera, odometry, torque hold) is ``sim_node.simulation``, one period's
-steps ``sim_node.host``, the lockstep protocol ``sim_node.lockstep``, its start gate
-``sim_node.start_gate``, the messages and publishers ``sim_node.messages`` and the parameters
-``sim_node.config``. Topics and the protocol are those of docs/interfaces.md;
-docs/simulator.md describes the parameters.
+steps ``sim_node.host``, the lockstep protocol ``sim_node.lockstep``, its start gates
+``sim_node.start_gate``, the messages and publishers ``sim_node.messages``, the parameters
+``sim_node.config`` (docs/simulator.md). Topics and protocol: docs/interfaces.md.
 """
 from __future__ import annotations
 
@@ -89,7 +88,7 @@ class SimNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         timing = cfg.timing
         self._lockstep: Optional[Lockstep] = None
-        self._start_gate: Optional[StartGate] = None
+        self._start_gates: list[StartGate] = []
         self._realtime_timer = None
         if timing.mode == "lockstep":
             self._lockstep = Lockstep(self._host, timing.lockstep_timeout,
@@ -123,8 +122,8 @@ class SimNode(Node):
 
     def hold_start_until(self, ready: Callable[[], bool], timeout: float = START_GATE_TIMEOUT_S,
                          what: str = "start gate") -> None:
-        """Lockstep: start only once ``ready()`` too (``sim_node.start_gate``)."""
-        self._start_gate = StartGate(ready, timeout, what)
+        """Lockstep: start only once ``ready()`` too (``sim_node.start_gate``; asked in turn)."""
+        self._start_gates.append(StartGate(ready, timeout, what))
 
     def _keep_own_clock(self, params: list[Parameter]) -> SetParametersResult:
         if any(p.name == "use_sim_time" and p.value for p in params):
@@ -167,13 +166,15 @@ class SimNode(Node):
                        and self._out.subscribers(topics.IMAGE) > 0)
         if not self._lockstep.peers_visible(visible):
             return
-        may_start, warning = (True, "") if self._start_gate is None else self._start_gate.open()
-        self._warnings.warn("start gate", warning)
-        if may_start:
-            self.destroy_timer(self._startup_timer)
-            self._startup_timer = None
-            self.get_logger().info("lockstep: peers found, starting")
-            self._lockstep.start()
+        for gate in self._start_gates:  # a gate is asked once those before it have opened
+            may_start, warning = gate.open()
+            self._warnings.warn("start gate", warning)
+            if not may_start:
+                return
+        self.destroy_timer(self._startup_timer)
+        self._startup_timer = None
+        self.get_logger().info("lockstep: peers found, starting")
+        self._lockstep.start()
 
     def _heard(self, subscriptions: dict) -> bool:
         return all(self.count_publishers(sub.topic_name) > 0 for sub in subscriptions.values())

@@ -93,7 +93,7 @@ def test_parallel_cases_give_the_sequential_bags_metrics(tmp_path: Path) -> None
 
 
 def test_a_case_started_ahead_is_built_early_and_runs_when_a_slot_frees(tmp_path: Path) -> None:
-    """One worker, two cases: the second is built while the first runs, then waits its turn."""
+    """One worker, two cases: the second starts up while the first runs, then waits its turn."""
     from visionpf_ros.bringup import params as paramfile
     from visionpf_ros.bringup.system import default_params_file
     from visionpf_ros.experiment import parallel
@@ -107,9 +107,9 @@ def test_a_case_started_ahead_is_built_early_and_runs_when_a_slot_frees(tmp_path
         ended = parallel.run_cases(jobs, 1, lambda done: None, lambda: False)
     (first, _), (second, runs) = ended
     assert first.completed and second.completed and second.sim_time >= 2.0
-    assert len(runs[0].pose) > 0                         # it ran and was read back
-    assert second.phases["built"] < first.phases["ran"]  # built while the first one ran
-    assert second.phases["ready"] >= first.phases["ran"]  # and spun only once it was done
+    assert float(runs[0].pose.t[0]) < 0.1  # recorded from its start: the recorder's gate first
+    assert second.phases["gated"] < first.phases["ran"]  # at its start gate during the first
+    assert second.phases["ready"] >= first.phases["ran"]  # and run only once that was done
 
 
 @pytest.mark.slow

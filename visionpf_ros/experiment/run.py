@@ -225,6 +225,18 @@ class Progress:
 EXPERIMENT_IMAGES = {"image_format": "jpeg", "jpeg_quality": 35}
 
 
+class _SlotGate:
+    """The simulator's last start gate: notes that it was reached, opens once ``free``."""
+
+    def __init__(self) -> None:
+        self.asked = False  # every gate before it has opened
+        self.free = False
+
+    def ready(self) -> bool:
+        self.asked = True
+        return self.free
+
+
 def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: float,
              seed: int, v_d: float | None, progress: Progress, progress_offset: float,
              wall_timeout: float, log_level: str = "warn",
@@ -235,9 +247,10 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
     """
     Run one case in this process and record its bag.
 
-    ``wait_for_slot()``, when given, is called once the system's nodes are built and before
-    they spin: it blocks until the case may run (a parallel case started ahead of its turn,
-    ``experiment.parallel``) and returns False if the case is to stop instead.
+    ``wait_for_slot()``, when given, blocks until the case may run (a parallel case started
+    ahead of its turn, ``experiment.parallel``) and returns False if it is to stop instead. It
+    is called once the system is ready to start (nodes built, peers found, the recorder
+    subscribed: the simulator's last start gate), with the executor not spinning.
     """
     bag_dir = output / "bags" / case.name
     tree = case_tree(base, case, bag_dir, duration, seed, v_d)
@@ -277,11 +290,24 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
                 })
         robots = system.robots
         phases = {"built": time.time()}
-        stopped = wait_for_slot is not None and not wait_for_slot()
+        stopped = False
+        if wait_for_slot is not None:  # spin up to the start gates, wait there without spinning
+            slot = _SlotGate()
+            sim.hold_start_until(slot.ready, what="a free slot")
+            stopped = not system.spin_until(lambda: slot.asked or stop_requested(),
+                                            timeout=wall_timeout)
+            phases["gated"] = time.time()
+            stopped = stopped or not wait_for_slot()
+            slot.free = True
         phases["ready"] = time.time()
+
+        def on_spin() -> None:
+            if "started" not in phases and sim.sim_time_ns > 0:  # lockstep began (in 0.05 s)
+                phases["started"] = time.time()
+            progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9)
+
         completed = not stopped and system.spin_until(
-            lambda: sim.finished or stop_requested(), timeout=wall_timeout,
-            on_spin=lambda: progress.advance_to(progress_offset + sim.sim_time_ns * 1e-9),
+            lambda: sim.finished or stop_requested(), timeout=wall_timeout, on_spin=on_spin,
             wake=sim.finished_future)  # the executor's own loop between checks
         # Let the last messages of the run reach the recorder before the bag is closed.
         phases["ran"] = time.time()
