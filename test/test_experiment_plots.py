@@ -141,23 +141,6 @@ def test_figures_after_the_warm_up_are_the_same_files(bags: dict[str, Path],
         assert (tmp_path / "warm" / name).read_bytes() == (tmp_path / "cold" / name).read_bytes()
 
 
-def test_figures_split_with_a_worker_process_are_the_same_files(
-        bags: dict[str, Path], tmp_path: Path) -> None:
-    """The experiment's parent draws some figures, a spawned worker the others: same files."""
-    from visionpf_ros.experiment.run import SplitFigures
-
-    runs = [load_run(bags["fast"]), load_run(bags["slow"])]
-    plots.plot_all(runs, tmp_path / "one")
-    split = SplitFigures()
-    split.append_for(runs[:1])   # starts the worker, warms both up
-    drawn = split.plot_all(runs, tmp_path / "two")
-    assert split.worker is None  # closed
-    assert sorted(drawn) == sorted(plots.FIGURES)
-    for n, name in plots.FIGURES.items():
-        assert drawn[n] == tmp_path / "two" / name
-        assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes()
-
-
 def test_plot_command_rejects_missing_bag(tmp_path: Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit, match="^2$"):  # argparse's usage error

@@ -22,9 +22,6 @@ domain (the cases must not hear each other), records its bag and reads it back
 parent may already hold rclpy or Dask threads. Ctrl-C reaches every child of the terminal's
 process group; a SIGTERM to the parent is passed on. Either way each child closes its bag.
 
-The figures can be split too: a ``FigureWorker`` process, started and warmed up while the last
-case runs, draws some of them while the parent draws the others.
-
 One case more than run at once is started ahead (``AHEAD``): its process imports and builds
 its nodes while the others run, then waits for a free slot before its nodes spin (lockstep:
 its sim time does not move while it waits), so its start-up is off the wall clock's path.
@@ -220,60 +217,3 @@ def run_cases(jobs: Sequence[CaseJob], workers: int, advance_to: Callable[[float
         if kind != "ok":
             raise CaseFailed(kind, f"case {jobs[index].case.name}: {payload}")
     return [answers[i][1] for i in sorted(answers)]
-
-
-def _draw_figures(conn: Any, first_runs: list[Any]) -> None:
-    """A figure worker's process: warm matplotlib up, then draw what the parent sends."""
-    from visionpf_ros.experiment.plots import plot_all, warm_up
-
-    try:
-        warm_up(first_runs)
-        runs, output, figures = conn.recv()
-        conn.send(("ok", plot_all(runs, output, figures)))
-    except EOFError:  # the parent drew everything itself
-        return
-    except Exception as exc:  # noqa: BLE001 - the parent draws them instead
-        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
-
-
-class FigureWorker:
-    """A spawned process that draws some figures while this one draws the others."""
-
-    def __init__(self, first_runs: list[Any]) -> None:
-        """Start it; it imports matplotlib and draws ``first_runs`` once (thrown away)."""
-        context = multiprocessing.get_context("spawn")
-        self._conn, child = context.Pipe()
-        self._process = context.Process(target=_draw_figures, args=(child, first_runs),
-                                        name="experiment-figures", daemon=True)
-        with _environment(CHILD_ENVIRONMENT):
-            self._process.start()
-        child.close()
-
-    def draw(self, runs: Sequence[Any], output: Path, figures: Sequence[int]) -> bool:
-        """Send it the figures to draw; False if it cannot take them."""
-        try:
-            self._conn.send((list(runs), output, tuple(figures)))
-            return True
-        except OSError:
-            return False
-
-    def result(self) -> dict[int, Path] | None:
-        """Wait for its figures; None if it failed or ended without them (draw them here)."""
-        while True:
-            alive = self._process.is_alive()   # before the poll: an answer sent stays
-            if self._conn.poll(POLL_S):
-                try:
-                    kind, payload = self._conn.recv()
-                except EOFError:
-                    return None
-                return payload if kind == "ok" else None
-            if not alive:
-                return None
-
-    def close(self) -> None:
-        """End it (at once if it still waits) and reap it."""
-        self._conn.close()
-        self._process.join(5.0)
-        if self._process.is_alive():
-            self._process.terminate()
-            self._process.join()

@@ -319,47 +319,6 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
                       robots, phases)
 
 
-class SplitFigures:
-    """
-    Figures 4-7 drawn by this process and a ``parallel.FigureWorker`` side by side.
-
-    ``append_for(runs)`` (``run_cases``' warm-up, on a thread, while the last case runs)
-    starts the worker and warms this process's matplotlib up; without it, ``plot_all`` draws
-    everything here.
-    """
-
-    WORKER_FIGURES = (6,)  # the costliest (five panels): about 40 % of the drawing
-
-    def __init__(self) -> None:
-        self.worker: parallel.FigureWorker | None = None
-
-    def append_for(self, runs: list[Any]) -> None:
-        from visionpf_ros.experiment.plots import warm_up
-
-        self.worker = parallel.FigureWorker(runs)
-        warm_up(runs)
-
-    def plot_all(self, runs: Sequence[Any], output: Path) -> dict[int, Path]:
-        from visionpf_ros.experiment.plots import FIGURES, plot_all
-
-        if self.worker is None:
-            return plot_all(runs, output)
-        try:
-            theirs = self.WORKER_FIGURES if self.worker.draw(runs, output,
-                                                             self.WORKER_FIGURES) else ()
-            figures = plot_all(runs, output, [n for n in FIGURES if n not in theirs])
-            drawn = self.worker.result() if theirs else None
-            figures.update(drawn if drawn is not None else plot_all(runs, output, theirs))
-        finally:
-            self.close()
-        return dict(sorted(figures.items()))
-
-    def close(self) -> None:
-        if self.worker is not None:
-            self.worker.close()
-            self.worker = None
-
-
 def default_output() -> Path:
     return Path("results") / datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
 
@@ -492,7 +451,6 @@ def main(args: Sequence[str] | None = None) -> int:
               "Foxglove WebSocket; layout config/foxglove_layout.json)", file=sys.stderr,
               flush=True)
     progress = Progress(opts.duration * len(cases), enabled=not opts.no_progress)
-    figure_workers = SplitFigures()
     results: list[CaseResult] = []
     runs: list[Any] | None = None   # read back by the children when they ran the cases
     # Ctrl-C / SIGTERM only set a flag that ends the spin (see SignalStop).
@@ -502,8 +460,10 @@ def main(args: Sequence[str] | None = None) -> int:
                 jobs = [parallel.CaseJob(case, base, output, opts.duration, opts.seed, opts.vd,
                                          wall_timeout, opts.log_level, not opts.no_images)
                         for case in cases]
+                from visionpf_ros.experiment.plots import warm_up  # matplotlib: on a thread
+
                 ended = parallel.run_cases(jobs, workers, progress.advance_to,
-                                           lambda: stop.requested, figure_workers.append_for)
+                                           lambda: stop.requested, warm_up)
                 results = [result for result, _ in ended]
                 runs = [run for _, case_runs in ended for run in case_runs]
             for i, case in enumerate(cases if workers == 1 else ()):
@@ -527,8 +487,6 @@ def main(args: Sequence[str] | None = None) -> int:
             progress.close()
             if live is not None:
                 live.close()
-            if stop.requested:
-                figure_workers.close()
     if stop.requested:
         # The nodes were destroyed on the way out, so the recorder finished its bag.
         print(f"\nexperiment: interrupted; bags so far in {output / 'bags'} "
@@ -542,12 +500,12 @@ def main(args: Sequence[str] | None = None) -> int:
 
     # Everything below reads the bags only.
     from visionpf_ros.experiment.bagdata import load_run
-    from visionpf_ros.experiment.plots import write_metrics
+    from visionpf_ros.experiment.plots import plot_all, write_metrics
 
     if runs is None:
         runs = [load_run(bag, namespace=robot or "/") for r in results
                 for robot, bag in r.bags.items()]
-    figures = figure_workers.plot_all(runs, output)
+    figures = plot_all(runs, output)
     md, md_path, csv_path = write_metrics(runs, output)
     print(f"\nResults in {output}")
     print(f"  bags:    {output / 'bags'}/<case>/  (open the .mcap in Foxglove)")
