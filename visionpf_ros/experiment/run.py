@@ -294,8 +294,8 @@ def run_case(case: Case, base: paramfile.ParameterTree, output: Path, duration: 
         if wait_for_slot is not None:  # spin up to the start gates, wait there without spinning
             slot = _SlotGate()
             sim.hold_start_until(slot.ready, what="a free slot")
-            stopped = not system.spin_until(lambda: slot.asked or stop_requested(),
-                                            timeout=wall_timeout)
+            stopped = not system.spin_until(lambda: slot.asked or sim.finished
+                                            or stop_requested(), timeout=wall_timeout)
             phases["gated"] = time.time()
             stopped = stopped or not wait_for_slot()
             slot.free = True
