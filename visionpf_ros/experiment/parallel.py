@@ -22,9 +22,10 @@ domain (the cases must not hear each other), records its bag and reads it back
 parent may already hold rclpy or Dask threads. Ctrl-C reaches every child of the terminal's
 process group; a SIGTERM to the parent is passed on. Either way each child closes its bag.
 
-One case more than run at once is started ahead (``AHEAD``): its process imports and builds
-its nodes while the others run, then waits for a free slot before its nodes spin (lockstep:
-its sim time does not move while it waits), so its start-up is off the wall clock's path.
+One case more than run at once is started ahead (``AHEAD``): while the others run, its
+process imports, builds its nodes and spins them up to the simulator's last start gate
+(peers found, the recorder subscribed), then waits there without spinning until a slot frees
+(lockstep: its sim time stays 0), so its start-up is off the wall clock's path.
 """
 from __future__ import annotations
 
