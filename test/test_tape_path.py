@@ -38,7 +38,8 @@ from visionpf_ros.core.vision.centreline import CurveFeatures
 from visionpf_ros.core.vision.detector import FloorMount, LineDetector
 from visionpf_ros.core.vision.config import DetectorConfig
 from visionpf_ros.core.vision.tape import TapeCurve
-from visionpf_ros.core.vision.tape_path import detected_path, floor_frame, tape_path
+from visionpf_ros.core.vision.tape_path import (_gradient, _unwrap, detected_path, floor_frame,
+                                                tape_path)
 
 ON = RegulationSettings(regulate_curvature=True)
 PAPER = CameraIntrinsics(640, 480, 160.0, 160.0, 319.5, 239.5)
@@ -255,3 +256,19 @@ def test_a_tape_path_with_a_bad_stamp_is_refused() -> None:
     assert "stamp" in sup.on_tape_path(math.nan, straight_then_arc(0.2, 0.3), 0.0)
     assert sup.on_tape_path(1.0, straight_then_arc(0.2, 0.3), 1.0) is None
     assert "older" in sup.on_tape_path(0.5, straight_then_arc(0.2, 0.3), 1.0)
+
+
+@pytest.mark.parametrize("spacing", ["uneven", "uniform"])
+def test_gradient_and_unwrap_are_numpys_bit_for_bit(spacing):
+    """The path's own gradient and unwrap give np.gradient's and np.unwrap's bits."""
+    rng = np.random.default_rng(7)
+    for n in range(2, 40):
+        f = rng.normal(size=(n, 2))
+        s = (np.arange(n) * 0.01 if spacing == "uniform"
+             else np.concatenate(([0.0], np.cumsum(rng.uniform(1e-3, 0.1, n - 1)))))
+        ours = _gradient(f, s)
+        for column in range(2):
+            assert ours[:, column].tobytes() == np.gradient(f[:, column], s).tobytes()
+        angles = rng.uniform(-3 * math.pi, 3 * math.pi, n)  # jumps beyond pi unwrapped
+        angles[n // 2] = -0.0
+        assert _unwrap(angles).tobytes() == np.unwrap(angles).tobytes()

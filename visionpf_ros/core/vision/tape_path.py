@@ -62,20 +62,29 @@ def tape_path(tape: TapeCurve, curve: CurveFeatures,
     centre points beyond it; yaw is the tangent (central differences), unwrapped.
     """
     pts = np.asarray(tape.points_m, float).reshape(-1, 2)
-    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    finite = np.isfinite(pts)
+    if not finite.all():
+        pts = pts[finite[:, 0] & finite[:, 1]]
     if len(pts) >= 2:
-        pts = pts[np.concatenate(([True], np.any(np.diff(pts, axis=0) != 0.0, axis=1)))]
+        moved = pts[1:] != pts[:-1]
+        moved = moved[:, 0] | moved[:, 1]
+        if not moved.all():  # repeated points out
+            pts = pts[np.concatenate(([True], moved))]
     if len(pts) < 2:
         return EMPTY_PATH
     forward = np.array([math.cos(curve.theta), math.sin(curve.theta)])
     ref = np.asarray(curve.reference_m, float)
-    near = int(np.argmin(np.hypot(*(pts - ref).T)))
+    off = pts - ref
+    near = int(np.argmin(np.hypot(off[:, 0], off[:, 1])))
     local = pts[min(near + 1, len(pts) - 1)] - pts[max(near - 1, 0)]
     if float(local @ forward) < 0.0:  # the points run against the direction of travel
         pts = pts[::-1]
-    s = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
-    yaw = np.unwrap(np.arctan2(np.gradient(pts[:, 1], s), np.gradient(pts[:, 0], s)))
-    s_ref = _arc_length_nearest(pts, s, ref)
+    seg = pts[1:] - pts[:-1]
+    s = np.zeros(len(pts))
+    np.cumsum(np.hypot(seg[:, 0], seg[:, 1]), out=s[1:])
+    gradient = _gradient(pts, s)
+    yaw = _unwrap(np.arctan2(gradient[:, 1], gradient[:, 0]))
+    s_ref = _arc_length_nearest(pts, seg, s, ref)
     if s_ref <= 0.0:  # before the first point: back along its tangent
         t0 = np.array([math.cos(yaw[0]), math.sin(yaw[0])])
         start = np.array([*(pts[0] + s_ref * t0), yaw[0]])
@@ -83,21 +92,62 @@ def tape_path(tape: TapeCurve, curve: CurveFeatures,
         start = np.array([np.interp(s_ref, s, pts[:, 0]), np.interp(s_ref, s, pts[:, 1]),
                           np.interp(s_ref, s, yaw)])
     ahead = s > s_ref + 1e-9
-    poses = np.vstack((start, np.column_stack((pts[ahead], yaw[ahead]))))
+    poses = np.empty((1 + int(np.count_nonzero(ahead)), 3))
+    poses[0] = start
+    poses[1:, :2] = pts[ahead]
+    poses[1:, 2] = yaw[ahead]
     rot, origin = frame
-    base = poses[:, :2] @ rot.T + origin
-    return np.column_stack((base, poses[:, 2] + math.atan2(rot[1, 0], rot[0, 0])))
+    out = np.empty_like(poses)
+    out[:, :2] = poses[:, :2] @ rot.T + origin
+    out[:, 2] = poses[:, 2] + math.atan2(rot[1, 0], rot[0, 0])
+    return out
 
 
-def _arc_length_nearest(pts: np.ndarray, s: np.ndarray, p: np.ndarray) -> float:
+def _gradient(f: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """
+    Return ``np.gradient`` of each column of ``f`` (N >= 2) over the spacing ``s``.
+
+    The same arithmetic in the same order, bit for bit, without its generic set-up (about
+    half of this module's time per frame, for ~16 points).
+    """
+    dx = s[1:] - s[:-1]
+    out = np.empty_like(f)
+    if (dx == dx[0]).all():  # uniform: np.gradient's scalar spacing
+        out[1:-1] = (f[2:] - f[:-2]) / (2.0 * dx[0])
+    else:
+        dx1, dx2 = dx[:-1, None], dx[1:, None]
+        a = -dx2 / (dx1 * (dx1 + dx2))
+        b = (dx2 - dx1) / (dx1 * dx2)
+        c = dx1 / (dx2 * (dx1 + dx2))
+        out[1:-1] = a * f[:-2] + b * f[1:-1] + c * f[2:]
+    out[0] = (f[1] - f[0]) / dx[0]
+    out[-1] = (f[-1] - f[-2]) / dx[-1]
+    return out
+
+
+def _unwrap(p: np.ndarray) -> np.ndarray:
+    """Return ``np.unwrap(p)`` of a 1-D float array, the same operations bit for bit."""
+    dd = p[1:] - p[:-1]
+    ddmod = np.mod(dd + math.pi, 2.0 * math.pi) - math.pi
+    ddmod[(ddmod == -math.pi) & (dd > 0)] = math.pi
+    correct = ddmod - dd
+    correct[np.abs(dd) < math.pi] = 0.0
+    up = p.copy()
+    up[1:] = p[1:] + np.cumsum(correct)
+    return up
+
+
+def _arc_length_nearest(pts: np.ndarray, seg: np.ndarray, s: np.ndarray, p: np.ndarray
+                        ) -> float:
     """Return the arc length of the polyline's point nearest ``p`` (< 0: before its start)."""
-    seg = np.diff(pts, axis=0)
-    length2 = np.sum(seg * seg, axis=1)
-    t = np.sum((p - pts[:-1]) * seg, axis=1) / length2
+    length2 = seg[:, 0] * seg[:, 0] + seg[:, 1] * seg[:, 1]
+    d = (p - pts[:-1]) * seg
+    t = (d[:, 0] + d[:, 1]) / length2
     t[1:] = np.maximum(t[1:], 0.0)      # only the first segment extends backwards,
     t[:-1] = np.minimum(t[:-1], 1.0)    # only the last one forwards
     foot = pts[:-1] + t[:, None] * seg
-    i = int(np.argmin(np.hypot(*(foot - p).T)))
+    off = foot - p
+    i = int(np.argmin(np.hypot(off[:, 0], off[:, 1])))
     return float(s[i] + t[i] * math.sqrt(length2[i]))
 
 
