@@ -207,9 +207,9 @@ def test_what_the_fast_reader_cannot_read_goes_to_the_generic_decoder() -> None:
 
 
 def test_a_topic_of_another_type_is_named(bag: Path) -> None:
-    with pytest.raises(ValueError, match="/camera/camera_info.*sensor_msgs/msg/CameraInfo"):
-        next(iter(read_bag_fields(bag, ["/camera/camera_info"])))
-    assert next(iter(read_bag(bag, ["/camera/camera_info"]))).msg.width > 0
+    with pytest.raises(ValueError, match="/tape_end.*sensor_msgs/msg/Range"):
+        next(iter(read_bag_fields(bag, ["/tape_end"])))
+    assert next(iter(read_bag(bag, ["/tape_end"]))).msg.max_range >= 0.0
 
 
 @pytest.mark.parametrize("fraction", [0.05, 0.3, 0.6, 0.97])
@@ -299,3 +299,35 @@ def _rechunked(source: Path, target: Path) -> Path:
                                message.publish_time, message.sequence)
         writer.finish()
     return target
+
+
+@pytest.mark.parametrize("frame", ["", "a", "cam", "camera", "camera_optical"])
+@pytest.mark.parametrize("text", ["", "a", "rgb8", "mono16", "plumb_bob"])
+def test_the_cameras_messages_read_the_same_both_ways_at_every_alignment(frame: str,
+                                                                         text: str) -> None:
+    """Image and CameraInfo: fast == generic, every offset the two strings give; torn: not."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import CameraInfo, Image
+
+    image = Image(height=2, width=3, encoding=text, is_bigendian=1, step=9,
+                  data=bytes(range(18)))
+    image.header.frame_id, image.header.stamp.sec, image.header.stamp.nanosec = frame, 7, 9
+    data = _serialize(image)
+    fast = cdr_fields.image(data)
+    generic = cdr_fields.image_generic(deserialize_message(data, Image))
+    assert fast[:-1] == generic[:-1] == (7, 9, frame, 2, 3, text, True, 9)
+    assert bytes(fast.data) == bytes(generic.data) == bytes(range(18))
+    info = CameraInfo(height=480, width=640, distortion_model=text,
+                      d=[0.1, -0.2, 0.0, 1e-3, 0.5][:len(text)], binning_x=1, binning_y=2)
+    info.header.frame_id = frame
+    info.k = [500.0, 0.0, 320.5, 0.0, 501.0, 240.25, 0.0, 0.0, 1.0]
+    info.roi.height, info.roi.width, info.roi.x_offset = 3, 4, 5
+    data = _serialize(info)
+    fast = cdr_fields.camera_info(data)
+    assert fast == cdr_fields.camera_info_generic(deserialize_message(data, CameraInfo))
+    assert fast[:2] == (640, 480) and fast[5:] == (1, 2, 4, 3) and fast[2][2] == 320.5
+    for reader, whole in ((cdr_fields.image, _serialize(image)), (cdr_fields.camera_info, data)):
+        with pytest.raises(cdr_fields.NotReadable):
+            reader(whole[:len(whole) - 5])  # torn
+        with pytest.raises(cdr_fields.NotReadable):
+            reader(b"\x00\x00" + whole[2:])  # big endian

@@ -21,10 +21,12 @@ from nav_msgs.msg import Path
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import Image, JointState
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import Image, JointState, Range
 from std_msgs.msg import Float64MultiArray, Header
 
 from visionpf_ros.core.control.supervisor import STATE_NAMES
+from visionpf_ros.core.vision.features import Features
 from visionpf_ros.nodes import cdr_messages, messages
 
 
@@ -130,3 +132,28 @@ def test_markers_bytes_decode_to_the_markers_marker_msg_builds():
             # as a subscriber gets it (the colours are float32)
             want = deserialize_message(serialize_message(built), MarkerArray)
             assert deserialize_message(data, MarkerArray) == want
+
+
+@pytest.mark.parametrize("frame_id", ["", "c", "cam", "camera_optical", "abcdefg"])
+@pytest.mark.parametrize("values", [(0.1, -0.2, 0.75), (math.nan, math.nan, 0.0),
+                                    (-0.0, 3e-300, 1.0)])
+def test_line_features_bytes_decode_to_line_features_msg(frame_id, values):
+    h = header(frame_id)
+    decoded = deserialize_message(cdr_messages.line_features_cdr(h, *values), PointStamped)
+    built = messages.line_features_msg(h, Features(*values))
+    assert decoded.header == built.header
+    assert bits([decoded.point.x, decoded.point.y, decoded.point.z]) == bits(
+        [built.point.x, built.point.y, built.point.z])
+
+
+@pytest.mark.parametrize("frame_id", ["", "c", "cam", "camera_optical", "abcdefg"])
+@pytest.mark.parametrize("end", [(0.4, 0.9), (math.inf, 1.2), (math.nan, 0.0),
+                                 (0.123456789, 1e-39)])
+def test_tape_end_bytes_decode_to_tape_end_msg(frame_id, end):
+    h = header(frame_id)
+    decoded = deserialize_message(cdr_messages.tape_end_cdr(h, *end), Range)
+    built = messages.tape_end_msg(h, *end)
+    assert decoded.header == built.header and decoded.radiation_type == built.radiation_type
+    fields = ("field_of_view", "min_range", "max_range", "range", "variance")
+    assert struct.pack("<5f", *(getattr(decoded, f) for f in fields)) == struct.pack(
+        "<5f", *(getattr(built, f) for f in fields))

@@ -29,6 +29,7 @@ from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import CameraInfo, Image, Range
 
@@ -201,6 +202,22 @@ def test_bad_images_give_no_line_and_a_warning(rig: Rig, case: str) -> None:
     # The node keeps working on the next good frame.
     assert not math.isnan(rig.send(image_msg(render(*pose_for_features(0.1, 0.2)),
                                              stamp=5)).point.x)
+
+
+@pytest.mark.parametrize("cut", [0.5, 0.02])
+def test_a_torn_image_message_is_one_line_and_dropped(rig: Rig, cut: float) -> None:
+    """Bytes neither the raw read nor rclpy's decoder read: a warning, no output, no crash."""
+    good = image_msg(render(*pose_for_features(0.1, 0.2)), stamp=5)
+    assert not math.isnan(rig.send(good).point.x)
+    data = serialize_message(good)
+    before = len(rig.features)
+    rig.pub_image.publish(data[:int(len(data) * cut)])  # torn: in the pixels, in the header
+    assert rig.spin_until(lambda: any("unreadable Image" in w for w in rig.warnings))
+    assert len(rig.features) == before  # no header to answer with: dropped
+    line = [w for w in rig.warnings if "unreadable Image" in w]
+    assert len(line) == 1 and "\n" not in line[0] and "/camera/image_raw" in line[0], line
+    assert not math.isnan(rig.send(image_msg(render(*pose_for_features(0.1, 0.2)),
+                                             stamp=6)).point.x)
 
 
 def test_warnings_are_rate_limited(rig: Rig) -> None:

@@ -31,6 +31,7 @@ from typing import Any, Callable, Optional, Sequence
 from nav_msgs.msg import Path
 import numpy as np
 from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import Range
 
 from visionpf_ros.core.viz.scene import ARROW
 from visionpf_ros.nodes import messages
@@ -128,6 +129,30 @@ def subscribe_tape_path(node: Any, topic: str, callback: Callable[[int, int, np.
         callback(*read)
 
     return node.create_subscription(Path, topic, on_data, qos, raw=True)
+
+
+# ---- line_features (geometry_msgs/PointStamped) and tape_end (sensor_msgs/Range) -----------
+_XYZ = struct.Struct("<3d")
+_RANGE = struct.Struct("<5f")  # field_of_view, min_range, max_range, range, variance
+
+
+def _header_cdr(header: Any) -> bytes:
+    """Return std_msgs/Header serialized (after the encapsulation, at offset 0)."""
+    return _STAMP.pack(header.stamp.sec, header.stamp.nanosec) + cdr_string(header.frame_id)
+
+
+def line_features_cdr(header: Any, rho: float, theta: float, confidence: float) -> bytes:
+    """Return ``messages.line_features_msg``'s message serialized: point (rho, theta, conf)."""
+    head = _header_cdr(header)
+    return b"".join((ENCAPSULATION_LE, head, _padding(len(head), 8),
+                     _XYZ.pack(rho, theta, confidence)))
+
+
+def tape_end_cdr(header: Any, distance: float, visible: float) -> bytes:
+    """Return ``messages.tape_end_msg``'s message serialized (float32 fields, as rclpy's)."""
+    head = _header_cdr(header) + struct.pack("<B", Range.INFRARED)
+    return b"".join((ENCAPSULATION_LE, head, _padding(len(head), 4),
+                     _RANGE.pack(0.0, 0.0, float(visible), float(distance), 0.0)))
 
 
 # ---- wheel_torques (std_msgs/Float64MultiArray) and controller/state (JointState) ----------

@@ -32,7 +32,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import CameraInfo, CompressedImage, Image, Range
+from sensor_msgs.msg import Image, Range
 
 from visionpf_ros import topics
 from visionpf_ros.core.geometry.camera import CameraIntrinsics
@@ -43,11 +43,11 @@ from visionpf_ros.core.vision.feature_pipeline import (NODE_PARAMETERS, FeatureP
                                                        NodeSettings)
 from visionpf_ros.core.vision.features import Features
 from visionpf_ros.core.vision.frame_order import FrameOrder, Order
-from visionpf_ros.nodes.cdr_messages import image_cdr, tape_path_cdr
+from visionpf_ros.nodes.cdr_messages import (image_cdr, line_features_cdr, tape_end_cdr,
+                                             tape_path_cdr)
 from visionpf_ros.nodes.diagnostics import NodeDiagnostics, Warnings, hardware_id, status_name
-from visionpf_ros.nodes.messages import (curve_features_msg, image_of_compressed,
-                                         line_features_msg, odometry_twist, stamp_seconds,
-                                         tape_end_msg)
+from visionpf_ros.nodes.messages import (ImageFields, curve_features_msg, image_header,
+                                         odometry_twist, stamp_seconds, subscribe_camera)
 from visionpf_ros.nodes.parameters import NodeParameters
 from visionpf_ros.nodes.runner import run_node
 
@@ -74,7 +74,7 @@ class LineDetectorNode(Node):
         image_topic = (self.resolve_topic_name(topics.IMAGE) + "/compressed"  # its topic name
                        if compressed else topics.IMAGE)
         self._input = FrameInput(self._pipeline, self._camera, image_topic, os.environ)
-        self._pending: Image | None = None  # an image that came before the first CameraInfo
+        self._pending: ImageFields | None = None  # came before the first CameraInfo
         self._health = DetectorHealth()  # O(1) per frame, read by the 1 Hz diagnostics timer
         self._diagnostics = NodeDiagnostics(self, self._status)
         self._pub = self.create_publisher(PointStamped, topics.LINE_FEATURES, 10)  # depth 10
@@ -89,12 +89,10 @@ class LineDetectorNode(Node):
         image_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=settings.image_qos_depth,
                                reliability=policy)
         events = SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible_qos)
-        self.create_subscription(CompressedImage if compressed else Image, image_topic,
-                                 (lambda m: self._on_image(image_of_compressed(m))) if compressed
-                                 else self._on_image, image_qos, event_callbacks=events)
         # Same reliability as the image: a camera driver publishes both with one QoS.
-        self.create_subscription(CameraInfo, topics.CAMERA_INFO, self._on_info,
-                                 QoSProfile(depth=5, reliability=policy), event_callbacks=events)
+        subscribe_camera(self, image_topic, compressed, self._on_image, self._on_info,
+                         (image_qos, QoSProfile(depth=5, reliability=policy)), self._warn,
+                         event_callbacks=events)
         if self._pipeline.uses_odometry:  # a forward camera's tape memory (odometry_memory)
             self.create_subscription(Odometry, topics.ODOM, lambda m: self._pipeline.on_odometry(
                 *odometry_twist(m)), 10)
@@ -119,10 +117,8 @@ class LineDetectorNode(Node):
         self._warn("qos", hints.incompatible_qos_advice(
             f"{topics.IMAGE} / {topics.CAMERA_INFO}", self._params["image_qos_reliability"]))
 
-    def _on_info(self, msg: CameraInfo) -> None:
-        kind, message, error = self._camera.update(
-            (msg.width, msg.height, tuple(msg.k), tuple(msg.d), msg.distortion_model,
-             msg.binning_x, msg.binning_y, msg.roi.width, msg.roi.height))
+    def _on_info(self, key: tuple) -> None:  # cdr_fields.camera_info's fields
+        kind, message, error = self._camera.update(key)
         if error:
             self.get_logger().error(message)
         else:
@@ -131,7 +127,7 @@ class LineDetectorNode(Node):
             pending, self._pending = self._pending, None
             self._on_image(pending)
 
-    def _on_image(self, msg: Image) -> None:
+    def _on_image(self, msg: ImageFields) -> None:
         if not self._camera.received:
             # Start-up race: the first CameraInfo (same stamp) may arrive just after its image.
             # Hold one frame; a second image means the CameraInfo is really missing.
@@ -139,35 +135,38 @@ class LineDetectorNode(Node):
             if previous is None:
                 return
             msg = previous
-        if not self._in_order(msg):
+        header = image_header(msg)
+        stamp = stamp_seconds(header.stamp)
+        if not self._in_order(stamp):
             return
         started = time.perf_counter()
         frame = self._input.measure(msg.data, msg.width, msg.height, msg.step, msg.encoding,
-                                    bool(msg.is_bigendian), stamp_seconds(msg.header.stamp))
+                                    msg.is_bigendian, stamp)
         for kind, text in frame.warnings:
             self._warn(kind, text)
         debug = self._debug_pub is not None and self._debug_pub.get_subscription_count() > 0
         canvas = self._input.debug_canvas(frame) if debug else None  # drawn for subscribers
         if canvas is not None:  # serialized here: no Python Image, no conversion (cdr_messages)
-            self._debug_pub.publish(image_cdr(msg.header, canvas, "bgr8"))
+            self._debug_pub.publish(image_cdr(header, canvas, "bgr8"))
         line = frame.line
         self._health.frame(self.get_clock().now().nanoseconds * 1e-9,
                            time.perf_counter() - started, line.found, line.confidence,
                            line.reason)
-        self._publish(msg.header, frame)
+        self._publish(header, frame)
         if line.found:  # after the features: nothing delays them
             self._warn("camera_height", hints.camera_height_advice(
                 self._pipeline.detector.config, self._pipeline.camera_height_hint()),
                 hints.HINT_PERIOD)
 
     def _publish(self, header: Any, frame: Any) -> None:
-        self._end_pub.publish(tape_end_msg(header, *self._pipeline.tape_end()))
+        self._end_pub.publish(tape_end_cdr(header, *self._pipeline.tape_end()))  # as bytes
         self._path_pub.publish(tape_path_cdr(header.stamp, self._pipeline.tape_path()))
         if self._pipeline.curvature.enabled:  # before line_features: the lockstep waits for it
             curve, warning = self._input.curve(frame)
             self._warn("curve", warning)
             self._curve_pub.publish(curve_features_msg(header, curve))
-        self._pub.publish(line_features_msg(header, Features.of_line(frame.line)))
+        line = Features.of_line(frame.line)
+        self._pub.publish(line_features_cdr(header, line.rho, line.theta, line.confidence))
 
     def _status(self, now: float) -> list[Status]:
         statuses = [self._health.status(status_name(self, "line detection"), now,
@@ -178,9 +177,9 @@ class LineDetectorNode(Node):
         statuses.append((view.warn(problem) if problem else view).build("the tape fits"))
         return statuses
 
-    def _in_order(self, msg: Image) -> bool:
+    def _in_order(self, stamp: float) -> bool:
         """Return False for a frame older than the last one used (dropped: tracking kept)."""
-        stamp, last = stamp_seconds(msg.header.stamp), self._order.last_stamp
+        last = self._order.last_stamp
         order = self._order.check(stamp, self.get_clock().now().nanoseconds * 1e-9)
         if order is Order.DROP:
             self._warn("order", hints.dropped_frame(topics.IMAGE, stamp, last))

@@ -36,7 +36,7 @@ What "no line" is, is :class:`visionpf_ros.core.vision.features.Features`'s to s
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Optional, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternion, TwistStamped,
@@ -44,7 +44,7 @@ from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternio
 from nav_msgs.msg import Path
 import numpy as np
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import CompressedImage, Image, JointState, Range
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image, JointState, Range
 from std_msgs.msg import Float64MultiArray, Header
 from visualization_msgs.msg import Marker
 
@@ -80,13 +80,16 @@ def seconds_of_ns(t_ns: int) -> float:
 
 
 def subscribe_fields(node: Any, msg_type: type, topic: str, callback: Callable[[tuple], None],
-                     qos: Any = 10) -> Any:
+                     qos: Any = 10, on_error: Optional[Callable[[str], None]] = None,
+                     **kwargs: Any) -> Any:
     """
     Subscribe ``topic`` raw; ``callback`` gets the tuple ``recording.cdr_fields`` reads.
 
     The fields come straight from the CDR bytes (rclpy's decoder for what the fast reader does
     not read): the values of the decoded message, without rclpy building each of its fields
     in Python first (25-70 us per message for an Odometry, bench/bench_rclpy_costs.py).
+    ``on_error``: gets one line for a message neither reads (torn), which is dropped; without
+    it the decoder's error is raised. ``kwargs``: ``create_subscription``'s.
     """
     type_name = f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
 
@@ -94,9 +97,49 @@ def subscribe_fields(node: Any, msg_type: type, topic: str, callback: Callable[[
         return deserialize_message(data, msg_type)
 
     def on_data(data: bytes) -> None:
-        callback(cdr_fields.fields(type_name, data, decode))
+        try:
+            read = cdr_fields.fields(type_name, data, decode)
+        except Exception as exc:  # rclpy's decoder: a torn or malformed message
+            if on_error is None:
+                raise
+            reason = (str(exc).strip().splitlines() or [""])[0]  # rmw's text: several lines
+            on_error(f"{subscription.topic_name}: unreadable {msg_type.__name__} ({len(data)} "
+                     f"bytes) dropped: {type(exc).__name__}: {reason}")
+            return
+        callback(read)
 
-    return node.create_subscription(msg_type, topic, on_data, qos, raw=True)
+    subscription = node.create_subscription(msg_type, topic, on_data, qos, raw=True, **kwargs)
+    return subscription
+
+
+ImageFields = cdr_fields.ImageFields
+
+
+def image_header(image: ImageFields) -> Header:
+    """Return the std_msgs/Header of an image read by ``cdr_fields.image``."""
+    return Header(stamp=Time(sec=image.sec, nanosec=image.nanosec), frame_id=image.frame_id)
+
+
+def subscribe_camera(node: Any, image_topic: str, compressed: bool,
+                     on_image: Callable[[ImageFields], None], on_info: Callable[[tuple], None],
+                     qos: tuple[Any, Any], warn: Callable[[str, str], None], **kwargs: Any
+                     ) -> None:
+    """
+    Subscribe a camera's image (``qos[0]``) and ``topics.CAMERA_INFO`` (``qos[1]``).
+
+    Both read from their bytes (``cdr_fields.image``: the pixels a view of the message's,
+    not copied; ``cdr_fields.camera_info``); a CompressedImage is decoded into an Image
+    first. A message neither reader nor rclpy's decoder reads is one line to ``warn(kind,
+    text)``, and dropped. ``kwargs``: ``create_subscription``'s (event_callbacks).
+    """
+    if compressed:
+        node.create_subscription(CompressedImage, image_topic, lambda m: on_image(
+            cdr_fields.image_generic(image_of_compressed(m))), qos[0], **kwargs)
+    else:
+        subscribe_fields(node, Image, image_topic, on_image, qos[0],
+                         lambda text: warn("image:unreadable", text), **kwargs)
+    subscribe_fields(node, CameraInfo, topics.CAMERA_INFO, on_info, qos[1],
+                     lambda text: warn("info", text), **kwargs)
 
 
 # ---- line_features ----------------------------------------------------------------------------

@@ -25,7 +25,9 @@ read (big-endian CDR, a torn or odd message), so the result never depends on whi
 Tuples: ``PointStamped`` (stamp_ns, x, y, z); ``PoseStamped`` (stamp_ns, px, py, pz, qx, qy,
 qz, qw); ``JointState`` (stamp_ns, names, positions); ``Float64MultiArray`` (data,);
 ``Odometry`` (:class:`OdometryFields`: stamp_ns, the pose's 7, the twist's 6, frame_id,
-child_frame_id). The nodes read their high-rate inputs the same way (``nodes.messages.
+child_frame_id); ``Image`` (:class:`ImageFields`, the pixels a view of the bytes);
+``CameraInfo`` (width, height, k, d, distortion_model, binning x, y, roi width, height). The
+nodes read their high-rate inputs the same way (``nodes.messages.
 subscribe_fields``): a raw take and these reads cost a fraction of rclpy's conversion of
 every field into Python objects.
 """
@@ -41,6 +43,9 @@ _XYZ = struct.Struct("<3d")
 _POSE = struct.Struct("<7d")
 _TWIST = struct.Struct("<6d")
 _COVARIANCE = 36 * 8
+_U8 = struct.Struct("<B")
+_K = struct.Struct("<9d")
+_ROI = struct.Struct("<4I")  # x_offset, y_offset, height, width
 
 
 class NotReadable(ValueError):
@@ -217,6 +222,68 @@ def float64_multi_array_generic(msg: Any) -> tuple:
     return (tuple(float(v) for v in msg.data),)
 
 
+class ImageFields(NamedTuple):
+    """What :func:`image` reads of a sensor_msgs/Image; ``data`` a view of the message's bytes."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: bool
+    step: int
+    data: Any
+
+
+def image(data: Any) -> ImageFields:
+    """Read :class:`ImageFields` of a sensor_msgs/Image (the pixels not copied)."""
+    if bytes(data[:2]) not in _CDR_LE:
+        raise NotReadable("not little-endian CDR")
+    sec, nanosec = _unpack(_STAMP, data, 0)[:2]
+    frame_id, pos = _string(data, 8)
+    height, pos = _u32(data, pos)
+    width, pos = _u32(data, pos)
+    encoding, pos = _string(data, pos)
+    is_bigendian = _unpack(_U8, data, pos)[0]
+    step, pos = _u32(data, pos + 1)
+    size, pos = _u32(data, pos)
+    if len(data) < 4 + pos + size:
+        raise NotReadable("torn data")
+    return ImageFields(sec, nanosec, frame_id, height, width, encoding, bool(is_bigendian), step,
+                       memoryview(data)[4 + pos:4 + pos + size])
+
+
+def image_generic(msg: Any) -> ImageFields:
+    """Read :class:`ImageFields` of a decoded sensor_msgs/Image."""
+    h = msg.header
+    return ImageFields(h.stamp.sec, h.stamp.nanosec, h.frame_id, msg.height, msg.width,
+                       msg.encoding, bool(msg.is_bigendian), msg.step, msg.data)
+
+
+def camera_info(data: Any) -> tuple:
+    """Read (width, height, k, d, distortion_model, binning x, y, roi width, height)."""
+    if bytes(data[:2]) not in _CDR_LE:
+        raise NotReadable("not little-endian CDR")
+    _, pos = _string(data, 8)  # frame_id
+    height, pos = _u32(data, pos)
+    width, pos = _u32(data, pos)
+    model, pos = _string(data, pos)
+    d, pos = _float64s(data, pos)
+    pos = _align(pos, 8)
+    k = _unpack(_K, data, pos)
+    binning_x, pos = _u32(data, pos + (9 + 9 + 12) * 8)  # after k, r and p
+    binning_y, pos = _u32(data, pos)
+    _x, _y, roi_height, roi_width = _unpack(_ROI, data, pos)
+    return (width, height, k, d, model, binning_x, binning_y, roi_width, roi_height)
+
+
+def camera_info_generic(msg: Any) -> tuple:
+    """Read :func:`camera_info`'s tuple of a decoded sensor_msgs/CameraInfo."""
+    return (msg.width, msg.height, tuple(msg.k), tuple(msg.d), msg.distortion_model,
+            msg.binning_x, msg.binning_y, msg.roi.width, msg.roi.height)
+
+
 class FieldReader(NamedTuple):
     """The two ways to the same fields of one message type."""
 
@@ -231,6 +298,8 @@ READERS: dict[str, FieldReader] = {
     "std_msgs/msg/Float64MultiArray": FieldReader(float64_multi_array,
                                                   float64_multi_array_generic),
     "nav_msgs/msg/Odometry": FieldReader(odometry, odometry_generic),
+    "sensor_msgs/msg/Image": FieldReader(image, image_generic),
+    "sensor_msgs/msg/CameraInfo": FieldReader(camera_info, camera_info_generic),
 }
 
 
