@@ -95,6 +95,13 @@ PARTS = (
     "visionpf_ros.nodes.cdr_messages:tape_path_of_cdr",
     "visionpf_ros.nodes.cdr_messages:image_cdr",
     "visionpf_ros.nodes.cdr_messages:StateCdr.serialize",
+    "visionpf_ros.nodes.cdr_messages:line_features_cdr",
+    "visionpf_ros.nodes.cdr_messages:tape_end_cdr",
+    "visionpf_ros.nodes.messages:line_features_msg",
+    "visionpf_ros.nodes.messages:tape_end_msg",
+    "visionpf_ros.nodes.messages:image_header",
+    "visionpf_ros.recording.cdr_fields:image",
+    "visionpf_ros.recording.cdr_fields:camera_info",
 )
 
 

@@ -391,6 +391,26 @@ def test_the_floor_pipeline_publishes_where_the_tape_ends_with_the_frames_header
         r.close()
 
 
+def test_curve_features_carry_the_frames_header_and_match_line_features(
+        ros_module_context) -> None:
+    from geometry_msgs.msg import TwistWithCovarianceStamped
+
+    r = Rig(ros_module_context, overrides=[Parameter("curvature_enabled", value=True)])
+    curves: list[TwistWithCovarianceStamped] = []
+    r.driver.create_subscription(TwistWithCovarianceStamped, "/curve_features", curves.append,
+                                 10)
+    try:
+        msg = image_msg(render(*pose_for_features(0.1, 0.2)), stamp=7)
+        msg.header.stamp.nanosec = 123
+        out = r.send(msg)
+        assert r.spin_until(lambda: len(curves) == 1, 2.0)
+        assert curves[0].header == msg.header == out.header
+        lin = curves[0].twist.twist.linear
+        assert (lin.x, lin.y) == pytest.approx((out.point.x, out.point.y), abs=0.05)
+    finally:
+        r.close()
+
+
 def test_a_view_too_narrow_for_the_tape_is_logged_and_on_diagnostics(ros_module_context) -> None:
     # 0.10 m up, 55 deg down, a 35 deg lens: about 0.12 m of floor across for a 5 cm tape
     mount = dict(detector_pipeline="floor", ground_projection=True, camera_height=0.1,

@@ -36,7 +36,7 @@ What "no line" is, is :class:`visionpf_ros.core.vision.features.Features`'s to s
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Iterable, Optional, Sequence
+from typing import Any, Callable, Iterable, NamedTuple, Optional, Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternion, TwistStamped,
@@ -115,9 +115,31 @@ def subscribe_fields(node: Any, msg_type: type, topic: str, callback: Callable[[
 ImageFields = cdr_fields.ImageFields
 
 
-def image_header(image: ImageFields) -> Header:
-    """Return the std_msgs/Header of an image read by ``cdr_fields.image``."""
-    return Header(stamp=Time(sec=image.sec, nanosec=image.nanosec), frame_id=image.frame_id)
+class PlainStamp(NamedTuple):
+    """A builtin_interfaces/Time's fields, without rclpy's message (its setters' checks)."""
+
+    sec: int
+    nanosec: int
+
+
+class PlainHeader(NamedTuple):
+    """A std_msgs/Header's fields: what the serialized writers (``cdr_messages``) read."""
+
+    stamp: PlainStamp
+    frame_id: str
+
+
+def image_header(image: ImageFields) -> PlainHeader:
+    """Return the header of an image read by ``cdr_fields.image``."""
+    return PlainHeader(PlainStamp(image.sec, image.nanosec), image.frame_id)
+
+
+def header_msg(header: Any) -> Header:
+    """Return ``header`` (a Header or :class:`PlainHeader`) as a std_msgs/Header."""
+    if isinstance(header, Header):
+        return header
+    return Header(stamp=Time(sec=header.stamp.sec, nanosec=header.stamp.nanosec),
+                  frame_id=header.frame_id)
 
 
 def subscribe_camera(node: Any, image_topic: str, compressed: bool,
@@ -166,7 +188,7 @@ def line_features_of(msg: PointStamped) -> Features:
 def curve_features_msg(header: Any, features: Features) -> TwistWithCovarianceStamped:
     """Build a ``curve_features`` message with ``header`` (the image's)."""
     msg = TwistWithCovarianceStamped()
-    msg.header = header
+    msg.header = header_msg(header)
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
     lin.x, lin.y, lin.z = features.rho, features.theta, features.kappa
     ang.x = features.confidence
