@@ -26,7 +26,8 @@ in view the chord it can cover stops at that end (:func:`cut_ends`).
 
 import numpy as np
 
-from .evidence import profiles
+from .evidence import profile_parts, profiles, spread_about
+from .ridges import nearest_pixels
 from .view import Tuning
 
 
@@ -56,7 +57,7 @@ def past_end(centres: np.ndarray, tangents: np.ndarray, along: np.ndarray,
 
 def cut_ends(levels, level_of: np.ndarray, centres: np.ndarray, tangents: np.ndarray,
              widths: np.ndarray, signs: np.ndarray, contrast: np.ndarray, valid: np.ndarray,
-             tuning: Tuning) -> np.ndarray:
+             tuning: Tuning, length: np.ndarray | None = None) -> np.ndarray:
     """
     Return (C, 2) bools: whether each candidate's first and last station is the tape's end.
 
@@ -66,7 +67,7 @@ def cut_ends(levels, level_of: np.ndarray, centres: np.ndarray, tangents: np.nda
     at least ``end_contrast_share`` of the candidate's contrast, and every one past it lies
     on the valid view and shows the floor beside the tape inside: its middle and its sides
     within ``edge_noise_k`` noise of that floor's level. Only on candidates at least
-    ``end_min_length_widths`` long.
+    ``end_min_length_widths`` long (``length``: their lengths along the stations, when known).
     """
     c = len(centres)
     if c == 0:
@@ -74,23 +75,27 @@ def cut_ends(levels, level_of: np.ndarray, centres: np.ndarray, tangents: np.nda
     steps = np.concatenate(([-tuning.end_inside_widths], tuning.end_outside_widths))
     along = steps[None, :] * widths[:, None]                         # (C, P) [px]
     p = len(steps)
-    # the first end is the last of the curve run backwards
-    first = past_end(centres[:, ::-1], -tangents[:, ::-1], along)
-    last = past_end(centres, tangents, along)
-    probes = np.stack((first[0], last[0]), axis=1)                   # (C, 2, P, 2)
-    out = np.stack((first[1], last[1]), axis=1)
+    # both ends in one pass: the first end is the last of the curve run backwards
+    ends = past_end(np.concatenate((centres[:, ::-1], centres)),
+                    np.concatenate((-tangents[:, ::-1], tangents)),
+                    np.concatenate((along, along)))
+    probes = ends[0].reshape(2, c, p, 2).transpose(1, 0, 2, 3)      # (C, 2, P, 2)
+    out = ends[1].reshape(2, c, p, 2).transpose(1, 0, 2, 3)
     normals = np.stack((-out[..., 1], out[..., 0]), axis=-1)
     prof = profiles(levels, level_of, probes.reshape(c, 2 * p, 2),
                     normals.reshape(c, 2 * p, 2), widths, tuning).reshape(c, 2, p, -1)
-    m = prof.shape[-1]
-    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, m)
-    inside = np.abs(offs) <= tuning.inside_half_widths
-    left, right = offs <= -tuning.outside_from_widths, offs >= tuning.outside_from_widths
+    # np.mean's and np.std's steps without their wrappers, on the profile's runs
+    parts = profile_parts(tuning.profile_half_widths, prof.shape[-1], tuning.inside_half_widths,
+                          tuning.outside_from_widths, tuning.shoulder_widths)
+    _, inside, left, right, n_in, n_l, n_r = parts[:7]
     bar = -prof * signs[:, None, None, None]          # the tape up, the floor down
-    inn = bar[..., inside].mean(axis=-1)
-    lft, rgt = bar[..., left].mean(axis=-1), bar[..., right].mean(axis=-1)
-    noise = np.maximum(0.5 * (bar[..., left].std(axis=-1) + bar[..., right].std(axis=-1)),
-                       tuning.noise_floor)
+    inn = np.add.reduce(bar[..., inside], axis=-1) / n_in
+    side_l, side_r = bar[..., left], bar[..., right]
+    lft = np.add.reduce(side_l, axis=-1, keepdims=True) / n_l
+    rgt = np.add.reduce(side_r, axis=-1, keepdims=True) / n_r
+    spread = spread_about(side_l, lft, n_l) + spread_about(side_r, rgt, n_r)
+    noise = np.maximum(0.5 * spread, tuning.noise_floor)
+    lft, rgt = lft[..., 0], rgt[..., 0]
     step = np.minimum(inn - lft, inn - rgt)            # the bar over the floor on both sides
     strong = np.maximum(tuning.end_contrast_share * contrast, 0.0)[:, None]
     tape_inside = (step[..., 0] >= strong) & (step[..., 0] > tuning.edge_noise_k * noise[..., 0])
@@ -102,14 +107,14 @@ def cut_ends(levels, level_of: np.ndarray, centres: np.ndarray, tangents: np.nda
     floor_past = (np.abs(inn[..., 1:] - floor_in) <= near) \
         & (np.abs(0.5 * (lft + rgt)[..., 1:] - floor_in) <= near)
     h, w = valid.shape
-    u = np.rint(np.nan_to_num(probes[..., 1:, 0], nan=-1.0)).astype(int)
-    v = np.rint(np.nan_to_num(probes[..., 1:, 1], nan=-1.0)).astype(int)
+    u, v = nearest_pixels(probes[..., 1:, 0]), nearest_pixels(probes[..., 1:, 1])
     seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-    seen &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    seen &= valid[np.minimum(np.maximum(v, 0), h - 1), np.minimum(np.maximum(u, 0), w - 1)]
     past = floor_past & seen
     # a blob a few widths long is no tape running into view, whatever its ends
-    long = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1) \
-        >= tuning.end_min_length_widths * widths
+    if length is None:
+        length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
+    long = length >= tuning.end_min_length_widths * widths
     return tape_inside & past.all(axis=-1) & long[:, None]
 
 

@@ -118,48 +118,52 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
     ``beyond`` [px] how far the reference point lies beyond each curve's ends (None: nowhere);
     ``turning`` [rad] each curve's turn beyond one bend (``turning``; None: none).
     """
-    m = prof.shape[2]
-    offs = profile_offsets(tuning.profile_half_widths, m)
-    inside = np.abs(offs) <= tuning.inside_half_widths
-    left = offs <= -tuning.outside_from_widths
-    right = offs >= tuning.outside_from_widths
+    # np.mean's and np.std's sums and divisions without their wrappers, on slices of the
+    # contiguous inside and outside runs, each side's mean shared with its spread
+    parts = profile_parts(tuning.profile_half_widths, prof.shape[2], tuning.inside_half_widths,
+                          tuning.outside_from_widths, tuning.shoulder_widths)
+    offs, inside, left, right, n_in, n_l, n_r, core, shoulder = parts
     p = -prof * signs[:, None, None]              # the tape up, the floor down, either polarity
-    inn = p[:, :, inside].mean(axis=2)
-    lft = p[:, :, left].mean(axis=2)
-    rgt = p[:, :, right].mean(axis=2)
-    noise = np.maximum(0.5 * (p[:, :, left].std(axis=2) + p[:, :, right].std(axis=2)),
-                       tuning.noise_floor)
+    inn = np.add.reduce(p[:, :, inside], axis=2) / n_in
+    side_l, side_r = p[:, :, left], p[:, :, right]
+    lft = np.add.reduce(side_l, axis=2, keepdims=True) / n_l
+    rgt = np.add.reduce(side_r, axis=2, keepdims=True) / n_r
+    sides = spread_about(side_l, lft, n_l) + spread_about(side_r, rgt, n_r)
+    noise = np.maximum(0.5 * sides, tuning.noise_floor)
+    lft, rgt = lft[:, :, 0], rgt[:, :, 0]
     noise_c = median_rows(noise)
     step_l, step_r = inn - lft, inn - rgt
-    both = (step_l > tuning.edge_noise_k * noise_c[:, None]) \
-        & (step_r > tuning.edge_noise_k * noise_c[:, None])
+    least = tuning.edge_noise_k * noise_c[:, None]
+    both = (step_l > least) & (step_r > least)
     contrast_k = np.minimum(step_l, step_r)
     contrast = median_rows(contrast_k)
-    coverage = both.mean(axis=1)
+    count = np.add.reduce(both, axis=1)
     # width and centre by the area above the floor level, between half-contrast samples
     floor = 0.5 * (lft + rgt)
-    frac = np.minimum((p - floor[:, :, None]) / np.maximum(inn - floor, 1e-6)[:, :, None], 1)
-    core = np.abs(offs) <= 0.5 * (1 + tuning.outside_from_widths)
+    height = np.maximum(inn - floor, 1e-6)
+    frac = np.minimum((p - floor[:, :, None]) / height[:, :, None], 1)
     frac = frac * core
     step = (offs[1] - offs[0]) * widths
-    area = frac.sum(axis=2)
+    area = np.add.reduce(frac, axis=2)
     width_k = area * step[:, None]
-    centre_k = (frac * offs).sum(axis=2) / np.maximum(area, 1e-6) * widths[:, None]
-    width = np.where(both.any(axis=1), masked_median(width_k, both), widths)
+    centre_k = np.add.reduce(frac * offs, axis=2) / np.maximum(area, 1e-6) * widths[:, None]
+    width = np.where(count > 0, masked_median(width_k, both, count), widths)
     if not features:
         return Evidence(np.full((len(p), len(FEATURES)), np.nan), np.clip(width, 1.0, None),
                         contrast, centre_k, both)
-    spread = np.where(both.sum(axis=1) >= 2,
-                      masked_median(np.abs(width_k - width[:, None]), both) / width, 1.0)
-    base = np.maximum(np.abs(floor).mean(axis=1), tuning.contrast_base_floor)
+    coverage = np.add.reduce(both, axis=1, dtype=float) / both.shape[1]
+    spread = np.where(count >= 2,
+                      masked_median(np.abs(width_k - width[:, None]), both, count) / width, 1.0)
+    base = np.maximum(np.add.reduce(np.abs(floor), axis=1) / floor.shape[1],
+                      tuning.contrast_base_floor)
     stronger = np.maximum(np.maximum(step_l, step_r), 1e-6)
-    balance = median_rows(np.minimum(step_l, step_r) / stronger)
+    balance = median_rows(contrast_k / stronger)
     # a tape is a bar: as bright (dark) just inside its edges as at its centre; a light spot,
     # a penumbra or a stain is a smooth bump that falls off from its centre
-    shoulder = (np.abs(offs) > tuning.inside_half_widths) \
-        & (np.abs(offs) <= tuning.shoulder_widths)
-    flat = median_rows((p[:, :, shoulder].mean(axis=2) - floor) / np.maximum(inn - floor, 1e-6)
-                       ) if shoulder.any() else np.ones(len(p))
+    n_sh = int(shoulder.sum())
+    flat = median_rows((np.add.reduce(p[:, :, shoulder], axis=2) / n_sh - floor) / height
+                       ) if n_sh else np.ones(len(p))
+    c = len(p)
     feats = np.column_stack((
         np.log1p(np.maximum(contrast, 0) / noise_c),
         coverage,
@@ -171,11 +175,63 @@ def evidence(prof: np.ndarray, signs: np.ndarray, widths: np.ndarray, residual: 
         np.clip(gap / np.maximum(chord, 1.0), 0, 1),
         np.clip(flat, -1, 1.5),
         *width_ratio(width, expected_width, tuning),
-        np.clip((np.zeros(len(p)) if beyond is None else beyond) / np.maximum(length, 1.0),
+        np.clip((np.zeros(c) if beyond is None else beyond) / np.maximum(length, 1.0),
                 0, tuning.max_extrapolation),
-        np.clip(np.zeros(len(p)) if turning is None else turning, 0, tuning.max_turning),
+        np.clip(np.zeros(c) if turning is None else turning, 0, tuning.max_turning),
         shortness(length, chord, gap, width, tuning)))
     return Evidence(feats, np.clip(width, 1.0, None), contrast, centre_k, both)
+
+
+def with_chord(ev: Evidence, length: np.ndarray, chord: np.ndarray, gap: np.ndarray,
+               tuning: Tuning) -> Evidence:
+    """
+    Return :func:`evidence`'s result measured against another chord (the same profiles).
+
+    Only the features the chord enters are measured again (``length_ratio``, ``edge_gap``,
+    ``shortness``), by the same expressions: the others, the widths, contrast and offsets
+    are the profiles' and stay as they are.
+    """
+    feats = ev.features.copy()
+    # the clipped width is the refined one wherever shortness's floor of 1 px reads it
+    feats[:, FEATURES.index('length_ratio')] = np.clip(length / np.maximum(chord, 1.0), 0, 1.5)
+    feats[:, FEATURES.index('edge_gap')] = np.clip(gap / np.maximum(chord, 1.0), 0, 1)
+    feats[:, FEATURES.index('shortness')] = shortness(length, chord, gap, ev.width_px, tuning)
+    return Evidence(feats, ev.width_px, ev.contrast, ev.offsets, ev.valid_stations)
+
+
+def spread_about(side: np.ndarray, mean: np.ndarray, n: int) -> np.ndarray:
+    """Return np.std(side, axis=-1) from its mean (kept dims) and count: numpy's own steps."""
+    x = side - mean
+    x *= x
+    return np.sqrt(np.add.reduce(x, axis=-1) / n)
+
+
+def _run(mask: np.ndarray) -> slice | np.ndarray:
+    """Return a slice of a mask's one contiguous run of True (the mask itself if not one)."""
+    at = np.flatnonzero(mask)
+    if len(at) and at[-1] - at[0] + 1 == len(at):
+        return slice(int(at[0]), int(at[-1]) + 1)
+    return mask
+
+
+@lru_cache(maxsize=8)
+def profile_parts(half_widths: float, samples: int, inside_widths: float,
+                  outside_widths: float, shoulder_widths: float) -> tuple:
+    """
+    Return the profile's offsets and where its parts lie (read only, cached).
+
+    (offsets, inside, left, right: slices or masks; the inside's and the sides' sample counts;
+    the core mask the width's area sums; the shoulder mask between inside and the bar's top).
+    """
+    offs = profile_offsets(half_widths, samples)
+    inside = np.abs(offs) <= inside_widths
+    left, right = offs <= -outside_widths, offs >= outside_widths
+    core = np.abs(offs) <= 0.5 * (1 + outside_widths)
+    shoulder = (np.abs(offs) > inside_widths) & (np.abs(offs) <= shoulder_widths)
+    for mask in (core, shoulder):
+        mask.flags.writeable = False
+    return (offs, _run(inside), _run(left), _run(right), int(inside.sum()), int(left.sum()),
+            int(right.sum()), core, shoulder)
 
 
 def shortness(length: np.ndarray, chord: np.ndarray, gap: np.ndarray, width: np.ndarray,
@@ -224,12 +280,17 @@ def width_ratio(width: np.ndarray, expected: float,
             np.clip(-ratio, 0, tuning.max_width_ratio))
 
 
-def masked_median(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Return the median of each row's masked values (nan where a row has none)."""
+def masked_median(values: np.ndarray, mask: np.ndarray,
+                  count: np.ndarray | None = None) -> np.ndarray:
+    """Return the median of each row's masked values (nan where a row has none).
+
+    ``count``: the mask's count per row, when known.
+    """
     v = np.sort(np.where(mask, values, np.inf), axis=1)
-    count = mask.sum(axis=1)
-    lo = np.clip((count - 1) // 2, 0, None)
-    hi = np.clip(count // 2, 0, None)
+    if count is None:
+        count = mask.sum(axis=1)
+    lo = np.maximum((count - 1) // 2, 0)
+    hi = np.maximum(count // 2, 0)
     rows = np.arange(len(v))
     mid = 0.5 * (v[rows, lo] + v[rows, np.minimum(hi, v.shape[1] - 1)])
     return np.where(count > 0, mid, np.nan)

@@ -32,11 +32,11 @@ import numpy as np
 
 from .curve import Centreline, fit_centreline, line_fits, polyval, sample_many
 from .evidence import (confidence, evidence, FEATURES, floor_structure, load_model, profiles,
-                       turning)
+                       turning, with_chord)
 from .ends import chord_to_end, cut_ends
 from .ridges import (channel_image, channel_order, DARK, LIGHT, level_count, level_sigma,
-                     median_rows, merge_collinear, point_components, Pyramid, Ridge,
-                     ridge_point_sets, ridge_response)
+                     median_rows, merge_collinear, nearest_pixels, point_components, Pyramid,
+                     Ridge, ridge_point_sets, ridge_response)
 from .view import FloorView, TapeCurve, TapePrior, Track, TUNING, Tuning
 
 POLARITY_SIGN = {'dark': DARK, 'light': LIGHT}
@@ -150,14 +150,13 @@ class _Search:
                       beyond, wiggle)
         if t.chord_to_end:   # a tape that ends in view covers the chord up to its end
             cut = cut_ends(self.levels(channel), level_of.astype(int), centres, tangents,
-                           widths, signs, ev.contrast, self.valid, t)
+                           widths, signs, ev.contrast, self.valid, t, length)
             if cut.any():
                 gaps = np.column_stack((both[:len(centres)], both[len(centres):]))
                 edge = t.end_edge_widths * widths + _reach_samples(*self.valid.shape)[1][1]
-                ev = evidence(prof, signs, widths, residual, length,
-                              chord_to_end(chord, length, gaps, cut, edge,
-                                           t.end_min_chord_share), gap, t, self.expected_px,
-                              beyond, wiggle)
+                # the profiles' measures stay: only the chord's features are measured again
+                ev = with_chord(ev, length, chord_to_end(chord, length, gaps, cut, edge,
+                                                         t.end_min_chord_share), gap, t)
         return ev, centres, normals
 
     def _score(self, ridges, channel) -> list[_Scored]:
@@ -222,7 +221,11 @@ class _Search:
         dirs = np.array([c.tangent for c in curves])
         # the tape lies on the floor the camera sees: beyond the view's edge the remap only
         # repeats the border (streaks of perfect, constant-width lines)
-        on_view = _on_view(self.valid, centres)
+        on_view = np.empty(len(ridges))
+        rest = np.ones(len(ridges), bool)
+        rest[sel] = False
+        if rest.any():      # the refined ones' are read on their corrected stations only
+            on_view[rest] = _on_view(self.valid, centres[rest])
         on_view[sel] = _on_view(self.valid, centres2)
         off_view = t.reject_off_view & (on_view < t.min_on_view)
         strong = (features[:, FEATURES.index('coverage')] >= t.structure_coverage) & ~off_view
@@ -445,8 +448,7 @@ def _on_floor_many(ridges: list[Ridge], valid: np.ndarray) -> list[Ridge]:
 def _on_view(valid: np.ndarray, centres: np.ndarray) -> np.ndarray:
     """Return the fraction of each candidate's (C, K, 2) stations on the valid view."""
     h, w = valid.shape
-    u = np.rint(np.nan_to_num(centres[..., 0], nan=-1.0)).astype(int)
-    v = np.rint(np.nan_to_num(centres[..., 1], nan=-1.0)).astype(int)
+    u, v = nearest_pixels(centres[..., 0]), nearest_pixels(centres[..., 1])
     ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     return (ok & valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]).mean(axis=1)
 

@@ -189,6 +189,13 @@ def median_rows(values: np.ndarray) -> np.ndarray:
     return (part[..., :half].max(axis=-1) + part[..., half]) / 2
 
 
+def nearest_pixels(x: np.ndarray) -> np.ndarray:
+    """Return np.rint(np.nan_to_num(x, nan=-1.0)).astype(int): the nearest pixel, NaN at -1."""
+    if not np.isfinite(x).all():       # nan_to_num's checks only where there is something
+        x = np.nan_to_num(x, nan=-1.0)
+    return np.rint(x).astype(int)
+
+
 def ridge_points(resp: Response, sign: int, noise_k: float, min_response: float) -> np.ndarray:
     """Return a mask of the ridge's centre points of one polarity (non-maximum suppression)."""
     return ridge_masks(resp, (sign,), noise_k, min_response)[sign]
