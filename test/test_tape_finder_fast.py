@@ -27,7 +27,9 @@ points without np.column_stack, the row medians by a partition, the collinear me
 the tracked strip's box means by slices, the profiles' maps per coordinate, the detector's
 tuning made once; round 8: the fit's LAPACK calls without np.linalg's wrappers (their errors
 too), linspace, norms and polynomial derivatives, the correction's padding, the row medians
-with NaN (numpy's own NaNs) and the fit of a tracked strip against the plain numpy fit.
+with NaN (numpy's own NaNs) and the fit of a tracked strip against the plain numpy fit;
+round 8, second step: the evidence and the cut ends by reductions on the profile's
+runs, the chord's features alone measured again, the nearest pixels.
 """
 
 import cv2
@@ -853,3 +855,165 @@ def test_the_row_median_keeps_numpys_nans():
     values[2, 5] = -np.float64(np.nan)             # a NaN of the other sign
     values[3, 0] = np.inf - np.inf
     assert median_rows(values).tobytes() == np.median(values, axis=1).tobytes()
+
+
+def plain_evidence(prof, signs, widths, residual, length, chord, gap, tuning, expected=0.0,
+                   beyond=None, turn=None):
+    """Return the evidence's features, widths, contrast and offsets by masks and np.mean/std."""
+    from visionpf_ros.core.vision.tape.ridges import median_rows
+    offs = evidence.profile_offsets(tuning.profile_half_widths, prof.shape[2])
+    inside = np.abs(offs) <= tuning.inside_half_widths
+    left, right = offs <= -tuning.outside_from_widths, offs >= tuning.outside_from_widths
+    p = -prof * signs[:, None, None]
+    inn, lft, rgt = (p[:, :, m].mean(axis=2) for m in (inside, left, right))
+    noise = np.maximum(0.5 * (p[:, :, left].std(axis=2) + p[:, :, right].std(axis=2)),
+                       tuning.noise_floor)
+    noise_c = median_rows(noise)
+    step_l, step_r = inn - lft, inn - rgt
+    both = (step_l > tuning.edge_noise_k * noise_c[:, None]) \
+        & (step_r > tuning.edge_noise_k * noise_c[:, None])
+    contrast = median_rows(np.minimum(step_l, step_r))
+    floor = 0.5 * (lft + rgt)
+    frac = np.minimum((p - floor[:, :, None]) / np.maximum(inn - floor, 1e-6)[:, :, None], 1)
+    frac = frac * (np.abs(offs) <= 0.5 * (1 + tuning.outside_from_widths))
+    area = frac.sum(axis=2)
+    width_k = area * ((offs[1] - offs[0]) * widths)[:, None]
+    centre_k = (frac * offs).sum(axis=2) / np.maximum(area, 1e-6) * widths[:, None]
+    width = np.where(both.any(axis=1), evidence.masked_median(width_k, both), widths)
+    spread = np.where(both.sum(axis=1) >= 2, evidence.masked_median(
+        np.abs(width_k - width[:, None]), both) / width, 1.0)
+    base = np.maximum(np.abs(floor).mean(axis=1), tuning.contrast_base_floor)
+    balance = median_rows(np.minimum(step_l, step_r)
+                          / np.maximum(np.maximum(step_l, step_r), 1e-6))
+    shoulder = (np.abs(offs) > tuning.inside_half_widths) \
+        & (np.abs(offs) <= tuning.shoulder_widths)
+    flat = median_rows((p[:, :, shoulder].mean(axis=2) - floor) / np.maximum(inn - floor, 1e-6))
+    n = len(p)
+    feats = np.column_stack((
+        np.log1p(np.maximum(contrast, 0) / noise_c), both.mean(axis=1),
+        np.clip(length / np.maximum(chord, 1.0), 0, 1.5),
+        np.clip(np.nan_to_num(spread, nan=1.0), 0, 1),
+        np.clip(residual / np.maximum(width, 1.0), 0, 2), np.clip(contrast / base, -1, 2),
+        np.clip(balance, -1, 1), np.clip(gap / np.maximum(chord, 1.0), 0, 1),
+        np.clip(flat, -1, 1.5), *evidence.width_ratio(width, expected, tuning),
+        np.clip((np.zeros(n) if beyond is None else beyond) / np.maximum(length, 1.0), 0,
+                tuning.max_extrapolation),
+        np.clip(np.zeros(n) if turn is None else turn, 0, tuning.max_turning),
+        evidence.shortness(length, chord, gap, width, tuning)))
+    return feats, np.clip(width, 1.0, None), contrast, centre_k, both
+
+
+def noisy_profiles(rng, count):
+    """Return (count, K, M) profiles of bars of either polarity, one stretch without the tape."""
+    m, k = TUNING.profile_samples, TUNING.stations
+    offs = evidence.profile_offsets(TUNING.profile_half_widths, m)
+    bar = np.where(np.abs(offs) <= 0.5 + rng.uniform(-0.2, 0.2, (count, 1, 1)), 60.0, 0.0)
+    signs = rng.choice([DARK, LIGHT], count)
+    prof = (100.0 - bar * signs[:, None, None] + rng.normal(0, 4, (count, k, m))
+            ).astype(np.float32)
+    prof[0, : k // 2] = 100.0 + rng.normal(0, 4, (k // 2, m))
+    return prof, signs
+
+
+@pytest.mark.parametrize('count', [1, 7])
+def test_the_evidence_by_reductions_on_the_profiles_runs_is_the_plain_one(count):
+    rng = np.random.default_rng(20 + count)
+    prof, signs = noisy_profiles(rng, count)
+    widths = rng.uniform(4, 12, count)
+    values = [rng.uniform(1, 50, count) for _ in range(4)]
+    values[3][0] = 0.0                              # an end at the view's edge
+    for expected, beyond, turn in ((0.0, None, None), (6.0, values[0], values[1])):
+        got = evidence.evidence(prof, signs, widths, *values, TUNING, expected, beyond, turn)
+        want = plain_evidence(prof, signs, widths, *values, TUNING, expected, beyond, turn)
+        for a, b in zip((got.features, got.width_px, got.contrast, got.offsets,
+                         got.valid_stations), want):
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+        assert got.valid_stations.any() and not got.valid_stations.all()
+        # another chord: its features alone measured again are the whole evidence's
+        chord = values[2] * rng.uniform(0.3, 1.0, count)
+        again = evidence.with_chord(got, values[1], chord, values[3], TUNING)
+        whole = evidence.evidence(prof, signs, widths, values[0], values[1], chord, values[3],
+                                  TUNING, expected, beyond, turn)
+        assert again.features.tobytes() == whole.features.tobytes()
+        assert not np.array_equal(again.features, got.features)
+        assert again.width_px.tobytes() == whole.width_px.tobytes()
+
+
+def plain_cut_ends(levels, level_of, centres, tangents, widths, signs, contrast, valid,
+                   tuning):
+    """Return cut_ends' (C, 2) bools by one past_end a side, masks and np.mean/std/clip."""
+    from visionpf_ros.core.vision.tape.ends import past_end
+    c = len(centres)
+    steps = np.concatenate(([-tuning.end_inside_widths], tuning.end_outside_widths))
+    along = steps[None, :] * widths[:, None]
+    p = len(steps)
+    first = past_end(centres[:, ::-1], -tangents[:, ::-1], along)
+    last = past_end(centres, tangents, along)
+    probes = np.stack((first[0], last[0]), axis=1)
+    out = np.stack((first[1], last[1]), axis=1)
+    normals = np.stack((-out[..., 1], out[..., 0]), axis=-1)
+    prof = evidence.profiles(levels, level_of, probes.reshape(c, 2 * p, 2),
+                             normals.reshape(c, 2 * p, 2), widths, tuning).reshape(c, 2, p, -1)
+    offs = np.linspace(-tuning.profile_half_widths, tuning.profile_half_widths, prof.shape[-1])
+    inside = np.abs(offs) <= tuning.inside_half_widths
+    left, right = offs <= -tuning.outside_from_widths, offs >= tuning.outside_from_widths
+    bar = -prof * signs[:, None, None, None]
+    inn, lft, rgt = (bar[..., m].mean(axis=-1) for m in (inside, left, right))
+    noise = np.maximum(0.5 * (bar[..., left].std(axis=-1) + bar[..., right].std(axis=-1)),
+                       tuning.noise_floor)
+    step = np.minimum(inn - lft, inn - rgt)
+    strong = np.maximum(tuning.end_contrast_share * contrast, 0.0)[:, None]
+    tape_inside = (step[..., 0] >= strong) & (step[..., 0] > tuning.edge_noise_k * noise[..., 0])
+    floor_in = 0.5 * (lft[..., :1] + rgt[..., :1])
+    near = tuning.edge_noise_k * noise[..., :1]
+    floor_past = (np.abs(inn[..., 1:] - floor_in) <= near) \
+        & (np.abs(0.5 * (lft + rgt)[..., 1:] - floor_in) <= near)
+    h, w = valid.shape
+    u = np.rint(np.nan_to_num(probes[..., 1:, 0], nan=-1.0)).astype(int)
+    v = np.rint(np.nan_to_num(probes[..., 1:, 1], nan=-1.0)).astype(int)
+    seen = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    seen &= valid[np.clip(v, 0, h - 1), np.clip(u, 0, w - 1)]
+    long = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1) \
+        >= tuning.end_min_length_widths * widths
+    return tape_inside & (floor_past & seen).all(axis=-1) & long[:, None]
+
+
+def test_both_ends_cut_at_once_are_the_plain_cut_ends():
+    from visionpf_ros.core.vision.tape.curve import Centreline, sample_many
+    from visionpf_ros.core.vision.tape.ends import cut_ends
+    shape = (240, 320)
+    # a tape ending in view (its end cut), one across the whole view, a bent one
+    image = draw(np.array([[40.0, 200.0], [200.0, 110.0]]), 8.0, shape, seed=3)
+    image = np.minimum(image, draw(straight(80.0, 50.0, shape), 6.0, shape, seed=4))
+    valid = np.ones(shape, bool)
+    valid[:, :12] = False
+    levels = [image.astype(np.float32), cv2.pyrDown(image).astype(np.float32)]
+    direction = np.array([160.0, -90.0]) / np.hypot(160.0, -90.0)
+    tangent2 = np.array([np.sin(np.radians(80.0)), -np.cos(np.radians(80.0))])
+    curves = [Centreline(np.array([120.0, 155.0]), direction, np.zeros(2), (-80.0, 92.0),
+                         0.5, 1.0),
+              Centreline(np.array([159.5, 119.5]) + 50.0 * np.array([-tangent2[1], tangent2[0]]),
+                         tangent2, np.zeros(2), (-150.0, 150.0), 0.5, 1.0),
+              Centreline(np.array([150.0, 60.0]), np.array([1.0, 0.0]),
+                         np.array([0.004, 0.0, 0.0]), (-90.0, 60.0), 0.5, 1.0),
+              Centreline(np.array([np.nan, 60.0]), np.array([1.0, 0.0]), np.zeros(2),
+                         (-20.0, 20.0), 0.5, 1.0)]             # a degenerate curve's NaN
+    centres, tangents = sample_many(curves, TUNING.stations)
+    widths = np.array([8.0, 6.0, 7.0, 6.0])
+    signs = np.array([DARK, DARK, DARK, DARK])
+    contrast = np.array([120.0, 120.0, 40.0, 10.0])
+    for level_of in (np.zeros(4, int), np.array([0, 1, 0, 1])):
+        args = (levels, level_of, centres, tangents, widths, signs, contrast, valid, TUNING)
+        want = plain_cut_ends(*args)
+        length = np.linalg.norm(np.diff(centres, axis=1), axis=2).sum(axis=1)
+        for got in (cut_ends(*args), cut_ends(*args, length)):
+            assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
+    assert want[0].any() and not want[1].any()       # the first tape ends in view, not the other
+
+
+def test_the_nearest_pixels_are_those_of_nan_to_num():
+    from visionpf_ros.core.vision.tape.ridges import nearest_pixels
+    x = np.array([[0.4, 1.5, -2.5, 319.6], [np.nan, 2.0, -0.5, 7.49]])
+    for values in (x, x[:, 1:], np.nan_to_num(x, nan=3.0)):
+        want = np.rint(np.nan_to_num(values, nan=-1.0)).astype(int)
+        assert nearest_pixels(values).tobytes() == want.tobytes()

@@ -282,7 +282,8 @@ def width_ratio(width: np.ndarray, expected: float,
 
 def masked_median(values: np.ndarray, mask: np.ndarray,
                   count: np.ndarray | None = None) -> np.ndarray:
-    """Return the median of each row's masked values (nan where a row has none).
+    """
+    Return the median of each row's masked values (nan where a row has none).
 
     ``count``: the mask's count per row, when known.
     """
