@@ -21,7 +21,7 @@ single-valued there. Points are weighted by their response and re-weighted (Tuke
 against outliers; the degree rises only while it cuts the residual.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -64,7 +64,9 @@ class Centreline:
         mine, theirs = np.zeros(size), np.zeros(size)
         mine[size - len(self.coeffs):] = self.coeffs
         theirs[size - len(corr):] = corr
-        return replace(self, coeffs=mine + theirs)
+        # dataclasses.replace's, for less
+        return Centreline(self.origin, self.tangent, mine + theirs, self.s_range, self.residual,
+                          self.inlier_fraction)
 
     def length(self) -> float:
         """Return the arc length of the fitted curve."""
@@ -166,7 +168,7 @@ def _weighted_poly(vander, d, w):
 
 def polyval(coeffs: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Return numpy's polyval for a float array: the same Horner steps, without its wrappers."""
-    y = np.zeros_like(x)
+    y = np.zeros(x.shape, x.dtype)     # np.zeros_like's, without its copy
     for c in coeffs.tolist():      # in place: the same products and sums, no new arrays
         y *= x
         y += c

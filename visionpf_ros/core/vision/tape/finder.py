@@ -271,8 +271,9 @@ class _Search:
         if self.lines:
             d, m, w, c, sign, strong = (np.array(v) for v in zip(*self.lines))
             names = floor_structure(d, m, w, c, sign, strong, self.tuning, self.max_width_px)
-            self.scored = [replace(s, rejected=s.rejected or str(names[s.index]))
-                           for s in self.scored]
+            # only those whose rejection changes are copied (the others are kept as they are)
+            self.scored = [s if (s.rejected or str(names[s.index])) == s.rejected
+                           else replace(s, rejected=str(names[s.index])) for s in self.scored]
         ok = [s for s in self.scored if not s.rejected]
         return max(ok, key=lambda s: s.confidence) if ok else None
 
