@@ -137,8 +137,14 @@ def test_interrupts_during_close_are_held_until_the_bag_is_finished(tmp_path, mo
         return write_metadata(*args, **kwargs)
 
     monkeypatch.setattr(bag_metadata, "write_metadata_file", interrupting_write)
-    with pytest.raises(KeyboardInterrupt, match=r"^$"):
-        writer.close()
+    # interrupt_main() calls SIGINT's Python handler: Python's own here, whatever an earlier
+    # test of this process left installed
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt, match=r"^$"):
+            writer.close()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert len(sent) == 3
     scan = scan_bag(tmp_path / "bag")
     assert scan.complete and scan.counts == {TOPIC: 20_000}
