@@ -80,6 +80,9 @@ from visionpf_ros.bringup import params as paramfile  # noqa: E402
 from visionpf_ros.bringup.system import default_params_file  # noqa: E402
 from visionpf_ros.experiment import run as experiment  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from thread_cpu import from_first_spin, ThreadCpu  # noqa: E402
+
 # (part, what a function's file or name must contain), first match wins
 PARTS = (
     ("executor: wait, take, deserialise (C), dispatch", ("spin_once", "rclpy/executors",
@@ -340,8 +343,6 @@ def private_domain():
 
 def parts(duration: float, images: bool, case_name: str) -> int:
     """Run one case with ``TIMED_PARTS`` under the thread CPU clock; print ms per sim s."""
-    import collections
-
     from sim_node import messages, node, render, simulation
     from visionpf_ros.nodes import recorder
     from visionpf_ros.recording import image_compression
@@ -357,37 +358,15 @@ def parts(duration: float, images: bool, case_name: str) -> int:
         ("recorder: message callbacks", recorder.RecorderNode, "_on_message"),
         ("writer thread: image compression", image_compression, "compress_image_cdr"),
     )
-    spent: dict[str, float] = collections.defaultdict(float)
-    calls: collections.Counter = collections.Counter()
-
-    def timed(label: str, function):
-        def call(*args, **kwargs):
-            start = time.thread_time()
-            try:
-                return function(*args, **kwargs)
-            finally:
-                spent[label] += time.thread_time() - start
-                calls[label] += 1
-        return call
-
+    tally = ThreadCpu()
+    spent, calls = tally.spent, tally.calls
     for label, owner, name in timed_parts:
-        setattr(owner, name, timed(label, getattr(owner, name)))
-
-    class Start(experiment.Progress):
-        def __init__(self) -> None:
-            super().__init__(duration, enabled=False)
-            self.at = None
-
-        def advance_to(self, done: float) -> None:  # the first spin: count from here
-            if self.at is None:
-                self.at = time.perf_counter(), time.thread_time()
-                spent.clear()
-                calls.clear()
+        setattr(owner, name, tally.timed(label, getattr(owner, name)))
 
     base = paramfile.load_parameter_file(default_params_file())
     domain, _lock = private_domain()
     with tempfile.TemporaryDirectory() as tmp:
-        start = Start()
+        start = from_first_spin(duration, tally, time.thread_time)
         with WriterClock() as writer:
             result = experiment.run_case(experiment.CASES[case_name], base, Path(tmp), duration,
                                          0, None, start, 0.0, 30 + 20 * duration,

@@ -53,6 +53,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from thread_cpu import from_first_spin, ThreadCpu  # noqa: E402
 
 
 def thread_clock() -> tuple[float, float]:
@@ -133,18 +135,8 @@ def callbacks(duration: float, images: bool, parts: bool = False) -> int:
     import rclpy.node
     import rclpy.publisher
 
-    spent: dict[str, float] = collections.defaultdict(float)
-    calls: collections.Counter = collections.Counter()
-
-    def timed(key: str, callback: Callable) -> Callable:
-        def call(*args: Any, **kwargs: Any) -> Any:
-            start = time.thread_time()
-            try:
-                return callback(*args, **kwargs)
-            finally:
-                spent[key] += time.thread_time() - start
-                calls[key] += 1
-        return call
+    tally = ThreadCpu()
+    spent, calls, timed = tally.spent, tally.calls, tally.timed
 
     subscribe, timer, publish = (rclpy.node.Node.create_subscription,
                                  rclpy.node.Node.create_timer, rclpy.publisher.Publisher.publish)
@@ -170,23 +162,12 @@ def callbacks(duration: float, images: bool, parts: bool = False) -> int:
     if parts:
         wrap_parts(timed, PARTS)
 
-    class Start(experiment.Progress):
-        def __init__(self) -> None:
-            super().__init__(duration, enabled=False)
-            self.at = None
-
-        def advance_to(self, done: float) -> None:  # the first spin: count from here
-            if self.at is None:
-                self.at = time.perf_counter(), thread_clock()
-                spent.clear()
-                calls.clear()
-
     from visionpf_ros.bringup.domains import claim_ros_domain
 
     base = paramfile.load_parameter_file(default_params_file())
     domain, _lock = claim_ros_domain()  # a domain of its own, as the experiment takes
     with tempfile.TemporaryDirectory() as tmp:
-        start = Start()
+        start = from_first_spin(duration, tally, thread_clock)
         experiment.run_case(experiment.CASES["adaptive"], base, Path(tmp), duration, 0, None,
                             start, 0.0, 30 + 20 * duration, record_images=images,
                             domain_id=domain)
